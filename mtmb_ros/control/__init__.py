@@ -1,0 +1,1 @@
+"""Whole-body control: the inverse-dynamics QP on Pinocchio and the QP solvers behind one interface."""

@@ -1,0 +1,117 @@
+"""QP solvers behind one small interface: minimise 1/2 x'Px + g'x subject to l <= Ax <= u.
+
+The first ``n_eq`` rows of A are always equalities (l == u); other rows may become equalities too. The
+sparsity patterns of P (upper triangle) and A are fixed at construction from boolean masks, so that OSQP can
+update its matrices in place step after step; ProxQP (dense) takes the matrices as they are.
+A solver never raises on a bad problem: ``solve`` returns ``(x, ok)`` with ``ok`` False when it failed.
+"""
+
+import numpy as np
+
+
+class QPSolver:
+    """Common interface; ``solve`` returns the solution and whether the solver succeeded."""
+
+    name = 'base'
+
+    def __init__(self, n, m, n_eq, P_mask, A_mask, settings=None):
+        self.n, self.m, self.n_eq = n, m, n_eq
+        self.settings = dict(settings or {})
+
+    def reset(self):
+        """Forget warm-start state (called at every episode start, for bit-for-bit reproducibility)."""
+
+    def solve(self, P, g, A, l, u):
+        raise NotImplementedError
+
+
+class OsqpSolver(QPSolver):
+    """OSQP with a fixed sparsity pattern: values are gathered from the dense matrices with precomputed indices."""
+
+    name = 'osqp'
+
+    def __init__(self, n, m, n_eq, P_mask, A_mask, settings=None):
+        super().__init__(n, m, n_eq, P_mask, A_mask, settings)
+        import scipy.sparse as sp
+        P_up = np.triu(P_mask)
+        # CSC order: column-major, so index the transposed C-ordered arrays.
+        pc, pr = np.nonzero(P_up.T)
+        ac, ar = np.nonzero(A_mask.T)
+        self._p_idx = pr * n + pc
+        self._a_idx = ar * n + ac
+        self._Pcsc = sp.csc_matrix((np.ones(len(pr)), (pr, pc)), shape=(n, n))
+        self._Acsc = sp.csc_matrix((np.ones(len(ar)), (ar, ac)), shape=(m, n))
+        self._Px = np.empty(len(pr))
+        self._Ax = np.empty(len(ar))
+        self._defaults = dict(verbose=False, eps_abs=1e-5, eps_rel=1e-5, max_iter=4000, polishing=False,
+                              warm_starting=True, adaptive_rho=True, check_termination=10)
+        self._defaults.update(self.settings)
+        self._prob = None
+
+    def reset(self):
+        self._prob = None
+
+    def solve(self, P, g, A, l, u):
+        import osqp
+        np.take(P.ravel(), self._p_idx, out=self._Px)
+        np.take(A.ravel(), self._a_idx, out=self._Ax)
+        if self._prob is None:
+            self._Pcsc.data[:] = self._Px
+            self._Acsc.data[:] = self._Ax
+            self._prob = osqp.OSQP()
+            self._prob.setup(self._Pcsc, g, self._Acsc, l, u, **self._defaults)
+        else:
+            self._prob.update(Px=self._Px, Ax=self._Ax, q=g, l=l, u=u)
+        res = self._prob.solve(raise_error=False)
+        ok = res.info.status_val in (1, 2) and np.all(np.isfinite(res.x))
+        if not ok:
+            self._prob = None  # a failed solve may leave OSQP's warm start poisoned
+        return res.x, bool(ok)
+
+
+class ProxqpSolver(QPSolver):
+    """ProxQP (proxsuite, dense backend); the leading ``n_eq`` rows go to its equality block."""
+
+    name = 'proxqp'
+
+    def __init__(self, n, m, n_eq, P_mask, A_mask, settings=None):
+        super().__init__(n, m, n_eq, P_mask, A_mask, settings)
+        self._qp = None
+        self._eps = float(self.settings.get('eps_abs', 1e-5))
+        self._max_iter = int(self.settings.get('max_iter', 1000))
+
+    def reset(self):
+        self._qp = None
+
+    def solve(self, P, g, A, l, u):
+        from proxsuite import proxqp
+        e = self.n_eq
+        Aeq, beq = A[:e], l[:e]
+        C, cl, cu = A[e:], l[e:], u[e:]
+        if self._qp is None:
+            self._qp = proxqp.dense.QP(self.n, e, self.m - e)
+            self._qp.settings.eps_abs = self._eps
+            self._qp.settings.max_iter = self._max_iter
+            self._qp.settings.verbose = False
+            self._qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            self._qp.init(P, g, Aeq, beq, C, cl, cu)
+        else:
+            self._qp.update(P, g, Aeq, beq, C, cl, cu)
+        self._qp.solve()
+        x = self._qp.results.x
+        ok = self._qp.results.info.status == proxqp.QPSolverOutput.PROXQP_SOLVED and np.all(np.isfinite(x))
+        if not ok:
+            self._qp = None
+        return x, bool(ok)
+
+
+BACKENDS = {'osqp': OsqpSolver, 'proxqp': ProxqpSolver}
+
+
+def make_solver(name, *args, **kwargs):
+    """Build the backend called ``name`` ('osqp' or 'proxqp')."""
+    try:
+        cls = BACKENDS[name]
+    except KeyError:
+        raise ValueError(f'unknown QP backend {name!r}; choose one of {sorted(BACKENDS)}') from None
+    return cls(*args, **kwargs)

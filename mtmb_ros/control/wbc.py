@@ -1,0 +1,446 @@
+"""TSID-style whole-body controller: an inverse-dynamics QP on the *undamaged* Talos model (Pinocchio).
+
+Decision variables ``x = [dv (nv), foot corner forces (2 feet x 4 corners x 3), hand forces (2 x 3)]``.
+Foot forces are in each sole's frame (so the friction pyramid rows are constant), hand forces in the wall's
+contact frame (tangent, up, normal toward the robot).
+
+Constraints (rows of ``l <= A x <= u``; the first 18 are always equalities):
+  floating-base dynamics (6), rigid foot contacts (12), hand contacts (3 per hand, equalities only while
+  that hand touches the wall), joint torque limits (n), joint position / velocity limits on dv (n), foot
+  friction pyramids (4 per corner) and normal-force bounds (one per corner, which also keeps the centre of
+  pressure inside the foot), hand friction pyramids and force bounds (zero while the hand is free).
+Costs: CoM (xy by default), torso orientation, hand positions (high weight), posture, force regularisation.
+
+Actuation: in ``open_loop`` mode (the paper's set-up, as inria_wbc ``closed_loop: false``) the controller
+integrates its own (q, v) from the QP's accelerations and never reads the robot's state; its joint positions
+are the position-servo targets. In closed loop it reads (q, v) from the robot each step and outputs torques.
+Every public method works on plain numpy arrays; nothing here imports ROS.
+"""
+
+from dataclasses import dataclass, field, fields
+import math
+
+import numpy as np
+
+from .qp import make_solver
+
+HANDS = ('right', 'left')
+
+
+@dataclass
+class WbcConfig:
+    """Weights and gains (D-Reflex's starting values unless said otherwise; kd = 2 sqrt(kp))."""
+
+    dt: float = 0.002
+    open_loop: bool = True
+    backend: str = 'osqp'
+    qp_settings: dict = field(default_factory=dict)
+    com_weight: float = 1000.0
+    com_kp: float = 30.0
+    com_axes: tuple = (1.0, 1.0, 0.0)          # xy only
+    torso_weight: float = 100.0
+    torso_kp: float = 30.0
+    hand_weight: float = 1000.0
+    hand_kp: float = 30.0
+    posture_weight: float = 0.3
+    posture_kp: float = 10.0
+    left_arm_posture_scale: float = 10.0       # keeps the balance task from swinging the left arm into the thigh
+    foot_kp: float = 30.0                      # drift correction of the rigid foot contacts
+    hand_contact_kp: float = 30.0
+    mu: float = 0.3
+    foot_fmin: float = 5.0
+    foot_fmax: float = 1500.0
+    foot_corners: tuple = (0.1, -0.11, 0.069, -0.069)   # x+, x-, y+, y- of the sole (0.21 x 0.138 m)
+    hand_mu: float = 0.3
+    hand_fmin: float = 30.0
+    hand_fmax: float = 1500.0
+    hand_push: float = 30.0                    # the hand force is regularised toward this push (N)
+    force_reg: float = 1e-3
+    dv_reg: float = 1e-6
+    limit_horizon: float = 0.02                # s: joint position limits are enforced this far ahead
+
+    @classmethod
+    def from_dict(cls, d):
+        """Build from a (validated) mapping; unknown keys are an error."""
+        d = dict(d or {})
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f'unknown controller parameters: {unknown}')
+        for k in ('com_axes', 'foot_corners'):
+            if k in d:
+                d[k] = tuple(float(v) for v in d[k])
+        cfg = cls(**d)
+        cfg.validate()
+        return cfg
+
+    def validate(self):
+        """Raise ``ValueError`` on an out-of-range value."""
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ValueError(f'controller parameter {f.name} must be finite, got {v}')
+        if not 0 < self.dt <= 0.02:
+            raise ValueError(f'controller dt must be in (0, 0.02] s, got {self.dt}')
+        for k in ('com_weight', 'torso_weight', 'hand_weight', 'posture_weight', 'force_reg', 'com_kp',
+                  'torso_kp', 'hand_kp', 'posture_kp', 'foot_kp', 'hand_contact_kp', 'mu', 'hand_mu'):
+            if getattr(self, k) < 0:
+                raise ValueError(f'controller parameter {k} must be >= 0, got {getattr(self, k)}')
+        if not 0 <= self.foot_fmin < self.foot_fmax or not 0 <= self.hand_fmin < self.hand_fmax:
+            raise ValueError('force bounds must satisfy 0 <= fmin < fmax')
+
+
+def _kd(kp):
+    return 2.0 * math.sqrt(kp)
+
+
+def _skew(p):
+    return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+
+
+class WholeBodyController:
+    """One controller instance; reuse it across episodes with :meth:`reset` / :meth:`set_state`."""
+
+    def __init__(self, desc, config=None):
+        import pinocchio as pin
+        from mtmb_ros.robot.model import build_pin_model, HAND_FRAMES, HEAD_BODY, TORSO_BODY
+        self._pin = pin
+        self.cfg = config or WbcConfig()
+        self.cfg.validate()
+        self.desc = desc
+        self.model = build_pin_model(desc)
+        self.data = self.model.createData()
+        m = self.model
+        self.nv, self.nq, self.n = m.nv, m.nq, desc.n_joints
+        jids = [m.getJointId(n) for n in desc.joint_names]
+        self.q_idx = np.array([m.joints[j].idx_q for j in jids])    # desc order -> pin q index
+        self.v_idx = np.array([m.joints[j].idx_v for j in jids])    # desc order -> pin v index
+        self._lf = [m.getFrameId('left_sole_link'), m.getFrameId('right_sole_link')]
+        self._hf = [m.getFrameId(HAND_FRAMES[h]) for h in HANDS]
+        self._torso = m.getFrameId(TORSO_BODY)
+        self._head = m.getFrameId(HEAD_BODY)
+        self._base = m.getFrameId('base_link')
+        nv, n = self.nv, self.n
+        self.nf = 24 + 6
+        self.nx = nv + self.nf
+        self.m_rows = 6 + 12 + 6 + n + n + 32 + 8 + 8 + 6
+        self.n_eq = 18
+        # Row offsets.
+        self._r_hand = 18
+        self._r_tau = 24
+        self._r_lim = 24 + n
+        self._r_fric = 24 + 2 * n
+        self._r_fz = self._r_fric + 32
+        self._r_hfric = self._r_fz + 8
+        self._r_hbox = self._r_hfric + 8
+        c = self.cfg
+        xp, xn, yp, yn = c.foot_corners
+        self._corners = np.array([[xp, yp, 0.0], [xp, yn, 0.0], [xn, yp, 0.0], [xn, yn, 0.0]])
+        # Effort limits and joint limits in pin v order (actuated part).
+        self._tau_max = np.empty(n)
+        self._tau_max[self.v_idx - 6] = desc.effort
+        self._qlo = np.empty(n)
+        self._qhi = np.empty(n)
+        self._vmax = np.empty(n)
+        self._qlo[self.v_idx - 6] = desc.lower
+        self._qhi[self.v_idx - 6] = desc.upper
+        self._vmax[self.v_idx - 6] = desc.velocity
+        self._posture_w = np.full(n, c.posture_weight)
+        for i, name in enumerate(desc.joint_names):
+            if name.startswith('arm_left'):
+                self._posture_w[self.v_idx[i] - 6] *= c.left_arm_posture_scale
+        # Preallocated QP matrices.
+        self.P = np.zeros((self.nx, self.nx))
+        self.g = np.zeros(self.nx)
+        self.A = np.zeros((self.m_rows, self.nx))
+        self.l = np.zeros(self.m_rows)
+        self.u = np.zeros(self.m_rows)
+        self._JcT = np.zeros((nv, self.nf))
+        self._task_J = np.zeros((12, nv))      # com 3, torso 3, right hand 3, left hand 3 (weighted)
+        self._task_r = np.zeros(12)
+        self._fill_constant_rows()
+        self._zero_a = np.zeros(nv)
+        P_mask, A_mask = self._sparsity()
+        self.solver = make_solver(c.backend, self.nx, self.m_rows, self.n_eq, P_mask, A_mask, c.qp_settings)
+        self.q = None
+        self.v = np.zeros(nv)
+        self.dv = np.zeros(nv)
+        self.tau = np.zeros(n)
+
+    # ----------------------------------------------------------------------------------------------------
+    # Set-up
+    def _fill_constant_rows(self):
+        c, A, nv = self.cfg, self.A, self.nv
+        r = self._r_lim
+        A[r:r + self.n, 6:nv] = np.eye(self.n)
+        # Foot friction pyramids and fz bounds, on sole-frame corner forces.
+        for k in range(8):
+            col = nv + 3 * k
+            rr = self._r_fric + 4 * k
+            A[rr, col], A[rr, col + 2] = 1.0, -c.mu
+            A[rr + 1, col], A[rr + 1, col + 2] = -1.0, -c.mu
+            A[rr + 2, col + 1], A[rr + 2, col + 2] = 1.0, -c.mu
+            A[rr + 3, col + 1], A[rr + 3, col + 2] = -1.0, -c.mu
+            A[self._r_fz + k, col + 2] = 1.0
+        self.l[self._r_fric:self._r_fz] = -np.inf
+        self.u[self._r_fric:self._r_fz] = 0.0
+        self.l[self._r_fz:self._r_fz + 8] = c.foot_fmin / 4
+        self.u[self._r_fz:self._r_fz + 8] = c.foot_fmax / 4
+        for h in range(2):
+            col = nv + 24 + 3 * h
+            rr = self._r_hfric + 4 * h
+            A[rr, col], A[rr, col + 2] = 1.0, -c.hand_mu
+            A[rr + 1, col], A[rr + 1, col + 2] = -1.0, -c.hand_mu
+            A[rr + 2, col + 1], A[rr + 2, col + 2] = 1.0, -c.hand_mu
+            A[rr + 3, col + 1], A[rr + 3, col + 2] = -1.0, -c.hand_mu
+            A[self._r_hbox + 3 * h:self._r_hbox + 3 * h + 3, col:col + 3] = np.eye(3)
+        self.l[self._r_hfric:self._r_hbox] = -np.inf
+        self.u[self._r_hfric:self._r_hbox] = 0.0
+
+    def _sparsity(self):
+        """Structural patterns of P and A: the union of nonzeros over a few random states (generic)."""
+        pin = self._pin
+        rng = np.random.default_rng(0)
+        A_mask = np.zeros_like(self.A, dtype=bool)
+        P_mask = np.zeros_like(self.P, dtype=bool)
+        saved = self.__dict__.get('_contacts')
+        for _ in range(3):
+            q = pin.randomConfiguration(self.model, -np.ones(self.nq) * 0.5, np.ones(self.nq) * 0.5)
+            q[:3] = rng.normal(size=3)
+            q[3:7] = pin.Quaternion(*rng.normal(size=4)).normalized().coeffs()
+            self.reset(q)
+            self.v[:] = rng.normal(size=self.nv)
+            self._contacts = [True, True]
+            self._hand_normal = [np.array([0.3, 0.8, 0.1]) / np.linalg.norm([0.3, 0.8, 0.1])] * 2
+            self._build()
+            A_mask |= self.A != 0
+            P_mask |= self.P != 0
+        self._contacts = saved if saved is not None else [False, False]
+        P_mask |= np.eye(self.nx, dtype=bool)
+        return P_mask, A_mask
+
+    # ----------------------------------------------------------------------------------------------------
+    # State
+    def reset(self, q, v=None):
+        """Start from pin configuration ``q``: every reference is set to the current pose, hands free."""
+        pin = self._pin
+        self.q = np.array(q, dtype=float)
+        self.v = np.zeros(self.nv) if v is None else np.array(v, dtype=float)
+        pin.framesForwardKinematics(self.model, self.data, self.q)
+        self._foot_ref = [self.data.oMf[f].copy() for f in self._lf]
+        self._torso_ref = self.data.oMf[self._torso].rotation.copy()
+        self._hand_ref = [self.data.oMf[f].translation.copy() for f in self._hf]
+        self._hand_vref = [np.zeros(3), np.zeros(3)]
+        self._hand_aref = [np.zeros(3), np.zeros(3)]
+        self._com_ref = pin.centerOfMass(self.model, self.data, self.q).copy()
+        self._posture_ref = self.q[7:].copy()
+        self._contacts = [False, False]
+        self._hand_contact_ref = [np.zeros(3), np.zeros(3)]
+        self._hand_normal = [np.array([0.0, 1.0, 0.0]), np.array([0.0, 1.0, 0.0])]
+        self.solver.reset() if hasattr(self, 'solver') else None
+
+    def get_state(self):
+        """Everything that determines the future of the controller (copies), for fault-time snapshots."""
+        return {
+            'q': self.q.copy(), 'v': self.v.copy(),
+            'foot_ref': [(f.translation.copy(), f.rotation.copy()) for f in self._foot_ref],
+            'torso_ref': self._torso_ref.copy(), 'com_ref': self._com_ref.copy(),
+            'hand_ref': [p.copy() for p in self._hand_ref], 'hand_vref': [p.copy() for p in self._hand_vref],
+            'hand_aref': [p.copy() for p in self._hand_aref], 'posture_ref': self._posture_ref.copy(),
+            'contacts': list(self._contacts), 'hand_contact_ref': [p.copy() for p in self._hand_contact_ref],
+            'hand_normal': [p.copy() for p in self._hand_normal],
+        }
+
+    def set_state(self, s):
+        """Restore a :meth:`get_state` snapshot; the QP solver starts cold (reproducible episodes)."""
+        pin = self._pin
+        self.q, self.v = s['q'].copy(), s['v'].copy()
+        self._foot_ref = [pin.SE3(R.copy(), p.copy()) for p, R in s['foot_ref']]
+        self._torso_ref, self._com_ref = s['torso_ref'].copy(), s['com_ref'].copy()
+        self._hand_ref = [p.copy() for p in s['hand_ref']]
+        self._hand_vref = [p.copy() for p in s['hand_vref']]
+        self._hand_aref = [p.copy() for p in s['hand_aref']]
+        self._posture_ref = s['posture_ref'].copy()
+        self._contacts = list(s['contacts'])
+        self._hand_contact_ref = [p.copy() for p in s['hand_contact_ref']]
+        self._hand_normal = [p.copy() for p in s['hand_normal']]
+        self.solver.reset()
+
+    def set_hand_target(self, hand, pos, vel=None, acc=None):
+        """Track world position ``pos`` (with optional reference velocity and acceleration) with ``hand``."""
+        h = HANDS.index(hand)
+        self._hand_ref[h][:] = pos
+        self._hand_vref[h][:] = 0.0 if vel is None else vel
+        self._hand_aref[h][:] = 0.0 if acc is None else acc
+
+    def set_hand_contact(self, hand, normal):
+        """Switch ``hand`` to a unilateral contact at its current (model) position; ``normal`` points to the robot."""
+        h = HANDS.index(hand)
+        if self._contacts[h]:
+            return
+        self._pin.framesForwardKinematics(self.model, self.data, self.q)
+        self._hand_contact_ref[h] = self.data.oMf[self._hf[h]].translation.copy()
+        self._hand_normal[h] = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+        self._contacts[h] = True
+
+    def in_contact(self, hand):
+        return self._contacts[HANDS.index(hand)]
+
+    def hand_position(self, hand):
+        """World position of ``hand`` in the controller's own model."""
+        return self.data.oMf[self._hf[HANDS.index(hand)]].translation.copy()
+
+    @property
+    def head_height(self):
+        return float(self.data.oMf[self._head].translation[2])
+
+    @property
+    def base_height(self):
+        return float(self.q[2])
+
+    def joint_positions(self):
+        """Joint positions in description order (the position-servo targets)."""
+        return self.q[self.q_idx]
+
+    # ----------------------------------------------------------------------------------------------------
+    # Control step
+    def _build(self):
+        pin, model, data, c = self._pin, self.model, self.data, self.cfg
+        q, v, nv, n = self.q, self.v, self.nv, self.n
+        LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        pin.computeAllTerms(model, data, q, v)
+        pin.updateFramePlacements(model, data)
+        M = data.M
+        M[np.tril_indices(nv, -1)] = M.T[np.tril_indices(nv, -1)]
+        h = data.nle
+        # Drifts (dJ v) from a zero-acceleration pass.
+        pin.forwardKinematics(model, data, q, v, self._zero_a)
+        A, l, u, JcT = self.A, self.l, self.u, self._JcT
+        # Feet: rigid 6-D contacts, forces at the four sole corners.
+        for k, fid in enumerate(self._lf):
+            J6 = pin.getFrameJacobian(model, data, fid, LWA)
+            oMf = data.oMf[fid]
+            R, p = oMf.rotation, oMf.translation
+            G = np.zeros((6, 12))
+            for j in range(4):
+                G[:3, 3 * j:3 * j + 3] = R
+                G[3:, 3 * j:3 * j + 3] = _skew(R @ self._corners[j]) @ R
+            JcT[:, 12 * k:12 * k + 12] = J6.T @ G
+            acc = pin.getFrameClassicalAcceleration(model, data, fid, LWA)
+            vel = pin.getFrameVelocity(model, data, fid, LWA)
+            ref = self._foot_ref[k]
+            e = np.concatenate([p - ref.translation, ref.rotation @ pin.log3(ref.rotation.T @ R)])
+            rows = slice(6 + 6 * k, 12 + 6 * k)
+            A[rows, :nv] = J6
+            l[rows] = u[rows] = -c.foot_kp * e - _kd(c.foot_kp) * vel.vector - acc.vector
+        # Hands: position tasks while free, unilateral contacts once they touch.
+        w_h = math.sqrt(c.hand_weight)
+        for k, fid in enumerate(self._hf):
+            J = pin.getFrameJacobian(model, data, fid, LWA)[:3]
+            p = data.oMf[fid].translation
+            vel = pin.getFrameVelocity(model, data, fid, LWA).linear
+            drift = pin.getFrameClassicalAcceleration(model, data, fid, LWA).linear
+            rows = slice(self._r_hand + 3 * k, self._r_hand + 3 * k + 3)
+            cols = slice(nv + 24 + 3 * k, nv + 27 + 3 * k)
+            tr = slice(6 + 3 * k, 9 + 3 * k)
+            nrm = self._hand_normal[k]
+            t1 = np.cross([0.0, 0.0, 1.0], nrm)
+            t1 /= max(np.linalg.norm(t1), 1e-9)
+            Rc = np.column_stack([t1, np.cross(nrm, t1), nrm])
+            JcT[:, 24 + 3 * k:27 + 3 * k] = J.T @ Rc
+            A[rows, :nv] = J
+            hb = slice(self._r_hbox + 3 * k, self._r_hbox + 3 * k + 3)
+            if self._contacts[k]:
+                kp = c.hand_contact_kp
+                a = -kp * (p - self._hand_contact_ref[k]) - _kd(kp) * vel - drift
+                l[rows] = u[rows] = a
+                self._task_J[tr] = 0.0
+                self._task_r[tr] = 0.0
+                l[hb] = [-np.inf, -np.inf, c.hand_fmin]
+                u[hb] = [np.inf, np.inf, c.hand_fmax]
+                self.P[cols, cols] = np.eye(3) * c.force_reg
+                self.g[cols] = -c.force_reg * np.array([0.0, 0.0, c.hand_push])
+            else:
+                l[rows], u[rows] = -np.inf, np.inf
+                kp = c.hand_kp
+                a = (self._hand_aref[k] - kp * (p - self._hand_ref[k])
+                     - _kd(kp) * (vel - self._hand_vref[k]) - drift)
+                self._task_J[tr] = w_h * J
+                self._task_r[tr] = w_h * a
+                l[hb] = u[hb] = 0.0
+                self.P[cols, cols] = np.eye(3) * c.force_reg
+                self.g[cols] = 0.0
+        # Dynamics: M dv + h = S' tau + Jc' f; base rows are equalities, actuated rows are torque bounds.
+        A[:6, :nv] = M[:6]
+        A[:6, nv:] = -JcT[:6]
+        l[:6] = u[:6] = -h[:6]
+        r = self._r_tau
+        A[r:r + n, :nv] = M[6:]
+        A[r:r + n, nv:] = -JcT[6:]
+        l[r:r + n] = -self._tau_max - h[6:]
+        u[r:r + n] = self._tau_max - h[6:]
+        # Joint limits over a short horizon, and velocity limits, as bounds on dv.
+        H = c.limit_horizon
+        qa, va = q[7:], v[6:]
+        lo = np.maximum(2 * (self._qlo - qa - H * va) / H ** 2, (-self._vmax - va) / c.dt)
+        hi = np.minimum(2 * (self._qhi - qa - H * va) / H ** 2, (self._vmax - va) / c.dt)
+        r = self._r_lim
+        l[r:r + n] = np.minimum(lo, hi)
+        u[r:r + n] = np.maximum(hi, lo)
+        # CoM (weighted axes) and torso orientation.
+        Jcom = data.Jcom
+        acom = pin.centerOfMass(model, data, q, v, self._zero_a)  # noqa: F841 (fills data.acom)
+        w = math.sqrt(c.com_weight) * np.asarray(c.com_axes)
+        kp = c.com_kp
+        a_com = -kp * (data.com[0] - self._com_ref) - _kd(kp) * data.vcom[0] - data.acom[0]
+        self._task_J[0:3] = w[:, None] * Jcom
+        self._task_r[0:3] = w * a_com
+        Jt = pin.getFrameJacobian(model, data, self._torso, LWA)[3:]
+        Rt = data.oMf[self._torso].rotation
+        wt = pin.getFrameVelocity(model, data, self._torso, LWA).angular
+        dt_ = pin.getFrameClassicalAcceleration(model, data, self._torso, LWA).angular
+        e = self._torso_ref @ pin.log3(self._torso_ref.T @ Rt)
+        kp = c.torso_kp
+        ws = math.sqrt(c.torso_weight)
+        self._task_J[3:6] = ws * Jt
+        self._task_r[3:6] = ws * (-kp * e - _kd(kp) * wt - dt_)
+        # Assemble the cost.
+        P, g = self.P, self.g
+        Jt_ = self._task_J
+        P[:nv, :nv] = Jt_.T @ Jt_
+        g[:nv] = -Jt_.T @ self._task_r
+        kp = c.posture_kp
+        a_post = -kp * (qa - self._posture_ref) - _kd(kp) * va
+        idx = np.arange(6, nv)
+        P[idx, idx] += self._posture_w
+        g[6:nv] -= self._posture_w * a_post
+        P[np.arange(nv), np.arange(nv)] += c.dv_reg
+        fcols = slice(nv, nv + 24)
+        P[fcols, fcols] = np.eye(24) * c.force_reg
+        g[fcols] = 0.0
+
+    def step(self, q_meas=None, v_meas=None):
+        """One control period. Returns True on success; False if the QP failed (the state is then unchanged).
+
+        In closed loop, ``q_meas`` / ``v_meas`` are the robot's state in Pinocchio convention.
+        """
+        pin, c = self._pin, self.cfg
+        if not c.open_loop:
+            if q_meas is None or v_meas is None:
+                raise ValueError('closed-loop control needs the measured state')
+            self.q[:] = q_meas
+            self.v[:] = v_meas
+        self._build()
+        x, ok = self.solver.solve(self.P, self.g, self.A, self.l, self.u)
+        if not ok:
+            return False
+        nv = self.nv
+        self.dv[:] = x[:nv]
+        self.tau[:] = (self.A[self._r_tau:self._r_tau + self.n] @ x) + self.data.nle[6:]
+        self.v += c.dt * self.dv
+        self.q = pin.integrate(self.model, self.q, c.dt * self.v)
+        return True
+
+    def torques(self):
+        """Joint torques of the last step, in description order."""
+        return self.tau[self.v_idx - 6]

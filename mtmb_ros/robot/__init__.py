@@ -1,0 +1,1 @@
+"""Talos description (MuJoCo and Pinocchio) and leg faults."""

@@ -1,0 +1,193 @@
+"""One Talos description for both sides: the MuJoCo simulation and the Pinocchio controller model.
+
+Both are built from ``talos_reduced.urdf`` of ``example-robot-data`` (32 actuated joints: torso 2, head 2,
+arms 2 x 7, grippers 2, legs 2 x 6). The reduced model is the one D-Reflex and inria_wbc control Talos with;
+``talos_full_v2`` adds 14 finger joints that no task here uses and that would only slow both sides down.
+
+Frame conventions, which differ between the two libraries and are converted here only:
+- MuJoCo's free-joint quaternion is (w, x, y, z), Pinocchio's is (x, y, z, w);
+- MuJoCo's free-joint linear velocity is in the world frame, Pinocchio's in the base (local) frame;
+- joints are matched by name, never by index (the two libraries order them differently).
+"""
+
+from dataclasses import dataclass
+from functools import lru_cache
+import importlib.metadata
+import os
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+ROOT_BODY = 'base_link'
+FOOT_BODIES = ('leg_left_6_link', 'leg_right_6_link')
+HAND_FRAMES = {'right': 'gripper_right_base_link', 'left': 'gripper_left_base_link'}
+HEAD_BODY = 'head_2_link'
+TORSO_BODY = 'torso_2_link'
+RIGHT_LEG_JOINTS = tuple(f'leg_right_{i}_joint' for i in range(1, 7))
+
+
+def talos_data_dir():
+    """Return the ``talos_data`` folder that ``example-robot-data`` installs (URDF, SRDF, meshes)."""
+    # The wheel ships data only (no Python module), under its cmeel prefix.
+    dist = importlib.metadata.distribution('example-robot-data')
+    base = str(dist.locate_file('cmeel.prefix/share/example-robot-data/robots/talos_data'))
+    if not os.path.isdir(base):
+        raise FileNotFoundError(f'talos_data not found at {base}: is example-robot-data installed?')
+    return base
+
+
+@dataclass(frozen=True)
+class RobotDescription:
+    """What both sides need to know about Talos, read once from the URDF and SRDF."""
+
+    urdf_xml: str                       # URDF with absolute mesh paths and box feet
+    joint_names: tuple                  # actuated joints, URDF order (the order used everywhere here)
+    lower: np.ndarray
+    upper: np.ndarray
+    effort: np.ndarray
+    velocity: np.ndarray
+    armature: np.ndarray                # rotor inertia x gear ratio^2 (SRDF rotor_params)
+    half_sitting: np.ndarray            # joint angles, same order as joint_names
+    base_height: float                  # half-sitting base height (SRDF)
+    disabled_pairs: tuple               # SRDF disable_collisions (link, link) pairs
+    mesh_assets: dict                   # unique asset name -> mesh file bytes (MuJoCo side)
+    foot_size: tuple                    # (length, width, thickness) of the box feet
+    sole_offset: float                  # sole plane below the ankle frame (m, > 0)
+
+    @property
+    def n_joints(self):
+        return len(self.joint_names)
+
+
+def _parse_srdf(path):
+    root = ET.parse(path).getroot()
+    pairs = tuple((e.get('link1'), e.get('link2')) for e in root.iter('disable_collisions'))
+    hs = {}
+    for gs in root.iter('group_state'):
+        if gs.get('name') == 'half_sitting':
+            for j in gs.iter('joint'):
+                hs[j.get('name')] = [float(x) for x in j.get('value').split()]
+    rotor = {}
+    for rp in root.iter('rotor_params'):
+        for j in rp.iter('joint'):
+            rotor[j.get('name')] = float(j.get('mass')) * float(j.get('gear_ratio')) ** 2
+    return pairs, hs, rotor
+
+
+def _rewrite_urdf(root, mesh_dir, foot_size, sole_offset):
+    """Absolute, unique mesh names (MuJoCo strips folders), no visuals, box feet instead of foot meshes."""
+    assets = {}
+    for link in root.iter('link'):
+        for vis in list(link.findall('visual')):
+            link.remove(vis)
+        name = link.get('name')
+        if name in FOOT_BODIES:
+            for col in list(link.findall('collision')):
+                link.remove(col)
+            col = ET.SubElement(link, 'collision')
+            length, width, thick = foot_size
+            ET.SubElement(col, 'origin', xyz=f'0 0 {-sole_offset + thick / 2}', rpy='0 0 0')
+            geom = ET.SubElement(col, 'geometry')
+            ET.SubElement(geom, 'box', size=f'{length} {width} {thick}')
+            continue
+        for mesh in link.iter('mesh'):
+            fn = mesh.get('filename')
+            rel = fn.split('talos_data/meshes/', 1)[1]
+            unique = rel.replace('/', '__')
+            path = os.path.join(mesh_dir, rel)
+            if unique not in assets:
+                with open(path, 'rb') as f:
+                    assets[unique] = f.read()
+            mesh.set('filename', unique)
+    # Drop gazebo / transmission elements: MuJoCo ignores them but they cost parsing time.
+    for tag in ('gazebo', 'transmission'):
+        for e in list(root.findall(tag)):
+            root.remove(e)
+    return assets
+
+
+@lru_cache(maxsize=1)
+def load_description(foot_size=(0.21, 0.13, 0.02), sole_offset=0.107):
+    """Read Talos from example-robot-data (cached: it is the same for the whole process)."""
+    base = talos_data_dir()
+    root = ET.parse(os.path.join(base, 'robots', 'talos_reduced.urdf')).getroot()
+    pairs, hs, rotor = _parse_srdf(os.path.join(base, 'srdf', 'talos.srdf'))
+    names, lo, hi, eff, vel = [], [], [], [], []
+    for j in root.iter('joint'):
+        if j.get('type') not in ('revolute', 'continuous', 'prismatic'):
+            continue
+        if j.find('mimic') is not None:
+            continue
+        lim = j.find('limit')
+        names.append(j.get('name'))
+        lo.append(float(lim.get('lower')))
+        hi.append(float(lim.get('upper')))
+        eff.append(float(lim.get('effort')))
+        vel.append(float(lim.get('velocity')))
+    assets = _rewrite_urdf(root, os.path.join(base, 'meshes'), foot_size, sole_offset)
+    half = np.array([hs[n][0] if n in hs else 0.0 for n in names])
+    arm = np.array([rotor.get(n, 0.1) for n in names])
+    return RobotDescription(
+        urdf_xml=ET.tostring(root, encoding='unicode'), joint_names=tuple(names),
+        lower=np.array(lo), upper=np.array(hi), effort=np.array(eff), velocity=np.array(vel),
+        armature=arm, half_sitting=half, base_height=hs['root_joint'][2], disabled_pairs=pairs,
+        mesh_assets=assets, foot_size=tuple(foot_size), sole_offset=sole_offset)
+
+
+def build_mj_spec(desc, actuation='position', kp=5000.0, kv=60.0, joint_damping=0.0):
+    """Talos as a MuJoCo ``MjSpec``: free-floating base, armature, joint limits, SRDF excludes, one actuator a joint.
+
+    ``actuation`` is ``'position'`` (position servos with gains kp / kv, the paper's set-up) or ``'torque'``
+    (motors, for closed-loop torque control). Actuator i drives ``desc.joint_names[i]``; forces are clamped to
+    the URDF effort limits in both modes.
+    """
+    import mujoco
+    root = ET.fromstring(desc.urdf_xml)
+    mj = ET.SubElement(root, 'mujoco')
+    # strippath false + unique asset names: MuJoCo would otherwise merge torso/ and gripper/ base_link meshes.
+    ET.SubElement(mj, 'compiler', strippath='false', discardvisual='true', fusestatic='false',
+                  balanceinertia='true')
+    spec = mujoco.MjSpec.from_string(ET.tostring(root, encoding='unicode'), assets=desc.mesh_assets)
+    spec.body(ROOT_BODY).add_freejoint(name='root_joint')
+    for i, name in enumerate(desc.joint_names):
+        j = spec.joint(name)
+        j.armature = float(desc.armature[i])
+        j.damping = np.full_like(np.asarray(j.damping, dtype=float), joint_damping) \
+            if np.ndim(j.damping) else joint_damping
+        j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+        j.range = [desc.lower[i], desc.upper[i]]
+        act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        if actuation == 'position':
+            act.set_to_position(kp=kp, kv=kv)
+        elif actuation == 'torque':
+            act.set_to_motor()
+        else:
+            raise ValueError(f"actuation must be 'position' or 'torque', not {actuation!r}")
+        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.forcerange = [-desc.effort[i], desc.effort[i]]
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    bodies = {b.name for b in spec.bodies}
+    for a, b in desc.disabled_pairs:
+        if a in bodies and b in bodies:
+            spec.add_exclude(bodyname1=a, bodyname2=b)
+    return spec
+
+
+def build_pin_model(desc):
+    """The controller's model: the *undamaged* Talos, free-flyer root, from the same URDF."""
+    import pinocchio as pin
+    model = pin.buildModelFromXML(desc.urdf_xml, pin.JointModelFreeFlyer())
+    for i, name in enumerate(desc.joint_names):
+        jid = model.getJointId(name)
+        model.armature[model.joints[jid].idx_v] = desc.armature[i]
+    return model
+
+
+def half_sitting_pin(model, desc):
+    """Pinocchio configuration (nq = 7 + n) of the SRDF half-sitting pose."""
+    import pinocchio as pin
+    q = pin.neutral(model)
+    q[2] = desc.base_height
+    for i, name in enumerate(desc.joint_names):
+        q[model.joints[model.getJointId(name)].idx_q] = desc.half_sitting[i]
+    return q

@@ -1,0 +1,1 @@
+"""MuJoCo side: scene (floor, wall) and the simulator with its stop rules."""

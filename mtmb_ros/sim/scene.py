@@ -1,0 +1,92 @@
+"""Floor and wall: the geometry of the scene and the wall's own 2-D coordinates (X along it, Z up).
+
+The wall is D-Reflex's: a box (length x thickness x height, 5 x 0.05 x 2 m) whose centre is at
+(d sin a, -d cos a, 1.1) in the robot's start frame, turned by a about the vertical, so that a = 0 puts it
+parallel to the robot's sagittal plane on its right. Wall coordinates of a point p: X = (p - c) . t along the
+wall (t = (cos a, sin a, 0)), Z = p_z (height above the floor). Commands and reached contacts are both given
+in these coordinates; the controller's target lies ``target_offset`` in front of the wall's mid-plane.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Wall:
+    """A wall at ``distance`` (m) and ``angle`` (rad) from the robot's start frame."""
+
+    distance: float
+    angle: float
+    size: tuple = (5.0, 0.05, 2.0)       # length (along t), thickness (along n), height
+    center_z: float = 1.1
+
+    def __post_init__(self):
+        vals = (self.distance, self.angle, self.center_z) + tuple(self.size)
+        if not all(math.isfinite(v) for v in vals):
+            raise ValueError(f'wall parameters must be finite, got {self}')
+        if self.distance <= self.size[1] / 2 or any(s <= 0 for s in self.size):
+            raise ValueError(f'impossible wall: distance {self.distance} m with size {self.size}')
+        if self.center_z - self.size[2] / 2 < 0:
+            raise ValueError(f'impossible wall: it goes below the floor ({self.center_z} m, height {self.size[2]})')
+
+    @property
+    def center(self):
+        return np.array([self.distance * math.sin(self.angle), -self.distance * math.cos(self.angle),
+                         self.center_z])
+
+    @property
+    def tangent(self):
+        """Unit vector along the wall (its X axis)."""
+        return np.array([math.cos(self.angle), math.sin(self.angle), 0.0])
+
+    @property
+    def normal(self):
+        """Unit normal of the wall's face that looks at the robot."""
+        return np.array([-math.sin(self.angle), math.cos(self.angle), 0.0])
+
+    @property
+    def quat_wxyz(self):
+        return np.array([math.cos(self.angle / 2), 0.0, 0.0, math.sin(self.angle / 2)])
+
+    def to_world(self, x, z, offset=0.0):
+        """World point at wall coordinates (x, z), ``offset`` m in front of the mid-plane toward the robot."""
+        c = self.center
+        p = c + x * self.tangent + offset * self.normal
+        p[2] = z
+        return p
+
+    def to_wall(self, p):
+        """Wall coordinates (X, Z) of world point(s) ``p`` (..., 3)."""
+        p = np.asarray(p, dtype=float)
+        x = (p[..., :2] - self.center[:2]) @ self.tangent[:2]
+        return np.stack([x, p[..., 2]], axis=-1)
+
+    def distance_to_face(self, p):
+        """Signed distance of world point(s) to the wall's robot-side face (> 0 on the robot's side)."""
+        p = np.asarray(p, dtype=float)
+        return (p[..., :2] - self.center[:2]) @ self.normal[:2] - self.size[1] / 2
+
+
+def add_floor_and_wall(spec, friction=(1.0, 0.005, 0.0001), solref=(0.02, 1.0)):
+    """Add the floor plane and a wall box (placed later with :func:`place_wall`) to a Talos ``MjSpec``."""
+    import mujoco
+    world = spec.worldbody
+    floor = world.add_geom(name='floor', type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05])
+    floor.friction = list(friction)
+    floor.solref = list(solref)
+    wall = world.add_geom(name='wall', type=mujoco.mjtGeom.mjGEOM_BOX, size=[2.5, 0.025, 1.0],
+                          pos=[0, -10.0, 1.1])
+    wall.friction = list(friction)
+    wall.solref = list(solref)
+    return spec
+
+
+def place_wall(model, wall):
+    """Move the (static) wall geom of a compiled model to ``wall``; takes effect at the next ``mj_forward``."""
+    gid = model.geom('wall').id
+    model.geom_size[gid] = np.asarray(wall.size) / 2
+    model.geom_pos[gid] = wall.center
+    model.geom_quat[gid] = wall.quat_wxyz
+    model.geom_rbound[gid] = 0.5 * float(np.linalg.norm(wall.size))
