@@ -1,0 +1,77 @@
+"""The ROS environment every process of the project runs with (no rclpy import here).
+
+Network policy: DDS discovery stays on this machine unless the user widens it on purpose.
+``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to ``LOCALHOST`` and ``ROS_DOMAIN_ID`` to a fixed project domain
+(:data:`PROJECT_DOMAIN_ID`); a value the user already set is kept. Call :func:`apply` before importing rclpy
+(the ``mtmb`` script does), and pass :func:`child_env` to every subprocess that may start ROS.
+"""
+
+import os
+import sys
+
+#: Domain id of the ``mtmb`` script and the nodes it starts, unless ``ROS_DOMAIN_ID`` is set.
+PROJECT_DOMAIN_ID = 42
+
+#: Discovery range unless ``ROS_AUTOMATIC_DISCOVERY_RANGE`` is set: LOCALHOST keeps DDS on loopback.
+DEFAULT_DISCOVERY_RANGE = 'LOCALHOST'
+
+#: Test sessions use domain ids in 1..TEST_DOMAIN_SPAN (never 0, never PROJECT_DOMAIN_ID).
+TEST_DOMAIN_SPAN = 101
+
+
+def venv_prefix():
+    """Return the prefix the ROS wheels and mtmb_interfaces are installed into (this interpreter's)."""
+    return sys.prefix
+
+
+def defaults(domain_id=None):
+    """Return the variables the project sets when they are unset (domain_id overrides the project default)."""
+    return {
+        'ROS_AUTOMATIC_DISCOVERY_RANGE': DEFAULT_DISCOVERY_RANGE,
+        'ROS_DOMAIN_ID': str(PROJECT_DOMAIN_ID if domain_id is None else int(domain_id)),
+        'AMENT_PREFIX_PATH': venv_prefix(),
+    }
+
+
+def child_env(base=None, domain_id=None, force_domain=False, **extra):
+    """Return a copy of base (default: os.environ) with the project's ROS defaults filled in.
+
+    Variables the user set are kept, except ``ROS_DOMAIN_ID`` when force_domain is true (tests use their own
+    domain). An empty ``ROS_AUTOMATIC_DISCOVERY_RANGE`` counts as unset, since ROS reads it as the default,
+    SUBNET. ``extra`` entries are set as given.
+    """
+    env = dict(os.environ if base is None else base)
+    for key, value in defaults(domain_id).items():
+        if not env.get(key):
+            env[key] = value
+    if force_domain and domain_id is not None:
+        env['ROS_DOMAIN_ID'] = str(int(domain_id))
+    env.update({k: str(v) for k, v in extra.items()})
+    return env
+
+
+def apply(domain_id=None, force_domain=False):
+    """Set the project's ROS defaults in os.environ (call before importing rclpy); return what was set."""
+    env = child_env(domain_id=domain_id, force_domain=force_domain)
+    changed = {k: v for k, v in env.items() if os.environ.get(k) != v}
+    os.environ.update(changed)
+    return changed
+
+
+def test_domain_id(pid=None):
+    """Return a domain id for one test session, derived from the pid: in 1..TEST_DOMAIN_SPAN, never 0 or 42."""
+    pid = os.getpid() if pid is None else pid
+    domain = 1 + pid % TEST_DOMAIN_SPAN
+    if domain == PROJECT_DOMAIN_ID:
+        domain = PROJECT_DOMAIN_ID + 1
+    return domain
+
+
+def describe(env=None):
+    """Return a one-line summary of the ROS network settings in env (default: os.environ)."""
+    env = os.environ if env is None else env
+    parts = [f"ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '')}",
+             f"ROS_AUTOMATIC_DISCOVERY_RANGE={env.get('ROS_AUTOMATIC_DISCOVERY_RANGE', '')}"]
+    if env.get('ROS_STATIC_PEERS'):
+        parts.append(f"ROS_STATIC_PEERS={env['ROS_STATIC_PEERS']}")
+    return ' '.join(parts)
