@@ -51,21 +51,30 @@ class OsqpSolver(QPSolver):
     def reset(self):
         self._prob = None
 
-    def solve(self, P, g, A, l, u):
+    def _setup(self, g, l, u, **extra):
         import osqp
+        self._Pcsc.data[:] = self._Px
+        self._Acsc.data[:] = self._Ax
+        self._prob = osqp.OSQP()
+        self._prob.setup(self._Pcsc, g, self._Acsc, l, u, **dict(self._defaults, **extra))
+
+    def solve(self, P, g, A, l, u):
         np.take(P.ravel(), self._p_idx, out=self._Px)
         np.take(A.ravel(), self._a_idx, out=self._Ax)
         if self._prob is None:
-            self._Pcsc.data[:] = self._Px
-            self._Acsc.data[:] = self._Ax
-            self._prob = osqp.OSQP()
-            self._prob.setup(self._Pcsc, g, self._Acsc, l, u, **self._defaults)
+            self._setup(g, l, u)
         else:
             self._prob.update(Px=self._Px, Ax=self._Ax, q=g, l=l, u=u)
         res = self._prob.solve(raise_error=False)
+        if res.info.status_val not in (1, 2):
+            # A warm start from a very different previous problem (a contact just switched) can stall
+            # ADMM: retry once from a cold start with a larger iteration budget before giving up.
+            self._setup(g, l, u, max_iter=5 * self._defaults['max_iter'])
+            res = self._prob.solve(raise_error=False)
+        self.last_status = res.info.status
         ok = res.info.status_val in (1, 2) and np.all(np.isfinite(res.x))
         if not ok:
-            self._prob = None  # a failed solve may leave OSQP's warm start poisoned
+            self._prob = None
         return res.x, bool(ok)
 
 

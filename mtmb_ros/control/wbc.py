@@ -47,6 +47,7 @@ class WbcConfig:
     left_arm_posture_scale: float = 10.0       # keeps the balance task from swinging the left arm into the thigh
     foot_kp: float = 30.0                      # drift correction of the rigid foot contacts
     hand_contact_kp: float = 30.0
+    hand_contact_weight: float = 10000.0       # hand held at its contact point (cost, see _build)
     mu: float = 0.3
     foot_fmin: float = 5.0
     foot_fmax: float = 1500.0
@@ -83,7 +84,8 @@ class WbcConfig:
         if not 0 < self.dt <= 0.02:
             raise ValueError(f'controller dt must be in (0, 0.02] s, got {self.dt}')
         for k in ('com_weight', 'torso_weight', 'hand_weight', 'posture_weight', 'force_reg', 'com_kp',
-                  'torso_kp', 'hand_kp', 'posture_kp', 'foot_kp', 'hand_contact_kp', 'mu', 'hand_mu'):
+                  'torso_kp', 'hand_kp', 'posture_kp', 'foot_kp', 'hand_contact_kp', 'hand_contact_weight', 'mu',
+                  'hand_mu'):
             if getattr(self, k) < 0:
                 raise ValueError(f'controller parameter {k} must be >= 0, got {getattr(self, k)}')
         if not 0 <= self.foot_fmin < self.foot_fmax or not 0 <= self.hand_fmin < self.hand_fmax:
@@ -335,6 +337,7 @@ class WholeBodyController:
             l[rows] = u[rows] = -c.foot_kp * e - _kd(c.foot_kp) * vel.vector - acc.vector
         # Hands: position tasks while free, unilateral contacts once they touch.
         w_h = math.sqrt(c.hand_weight)
+        w_c = math.sqrt(c.hand_contact_weight)
         for k, fid in enumerate(self._hf):
             J = pin.getFrameJacobian(model, data, fid, LWA)[:3]
             p = data.oMf[fid].translation
@@ -353,9 +356,11 @@ class WholeBodyController:
             if self._contacts[k]:
                 kp = c.hand_contact_kp
                 a = -kp * (p - self._hand_contact_ref[k]) - _kd(kp) * vel - drift
-                l[rows] = u[rows] = a
-                self._task_J[tr] = 0.0
-                self._task_r[tr] = 0.0
+                # The contact's motion is a high-weight cost, not an equality: with both feet rigid, a rigid
+                # hand closes a kinematic loop that joint and torque limits can make infeasible.
+                l[rows], u[rows] = -np.inf, np.inf
+                self._task_J[tr] = w_c * J
+                self._task_r[tr] = w_c * a
                 l[hb] = [-np.inf, -np.inf, c.hand_fmin]
                 u[hb] = [np.inf, np.inf, c.hand_fmax]
                 self.P[cols, cols] = np.eye(3) * c.force_reg

@@ -76,17 +76,20 @@ def add_floor_and_wall(spec, friction=(1.0, 0.005, 0.0001), solref=(0.02, 1.0)):
     floor = world.add_geom(name='floor', type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05])
     floor.friction = list(friction)
     floor.solref = list(solref)
-    wall = world.add_geom(name='wall', type=mujoco.mjtGeom.mjGEOM_BOX, size=[2.5, 0.025, 1.0],
-                          pos=[0, -10.0, 1.1])
+    # The wall hangs on a mocap body: moved per situation through data.mocap_pos / mocap_quat.
+    body = world.add_body(name='wall_body', mocap=True, pos=[0, -10.0, 1.1])
+    wall = body.add_geom(name='wall', type=mujoco.mjtGeom.mjGEOM_BOX, size=[2.5, 0.025, 1.0])
     wall.friction = list(friction)
     wall.solref = list(solref)
     return spec
 
 
-def place_wall(model, wall):
-    """Move the (static) wall geom of a compiled model to ``wall``; takes effect at the next ``mj_forward``."""
+def place_wall(model, data, wall):
+    """Move the wall of a compiled model to ``wall`` (its size too); takes effect at the next ``mj_forward``."""
     gid = model.geom('wall').id
     model.geom_size[gid] = np.asarray(wall.size) / 2
-    model.geom_pos[gid] = wall.center
-    model.geom_quat[gid] = wall.quat_wxyz
     model.geom_rbound[gid] = 0.5 * float(np.linalg.norm(wall.size))
+    model.geom_aabb[gid] = np.concatenate([np.zeros(3), np.asarray(wall.size) / 2])
+    mocap = model.body_mocapid[model.body('wall_body').id]
+    data.mocap_pos[mocap] = wall.center
+    data.mocap_quat[mocap] = wall.quat_wxyz

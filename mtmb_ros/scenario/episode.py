@@ -1,0 +1,232 @@
+"""Episodes: evaluate a command (target contact position(s) on the wall) on a task, in-process.
+
+``Evaluator.evaluate(situation, hands, command)`` restarts the situation at its fault-time snapshot on the
+damaged robot, gives the controller the wall target(s) one control period after the fault (as D-Reflex, at
+4.002 s), and runs until a stop rule fires or ``max_time`` (f_max = 10 s) is reached. It returns an
+:class:`EpisodeResult`: fitness (time of the stop event), the *reached* contact position of each hand (wall
+coordinates of the gripper frame at its first wall contact), the behaviour cell(s) and a status. The same
+inputs give the same result, bit for bit: the QP solver starts cold at every episode.
+"""
+
+from dataclasses import dataclass, field
+import math
+import time
+
+import numpy as np
+
+from mtmb_ros.config import Config, load_config
+from mtmb_ros.control.wbc import WholeBodyController
+from mtmb_ros.robot.model import half_sitting_pin, load_description
+from mtmb_ros.scenario.situation import Snapshot
+from mtmb_ros.sim import simulator as simmod
+from mtmb_ros.sim.simulator import Simulator
+
+TIMEOUT = 'timeout'
+FALL = 'fall'
+SELF_COLLISION = 'self_collision'
+FORBIDDEN_WALL_CONTACT = 'forbidden_wall_contact'
+CONTROLLER_FAILURE = 'controller_failure'
+INVALID_COMMAND = 'invalid_command'
+STATUSES = (TIMEOUT, FALL, SELF_COLLISION, FORBIDDEN_WALL_CONTACT, CONTROLLER_FAILURE, INVALID_COMMAND)
+HANDS_OF_TASK = {'right': ('right',), 'both': ('right', 'left')}
+
+
+@dataclass
+class EpisodeResult:
+    """What one evaluation returns."""
+
+    situation_id: int
+    hands: str
+    command: tuple
+    fitness: float
+    status: str
+    reached: dict = field(default_factory=dict)     # hand -> (X, Z) wall coordinates of the first contact
+    cells: tuple = None                             # (i, j) per hand of the task, or None (no behaviour)
+    events: list = field(default_factory=list)
+    wall_time: float = 0.0
+
+    def to_dict(self):
+        return {'situation_id': self.situation_id, 'hands': self.hands, 'command': list(self.command),
+                'fitness': self.fitness, 'status': self.status,
+                'reached': {h: list(p) for h, p in self.reached.items()},
+                'cells': None if self.cells is None else list(self.cells), 'events': list(self.events),
+                'wall_time': self.wall_time}
+
+
+def min_jerk(p0, p1, T, t):
+    """Position, velocity and acceleration of a minimum-jerk path from p0 to p1 in T s, at time t."""
+    if T <= 0 or t >= T:
+        return p1.copy(), np.zeros(3), np.zeros(3)
+    s = t / T
+    d = p1 - p0
+    pos = p0 + d * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5)
+    vel = d * (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / T
+    acc = d * (60 * s - 180 * s ** 2 + 120 * s ** 3) / T ** 2
+    return pos, vel, acc
+
+
+def check_command(command, hands, scenario):
+    """The validated command as a float tuple (right-hand tasks keep the first two values), or a reason."""
+    if hands not in HANDS_OF_TASK:
+        return None, f"hands must be 'right' or 'both', got {hands!r}"
+    try:
+        c = np.asarray(command, dtype=float).ravel()
+    except (TypeError, ValueError):
+        return None, 'command is not numeric'
+    need = 2 if hands == 'right' else 4
+    if c.size not in ((2, 4) if hands == 'right' else (4,)):
+        return None, f'a {hands!r} command has {need} values (X, Z per hand), got {c.size}'
+    c = c[:need]
+    if not np.isfinite(c).all():
+        return None, 'command has NaN or infinite values'
+    lo, hi = scenario.command_bounds(hands)
+    if np.any(c < lo - 1e-12) or np.any(c > hi + 1e-12):
+        return None, f'command {c.tolist()} is outside the bounds {lo.tolist()} .. {hi.tolist()}'
+    return tuple(float(x) for x in c), None
+
+
+class Evaluator:
+    """In-process evaluator; caches one controller and one simulator per fault configuration."""
+
+    def __init__(self, config=None):
+        self.cfg = config if isinstance(config, Config) else load_config(config)
+        self.desc = load_description()
+        self.ctl = WholeBodyController(self.desc, self.cfg.wbc)
+        self._sims = {}
+        self.q_start = half_sitting_pin(self.ctl.model, self.desc)
+
+    def simulator(self, fault_set=None):
+        key = fault_set
+        if key not in self._sims:
+            self._sims[key] = Simulator(self.cfg.sim, fault_set)
+        return self._sims[key]
+
+    # ----------------------------------------------------------------------------------------------------
+    def _control(self, sim):
+        """One control period: QP, actuation, physics. Returns False if the QP failed."""
+        ctl = self.ctl
+        if ctl.cfg.open_loop:
+            ok = ctl.step()
+            if ok:
+                sim.set_targets(ctl.joint_positions())
+        else:
+            q, v = sim.pin_state(ctl)
+            ok = ctl.step(q, v)
+            if ok:
+                sim.set_targets(ctl.torques())
+        if ok:
+            sim.step()
+        return ok
+
+    def prepare(self, situation):
+        """Run ``situation`` to its fault time on the undamaged robot; set its snapshot.
+
+        Returns None when it is usable, else the reason it is rejected (wall contact, fall, ...).
+        """
+        sc = self.cfg.scenario
+        sim = self.simulator(None)
+        sim.set_wall(situation.wall)
+        ctl = self.ctl
+        ctl.reset(self.q_start)
+        sim.load(simmod.pin_to_robot_state(ctl, 0.0))
+        p0 = {h: ctl.hand_position(h) for h in ('right', 'left')}
+        p1 = {'right': p0['right'] + situation.right_offset, 'left': p0['left'] + situation.left_offset}
+        steps = int(round(situation.fault_time / self.cfg.sim.control_dt))
+        dt = self.cfg.sim.control_dt
+        for k in range(steps):
+            t = k * dt
+            for h in ('right', 'left'):
+                ctl.set_hand_target(h, *min_jerk(p0[h], p1[h], sc.posture_time, t))
+            if not self._control(sim):
+                return f'controller failure at {sim.data.time:.3f} s'
+            if not sim.finite():
+                return f'physics diverged at {sim.data.time:.3f} s'
+            code, right, left = sim.contact_event()
+            if right or left:
+                return f'wall touched before the fault at {sim.data.time:.3f} s'
+            if code != simmod.OK:
+                return f'{simmod.EVENT_STATUS[code]} before the fault at {sim.data.time:.3f} s'
+            if simmod.height_mismatch(sim, ctl) > self.cfg.sim.height_gap:
+                return f'fall (height gap) before the fault at {sim.data.time:.3f} s'
+        situation.snapshot = Snapshot(sim.state(), ctl.get_state())
+        return None
+
+    def evaluate(self, situation, hands, command):
+        """Evaluate ``command`` on the task (``situation``, ``hands``); never raises on a bad command."""
+        t0 = time.perf_counter()
+        sc = self.cfg.scenario
+        cmd, why = check_command(command, hands, sc)
+        if cmd is None:
+            try:
+                raw = tuple(float(x) for x in np.asarray(command, dtype=float).ravel())
+            except (TypeError, ValueError):
+                raw = ()
+            return EpisodeResult(situation.id, str(hands), raw, 0.0, INVALID_COMMAND, events=[why])
+        if situation.snapshot is None:
+            why = self.prepare(situation)
+            if why is not None:
+                raise ValueError(f'situation {situation.id} cannot be used: {why}')
+        sim = self.simulator(situation.faults)
+        sim.set_wall(situation.wall)
+        ctl = self.ctl
+        ctl.set_state(situation.snapshot.controller)
+        sim.load(situation.snapshot.robot, ctrl=ctl.joint_positions())
+        wall = situation.wall
+        dt = self.cfg.sim.control_dt
+        active = HANDS_OF_TASK[hands]
+        targets = {h: wall.to_world(cmd[2 * i], cmd[2 * i + 1], sc.target_offset) for i, h in enumerate(active)}
+        starts = {}
+        reached, events = {}, []
+        status, t_stop = TIMEOUT, sc.max_time
+        steps = int(round((sc.max_time - situation.fault_time) / dt))
+        for k in range(steps):
+            if k == 1:   # the targets arrive one control period after the fault (D-Reflex: 4.002 s)
+                starts = {h: ctl.hand_position(h) for h in active}
+            if k >= 1:
+                tk = (k - 1) * dt
+                for h in active:
+                    if not ctl.in_contact(h):
+                        ctl.set_hand_target(h, *min_jerk(starts[h], targets[h], sc.reach_time, tk))
+            if not self._control(sim):
+                status, t_stop = CONTROLLER_FAILURE, situation.fault_time + k * dt
+                events.append(f'QP failed at {t_stop:.3f} s')
+                break
+            t = situation.fault_time + (k + 1) * dt
+            if not sim.finite():
+                status, t_stop = CONTROLLER_FAILURE, t
+                events.append(f'physics diverged at {t:.3f} s')
+                break
+            code, right, left = sim.contact_event()
+            for h, touch in (('right', right), ('left', left)):
+                if touch and h not in reached:
+                    reached[h] = tuple(float(x) for x in wall.to_wall(sim.hand_position(h)))
+                    ctl.set_hand_contact(h, wall.normal)
+                    events.append(f'{h} hand on the wall at {t:.3f} s, X={reached[h][0]:.3f} Z={reached[h][1]:.3f}')
+            if code in simmod.EVENT_STATUS:
+                status, t_stop = simmod.EVENT_STATUS[code], t
+                pairs = sim.contact_names(code)
+                events.append(f'{status} at {t:.3f} s: ' + ', '.join(f'{a}-{b}' for a, b in pairs[:4]))
+                break
+            gap = simmod.height_mismatch(sim, ctl)
+            if gap > self.cfg.sim.height_gap:
+                status, t_stop = FALL, t
+                events.append(f'fall at {t:.3f} s: height gap {gap:.2f} m between robot and model')
+                break
+        cells = None
+        if all(h in reached for h in active):
+            cs = sc.cell_size
+            cells = tuple(int(math.floor(v / cs)) for h in active for v in reached[h])
+        return EpisodeResult(situation.id, hands, cmd, float(round(t_stop, 9)), status,
+                             {h: reached[h] for h in active if h in reached}, cells, events,
+                             time.perf_counter() - t0)
+
+
+_DEFAULT = None
+
+
+def evaluate(situation, hands, command, config=None):
+    """Module-level convenience over a process-wide default :class:`Evaluator`."""
+    global _DEFAULT
+    if _DEFAULT is None or config is not None:
+        _DEFAULT = Evaluator(config)
+    return _DEFAULT.evaluate(situation, hands, command)

@@ -1,0 +1,165 @@
+"""Situations: a pre-fault posture (random hand targets), a wall and a right-leg fault.
+
+``sample_situations(n, seed)`` draws each situation, runs it on the undamaged robot up to the fault time
+(4 s) and keeps the simulator and controller state there (the *snapshot*), so that every evaluation of the
+situation restarts at the fault instead of re-simulating 4 of its 10 s. A draw whose robot touches the wall,
+falls, collides with itself or makes the QP fail before the fault is rejected and drawn again.
+"""
+
+from dataclasses import dataclass, field, fields
+import math
+
+import numpy as np
+
+from mtmb_ros.robot.faults import FaultSet, sample_faults
+from mtmb_ros.sim.scene import Wall
+
+
+@dataclass
+class ScenarioConfig:
+    """Situation and episode parameters (D-Reflex's ranges; see config/default.yaml)."""
+
+    fault_time: float = 4.0
+    max_time: float = 10.0                      # f_max
+    posture_time: float = 3.0                   # hands reach their pre-fault targets (min-jerk) in this time
+    hand_offset_low: tuple = (-0.1, -0.4, -0.5)     # right hand; the left hand uses the mirror image in y
+    hand_offset_high: tuple = (0.2, 0.4, 0.4)
+    wall_distance: tuple = (0.4, 1.0)
+    wall_angle: tuple = (-1.0, 1.0)
+    wall_size: tuple = (5.0, 0.05, 2.0)
+    wall_center_z: float = 1.1
+    command_x: tuple = (-0.75, 0.75)
+    command_z: tuple = (0.25, 1.75)
+    target_offset: float = 0.07                 # hand target in front of the wall's mid-plane (m)
+    reach_time: float = 0.0                     # 0: the contact target is a step (D-Reflex); > 0: min-jerk
+    cell_size: float = 0.2
+    p_damage: float = 0.5
+    p_amputated: float = 0.25
+    p_passive: float = 0.375
+    p_locked: float = 0.375
+    max_draws: int = 100                        # rejected draws allowed per situation
+
+    @classmethod
+    def from_dict(cls, d):
+        d = dict(d or {})
+        unknown = sorted(set(d) - {f.name for f in fields(cls)})
+        if unknown:
+            raise ValueError(f'unknown scenario parameters: {unknown}')
+        for f in fields(cls):
+            if f.name in d and isinstance(f.default, tuple):
+                d[f.name] = tuple(float(v) for v in d[f.name])
+        cfg = cls(**d)
+        cfg.validate()
+        return cfg
+
+    def validate(self):
+        if not 0 < self.fault_time < self.max_time:
+            raise ValueError('scenario: 0 < fault_time < max_time is required')
+        if not 0 <= self.posture_time <= self.fault_time:
+            raise ValueError('scenario: posture_time must be within [0, fault_time]')
+        for k in ('wall_distance', 'wall_angle', 'command_x', 'command_z'):
+            lo, hi = getattr(self, k)
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+                raise ValueError(f'scenario: {k} must be a finite range [low, high]')
+        if any(lo > hi for lo, hi in zip(self.hand_offset_low, self.hand_offset_high)):
+            raise ValueError('scenario: hand_offset_low must be <= hand_offset_high')
+        if self.cell_size <= 0 or self.reach_time < 0 or self.max_draws < 1:
+            raise ValueError('scenario: cell_size > 0, reach_time >= 0 and max_draws >= 1 are required')
+        Wall(self.wall_distance[0], 0.0, self.wall_size, self.wall_center_z)   # raises if impossible
+
+    def command_bounds(self, hands):
+        """Lower and upper bounds of a command for ``hands`` ('right': X, Z; 'both': X, Z, X, Z)."""
+        lo = [self.command_x[0], self.command_z[0]]
+        hi = [self.command_x[1], self.command_z[1]]
+        k = 1 if hands == 'right' else 2
+        return np.array(lo * k), np.array(hi * k)
+
+
+@dataclass
+class Snapshot:
+    """Simulator and controller state at the fault time."""
+
+    robot: object            # sim.simulator.RobotState of the undamaged robot
+    controller: dict         # WholeBodyController.get_state()
+
+
+@dataclass
+class Situation:
+    """One situation; with ``hands`` ('right' or 'both') it makes a task."""
+
+    id: int
+    seed: int
+    right_offset: np.ndarray
+    left_offset: np.ndarray
+    wall: Wall
+    faults: FaultSet
+    fault_time: float = 4.0
+    snapshot: Snapshot = field(default=None, repr=False)
+    draws: int = 1           # how many draws it took (rejections + 1)
+
+    def describe(self):
+        """Plain dict (JSON-able) of the parameters; the snapshot is recomputed from them, never stored."""
+        return {
+            'id': self.id, 'seed': self.seed, 'right_offset': self.right_offset.tolist(),
+            'left_offset': self.left_offset.tolist(),
+            'wall': {'distance': self.wall.distance, 'angle': self.wall.angle},
+            'faults': [[f.joint, f.kind] for f in self.faults.faults], 'fault_time': self.fault_time,
+        }
+
+
+def draw_situation(rng, cfg, sid=0, seed=0):
+    """Draw situation parameters (no simulation) from ``rng``."""
+    lo, hi = np.array(cfg.hand_offset_low), np.array(cfg.hand_offset_high)
+    right = rng.uniform(lo, hi)
+    left = rng.uniform(lo, hi) * np.array([1.0, -1.0, 1.0])
+    wall = Wall(rng.uniform(*cfg.wall_distance), rng.uniform(*cfg.wall_angle), cfg.wall_size, cfg.wall_center_z)
+    faults = sample_faults(rng, cfg.p_damage, cfg.p_amputated, cfg.p_passive, cfg.p_locked)
+    return Situation(sid, seed, right, left, wall, faults, cfg.fault_time)
+
+
+def sample_situations(n, seed, config=None, evaluator=None, progress=None):
+    """``n`` situations, each run to its fault time and kept there; reproducible from ``seed``.
+
+    Situation ``i`` draws from its own stream (``SeedSequence([seed, i])``), so the first k situations
+    of a larger sample are the same as a sample of k.
+    """
+    from mtmb_ros.scenario.episode import Evaluator
+    if int(n) < 0:
+        raise ValueError(f'the number of situations must be >= 0, got {n}')
+    ev = evaluator or Evaluator(config)
+    out = []
+    for i in range(int(n)):
+        out.append(sample_situation(i, seed, ev))
+        if progress:
+            progress(i + 1, n)
+    return out
+
+
+def sample_situation(i, seed, evaluator):
+    """Situation ``i`` of the sample drawn from ``seed``, prepared (its fault-time snapshot is set)."""
+    cfg = evaluator.cfg.scenario
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(i)]))
+    for draw in range(cfg.max_draws):
+        s = draw_situation(rng, cfg, int(i), int(seed))
+        s.draws = draw + 1
+        if evaluator.prepare(s) is None:
+            return s
+    raise RuntimeError(f'situation {i}: {cfg.max_draws} draws were all rejected')
+
+
+def situation_from_dict(d, cfg=None):
+    """Rebuild a :class:`Situation` from :meth:`Situation.describe` (without its snapshot); validates."""
+    cfg = cfg or ScenarioConfig()
+    try:
+        right = np.asarray(d['right_offset'], dtype=float)
+        left = np.asarray(d['left_offset'], dtype=float)
+        wall = Wall(float(d['wall']['distance']), float(d['wall']['angle']), cfg.wall_size, cfg.wall_center_z)
+        faults = FaultSet.from_pairs(d['faults'])
+        fault_time = float(d.get('fault_time', cfg.fault_time))
+    except (KeyError, TypeError) as e:
+        raise ValueError(f'malformed situation: {e}') from None
+    if right.shape != (3,) or left.shape != (3,) or not (np.isfinite(right).all() and np.isfinite(left).all()):
+        raise ValueError('situation hand offsets must be 3 finite numbers each')
+    if not 0 < fault_time < cfg.max_time:
+        raise ValueError(f'situation fault_time {fault_time} is outside (0, {cfg.max_time})')
+    return Situation(int(d.get('id', 0)), int(d.get('seed', 0)), right, left, wall, faults, fault_time)

@@ -1,0 +1,295 @@
+"""The simulated Talos: MuJoCo stepping, faults, state transfer between models, contacts and stop rules.
+
+Stop rules (checked after every control period; D-Reflex's ``damage_run.cpp`` plus the paper's self-collision):
+- ``fall``: the floor touches any body but a foot (``leg_*_6_link``). An amputation stump is not a foot, so a
+  stump on the floor is a fall (the robot may not stand on it). Also a fall: the head or base height of the
+  simulated robot differs from the controller's model by more than ``height_gap`` (0.4 m).
+- ``forbidden_wall_contact``: the wall touches any body but the grippers (``gripper_*``) and arms (``arm_*``,
+  ``wrist_*``); before the fault any wall contact at all rejects the situation.
+- ``self_collision``: two robot bodies touch (pairs disabled in the SRDF are excluded, as are parent-child).
+- a gripper touching the wall is the "good contact" of that hand: its first one fixes the reached position.
+Contacts are classified with a lookup table over geom classes, without a Python loop over contacts.
+"""
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from mtmb_ros.robot import faults as faults_mod
+from mtmb_ros.robot.model import FOOT_BODIES, HAND_FRAMES, HEAD_BODY, build_mj_spec, load_description
+from mtmb_ros.sim.scene import add_floor_and_wall, place_wall
+
+# Geom classes.
+OTHER, FLOOR, WALL, FOOT, GRIPPER_R, GRIPPER_L, ARM, BODY = range(8)
+# Pair events, by priority (the largest code of a step wins).
+OK, GOOD_RIGHT, GOOD_LEFT, SELF, WALL_BAD, FALL = 0, 1, 2, 3, 4, 5
+EVENT_STATUS = {SELF: 'self_collision', WALL_BAD: 'forbidden_wall_contact', FALL: 'fall'}
+
+
+def _pair_table():
+    t = np.zeros((8, 8), dtype=np.int8)
+    robot = (FOOT, GRIPPER_R, GRIPPER_L, ARM, BODY)
+    for a in robot:
+        for b in robot:
+            t[a, b] = SELF
+        t[FLOOR, a] = t[a, FLOOR] = FALL
+        t[WALL, a] = t[a, WALL] = WALL_BAD
+    t[FLOOR, FOOT] = t[FOOT, FLOOR] = OK
+    t[WALL, ARM] = t[ARM, WALL] = OK
+    t[WALL, GRIPPER_R] = t[GRIPPER_R, WALL] = GOOD_RIGHT
+    t[WALL, GRIPPER_L] = t[GRIPPER_L, WALL] = GOOD_LEFT
+    return t
+
+
+PAIR_TABLE = _pair_table()
+
+
+@dataclass
+class SimConfig:
+    """Physics parameters (documented in config/default.yaml)."""
+
+    timestep: float = 0.002
+    control_dt: float = 0.002
+    actuation: str = 'position'        # 'position' servos (paper) or 'torque' (closed-loop option)
+    kp: float = 5000.0
+    kv: float = 60.0
+    joint_damping: float = 0.0
+    friction: tuple = (1.0, 0.005, 0.0001)
+    solref: tuple = (0.02, 1.0)
+    lock_solref: tuple = (0.004, 1.0)
+    height_gap: float = 0.4
+
+    @classmethod
+    def from_dict(cls, d):
+        d = dict(d or {})
+        unknown = sorted(set(d) - {f.name for f in fields(cls)})
+        if unknown:
+            raise ValueError(f'unknown simulation parameters: {unknown}')
+        for k in ('friction', 'solref', 'lock_solref'):
+            if k in d:
+                d[k] = tuple(float(v) for v in d[k])
+        cfg = cls(**d)
+        cfg.validate()
+        return cfg
+
+    def validate(self):
+        if not 0 < self.timestep <= 0.01:
+            raise ValueError(f'physics timestep must be in (0, 0.01] s, got {self.timestep}')
+        ratio = self.control_dt / self.timestep
+        if self.control_dt <= 0 or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError('control_dt must be a whole multiple of the physics timestep')
+        if self.actuation not in ('position', 'torque'):
+            raise ValueError(f"actuation must be 'position' or 'torque', got {self.actuation!r}")
+        if not (self.kp > 0 and self.kv >= 0 and self.height_gap > 0):
+            raise ValueError('kp > 0, kv >= 0 and height_gap > 0 are required')
+
+    @property
+    def substeps(self):
+        return int(round(self.control_dt / self.timestep))
+
+    def key(self):
+        return tuple(getattr(self, f.name) for f in fields(self))
+
+
+_MODEL_CACHE = {}
+
+
+def compiled_model(cfg, fault_set=None):
+    """The compiled MuJoCo model for a fault configuration (compiled once per process, then cached)."""
+    import mujoco
+    fault_set = fault_set or faults_mod.FaultSet()
+    key = (cfg.key(), fault_set)
+    if key not in _MODEL_CACHE:
+        desc = load_description()
+        spec = build_mj_spec(desc, actuation=cfg.actuation, kp=cfg.kp, kv=cfg.kv, joint_damping=cfg.joint_damping)
+        add_floor_and_wall(spec, friction=cfg.friction, solref=cfg.solref)
+        faults_mod.apply_to_spec(spec, fault_set, lock_solref=cfg.lock_solref)
+        spec.option.timestep = cfg.timestep
+        spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        _MODEL_CACHE[key] = spec.compile()
+    return _MODEL_CACHE[key]
+
+
+@dataclass
+class RobotState:
+    """Simulator state in description terms (free joint + joints by name order), model independent."""
+
+    time: float
+    base_qpos: np.ndarray      # x y z qw qx qy qz (MuJoCo convention)
+    base_qvel: np.ndarray      # world linear, local angular (MuJoCo convention)
+    q: np.ndarray              # joint positions, description order
+    v: np.ndarray              # joint velocities, description order
+
+    def copy(self):
+        return RobotState(self.time, self.base_qpos.copy(), self.base_qvel.copy(), self.q.copy(), self.v.copy())
+
+
+class Simulator:
+    """One MuJoCo Talos, optionally damaged; reused across episodes with :meth:`load`."""
+
+    def __init__(self, cfg=None, fault_set=None):
+        import mujoco
+        self._mj = mujoco
+        self.cfg = cfg or SimConfig()
+        self.cfg.validate()
+        self.desc = load_description()
+        self.faults = fault_set or faults_mod.FaultSet()
+        self.model = compiled_model(self.cfg, self.faults)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        names = self.desc.joint_names
+        jid = [m.joint(n).id if self._has('joint', n) else -1 for n in names]
+        self.present = np.array([j >= 0 for j in jid])
+        self._qadr = np.array([m.jnt_qposadr[j] for j in jid if j >= 0])
+        self._vadr = np.array([m.jnt_dofadr[j] for j in jid if j >= 0])
+        self._act = np.array([m.actuator(n).id for n, ok in zip(names, self.present) if ok])
+        self.locked = self.faults.of_kind(faults_mod.LOCKED)
+        self._lock_eq = [m.equality(f'lock_{j}').id for j in self.locked]
+        self._lock_idx = [names.index(j) for j in self.locked]
+        self._geom_class = self._classify_geoms()
+        self._hand_body = {h: m.body(b).id for h, b in HAND_FRAMES.items()}
+        self._head = m.body(HEAD_BODY).id
+        self._base = m.body('base_link').id
+        self.wall = None
+
+    def _has(self, kind, name):
+        try:
+            getattr(self.model, kind)(name)
+            return True
+        except KeyError:
+            return False
+
+    def _classify_geoms(self):
+        m = self.model
+        cls = np.full(m.ngeom, BODY, dtype=np.int8)
+        for g in range(m.ngeom):
+            name = m.geom(g).name
+            body = m.body(m.geom_bodyid[g]).name
+            if name == 'floor':
+                cls[g] = FLOOR
+            elif name == 'wall':
+                cls[g] = WALL
+            elif body in FOOT_BODIES:
+                cls[g] = FOOT
+            elif body.startswith('gripper_right'):
+                cls[g] = GRIPPER_R
+            elif body.startswith('gripper_left'):
+                cls[g] = GRIPPER_L
+            elif body.startswith(('arm_', 'wrist_')):
+                cls[g] = ARM
+            elif m.body_mocapid[m.geom_bodyid[g]] >= 0 or m.geom_bodyid[g] == 0:
+                cls[g] = OTHER
+        return cls
+
+    # ----------------------------------------------------------------------------------------------------
+    def set_wall(self, wall):
+        self.wall = wall
+        place_wall(self.model, self.data, wall)
+
+    def load(self, state, ctrl=None):
+        """Reset the simulation to ``state`` (joints missing from this model are skipped)."""
+        mj, d = self._mj, self.data
+        mj.mj_resetData(self.model, d)
+        if self.wall is not None:
+            place_wall(self.model, d, self.wall)   # mj_resetData put the mocap wall back
+        d.time = state.time
+        d.qpos[:7] = state.base_qpos
+        d.qvel[:6] = state.base_qvel
+        d.qpos[self._qadr] = state.q[self.present]
+        d.qvel[self._vadr] = state.v[self.present]
+        for eq, i in zip(self._lock_eq, self._lock_idx):
+            self.model.eq_data[eq, 0] = state.q[i]
+        self.set_targets(state.q if ctrl is None else ctrl)
+        mj.mj_forward(self.model, d)
+
+    def state(self):
+        """Current :class:`RobotState` (NaN for joints this model does not have)."""
+        d = self.data
+        q = np.full(self.desc.n_joints, np.nan)
+        v = np.full(self.desc.n_joints, np.nan)
+        q[self.present] = d.qpos[self._qadr]
+        v[self.present] = d.qvel[self._vadr]
+        return RobotState(float(d.time), d.qpos[:7].copy(), d.qvel[:6].copy(), q, v)
+
+    def set_targets(self, u):
+        """Position targets (position mode) or torques (torque mode), description order."""
+        self.data.ctrl[:] = np.asarray(u)[self.present]
+
+    def step(self):
+        """Advance one control period."""
+        mj, m, d = self._mj, self.model, self.data
+        for _ in range(self.cfg.substeps):
+            mj.mj_step(m, d)
+
+    def contact_event(self):
+        """Worst pair event of the current contacts, and which grippers touch the wall: (code, right, left)."""
+        d = self.data
+        n = d.ncon
+        if n == 0:
+            return OK, False, False
+        geom = d.contact.geom
+        codes = PAIR_TABLE[self._geom_class[geom[:, 0]], self._geom_class[geom[:, 1]]]
+        return int(codes.max()), bool((codes == GOOD_RIGHT).any()), bool((codes == GOOD_LEFT).any())
+
+    def contact_names(self, code):
+        """Body pairs of the current contacts with event ``code`` (for the episode's event details)."""
+        m, d = self.model, self.data
+        out = []
+        for k in range(d.ncon):
+            g1, g2 = d.contact.geom1[k], d.contact.geom2[k]
+            if PAIR_TABLE[self._geom_class[g1], self._geom_class[g2]] == code:
+                out.append((m.body(m.geom_bodyid[g1]).name, m.body(m.geom_bodyid[g2]).name))
+        return out
+
+    def hand_position(self, hand):
+        return self.data.xpos[self._hand_body[hand]].copy()
+
+    @property
+    def head_height(self):
+        return float(self.data.xpos[self._head][2])
+
+    @property
+    def base_height(self):
+        return float(self.data.xpos[self._base][2])
+
+    def finite(self):
+        d = self.data
+        return bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
+
+    def pin_state(self, ctl):
+        """The simulated state in the controller's (Pinocchio) convention, for closed-loop control."""
+        d = self.data
+        q = ctl.q.copy()
+        v = np.zeros(ctl.nv)
+        q[:3] = d.qpos[:3]
+        w, x, y, z = d.qpos[3:7]
+        q[3:7] = [x, y, z, w]
+        R = d.xmat[self._base].reshape(3, 3)
+        v[:3] = R.T @ d.qvel[:3]          # MuJoCo: world-frame linear velocity; Pinocchio: local
+        v[3:6] = d.qvel[3:6]              # both local
+        st = self.state()
+        qj = np.where(self.present, st.q, ctl.q[ctl.q_idx])
+        vj = np.where(self.present, st.v, 0.0)
+        q[ctl.q_idx] = qj
+        v[ctl.v_idx] = vj
+        return q, v
+
+
+def pin_to_robot_state(ctl, t):
+    """A :class:`RobotState` with the controller's own configuration (used to start from its pose)."""
+    q = ctl.q
+    x, y, z, w = q[3:7]
+    return RobotState(t, np.array([q[0], q[1], q[2], w, x, y, z]), np.zeros(6), q[ctl.q_idx].copy(),
+                      np.zeros(ctl.n))
+
+
+def height_mismatch(sim, ctl):
+    """Largest gap between the simulated and the model head / base heights (m)."""
+    return max(abs(sim.head_height - ctl.head_height), abs(sim.base_height - ctl.base_height))
+
+
+
+def half_sitting_state(desc, t=0.0):
+    """The SRDF half-sitting pose at rest, feet on the floor."""
+    return RobotState(t, np.array([0, 0, desc.base_height, 1, 0, 0, 0.0]), np.zeros(6),
+                      desc.half_sitting.copy(), np.zeros(desc.n_joints))

@@ -1,0 +1,81 @@
+"""Whole-body controller on the simulated Talos: standing, reaching, backends, bad input."""
+
+import numpy as np
+import pytest
+
+from mtmb_ros.control.wbc import WbcConfig, WholeBodyController
+from mtmb_ros.robot.faults import FaultSet
+from mtmb_ros.scenario.episode import Evaluator, min_jerk, TIMEOUT
+from mtmb_ros.scenario.situation import Situation
+from mtmb_ros.sim import simulator as simmod
+from mtmb_ros.sim.scene import Wall
+
+
+@pytest.fixture(scope='module')
+def ev():
+    return Evaluator()
+
+
+def _start(ev, wall=Wall(1.0, 0.0)):
+    sim = ev.simulator(None)
+    sim.set_wall(wall)
+    ev.ctl.reset(ev.q_start)
+    sim.load(simmod.pin_to_robot_state(ev.ctl, 0.0))
+    return sim
+
+
+def test_unperturbed_talos_stands_10_s(ev):
+    sim = _start(ev)
+    z0 = sim.base_height
+    for _ in range(int(10.0 / ev.cfg.sim.control_dt)):
+        assert ev._control(sim)
+        code, right, left = sim.contact_event()
+        assert code == simmod.OK and not (right or left)
+    assert abs(sim.base_height - z0) < 0.02
+    assert simmod.height_mismatch(sim, ev.ctl) < 0.02
+
+
+def test_right_hand_reach_ends_within_2_cm_of_its_target(ev):
+    sim = _start(ev)
+    p0 = ev.ctl.hand_position('right')
+    target = p0 + np.array([0.15, -0.1, 0.15])
+    dt = ev.cfg.sim.control_dt
+    for k in range(int(2.0 / dt)):
+        ev.ctl.set_hand_target('right', *min_jerk(p0, target, 1.0, k * dt))
+        assert ev._control(sim)
+    assert np.linalg.norm(sim.hand_position('right') - target) < 0.02
+    assert np.linalg.norm(ev.ctl.hand_position('right') - target) < 0.005
+
+
+def test_undamaged_robot_with_its_hand_on_a_wall_stands_to_f_max(ev):
+    s = Situation(0, 0, np.array([0.1, 0.0, 0.0]), np.zeros(3), Wall(0.6, 0.0), FaultSet())
+    r = ev.evaluate(s, 'right', (0.1, 1.0))
+    assert r.status == TIMEOUT and r.fitness == 10.0
+    assert 'right' in r.reached
+
+
+def test_osqp_and_proxqp_give_the_same_step(ev):
+    ctls = [WholeBodyController(ev.desc, WbcConfig(backend=b)) for b in ('osqp', 'proxqp')]
+    for c in ctls:
+        c.reset(ev.q_start)
+        c.set_hand_target('right', c.hand_position('right') + [0.1, -0.1, 0.1])
+        assert c.step()
+    a, b = ctls[0].dv, ctls[1].dv
+    assert np.linalg.norm(a - b) < 1e-2 * max(np.linalg.norm(a), 1.0)
+
+
+def test_closed_loop_step_needs_a_measured_state(ev):
+    c = WholeBodyController(ev.desc, WbcConfig(open_loop=False))
+    c.reset(ev.q_start)
+    with pytest.raises(ValueError, match='measured state'):
+        c.step()
+    assert c.step(ev.q_start, np.zeros(c.nv))
+    assert np.all(np.abs(c.torques()) <= ev.desc.effort + 1e-6)
+
+
+def test_an_infeasible_qp_reports_failure_instead_of_raising(ev):
+    c = WholeBodyController(ev.desc, WbcConfig(foot_fmin=5000.0, foot_fmax=6000.0))   # cannot be met
+    c.reset(ev.q_start)
+    q0 = c.q.copy()
+    assert c.step() is False
+    assert np.array_equal(c.q, q0)

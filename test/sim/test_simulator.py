@@ -1,0 +1,83 @@
+"""Stop rules of the simulator, each on a pose built to trigger it."""
+
+import math
+
+import numpy as np
+
+from mtmb_ros.sim import simulator as simmod
+from mtmb_ros.sim.scene import Wall
+from mtmb_ros.sim.simulator import half_sitting_state, SimConfig, Simulator
+
+
+def _sim(wall=Wall(1.0, 0.0)):
+    sim = Simulator(SimConfig())
+    sim.set_wall(wall)
+    return sim
+
+
+def test_pair_table_rules():
+    t = simmod.PAIR_TABLE
+    assert t[simmod.FLOOR, simmod.FOOT] == simmod.OK
+    for part in (simmod.BODY, simmod.ARM, simmod.GRIPPER_R):
+        assert t[simmod.FLOOR, part] == t[part, simmod.FLOOR] == simmod.FALL
+    assert t[simmod.WALL, simmod.ARM] == simmod.OK
+    assert t[simmod.WALL, simmod.GRIPPER_R] == simmod.GOOD_RIGHT
+    assert t[simmod.WALL, simmod.GRIPPER_L] == simmod.GOOD_LEFT
+    assert t[simmod.WALL, simmod.BODY] == t[simmod.WALL, simmod.FOOT] == simmod.WALL_BAD
+    assert t[simmod.ARM, simmod.BODY] == t[simmod.FOOT, simmod.FOOT] == simmod.SELF
+
+
+def test_body_on_the_floor_is_a_fall():
+    sim = _sim()
+    st = half_sitting_state(sim.desc)
+    st.base_qpos[2] = 0.15
+    st.base_qpos[3:7] = [math.cos(math.pi / 4), math.sin(math.pi / 4), 0, 0]   # lying on its side
+    sim.load(st)
+    code, _, _ = sim.contact_event()
+    assert code == simmod.FALL
+    assert simmod.EVENT_STATUS[code] == 'fall'
+
+
+def test_torso_on_the_wall_is_forbidden_and_gripper_on_the_wall_is_good():
+    sim = _sim(Wall(0.1, math.pi / 2))    # a wall through the robot's front
+    sim.load(half_sitting_state(sim.desc))
+    assert sim.contact_event()[0] == simmod.WALL_BAD
+    sim = _sim()
+    sim.load(half_sitting_state(sim.desc))
+    p = sim.hand_position('right')
+    sim.set_wall(Wall(-p[1] + 0.02, 0.0))  # the wall's mid-plane 2 cm beside the right gripper frame
+    sim.load(half_sitting_state(sim.desc))
+    code, right, left = sim.contact_event()
+    assert right and not left and code == simmod.GOOD_RIGHT
+
+
+def test_legs_crossing_is_a_self_collision():
+    sim = _sim()
+    st = half_sitting_state(sim.desc)
+    st.base_qpos[2] = 1.5                  # in the air: no floor contact
+    st.q[sim.desc.joint_names.index('leg_left_2_joint')] = -0.5    # left hip roll toward the right leg
+    sim.load(st)
+    code, _, _ = sim.contact_event()
+    assert code == simmod.SELF
+    pairs = sim.contact_names(simmod.SELF)
+    assert any('leg_left' in a + b and 'leg_right' in a + b for a, b in pairs)
+
+
+def test_height_gap_between_robot_and_model():
+    sim = _sim()
+    sim.load(half_sitting_state(sim.desc))
+
+    class Model:
+        head_height = sim.head_height + 0.5
+        base_height = sim.base_height
+    assert simmod.height_mismatch(sim, Model()) > sim.cfg.height_gap
+    Model.head_height = sim.head_height
+    assert simmod.height_mismatch(sim, Model()) < 1e-12
+
+
+def test_nan_state_is_detected():
+    sim = _sim()
+    sim.load(half_sitting_state(sim.desc))
+    assert sim.finite()
+    sim.data.qvel[3] = np.nan
+    assert not sim.finite()
