@@ -371,9 +371,9 @@ def cmd_demo(args):
         out = launcher.out
         for title, func, extra in (('mtmb node list', ros_tools.cmd_node_list, {'all': False, 'count_nodes': False}),
                                    ('mtmb topic list -t', ros_tools.cmd_topic_list,
-                                    {'show_types': True, 'count_topics': False})):
+                                    {'show_types': True, 'count_topics': False, 'include_hidden': False})):
             print(f'\n$ {title}', file=out, flush=True)
-            func(_Args(out=out, spin_time=2.0, **extra))
+            func(_Args(out=out, spin_time=3.5, **extra))
         print('', file=out, flush=True)
     return launcher.run(duration=0.0, on_ready=show)
 

@@ -15,7 +15,7 @@ from mtmb_ros import ros_env
 SETUP_HINT = 'run `make venv` (or `make demo`) in the mtmb_ros repository, then use .venv/bin/mtmb'
 
 
-def _add_spin_time(p, default=2.0):
+def _add_spin_time(p, default=3.5):
     p.add_argument('--spin-time', type=float, default=default,
                    help='max seconds to let discovery run (stops earlier once the graph is stable)')
 
@@ -51,6 +51,7 @@ def build_parser():
     p = topic.add_parser('list', help='list topics')
     p.add_argument('-t', '--show-types', action='store_true')
     p.add_argument('-c', '--count-topics', action='store_true')
+    p.add_argument('--include-hidden-topics', dest='include_hidden', action='store_true')
     _add_spin_time(p)
     p = topic.add_parser('info', help='type and publisher/subscription counts')
     p.add_argument('topic')
@@ -84,6 +85,7 @@ def build_parser():
     p = service.add_parser('list', help='list services')
     p.add_argument('-t', '--show-types', action='store_true')
     p.add_argument('-c', '--count-services', action='store_true')
+    p.add_argument('--include-hidden-services', dest='include_hidden', action='store_true')
     _add_spin_time(p)
     p = service.add_parser('type', help='type of a service')
     p.add_argument('service')

@@ -38,6 +38,11 @@ def full_name(name, namespace):
     return namespace.rstrip('/') + '/' + name
 
 
+def is_hidden(name):
+    """Return True for a hidden name (one of its tokens starts with '_'), like ros2's filters."""
+    return any(token.startswith('_') for token in name.split('/'))
+
+
 def absolute(name):
     """Return a topic/service/node name with a leading '/'."""
     return name if name.startswith('/') else '/' + name
@@ -91,16 +96,42 @@ class Session:
             self.executor.spin_once(timeout_sec=min(left, step))
         return True
 
+    def others_discovered(self):
+        """Return True once another node is on the graph and each other node's publishers are known.
+
+        Node names (from ros_discovery_info) and endpoints arrive separately; every rclpy node publishes at
+        least /parameter_events or /rosout, so a node without known publishers is still being discovered.
+        """
+        own = full_name(self.node.get_name(), self.node.get_namespace())
+        others = [(n, ns) for n, ns in self.node.get_node_names_and_namespaces() if full_name(n, ns) != own]
+        for name, ns in others:
+            try:
+                if not self.node.get_publisher_names_and_types_by_node(name, ns):
+                    return False
+            except Exception:  # the node vanished meanwhile (rclpy raises NodeNameNonExistentError)
+                return False
+        return bool(others)
+
+    def snapshot(self):
+        """Return the whole graph as comparable data (nodes, topics, services)."""
+        return (self.node_names(include_hidden=True), self.topics(), self.services())
+
     def settled(self, fetch, timeout):
-        """Return fetch() once it is unchanged for SETTLE s (after MIN_DISCOVERY s), or at timeout."""
+        """Return fetch() once discovery has settled, or at timeout.
+
+        Settled: after at least MIN_DISCOVERY s, other nodes and their endpoints have been seen (discovery of
+        remote participants takes 0.1-0.7 s here) and the graph has not changed for SETTLE s. On an empty graph
+        this takes the whole timeout.
+        """
         start = time.monotonic()
-        last, since = fetch(), start
+        last, since = self.snapshot(), start
         while True:
             now = time.monotonic()
-            if now - start >= timeout or (now - start >= MIN_DISCOVERY and now - since >= SETTLE):
-                return last
+            if now - start >= timeout or (now - start >= MIN_DISCOVERY and now - since >= SETTLE
+                                          and self.others_discovered()):
+                return fetch()
             self.executor.spin_once(timeout_sec=0.05)
-            value = fetch()
+            value = self.snapshot()
             if value != last:
                 last, since = value, time.monotonic()
 
@@ -112,13 +143,15 @@ class Session:
             names = {n for n in names if not n.rsplit('/', 1)[-1].startswith('_')}
         return sorted(names)
 
-    def topics(self):
+    def topics(self, include_hidden=True):
         """Return {topic: [types]} of the graph."""
-        return {n: list(t) for n, t in self.node.get_topic_names_and_types()}
+        return {n: list(t) for n, t in self.node.get_topic_names_and_types()
+                if include_hidden or not is_hidden(n)}
 
-    def services(self):
+    def services(self, include_hidden=True):
         """Return {service: [types]} of the graph."""
-        return {n: list(t) for n, t in self.node.get_service_names_and_types()}
+        return {n: list(t) for n, t in self.node.get_service_names_and_types()
+                if include_hidden or not is_hidden(n)}
 
 
 def _out(args):
@@ -145,7 +178,7 @@ def cmd_node_list(args):
 def cmd_topic_list(args):
     """mtmb topic list [-t] [-c]."""
     with Session() as s:
-        topics = s.settled(s.topics, args.spin_time)
+        topics = s.settled(lambda: s.topics(args.include_hidden), args.spin_time)
     if args.count_topics:
         _print(args, len(topics))
         return 0
@@ -304,7 +337,7 @@ def cmd_topic_pub(args):
 def cmd_service_list(args):
     """mtmb service list [-t] [-c]."""
     with Session() as s:
-        services = s.settled(s.services, args.spin_time)
+        services = s.settled(lambda: s.services(args.include_hidden), args.spin_time)
     if args.count_services:
         _print(args, len(services))
         return 0

@@ -1,0 +1,101 @@
+"""mtmb_interfaces: every message and service imports, constructs, and round-trips (CDR and YAML)."""
+
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+
+from mtmb_interfaces import msg, srv
+from mtmb_ros.cli import msg_yaml
+from mtmb_ros.cli.ros_tools import all_interfaces, show_lines
+
+MESSAGES = ['Fault', 'Wall', 'Situation', 'ContactTargets', 'EpisodeResult', 'ExperimentProgress', 'ExperimentStatus']
+SERVICES = ['ResetScenario', 'RunEpisode', 'StartExperiment', 'StopExperiment', 'GetStatus']
+
+
+def sample_situation():
+    s = msg.Situation(id=7, seed=2 ** 40, fault_time=1.5)
+    s.right_hand_offset.x, s.left_hand_offset.z = 0.1, -0.2
+    s.wall = msg.Wall(distance=0.8, angle=0.3)
+    s.wall.pose.position.x = 0.85
+    s.faults = [msg.Fault(joint='leg_left_4_joint', kind=msg.Fault.LOCKED),
+                msg.Fault(joint='arm_left_1_joint', kind=msg.Fault.AMPUTATED)]
+    return s
+
+
+def samples():
+    """Return {name: a filled instance} for every message and service request/response."""
+    result = msg.EpisodeResult(situation_id=7, hands=msg.ContactTargets.HANDS_BOTH, command=[0.1, 1.0, -0.2, 1.1],
+                               fitness=-0.25, status=msg.EpisodeResult.STATUS_FALL, right_reached=True,
+                               cells=[3, 4], events=['fault at 1.5 s', 'right hand contact'], wall_time=2.5)
+    result.right_contact.y = 0.4
+    progress = msg.ExperimentProgress(experiment_id='e1', algorithm='mtmb', evaluations=10, budget=100, tasks=5,
+                                      tasks_solved=2, tasks_solved_pct=40.0, solutions_per_solved_task=3.5,
+                                      evaluations_per_second=12.0)
+    status = msg.ExperimentStatus(state=msg.ExperimentStatus.STATE_RUNNING, message='ok', results_dir='/r',
+                                  progress=progress)
+    targets = msg.ContactTargets(hands=msg.ContactTargets.HANDS_RIGHT, command=[0.2, 1.1])
+    targets.stamp.sec, targets.right.z = 3, 1.1
+    return {
+        'Fault': msg.Fault(joint='j', kind=msg.Fault.PASSIVE),
+        'Wall': msg.Wall(distance=1.0, angle=-0.5),
+        'Situation': sample_situation(),
+        'ContactTargets': targets,
+        'EpisodeResult': result,
+        'ExperimentProgress': progress,
+        'ExperimentStatus': status,
+        'ResetScenario.Request': srv.ResetScenario.Request(situation=sample_situation(), hands=1),
+        'ResetScenario.Response': srv.ResetScenario.Response(success=True, message='m'),
+        'RunEpisode.Request': srv.RunEpisode.Request(situation=sample_situation(), hands=0, command=[0.1, 0.2],
+                                                     max_time=4.0),
+        'RunEpisode.Response': srv.RunEpisode.Response(success=True, result=result),
+        'StartExperiment.Request': srv.StartExperiment.Request(algorithm='mtmb', budget=1000, situations=10,
+                                                               seed=3, config_yaml='a: 1', results_dir='/tmp/r'),
+        'StartExperiment.Response': srv.StartExperiment.Response(success=True, experiment_id='e1'),
+        'StopExperiment.Request': srv.StopExperiment.Request(),
+        'StopExperiment.Response': srv.StopExperiment.Response(success=False, message='idle'),
+        'GetStatus.Request': srv.GetStatus.Request(),
+        'GetStatus.Response': srv.GetStatus.Response(status=status),
+    }
+
+
+@pytest.mark.parametrize('name', sorted(samples()))
+def test_serialization_round_trip(name):
+    value = samples()[name]
+    data = serialize_message(value)
+    assert deserialize_message(data, type(value)) == value
+
+
+@pytest.mark.parametrize('name', sorted(samples()))
+def test_dict_and_yaml_round_trip(name):
+    value = samples()[name]
+    assert msg_yaml.dict_to_msg(type(value), msg_yaml.msg_to_dict(value)) == value
+    assert msg_yaml.yaml_to_msg(type(value), msg_yaml.msg_to_yaml(value)) == value
+
+
+def test_constants():
+    assert (msg.Fault.PASSIVE, msg.Fault.LOCKED, msg.Fault.AMPUTATED) == (1, 2, 3)
+    assert (msg.ContactTargets.HANDS_RIGHT, msg.ContactTargets.HANDS_BOTH) == (0, 1)
+    assert msg.EpisodeResult.STATUS_TIMEOUT == 'timeout'
+    assert msg.EpisodeResult.STATUS_FORBIDDEN_WALL_CONTACT == 'forbidden_wall_contact'
+    assert msg.EpisodeResult.STATUS_WORKER_TIMEOUT == 'worker_timeout'
+    assert [getattr(msg.ExperimentStatus, f'STATE_{s.upper()}') for s in
+            ('idle', 'running', 'stopping', 'done', 'failed')] == ['idle', 'running', 'stopping', 'done', 'failed']
+
+
+def test_every_interface_is_listed_and_importable():
+    found = all_interfaces()
+    assert {f'mtmb_interfaces/msg/{n}' for n in MESSAGES} <= set(found['msg'])
+    assert {f'mtmb_interfaces/srv/{n}' for n in SERVICES} <= set(found['srv'])
+    for name in MESSAGES:
+        assert msg_yaml.get_interface(f'mtmb_interfaces/msg/{name}') is getattr(msg, name)
+    for name in SERVICES:
+        assert msg_yaml.get_interface(f'mtmb_interfaces/srv/{name}') is getattr(srv, name)
+
+
+def test_show_expands_nested_types_and_keeps_constants():
+    lines = show_lines('mtmb_interfaces/msg/Situation')
+    assert 'Fault[] faults' in lines
+    assert '\tuint8 LOCKED=2' in lines and '\tstring joint' in lines
+    assert '\tgeometry_msgs/Pose pose' in lines and '\t\tPoint position' in lines
+    srv_lines = show_lines('mtmb_interfaces/srv/RunEpisode')
+    assert '---' in srv_lines and 'EpisodeResult result' in srv_lines
+    assert '\tstring STATUS_FALL="fall"' in srv_lines
