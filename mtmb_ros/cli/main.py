@@ -110,8 +110,8 @@ def build_parser():
     p.add_argument('value')
     p.add_argument('--timeout', type=float, default=5.0)
 
-    iface = sub.add_parser('interface', help='message and service types').add_subparsers(dest='verb',
-                                                                                          required=True)
+    iface = sub.add_parser('interface', help='message and service types')
+    iface = iface.add_subparsers(dest='verb', required=True)
     p = iface.add_parser('list', help='list installed interfaces')
     p.add_argument('-m', '--only-msgs', action='store_true')
     p.add_argument('-s', '--only-srvs', action='store_true')
