@@ -92,23 +92,31 @@ class ProxqpSolver(QPSolver):
     def reset(self):
         self._qp = None
 
+    def _init(self, P, g, Aeq, beq, C, cl, cu, max_iter):
+        from proxsuite import proxqp
+        self._qp = proxqp.dense.QP(self.n, self.n_eq, self.m - self.n_eq)
+        self._qp.settings.eps_abs = self._eps
+        self._qp.settings.max_iter = max_iter
+        self._qp.settings.verbose = False
+        self._qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        self._qp.init(P, g, Aeq, beq, C, cl, cu)
+
     def solve(self, P, g, A, l, u):
         from proxsuite import proxqp
         e = self.n_eq
-        Aeq, beq = A[:e], l[:e]
-        C, cl, cu = A[e:], l[e:], u[e:]
+        args = (P, g, A[:e], l[:e], A[e:], l[e:], u[e:])
         if self._qp is None:
-            self._qp = proxqp.dense.QP(self.n, e, self.m - e)
-            self._qp.settings.eps_abs = self._eps
-            self._qp.settings.max_iter = self._max_iter
-            self._qp.settings.verbose = False
-            self._qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            self._qp.init(P, g, Aeq, beq, C, cl, cu)
+            self._init(*args, self._max_iter)
         else:
-            self._qp.update(P, g, Aeq, beq, C, cl, cu)
+            self._qp.update(*args)
         self._qp.solve()
+        solved = proxqp.QPSolverOutput.PROXQP_SOLVED
+        if self._qp.results.info.status != solved:
+            self._init(*args, 10 * self._max_iter)     # cold retry, as for OSQP
+            self._qp.solve()
         x = self._qp.results.x
-        ok = self._qp.results.info.status == proxqp.QPSolverOutput.PROXQP_SOLVED and np.all(np.isfinite(x))
+        self.last_status = str(self._qp.results.info.status)
+        ok = self._qp.results.info.status == solved and np.all(np.isfinite(x))
         if not ok:
             self._qp = None
         return x, bool(ok)

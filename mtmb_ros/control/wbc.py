@@ -18,7 +18,9 @@ Every public method works on plain numpy arrays; nothing here imports ROS.
 """
 
 from dataclasses import dataclass, field, fields
+from functools import lru_cache
 import math
+from time import perf_counter
 
 import numpy as np
 
@@ -96,6 +98,19 @@ def _kd(kp):
     return 2.0 * math.sqrt(kp)
 
 
+@lru_cache(maxsize=64)
+def _contact_frame_cached(n):
+    nrm = np.array(n)
+    t1 = np.cross([0.0, 0.0, 1.0], nrm)
+    t1 /= max(np.linalg.norm(t1), 1e-9)
+    return np.column_stack([t1, np.cross(nrm, t1), nrm])
+
+
+def _contact_frame(normal):
+    """Rotation whose columns are (wall tangent, up, normal): hand forces are expressed in it."""
+    return _contact_frame_cached(tuple(normal))
+
+
 def _skew(p):
     return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
 
@@ -162,6 +177,15 @@ class WholeBodyController:
         self._task_r = np.zeros(12)
         self._fill_constant_rows()
         self._zero_a = np.zeros(nv)
+        self._tril = np.tril_indices(nv, -1)
+        self._diag_a = np.arange(6, nv)
+        self._diag_v = np.arange(nv)
+        self._G = np.zeros((6, 12))
+        self._hand_push_g = -c.force_reg * np.array([0.0, 0.0, c.hand_push])
+        fd = np.arange(nv, self.nx)
+        self.P[fd, fd] = c.force_reg    # force regularisation: constant diagonal
+        self.profile = False             # accumulate seconds in self.timing: [pinocchio, QP build, solve]
+        self.timing = np.zeros(3)
         P_mask, A_mask = self._sparsity()
         self.solver = make_solver(c.backend, self.nx, self.m_rows, self.n_eq, P_mask, A_mask, c.qp_settings)
         self.q = None
@@ -310,23 +334,30 @@ class WholeBodyController:
         pin, model, data, c = self._pin, self.model, self.data, self.cfg
         q, v, nv, n = self.q, self.v, self.nv, self.n
         LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        prof = self.profile
+        if prof:
+            tp0 = perf_counter()
         pin.computeAllTerms(model, data, q, v)
         pin.updateFramePlacements(model, data)
         M = data.M
-        M[np.tril_indices(nv, -1)] = M.T[np.tril_indices(nv, -1)]
+        M[self._tril] = M.T[self._tril]     # CRBA fills the upper triangle only
         h = data.nle
         # Drifts (dJ v) from a zero-acceleration pass.
         pin.forwardKinematics(model, data, q, v, self._zero_a)
+        if prof:
+            tp1 = perf_counter()
+            self.timing[0] += tp1 - tp0
         A, l, u, JcT = self.A, self.l, self.u, self._JcT
         # Feet: rigid 6-D contacts, forces at the four sole corners.
         for k, fid in enumerate(self._lf):
             J6 = pin.getFrameJacobian(model, data, fid, LWA)
             oMf = data.oMf[fid]
             R, p = oMf.rotation, oMf.translation
-            G = np.zeros((6, 12))
+            G = self._G
+            rc = self._corners @ R.T            # corner offsets in the world frame
             for j in range(4):
                 G[:3, 3 * j:3 * j + 3] = R
-                G[3:, 3 * j:3 * j + 3] = _skew(R @ self._corners[j]) @ R
+                G[3:, 3 * j:3 * j + 3] = _skew(rc[j]) @ R
             JcT[:, 12 * k:12 * k + 12] = J6.T @ G
             acc = pin.getFrameClassicalAcceleration(model, data, fid, LWA)
             vel = pin.getFrameVelocity(model, data, fid, LWA)
@@ -346,11 +377,7 @@ class WholeBodyController:
             rows = slice(self._r_hand + 3 * k, self._r_hand + 3 * k + 3)
             cols = slice(nv + 24 + 3 * k, nv + 27 + 3 * k)
             tr = slice(6 + 3 * k, 9 + 3 * k)
-            nrm = self._hand_normal[k]
-            t1 = np.cross([0.0, 0.0, 1.0], nrm)
-            t1 /= max(np.linalg.norm(t1), 1e-9)
-            Rc = np.column_stack([t1, np.cross(nrm, t1), nrm])
-            JcT[:, 24 + 3 * k:27 + 3 * k] = J.T @ Rc
+            JcT[:, 24 + 3 * k:27 + 3 * k] = J.T @ _contact_frame(self._hand_normal[k])
             A[rows, :nv] = J
             hb = slice(self._r_hbox + 3 * k, self._r_hbox + 3 * k + 3)
             if self._contacts[k]:
@@ -363,8 +390,7 @@ class WholeBodyController:
                 self._task_r[tr] = w_c * a
                 l[hb] = [-np.inf, -np.inf, c.hand_fmin]
                 u[hb] = [np.inf, np.inf, c.hand_fmax]
-                self.P[cols, cols] = np.eye(3) * c.force_reg
-                self.g[cols] = -c.force_reg * np.array([0.0, 0.0, c.hand_push])
+                self.g[cols] = self._hand_push_g
             else:
                 l[rows], u[rows] = -np.inf, np.inf
                 kp = c.hand_kp
@@ -373,7 +399,6 @@ class WholeBodyController:
                 self._task_J[tr] = w_h * J
                 self._task_r[tr] = w_h * a
                 l[hb] = u[hb] = 0.0
-                self.P[cols, cols] = np.eye(3) * c.force_reg
                 self.g[cols] = 0.0
         # Dynamics: M dv + h = S' tau + Jc' f; base rows are equalities, actuated rows are torque bounds.
         A[:6, :nv] = M[:6]
@@ -416,13 +441,12 @@ class WholeBodyController:
         g[:nv] = -Jt_.T @ self._task_r
         kp = c.posture_kp
         a_post = -kp * (qa - self._posture_ref) - _kd(kp) * va
-        idx = np.arange(6, nv)
-        P[idx, idx] += self._posture_w
+        P[self._diag_a, self._diag_a] += self._posture_w
         g[6:nv] -= self._posture_w * a_post
-        P[np.arange(nv), np.arange(nv)] += c.dv_reg
-        fcols = slice(nv, nv + 24)
-        P[fcols, fcols] = np.eye(24) * c.force_reg
-        g[fcols] = 0.0
+        P[self._diag_v, self._diag_v] += c.dv_reg
+        g[nv:nv + 24] = 0.0
+        if prof:
+            self.timing[1] += perf_counter() - tp1
 
     def step(self, q_meas=None, v_meas=None):
         """One control period. Returns True on success; False if the QP failed (the state is then unchanged).
@@ -436,7 +460,12 @@ class WholeBodyController:
             self.q[:] = q_meas
             self.v[:] = v_meas
         self._build()
-        x, ok = self.solver.solve(self.P, self.g, self.A, self.l, self.u)
+        if self.profile:
+            t0 = perf_counter()
+            x, ok = self.solver.solve(self.P, self.g, self.A, self.l, self.u)
+            self.timing[2] += perf_counter() - t0
+        else:
+            x, ok = self.solver.solve(self.P, self.g, self.A, self.l, self.u)
         if not ok:
             return False
         nv = self.nv

@@ -1,0 +1,93 @@
+"""Cost of one control step, per QP backend, against the physics alone, measured side by side in one run.
+
+For each backend: median microseconds per control step over repeated blocks of an episode (a sampled
+faulted situation, right hand sent to the wall), split into Pinocchio (model update), QP build, QP solve and
+physics (MuJoCo); the physics-only loop (same model, time step and substeps, servo targets held, no
+controller); their ratio; and the real-time factor (simulated time / wall time). One JSON line per backend.
+Usage: python bench/control_step.py [--steps 1000] [--repeats 5] [--situation 2] [--seed 0]
+"""
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from mtmb_ros.config import load_config
+from mtmb_ros.scenario.episode import Evaluator
+from mtmb_ros.scenario.situation import sample_situation
+
+
+def physics_only(sim, snapshot, ctrl, steps):
+    sim.load(snapshot, ctrl=ctrl)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        sim.step()
+    return (time.perf_counter() - t0) / steps
+
+
+def controlled(ev, sim, situation, steps, target):
+    ctl = ev.ctl
+    ctl.set_state(situation.snapshot.controller)
+    sim.load(situation.snapshot.robot, ctrl=ctl.joint_positions())
+    ctl.set_hand_target('right', target)
+    ctl.timing[:] = 0.0
+    ctl.profile = True
+    t_phys = 0.0
+    t0 = time.perf_counter()
+    for k in range(steps):
+        if not ctl.step():
+            raise RuntimeError(f'{ctl.cfg.backend}: the QP failed at step {k}')
+        sim.set_targets(ctl.joint_positions())
+        t1 = time.perf_counter()
+        sim.step()
+        t_phys += time.perf_counter() - t1
+    total = (time.perf_counter() - t0) / steps
+    ctl.profile = False
+    pin_, build, solve = ctl.timing / steps
+    return total, pin_, build, solve, t_phys / steps
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--steps', type=int, default=1000)
+    ap.add_argument('--repeats', type=int, default=5)
+    ap.add_argument('--situation', type=int, default=2)
+    ap.add_argument('--seed', type=int, default=0)
+    args = ap.parse_args(argv)
+    evs = {b: Evaluator(load_config(overrides={'controller': {'backend': b}})) for b in ('osqp', 'proxqp')}
+    sit = sample_situation(args.situation, args.seed, evs['osqp'])
+    target = sit.wall.to_world(0.0, 1.0, evs['osqp'].cfg.scenario.target_offset)
+    dt = evs['osqp'].cfg.sim.control_dt
+    rows = {b: [] for b in evs}
+    phys = []
+    for _ in range(args.repeats):     # interleaved, so that machine load hits every variant alike
+        for b, ev in evs.items():
+            sim = ev.simulator(sit.faults)
+            sim.set_wall(sit.wall)
+            rows[b].append(controlled(ev, sim, sit, args.steps, target))
+        sim = evs['osqp'].simulator(sit.faults)
+        phys.append(physics_only(sim, sit.snapshot.robot, sit.snapshot.robot.q, args.steps))
+    p_us = float(np.median(phys)) * 1e6
+    print(f'situation {sit.id} (seed {args.seed}): {sit.faults}; {args.steps} steps x {args.repeats} repeats, '
+          f'control {dt * 1e3:g} ms, physics {evs["osqp"].cfg.sim.timestep * 1e3:g} ms')
+    print(f'{"backend":8s} {"us/step":>8s} {"pinocchio":>9s} {"QP build":>9s} {"solve":>8s} {"physics":>8s} '
+          f'{"ratio":>6s} {"RT x":>6s}')
+    print(f'{"physics":8s} {p_us:8.0f} {"":>9s} {"":>9s} {"":>8s} {p_us:8.0f} {1.0:6.2f} {dt * 1e6 / p_us:6.1f}')
+    out = []
+    for b, r in rows.items():
+        med = np.median(np.array(r), axis=0) * 1e6
+        us = float(med[0])
+        print(f'{b:8s} {us:8.0f} {med[1]:9.0f} {med[2]:9.0f} {med[3]:8.0f} {med[4]:8.0f} {us / p_us:6.2f} '
+              f'{dt * 1e6 / us:6.1f}')
+        out.append({'bench': 'control_step', 'backend': b, 'us_per_step': round(us, 1),
+                    'physics_us_per_step': round(p_us, 1), 'ratio': round(us / p_us, 2),
+                    'realtime_factor': round(dt * 1e6 / us, 2), 'pinocchio_us': round(float(med[1]), 1),
+                    'qp_build_us': round(float(med[2]), 1), 'solve_us': round(float(med[3]), 1),
+                    'sim_us': round(float(med[4]), 1)})
+    for o in out:
+        print(json.dumps(o))
+
+
+if __name__ == '__main__':
+    main()
