@@ -54,10 +54,10 @@ test: $(PKG_STAMP) $(IFACE_STAMP)
 demo: $(PKG_STAMP) $(IFACE_STAMP)
 	$(VENV)/bin/mtmb demo
 
+# bench/fidelity.py is not in the default list: its full grid takes hours (run it by hand, see README).
+BENCHES ?= bench/control_step.py
 bench: $(PKG_STAMP) $(IFACE_STAMP)
-	@set -e; found=0; for f in bench/*.py; do \
-	  [ -f "$$f" ] || continue; found=1; echo "== $$f"; $(PY) "$$f"; done; \
-	  [ $$found = 1 ] || echo "no benchmarks in bench/ yet"
+	@set -e; for f in $(BENCHES); do echo "== $$f"; $(PY) "$$f"; done
 
 # Regenerate requirements.txt from requirements.in in a throw-away venv.
 lock:

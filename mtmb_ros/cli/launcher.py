@@ -359,7 +359,7 @@ def cmd_up(args):
 
 
 def cmd_demo(args):
-    """mtmb demo: start the nodes that exist, show them with node list / topic list, stop them."""
+    """mtmb demo: start the nodes that exist, show them on the graph, stop them; then run a few Talos episodes."""
     from mtmb_ros.cli import ros_tools
     launcher, skipped = launcher_from_args(args)
     if skipped:
@@ -375,7 +375,11 @@ def cmd_demo(args):
             print(f'\n$ {title}', file=out, flush=True)
             func(_Args(out=out, spin_time=3.5, **extra))
         print('', file=out, flush=True)
-    return launcher.run(duration=0.0, on_ready=show)
+    code = launcher.run(duration=0.0, on_ready=show)
+    if code == 0:
+        from mtmb_ros.cli import physics_demo
+        physics_demo.run(launcher.out)
+    return code
 
 
 class _Args:

@@ -1,6 +1,6 @@
-"""QP solvers behind one small interface: minimise 1/2 x'Px + g'x subject to l <= Ax <= u.
+"""QP solvers behind one small interface: minimise 1/2 x'Px + g'x subject to lb <= Ax <= ub.
 
-The first ``n_eq`` rows of A are always equalities (l == u); other rows may become equalities too. The
+The first ``n_eq`` rows of A are always equalities (lb == ub); other rows may become equalities too. The
 sparsity patterns of P (upper triangle) and A are fixed at construction from boolean masks, so that OSQP can
 update its matrices in place step after step; ProxQP (dense) takes the matrices as they are.
 A solver never raises on a bad problem: ``solve`` returns ``(x, ok)`` with ``ok`` False when it failed.
@@ -21,7 +21,7 @@ class QPSolver:
     def reset(self):
         """Forget warm-start state (called at every episode start, for bit-for-bit reproducibility)."""
 
-    def solve(self, P, g, A, l, u):
+    def solve(self, P, g, A, lb, ub):
         raise NotImplementedError
 
 
@@ -51,25 +51,25 @@ class OsqpSolver(QPSolver):
     def reset(self):
         self._prob = None
 
-    def _setup(self, g, l, u, **extra):
+    def _setup(self, g, lb, ub, **extra):
         import osqp
         self._Pcsc.data[:] = self._Px
         self._Acsc.data[:] = self._Ax
         self._prob = osqp.OSQP()
-        self._prob.setup(self._Pcsc, g, self._Acsc, l, u, **dict(self._defaults, **extra))
+        self._prob.setup(self._Pcsc, g, self._Acsc, lb, ub, **dict(self._defaults, **extra))
 
-    def solve(self, P, g, A, l, u):
+    def solve(self, P, g, A, lb, ub):
         np.take(P.ravel(), self._p_idx, out=self._Px)
         np.take(A.ravel(), self._a_idx, out=self._Ax)
         if self._prob is None:
-            self._setup(g, l, u)
+            self._setup(g, lb, ub)
         else:
-            self._prob.update(Px=self._Px, Ax=self._Ax, q=g, l=l, u=u)
+            self._prob.update(Px=self._Px, Ax=self._Ax, q=g, l=lb, u=ub)
         res = self._prob.solve(raise_error=False)
         if res.info.status_val not in (1, 2):
             # A warm start from a very different previous problem (a contact just switched) can stall
             # ADMM: retry once from a cold start with a larger iteration budget before giving up.
-            self._setup(g, l, u, max_iter=5 * self._defaults['max_iter'])
+            self._setup(g, lb, ub, max_iter=5 * self._defaults['max_iter'])
             res = self._prob.solve(raise_error=False)
         self.last_status = res.info.status
         ok = res.info.status_val in (1, 2) and np.all(np.isfinite(res.x))
@@ -101,10 +101,10 @@ class ProxqpSolver(QPSolver):
         self._qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         self._qp.init(P, g, Aeq, beq, C, cl, cu)
 
-    def solve(self, P, g, A, l, u):
+    def solve(self, P, g, A, lb, ub):
         from proxsuite import proxqp
         e = self.n_eq
-        args = (P, g, A[:e], l[:e], A[e:], l[e:], u[e:])
+        args = (P, g, A[:e], lb[:e], A[e:], lb[e:], ub[e:])
         if self._qp is None:
             self._init(*args, self._max_iter)
         else:

@@ -170,8 +170,8 @@ class WholeBodyController:
         self.P = np.zeros((self.nx, self.nx))
         self.g = np.zeros(self.nx)
         self.A = np.zeros((self.m_rows, self.nx))
-        self.l = np.zeros(self.m_rows)
-        self.u = np.zeros(self.m_rows)
+        self.lb = np.zeros(self.m_rows)
+        self.ub = np.zeros(self.m_rows)
         self._JcT = np.zeros((nv, self.nf))
         self._task_J = np.zeros((12, nv))      # com 3, torso 3, right hand 3, left hand 3 (weighted)
         self._task_r = np.zeros(12)
@@ -208,10 +208,10 @@ class WholeBodyController:
             A[rr + 2, col + 1], A[rr + 2, col + 2] = 1.0, -c.mu
             A[rr + 3, col + 1], A[rr + 3, col + 2] = -1.0, -c.mu
             A[self._r_fz + k, col + 2] = 1.0
-        self.l[self._r_fric:self._r_fz] = -np.inf
-        self.u[self._r_fric:self._r_fz] = 0.0
-        self.l[self._r_fz:self._r_fz + 8] = c.foot_fmin / 4
-        self.u[self._r_fz:self._r_fz + 8] = c.foot_fmax / 4
+        self.lb[self._r_fric:self._r_fz] = -np.inf
+        self.ub[self._r_fric:self._r_fz] = 0.0
+        self.lb[self._r_fz:self._r_fz + 8] = c.foot_fmin / 4
+        self.ub[self._r_fz:self._r_fz + 8] = c.foot_fmax / 4
         for h in range(2):
             col = nv + 24 + 3 * h
             rr = self._r_hfric + 4 * h
@@ -220,8 +220,8 @@ class WholeBodyController:
             A[rr + 2, col + 1], A[rr + 2, col + 2] = 1.0, -c.hand_mu
             A[rr + 3, col + 1], A[rr + 3, col + 2] = -1.0, -c.hand_mu
             A[self._r_hbox + 3 * h:self._r_hbox + 3 * h + 3, col:col + 3] = np.eye(3)
-        self.l[self._r_hfric:self._r_hbox] = -np.inf
-        self.u[self._r_hfric:self._r_hbox] = 0.0
+        self.lb[self._r_hfric:self._r_hbox] = -np.inf
+        self.ub[self._r_hfric:self._r_hbox] = 0.0
 
     def _sparsity(self):
         """Structural patterns of P and A: the union of nonzeros over a few random states (generic)."""
@@ -347,7 +347,7 @@ class WholeBodyController:
         if prof:
             tp1 = perf_counter()
             self.timing[0] += tp1 - tp0
-        A, l, u, JcT = self.A, self.l, self.u, self._JcT
+        A, lb, ub, JcT = self.A, self.lb, self.ub, self._JcT
         # Feet: rigid 6-D contacts, forces at the four sole corners.
         for k, fid in enumerate(self._lf):
             J6 = pin.getFrameJacobian(model, data, fid, LWA)
@@ -365,7 +365,7 @@ class WholeBodyController:
             e = np.concatenate([p - ref.translation, ref.rotation @ pin.log3(ref.rotation.T @ R)])
             rows = slice(6 + 6 * k, 12 + 6 * k)
             A[rows, :nv] = J6
-            l[rows] = u[rows] = -c.foot_kp * e - _kd(c.foot_kp) * vel.vector - acc.vector
+            lb[rows] = ub[rows] = -c.foot_kp * e - _kd(c.foot_kp) * vel.vector - acc.vector
         # Hands: position tasks while free, unilateral contacts once they touch.
         w_h = math.sqrt(c.hand_weight)
         w_c = math.sqrt(c.hand_contact_weight)
@@ -385,38 +385,38 @@ class WholeBodyController:
                 a = -kp * (p - self._hand_contact_ref[k]) - _kd(kp) * vel - drift
                 # The contact's motion is a high-weight cost, not an equality: with both feet rigid, a rigid
                 # hand closes a kinematic loop that joint and torque limits can make infeasible.
-                l[rows], u[rows] = -np.inf, np.inf
+                lb[rows], ub[rows] = -np.inf, np.inf
                 self._task_J[tr] = w_c * J
                 self._task_r[tr] = w_c * a
-                l[hb] = [-np.inf, -np.inf, c.hand_fmin]
-                u[hb] = [np.inf, np.inf, c.hand_fmax]
+                lb[hb] = [-np.inf, -np.inf, c.hand_fmin]
+                ub[hb] = [np.inf, np.inf, c.hand_fmax]
                 self.g[cols] = self._hand_push_g
             else:
-                l[rows], u[rows] = -np.inf, np.inf
+                lb[rows], ub[rows] = -np.inf, np.inf
                 kp = c.hand_kp
                 a = (self._hand_aref[k] - kp * (p - self._hand_ref[k])
                      - _kd(kp) * (vel - self._hand_vref[k]) - drift)
                 self._task_J[tr] = w_h * J
                 self._task_r[tr] = w_h * a
-                l[hb] = u[hb] = 0.0
+                lb[hb] = ub[hb] = 0.0
                 self.g[cols] = 0.0
         # Dynamics: M dv + h = S' tau + Jc' f; base rows are equalities, actuated rows are torque bounds.
         A[:6, :nv] = M[:6]
         A[:6, nv:] = -JcT[:6]
-        l[:6] = u[:6] = -h[:6]
+        lb[:6] = ub[:6] = -h[:6]
         r = self._r_tau
         A[r:r + n, :nv] = M[6:]
         A[r:r + n, nv:] = -JcT[6:]
-        l[r:r + n] = -self._tau_max - h[6:]
-        u[r:r + n] = self._tau_max - h[6:]
+        lb[r:r + n] = -self._tau_max - h[6:]
+        ub[r:r + n] = self._tau_max - h[6:]
         # Joint limits over a short horizon, and velocity limits, as bounds on dv.
         H = c.limit_horizon
         qa, va = q[7:], v[6:]
         lo = np.maximum(2 * (self._qlo - qa - H * va) / H ** 2, (-self._vmax - va) / c.dt)
         hi = np.minimum(2 * (self._qhi - qa - H * va) / H ** 2, (self._vmax - va) / c.dt)
         r = self._r_lim
-        l[r:r + n] = np.minimum(lo, hi)
-        u[r:r + n] = np.maximum(hi, lo)
+        lb[r:r + n] = np.minimum(lo, hi)
+        ub[r:r + n] = np.maximum(hi, lo)
         # CoM (weighted axes) and torso orientation.
         Jcom = data.Jcom
         acom = pin.centerOfMass(model, data, q, v, self._zero_a)  # noqa: F841 (fills data.acom)
@@ -462,10 +462,10 @@ class WholeBodyController:
         self._build()
         if self.profile:
             t0 = perf_counter()
-            x, ok = self.solver.solve(self.P, self.g, self.A, self.l, self.u)
+            x, ok = self.solver.solve(self.P, self.g, self.A, self.lb, self.ub)
             self.timing[2] += perf_counter() - t0
         else:
-            x, ok = self.solver.solve(self.P, self.g, self.A, self.l, self.u)
+            x, ok = self.solver.solve(self.P, self.g, self.A, self.lb, self.ub)
         if not ok:
             return False
         nv = self.nv

@@ -61,7 +61,7 @@ class FaultSet:
 
     @property
     def amputated(self):
-        """The amputated joint, or None."""
+        """Return the amputated joint, or None."""
         a = self.of_kind(AMPUTATED)
         return a[0] if a else None
 

@@ -174,7 +174,7 @@ def build_mj_spec(desc, actuation='position', kp=5000.0, kv=60.0, joint_damping=
 
 
 def build_pin_model(desc):
-    """The controller's model: the *undamaged* Talos, free-flyer root, from the same URDF."""
+    """Build the controller's model: the *undamaged* Talos, free-flyer root, from the same URDF."""
     import pinocchio as pin
     model = pin.buildModelFromXML(desc.urdf_xml, pin.JointModelFreeFlyer())
     for i, name in enumerate(desc.joint_names):

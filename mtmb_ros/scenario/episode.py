@@ -66,7 +66,7 @@ def min_jerk(p0, p1, T, t):
 
 
 def check_command(command, hands, scenario):
-    """The validated command as a float tuple (right-hand tasks keep the first two values), or a reason."""
+    """Return the validated command as a float tuple (right-hand tasks keep the first two values), or a reason."""
     if hands not in HANDS_OF_TASK:
         return None, f"hands must be 'right' or 'both', got {hands!r}"
     try:

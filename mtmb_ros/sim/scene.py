@@ -38,12 +38,12 @@ class Wall:
 
     @property
     def tangent(self):
-        """Unit vector along the wall (its X axis)."""
+        """Return the unit vector along the wall (its X axis)."""
         return np.array([math.cos(self.angle), math.sin(self.angle), 0.0])
 
     @property
     def normal(self):
-        """Unit normal of the wall's face that looks at the robot."""
+        """Return the unit normal of the wall's face that looks at the robot."""
         return np.array([-math.sin(self.angle), math.cos(self.angle), 0.0])
 
     @property

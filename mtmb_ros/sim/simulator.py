@@ -95,7 +95,7 @@ _MODEL_CACHE = {}
 
 
 def compiled_model(cfg, fault_set=None):
-    """The compiled MuJoCo model for a fault configuration (compiled once per process, then cached)."""
+    """Return the compiled MuJoCo model for a fault configuration (compiled once per process, then cached)."""
     import mujoco
     fault_set = fault_set or faults_mod.FaultSet()
     key = (cfg.key(), fault_set)
@@ -203,7 +203,7 @@ class Simulator:
         mj.mj_forward(self.model, d)
 
     def state(self):
-        """Current :class:`RobotState` (NaN for joints this model does not have)."""
+        """Return the current :class:`RobotState` (NaN for joints this model does not have)."""
         d = self.data
         q = np.full(self.desc.n_joints, np.nan)
         v = np.full(self.desc.n_joints, np.nan)
@@ -257,7 +257,7 @@ class Simulator:
         return bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
 
     def pin_state(self, ctl):
-        """The simulated state in the controller's (Pinocchio) convention, for closed-loop control."""
+        """Return the simulated state in the controller's (Pinocchio) convention, for closed-loop control."""
         d = self.data
         q = ctl.q.copy()
         v = np.zeros(ctl.nv)
@@ -276,7 +276,7 @@ class Simulator:
 
 
 def pin_to_robot_state(ctl, t):
-    """A :class:`RobotState` with the controller's own configuration (used to start from its pose)."""
+    """Return a :class:`RobotState` with the controller's own configuration (used to start from its pose)."""
     q = ctl.q
     x, y, z, w = q[3:7]
     return RobotState(t, np.array([q[0], q[1], q[2], w, x, y, z]), np.zeros(6), q[ctl.q_idx].copy(),
@@ -288,8 +288,7 @@ def height_mismatch(sim, ctl):
     return max(abs(sim.head_height - ctl.head_height), abs(sim.base_height - ctl.base_height))
 
 
-
 def half_sitting_state(desc, t=0.0):
-    """The SRDF half-sitting pose at rest, feet on the floor."""
+    """Return the SRDF half-sitting pose at rest, feet on the floor."""
     return RobotState(t, np.array([0, 0, desc.base_height, 1, 0, 0, 0.0]), np.zeros(6),
                       desc.half_sitting.copy(), np.zeros(desc.n_joints))
