@@ -24,6 +24,7 @@ from time import perf_counter
 
 import numpy as np
 
+from mtmb_ros.params import from_mapping
 from .qp import make_solver
 
 HANDS = ('right', 'left')
@@ -64,18 +65,8 @@ class WbcConfig:
 
     @classmethod
     def from_dict(cls, d):
-        """Build from a (validated) mapping; unknown keys are an error."""
-        d = dict(d or {})
-        names = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - names)
-        if unknown:
-            raise ValueError(f'unknown controller parameters: {unknown}')
-        for k in ('com_axes', 'foot_corners'):
-            if k in d:
-                d[k] = tuple(float(v) for v in d[k])
-        cfg = cls(**d)
-        cfg.validate()
-        return cfg
+        """Build from a mapping (a config section); unknown keys and bad values raise ``ValueError``."""
+        return from_mapping(cls, d, 'controller')
 
     def validate(self):
         """Raise ``ValueError`` on an out-of-range value."""

@@ -6,11 +6,12 @@ situation restarts at the fault instead of re-simulating 4 of its 10 s. A draw w
 falls, collides with itself or makes the QP fail before the fault is rejected and drawn again.
 """
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 import math
 
 import numpy as np
 
+from mtmb_ros.params import from_mapping
 from mtmb_ros.robot.faults import FaultSet, sample_faults
 from mtmb_ros.sim.scene import Wall
 
@@ -41,16 +42,8 @@ class ScenarioConfig:
 
     @classmethod
     def from_dict(cls, d):
-        d = dict(d or {})
-        unknown = sorted(set(d) - {f.name for f in fields(cls)})
-        if unknown:
-            raise ValueError(f'unknown scenario parameters: {unknown}')
-        for f in fields(cls):
-            if f.name in d and isinstance(f.default, tuple):
-                d[f.name] = tuple(float(v) for v in d[f.name])
-        cfg = cls(**d)
-        cfg.validate()
-        return cfg
+        """Build from a mapping (a config section); unknown keys and bad values raise ``ValueError``."""
+        return from_mapping(cls, d, 'scenario')
 
     def validate(self):
         if not 0 < self.fault_time < self.max_time:

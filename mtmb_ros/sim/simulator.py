@@ -15,6 +15,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from mtmb_ros.params import from_mapping
 from mtmb_ros.robot import faults as faults_mod
 from mtmb_ros.robot.model import FOOT_BODIES, HAND_FRAMES, HEAD_BODY, build_mj_spec, load_description
 from mtmb_ros.sim.scene import add_floor_and_wall, place_wall
@@ -61,16 +62,8 @@ class SimConfig:
 
     @classmethod
     def from_dict(cls, d):
-        d = dict(d or {})
-        unknown = sorted(set(d) - {f.name for f in fields(cls)})
-        if unknown:
-            raise ValueError(f'unknown simulation parameters: {unknown}')
-        for k in ('friction', 'solref', 'lock_solref'):
-            if k in d:
-                d[k] = tuple(float(v) for v in d[k])
-        cfg = cls(**d)
-        cfg.validate()
-        return cfg
+        """Build from a mapping (a config section); unknown keys and bad values raise ``ValueError``."""
+        return from_mapping(cls, d, 'simulation')
 
     def validate(self):
         if not 0 < self.timestep <= 0.01:
