@@ -175,16 +175,21 @@ def cmd_node_list(args):
 
 
 # topic -----------------------------------------------------------------------------------------------------
+def _list_names(args, fetch, count):
+    """Print the settled graph names from ``fetch`` (name -> types), or only their number."""
+    with Session() as s:
+        named = s.settled(lambda: fetch(s), args.spin_time)
+    if count:
+        _print(args, len(named))
+        return 0
+    for name in sorted(named):
+        _print(args, f"{name} [{', '.join(named[name])}]" if args.show_types else name)
+    return 0
+
+
 def cmd_topic_list(args):
     """mtmb topic list [-t] [-c]."""
-    with Session() as s:
-        topics = s.settled(lambda: s.topics(args.include_hidden), args.spin_time)
-    if args.count_topics:
-        _print(args, len(topics))
-        return 0
-    for name in sorted(topics):
-        _print(args, f"{name} [{', '.join(topics[name])}]" if args.show_types else name)
-    return 0
+    return _list_names(args, lambda s: s.topics(args.include_hidden), args.count_topics)
 
 
 def _wait_topic_type(s, topic, type_name, timeout):
@@ -336,14 +341,7 @@ def cmd_topic_pub(args):
 # service ---------------------------------------------------------------------------------------------------
 def cmd_service_list(args):
     """mtmb service list [-t] [-c]."""
-    with Session() as s:
-        services = s.settled(lambda: s.services(args.include_hidden), args.spin_time)
-    if args.count_services:
-        _print(args, len(services))
-        return 0
-    for name in sorted(services):
-        _print(args, f"{name} [{', '.join(services[name])}]" if args.show_types else name)
-    return 0
+    return _list_names(args, lambda s: s.services(args.include_hidden), args.count_services)
 
 
 def cmd_service_type(args):

@@ -410,7 +410,8 @@ class WholeBodyController:
         ub[r:r + n] = np.maximum(hi, lo)
         # CoM (weighted axes) and torso orientation.
         Jcom = data.Jcom
-        acom = pin.centerOfMass(model, data, q, v, self._zero_a)  # noqa: F841 (fills data.acom)
+        # CoM, its velocity and drift from the zero-acceleration pass above (no second kinematics pass).
+        pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
         w = math.sqrt(c.com_weight) * np.asarray(c.com_axes)
         kp = c.com_kp
         a_com = -kp * (data.com[0] - self._com_ref) - _kd(kp) * data.vcom[0] - data.acom[0]
