@@ -41,6 +41,8 @@ controller:
   force_reg: 0.001
   dv_reg: 1.0e-6
   limit_horizon: 0.02      # s, joint limits enforced this far ahead
+  relax_on_failure: true   # an infeasible QP is retried with velocity limits only and no torque limits
+                           # (the simulated servos still clamp torques); episodes report how often
 
 scenario:
   fault_time: 4.0          # s

@@ -20,6 +20,12 @@ class QPSolver:
 
     def reset(self):
         """Forget warm-start state (called at every episode start, for bit-for-bit reproducibility)."""
+        self._prob = self._qp = None
+
+    def _fail(self, why):
+        self.last_status = why
+        self.reset()
+        return np.full(self.n, np.nan), False
 
     def solve(self, P, g, A, lb, ub):
         raise NotImplementedError
@@ -48,9 +54,6 @@ class OsqpSolver(QPSolver):
         self._defaults.update(self.settings)
         self._prob = None
 
-    def reset(self):
-        self._prob = None
-
     def _setup(self, g, lb, ub, **extra):
         import osqp
         self._Pcsc.data[:] = self._Px
@@ -61,16 +64,21 @@ class OsqpSolver(QPSolver):
     def solve(self, P, g, A, lb, ub):
         np.take(P.ravel(), self._p_idx, out=self._Px)
         np.take(A.ravel(), self._a_idx, out=self._Ax)
-        if self._prob is None:
-            self._setup(g, lb, ub)
-        else:
-            self._prob.update(Px=self._Px, Ax=self._Ax, q=g, l=lb, u=ub)
-        res = self._prob.solve(raise_error=False)
-        if res.info.status_val not in (1, 2):
-            # A warm start from a very different previous problem (a contact just switched) can stall
-            # ADMM: retry once from a cold start with a larger iteration budget before giving up.
-            self._setup(g, lb, ub, max_iter=5 * self._defaults['max_iter'])
+        if not _well_formed(self._Px, g, self._Ax, lb, ub):
+            return self._fail('non-finite problem data (NaN state?)')
+        try:
+            if self._prob is None:
+                self._setup(g, lb, ub)
+            else:
+                self._prob.update(Px=self._Px, Ax=self._Ax, q=g, l=lb, u=ub)
             res = self._prob.solve(raise_error=False)
+            if res.info.status_val not in (1, 2):
+                # A warm start from a very different previous problem (a contact just switched) can stall
+                # ADMM: retry once from a cold start with a larger iteration budget before giving up.
+                self._setup(g, lb, ub, max_iter=5 * self._defaults['max_iter'])
+                res = self._prob.solve(raise_error=False)
+        except ValueError as e:          # OSQP raises on a KKT system it cannot factor
+            return self._fail(f'OSQP error: {e}')
         self.last_status = res.info.status
         ok = res.info.status_val in (1, 2) and np.all(np.isfinite(res.x))
         if not ok:
@@ -89,21 +97,23 @@ class ProxqpSolver(QPSolver):
         self._eps = float(self.settings.get('eps_abs', 1e-5))
         self._max_iter = int(self.settings.get('max_iter', 1000))
 
-    def reset(self):
-        self._qp = None
-
     def _init(self, P, g, Aeq, beq, C, cl, cu, max_iter):
         from proxsuite import proxqp
         self._qp = proxqp.dense.QP(self.n, self.n_eq, self.m - self.n_eq)
         self._qp.settings.eps_abs = self._eps
         self._qp.settings.max_iter = max_iter
         self._qp.settings.verbose = False
+        # Residuals alone can stop ProxQP 1e-3 away from the optimum; the duality gap check closes that.
+        self._qp.settings.check_duality_gap = True
+        self._qp.settings.eps_duality_gap_abs = self._eps
         self._qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         self._qp.init(P, g, Aeq, beq, C, cl, cu)
 
     def solve(self, P, g, A, lb, ub):
         from proxsuite import proxqp
         e = self.n_eq
+        if not _well_formed(P, g, A, lb, ub):
+            return self._fail('non-finite problem data (NaN state?)')
         args = (P, g, A[:e], lb[:e], A[e:], lb[e:], ub[e:])
         if self._qp is None:
             self._init(*args, self._max_iter)
@@ -120,6 +130,12 @@ class ProxqpSolver(QPSolver):
         if not ok:
             self._qp = None
         return x, bool(ok)
+
+
+def _well_formed(P, g, A, lb, ub):
+    """Whether the matrices and the cost are finite and the bounds free of NaN (infinite bounds are fine)."""
+    return bool(np.isfinite(P).all() and np.isfinite(g).all() and np.isfinite(A).all()
+                and not np.isnan(lb).any() and not np.isnan(ub).any())
 
 
 BACKENDS = {'osqp': OsqpSolver, 'proxqp': ProxqpSolver}

@@ -62,6 +62,7 @@ class WbcConfig:
     force_reg: float = 1e-3
     dv_reg: float = 1e-6
     limit_horizon: float = 0.02                # s: joint position limits are enforced this far ahead
+    relax_on_failure: bool = True              # retry an infeasible QP without position and torque limits
 
     @classmethod
     def from_dict(cls, d):
@@ -100,10 +101,6 @@ def _contact_frame_cached(n):
 def _contact_frame(normal):
     """Rotation whose columns are (wall tangent, up, normal): hand forces are expressed in it."""
     return _contact_frame_cached(tuple(normal))
-
-
-def _skew(p):
-    return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
 
 
 class WholeBodyController:
@@ -172,9 +169,11 @@ class WholeBodyController:
         self._diag_a = np.arange(6, nv)
         self._diag_v = np.arange(nv)
         self._G = np.zeros((6, 12))
+        self._S = np.zeros((4, 3, 3))
         self._hand_push_g = -c.force_reg * np.array([0.0, 0.0, c.hand_push])
         fd = np.arange(nv, self.nx)
         self.P[fd, fd] = c.force_reg    # force regularisation: constant diagonal
+        self.relaxed_steps = 0           # control steps solved only after relaxing the limits (see step)
         self.profile = False             # accumulate seconds in self.timing: [pinocchio, QP build, solve]
         self.timing = np.zeros(3)
         P_mask, A_mask = self._sparsity()
@@ -282,6 +281,7 @@ class WholeBodyController:
         self._hand_contact_ref = [p.copy() for p in s['hand_contact_ref']]
         self._hand_normal = [p.copy() for p in s['hand_normal']]
         self.solver.reset()
+        self.relaxed_steps = 0
 
     def set_hand_target(self, hand, pos, vel=None, acc=None):
         """Track world position ``pos`` (with optional reference velocity and acceleration) with ``hand``."""
@@ -346,9 +346,11 @@ class WholeBodyController:
             R, p = oMf.rotation, oMf.translation
             G = self._G
             rc = self._corners @ R.T            # corner offsets in the world frame
-            for j in range(4):
-                G[:3, 3 * j:3 * j + 3] = R
-                G[3:, 3 * j:3 * j + 3] = _skew(rc[j]) @ R
+            S = self._S                         # skew(rc_j) for the four corners at once
+            S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -rc[:, 2], rc[:, 1], -rc[:, 0]
+            S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = rc[:, 2], -rc[:, 1], rc[:, 0]
+            G[:3].reshape(3, 4, 3)[:] = R[:, None, :]
+            G[3:].reshape(3, 4, 3)[:] = (S @ R).transpose(1, 0, 2)
             JcT[:, 12 * k:12 * k + 12] = J6.T @ G
             acc = pin.getFrameClassicalAcceleration(model, data, fid, LWA)
             vel = pin.getFrameVelocity(model, data, fid, LWA)
@@ -403,8 +405,10 @@ class WholeBodyController:
         # Joint limits over a short horizon, and velocity limits, as bounds on dv.
         H = c.limit_horizon
         qa, va = q[7:], v[6:]
-        lo = np.maximum(2 * (self._qlo - qa - H * va) / H ** 2, (-self._vmax - va) / c.dt)
-        hi = np.minimum(2 * (self._qhi - qa - H * va) / H ** 2, (self._vmax - va) / c.dt)
+        self._vlo = (-self._vmax - va) / c.dt
+        self._vhi = (self._vmax - va) / c.dt
+        lo = np.maximum(2 * (self._qlo - qa - H * va) / H ** 2, self._vlo)
+        hi = np.minimum(2 * (self._qhi - qa - H * va) / H ** 2, self._vhi)
         r = self._r_lim
         lb[r:r + n] = np.minimum(lo, hi)
         ub[r:r + n] = np.maximum(hi, lo)
@@ -458,6 +462,15 @@ class WholeBodyController:
             self.timing[2] += perf_counter() - t0
         else:
             x, ok = self.solver.solve(self.P, self.g, self.A, self.lb, self.ub)
+        if not ok and c.relax_on_failure:
+            # A joint at its position limit at full speed asks for a deceleration that the torque limits
+            # cannot give: the QP is infeasible. Keep the velocity limits only and let the simulated
+            # servos enforce the torque limits (they clamp to the URDF efforts anyway); count the step.
+            n, r, t = self.n, self._r_lim, self._r_tau
+            self.lb[r:r + n], self.ub[r:r + n] = self._vlo, self._vhi
+            self.lb[t:t + n], self.ub[t:t + n] = -np.inf, np.inf
+            x, ok = self.solver.solve(self.P, self.g, self.A, self.lb, self.ub)
+            self.relaxed_steps += ok
         if not ok:
             return False
         nv = self.nv

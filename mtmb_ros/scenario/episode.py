@@ -212,6 +212,8 @@ class Evaluator:
                 status, t_stop = FALL, t
                 events.append(f'fall at {t:.3f} s: height gap {gap:.2f} m between robot and model')
                 break
+        if ctl.relaxed_steps:
+            events.append(f'QP solved with relaxed joint and torque limits on {ctl.relaxed_steps} step(s)')
         cells = None
         if all(h in reached for h in active):
             cs = sc.cell_size

@@ -74,8 +74,23 @@ def test_closed_loop_step_needs_a_measured_state(ev):
 
 
 def test_an_infeasible_qp_reports_failure_instead_of_raising(ev):
-    c = WholeBodyController(ev.desc, WbcConfig(foot_fmin=5000.0, foot_fmax=6000.0))   # cannot be met
+    cfg = WbcConfig(foot_fmin=5000.0, foot_fmax=6000.0, relax_on_failure=False)   # the torques cannot do it
+    c = WholeBodyController(ev.desc, cfg)
     c.reset(ev.q_start)
     q0 = c.q.copy()
     assert c.step() is False
     assert np.array_equal(c.q, q0)
+
+
+def test_relaxing_the_limits_recovers_a_torque_infeasible_qp_and_is_counted(ev):
+    c = WholeBodyController(ev.desc, WbcConfig(foot_fmin=5000.0, foot_fmax=6000.0))
+    c.reset(ev.q_start)
+    assert c.step() is True
+    assert c.relaxed_steps == 1
+
+
+def test_a_nan_state_fails_the_step_without_raising(ev):
+    c = WholeBodyController(ev.desc, WbcConfig())
+    c.reset(ev.q_start)
+    c.q[10] = np.nan
+    assert c.step() is False
