@@ -115,6 +115,7 @@ class WholeBodyController:
         self.desc = desc
         self.model = build_pin_model(desc)
         self.data = self.model.createData()
+        self._contact_data = self.model.createData()
         m = self.model
         self.nv, self.nq, self.n = m.nv, m.nq, desc.n_joints
         jids = [m.getJointId(n) for n in desc.joint_names]
@@ -295,8 +296,9 @@ class WholeBodyController:
         h = HANDS.index(hand)
         if self._contacts[h]:
             return
-        self._pin.framesForwardKinematics(self.model, self.data, self.q)
-        self._hand_contact_ref[h] = self.data.oMf[self._hf[h]].translation.copy()
+        # Its own data: the step's kinematics (head height, hand positions) must stay as the QP saw them.
+        self._pin.framesForwardKinematics(self.model, self._contact_data, self.q)
+        self._hand_contact_ref[h] = self._contact_data.oMf[self._hf[h]].translation.copy()
         self._hand_normal[h] = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
         self._contacts[h] = True
 

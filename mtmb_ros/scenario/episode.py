@@ -110,7 +110,7 @@ class Evaluator:
             if ok:
                 sim.set_targets(ctl.joint_positions())
         else:
-            q, v = sim.pin_state(ctl)
+            q, v = simmod.measured_pin_state(sim.state(), ctl)
             ok = ctl.step(q, v)
             if ok:
                 sim.set_targets(ctl.torques())
@@ -152,75 +152,175 @@ class Evaluator:
         return None
 
     def evaluate(self, situation, hands, command):
-        """Evaluate ``command`` on the task (``situation``, ``hands``); never raises on a bad command."""
+        """Evaluate ``command`` on the task (``situation``, ``hands``); never raises on a bad command.
+
+        The loop is the one the ROS nodes run, with the two sides in one process: the controller turns an
+        :class:`Observation` into an :class:`Output`, the simulation turns that into the next observation.
+        """
         t0 = time.perf_counter()
-        sc = self.cfg.scenario
-        cmd, why = check_command(command, hands, sc)
+        cmd, why = check_command(command, hands, self.cfg.scenario)
         if cmd is None:
-            try:
-                raw = tuple(float(x) for x in np.asarray(command, dtype=float).ravel())
-            except (TypeError, ValueError):
-                raw = ()
-            return EpisodeResult(situation.id, str(hands), raw, 0.0, INVALID_COMMAND, events=[why])
+            return invalid_result(situation.id, hands, command, why)
         if situation.snapshot is None:
             why = self.prepare(situation)
             if why is not None:
                 raise ValueError(f'situation {situation.id} cannot be used: {why}')
-        sim = self.simulator(situation.faults)
+        sim_side = SimulationSide(self)
+        ctl_side = ControllerSide(self)
+        obs = sim_side.start(situation, hands, cmd)
+        ctl_side.start(situation, hands, cmd)
+        while obs is not None:
+            obs = sim_side.advance(ctl_side.compute(obs))
+        result = sim_side.result(self.ctl.relaxed_steps)
+        result.wall_time = time.perf_counter() - t0
+        return result
+
+
+def invalid_result(situation_id, hands, command, why):
+    """Return the :class:`EpisodeResult` of a command that is not simulated."""
+    try:
+        raw = tuple(float(x) for x in np.asarray(command, dtype=float).ravel())
+    except (TypeError, ValueError):
+        raw = ()
+    return EpisodeResult(situation_id, str(hands), raw, 0.0, INVALID_COMMAND, events=[why])
+
+
+@dataclass
+class Observation:
+    """What the simulation tells the controller after ``step`` control periods since the fault."""
+
+    step: int
+    touch_right: bool
+    touch_left: bool
+    state: object = None        # RobotState, for closed-loop control
+
+
+@dataclass
+class Output:
+    """What the controller answers to the observation of ``step``."""
+
+    step: int
+    ok: bool
+    command: np.ndarray         # position targets (position actuation) or torques, description order
+    head_height: float
+    base_height: float
+
+
+class SimulationSide:
+    """The simulator's half of an episode: stepping, first touches, stop rules, the result."""
+
+    def __init__(self, evaluator):
+        self.ev = evaluator
+        self.sc = evaluator.cfg.scenario
+        self.dt = evaluator.cfg.sim.control_dt
+
+    def start(self, situation, hands, command):
+        """Load the fault-time snapshot on the damaged robot; return the first observation (step 0)."""
+        self.situation, self.hands, self.command = situation, hands, command
+        self.sim = sim = self.ev.simulator(situation.faults)
         sim.set_wall(situation.wall)
-        ctl = self.ctl
-        ctl.set_state(situation.snapshot.controller)
-        sim.load(situation.snapshot.robot, ctrl=ctl.joint_positions())
-        wall = situation.wall
-        dt = self.cfg.sim.control_dt
-        active = HANDS_OF_TASK[hands]
-        targets = {h: wall.to_world(cmd[2 * i], cmd[2 * i + 1], sc.target_offset) for i, h in enumerate(active)}
-        starts = {}
-        reached, events = {}, []
-        status, t_stop = TIMEOUT, sc.max_time
-        steps = int(round((sc.max_time - situation.fault_time) / dt))
-        for k in range(steps):
-            if k == 1:   # the targets arrive one control period after the fault (D-Reflex: 4.002 s)
-                starts = {h: ctl.hand_position(h) for h in active}
-            if k >= 1:
-                tk = (k - 1) * dt
-                for h in active:
-                    if not ctl.in_contact(h):
-                        ctl.set_hand_target(h, *min_jerk(starts[h], targets[h], sc.reach_time, tk))
-            if not self._control(sim):
-                status, t_stop = CONTROLLER_FAILURE, situation.fault_time + k * dt
-                events.append(f'QP failed at {t_stop:.3f} s')
-                break
-            t = situation.fault_time + (k + 1) * dt
-            if not sim.finite():
-                status, t_stop = CONTROLLER_FAILURE, t
-                events.append(f'physics diverged at {t:.3f} s')
-                break
-            code, right, left = sim.contact_event()
-            for h, touch in (('right', right), ('left', left)):
-                if touch and h not in reached:
-                    reached[h] = tuple(float(x) for x in wall.to_wall(sim.hand_position(h)))
-                    ctl.set_hand_contact(h, wall.normal)
-                    events.append(f'{h} hand on the wall at {t:.3f} s, X={reached[h][0]:.3f} Z={reached[h][1]:.3f}')
-            if code in simmod.EVENT_STATUS:
-                status, t_stop = simmod.EVENT_STATUS[code], t
-                pairs = sim.contact_names(code)
-                events.append(f'{status} at {t:.3f} s: ' + ', '.join(f'{a}-{b}' for a, b in pairs[:4]))
-                break
-            gap = simmod.height_mismatch(sim, ctl)
-            if gap > self.cfg.sim.height_gap:
-                status, t_stop = FALL, t
-                events.append(f'fall at {t:.3f} s: height gap {gap:.2f} m between robot and model')
-                break
-        if ctl.relaxed_steps:
-            events.append(f'QP solved with relaxed joint and torque limits on {ctl.relaxed_steps} step(s)')
+        sim.load(situation.snapshot.robot, ctrl=situation.snapshot.controller['q'][self.ev.ctl.q_idx])
+        self.k = 0
+        self.steps = int(round((self.sc.max_time - situation.fault_time) / self.dt))
+        self.reached, self.events = {}, []
+        self.status, self.t_stop = TIMEOUT, self.sc.max_time
+        return self._observe(False, False)
+
+    def _observe(self, right, left):
+        st = self.sim.state() if not self.ev.cfg.wbc.open_loop else None
+        return Observation(self.k, right, left, st)
+
+    def _stop(self, status, t, event):
+        self.status, self.t_stop = status, t
+        self.events.append(event)
+        return None
+
+    def advance(self, out):
+        """Apply the controller's output, step; return the next observation, or None when the episode ends."""
+        sim, wall = self.sim, self.situation.wall
+        t_now = self.situation.fault_time + self.k * self.dt
+        if out.step != self.k:
+            raise ValueError(f'controller output for step {out.step}, expected {self.k}')
+        if not out.ok:
+            return self._stop(CONTROLLER_FAILURE, t_now, f'QP failed at {t_now:.3f} s')
+        sim.set_targets(out.command)
+        sim.step()
+        self.k += 1
+        t = self.situation.fault_time + self.k * self.dt
+        if not sim.finite():
+            return self._stop(CONTROLLER_FAILURE, t, f'physics diverged at {t:.3f} s')
+        code, right, left = sim.contact_event()
+        for h, touch in (('right', right), ('left', left)):
+            if touch and h not in self.reached:
+                self.reached[h] = tuple(float(x) for x in wall.to_wall(sim.hand_position(h)))
+                x, z = self.reached[h]
+                self.events.append(f'{h} hand on the wall at {t:.3f} s, X={x:.3f} Z={z:.3f}')
+        if code in simmod.EVENT_STATUS:
+            status = simmod.EVENT_STATUS[code]
+            pairs = sim.contact_names(code)
+            return self._stop(status, t, f'{status} at {t:.3f} s: ' + ', '.join(f'{a}-{b}' for a, b in pairs[:4]))
+        gap = max(abs(sim.head_height - out.head_height), abs(sim.base_height - out.base_height))
+        if gap > self.ev.cfg.sim.height_gap:
+            return self._stop(FALL, t, f'fall at {t:.3f} s: height gap {gap:.2f} m between robot and model')
+        if self.k >= self.steps:
+            return None
+        return self._observe(right, left)
+
+    def result(self, relaxed_steps=0):
+        """Return the :class:`EpisodeResult` of the episode that ended."""
+        active = HANDS_OF_TASK[self.hands]
+        events = list(self.events)
+        if relaxed_steps:
+            events.append(f'QP solved with relaxed joint and torque limits on {relaxed_steps} step(s)')
         cells = None
-        if all(h in reached for h in active):
-            cs = sc.cell_size
-            cells = tuple(int(math.floor(v / cs)) for h in active for v in reached[h])
-        return EpisodeResult(situation.id, hands, cmd, float(round(t_stop, 9)), status,
-                             {h: reached[h] for h in active if h in reached}, cells, events,
-                             time.perf_counter() - t0)
+        if all(h in self.reached for h in active):
+            cs = self.sc.cell_size
+            cells = tuple(int(math.floor(v / cs)) for h in active for v in self.reached[h])
+        return EpisodeResult(self.situation.id, self.hands, self.command, float(round(self.t_stop, 9)),
+                             self.status, {h: self.reached[h] for h in active if h in self.reached}, cells,
+                             events)
+
+
+class ControllerSide:
+    """The controller's half of an episode: contact switches, wall targets, one QP per observation."""
+
+    def __init__(self, evaluator):
+        self.ev = evaluator
+        self.ctl = evaluator.ctl
+        self.sc = evaluator.cfg.scenario
+        self.dt = evaluator.cfg.sim.control_dt
+
+    def start(self, situation, hands, command):
+        """Restore the fault-time controller state and compute the wall target(s) of ``command``."""
+        self.situation = situation
+        self.ctl.set_state(situation.snapshot.controller)
+        self.active = HANDS_OF_TASK[hands]
+        wall = situation.wall
+        self.targets = {h: wall.to_world(command[2 * i], command[2 * i + 1], self.sc.target_offset)
+                        for i, h in enumerate(self.active)}
+        self.starts = {}
+
+    def compute(self, obs):
+        """Answer ``obs`` with the next servo targets (or torques)."""
+        ctl, k = self.ctl, obs.step
+        for h, touch in (('right', obs.touch_right), ('left', obs.touch_left)):
+            if touch and not ctl.in_contact(h):
+                ctl.set_hand_contact(h, self.situation.wall.normal)
+        if k == 1:   # the targets arrive one control period after the fault (D-Reflex: 4.002 s)
+            self.starts = {h: ctl.hand_position(h) for h in self.active}
+        if k >= 1:
+            tk = (k - 1) * self.dt
+            for h in self.active:
+                if not ctl.in_contact(h):
+                    ctl.set_hand_target(h, *min_jerk(self.starts[h], self.targets[h], self.sc.reach_time, tk))
+        if ctl.cfg.open_loop:
+            ok = ctl.step()
+            u = ctl.joint_positions() if ok else None
+        else:
+            q, v = simmod.measured_pin_state(obs.state, ctl)
+            ok = ctl.step(q, v)
+            u = ctl.torques() if ok else None
+        return Output(k, ok, u, ctl.head_height, ctl.base_height)
 
 
 _DEFAULT = None

@@ -249,23 +249,27 @@ class Simulator:
         d = self.data
         return bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
 
-    def pin_state(self, ctl):
-        """Return the simulated state in the controller's (Pinocchio) convention, for closed-loop control."""
-        d = self.data
-        q = ctl.q.copy()
-        v = np.zeros(ctl.nv)
-        q[:3] = d.qpos[:3]
-        w, x, y, z = d.qpos[3:7]
-        q[3:7] = [x, y, z, w]
-        R = d.xmat[self._base].reshape(3, 3)
-        v[:3] = R.T @ d.qvel[:3]          # MuJoCo: world-frame linear velocity; Pinocchio: local
-        v[3:6] = d.qvel[3:6]              # both local
-        st = self.state()
-        qj = np.where(self.present, st.q, ctl.q[ctl.q_idx])
-        vj = np.where(self.present, st.v, 0.0)
-        q[ctl.q_idx] = qj
-        v[ctl.v_idx] = vj
-        return q, v
+
+def measured_pin_state(state, ctl):
+    """Return a :class:`RobotState` in the controller's (Pinocchio) convention, for closed-loop control.
+
+    A pure function of the state's arrays, so that the same state gives the same (q, v) in-process and on
+    the far side of a ROS topic. Joints absent from the damaged robot keep the model's values.
+    """
+    q = ctl.q.copy()
+    v = np.zeros(ctl.nv)
+    q[:3] = state.base_qpos[:3]
+    w, x, y, z = state.base_qpos[3:7]
+    q[3:7] = [x, y, z, w]
+    R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    v[:3] = R.T @ state.base_qvel[:3]     # MuJoCo: world-frame linear velocity; Pinocchio: local
+    v[3:6] = state.base_qvel[3:6]         # both local
+    present = ~np.isnan(state.q)
+    q[ctl.q_idx] = np.where(present, state.q, ctl.q[ctl.q_idx])
+    v[ctl.v_idx] = np.where(present, state.v, 0.0)
+    return q, v
 
 
 def pin_to_robot_state(ctl, t):
