@@ -7,7 +7,8 @@ from mtmb_interfaces import msg, srv
 from mtmb_ros.cli import msg_yaml
 from mtmb_ros.cli.ros_tools import all_interfaces, show_lines
 
-MESSAGES = ['Fault', 'Wall', 'Situation', 'ContactTargets', 'EpisodeResult', 'ExperimentProgress', 'ExperimentStatus']
+MESSAGES = ['Fault', 'Wall', 'Situation', 'ContactTargets', 'EpisodeResult', 'ExperimentProgress', 'ExperimentStatus',
+            'EpisodeStart', 'SimStep', 'ControllerCommand']
 SERVICES = ['ResetScenario', 'RunEpisode', 'StartExperiment', 'StopExperiment', 'GetStatus']
 
 
@@ -42,11 +43,17 @@ def samples():
         'EpisodeResult': result,
         'ExperimentProgress': progress,
         'ExperimentStatus': status,
+        'EpisodeStart': msg.EpisodeStart(episode=3, situation=sample_situation(), hands=1,
+                                         command=[0.1, 1.0, 0.2, 1.1]),
+        'SimStep': msg.SimStep(episode=3, step=7, touch_right=True, base_qpos=[0, 0, 1, 1, 0, 0, 0],
+                               base_qvel=[0.0] * 6, q=[0.1, float('inf')], v=[0.0, 0.5]),
+        'ControllerCommand': msg.ControllerCommand(episode=3, step=msg.ControllerCommand.STEP_READY, ok=True,
+                                                   command=[0.1] * 32, head_height=1.5, base_height=1.0),
         'ResetScenario.Request': srv.ResetScenario.Request(situation=sample_situation(), hands=1),
         'ResetScenario.Response': srv.ResetScenario.Response(success=True, message='m'),
         'RunEpisode.Request': srv.RunEpisode.Request(situation=sample_situation(), hands=0, command=[0.1, 0.2],
                                                      max_time=4.0),
-        'RunEpisode.Response': srv.RunEpisode.Response(success=True, result=result),
+        'RunEpisode.Response': srv.RunEpisode.Response(success=True, episode=12),
         'StartExperiment.Request': srv.StartExperiment.Request(algorithm='mtmb', budget=1000, situations=10,
                                                                seed=3, config_yaml='a: 1', results_dir='/tmp/r'),
         'StartExperiment.Response': srv.StartExperiment.Response(success=True, experiment_id='e1'),
@@ -96,6 +103,6 @@ def test_show_expands_nested_types_and_keeps_constants():
     assert 'Fault[] faults' in lines
     assert '\tuint8 LOCKED=2' in lines and '\tstring joint' in lines
     assert '\tgeometry_msgs/Pose pose' in lines and '\t\tPoint position' in lines
-    srv_lines = show_lines('mtmb_interfaces/srv/RunEpisode')
-    assert '---' in srv_lines and 'EpisodeResult result' in srv_lines
-    assert '\tstring STATUS_FALL="fall"' in srv_lines
+    srv_lines = show_lines('mtmb_interfaces/srv/GetStatus')
+    assert '---' in srv_lines and 'ExperimentStatus status' in srv_lines
+    assert '\tstring STATE_IDLE="idle"' in srv_lines

@@ -75,7 +75,7 @@ def test_service_call_with_project_interface(module_fixture_node):
     code, out = mtmb_inproc('service', 'call', f'{module_fixture_node}/run_episode',
                             'mtmb_interfaces/srv/RunEpisode', '{situation: {id: 9}, hands: 1, command: [1, 2.5]}')
     assert code == 0
-    assert 'situation_id=9' in out and 'fitness=3.5' in out and "status='timeout'" in out
+    assert "message='fitness=3.5'" in out and 'episode=1009' in out
 
 
 def test_service_call_bad_input_gives_one_error_line(module_fixture_node, capsys):
@@ -156,7 +156,7 @@ def test_interface_list_show_package(capsys):
     assert '    mtmb_interfaces/msg/Situation' in lines and '    mtmb_interfaces/srv/RunEpisode' in lines
     assert '    std_srvs/srv/SetBool' in lines
     code, out = mtmb_inproc('interface', 'package', 'mtmb_interfaces')
-    assert code == 0 and len(out.split()) == 12
+    assert code == 0 and len(out.split()) == 15
     code, out = mtmb_inproc('interface', 'show', 'mtmb_interfaces/msg/Fault')
     assert code == 0 and 'uint8 AMPUTATED=3' in out and 'string joint' in out
     code, _ = mtmb_inproc('interface', 'show', 'mtmb_interfaces/msg/Nope')
