@@ -38,7 +38,7 @@ def _run_situation(job):
             status[r.status] += 1
             ok += r.fitness >= sc.max_time
     line = (f'situation {s.id:3d} ({s.faults}; wall {s.wall.distance:.2f} m, {s.wall.angle:+.2f} rad): '
-            f'{ok}/{grid * grid} reach {sc.max_time:g} s')
+            f'{ok}/{grid * grid} reach {sc.max_time:g} s; {dict(status)}')
     return line, ok, dict(status), t_sample, time.perf_counter() - t1
 
 

@@ -156,3 +156,55 @@ def no_leaked_processes():
         except ProcessLookupError:
             pass
     assert not left, f'processes left running by the tests: {left}'
+
+
+# -- workers for the node tests (test/nodes) ---------------------------------------------------------
+def start_node_process(module, namespace, *ros_args):
+    """Start ``python -m module`` in ``namespace``; return the process (its own process group)."""
+    argv = [sys.executable, '-m', module, '--ros-args', '-r', f'__ns:={namespace}', *ros_args]
+    return subprocess.Popen(argv, env=test_env(), start_new_session=True, stdin=subprocess.DEVNULL,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+@pytest.fixture(scope='module')
+def composed_worker():
+    """Start a composed worker (sim_node + wbc_node in one process) in /w0."""
+    proc = start_node_process('mtmb_ros.nodes.worker', '/w0')
+    try:
+        wait_for_node('/w0/sim_node', timeout=60.0, proc=proc)
+        wait_for_node('/w0/wbc_node', timeout=60.0, proc=proc)
+        yield '/w0', proc
+    finally:
+        stop_process_group(proc)
+
+
+@pytest.fixture
+def separate_worker():
+    """sim_node and wbc_node as two processes in /w1; yields (namespace, {'sim': proc, 'wbc': proc})."""
+    procs = {'sim': start_node_process('mtmb_ros.nodes.sim_node', '/w1', '-p', 'step_timeout:=1.0'),
+             'wbc': start_node_process('mtmb_ros.nodes.wbc_node', '/w1')}
+    try:
+        wait_for_node('/w1/sim_node', timeout=60.0, proc=procs['sim'])
+        wait_for_node('/w1/wbc_node', timeout=60.0, proc=procs['wbc'])
+        yield '/w1', procs
+    finally:
+        for p in procs.values():
+            stop_process_group(p)
+
+
+@pytest.fixture(scope='module')
+def ros_client():
+    """Give the test process an rclpy context, a client node and its executor."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node('episode_test_client', context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    try:
+        yield node, ex
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)

@@ -6,3 +6,4 @@ bool ok                          # false: the QP failed (the episode ends with c
 float64[] command                # servo position targets (rad) or torques (N m), description order
 float64 head_height              # m, in the controller's (undamaged) model, for the height-gap fall rule
 float64 base_height
+uint32 relaxed_steps               # steps of this episode solved only after relaxing the QP's limits

@@ -151,7 +151,7 @@ class Evaluator:
         situation.snapshot = Snapshot(sim.state(), ctl.get_state())
         return None
 
-    def evaluate(self, situation, hands, command):
+    def evaluate(self, situation, hands, command, max_time=None):
         """Evaluate ``command`` on the task (``situation``, ``hands``); never raises on a bad command.
 
         The loop is the one the ROS nodes run, with the two sides in one process: the controller turns an
@@ -167,7 +167,7 @@ class Evaluator:
                 raise ValueError(f'situation {situation.id} cannot be used: {why}')
         sim_side = SimulationSide(self)
         ctl_side = ControllerSide(self)
-        obs = sim_side.start(situation, hands, cmd)
+        obs = sim_side.start(situation, hands, cmd, max_time)
         ctl_side.start(situation, hands, cmd)
         while obs is not None:
             obs = sim_side.advance(ctl_side.compute(obs))
@@ -214,16 +214,22 @@ class SimulationSide:
         self.sc = evaluator.cfg.scenario
         self.dt = evaluator.cfg.sim.control_dt
 
-    def start(self, situation, hands, command):
-        """Load the fault-time snapshot on the damaged robot; return the first observation (step 0)."""
+    def start(self, situation, hands, command, max_time=None):
+        """Load the fault-time snapshot on the damaged robot; return the first observation (step 0).
+
+        ``max_time`` (s, total) overrides f_max for this episode, e.g. for a longer stability check.
+        """
         self.situation, self.hands, self.command = situation, hands, command
+        self.max_time = self.sc.max_time if max_time is None else float(max_time)
+        if not situation.fault_time < self.max_time:
+            raise ValueError(f'max_time {self.max_time} s must be after the fault time {situation.fault_time} s')
         self.sim = sim = self.ev.simulator(situation.faults)
         sim.set_wall(situation.wall)
         sim.load(situation.snapshot.robot, ctrl=situation.snapshot.controller['q'][self.ev.ctl.q_idx])
         self.k = 0
-        self.steps = int(round((self.sc.max_time - situation.fault_time) / self.dt))
+        self.steps = int(round((self.max_time - situation.fault_time) / self.dt))
         self.reached, self.events = {}, []
-        self.status, self.t_stop = TIMEOUT, self.sc.max_time
+        self.status, self.t_stop = TIMEOUT, self.max_time
         return self._observe(False, False)
 
     def _observe(self, right, left):

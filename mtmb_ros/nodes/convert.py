@@ -1,0 +1,108 @@
+"""The one place where mtmb_interfaces messages become core objects and back."""
+
+import numpy as np
+
+from mtmb_interfaces.msg import ContactTargets, ControllerCommand, EpisodeResult, Fault, SimStep, Situation
+from mtmb_ros.robot import faults as core_faults
+from mtmb_ros.scenario.episode import Observation, Output
+from mtmb_ros.scenario.situation import situation_from_dict
+from mtmb_ros.sim.simulator import RobotState
+
+KIND_TO_CORE = {Fault.PASSIVE: core_faults.PASSIVE, Fault.LOCKED: core_faults.LOCKED,
+                Fault.AMPUTATED: core_faults.AMPUTATED}
+KIND_TO_MSG = {v: k for k, v in KIND_TO_CORE.items()}
+HANDS_TO_CORE = {ContactTargets.HANDS_RIGHT: 'right', ContactTargets.HANDS_BOTH: 'both'}
+HANDS_TO_MSG = {v: k for k, v in HANDS_TO_CORE.items()}
+
+
+def set_time(stamp, t):
+    """Fill a builtin_interfaces/Time from seconds (rounded to the nanosecond, nanosec < 1e9)."""
+    ns = int(round(float(t) * 1e9))
+    stamp.sec, stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+    return stamp
+
+
+def hands_from_msg(value):
+    """Return 'right' or 'both'; ``ValueError`` on another value."""
+    try:
+        return HANDS_TO_CORE[int(value)]
+    except KeyError:
+        raise ValueError(f'hands must be {ContactTargets.HANDS_RIGHT} (right) or '
+                         f'{ContactTargets.HANDS_BOTH} (both), got {value}') from None
+
+
+def situation_from_msg(m, scenario_cfg):
+    """Return a core Situation (no snapshot yet); ``ValueError`` names what is wrong."""
+    faults = []
+    for f in m.faults:
+        if f.kind not in KIND_TO_CORE:
+            raise ValueError(f'fault on {f.joint!r}: unknown kind {f.kind}')
+        faults.append([f.joint, KIND_TO_CORE[f.kind]])
+    p = m.right_hand_offset
+    q = m.left_hand_offset
+    return situation_from_dict({
+        'id': m.id, 'seed': m.seed, 'right_offset': [p.x, p.y, p.z], 'left_offset': [q.x, q.y, q.z],
+        'wall': {'distance': m.wall.distance, 'angle': m.wall.angle}, 'faults': faults,
+        'fault_time': m.fault_time if m.fault_time > 0 else scenario_cfg.fault_time}, scenario_cfg)
+
+
+def situation_to_msg(s):
+    """Return the Situation message of a core situation."""
+    m = Situation(id=int(s.id), seed=int(s.seed), fault_time=float(s.fault_time))
+    m.right_hand_offset.x, m.right_hand_offset.y, m.right_hand_offset.z = (float(v) for v in s.right_offset)
+    m.left_hand_offset.x, m.left_hand_offset.y, m.left_hand_offset.z = (float(v) for v in s.left_offset)
+    m.wall.distance, m.wall.angle = float(s.wall.distance), float(s.wall.angle)
+    c = s.wall.center
+    m.wall.pose.position.x, m.wall.pose.position.y, m.wall.pose.position.z = (float(v) for v in c)
+    qw, qx, qy, qz = s.wall.quat_wxyz
+    o = m.wall.pose.orientation
+    o.w, o.x, o.y, o.z = float(qw), float(qx), float(qy), float(qz)
+    m.faults = [Fault(joint=f.joint, kind=KIND_TO_MSG[f.kind]) for f in s.faults.faults]
+    return m
+
+
+def result_to_msg(r, episode):
+    """Return the EpisodeResult message of a core result."""
+    m = EpisodeResult(episode=int(episode), situation_id=int(r.situation_id), hands=HANDS_TO_MSG.get(r.hands, 0),
+                      command=[float(c) for c in r.command], fitness=float(r.fitness), status=r.status,
+                      cells=[int(c) for c in (r.cells or ())], events=list(r.events), wall_time=float(r.wall_time))
+    for hand, field in (('right', 'right_contact'), ('left', 'left_contact')):
+        if hand in r.reached:
+            setattr(m, f'{hand}_reached', True)
+            pt = getattr(m, field)
+            pt.x, pt.z = (float(v) for v in r.reached[hand])
+    return m
+
+
+def observation_to_msg(obs, episode, t):
+    """Return the SimStep message of an observation at simulated time ``t``."""
+    m = SimStep(episode=int(episode), step=int(obs.step), touch_right=bool(obs.touch_right),
+                touch_left=bool(obs.touch_left))
+    set_time(m.stamp, t)
+    if obs.state is not None:
+        st = obs.state
+        m.base_qpos, m.base_qvel, m.q, m.v = st.base_qpos, st.base_qvel, st.q, st.v
+    return m
+
+
+def observation_from_msg(m):
+    """Return the core Observation of a SimStep message."""
+    st = None
+    if len(m.q):
+        st = RobotState(m.stamp.sec + m.stamp.nanosec * 1e-9, np.asarray(m.base_qpos), np.asarray(m.base_qvel),
+                        np.asarray(m.q), np.asarray(m.v))
+    return Observation(int(m.step), bool(m.touch_right), bool(m.touch_left), st)
+
+
+def output_to_msg(out, episode, relaxed_steps=0):
+    """Return the ControllerCommand message of a controller output."""
+    return ControllerCommand(episode=int(episode), step=int(out.step), ok=bool(out.ok),
+                             command=[] if out.command is None else out.command,
+                             head_height=float(out.head_height), base_height=float(out.base_height),
+                             relaxed_steps=int(relaxed_steps))
+
+
+def output_from_msg(m):
+    """Return the core Output of a ControllerCommand message."""
+    return Output(int(m.step), bool(m.ok), np.asarray(m.command) if m.ok else None, float(m.head_height),
+                  float(m.base_height))

@@ -1,0 +1,221 @@
+"""Simulation node: Talos in MuJoCo, owner of simulated time, in lockstep with a controller node.
+
+Services: ``run_episode`` (mtmb_interfaces/RunEpisode: starts an episode; its EpisodeResult, with the same
+episode id, is published on ``episode_result``) and ``reset_scenario`` (mtmb_interfaces/ResetScenario: put the
+robot at a situation's fault time and publish its state). Lockstep: it publishes ``episode_start``, waits for the
+controller's ready answer on ``controller_command``, then publishes one ``sim_step`` per control period and
+advances the physics only when the controller's command for that step has arrived, so results never depend on
+machine speed. A controller that stays silent for ``step_timeout`` s ends the episode with ``worker_timeout``.
+Monitoring: ``clock`` (rosgraph_msgs/Clock) and ``joint_states`` (sensor_msgs/JointState) every
+``monitor_every`` control periods (0: never). Parameters: ``config`` (YAML file, empty: defaults),
+``step_timeout``, ``ready_timeout``, ``monitor_every``.
+"""
+
+import json
+import time
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from mtmb_interfaces.msg import ControllerCommand, EpisodeResult, EpisodeStart, SimStep
+from mtmb_interfaces.srv import ResetScenario, RunEpisode
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from mtmb_ros import ros_env
+from mtmb_ros.config import load_config
+from mtmb_ros.nodes import convert
+from mtmb_ros.scenario.episode import check_command, Evaluator, invalid_result, SimulationSide
+
+LOCKSTEP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+IDLE, WAITING, RUNNING = 'idle', 'waiting for the controller', 'running'
+
+
+class SimNode(Node):
+    """ROS shell over :class:`SimulationSide`."""
+
+    def __init__(self, **kwargs):
+        super().__init__('sim_node', **kwargs)
+        self.declare_parameter('config', '')
+        self.declare_parameter('step_timeout', 2.0)
+        self.declare_parameter('ready_timeout', 60.0)
+        self.declare_parameter('monitor_every', 10)
+        cfg = load_config(self.get_parameter('config').value or None)
+        self.ev = Evaluator(cfg)
+        self.side = SimulationSide(self.ev)
+        self.sc = cfg.scenario
+        self.prepared = {}
+        self.state, self.episode, self.last_seen = IDLE, 0, 0.0
+        self.pub_start = self.create_publisher(EpisodeStart, 'episode_start', LOCKSTEP_QOS)
+        self.pub_step = self.create_publisher(SimStep, 'sim_step', LOCKSTEP_QOS)
+        self.pub_result = self.create_publisher(EpisodeResult, 'episode_result', LOCKSTEP_QOS)
+        self.pub_clock = self.create_publisher(Clock, 'clock', 10)
+        self.pub_joints = self.create_publisher(JointState, 'joint_states', 10)
+        self.create_subscription(ControllerCommand, 'controller_command', self.on_command, LOCKSTEP_QOS)
+        self.create_service(RunEpisode, 'run_episode', self.on_run_episode)
+        self.create_service(ResetScenario, 'reset_scenario', self.on_reset)
+        self.create_timer(0.05, self.watchdog)
+        self._joints = JointState(name=list(self.ev.desc.joint_names))
+        self.get_logger().info('ready')
+
+    # -- situations -------------------------------------------------------------------------------------
+    def situation(self, msg):
+        """Return the prepared core situation of a message (cached); ``ValueError`` if unusable."""
+        s = convert.situation_from_msg(msg, self.sc)
+        key = json.dumps(s.describe(), sort_keys=True)
+        if key not in self.prepared:
+            why = self.ev.prepare(s)
+            if why is not None:
+                raise ValueError(f'situation rejected: {why}')
+            self.prepared[key] = s
+        return self.prepared[key]
+
+    # -- services ---------------------------------------------------------------------------------------
+    def on_run_episode(self, request, response):
+        """Start an episode (answer at once); its result comes on episode_result."""
+        if self.state != IDLE:
+            response.success, response.message = False, f'busy: episode {self.episode} is {self.state}'
+            return response
+        try:
+            hands = convert.hands_from_msg(request.hands)
+            situation = self.situation(request.situation)
+            max_time = float(request.max_time) if request.max_time > 0 else None
+            if max_time is not None and not situation.fault_time < max_time < 1e4:
+                raise ValueError(f'max_time {max_time} s must be after the fault ({situation.fault_time} s)')
+        except ValueError as e:
+            response.success, response.message = False, str(e)
+            return response
+        self.episode += 1
+        response.success, response.episode = True, self.episode
+        cmd, why = check_command(list(request.command), hands, self.sc)
+        if cmd is None:
+            self.pub_result.publish(convert.result_to_msg(
+                invalid_result(situation.id, hands, list(request.command), why), self.episode))
+            response.message = f'invalid_command: {why}'
+            return response
+        self.current = (situation, hands, cmd, max_time)
+        self.t0 = time.perf_counter()
+        self.pub_start.publish(EpisodeStart(episode=self.episode, situation=convert.situation_to_msg(situation),
+                                            hands=request.hands, command=list(cmd)))
+        self.state, self.last_seen = WAITING, time.monotonic()
+        response.message = f'episode {self.episode} started'
+        return response
+
+    def on_reset(self, request, response):
+        """Put the robot at the situation's fault time (no controller needed)."""
+        try:
+            s = self.situation(request.situation)
+            hands = convert.hands_from_msg(request.hands)
+        except ValueError as e:
+            response.success, response.message = False, str(e)
+            return response
+        if self.state != IDLE:
+            response.success, response.message = False, f'busy: episode {self.episode} is {self.state}'
+            return response
+        self.side.start(s, hands, (0.0, 1.0) * 2)
+        self.monitor(force=True)
+        response.success, response.message = True, f'situation {s.id} at its fault time ({s.faults})'
+        t = float(self.side.sim.data.time)
+        convert.set_time(response.sim_time, t)
+        return response
+
+    # -- lockstep ---------------------------------------------------------------------------------------
+    def on_command(self, msg):
+        """Advance one control period with the controller's answer."""
+        if self.state == IDLE or msg.episode != self.episode:
+            return
+        self.last_seen = time.monotonic()
+        if self.state == WAITING:
+            if msg.step != ControllerCommand.STEP_READY:
+                return
+            situation, hands, cmd, max_time = self.current
+            obs = self.side.start(situation, hands, cmd, max_time)
+            self.state = RUNNING
+        else:
+            if msg.step != self.side.k:
+                self.get_logger().warn(f'ignored a command for step {msg.step} (at step {self.side.k})')
+                return
+            obs = self.side.advance(convert.output_from_msg(msg))
+            self.relaxed = msg.relaxed_steps
+            self.monitor()
+            if obs is None:
+                self.finish()
+                return
+        t = self.current[0].fault_time + obs.step * self.side.dt
+        self.pub_step.publish(convert.observation_to_msg(obs, self.episode, t))
+
+    def finish(self, status=None, why=None):
+        """Publish the result of the current episode and go idle."""
+        if status is not None:
+            if self.state == WAITING:
+                situation, hands, cmd, _ = self.current
+                result = invalid_result(situation.id, hands, cmd, why)
+                result.status, result.command = status, cmd
+                result.fitness = situation.fault_time
+            else:
+                self.side._stop(status, self.side.situation.fault_time + self.side.k * self.side.dt, why)
+                result = self.side.result(getattr(self, 'relaxed', 0))
+        else:
+            result = self.side.result(getattr(self, 'relaxed', 0))
+        result.wall_time = time.perf_counter() - self.t0
+        self.relaxed = 0
+        self.state = IDLE
+        self.pub_result.publish(convert.result_to_msg(result, self.episode))
+
+    def watchdog(self):
+        """End an episode whose controller stopped answering."""
+        if self.state == IDLE:
+            return
+        limit = self.get_parameter('ready_timeout' if self.state == WAITING else 'step_timeout').value
+        if time.monotonic() - self.last_seen > limit:
+            why = f'no answer from the controller for {limit:g} s ({self.state})'
+            self.get_logger().warn(f'episode {self.episode}: {why}')
+            self.finish(EpisodeResult.STATUS_WORKER_TIMEOUT, why)
+
+    def monitor(self, force=False):
+        """Publish clock and joint states every monitor_every steps."""
+        every = self.get_parameter('monitor_every').value
+        if not force and (every <= 0 or self.side.k % every):
+            return
+        d = self.side.sim.data
+        t = float(d.time)
+        clock = Clock()
+        convert.set_time(clock.clock, t)
+        self.pub_clock.publish(clock)
+        st = self.side.sim.state()
+        js = self._joints
+        js.header.stamp = clock.clock
+        js.position = np.nan_to_num(st.q, nan=0.0).tolist()
+        js.velocity = np.nan_to_num(st.v, nan=0.0).tolist()
+        js.effort = self._efforts()
+        self.pub_joints.publish(js)
+
+    def _efforts(self):
+        """Actuator forces in description order (0 for amputated joints)."""
+        sim = self.side.sim
+        e = np.zeros(len(sim.desc.joint_names))
+        e[sim.present] = sim.data.actuator_force[sim._act]
+        return e.tolist()
+
+
+def main(args=None):
+    """Run the simulation node."""
+    ros_env.apply()
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

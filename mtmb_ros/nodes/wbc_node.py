@@ -1,0 +1,103 @@
+"""Whole-body controller node: the QP controller on the undamaged Talos model, in lockstep with a sim node.
+
+It subscribes to ``episode_start`` (the situation, hands and the wall contact target(s) under evaluation) and
+to ``sim_step`` (contact events and, in closed loop, the robot's state), and answers each with a
+``controller_command`` (position-servo targets by default, torques in closed-loop actuation). Its weights,
+gains and QP backend come from the ``controller`` section of the config file (parameter ``config``), the same
+file the simulation node reads: both nodes recompute a situation's fault-time snapshot, which must agree.
+The controller values are exposed read-only as ROS parameters (``mtmb param get /wbc_node hand_weight``).
+"""
+
+import json
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from mtmb_interfaces.msg import ControllerCommand, EpisodeStart, SimStep
+
+from mtmb_ros import ros_env
+from mtmb_ros.config import load_config
+from mtmb_ros.nodes import convert
+from mtmb_ros.nodes.sim_node import LOCKSTEP_QOS
+from mtmb_ros.scenario.episode import ControllerSide, Evaluator
+
+
+class WbcNode(Node):
+    """ROS shell over :class:`ControllerSide`."""
+
+    def __init__(self, **kwargs):
+        super().__init__('wbc_node', **kwargs)
+        self.declare_parameter('config', '')
+        cfg = load_config(self.get_parameter('config').value or None)
+        for key, value in sorted(cfg.raw.get('controller', {}).items()):
+            if isinstance(value, dict):
+                value = json.dumps(value)
+            elif isinstance(value, list):
+                value = [float(v) for v in value]
+            self.declare_parameter(key, value)
+        self.add_on_set_parameters_callback(self._read_only)
+        self.ev = Evaluator(cfg)
+        self.side = ControllerSide(self.ev)
+        self.sc = cfg.scenario
+        self.prepared = {}
+        self.episode = None
+        self.pub = self.create_publisher(ControllerCommand, 'controller_command', LOCKSTEP_QOS)
+        self.create_subscription(EpisodeStart, 'episode_start', self.on_start, LOCKSTEP_QOS)
+        self.create_subscription(SimStep, 'sim_step', self.on_step, LOCKSTEP_QOS)
+        self.get_logger().info(f'ready (backend {cfg.wbc.backend}, '
+                               f'{"open loop" if cfg.wbc.open_loop else "closed loop"})')
+
+    def _read_only(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+        names = [p.name for p in params if p.name != 'use_sim_time']
+        if names:
+            return SetParametersResult(successful=False, reason='controller parameters come from the config file '
+                                       'shared with the simulation node; restart both with another config')
+        return SetParametersResult(successful=True)
+
+    def on_start(self, msg):
+        """Restore the fault-time state of the episode's situation and answer ready."""
+        try:
+            s = convert.situation_from_msg(msg.situation, self.sc)
+            key = json.dumps(s.describe(), sort_keys=True)
+            if key not in self.prepared:
+                why = self.ev.prepare(s)
+                if why is not None:
+                    raise ValueError(why)
+                self.prepared[key] = s
+            s = self.prepared[key]
+            self.side.start(s, convert.hands_from_msg(msg.hands), tuple(msg.command))
+        except ValueError as e:
+            self.get_logger().error(f'episode {msg.episode}: {e}')
+            self.episode = None
+            return          # the simulation node's watchdog ends the episode
+        self.episode = msg.episode
+        self.pub.publish(ControllerCommand(episode=msg.episode, step=ControllerCommand.STEP_READY, ok=True))
+
+    def on_step(self, msg):
+        """Answer one control period."""
+        if msg.episode != self.episode:
+            return
+        out = self.side.compute(convert.observation_from_msg(msg))
+        self.pub.publish(convert.output_to_msg(out, msg.episode, self.side.ctl.relaxed_steps))
+
+
+def main(args=None):
+    """Run the controller node."""
+    ros_env.apply()
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = WbcNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

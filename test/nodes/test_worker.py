@@ -1,0 +1,136 @@
+"""Episodes over ROS: real sim_node + wbc_node, started and stopped here, on the test domain."""
+
+import math
+import time
+
+import pytest
+
+from mtmb_interfaces.msg import ContactTargets, EpisodeResult
+from mtmb_interfaces.srv import ResetScenario
+from rosgraph_msgs.msg import Clock
+
+from mtmb_ros.nodes import convert
+from mtmb_ros.nodes.episode_client import EpisodeClient, EpisodeError
+from mtmb_ros.scenario.episode import Evaluator
+from mtmb_ros.scenario.situation import sample_situation
+
+from conftest import start_node_process, stop_process_group, wait_for_node
+
+RIGHT, BOTH = ContactTargets.HANDS_RIGHT, ContactTargets.HANDS_BOTH
+
+
+@pytest.fixture(scope='module')
+def local():
+    """Return the in-process reference: evaluator and situation 2 of seed 0 (saved by (0.75, 0.75))."""
+    ev = Evaluator()
+    return ev, sample_situation(2, 0, ev)
+
+
+def _same(ros, core):
+    assert ros.status == core.status
+    assert ros.fitness == core.fitness
+    assert list(ros.cells) == list(core.cells or ())
+    assert ros.right_reached == ('right' in core.reached)
+    if 'right' in core.reached:
+        assert (ros.right_contact.x, ros.right_contact.z) == core.reached['right']
+    assert list(ros.events) == list(core.events)
+
+
+def test_ros_episode_gives_the_in_process_result(composed_worker, ros_client, local):
+    ns, _ = composed_worker
+    node, ex = ros_client
+    ev, s = local
+    client = EpisodeClient(node, ns)
+    client.wait_ready(ex)
+    for hands, cmd in ((RIGHT, (0.75, 0.75)), (BOTH, (0.3, 1.0, 0.6, 1.2)), (RIGHT, (-0.5, 1.4))):
+        ros = client.run(ex, convert.situation_to_msg(s), hands, cmd)
+        core = ev.evaluate(s, convert.HANDS_TO_CORE[hands], cmd)
+        _same(ros, core)
+    assert ros.episode == 3
+
+
+def test_clock_advances_in_lockstep_with_the_episode(composed_worker, ros_client, local):
+    ns, _ = composed_worker
+    node, ex = ros_client
+    stamps = []
+    sub = node.create_subscription(Clock, f'{ns}/clock', lambda m: stamps.append(m.clock.sec + m.clock.nanosec * 1e-9),
+                                   100)
+    try:
+        client = EpisodeClient(node, ns)
+        client.wait_ready(ex)
+        end = time.monotonic() + 10
+        while sub.get_publisher_count() == 0 and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        r = client.run(ex, convert.situation_to_msg(local[1]), RIGHT, (0.75, 0.75))
+        for _ in range(20):
+            ex.spin_once(timeout_sec=0.02)
+    finally:
+        node.destroy_subscription(sub)
+    assert r.fitness == 10.0
+    assert len(stamps) > 100
+    steps = [round((b - a) / 0.002) for a, b in zip(stamps, stamps[1:])]
+    assert all(st == 10 for st in steps)            # monitor_every = 10 control periods of 2 ms, none skipped
+    assert math.isclose(stamps[-1], 10.0, abs_tol=1e-9)
+
+
+def test_bad_requests_get_errors_and_the_node_stays_up(composed_worker, ros_client, local):
+    ns, proc = composed_worker
+    node, ex = ros_client
+    client = EpisodeClient(node, ns)
+    client.wait_ready(ex)
+    bad = convert.situation_to_msg(local[1])
+    bad.wall.distance = float('nan')
+    with pytest.raises(EpisodeError, match='finite'):
+        client.start(ex, bad, RIGHT, (0.0, 1.0))
+    with pytest.raises(EpisodeError, match='hands'):
+        client.start(ex, convert.situation_to_msg(local[1]), 7, (0.0, 1.0))
+    r = client.run(ex, convert.situation_to_msg(local[1]), RIGHT, (float('nan'), 1.0))
+    assert r.status == EpisodeResult.STATUS_INVALID_COMMAND
+    reset = node.create_client(ResetScenario, f'{ns}/reset_scenario')
+    assert reset.wait_for_service(timeout_sec=10)
+    fut = reset.call_async(ResetScenario.Request(situation=bad, hands=RIGHT))
+    ex.spin_until_future_complete(fut, timeout_sec=20)
+    assert fut.result() is not None and not fut.result().success and 'finite' in fut.result().message
+    fut = reset.call_async(ResetScenario.Request(situation=convert.situation_to_msg(local[1]), hands=RIGHT))
+    ex.spin_until_future_complete(fut, timeout_sec=20)
+    assert fut.result().success and fut.result().sim_time.sec == 4
+    assert proc.poll() is None
+    assert client.run(ex, convert.situation_to_msg(local[1]), RIGHT, (0.75, 0.75)).fitness == 10.0
+
+
+def test_killed_controller_gives_worker_timeout_then_a_normal_episode(separate_worker, ros_client, local):
+    ns, procs = separate_worker
+    node, ex = ros_client
+    ev, s = local
+    client = EpisodeClient(node, ns)
+    client.wait_ready(ex)
+    msg = convert.situation_to_msg(s)
+    first = client.run(ex, msg, RIGHT, (0.75, 0.75))          # both nodes have the situation prepared now
+    _same(first, ev.evaluate(s, 'right', (0.75, 0.75)))
+    episode = client.start(ex, msg, RIGHT, (0.75, 0.75))
+    end = time.monotonic() + 0.3
+    while time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.01)
+    stop_process_group(procs['wbc'])                         # mid-episode (it lasts about 2 s)
+    r = client.wait(ex, episode, timeout=30)
+    assert r.status == EpisodeResult.STATUS_WORKER_TIMEOUT
+    assert 4.0 <= r.fitness < 10.0
+    assert procs['sim'].poll() is None
+    procs['wbc'] = start_node_process('mtmb_ros.nodes.wbc_node', ns)
+    wait_for_node(f'{ns}/wbc_node', timeout=60, proc=procs['wbc'])
+    _same(client.run(ex, msg, RIGHT, (0.75, 0.75)), ev.evaluate(s, 'right', (0.75, 0.75)))
+
+
+def test_namespaced_workers_do_not_cross_talk(composed_worker, separate_worker, ros_client, local):
+    node, ex = ros_client
+    ev, s = local
+    (ns0, _), (ns1, _) = composed_worker, separate_worker
+    c0, c1 = EpisodeClient(node, ns0), EpisodeClient(node, ns1)
+    c0.wait_ready(ex)
+    c1.wait_ready(ex)
+    msg = convert.situation_to_msg(s)
+    e0 = c0.start(ex, msg, RIGHT, (0.75, 0.75))
+    e1 = c1.start(ex, msg, RIGHT, (-0.5, 1.4))      # both run at once
+    r1, r0 = c1.wait(ex, e1), c0.wait(ex, e0)
+    _same(r0, ev.evaluate(s, 'right', (0.75, 0.75)))
+    _same(r1, ev.evaluate(s, 'right', (-0.5, 1.4)))
