@@ -123,26 +123,37 @@ def load_config(path=None):
     return data
 
 
-def default_entries(registry):
-    """Return the launch entries used when the config has no launch.nodes."""
+def default_entries(registry, separate=False):
+    """Return the launch entries used when the config has no launch.nodes.
+
+    Per worker namespace: the composed ``worker`` (it creates sim_node and wbc_node), or, with ``separate``,
+    sim_node and wbc_node as two processes.
+    """
     entries = []
+    composed = 'worker' in registry and not separate
     for name in registry:
-        if name in COMPOSED_IN_WORKER and 'worker' in registry:
+        if (name in COMPOSED_IN_WORKER and composed) or (name == 'worker' and not composed):
             continue
-        entries.append({'executable': name, 'per_worker': name in WORKER_NODES})
+        entry = {'executable': name, 'per_worker': name in WORKER_NODES}
+        if name == 'worker':
+            entry['nodes'] = list(COMPOSED_IN_WORKER)
+        entries.append(entry)
     return entries
 
 
 _ENTRY_KEYS = {'executable', 'namespace', 'name', 'nodes', 'ros_args', 'parameters', 'cmd', 'per_worker'}
 
 
-def plan_nodes(config=None, workers=None, registry=None):
-    """Return (specs, skipped): the NodeSpecs to start and the executables skipped as not (yet) existing."""
+def plan_nodes(config=None, workers=None, registry=None, separate=False, config_path=None):
+    """Return (specs, skipped): the NodeSpecs to start and the executables skipped as not (yet) existing.
+
+    ``config_path`` is passed to the project's nodes as their ``config`` parameter (unless an entry sets it).
+    """
     registry = node_registry.discover() if registry is None else registry
     launch = (config or {}).get('launch') or {}
     entries = launch.get('nodes')
     if entries is None:
-        entries = default_entries(registry)
+        entries = default_entries(registry, separate)
     workers = launch.get('workers', 1) if workers is None else workers
     if not isinstance(workers, int) or workers < 1:
         raise CliError(f'the number of workers must be a positive integer, got {workers!r}')
@@ -161,7 +172,10 @@ def plan_nodes(config=None, workers=None, registry=None):
             base_ns = '/' + base_ns
         namespaces = [f"{base_ns.rstrip('/')}/worker_{i}" for i in range(workers)] if per_worker else [base_ns]
         for ns in namespaces:
-            specs.append(NodeSpec(namespace=ns, **entry))
+            spec = NodeSpec(namespace=ns, **entry)
+            if config_path and not spec.cmd and 'config' not in spec.parameters:
+                spec.parameters = dict(spec.parameters, config=os.path.abspath(config_path))
+            specs.append(spec)
     return specs, skipped
 
 
@@ -344,7 +358,8 @@ def _group_alive(proc):
 def launcher_from_args(args):
     """Return a Launcher for the parsed ``up``/``demo`` arguments, and the skipped executables."""
     config = load_config(args.config)
-    specs, skipped = plan_nodes(config, args.workers)
+    specs, skipped = plan_nodes(config, args.workers, separate=getattr(args, 'separate', False),
+                                config_path=args.config)
     launch = config.get('launch') or {}
     timeout = getattr(args, 'timeout', None) or launch.get('timeout', DEFAULT_TIMEOUT)
     return Launcher(specs, log_dir=args.log_dir, timeout=timeout, out=getattr(args, 'out', None)), skipped
@@ -359,13 +374,14 @@ def cmd_up(args):
 
 
 def cmd_demo(args):
-    """mtmb demo: start the nodes that exist, show them on the graph, stop them; then run a few Talos episodes."""
-    from mtmb_ros.cli import ros_tools
+    """mtmb demo: start the worker(s), show the graph, run a few Talos episodes over ROS, stop everything."""
+    from mtmb_ros.cli import physics_demo, ros_tools
     launcher, skipped = launcher_from_args(args)
     if skipped:
         launcher.say(f"not started (no such node yet): {', '.join(skipped)}")
     if not launcher.specs:
         launcher.say(f'mtmb_ros has no nodes yet (none in {node_registry.NODES_DIR}); showing the empty graph')
+    outcome = {'code': 0}
 
     def show(_launcher):
         out = launcher.out
@@ -375,11 +391,11 @@ def cmd_demo(args):
             print(f'\n$ {title}', file=out, flush=True)
             func(_Args(out=out, spin_time=3.5, **extra))
         print('', file=out, flush=True)
+        workers = sorted({spec.namespace for spec in launcher.specs if spec.executable in ('worker', 'sim_node')})
+        if workers:
+            outcome['code'] = physics_demo.run_over_ros(out, workers[0])
     code = launcher.run(duration=0.0, on_ready=show)
-    if code == 0:
-        from mtmb_ros.cli import physics_demo
-        physics_demo.run(launcher.out)
-    return code
+    return code or outcome['code']
 
 
 class _Args:

@@ -28,6 +28,8 @@ def build_parser():
     p = sub.add_parser('up', help='start the nodes (launch replacement); Ctrl-C stops them')
     p.add_argument('--config', help='YAML config file (its launch: section lists the nodes)')
     p.add_argument('--workers', type=int, default=None, help='number of worker namespaces /worker_<i>')
+    p.add_argument('--separate', action='store_true',
+                   help='run sim_node and wbc_node as two processes per worker (default: one composed worker)')
     p.add_argument('--log-dir', help='directory for one log file per node (default: log/up-<time>)')
     p.add_argument('--timeout', type=float, default=None, help='seconds to wait for each node on the graph')
     p.add_argument('--duration', type=float, default=None, help='stop everything after this many seconds')
