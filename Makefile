@@ -55,7 +55,7 @@ demo: $(PKG_STAMP) $(IFACE_STAMP)
 	$(VENV)/bin/mtmb demo
 
 # bench/fidelity.py is not in the default list: its full grid takes hours (run it by hand, see README).
-BENCHES ?= bench/control_step.py
+BENCHES ?= bench/control_step.py bench/ros_overhead.py
 bench: $(PKG_STAMP) $(IFACE_STAMP)
 	@set -e; for f in $(BENCHES); do echo "== $$f"; $(PY) "$$f"; done
 

@@ -27,7 +27,7 @@ from sensor_msgs.msg import JointState
 
 from mtmb_ros import ros_env
 from mtmb_ros.config import load_config
-from mtmb_ros.nodes import convert
+from mtmb_ros.nodes import convert, spinning
 from mtmb_ros.scenario.episode import check_command, Evaluator, invalid_result, SimulationSide
 
 LOCKSTEP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -48,7 +48,9 @@ class SimNode(Node):
         self.side = SimulationSide(self.ev)
         self.sc = cfg.scenario
         self.prepared = {}
-        self.state, self.episode, self.last_seen = IDLE, 0, 0.0
+        # Episode ids start at the wall clock in ms, so that a restarted sim node never reuses an id that a
+        # controller that stayed up still holds as its current episode.
+        self.state, self.episode, self.last_seen = IDLE, int(time.time() * 1000), 0.0
         self.pub_start = self.create_publisher(EpisodeStart, 'episode_start', LOCKSTEP_QOS)
         self.pub_step = self.create_publisher(SimStep, 'sim_step', LOCKSTEP_QOS)
         self.pub_result = self.create_publisher(EpisodeResult, 'episode_result', LOCKSTEP_QOS)
@@ -59,7 +61,18 @@ class SimNode(Node):
         self.create_service(ResetScenario, 'reset_scenario', self.on_reset)
         self.create_timer(0.05, self.watchdog)
         self._joints = JointState(name=list(self.ev.desc.joint_names))
+        self.monitor_every = self.get_parameter('monitor_every').value    # read per step: keep a copy
+        self.add_on_set_parameters_callback(self._on_params)
         self.get_logger().info('ready')
+
+    def _on_params(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+        for p in params:
+            if p.name == 'monitor_every':
+                if not isinstance(p.value, int) or p.value < 0:
+                    return SetParametersResult(successful=False, reason='monitor_every must be an integer >= 0')
+                self.monitor_every = p.value
+        return SetParametersResult(successful=True)
 
     # -- situations -------------------------------------------------------------------------------------
     def situation(self, msg):
@@ -98,9 +111,11 @@ class SimNode(Node):
             return response
         self.current = (situation, hands, cmd, max_time)
         self.t0 = time.perf_counter()
-        self.pub_start.publish(EpisodeStart(episode=self.episode, situation=convert.situation_to_msg(situation),
-                                            hands=request.hands, command=list(cmd)))
+        self.start_msg = EpisodeStart(episode=self.episode, situation=convert.situation_to_msg(situation),
+                                      hands=request.hands, command=list(cmd))
+        self.pub_start.publish(self.start_msg)
         self.state, self.last_seen = WAITING, time.monotonic()
+        self.last_start = self.last_seen
         response.message = f'episode {self.episode} started'
         return response
 
@@ -169,6 +184,10 @@ class SimNode(Node):
         """End an episode whose controller stopped answering."""
         if self.state == IDLE:
             return
+        if self.state == WAITING and time.monotonic() - self.last_start > 0.5:
+            # A controller that (re)joined just now may not have been matched yet when the start went out.
+            self.pub_start.publish(self.start_msg)
+            self.last_start = time.monotonic()
         limit = self.get_parameter('ready_timeout' if self.state == WAITING else 'step_timeout').value
         if time.monotonic() - self.last_seen > limit:
             why = f'no answer from the controller for {limit:g} s ({self.state})'
@@ -177,7 +196,7 @@ class SimNode(Node):
 
     def monitor(self, force=False):
         """Publish clock and joint states every monitor_every steps."""
-        every = self.get_parameter('monitor_every').value
+        every = self.monitor_every
         if not force and (every <= 0 or self.side.k % every):
             return
         d = self.side.sim.data
@@ -208,7 +227,7 @@ def main(args=None):
     node = None
     try:
         node = SimNode()
-        rclpy.spin(node)
+        spinning.spin([node])
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

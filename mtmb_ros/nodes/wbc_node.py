@@ -18,7 +18,7 @@ from mtmb_interfaces.msg import ControllerCommand, EpisodeStart, SimStep
 
 from mtmb_ros import ros_env
 from mtmb_ros.config import load_config
-from mtmb_ros.nodes import convert
+from mtmb_ros.nodes import convert, spinning
 from mtmb_ros.nodes.sim_node import LOCKSTEP_QOS
 from mtmb_ros.scenario.episode import ControllerSide, Evaluator
 
@@ -41,7 +41,7 @@ class WbcNode(Node):
         self.side = ControllerSide(self.ev)
         self.sc = cfg.scenario
         self.prepared = {}
-        self.episode = None
+        self.episode, self.stepping = None, False
         self.pub = self.create_publisher(ControllerCommand, 'controller_command', LOCKSTEP_QOS)
         self.create_subscription(EpisodeStart, 'episode_start', self.on_start, LOCKSTEP_QOS)
         self.create_subscription(SimStep, 'sim_step', self.on_step, LOCKSTEP_QOS)
@@ -58,6 +58,10 @@ class WbcNode(Node):
 
     def on_start(self, msg):
         """Restore the fault-time state of the episode's situation and answer ready."""
+        if msg.episode == self.episode:
+            if not self.stepping:     # a repeated start: our ready answer may have been lost
+                self.pub.publish(ControllerCommand(episode=msg.episode, step=ControllerCommand.STEP_READY, ok=True))
+            return
         try:
             s = convert.situation_from_msg(msg.situation, self.sc)
             key = json.dumps(s.describe(), sort_keys=True)
@@ -72,13 +76,14 @@ class WbcNode(Node):
             self.get_logger().error(f'episode {msg.episode}: {e}')
             self.episode = None
             return          # the simulation node's watchdog ends the episode
-        self.episode = msg.episode
+        self.episode, self.stepping = msg.episode, False
         self.pub.publish(ControllerCommand(episode=msg.episode, step=ControllerCommand.STEP_READY, ok=True))
 
     def on_step(self, msg):
         """Answer one control period."""
         if msg.episode != self.episode:
             return
+        self.stepping = True
         out = self.side.compute(convert.observation_from_msg(msg))
         self.pub.publish(convert.output_to_msg(out, msg.episode, self.side.ctl.relaxed_steps))
 
@@ -90,7 +95,7 @@ def main(args=None):
     node = None
     try:
         node = WbcNode()
-        rclpy.spin(node)
+        spinning.spin([node])
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

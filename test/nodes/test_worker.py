@@ -42,11 +42,13 @@ def test_ros_episode_gives_the_in_process_result(composed_worker, ros_client, lo
     ev, s = local
     client = EpisodeClient(node, ns)
     client.wait_ready(ex)
+    ids = []
     for hands, cmd in ((RIGHT, (0.75, 0.75)), (BOTH, (0.3, 1.0, 0.6, 1.2)), (RIGHT, (-0.5, 1.4))):
         ros = client.run(ex, convert.situation_to_msg(s), hands, cmd)
         core = ev.evaluate(s, convert.HANDS_TO_CORE[hands], cmd)
         _same(ros, core)
-    assert ros.episode == 3
+        ids.append(ros.episode)
+    assert ids[1] == ids[0] + 1 and ids[2] == ids[1] + 1
 
 
 def test_clock_advances_in_lockstep_with_the_episode(composed_worker, ros_client, local):

@@ -1,0 +1,121 @@
+"""Cost of running episodes over ROS, measured side by side in one run.
+
+The same episodes (situation 2 of seed 0, a few right-hand and both-hand commands) are run in-process, on a
+composed worker (sim_node + wbc_node in one process), on a separate pair (two processes), and on two composed
+workers at once. Each worker first runs one warm-up episode (it prepares the situation's fault-time snapshot).
+Prints the ratios to in-process time per episode, the episodes per second with 1 and 2 workers, and one JSON
+line. Runs on a ROS domain of its own with localhost discovery. Usage: python bench/ros_overhead.py [--repeats 2]
+"""
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from mtmb_ros import ros_env
+
+DOMAIN = ros_env.test_domain_id()
+ros_env.apply(domain_id=DOMAIN, force_domain=True)
+
+COMMANDS = [('right', (0.75, 0.75)), ('right', (0.0, 1.0)), ('both', (0.3, 1.0, 0.6, 1.2)), ('right', (0.5, 1.2))]
+
+
+def start(module, ns):
+    return subprocess.Popen([sys.executable, '-m', module, '--ros-args', '-r', f'__ns:={ns}'],
+                            env=ros_env.child_env(domain_id=DOMAIN, force_domain=True), start_new_session=True,
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def stop(procs):
+    for p in procs:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(10)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--repeats', type=int, default=2, help='passes over the command list')
+    args = ap.parse_args(argv)
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from mtmb_ros.nodes import convert
+    from mtmb_ros.nodes.episode_client import EpisodeClient
+    from mtmb_ros.scenario.episode import Evaluator
+    from mtmb_ros.scenario.situation import sample_situation
+
+    ev = Evaluator()
+    s = sample_situation(2, 0, ev)
+    msg = convert.situation_to_msg(s)
+    jobs = COMMANDS * args.repeats
+    t0 = time.perf_counter()
+    for hands, cmd in jobs:
+        ev.evaluate(s, hands, cmd)
+    t_inproc = (time.perf_counter() - t0) / len(jobs)
+
+    rclpy.init()
+    node = rclpy.create_node('ros_overhead_bench')
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    results = {}
+    try:
+        for label, modules in (('composed', [('mtmb_ros.nodes.worker', '/b0')]),
+                               ('separate', [('mtmb_ros.nodes.sim_node', '/b1'), ('mtmb_ros.nodes.wbc_node', '/b1')])):
+            procs = [start(m, ns) for m, ns in modules]
+            try:
+                client = EpisodeClient(node, modules[0][1])
+                client.wait_ready(ex, timeout=120)
+                client.run(ex, msg, 0, (0.75, 0.75))                       # warm-up: both nodes prepare
+                t0 = time.perf_counter()
+                for hands, cmd in jobs:
+                    client.run(ex, msg, convert.HANDS_TO_MSG[hands], cmd)
+                results[label] = (time.perf_counter() - t0) / len(jobs)
+            finally:
+                stop(procs)
+        procs = [start('mtmb_ros.nodes.worker', ns) for ns in ('/c0', '/c1')]
+        try:
+            clients = [EpisodeClient(node, ns) for ns in ('/c0', '/c1')]
+            for c in clients:
+                c.wait_ready(ex, timeout=120)
+                c.run(ex, msg, 0, (0.75, 0.75))
+            t0 = time.perf_counter()
+            pending = {}
+            queue = list(jobs) * 2
+            while queue or pending:
+                for c in clients:
+                    if c not in pending and queue:
+                        hands, cmd = queue.pop(0)
+                        pending[c] = c.start(ex, msg, convert.HANDS_TO_MSG[hands], cmd)
+                ex.spin_once(timeout_sec=0.01)
+                for c in list(pending):
+                    if pending[c] in c.results:
+                        c.results.pop(pending.pop(c))
+            two = 2 * len(jobs) / (time.perf_counter() - t0)
+        finally:
+            stop(procs)
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown()
+    one = 1.0 / results['composed']
+    out = {'bench': 'ros_overhead', 'episodes': len(jobs), 'inproc_s_per_episode': round(t_inproc, 3),
+           'composed_ratio': round(results['composed'] / t_inproc, 3),
+           'separate_ratio': round(results['separate'] / t_inproc, 3),
+           'episodes_per_s_1_worker': round(one, 3), 'episodes_per_s_2_workers': round(two, 3),
+           'two_worker_speedup': round(two / one, 3)}
+    print(f"{len(jobs)} episodes: in-process {t_inproc:.2f} s each; composed worker x{out['composed_ratio']:.2f}, "
+          f"separate processes x{out['separate_ratio']:.2f}; episodes/s: 1 worker {one:.2f}, 2 workers {two:.2f} "
+          f"(x{out['two_worker_speedup']:.2f})")
+    print(json.dumps(out))
+
+
+if __name__ == '__main__':
+    main()
