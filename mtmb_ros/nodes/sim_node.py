@@ -15,8 +15,6 @@ import json
 import time
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
@@ -25,7 +23,6 @@ from mtmb_interfaces.srv import ResetScenario, RunEpisode
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from mtmb_ros import ros_env
 from mtmb_ros.config import load_config
 from mtmb_ros.nodes import convert, spinning
 from mtmb_ros.scenario.episode import check_command, Evaluator, invalid_result, SimulationSide
@@ -222,18 +219,7 @@ class SimNode(Node):
 
 def main(args=None):
     """Run the simulation node."""
-    ros_env.apply()
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimNode()
-        spinning.spin([node])
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spinning.run([SimNode], args)
 
 
 if __name__ == '__main__':

@@ -9,6 +9,9 @@ but its ``spin()`` never served a callback with rclpy 7.1.6 (services and parame
 import os
 
 import rclpy
+from rclpy.executors import ExternalShutdownException
+
+from mtmb_ros import ros_env
 
 
 def make_executor():
@@ -33,3 +36,23 @@ def spin(nodes):
             ex.spin_once(timeout_sec=0.1)
     finally:
         ex.shutdown()
+
+
+def run(factories, args=None):
+    """Run the nodes made by ``factories`` in this process: the ``main()`` of every node of the project.
+
+    Sets the project's ROS environment, ``rclpy.init()``, spins, and on Ctrl-C, SIGTERM-driven shutdown or an
+    error destroys the nodes and shuts rclpy down.
+    """
+    ros_env.apply()
+    rclpy.init(args=args)
+    nodes = []
+    try:
+        nodes = [f() for f in factories]
+        spin(nodes)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown()

@@ -10,13 +10,10 @@ The controller values are exposed read-only as ROS parameters (``mtmb param get 
 
 import json
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from mtmb_interfaces.msg import ControllerCommand, EpisodeStart, SimStep
 
-from mtmb_ros import ros_env
 from mtmb_ros.config import load_config
 from mtmb_ros.nodes import convert, spinning
 from mtmb_ros.nodes.sim_node import LOCKSTEP_QOS
@@ -90,18 +87,7 @@ class WbcNode(Node):
 
 def main(args=None):
     """Run the controller node."""
-    ros_env.apply()
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = WbcNode()
-        spinning.spin([node])
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spinning.run([WbcNode], args)
 
 
 if __name__ == '__main__':
