@@ -64,3 +64,47 @@ scenario:
   p_passive: 0.375
   p_locked: 0.375
   max_draws: 100
+
+experiment:
+  algorithm: mtmb          # mtmb, random, grid or taskwise (see README "Algorithms")
+  budget: 250              # evaluations (episodes); the paper: 25000
+  situations: 2            # sampled situations; each gives a right-hand and a both-hands task (paper: 100)
+  situation_seed: 0        # the situations are drawn from this seed (fixed across algorithms and replications)
+  seed: 0                  # the algorithm's seed (one replication)
+  hands: [right, both]     # the task of each situation per hand set
+  family: talos            # talos (episodes on the workers) or analytic (the cheap test family, in-process)
+  results_root: results    # a new experiment gets results_root/<algorithm>-s<seed>-<time>
+  checkpoint_every: 25     # evaluations between archive/summary snapshots (the log itself is always current)
+  curve_points: 100        # points of the progress curve kept in summary.json
+  worker_retries: 2        # an episode lost with its worker (worker_timeout) is re-run this many times
+  episode_timeout: 300.0   # s of wall time after which an episode's worker is considered lost
+
+algorithms:
+  mtmb:
+    init_elites: 0         # random commands until the archives hold this many elites; 0: the number of tasks
+  random: {}
+  grid:
+    mode: balanced         # balanced: the largest regular grid with <= budget/tasks points per task;
+                           # paper: the literal 5 x 5 (right hand) and (5 x 2) x (5 x 2) (both hands) grids
+    counts: {}             # explicit per-dimension counts, e.g. {right: [5, 5], both: [5, 2, 5, 2]}
+  taskwise:
+    init_elites: 1         # random commands on a task until its archive holds this many elites
+
+variation:
+  operator: sbx            # sbx (SBX crossover + polynomial mutation) or iso_dd
+  sbx_eta: 10.0
+  sbx_rate: 1.0
+  mutation_eta: 20.0
+  mutation_rate: 0.25
+  sigma_iso: 0.01
+  sigma_line: 0.2
+
+analytic:                  # the analytic family (tests and quick comparisons only; see mtmb_ros/qd/analytic.py)
+  center: [0.62, 0.55]
+  center_spread: 0.12
+  left_shift: [-0.25, 0.0]
+  radius: [0.1, 0.25]
+  p_hopeless: 0.3
+  offset_std: 0.05
+  reach_margin: [0.05, 0.2]
+  no_contact_time: 4.5

@@ -11,10 +11,15 @@ import os
 import yaml
 
 from mtmb_ros.control.wbc import WbcConfig
+from mtmb_ros.experiment.spec import ExperimentConfig
+from mtmb_ros.qd.analytic import AnalyticConfig
+from mtmb_ros.qd.variation import VariationConfig
 from mtmb_ros.scenario.situation import ScenarioConfig
 from mtmb_ros.sim.simulator import SimConfig
 
-SECTIONS = ('simulation', 'controller', 'scenario')
+SECTIONS = ('simulation', 'controller', 'scenario', 'experiment', 'algorithms', 'variation', 'analytic')
+ALGORITHM_PARAMS = {'mtmb': {'init_elites'}, 'random': set(), 'grid': {'mode', 'counts'},
+                    'taskwise': {'init_elites'}}
 
 
 def default_config_path():
@@ -34,7 +39,15 @@ class Config:
     sim: SimConfig = field(default_factory=SimConfig)
     wbc: WbcConfig = field(default_factory=WbcConfig)
     scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
+    experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
+    algorithms: dict = field(default_factory=dict)     # algorithm name -> its parameters
+    variation: VariationConfig = field(default_factory=VariationConfig)
+    analytic: AnalyticConfig = field(default_factory=AnalyticConfig)
     raw: dict = field(default_factory=dict)
+
+    def algorithm_params(self, name=None):
+        """Parameters of algorithm ``name`` (default: the experiment's)."""
+        return dict(self.algorithms.get(name or self.experiment.algorithm) or {})
 
 
 def _merge(base, over):
@@ -66,8 +79,11 @@ def load_config(path=None, overrides=None):
 
 def config_from_dict(raw):
     """Validate a merged mapping into a :class:`Config`."""
-    for k in ('simulation', 'controller', 'scenario'):
-        if k in raw and not isinstance(raw[k], dict):
+    unknown = sorted(set(raw) - set(SECTIONS))
+    if unknown:
+        raise ValueError(f'unknown config sections {unknown}; known: {list(SECTIONS)}')
+    for k in SECTIONS:
+        if k in raw and raw[k] is not None and not isinstance(raw[k], dict):
             raise ValueError(f'config section {k!r} must be a mapping')
     try:
         sim = SimConfig.from_dict(raw.get('simulation'))
@@ -75,6 +91,26 @@ def config_from_dict(raw):
         wbc = WbcConfig.from_dict(dict(raw.get('controller') or {}, dt=sim.control_dt,
                                        open_loop=(sim.actuation == 'position')))
         scen = ScenarioConfig.from_dict(raw.get('scenario'))
+        exp = ExperimentConfig.from_dict(raw.get('experiment'))
+        algorithms = _algorithm_params(raw.get('algorithms') or {})
+        var = VariationConfig.from_dict(raw.get('variation'))
+        # The analytic family keeps the fault time and f_max of the scenario.
+        ana = AnalyticConfig.from_dict(dict(raw.get('analytic') or {}, f_max=scen.max_time,
+                                            fault_time=scen.fault_time))
     except TypeError as e:
         raise ValueError(f'bad config value: {e}') from None
-    return Config(sim=sim, wbc=wbc, scenario=scen, raw=raw)
+    return Config(sim=sim, wbc=wbc, scenario=scen, experiment=exp, algorithms=algorithms, variation=var,
+                  analytic=ana, raw=raw)
+
+
+def _algorithm_params(section):
+    out = {}
+    for name, params in section.items():
+        if name not in ALGORITHM_PARAMS:
+            raise ValueError(f'algorithms: unknown algorithm {name!r}; known: {sorted(ALGORITHM_PARAMS)}')
+        params = dict(params or {})
+        unknown = sorted(set(params) - ALGORITHM_PARAMS[name])
+        if unknown:
+            raise ValueError(f'algorithms.{name}: unknown parameters {unknown}')
+        out[name] = params
+    return out

@@ -6,7 +6,7 @@ from dataclasses import fields
 def from_mapping(cls, mapping, section):
     """Build ``cls`` from ``mapping``, rejecting unknown keys, then call its ``validate()``.
 
-    Tuple-valued fields (ranges, vectors) are converted from YAML lists to tuples of floats; a value of the
+    Numeric tuple fields (ranges, vectors) are converted from YAML lists to tuples of floats; a value of the
     wrong type becomes a ``ValueError`` naming ``section``.
     """
     d = dict(mapping or {})
@@ -16,7 +16,7 @@ def from_mapping(cls, mapping, section):
         raise ValueError(f'unknown {section} parameters: {unknown}')
     try:
         for name, f in known.items():
-            if name in d and isinstance(f.default, tuple):
+            if name in d and isinstance(f.default, tuple) and all(isinstance(v, (int, float)) for v in f.default):
                 d[name] = tuple(float(v) for v in d[name])
         cfg = cls(**d)
     except (TypeError, ValueError) as e:

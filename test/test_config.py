@@ -25,6 +25,16 @@ def test_torque_actuation_closes_the_loop():
     ({'controller': {'no_such_key': 1}}, 'unknown controller'),
     ({'scenario': {'wall_distance': [1.0, 0.4]}}, 'wall_distance'),
     ({'scenario': 3}, 'mapping'),
+    ({'experiment': {'algorithm': 'cma-es'}}, 'unknown algorithm'),
+    ({'experiment': {'budget': 0}}, 'budget'),
+    ({'experiment': {'budget': 2.5}}, 'integer'),
+    ({'experiment': {'hands': ['left']}}, 'hands'),
+    ({'experiment': {'family': 'pendulum'}}, 'family'),
+    ({'algorithms': {'mtmb': {'sigma': 1}}}, 'unknown parameters'),
+    ({'algorithms': {'cmaes': {}}}, 'unknown algorithm'),
+    ({'variation': {'operator': 'blx'}}, 'operator'),
+    ({'variation': {'mutation_rate': 2.0}}, 'mutation_rate'),
+    ({'no_such_section': {}}, 'unknown config sections'),
 ])
 def test_out_of_range_values_raise_value_error(over, match):
     with pytest.raises(ValueError, match=match):

@@ -1,0 +1,108 @@
+"""Per-task archives that grow as behaviours are discovered (cell -> elite), as in the paper.
+
+A behaviour cell is the tuple of 20 cm wall squares holding the *reached* contact position(s): 2 integers for a
+right-hand task, 4 for both hands. The map starts empty and a cell exists once something reached it. An
+evaluation whose hand(s) never touched the wall has no behaviour and never enters an archive.
+Insertion rule: a new cell is added; an occupied cell is replaced only by a strictly greater fitness.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+NEW, IMPROVED, REJECTED, NO_BEHAVIOUR = 'new', 'improved', 'rejected', 'no_behaviour'
+
+
+@dataclass
+class Elite:
+    """An evaluated command kept in an archive."""
+
+    genome: tuple            # normalised genes (see space.py)
+    command: tuple           # the evaluated command in wall units
+    fitness: float
+    cell: tuple
+    reached: dict = field(default_factory=dict)    # hand -> (X, Z) reached on the wall
+    evaluation: int = -1     # index of the evaluation in the experiment's log (1-based), -1 if unknown
+
+    def to_dict(self):
+        return {'genome': list(self.genome), 'command': list(self.command), 'fitness': self.fitness,
+                'cell': list(self.cell), 'reached': {h: list(p) for h, p in self.reached.items()},
+                'evaluation': self.evaluation}
+
+    @classmethod
+    def from_dict(cls, d):
+        return cls(tuple(d['genome']), tuple(d['command']), float(d['fitness']), tuple(d['cell']),
+                   {h: tuple(p) for h, p in d.get('reached', {}).items()}, int(d.get('evaluation', -1)))
+
+
+class Archive:
+    """The archive of one task: an insertion-ordered map cell -> :class:`Elite`."""
+
+    def __init__(self, f_max, tol=1e-9):
+        self.f_max = float(f_max)
+        self.tol = tol
+        self.elites = {}
+
+    def __len__(self):
+        return len(self.elites)
+
+    def insert(self, elite):
+        """Insert ``elite``; return NEW, IMPROVED, REJECTED or NO_BEHAVIOUR (cell is None)."""
+        if elite.cell is None:
+            return NO_BEHAVIOUR
+        cell = tuple(int(c) for c in elite.cell)
+        old = self.elites.get(cell)
+        if old is None:
+            self.elites[cell] = elite
+            return NEW
+        if elite.fitness > old.fitness:
+            self.elites[cell] = elite
+            return IMPROVED
+        return REJECTED
+
+    def is_solution(self, elite):
+        """Whether ``elite`` reaches f_max (the timeout): a solution."""
+        return elite.fitness >= self.f_max - self.tol
+
+    def solutions(self):
+        """The elites that are solutions, in insertion order."""
+        return [e for e in self.elites.values() if self.is_solution(e)]
+
+    def random_elite(self, rng):
+        """An elite drawn uniformly (``rng``: numpy Generator); the order is the insertion order."""
+        values = list(self.elites.values())
+        return values[int(rng.integers(len(values)))]
+
+    def qd_score(self):
+        """Sum of the fitness of the elites (the QD-score of this task)."""
+        return float(sum(e.fitness for e in self.elites.values()))
+
+    def to_list(self):
+        return [e.to_dict() for e in self.elites.values()]
+
+
+class MultiTaskArchive:
+    """One :class:`Archive` per task."""
+
+    def __init__(self, n_tasks, f_max):
+        self.archives = [Archive(f_max) for _ in range(int(n_tasks))]
+        self.f_max = float(f_max)
+
+    def __getitem__(self, task):
+        return self.archives[task]
+
+    def __len__(self):
+        return len(self.archives)
+
+    def insert(self, task, elite):
+        return self.archives[task].insert(elite)
+
+    def n_elites(self):
+        return sum(len(a) for a in self.archives)
+
+    def nonempty(self):
+        """Indices of the tasks that hold at least one elite."""
+        return [i for i, a in enumerate(self.archives) if len(a)]
+
+    def solutions_per_task(self):
+        return np.array([len(a.solutions()) for a in self.archives], dtype=int)

@@ -1,0 +1,88 @@
+"""The ask/tell interface every algorithm implements, so that any evaluator (in-process, analytic, a pool of
+ROS workers) can drive it.
+
+``ask()`` returns the next :class:`Ask` (a genome to evaluate on a task) or ``None`` when the algorithm has
+nothing to propose now (its budget is all asked, or a task-wise run waits for the results of its task);
+``tell(ask, outcome)`` inserts the result. An algorithm never counts evaluations itself beyond its budget of
+asks, and its only randomness is its own ``numpy`` Generator, so the same seed and the same sequence of calls
+give the same asks: this is what makes resuming from the evaluation log exact.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .archive import Elite, MultiTaskArchive
+from .space import GENES
+
+
+@dataclass
+class Ask:
+    """One evaluation to run."""
+
+    id: int                  # 0, 1, ... in the order of the asks
+    task: int
+    genome: np.ndarray       # normalised, GENES values
+    origin: str              # 'random', 'variation' or 'grid'
+    parents: tuple = ()      # (task, cell) of each parent, for variation
+
+
+@dataclass
+class Outcome:
+    """What an evaluation returned (an EpisodeResult reduced to what the algorithms need)."""
+
+    fitness: float
+    cell: tuple = None                              # behaviour cell(s), None when no behaviour
+    reached: dict = field(default_factory=dict)
+    status: str = ''
+
+
+class Algorithm:
+    """Base class: the budget of asks, the archive and the generator."""
+
+    name = 'base'
+
+    def __init__(self, tasks, budget, seed, f_max, params=None, variation=None):
+        if int(budget) <= 0:
+            raise ValueError(f'the budget must be > 0, got {budget}')
+        self.tasks = list(tasks)
+        self.budget = int(budget)
+        self.seed = int(seed)
+        self.params = dict(params or {})
+        self.variation = variation
+        self.rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0x6d746d62]))
+        self.archive = MultiTaskArchive(len(self.tasks), f_max)
+        self.asked = 0
+        self.told = 0
+
+    def ask(self):
+        """Next :class:`Ask`, or ``None`` (budget asked, or nothing until a tell)."""
+        if self.asked >= self.budget:
+            return None
+        proposal = self._propose()
+        if proposal is None:
+            return None
+        task, genome, origin, parents = proposal
+        a = Ask(self.asked, int(task), np.asarray(genome, dtype=float), origin, parents)
+        self.asked += 1
+        return a
+
+    def tell(self, ask, outcome, command=(), evaluation=-1):
+        """Insert the outcome of ``ask``; return the insertion status (see archive.py)."""
+        self.told += 1
+        elite = Elite(tuple(float(g) for g in ask.genome), tuple(command), float(outcome.fitness),
+                      None if outcome.cell is None else tuple(outcome.cell), dict(outcome.reached), evaluation)
+        status = self.archive.insert(ask.task, elite)
+        self._told(ask, outcome, status)
+        return status
+
+    # -- for subclasses ---------------------------------------------------------------------------------
+    def _propose(self):
+        """Return ``(task, genome, origin, parents)`` or None."""
+        raise NotImplementedError
+
+    def _told(self, ask, outcome, status):
+        """Hook after an insertion."""
+
+    def _random_genome(self):
+        return self.rng.random(GENES)

@@ -1,0 +1,52 @@
+"""The paper's metrics, plus QD-score and coverage per task.
+
+- % of tasks solved: tasks whose archive holds at least one solution (an elite with fitness f_max);
+- solutions per solved task: solutions summed over the solved tasks, divided by their number (0 if none);
+- per task: elites, solutions, QD-score (sum of elite fitness) and coverage (elites over the number of cells
+  of the commanded wall range, ``cells_per_hand ** hands``; a reached contact can fall outside that range, so
+  coverage is a ratio to a reference, not a share bounded by 1).
+"""
+
+import math
+
+
+def cells_per_hand(x_range, z_range, cell_size):
+    """Number of behaviour cells covering the commanded X x Z range of one hand."""
+    def n(lo, hi):
+        return math.floor(hi / cell_size) - math.floor(lo / cell_size) + 1
+    return n(*x_range) * n(*z_range)
+
+
+def summarize(archive, tasks=None, n_cells=None):
+    """Return a dict of the metrics of a :class:`MultiTaskArchive` (``n_cells``: hands -> reference cells)."""
+    sols = archive.solutions_per_task()
+    solved = int((sols > 0).sum())
+    n = len(archive)
+    out = {
+        'tasks': n,
+        'tasks_solved': solved,
+        'tasks_solved_pct': 100.0 * solved / n if n else 0.0,
+        'solutions': int(sols.sum()),
+        'solutions_per_solved_task': float(sols.sum()) / solved if solved else 0.0,
+        'elites': archive.n_elites(),
+        'qd_score': float(sum(a.qd_score() for a in archive.archives)),
+    }
+    if tasks is not None:
+        per = []
+        for t, a in zip(tasks, archive.archives):
+            row = {'task': t.index, 'situation': t.situation, 'hands': t.hands, 'elites': len(a),
+                   'solutions': len(a.solutions()), 'qd_score': a.qd_score()}
+            if n_cells:
+                row['coverage'] = len(a) / n_cells[t.hands]
+            per.append(row)
+        out['per_task'] = per
+    return out
+
+
+def progress_row(archive, evaluations):
+    """The curve point written every so often: evaluations, % solved, solutions per solved task."""
+    sols = archive.solutions_per_task()
+    solved = int((sols > 0).sum())
+    return {'evaluations': int(evaluations),
+            'tasks_solved_pct': 100.0 * solved / len(archive) if len(archive) else 0.0,
+            'solutions_per_solved_task': float(sols.sum()) / solved if solved else 0.0}
