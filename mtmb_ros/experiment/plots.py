@@ -1,0 +1,105 @@
+"""PNG plots: progress against evaluations (the paper's Fig. 2) and the archive of each situation (Fig. 1).
+
+matplotlib with the Agg backend (no display needed).
+"""
+
+import os
+
+import matplotlib
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
+import numpy as np  # noqa: E402
+
+METRICS = (('tasks_solved_pct', '% of tasks solved'), ('solutions_per_solved_task', 'solutions per solved task'))
+
+
+def _on_grid(curve, grid, key):
+    ev = np.array([p['evaluations'] for p in curve], dtype=float)
+    val = np.array([p[key] for p in curve], dtype=float)
+    if ev.size == 0:
+        return np.full(grid.shape, np.nan)
+    # A step function: the value after the last curve point at or before each grid point.
+    idx = np.searchsorted(ev, grid, side='right') - 1
+    return np.where(idx >= 0, val[np.clip(idx, 0, None)], 0.0)
+
+
+def plot_progress(curves, path, title=''):
+    """``curves``: algorithm -> list (replications) of curves (lists of progress rows). Median, 25-75, 5-95."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for k, (name, reps) in enumerate(sorted(curves.items())):
+        reps = [c for c in reps if c]
+        if not reps:
+            continue
+        end = max(c[-1]['evaluations'] for c in reps)
+        grid = np.linspace(0, end, 200)
+        color = f'C{k}'
+        for ax, (key, label) in zip(axes, METRICS):
+            data = np.array([_on_grid(c, grid, key) for c in reps])
+            q = np.nanpercentile(data, [5, 25, 50, 75, 95], axis=0)
+            ax.plot(grid, q[2], color=color, label=f'{name} ({len(reps)} run{"s" if len(reps) > 1 else ""})')
+            ax.fill_between(grid, q[1], q[3], color=color, alpha=0.3, lw=0)
+            ax.fill_between(grid, q[0], q[4], color=color, alpha=0.12, lw=0)
+            ax.set_xlabel('evaluations')
+            ax.set_ylabel(label)
+            ax.grid(alpha=0.3)
+    axes[0].legend(loc='lower right', fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_situation_archive(tasks, path, x_range, z_range, cell_size, f_max, title=''):
+    """One figure per situation: its right-hand and both-hands archives as boxes on the wall (X, Z).
+
+    Solutions are filled boxes, other elites outlines; for both hands, a line joins the two hands of an elite.
+    """
+    fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 4.4), squeeze=False)
+    for ax, t in zip(axes[0], tasks):
+        sols = 0
+        for e in t['elites']:
+            solution = e['fitness'] >= f_max - 1e-9
+            sols += solution
+            cells = e['cell']
+            for h, color in ((0, 'tab:blue'), (1, 'tab:orange')):
+                if 2 * h + 1 >= len(cells):
+                    continue
+                x, z = cells[2 * h] * cell_size, cells[2 * h + 1] * cell_size
+                ax.add_patch(Rectangle((x, z), cell_size, cell_size, facecolor=color if solution else 'none',
+                                       edgecolor=color, alpha=0.55 if solution else 0.5, lw=1))
+            if len(cells) == 4 and solution:
+                ax.plot([(cells[0] + 0.5) * cell_size, (cells[2] + 0.5) * cell_size],
+                        [(cells[1] + 0.5) * cell_size, (cells[3] + 0.5) * cell_size], color='0.4', lw=0.6)
+        ax.add_patch(Rectangle((x_range[0], z_range[0]), x_range[1] - x_range[0], z_range[1] - z_range[0],
+                               facecolor='none', edgecolor='k', ls='--', lw=0.8))
+        ax.set_xlim(x_range[0] - 2 * cell_size, x_range[1] + 2 * cell_size)
+        ax.set_ylim(0, z_range[1] + 2 * cell_size)
+        ax.set_aspect('equal')
+        ax.set_xlabel('wall X (m)')
+        ax.set_ylabel('wall Z (m)')
+        ax.set_title(f'{t["hands"]} hand{"s" if t["hands"] == "both" else ""}: {len(t["elites"])} elites, '
+                     f'{sols} solutions', fontsize=9)
+    fig.suptitle(title + '  (filled: solution; blue: right hand, orange: left hand; dashed: command range)',
+                 fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def write_experiment_plots(folder, summary, archives, space, cell_size, f_max, max_situations=50):
+    """progress.png and archive_situation_<i>.png (first ``max_situations`` situations) in folder/plots."""
+    out = os.path.join(folder, 'plots')
+    os.makedirs(out, exist_ok=True)
+    plot_progress({summary['algorithm']: [summary['curve']]}, os.path.join(out, 'progress.png'),
+                  f'{summary["algorithm"]}, seed {summary["seed"]}: {summary["evaluations"]} evaluations')
+    by_sit = {}
+    for t in archives:
+        by_sit.setdefault(t['situation'], []).append(t)
+    x_range = (space.low[0], space.high[0])
+    z_range = (space.low[1], space.high[1])
+    for s in sorted(by_sit)[:max_situations]:
+        plot_situation_archive(by_sit[s], os.path.join(out, f'archive_situation_{s}.png'), x_range, z_range,
+                               cell_size, f_max, f'situation {s}')
+    return out

@@ -1,0 +1,79 @@
+"""The results folder of one experiment, and its append-only evaluation log.
+
+Layout (see README "Results"):
+  config.yaml          the merged configuration, with the experiment section as run
+  situations.json      the situations' parameters (their fault-time states are recomputed from them)
+  evaluations.jsonl    one JSON line per evaluation, in the order the results came back (the source of truth)
+  archives.json        the archive of every task (rewritten every checkpoint_every evaluations and at the end)
+  summary.json         metrics, statuses, the progress curve (rewritten with archives.json)
+  plots/               progress.png and one archive_situation_<i>.png per situation
+Every rewritten file is written to a temporary name and renamed, so a kill never leaves half a file. The log
+is flushed after every line; a kill in the middle of a line leaves a partial last line, which :func:`read_log`
+drops (that evaluation is run again on resume).
+"""
+
+import json
+import os
+
+import yaml
+
+LOG = 'evaluations.jsonl'
+
+
+def write_json(path, obj, indent=None):
+    """Write ``obj`` as JSON to ``path`` atomically (compact unless ``indent``: the C encoder is much faster)."""
+    tmp = f'{path}.tmp'
+    with open(tmp, 'w') as f:
+        json.dump(obj, f, indent=indent)
+        f.write('\n')
+    os.replace(tmp, path)
+
+
+def read_json(path):
+    with open(path) as f:
+        return json.load(f)
+
+
+def write_yaml(path, obj):
+    tmp = f'{path}.tmp'
+    with open(tmp, 'w') as f:
+        yaml.safe_dump(obj, f, sort_keys=False)
+    os.replace(tmp, path)
+
+
+def read_log(path):
+    """The complete lines of an evaluation log, as dicts; a torn last line is cut off the file."""
+    if not os.path.exists(path):
+        return []
+    rows, good = [], 0
+    with open(path, 'rb') as f:
+        data = f.read()
+    for line in data.splitlines(keepends=True):
+        if not line.endswith(b'\n'):
+            break
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            break
+        good += len(line)
+    if good != len(data):
+        with open(path, 'r+b') as f:
+            f.truncate(good)
+    return rows
+
+
+class EvalLog:
+    """Append-only JSON-lines log, flushed after every line."""
+
+    def __init__(self, path):
+        self.path = path
+        self.f = open(path, 'a')
+
+    def append(self, row):
+        self.f.write(json.dumps(row, separators=(',', ':')) + '\n')
+        self.f.flush()
+
+    def close(self):
+        if not self.f.closed:
+            os.fsync(self.f.fileno())
+            self.f.close()

@@ -1,0 +1,271 @@
+"""One experiment: an algorithm asked and told over any evaluator, logged, checkpointed and resumable.
+
+:class:`Experiment` owns the algorithm, the archive and the results folder. A driver calls
+:meth:`Experiment.next_ask` for every idle evaluator, runs the ask (in-process, or on a ROS worker) and hands
+the result to :meth:`Experiment.record`. With one evaluator this is the paper's sequential loop; with several
+the driver asks ahead (one ask per idle worker), an asynchronous steady state.
+
+Resume: every log line records ``asked``, how many asks the algorithm had made when that result was told.
+Starting again on the same folder rebuilds the algorithm from its seed and replays the log: it makes the
+asks again up to each line's ``asked`` and tells the logged result, which reproduces the archive and the
+generator's state exactly (an ask that does not match the log raises: the folder holds another
+configuration). Asks that were running when the process died are run again first; each logged result was
+counted once, and nothing else was.
+"""
+
+import collections
+import os
+import time
+
+import numpy as np
+
+from mtmb_ros.qd import make_algorithm
+from mtmb_ros.qd.base import Outcome
+from mtmb_ros.qd.metrics import cells_per_hand, progress_row, summarize
+from mtmb_ros.qd.space import CommandSpace, make_tasks
+from . import results as res
+
+WORKER_TIMEOUT = 'worker_timeout'
+STATE_RUNNING, STATE_DONE, STATE_STOPPED = 'running', 'done', 'stopped'
+# The keys of the experiment that a resumed folder must share with the new request.
+IDENTITY = ('algorithm', 'budget', 'situations', 'situation_seed', 'seed', 'hands', 'family')
+
+
+def experiment_identity(cfg):
+    """What must match to resume a folder: the experiment keys, the algorithm's parameters, the variation."""
+    e = cfg.experiment
+    ident = {k: (list(v) if isinstance(v, tuple) else v) for k, v in ((k, getattr(e, k)) for k in IDENTITY)}
+    ident['algorithm_params'] = cfg.algorithm_params()
+    ident['variation'] = dict(cfg.raw.get('variation') or {})
+    return ident
+
+
+class Experiment:
+    """An experiment in ``folder`` (created, or resumed when it already has a log)."""
+
+    def __init__(self, folder, cfg, situations_meta=(), clock=time.time):
+        self.folder, self.cfg, self.clock = folder, cfg, clock
+        e = self.spec = cfg.experiment
+        sc = cfg.scenario
+        self.tasks = make_tasks(e.situations, e.hands)
+        self.space = CommandSpace(sc.command_x, sc.command_z)
+        self.f_max = sc.max_time
+        per_hand = cells_per_hand(sc.command_x, sc.command_z, sc.cell_size)
+        self.n_cells = {'right': per_hand, 'both': per_hand ** 2}
+        self.alg = make_algorithm(e.algorithm, self.tasks, e.budget, e.seed, self.f_max, cfg.algorithm_params(),
+                                  cfg.variation)
+        os.makedirs(os.path.join(folder, 'plots'), exist_ok=True)
+        self._check_or_write_config(situations_meta)
+        self.pending = {}                     # ask id -> Ask, asked and not yet told
+        self.retry = collections.deque()      # asks to run (again) before asking anew
+        self.attempts = collections.Counter()
+        self.statuses = collections.Counter()
+        self.curve = []
+        self.curve_every = max(1, self.alg.budget // e.curve_points)
+        self.evaluations = 0
+        self.wall_time_sum = 0.0
+        self.resumed = self._replay(res.read_log(os.path.join(folder, res.LOG)))
+        self.log = res.EvalLog(os.path.join(folder, res.LOG))
+        self.t_start, self.n_start = self.clock(), self.evaluations
+        self.since_checkpoint, self.last_checkpoint = 0, 0.0
+
+    # -- folder ------------------------------------------------------------------------------------------
+    def _check_or_write_config(self, situations_meta):
+        path = os.path.join(self.folder, 'config.yaml')
+        ident = experiment_identity(self.cfg)
+        if os.path.exists(path):
+            old = res.read_json(path.replace('config.yaml', 'identity.json'))
+            diff = sorted(k for k in set(old) | set(ident) if old.get(k) != ident.get(k))
+            if diff:
+                raise ValueError(f'{self.folder} holds another experiment (differs in {", ".join(diff)}); '
+                                 f'use a new results_dir or the same settings to resume')
+            return
+        snapshot = dict(self.cfg.raw)
+        snapshot['experiment'] = {**dict(self.cfg.raw.get('experiment') or {}), **ident}
+        snapshot['experiment'].pop('algorithm_params', None)
+        snapshot['experiment'].pop('variation', None)
+        res.write_yaml(path, snapshot)
+        res.write_json(os.path.join(self.folder, 'identity.json'), ident)
+        res.write_json(os.path.join(self.folder, 'situations.json'), list(situations_meta))
+
+    def _replay(self, rows):
+        alg = self.alg
+        for row in rows:
+            while alg.asked < row['asked']:
+                a = alg.ask()
+                if a is None:
+                    raise ValueError(f'{self.folder}: the log asks more than the algorithm proposes')
+                self.pending[a.id] = a
+            a = self.pending.pop(row['ask'], None)
+            if a is None or a.task != row['task'] or not np.allclose(a.genome, row['genome'], atol=1e-12):
+                raise ValueError(f'{self.folder}: evaluation {row["n"]} does not match the algorithm replayed '
+                                 f'from its seed (the folder holds another configuration or code version)')
+            self._tell(a, row)
+        self.retry.extend(self.pending[k] for k in sorted(self.pending))
+        return len(rows)
+
+    # -- the loop ---------------------------------------------------------------------------------------
+    def next_ask(self):
+        """The next ask to run: a re-run first, then a new one; None when there is nothing to run now."""
+        if self.retry:
+            a = self.retry.popleft()
+        else:
+            a = self.alg.ask()
+            if a is None:
+                return None
+        self.pending[a.id] = a
+        return a
+
+    def task_of(self, ask):
+        return self.tasks[ask.task]
+
+    def command_of(self, ask):
+        """The command of ``ask`` on its task, in wall units."""
+        return self.space.command(ask.genome, self.tasks[ask.task])
+
+    @property
+    def done(self):
+        """All of the algorithm's evaluations are told."""
+        return self.alg.told >= self.alg.budget
+
+    @property
+    def running(self):
+        return len(self.pending)
+
+    def record(self, ask, result, worker=''):
+        """Tell the result of ``ask`` (a dict, see EpisodeResult.to_dict); return the log row or None.
+
+        A ``worker_timeout`` (the worker was lost, not the robot) puts the ask back to be run again, up to
+        ``worker_retries`` times; then it is recorded like any other status.
+        """
+        if ask.id not in self.pending:
+            raise ValueError(f'ask {ask.id} is not running')
+        if result.get('status') == WORKER_TIMEOUT and self.attempts[ask.id] < self.spec.worker_retries:
+            self.attempts[ask.id] += 1
+            del self.pending[ask.id]
+            self.retry.appendleft(ask)
+            return None
+        del self.pending[ask.id]
+        task = self.tasks[ask.task]
+        row = {'n': self.evaluations + 1, 'ask': ask.id, 'asked': self.alg.asked, 'task': ask.task,
+               'situation': task.situation, 'hands': task.hands, 'origin': ask.origin,
+               'genome': [float(g) for g in ask.genome], 'command': list(self.command_of(ask)),
+               'fitness': float(result['fitness']), 'status': result['status'],
+               'cells': None if result.get('cells') is None else [int(c) for c in result['cells']],
+               'reached': {h: [float(v) for v in p] for h, p in (result.get('reached') or {}).items()},
+               'events': list(result.get('events') or ())[:8], 'worker': worker,
+               'episode': int(result.get('episode', 0)), 'wall_time': float(result.get('wall_time', 0.0)),
+               'time': self.clock()}
+        row['insert'] = self._tell(ask, row)
+        self.log.append(row)
+        self.since_checkpoint += 1
+        # Snapshots every checkpoint_every evaluations, at most once a second (the log is always current).
+        if self.since_checkpoint >= self.spec.checkpoint_every and self.clock() - self.last_checkpoint >= 1.0:
+            self.checkpoint(STATE_RUNNING)
+        return row
+
+    def _tell(self, ask, row):
+        cell = None if row['cells'] is None else tuple(row['cells'])
+        outcome = Outcome(row['fitness'], cell, {h: tuple(p) for h, p in row['reached'].items()}, row['status'])
+        self.evaluations += 1
+        self.statuses[row['status']] += 1
+        self.wall_time_sum += row.get('wall_time', 0.0)
+        status = self.alg.tell(ask, outcome, row['command'], row['n'])
+        if self.evaluations % self.curve_every == 0 or self.done:
+            self.curve.append(progress_row(self.alg.archive, self.evaluations))
+        return status
+
+    # -- reporting --------------------------------------------------------------------------------------
+    def progress(self):
+        """Evaluations, budget, tasks solved, solutions per solved task, evaluations per second (this run)."""
+        m = progress_row(self.alg.archive, self.evaluations)
+        sols = self.alg.archive.solutions_per_task()
+        dt = self.clock() - self.t_start
+        m.update(budget=self.alg.budget, tasks=len(self.tasks), tasks_solved=int((sols > 0).sum()),
+                 evaluations_per_second=(self.evaluations - self.n_start) / dt if dt > 0 else 0.0,
+                 running=self.running)
+        return m
+
+    def summary(self, state):
+        e = self.spec
+        m = summarize(self.alg.archive, self.tasks, self.n_cells)
+        prog = self.progress()
+        return {
+            'algorithm': e.algorithm, 'seed': e.seed, 'situation_seed': e.situation_seed, 'family': e.family,
+            'budget': e.budget, 'planned_evaluations': self.alg.budget, 'evaluations': self.evaluations,
+            'state': state, **{k: m[k] for k in ('tasks', 'tasks_solved', 'tasks_solved_pct', 'solutions',
+                                                  'solutions_per_solved_task', 'elites', 'qd_score')},
+            'statuses': dict(sorted(self.statuses.items())),
+            'mean_episode_wall_time': self.wall_time_sum / self.evaluations if self.evaluations else 0.0,
+            'evaluations_per_second': prog['evaluations_per_second'],
+            'resumed_from': self.resumed, 'curve': list(self.curve), 'per_task': m['per_task'],
+        }
+
+    def archives(self):
+        return [{'task': t.index, 'situation': t.situation, 'hands': t.hands, 'elites': a.to_list()}
+                for t, a in zip(self.tasks, self.alg.archive.archives)]
+
+    def checkpoint(self, state):
+        """Rewrite archives.json and summary.json."""
+        self.since_checkpoint, self.last_checkpoint = 0, self.clock()
+        res.write_json(os.path.join(self.folder, 'archives.json'), self.archives())
+        summary = self.summary(state)
+        res.write_json(os.path.join(self.folder, 'summary.json'), summary, indent=1)
+        return summary
+
+    def finish(self, state=None, plots=True):
+        """Write the final archives, summary and plots; close the log. Return the summary."""
+        state = state or (STATE_DONE if self.done else STATE_STOPPED)
+        if self.curve and self.curve[-1]['evaluations'] != self.evaluations:
+            self.curve.append(progress_row(self.alg.archive, self.evaluations))
+        summary = self.checkpoint(state)
+        self.log.close()
+        if plots:
+            from . import plots as pl
+            pl.write_experiment_plots(self.folder, summary, self.archives(), self.space, self.cfg.scenario.cell_size,
+                                     self.f_max)
+        return summary
+
+
+def run_serial(exp, evaluate, on_result=None, should_stop=None):
+    """Run ``exp`` to the end with one in-process evaluator ``evaluate(task, command, genome) -> result dict``."""
+    while not exp.done:
+        if should_stop and should_stop():
+            break
+        a = exp.next_ask()
+        if a is None:
+            break
+        t = exp.task_of(a)
+        row = exp.record(a, evaluate(t, exp.command_of(a), a.genome), 'in-process')
+        if on_result and row is not None:
+            on_result(row)
+    return exp
+
+
+def analytic_evaluator(family):
+    """An ``evaluate`` for :func:`run_serial` over an :class:`~mtmb_ros.qd.analytic.AnalyticFamily`."""
+    def evaluate(task, command, genome):
+        t0 = time.perf_counter()
+        f, cell, reached, status = family.evaluate(task.situation, task.hands, genome)
+        return {'fitness': f, 'cells': cell, 'reached': reached, 'status': status,
+                'wall_time': time.perf_counter() - t0}
+    return evaluate
+
+
+def new_folder(root, algorithm, seed, clock=time.time):
+    """A new experiment folder name under ``root``: ``<algorithm>-s<seed>-<UTC time>``."""
+    stamp = time.strftime('%Y%m%d-%H%M%S', time.gmtime(clock()))
+    base = os.path.join(root, f'{algorithm}-s{seed}-{stamp}')
+    path, k = base, 1
+    while os.path.exists(path):
+        k += 1
+        path = f'{base}-{k}'
+    return path
+
+
+def analytic_family(cfg):
+    """The analytic family of a configuration: its situations, the scenario's command space and cells."""
+    from mtmb_ros.qd.analytic import AnalyticFamily
+    e, sc = cfg.experiment, cfg.scenario
+    return AnalyticFamily(e.situations, e.situation_seed, cfg.analytic, CommandSpace(sc.command_x, sc.command_z),
+                          sc.cell_size)

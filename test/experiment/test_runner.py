@@ -1,0 +1,164 @@
+"""Experiments on the analytic family: exact budgets, the results folder, resume after a kill, lost workers."""
+
+import json
+import os
+
+import pytest
+
+from mtmb_ros.config import load_config
+from mtmb_ros.experiment.runner import analytic_evaluator, analytic_family, Experiment, new_folder, run_serial
+
+
+def config(**exp):
+    base = {'family': 'analytic', 'situations': 4, 'budget': 120, 'algorithm': 'mtmb', 'checkpoint_every': 10}
+    return load_config(overrides={'experiment': {**base, **exp}})
+
+
+def run_all(folder, cfg, plots=False):
+    exp = Experiment(str(folder), cfg)
+    run_serial(exp, analytic_evaluator(analytic_family(cfg)))
+    return exp, exp.finish(plots=plots)
+
+
+def log_rows(folder):
+    with open(os.path.join(folder, 'evaluations.jsonl')) as f:
+        return [json.loads(line) for line in f]
+
+
+@pytest.mark.parametrize('algorithm', ['mtmb', 'random', 'grid', 'taskwise'])
+def test_budget_is_counted_exactly_and_the_folder_is_complete(tmp_path, algorithm):
+    cfg = config(algorithm=algorithm)
+    exp, s = run_all(tmp_path, cfg)
+    rows = log_rows(tmp_path)
+    assert len(rows) == s['evaluations'] == exp.alg.budget
+    # grid: 120 / 8 tasks = 15 points per task at most: 3 x 4 = 12 (right hand), 1 x 2 x 2 x 2 = 8 (both)
+    assert s['evaluations'] == (4 * (12 + 8) if algorithm == 'grid' else 120)
+    for key in ('algorithm', 'seed', 'budget', 'evaluations', 'tasks', 'tasks_solved_pct',
+                'solutions_per_solved_task', 'statuses', 'curve', 'per_task'):
+        assert key in s
+    assert s['tasks'] == 8 and s['budget'] == 120 and s['state'] == 'done'
+    assert sum(s['statuses'].values()) == s['evaluations']
+    for key in ('task', 'command', 'fitness', 'cells', 'status', 'worker', 'wall_time', 'genome', 'asked'):
+        assert key in rows[0]
+    assert [r['n'] for r in rows] == list(range(1, len(rows) + 1))
+    arch = json.load(open(tmp_path / 'archives.json'))
+    assert sum(len(t['elites']) for t in arch) == s['elites']
+    assert s['curve'][-1]['evaluations'] == s['evaluations']
+
+
+def kill_after(folder, cfg, n, pending=0):
+    """Run ``n`` evaluations, leave ``pending`` more asked but never told, and drop the process state."""
+    exp = Experiment(str(folder), cfg)
+    ev = analytic_evaluator(analytic_family(cfg))
+    for _ in range(n):
+        a = exp.next_ask()
+        exp.record(a, ev(exp.task_of(a), exp.command_of(a), a.genome), 'in-process')
+    for _ in range(pending):
+        exp.next_ask()
+    exp.log.f.flush()      # what a killed process leaves: the flushed lines, no final summary
+
+
+@pytest.mark.parametrize('algorithm', ['mtmb', 'taskwise'])
+def test_resume_after_a_kill_gives_the_uninterrupted_result(tmp_path, algorithm):
+    cfg = config(algorithm=algorithm)
+    _, ref = run_all(tmp_path / 'ref', cfg)
+    ref_rows = log_rows(tmp_path / 'ref')
+    kill_after(tmp_path / 'cut', cfg, 37, pending=3)
+    with open(tmp_path / 'cut' / 'evaluations.jsonl', 'a') as f:
+        f.write('{"n": 38, "ask": 37, "tas')                # torn by the kill in mid-line
+    exp, s = run_all(tmp_path / 'cut', cfg)
+    assert exp.resumed == 37
+    rows = log_rows(tmp_path / 'cut')
+    assert len(rows) == ref['evaluations'] == 120             # none lost, none twice
+    strip = ('time', 'wall_time')
+    assert [{k: v for k, v in r.items() if k not in strip} for r in rows] == \
+           [{k: v for k, v in r.items() if k not in strip} for r in ref_rows]
+    assert json.load(open(tmp_path / 'cut' / 'archives.json')) == json.load(open(tmp_path / 'ref' / 'archives.json'))
+    assert s['resumed_from'] == 37
+
+
+def test_resuming_a_finished_experiment_runs_nothing(tmp_path):
+    cfg = config()
+    run_all(tmp_path, cfg)
+    exp, s = run_all(tmp_path, cfg)
+    assert exp.resumed == 120 and s['evaluations'] == 120 and len(log_rows(tmp_path)) == 120
+
+
+def test_a_folder_of_another_experiment_is_refused(tmp_path):
+    kill_after(tmp_path, config(), 5)
+    with pytest.raises(ValueError, match='another experiment.*seed'):
+        Experiment(str(tmp_path), config(seed=1))
+
+
+def test_a_lost_worker_reruns_the_ask_then_records_it(tmp_path):
+    cfg = config(worker_retries=2)
+    exp = Experiment(str(tmp_path), cfg)
+    a = exp.next_ask()
+    lost = {'fitness': 4.0, 'status': 'worker_timeout', 'cells': None}
+    assert exp.record(a, lost) is None                        # retried, not counted
+    assert exp.next_ask() is a and exp.evaluations == 0
+    assert exp.record(a, lost) is None
+    assert exp.next_ask() is a
+    row = exp.record(a, lost)                                 # retries spent: recorded
+    assert row['status'] == 'worker_timeout' and exp.evaluations == 1
+    b = exp.next_ask()
+    assert b.id == 1
+
+
+def test_same_seed_same_archive_and_plots_are_written(tmp_path):
+    cfg = config(algorithm='mtmb', seed=4)
+    run_all(tmp_path / 'a', cfg, plots=True)
+    run_all(tmp_path / 'b', cfg)
+    assert json.load(open(tmp_path / 'a' / 'archives.json')) == json.load(open(tmp_path / 'b' / 'archives.json'))
+    pngs = sorted(os.listdir(tmp_path / 'a' / 'plots'))
+    assert 'progress.png' in pngs and 'archive_situation_0.png' in pngs and len(pngs) == 1 + 4
+    assert all(os.path.getsize(tmp_path / 'a' / 'plots' / p) > 5000 for p in pngs)
+
+
+def test_new_folder_names_never_collide(tmp_path):
+    a = new_folder(str(tmp_path), 'mtmb', 3, clock=lambda: 0.0)
+    os.makedirs(a)
+    b = new_folder(str(tmp_path), 'mtmb', 3, clock=lambda: 0.0)
+    assert a.endswith('mtmb-s3-19700101-000000') and b == a + '-2'
+
+
+def run_async(exp, ev, rng, in_flight=3, stop_after=None):
+    """Keep ``in_flight`` asks running and complete them in a random order (several workers)."""
+    running, told = [], 0
+    while not exp.done:
+        while len(running) < in_flight:
+            a = exp.next_ask()
+            if a is None:
+                break
+            running.append(a)
+        if stop_after is not None and told >= stop_after:
+            return running
+        a = running.pop(int(rng.integers(len(running))))
+        exp.record(a, ev(exp.task_of(a), exp.command_of(a), a.genome), 'w')
+        told += 1
+    return running
+
+
+def test_asynchronous_resume_loses_and_repeats_nothing(tmp_path):
+    import numpy as np
+    cfg = config(algorithm='mtmb', budget=150)
+    ev = analytic_evaluator(analytic_family(cfg))
+    exp = Experiment(str(tmp_path), cfg)
+    lost = run_async(exp, ev, np.random.default_rng(0), stop_after=61)
+    assert len(lost) == 3
+    exp.log.f.flush()
+    exp2 = Experiment(str(tmp_path), cfg)
+    # What was running runs again: those asked before the last logged result from the retry queue, the
+    # others by asking again (the replayed generator makes the same asks).
+    assert {a.id for a in exp2.retry} <= {a.id for a in lost} and exp2.retry
+    again = [exp2.next_ask() for _ in lost]
+    assert sorted(a.id for a in again) == sorted(a.id for a in lost)
+    assert all(np.array_equal(a.genome, b.genome) for a, b in zip(sorted(again, key=lambda a: a.id),
+                                                                  sorted(lost, key=lambda a: a.id)))
+    for a in again:
+        exp2.record(a, ev(exp2.task_of(a), exp2.command_of(a), a.genome), 'w')
+    run_async(exp2, ev, np.random.default_rng(1))
+    exp2.finish(plots=False)
+    rows = log_rows(tmp_path)
+    assert sorted(r['ask'] for r in rows) == list(range(150))
+    assert [r['n'] for r in rows] == list(range(1, 151))
