@@ -50,11 +50,12 @@ class Config:
         return dict(self.algorithms.get(name or self.experiment.algorithm) or {})
 
 
-def _merge(base, over):
+def merge(base, over):
+    """``over`` merged into a copy of ``base``, mapping by mapping."""
     out = copy.deepcopy(base)
     for k, v in (over or {}).items():
         if isinstance(v, dict) and isinstance(out.get(k), dict):
-            out[k] = _merge(out[k], v)
+            out[k] = merge(out[k], v)
         else:
             out[k] = v
     return out
@@ -72,8 +73,8 @@ def load_config(path=None, overrides=None):
                 raise ValueError(f'{path}: not valid YAML: {e}') from None
         if not isinstance(user, dict):
             raise ValueError(f'{path}: the top level must be a mapping')
-        raw = _merge(raw, user)
-    raw = _merge(raw, overrides or {})
+        raw = merge(raw, user)
+    raw = merge(raw, overrides or {})
     return config_from_dict(raw)
 
 

@@ -13,9 +13,9 @@ config, or, without one, from the node registry (:mod:`mtmb_ros.cli.nodes`)::
         - {executable: sim_node, namespace: /test, parameters: {rate: 100.0}}
         - {executable: probe, cmd: [python3, probe.py], nodes: [probe]}   # any command (tests)
 
-Without ``launch.nodes``: every registered node once in ``/``, except the per-worker ones
-(:data:`WORKER_NODES`), started in each ``/worker_<i>`` namespace; when a ``worker`` node (the composition)
-exists, ``sim_node`` and ``wbc_node`` are not started separately.
+Without ``launch.nodes``: every registered node once in ``/`` (the optimizer), except the per-worker ones
+(:data:`WORKER_NODES`), started in each ``/worker_<i>`` namespace, and :data:`NOT_BY_DEFAULT`; when a ``worker``
+node (the composition) exists, ``sim_node`` and ``wbc_node`` are not started separately.
 
 Each child gets its own process group, the project's ROS environment (:mod:`mtmb_ros.ros_env`), a log file
 (stdout and stderr) under the log dir, and dies with the launcher (``PR_SET_PDEATHSIG``). ``up`` waits until
@@ -43,6 +43,8 @@ from mtmb_ros.cli.ros_tools import CliError, full_name, Session
 WORKER_NODES = ('worker', 'sim_node', 'wbc_node')
 #: Nodes the ``worker`` composition already contains.
 COMPOSED_IN_WORKER = ('sim_node', 'wbc_node')
+#: Nodes the default plan never starts (test and comparison helpers; start them with ``mtmb run``).
+NOT_BY_DEFAULT = ('analytic_worker',)
 
 DEFAULT_TIMEOUT = 30.0
 STOP_TIMEOUTS = (('SIGINT', 5.0), ('SIGTERM', 3.0), ('SIGKILL', 2.0))
@@ -132,7 +134,8 @@ def default_entries(registry, separate=False):
     entries = []
     composed = 'worker' in registry and not separate
     for name in registry:
-        if (name in COMPOSED_IN_WORKER and composed) or (name == 'worker' and not composed):
+        if (name in COMPOSED_IN_WORKER and composed) or (name == 'worker' and not composed) \
+                or name in NOT_BY_DEFAULT:
             continue
         entry = {'executable': name, 'per_worker': name in WORKER_NODES}
         if name == 'worker':

@@ -42,7 +42,7 @@ def write_yaml(path, obj):
 
 
 def read_log(path):
-    """The complete lines of an evaluation log, as dicts; a torn last line is cut off the file."""
+    """Return the complete lines of an evaluation log as dicts; cut a torn last line off the file."""
     if not os.path.exists(path):
         return []
     rows, good = [], 0

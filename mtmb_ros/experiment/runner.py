@@ -32,7 +32,7 @@ IDENTITY = ('algorithm', 'budget', 'situations', 'situation_seed', 'seed', 'hand
 
 
 def experiment_identity(cfg):
-    """What must match to resume a folder: the experiment keys, the algorithm's parameters, the variation."""
+    """Return what must match to resume a folder: experiment keys, algorithm parameters, variation."""
     e = cfg.experiment
     ident = {k: (list(v) if isinstance(v, tuple) else v) for k, v in ((k, getattr(e, k)) for k in IDENTITY)}
     ident['algorithm_params'] = cfg.algorithm_params()
@@ -106,7 +106,7 @@ class Experiment:
 
     # -- the loop ---------------------------------------------------------------------------------------
     def next_ask(self):
-        """The next ask to run: a re-run first, then a new one; None when there is nothing to run now."""
+        """Return the next ask to run: a re-run first, then a new one; None when there is nothing to run now."""
         if self.retry:
             a = self.retry.popleft()
         else:
@@ -116,11 +116,16 @@ class Experiment:
         self.pending[a.id] = a
         return a
 
+    def release(self, ask):
+        """Take back a running ask that was not evaluated (its worker left): it is the next to run."""
+        if self.pending.pop(ask.id, None) is not None:
+            self.retry.appendleft(ask)
+
     def task_of(self, ask):
         return self.tasks[ask.task]
 
     def command_of(self, ask):
-        """The command of ``ask`` on its task, in wall units."""
+        """Return the command of ``ask`` on its task, in wall units."""
         return self.space.command(ask.genome, self.tasks[ask.task])
 
     @property
@@ -177,7 +182,7 @@ class Experiment:
 
     # -- reporting --------------------------------------------------------------------------------------
     def progress(self):
-        """Evaluations, budget, tasks solved, solutions per solved task, evaluations per second (this run)."""
+        """Return evaluations, budget, tasks solved, solutions per solved task, evaluations/s (this run)."""
         m = progress_row(self.alg.archive, self.evaluations)
         sols = self.alg.archive.solutions_per_task()
         dt = self.clock() - self.t_start
@@ -193,8 +198,9 @@ class Experiment:
         return {
             'algorithm': e.algorithm, 'seed': e.seed, 'situation_seed': e.situation_seed, 'family': e.family,
             'budget': e.budget, 'planned_evaluations': self.alg.budget, 'evaluations': self.evaluations,
-            'state': state, **{k: m[k] for k in ('tasks', 'tasks_solved', 'tasks_solved_pct', 'solutions',
-                                                  'solutions_per_solved_task', 'elites', 'qd_score')},
+            'state': state,
+            **{k: m[k] for k in ('tasks', 'tasks_solved', 'tasks_solved_pct', 'solutions',
+                                 'solutions_per_solved_task', 'elites', 'qd_score')},
             'statuses': dict(sorted(self.statuses.items())),
             'mean_episode_wall_time': self.wall_time_sum / self.evaluations if self.evaluations else 0.0,
             'evaluations_per_second': prog['evaluations_per_second'],
@@ -222,8 +228,8 @@ class Experiment:
         self.log.close()
         if plots:
             from . import plots as pl
-            pl.write_experiment_plots(self.folder, summary, self.archives(), self.space, self.cfg.scenario.cell_size,
-                                     self.f_max)
+            pl.write_experiment_plots(self.folder, summary, self.archives(), self.space,
+                                      self.cfg.scenario.cell_size, self.f_max)
         return summary
 
 
@@ -243,7 +249,7 @@ def run_serial(exp, evaluate, on_result=None, should_stop=None):
 
 
 def analytic_evaluator(family):
-    """An ``evaluate`` for :func:`run_serial` over an :class:`~mtmb_ros.qd.analytic.AnalyticFamily`."""
+    """Return an ``evaluate`` for :func:`run_serial` over an :class:`~mtmb_ros.qd.analytic.AnalyticFamily`."""
     def evaluate(task, command, genome):
         t0 = time.perf_counter()
         f, cell, reached, status = family.evaluate(task.situation, task.hands, genome)
@@ -253,7 +259,7 @@ def analytic_evaluator(family):
 
 
 def new_folder(root, algorithm, seed, clock=time.time):
-    """A new experiment folder name under ``root``: ``<algorithm>-s<seed>-<UTC time>``."""
+    """Return a new experiment folder name under ``root``: ``<algorithm>-s<seed>-<UTC time>``."""
     stamp = time.strftime('%Y%m%d-%H%M%S', time.gmtime(clock()))
     base = os.path.join(root, f'{algorithm}-s{seed}-{stamp}')
     path, k = base, 1
@@ -264,7 +270,7 @@ def new_folder(root, algorithm, seed, clock=time.time):
 
 
 def analytic_family(cfg):
-    """The analytic family of a configuration: its situations, the scenario's command space and cells."""
+    """Return the analytic family of a configuration (its situations, the scenario's command space, cells)."""
     from mtmb_ros.qd.analytic import AnalyticFamily
     e, sc = cfg.experiment, cfg.scenario
     return AnalyticFamily(e.situations, e.situation_seed, cfg.analytic, CommandSpace(sc.command_x, sc.command_z),

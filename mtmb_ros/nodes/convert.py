@@ -61,6 +61,11 @@ def situation_to_msg(s):
     return m
 
 
+def analytic_situation_msg(i, seed):
+    """Return the Situation message of situation ``i`` of the analytic family drawn from ``seed``."""
+    return Situation(id=int(i), seed=int(seed))
+
+
 def result_to_msg(r, episode):
     """Return the EpisodeResult message of a core result."""
     m = EpisodeResult(episode=int(episode), situation_id=int(r.situation_id), hands=HANDS_TO_MSG.get(r.hands, 0),

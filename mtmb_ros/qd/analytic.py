@@ -62,7 +62,14 @@ class AnalyticFamily:
         self.seed = int(seed)
         self.space = space or CommandSpace((-0.75, 0.75), (0.25, 1.75))
         self.cell_size = float(cell_size)
-        self.situations = [self._draw(i) for i in range(int(n))]
+        self.n = int(n)
+        self._situations = {}
+
+    def situation(self, i):
+        """Return the parameters of situation ``i`` (drawn from its own stream: independent of ``n``)."""
+        if i not in self._situations:
+            self._situations[i] = self._draw(i)
+        return self._situations[i]
 
     def _draw(self, i):
         c = self.cfg
@@ -79,7 +86,7 @@ class AnalyticFamily:
 
     def evaluate(self, situation, hands, genome):
         """Return ``(fitness, cell or None, reached {hand: (X, Z) on the wall}, status)`` of a genome."""
-        c, s = self.cfg, self.situations[situation]
+        c, s = self.cfg, self.situation(int(situation))
         g = np.asarray(genome, dtype=float)
         active = ('right',) if hands == 'right' else ('right', 'left')
         reached, worst = {}, 0.0

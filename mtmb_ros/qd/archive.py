@@ -65,11 +65,11 @@ class Archive:
         return elite.fitness >= self.f_max - self.tol
 
     def solutions(self):
-        """The elites that are solutions, in insertion order."""
+        """Return the elites that are solutions, in insertion order."""
         return [e for e in self.elites.values() if self.is_solution(e)]
 
     def random_elite(self, rng):
-        """An elite drawn uniformly (``rng``: numpy Generator); the order is the insertion order."""
+        """Draw an elite uniformly (``rng``: numpy Generator); the order is the insertion order."""
         values = list(self.elites.values())
         return values[int(rng.integers(len(values)))]
 
@@ -101,7 +101,7 @@ class MultiTaskArchive:
         return sum(len(a) for a in self.archives)
 
     def nonempty(self):
-        """Indices of the tasks that hold at least one elite."""
+        """Return the indices of the tasks that hold at least one elite."""
         return [i for i, a in enumerate(self.archives) if len(a)]
 
     def solutions_per_task(self):

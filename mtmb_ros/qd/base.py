@@ -1,5 +1,6 @@
-"""The ask/tell interface every algorithm implements, so that any evaluator (in-process, analytic, a pool of
-ROS workers) can drive it.
+"""The ask/tell interface every algorithm implements.
+
+Any evaluator (in-process, analytic, a pool of ROS workers) can drive it.
 
 ``ask()`` returns the next :class:`Ask` (a genome to evaluate on a task) or ``None`` when the algorithm has
 nothing to propose now (its budget is all asked, or a task-wise run waits for the results of its task);
@@ -82,7 +83,7 @@ class Algorithm:
         raise NotImplementedError
 
     def _told(self, ask, outcome, status):
-        """Hook after an insertion."""
+        """Run after an insertion (a hook for subclasses)."""
 
     def _random_genome(self):
         return self.rng.random(GENES)

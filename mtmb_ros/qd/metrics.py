@@ -11,7 +11,7 @@ import math
 
 
 def cells_per_hand(x_range, z_range, cell_size):
-    """Number of behaviour cells covering the commanded X x Z range of one hand."""
+    """Return the number of behaviour cells covering the commanded X x Z range of one hand."""
     def n(lo, hi):
         return math.floor(hi / cell_size) - math.floor(lo / cell_size) + 1
     return n(*x_range) * n(*z_range)
@@ -44,7 +44,7 @@ def summarize(archive, tasks=None, n_cells=None):
 
 
 def progress_row(archive, evaluations):
-    """The curve point written every so often: evaluations, % solved, solutions per solved task."""
+    """Return a point of the progress curve: evaluations, % solved, solutions per solved task."""
     sols = archive.solutions_per_task()
     solved = int((sols > 0).sum())
     return {'evaluations': int(evaluations),

@@ -25,7 +25,7 @@ class Task:
 
     @property
     def dims(self):
-        """Number of genes this task reads (2 for the right hand, 4 for both)."""
+        """Return the number of genes this task reads (2 for the right hand, 4 for both)."""
         return 2 if self.hands == 'right' else 4
 
 

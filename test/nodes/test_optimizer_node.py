@@ -1,0 +1,211 @@
+"""The optimizer node through its real services and topics, over analytic workers (fast evaluations)."""
+
+import json
+import os
+import signal
+import time
+
+import pytest
+
+from mtmb_interfaces.msg import ExperimentProgress, ExperimentStatus
+from mtmb_interfaces.srv import GetStatus, StartExperiment, StopExperiment
+
+from conftest import start_node_process, stop_process_group, wait_for_node
+
+WORKERS = ('/a0', '/a1')
+
+
+def start_optimizer(ns, workers):
+    return start_node_process('mtmb_ros.nodes.optimizer_node', ns, '-p',
+                              f'workers:=[{", ".join(repr(w) for w in workers)}]', '-p', 'progress_period:=0.2')
+
+
+@pytest.fixture(scope='module')
+def analytic_workers():
+    procs = [start_node_process('mtmb_ros.nodes.analytic_worker', ns, '-p', 'delay:=0.003') for ns in WORKERS]
+    try:
+        for ns, p in zip(WORKERS, procs):
+            wait_for_node(f'{ns}/analytic_worker', proc=p)
+        yield procs
+    finally:
+        for p in procs:
+            stop_process_group(p)
+
+
+@pytest.fixture
+def optimizer(analytic_workers):
+    """Start an optimizer in /opt that uses both analytic workers; yield a restartable handle."""
+    class Handle:
+        def start(self, workers=WORKERS):
+            self.proc = start_optimizer('/opt', workers)
+            wait_for_node('/opt/optimizer', proc=self.proc)
+            return self.proc
+    h = Handle()
+    h.start()
+    try:
+        yield h
+    finally:
+        stop_process_group(h.proc)
+
+
+def call(ros_client, srv_type, name, timeout=20.0, **fields):
+    node, ex = ros_client
+    cli = node.create_client(srv_type, name)
+    try:
+        end = time.monotonic() + timeout
+        while not cli.service_is_ready():
+            assert time.monotonic() < end, f'{name} not available'
+            ex.spin_once(timeout_sec=0.05)
+        # A request sent the instant the server is seen can lose its response (the response writer may not be
+        # matched yet): let discovery settle once.
+        settle = time.monotonic() + 0.3
+        while time.monotonic() < settle:
+            ex.spin_once(timeout_sec=0.05)
+        fut = cli.call_async(srv_type.Request(**fields))
+        while not fut.done():
+            assert time.monotonic() < end, f'{name} did not answer'
+            ex.spin_once(timeout_sec=0.05)
+        return fut.result()
+    finally:
+        node.destroy_client(cli)
+
+
+def wait_responsive(ros_client, timeout=30.0):
+    """Call get_status until it answers: after a kill, discovery still knows the dead server for a while."""
+    end = time.monotonic() + timeout
+    while True:
+        try:
+            return call(ros_client, GetStatus, '/opt/get_status', timeout=3.0)
+        except AssertionError:
+            assert time.monotonic() < end, 'the optimizer never answered'
+
+
+def analytic_yaml(root, **exp):
+    return json.dumps({'experiment': {'family': 'analytic', 'results_root': str(root), 'checkpoint_every': 20,
+                                      **exp}})
+
+
+def wait_state(ros_client, states, timeout=60.0):
+    end = time.monotonic() + timeout
+    while True:
+        st = call(ros_client, GetStatus, '/opt/get_status').status
+        if st.state in states and 'writing' not in st.message:
+            return st
+        assert time.monotonic() < end, f'state {st.state} ({st.message}) after {timeout} s'
+        time.sleep(0.1)
+
+
+def rows(folder):
+    with open(os.path.join(folder, 'evaluations.jsonl')) as f:
+        return [json.loads(line) for line in f]
+
+
+def test_experiment_runs_over_both_workers_with_an_exact_budget(optimizer, ros_client, tmp_path):
+    node, ex = ros_client
+    progress = []
+    sub = node.create_subscription(ExperimentProgress, '/opt/experiment_progress', progress.append, 10)
+    try:
+        r = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='mtmb', budget=300, situations=6,
+                 seed=3, config_yaml=analytic_yaml(tmp_path))
+        assert r.success, r.message
+        assert r.results_dir.startswith(str(tmp_path)) and r.experiment_id in r.results_dir
+        busy = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='random', budget=10,
+                    config_yaml=analytic_yaml(tmp_path))
+        assert not busy.success and 'experiment is' in busy.message
+        st = wait_state(ros_client, {ExperimentStatus.STATE_DONE, ExperimentStatus.STATE_FAILED})
+        assert st.state == ExperimentStatus.STATE_DONE, st.message
+        end = time.monotonic() + 2.0
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+    finally:
+        node.destroy_subscription(sub)
+    log = rows(r.results_dir)
+    assert len(log) == 300 and sorted(x['ask'] for x in log) == list(range(300))
+    assert {x['worker'] for x in log} == set(WORKERS)
+    summary = json.load(open(os.path.join(r.results_dir, 'summary.json')))
+    assert summary['evaluations'] == 300 and summary['algorithm'] == 'mtmb' and summary['seed'] == 3
+    assert summary['tasks'] == 12 and summary['state'] == 'done'
+    assert st.progress.evaluations == 300 and st.progress.budget == 300
+    assert abs(st.progress.tasks_solved_pct - summary['tasks_solved_pct']) < 1e-9
+    assert progress and max(p.evaluations for p in progress) == 300
+    assert os.path.exists(os.path.join(r.results_dir, 'plots', 'progress.png'))
+
+
+@pytest.mark.parametrize('fields,match', [
+    ({'algorithm': 'cmaes'}, 'unknown algorithm'),
+    ({'algorithm': 'mtmb', 'config_yaml': 'experiment: {budget: -5}'}, 'budget'),
+    ({'algorithm': 'mtmb', 'config_yaml': 'experiment: [1, 2'}, 'not valid YAML'),
+    ({'algorithm': 'mtmb', 'config_yaml': '- 1'}, 'mapping'),
+    ({'algorithm': 'mtmb', 'config_yaml': 'variation: {operator: blx}'}, 'operator'),
+])
+def test_bad_requests_get_an_error_naming_the_problem(optimizer, ros_client, fields, match):
+    r = call(ros_client, StartExperiment, '/opt/start_experiment', **fields)
+    assert not r.success and match in r.message, r.message
+    assert call(ros_client, GetStatus, '/opt/get_status').status.state == ExperimentStatus.STATE_IDLE
+    assert optimizer.proc.poll() is None
+
+
+def test_stop_keeps_partial_results_and_a_restart_resumes(optimizer, ros_client, tmp_path):
+    folder = str(tmp_path / 'run')
+    r = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='taskwise', budget=1500,
+             situations=5, seed=1, results_dir=folder, config_yaml=analytic_yaml(tmp_path))
+    assert r.success, r.message
+    wait_state(ros_client, {ExperimentStatus.STATE_RUNNING})
+    time.sleep(0.7)
+    s = call(ros_client, StopExperiment, '/opt/stop_experiment')
+    assert s.success, s.message
+    st = wait_state(ros_client, {ExperimentStatus.STATE_IDLE})
+    assert 'stopped' in st.message
+    summary = json.load(open(os.path.join(folder, 'summary.json')))
+    n = summary['evaluations']
+    assert summary['state'] == 'stopped' and 0 < n < 1500 and len(rows(folder)) == n
+    assert not call(ros_client, StopExperiment, '/opt/stop_experiment').success
+    # Resume: the folder alone is enough (its config.yaml holds the experiment).
+    r = call(ros_client, StartExperiment, '/opt/start_experiment', results_dir=folder)
+    assert r.success, r.message
+    st = wait_state(ros_client, {ExperimentStatus.STATE_DONE}, timeout=120)
+    log = rows(folder)
+    assert len(log) == 1500 and sorted(x['ask'] for x in log) == list(range(1500))
+    assert json.load(open(os.path.join(folder, 'summary.json')))['resumed_from'] == n
+
+
+def test_killed_optimizer_resumes_without_losing_or_repeating(optimizer, ros_client, tmp_path):
+    folder = str(tmp_path / 'killed')
+    r = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='mtmb', budget=1500, situations=5,
+             seed=2, results_dir=folder, config_yaml=analytic_yaml(tmp_path))
+    assert r.success, r.message
+    end = time.monotonic() + 30
+    while not os.path.exists(os.path.join(folder, 'evaluations.jsonl')) or len(rows(folder)) < 200:
+        assert time.monotonic() < end
+        time.sleep(0.05)
+    os.killpg(optimizer.proc.pid, signal.SIGKILL)
+    optimizer.proc.wait(timeout=5)
+    n = len(rows(folder))
+    assert n < 1500
+    optimizer.start()
+    wait_responsive(ros_client)
+    r = call(ros_client, StartExperiment, '/opt/start_experiment', results_dir=folder)
+    assert r.success, r.message
+    wait_state(ros_client, {ExperimentStatus.STATE_DONE}, timeout=120)
+    log = rows(folder)
+    assert len(log) == 1500 and sorted(x['ask'] for x in log) == list(range(1500))
+    assert [x['n'] for x in log] == list(range(1, 1501))
+
+
+def test_one_worker_and_a_seed_give_the_same_archive(analytic_workers, ros_client, tmp_path):
+    archives = []
+    for k in range(2):
+        proc = start_optimizer('/opt', WORKERS[:1])
+        try:
+            wait_for_node('/opt/optimizer', proc=proc)
+            wait_responsive(ros_client)
+            folder = str(tmp_path / f'r{k}')
+            r = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='mtmb', budget=150,
+                     situations=4, seed=9, results_dir=folder, config_yaml=analytic_yaml(tmp_path))
+            assert r.success, r.message
+            wait_state(ros_client, {ExperimentStatus.STATE_DONE})
+            archives.append(json.load(open(os.path.join(folder, 'archives.json'))))
+            assert {x['worker'] for x in rows(folder)} == {WORKERS[0]}
+        finally:
+            stop_process_group(proc)
+    assert archives[0] == archives[1]
