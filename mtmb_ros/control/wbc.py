@@ -1,15 +1,20 @@
 """TSID-style whole-body controller: an inverse-dynamics QP on the *undamaged* Talos model (Pinocchio).
 
-Decision variables ``x = [dv (nv), foot corner forces (2 feet x 4 corners x 3), hand forces (2 x 3)]``.
-Foot forces are in each sole's frame (so the friction pyramid rows are constant), hand forces in the wall's
-contact frame (tangent, up, normal toward the robot).
+Decision variables ``x = [dv (nv), foot corner forces (2 feet x 4 corners x 3), hand forces (2 x 3)]``, and
+for a sparse backend (OSQP) the weighted task residuals ``e`` too. Foot forces are in each sole's frame (so the
+friction pyramid rows are constant), hand forces in the wall's contact frame (tangent, up, normal toward the
+robot).
 
-Constraints (rows of ``l <= A x <= u``; the first 18 are always equalities):
-  floating-base dynamics (6), rigid foot contacts (12), hand contacts (3 per hand, equalities only while
-  that hand touches the wall), joint torque limits (n), joint position / velocity limits on dv (n), foot
-  friction pyramids (4 per corner) and normal-force bounds (one per corner, which also keeps the centre of
-  pressure inside the foot), hand friction pyramids and force bounds (zero while the hand is free).
-Costs: CoM (xy by default), torso orientation, hand positions (high weight), posture, force regularisation.
+Constraints (rows of ``l <= A x <= u``; the first ``n_eq`` are always equalities):
+  floating-base dynamics (6), rigid foot contacts (12), for OSQP the task rows ``J dv - e = r`` (one per task
+  row), joint torque limits (n), joint position / velocity limits on dv (n), foot friction pyramids (4 per
+  corner) and normal-force bounds (one per corner, which also keeps the centre of pressure inside the foot),
+  hand friction pyramids and force bounds (zero while the hand is free).
+Costs: CoM (xy by default), torso orientation, hand positions (high weight) or, for a hand on the wall, its
+contact point (higher weight), posture, force regularisation. The task costs are ``1/2 |J dv - r|^2`` (weights
+folded into J and r): ProxQP (dense) gets them condensed into ``P = J'J + diag``; OSQP gets ``1/2 |e|^2`` with
+the equality rows above, the same problem written so that P is diagonal and constant and A keeps the tree
+sparsity of the Jacobians (its KKT factorisation, redone every step, stays small).
 
 Actuation: in ``open_loop`` mode (the paper's set-up, as inria_wbc ``closed_loop: false``) the controller
 integrates its own (q, v) from the QP's accelerations and never reads the robot's state; its joint positions
@@ -25,7 +30,7 @@ from time import perf_counter
 import numpy as np
 
 from mtmb_ros.params import from_mapping
-from .qp import make_solver
+from .qp import BACKENDS, make_solver
 
 HANDS = ('right', 'left')
 
@@ -127,19 +132,31 @@ class WholeBodyController:
         self._head = m.getFrameId(HEAD_BODY)
         self._base = m.getFrameId('base_link')
         nv, n = self.nv, self.n
+        c = self.cfg
+        # Task rows (weighted Jacobians and references): CoM axes of nonzero weight, torso 3, hands 3 + 3.
+        w_com = math.sqrt(c.com_weight) * np.asarray(c.com_axes, dtype=float)
+        self._com_rows = np.flatnonzero(w_com)
+        self._w_com = w_com[self._com_rows]
+        self._t_torso = len(self._com_rows)
+        self._t_hand = self._t_torso + 3
+        self.n_task = self._t_hand + 6
+        # Sparse backends (OSQP) get the task residuals as variables e = J dv - r with a unit cost and equality
+        # rows: P stays diagonal and constant, A keeps the tree sparsity of the Jacobians, and the KKT factor
+        # stays small. Dense backends (ProxQP) get the condensed cost J'J instead (fewer variables).
+        self.lifted = not getattr(BACKENDS.get(c.backend), 'dense', False)
+        ne = self.n_task if self.lifted else 0
         self.nf = 24 + 6
-        self.nx = nv + self.nf
-        self.m_rows = 6 + 12 + 6 + n + n + 32 + 8 + 8 + 6
-        self.n_eq = 18
+        self.nx = nv + self.nf + ne
+        self.n_eq = 18 + ne
         # Row offsets.
-        self._r_hand = 18
-        self._r_tau = 24
-        self._r_lim = 24 + n
-        self._r_fric = 24 + 2 * n
+        self._r_task = 18
+        self._r_tau = self.n_eq
+        self._r_lim = self._r_tau + n
+        self._r_fric = self._r_lim + n
         self._r_fz = self._r_fric + 32
         self._r_hfric = self._r_fz + 8
         self._r_hbox = self._r_hfric + 8
-        c = self.cfg
+        self.m_rows = self._r_hbox + 6
         xp, xn, yp, yn = c.foot_corners
         self._corners = np.array([[xp, yp, 0.0], [xp, yn, 0.0], [xn, yp, 0.0], [xn, yn, 0.0]])
         # Effort limits and joint limits in pin v order (actuated part).
@@ -162,18 +179,24 @@ class WholeBodyController:
         self.lb = np.zeros(self.m_rows)
         self.ub = np.zeros(self.m_rows)
         self._JcT = np.zeros((nv, self.nf))
-        self._task_J = np.zeros((12, nv))      # com 3, torso 3, right hand 3, left hand 3 (weighted)
-        self._task_r = np.zeros(12)
+        self._task_J = np.zeros((self.n_task, nv))     # weighted task Jacobians (rows as described above)
+        self._task_r = np.zeros(self.n_task)           # and weighted reference accelerations
         self._fill_constant_rows()
         self._zero_a = np.zeros(nv)
         self._tril = np.tril_indices(nv, -1)
-        self._diag_a = np.arange(6, nv)
-        self._diag_v = np.arange(nv)
-        self._G = np.zeros((6, 12))
-        self._S = np.zeros((4, 3, 3))
+        # Corner wrenches in the sole frame: [f; c x f] for the four corners (constant, see _build).
+        G = np.zeros((6, 12))
+        for j, cj in enumerate(self._corners):
+            G[:3, 3 * j:3 * j + 3] = np.eye(3)
+            G[3:, 3 * j:3 * j + 3] = [[0.0, -cj[2], cj[1]], [cj[2], 0.0, -cj[0]], [-cj[1], cj[0], 0.0]]
+        self._G_sole = G
         self._hand_push_g = -c.force_reg * np.array([0.0, 0.0, c.hand_push])
-        fd = np.arange(nv, self.nx)
-        self.P[fd, fd] = c.force_reg    # force regularisation: constant diagonal
+        # Constant part of the cost: posture and dv regularisation, force regularisation (diagonal).
+        self._P_diag = np.concatenate([np.zeros(6), self._posture_w, np.full(self.nf, c.force_reg),
+                                       np.ones(ne)])
+        self._P_diag[:nv] += c.dv_reg
+        self._diag = np.arange(self.nx)
+        self.P[self._diag, self._diag] = self._P_diag
         self.relaxed_steps = 0           # control steps solved only after relaxing the limits (see step)
         self.profile = False             # accumulate seconds in self.timing: [pinocchio, QP build, solve]
         self.timing = np.zeros(3)
@@ -190,6 +213,9 @@ class WholeBodyController:
         c, A, nv = self.cfg, self.A, self.nv
         r = self._r_lim
         A[r:r + self.n, 6:nv] = np.eye(self.n)
+        if self.lifted:
+            r, nc = self._r_task, nv + self.nf
+            A[r:r + self.n_task, nc:nc + self.n_task] = -np.eye(self.n_task)
         # Foot friction pyramids and fz bounds, on sole-frame corner forces.
         for k in range(8):
             col = nv + 3 * k
@@ -326,7 +352,7 @@ class WholeBodyController:
     def _build(self):
         pin, model, data, c = self._pin, self.model, self.data, self.cfg
         q, v, nv, n = self.q, self.v, self.nv, self.n
-        LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        LWA, LOCAL = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED, pin.ReferenceFrame.LOCAL
         prof = self.profile
         if prof:
             tp0 = perf_counter()
@@ -340,27 +366,22 @@ class WholeBodyController:
         if prof:
             tp1 = perf_counter()
             self.timing[0] += tp1 - tp0
-        A, lb, ub, JcT = self.A, self.lb, self.ub, self._JcT
-        # Feet: rigid 6-D contacts, forces at the four sole corners.
+        A, lb, ub, JcT, g = self.A, self.lb, self.ub, self._JcT, self.g
+        task_J, task_r = self._task_J, self._task_r
+        # Feet: rigid 6-D contacts, forces at the four sole corners (in the sole frame, so that the corner
+        # wrench map is constant in the local frame: J_local' G).
         for k, fid in enumerate(self._lf):
             J6 = pin.getFrameJacobian(model, data, fid, LWA)
-            oMf = data.oMf[fid]
-            R, p = oMf.rotation, oMf.translation
-            G = self._G
-            rc = self._corners @ R.T            # corner offsets in the world frame
-            S = self._S                         # skew(rc_j) for the four corners at once
-            S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -rc[:, 2], rc[:, 1], -rc[:, 0]
-            S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = rc[:, 2], -rc[:, 1], rc[:, 0]
-            G[:3].reshape(3, 4, 3)[:] = R[:, None, :]
-            G[3:].reshape(3, 4, 3)[:] = (S @ R).transpose(1, 0, 2)
-            JcT[:, 12 * k:12 * k + 12] = J6.T @ G
-            acc = pin.getFrameClassicalAcceleration(model, data, fid, LWA)
-            vel = pin.getFrameVelocity(model, data, fid, LWA)
+            JcT[:, 12 * k:12 * k + 12] = pin.getFrameJacobian(model, data, fid, LOCAL).T @ self._G_sole
+            R = data.oMf[fid].rotation
+            acc = pin.getFrameClassicalAcceleration(model, data, fid, LWA).vector
+            vel = pin.getFrameVelocity(model, data, fid, LWA).vector
             ref = self._foot_ref[k]
-            e = np.concatenate([p - ref.translation, ref.rotation @ pin.log3(ref.rotation.T @ R)])
-            rows = slice(6 + 6 * k, 12 + 6 * k)
-            A[rows, :nv] = J6
-            lb[rows] = ub[rows] = -c.foot_kp * e - _kd(c.foot_kp) * vel.vector - acc.vector
+            e = np.concatenate([data.oMf[fid].translation - ref.translation,
+                                ref.rotation @ pin.log3(ref.rotation.T @ R)])
+            r0 = 6 + 6 * k
+            A[r0:r0 + 6, :nv] = J6
+            lb[r0:r0 + 6] = ub[r0:r0 + 6] = -c.foot_kp * e - _kd(c.foot_kp) * vel - acc
         # Hands: position tasks while free, unilateral contacts once they touch.
         w_h = math.sqrt(c.hand_weight)
         w_c = math.sqrt(c.hand_contact_weight)
@@ -369,39 +390,36 @@ class WholeBodyController:
             p = data.oMf[fid].translation
             vel = pin.getFrameVelocity(model, data, fid, LWA).linear
             drift = pin.getFrameClassicalAcceleration(model, data, fid, LWA).linear
-            rows = slice(self._r_hand + 3 * k, self._r_hand + 3 * k + 3)
-            cols = slice(nv + 24 + 3 * k, nv + 27 + 3 * k)
-            tr = slice(6 + 3 * k, 9 + 3 * k)
+            col = nv + 24 + 3 * k
+            tr = slice(self._t_hand + 3 * k, self._t_hand + 3 * k + 3)
             JcT[:, 24 + 3 * k:27 + 3 * k] = J.T @ _contact_frame(self._hand_normal[k])
-            A[rows, :nv] = J
             hb = slice(self._r_hbox + 3 * k, self._r_hbox + 3 * k + 3)
             if self._contacts[k]:
                 kp = c.hand_contact_kp
                 a = -kp * (p - self._hand_contact_ref[k]) - _kd(kp) * vel - drift
                 # The contact's motion is a high-weight cost, not an equality: with both feet rigid, a rigid
                 # hand closes a kinematic loop that joint and torque limits can make infeasible.
-                lb[rows], ub[rows] = -np.inf, np.inf
-                self._task_J[tr] = w_c * J
-                self._task_r[tr] = w_c * a
-                lb[hb] = [-np.inf, -np.inf, c.hand_fmin]
-                ub[hb] = [np.inf, np.inf, c.hand_fmax]
-                self.g[cols] = self._hand_push_g
+                np.multiply(w_c, J, out=task_J[tr])
+                task_r[tr] = w_c * a
+                lb[hb] = (-np.inf, -np.inf, c.hand_fmin)
+                ub[hb] = (np.inf, np.inf, c.hand_fmax)
+                g[col:col + 3] = self._hand_push_g
             else:
-                lb[rows], ub[rows] = -np.inf, np.inf
                 kp = c.hand_kp
                 a = (self._hand_aref[k] - kp * (p - self._hand_ref[k])
                      - _kd(kp) * (vel - self._hand_vref[k]) - drift)
-                self._task_J[tr] = w_h * J
-                self._task_r[tr] = w_h * a
+                np.multiply(w_h, J, out=task_J[tr])
+                task_r[tr] = w_h * a
                 lb[hb] = ub[hb] = 0.0
-                self.g[cols] = 0.0
+                g[col:col + 3] = 0.0
         # Dynamics: M dv + h = S' tau + Jc' f; base rows are equalities, actuated rows are torque bounds.
+        nc = nv + self.nf
         A[:6, :nv] = M[:6]
-        A[:6, nv:] = -JcT[:6]
+        np.negative(JcT[:6], out=A[:6, nv:nc])
         lb[:6] = ub[:6] = -h[:6]
         r = self._r_tau
         A[r:r + n, :nv] = M[6:]
-        A[r:r + n, nv:] = -JcT[6:]
+        np.negative(JcT[6:], out=A[r:r + n, nv:nc])
         lb[r:r + n] = -self._tau_max - h[6:]
         ub[r:r + n] = self._tau_max - h[6:]
         # Joint limits over a short horizon, and velocity limits, as bounds on dv.
@@ -412,17 +430,18 @@ class WholeBodyController:
         lo = np.maximum(2 * (self._qlo - qa - H * va) / H ** 2, self._vlo)
         hi = np.minimum(2 * (self._qhi - qa - H * va) / H ** 2, self._vhi)
         r = self._r_lim
-        lb[r:r + n] = np.minimum(lo, hi)
-        ub[r:r + n] = np.maximum(hi, lo)
-        # CoM (weighted axes) and torso orientation.
-        Jcom = data.Jcom
-        # CoM, its velocity and drift from the zero-acceleration pass above (no second kinematics pass).
+        np.minimum(lo, hi, out=lb[r:r + n])
+        np.maximum(hi, lo, out=ub[r:r + n])
+        # CoM (weighted axes): its velocity and drift from the zero-acceleration pass above (no second
+        # kinematics pass).
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
-        w = math.sqrt(c.com_weight) * np.asarray(c.com_axes)
         kp = c.com_kp
         a_com = -kp * (data.com[0] - self._com_ref) - _kd(kp) * data.vcom[0] - data.acom[0]
-        self._task_J[0:3] = w[:, None] * Jcom
-        self._task_r[0:3] = w * a_com
+        ci, w = self._com_rows, self._w_com
+        nc_ = len(ci)
+        task_J[:nc_] = w[:, None] * data.Jcom[ci]
+        task_r[:nc_] = w * a_com[ci]
+        # Torso orientation.
         Jt = pin.getFrameJacobian(model, data, self._torso, LWA)[3:]
         Rt = data.oMf[self._torso].rotation
         wt = pin.getFrameVelocity(model, data, self._torso, LWA).angular
@@ -430,18 +449,24 @@ class WholeBodyController:
         e = self._torso_ref @ pin.log3(self._torso_ref.T @ Rt)
         kp = c.torso_kp
         ws = math.sqrt(c.torso_weight)
-        self._task_J[3:6] = ws * Jt
-        self._task_r[3:6] = ws * (-kp * e - _kd(kp) * wt - dt_)
-        # Assemble the cost.
-        P, g = self.P, self.g
-        Jt_ = self._task_J
-        P[:nv, :nv] = Jt_.T @ Jt_
-        g[:nv] = -Jt_.T @ self._task_r
+        t0 = self._t_torso
+        np.multiply(ws, Jt, out=task_J[t0:t0 + 3])
+        task_r[t0:t0 + 3] = ws * (-kp * e - _kd(kp) * wt - dt_)
+        # Cost: tasks, posture (the diagonal of P is constant, see __init__), force regularisation.
         kp = c.posture_kp
-        a_post = -kp * (qa - self._posture_ref) - _kd(kp) * va
-        P[self._diag_a, self._diag_a] += self._posture_w
-        g[6:nv] -= self._posture_w * a_post
-        P[self._diag_v, self._diag_v] += c.dv_reg
+        g[6:nv] = self._posture_w * (kp * (qa - self._posture_ref) + _kd(kp) * va)
+        if self.lifted:
+            # Task residuals e = J dv - r as variables: rows J dv - e = r, cost 1/2 |e|^2.
+            r = self._r_task
+            A[r:r + self.n_task, :nv] = task_J
+            lb[r:r + self.n_task] = ub[r:r + self.n_task] = task_r
+            g[:6] = 0.0
+        else:
+            P = self.P
+            np.matmul(task_J.T, task_J, out=P[:nv, :nv])
+            P[self._diag[:nv], self._diag[:nv]] += self._P_diag[:nv]
+            g[:6] = 0.0
+            g[:nv] -= task_J.T @ task_r
         g[nv:nv + 24] = 0.0
         if prof:
             self.timing[1] += perf_counter() - tp1
