@@ -17,7 +17,10 @@ from mtmb_ros.qd.variation import VariationConfig
 from mtmb_ros.scenario.situation import ScenarioConfig
 from mtmb_ros.sim.simulator import SimConfig
 
-SECTIONS = ('simulation', 'controller', 'scenario', 'experiment', 'algorithms', 'variation', 'analytic')
+# ``launch`` is read by ``mtmb up`` only (the nodes to start), ``compare`` by bench/reproduce.py; the other
+# sections by the nodes and the core.
+SECTIONS = ('simulation', 'controller', 'scenario', 'experiment', 'algorithms', 'variation', 'analytic', 'launch',
+            'compare')
 ALGORITHM_PARAMS = {'mtmb': {'init_elites'}, 'random': set(), 'grid': {'mode', 'counts'},
                     'taskwise': {'init_elites'}}
 

@@ -1,8 +1,8 @@
 """``mtmb``: the project's launcher and ROS command line (what ``ros2 launch`` / ``ros2 run`` / ``ros2 ...`` give).
 
-Subcommands: ``up``, ``demo``, ``run``, ``node``, ``topic``, ``service``, ``param``, ``interface``. The ROS
-network defaults (:mod:`mtmb_ros.ros_env`) are applied before rclpy is imported. Bad input gives one
-``mtmb: error: ...`` line on stderr and exit code 1; a missing set-up says which make target to run.
+Subcommands: ``up``, ``demo``, ``run``, ``experiment``, ``node``, ``topic``, ``service``, ``param``,
+``interface``. The ROS network defaults (:mod:`mtmb_ros.ros_env`) are applied before rclpy is imported. Bad
+input gives one ``mtmb: error: ...`` line on stderr and exit code 1; a missing set-up says which make target to run.
 """
 
 import argparse
@@ -34,7 +34,7 @@ def build_parser():
     p.add_argument('--timeout', type=float, default=None, help='seconds to wait for each node on the graph')
     p.add_argument('--duration', type=float, default=None, help='stop everything after this many seconds')
 
-    p = sub.add_parser('demo', help='start the nodes that exist, show them on the graph, stop them')
+    p = sub.add_parser('demo', help='start workers and the optimizer, run a small experiment (config/demo.yaml), stop')
     p.add_argument('--config', help='YAML config file')
     p.add_argument('--workers', type=int, default=None)
     p.add_argument('--log-dir')
@@ -112,6 +112,9 @@ def build_parser():
     p.add_argument('value')
     p.add_argument('--timeout', type=float, default=5.0)
 
+    from mtmb_ros.cli import experiment
+    experiment.add_parser(sub)
+
     iface = sub.add_parser('interface', help='message and service types')
     iface = iface.add_subparsers(dest='verb', required=True)
     p = iface.add_parser('list', help='list installed interfaces')
@@ -144,6 +147,9 @@ def _dispatch(args):
     if args.command in ('up', 'demo', 'run'):
         from mtmb_ros.cli import launcher
         return {'up': launcher.cmd_up, 'demo': launcher.cmd_demo, 'run': launcher.cmd_run}[args.command](args)
+    if args.command == 'experiment':
+        from mtmb_ros.cli import experiment
+        return experiment.COMMANDS[args.verb](args)
     from mtmb_ros.cli import ros_tools
     return getattr(ros_tools, f'cmd_{args.command}_{args.verb}')(args)
 

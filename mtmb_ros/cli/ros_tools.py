@@ -29,8 +29,8 @@ class CliError(Exception):
 
 
 #: How long list commands let discovery run: they stop once the graph is unchanged for SETTLE seconds.
-MIN_DISCOVERY = 0.4
-SETTLE = 0.25
+MIN_DISCOVERY = 1.0
+SETTLE = 1.0
 
 
 def full_name(name, namespace):
@@ -119,8 +119,9 @@ class Session:
     def settled(self, fetch, timeout):
         """Return fetch() once discovery has settled, or at timeout.
 
-        Settled: after at least MIN_DISCOVERY s, other nodes and their endpoints have been seen (discovery of
-        remote participants takes 0.1-0.7 s here) and the graph has not changed for SETTLE s. On an empty graph
+        Settled: after at least MIN_DISCOVERY s, other nodes and their endpoints have been seen and the graph has
+        not changed for SETTLE s (participants arrive one by one, up to about a second apart here: with a 0.25 s
+        settle, `node list` missed some of 3 worker and optimizer processes in 2 of 3 runs). On an empty graph
         this takes the whole timeout.
         """
         start = time.monotonic()
@@ -368,6 +369,9 @@ def call_service(s, service, srv_cls, request, timeout):
     try:
         if not s.spin_until(client.service_is_ready, max(0.0, end - time.monotonic())):
             raise CliError(f"service '{service}' did not become ready within {timeout:g} s")
+        # A request sent the instant the server is matched can lose its response (the server's response writer
+        # may not be matched with our reader yet): let discovery settle briefly.
+        s.spin_for(min(0.2, max(0.0, end - time.monotonic())))
         future = client.call_async(request)
         if not s.spin_until(future.done, max(0.0, end - time.monotonic())):
             raise CliError(f"no response from '{service}' within {timeout:g} s")

@@ -63,7 +63,7 @@ class OptimizerNode(Node):
     """ROS shell over :class:`~mtmb_ros.experiment.runner.Experiment`."""
 
     def __init__(self, **kwargs):
-        super().__init__('optimizer', **kwargs)
+        super().__init__('optimizer_node', **kwargs)
         self.declare_parameter('config', '')
         self.declare_parameter('workers', [''])
         self.declare_parameter('progress_period', 1.0)

@@ -38,7 +38,7 @@ def optimizer(analytic_workers):
     class Handle:
         def start(self, workers=WORKERS):
             self.proc = start_optimizer('/opt', workers)
-            wait_for_node('/opt/optimizer', proc=self.proc)
+            wait_for_node('/opt/optimizer_node', proc=self.proc)
             return self.proc
     h = Handle()
     h.start()
@@ -197,7 +197,7 @@ def test_one_worker_and_a_seed_give_the_same_archive(analytic_workers, ros_clien
     for k in range(2):
         proc = start_optimizer('/opt', WORKERS[:1])
         try:
-            wait_for_node('/opt/optimizer', proc=proc)
+            wait_for_node('/opt/optimizer_node', proc=proc)
             wait_responsive(ros_client)
             folder = str(tmp_path / f'r{k}')
             r = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='mtmb', budget=150,

@@ -1,0 +1,16 @@
+# `make reproduce` (bench/reproduce.py): the paper's comparison at a scale that runs in about an hour on a 2-core
+# machine: 4 situations x 2 hand sets = 8 tasks, 20 evaluations per task, 3 replications of each algorithm.
+launch:
+  workers: 2
+  timeout: 60
+
+experiment:
+  situations: 4
+  situation_seed: 0
+  budget: 160              # 20 per task (the paper: 125)
+  checkpoint_every: 10
+
+compare:
+  algorithms: [mtmb, random, grid, taskwise]
+  replications: 3
+  stability_time: 15.0     # s: every solution is re-run with this timeout
