@@ -149,6 +149,7 @@ def cmd_stop(args):
 
 def print_summaries(paths, out):
     """Print one row per summary.json."""
+    out = out or sys.stdout
     rows = []
     for p in paths:
         if os.path.isdir(p):

@@ -61,7 +61,7 @@ def export(folders, path, posture=True, config=None):
                          'seed': summary['seed'], 'situation_seed': summary.get('situation_seed')})
         for r in res.read_log(os.path.join(folder, res.LOG)):
             rows.append((k, r, r['n'] in elites))
-            sits.setdefault((summary.get('situation_seed'), r['situation']), situations[r['situation']])
+            sits.setdefault((summary.get('situation_seed'), r['situation']), situations.get(r['situation'], {}))
     n = len(rows)
     from mtmb_ros.config import load_config
     cfg = config or load_config()
@@ -122,6 +122,8 @@ def _postures(sits, cfg):
     ev = Evaluator(cfg)
     out = {}
     for key, d in sits.items():
+        if 'wall' not in d:
+            continue
         s = situation_from_dict(d, cfg.scenario)
         why = ev.prepare(s)
         if why is None:

@@ -209,3 +209,21 @@ def test_one_worker_and_a_seed_give_the_same_archive(analytic_workers, ros_clien
         finally:
             stop_process_group(proc)
     assert archives[0] == archives[1]
+
+
+def test_cli_starts_waits_and_summarises(optimizer, ros_client, tmp_path):
+    from conftest import run_mtmb
+    folder = str(tmp_path / 'cli')
+    r = run_mtmb('experiment', 'start', '--namespace', '/opt', '--algorithm', 'grid', '--budget', '120',
+                 '--situations', '3', '--set', analytic_yaml(tmp_path), '--results-dir', folder, '--wait',
+                 timeout=120, check=0)
+    assert 'done: ' in r.stdout and 'sol/solved' in r.stdout and folder in r.stdout
+    assert len(rows(folder)) == json.load(open(os.path.join(folder, 'summary.json')))['evaluations']
+    r = run_mtmb('experiment', 'summary', folder, check=0)
+    assert r.stdout.splitlines()[1].split()[0] == 'grid'
+    r = run_mtmb('experiment', 'stop', '--namespace', '/opt', check=1)
+    assert 'no experiment is running' in r.stderr
+    r = run_mtmb('experiment', 'start', '--namespace', '/opt', '--algorithm', 'nope', check=1)
+    assert 'unknown algorithm' in r.stderr
+    r = run_mtmb('experiment', 'status', '--namespace', '/opt', check=0)
+    assert 'state: done' in r.stdout
