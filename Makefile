@@ -12,7 +12,7 @@ IFACE_STAMP := $(VENV)/.mtmb-interfaces.stamp
 NODE_SOURCES := $(wildcard mtmb_ros/nodes/*.py)
 MSG_SOURCES := msg_defs/CMakeLists.txt msg_defs/package.xml $(wildcard msg_defs/msg/*.msg msg_defs/srv/*.srv)
 
-.PHONY: all venv interfaces test demo bench lock clean distclean
+.PHONY: all venv interfaces test demo bench reproduce lock clean distclean
 
 all: test
 
@@ -52,7 +52,11 @@ test: $(PKG_STAMP) $(IFACE_STAMP)
 	$(PY) -m pytest -q test
 
 demo: $(PKG_STAMP) $(IFACE_STAMP)
-	$(VENV)/bin/mtmb demo
+	$(VENV)/bin/mtmb demo --config config/demo.yaml
+
+# The paper's comparison at the reduced scale of config/reproduce.yaml (about an hour on 2 cores; resumable).
+reproduce: $(PKG_STAMP) $(IFACE_STAMP)
+	$(PY) bench/reproduce.py --config config/reproduce.yaml --out results/reproduce
 
 # bench/fidelity.py is not in the default list: its full grid takes hours (run it by hand, see README).
 BENCHES ?= bench/control_step.py bench/ros_overhead.py
