@@ -1,13 +1,13 @@
 # `make reproduce` (bench/reproduce.py): the paper's comparison at a scale that runs in about an hour on a 2-core
-# machine: 4 situations x 2 hand sets = 8 tasks, 20 evaluations per task, 3 replications of each algorithm.
+# machine: 6 situations x 2 hand sets = 12 tasks, 25 evaluations per task, 3 replications of each algorithm.
 launch:
   workers: 2
   timeout: 60
 
 experiment:
-  situations: 4
+  situations: 6
   situation_seed: 0
-  budget: 160              # 20 per task (the paper: 125)
+  budget: 300              # 25 per task (the paper: 125)
   checkpoint_every: 10
 
 compare:
