@@ -302,6 +302,20 @@ class Launcher:
             except subprocess.TimeoutExpired:
                 pass
 
+    def _run_interruptible(self, on_ready):
+        """Run ``on_ready(self)``; Ctrl-C or SIGTERM interrupts it (then the nodes are stopped as usual)."""
+        def interrupt(signum, _frame):
+            self.stop_requested = signal.Signals(signum).name
+            raise KeyboardInterrupt
+        saved = {s: signal.signal(s, interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            on_ready(self)
+        except KeyboardInterrupt:
+            self.stop_requested = self.stop_requested or 'SIGINT'
+        finally:
+            for s, handler in saved.items():
+                signal.signal(s, handler)
+
     def run(self, duration=None, on_ready=None):
         """Start, wait, supervise until Ctrl-C/SIGTERM/duration/death, stop; return the exit code."""
         previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -320,7 +334,7 @@ class Launcher:
                 if dead is None and not self.stop_requested:
                     self.say(f'all {len(self.children)} node(s) are up; Ctrl-C stops them')
                     if on_ready is not None:
-                        on_ready(self)
+                        self._run_interruptible(on_ready)
                     dead = self.supervise(duration) if not self.stop_requested else None
             if dead is not None:
                 self.report_death(dead)

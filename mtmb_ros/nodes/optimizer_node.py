@@ -320,6 +320,15 @@ class OptimizerNode(Node):
             response.success, response.message = False, f'no experiment is running ({self.phase})'
         return response
 
+    def destroy_node(self):
+        """On shutdown (Ctrl-C, SIGTERM), leave a running experiment's folder complete and resumable."""
+        if self.phase == RUNNING and self.exp is not None:
+            try:
+                self.exp.finish(runner.STATE_STOPPED, plots=False)
+            except Exception as e:     # noqa: B902 (the log itself is already complete)
+                self.get_logger().error(f'could not write the final summary: {e}')
+        super().destroy_node()
+
     # -- status -------------------------------------------------------------------------------------------
     def progress_msg(self):
         m = ExperimentProgress(experiment_id=self.exp_id)
