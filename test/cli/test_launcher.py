@@ -7,7 +7,7 @@ import subprocess
 import sys
 import time
 
-from conftest import FIXTURE_NODE, mtmb_inproc, stop_process_group, test_env, TEST_DOMAIN, wait_for_node
+from conftest import FIXTURE_NODE, mtmb_inproc, stop_process_group, test_env as ros_test_env, TEST_DOMAIN, wait_for_node
 import pytest
 import yaml
 
@@ -81,7 +81,7 @@ def fixture_entry(name, **params):
 def start_up(tmp_path, entries, extra_env=None):
     cfg = tmp_path / 'up.yaml'
     cfg.write_text(yaml.safe_dump({'launch': {'timeout': 20, 'nodes': entries}}))
-    env = test_env(**(extra_env or {}))
+    env = ros_test_env(**(extra_env or {}))
     env.pop('ROS_AUTOMATIC_DISCOVERY_RANGE')  # mtmb must default it for its children
     exe = os.path.join(os.path.dirname(sys.executable), 'mtmb')
     return subprocess.Popen([exe, 'up', '--config', str(cfg), '--log-dir', str(tmp_path / 'logs')], env=env,

@@ -6,7 +6,7 @@ import subprocess
 import sys
 import threading
 
-from conftest import mtmb_inproc, run_mtmb, test_env
+from conftest import mtmb_inproc, run_mtmb, test_env as ros_test_env
 import yaml
 
 from mtmb_ros.cli.ros_tools import hz_report, Session
@@ -135,7 +135,7 @@ def test_topic_pub_reaches_a_subscriber():
         s.node.create_subscription(String, '/pub_test', lambda m: got.append(m.data), 10)
         proc = subprocess.Popen([sys.executable, '-m', 'mtmb_ros.cli.main', 'topic', 'pub', '--times', '3',
                                  '-r', '20', '/pub_test', 'std_msgs/msg/String', "{data: 'hi'}"],
-                                env=test_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                                env=ros_test_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         done = threading.Event()
         threading.Thread(target=lambda: (proc.wait(), done.set()), daemon=True).start()
         try:
