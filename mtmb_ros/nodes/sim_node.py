@@ -9,6 +9,10 @@ machine speed. A controller that stays silent for ``step_timeout`` s ends the ep
 Monitoring: ``clock`` (rosgraph_msgs/Clock) and ``joint_states`` (sensor_msgs/JointState) every
 ``monitor_every`` control periods (0: never). Parameters: ``config`` (YAML file, empty: defaults),
 ``step_timeout``, ``ready_timeout``, ``monitor_every``.
+
+In a composed worker the lockstep messages to and from the wbc node of the same process are delivered
+in-process (:mod:`mtmb_ros.nodes.intra_process`); they go out over DDS as well only when another subscriber
+(a monitor) is matched. Alone in its process, the node speaks DDS only.
 """
 
 import json
@@ -53,7 +57,8 @@ class SimNode(Node):
         self.pub_result = self.create_publisher(EpisodeResult, 'episode_result', LOCKSTEP_QOS)
         self.pub_clock = self.create_publisher(Clock, 'clock', 10)
         self.pub_joints = self.create_publisher(JointState, 'joint_states', 10)
-        self.create_subscription(ControllerCommand, 'controller_command', self.on_command, LOCKSTEP_QOS)
+        self.link = None        # an intra_process.Link when the wbc node runs in this process
+        self.create_subscription(ControllerCommand, 'controller_command', self._on_command_dds, LOCKSTEP_QOS)
         self.create_service(RunEpisode, 'run_episode', self.on_run_episode)
         self.create_service(ResetScenario, 'reset_scenario', self.on_reset)
         self.create_timer(0.05, self.watchdog)
@@ -110,7 +115,7 @@ class SimNode(Node):
         self.t0 = time.perf_counter()
         self.start_msg = EpisodeStart(episode=self.episode, situation=convert.situation_to_msg(situation),
                                       hands=request.hands, command=list(cmd))
-        self.pub_start.publish(self.start_msg)
+        self._lockstep(self.pub_start, self.start_msg)
         self.state, self.last_seen = WAITING, time.monotonic()
         self.last_start = self.last_seen
         response.message = f'episode {self.episode} started'
@@ -135,6 +140,17 @@ class SimNode(Node):
         return response
 
     # -- lockstep ---------------------------------------------------------------------------------------
+    def _lockstep(self, pub, msg):
+        """Send a lockstep message: in-process to a linked wbc node (and DDS if monitored), else over DDS."""
+        if self.link is None:
+            pub.publish(msg)
+        else:
+            self.link.send(pub, msg)
+
+    def _on_command_dds(self, msg):
+        if self.link is None:       # linked: the peer's commands arrive in-process, this is a monitoring copy
+            self.on_command(msg)
+
     def on_command(self, msg):
         """Advance one control period with the controller's answer."""
         if self.state == IDLE or msg.episode != self.episode:
@@ -148,6 +164,8 @@ class SimNode(Node):
             self.state = RUNNING
         else:
             if msg.step != self.side.k:
+                if msg.step == ControllerCommand.STEP_READY:
+                    return          # a second ready answer (to a repeated episode start)
                 self.get_logger().warn(f'ignored a command for step {msg.step} (at step {self.side.k})')
                 return
             obs = self.side.advance(convert.output_from_msg(msg))
@@ -157,7 +175,7 @@ class SimNode(Node):
                 self.finish()
                 return
         t = self.current[0].fault_time + obs.step * self.side.dt
-        self.pub_step.publish(convert.observation_to_msg(obs, self.episode, t))
+        self._lockstep(self.pub_step, convert.observation_to_msg(obs, self.episode, t))
 
     def finish(self, status=None, why=None):
         """Publish the result of the current episode and go idle."""
@@ -183,7 +201,7 @@ class SimNode(Node):
             return
         if self.state == WAITING and time.monotonic() - self.last_start > 0.5:
             # A controller that (re)joined just now may not have been matched yet when the start went out.
-            self.pub_start.publish(self.start_msg)
+            self._lockstep(self.pub_start, self.start_msg)
             self.last_start = time.monotonic()
         limit = self.get_parameter('ready_timeout' if self.state == WAITING else 'step_timeout').value
         if time.monotonic() - self.last_seen > limit:

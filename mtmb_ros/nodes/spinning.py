@@ -4,9 +4,11 @@
 executor here (41.8k vs 3.0k round trips/s between two nodes of one process),
 but its ``spin()`` never served a callback with rclpy 7.1.6 (services and parameters timed out), while a
 ``spin_once`` loop works: :func:`spin` is that loop. ``MTMB_EXECUTOR=single`` selects the default executor.
+A composed worker also serves the in-process lockstep deliveries of an :class:`intra_process.Link` here.
 """
 
 import os
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -26,30 +28,49 @@ def make_executor():
     return SingleThreadedExecutor()
 
 
-def spin(nodes):
-    """Spin ``nodes`` on one executor until shutdown (Ctrl-C raises KeyboardInterrupt as usual)."""
+# While in-process deliveries are queued, the executor gets one round this often (s): a spin_once costs
+# 50-100 us even with nothing to do, a control step about 1 ms; the sim node's watchdog timer runs every 50 ms.
+SERVE_EXECUTOR_EVERY = 0.01
+
+
+def spin(nodes, link=None):
+    """Spin ``nodes`` on one executor until shutdown (Ctrl-C raises KeyboardInterrupt as usual).
+
+    With ``link`` (an :class:`intra_process.Link`), its queued deliveries are served first, in order.
+    """
     ex = make_executor()
     for n in nodes:
         ex.add_node(n)
+    queue = link.queue if link is not None else ()
     try:
+        served = time.monotonic()
         while rclpy.ok():
-            ex.spin_once(timeout_sec=0.1)
+            if queue:
+                callback, msg = queue.popleft()
+                callback(msg)
+                if time.monotonic() - served < SERVE_EXECUTOR_EVERY:
+                    continue
+                ex.spin_once(timeout_sec=0.0)
+            else:
+                ex.spin_once(timeout_sec=0.1)
+            served = time.monotonic()
     finally:
         ex.shutdown()
 
 
-def run(factories, args=None):
+def run(factories, args=None, compose=None):
     """Run the nodes made by ``factories`` in this process: the ``main()`` of every node of the project.
 
     Sets the project's ROS environment, ``rclpy.init()``, spins, and on Ctrl-C, SIGTERM-driven shutdown or an
-    error destroys the nodes and shuts rclpy down.
+    error destroys the nodes and shuts rclpy down. ``compose(*nodes)``, if given, may return an
+    :class:`intra_process.Link` between them.
     """
     ros_env.apply()
     rclpy.init(args=args)
     nodes = []
     try:
         nodes = [f() for f in factories]
-        spin(nodes)
+        spin(nodes, compose(*nodes) if compose is not None else None)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -6,6 +6,8 @@ to ``sim_step`` (contact events and, in closed loop, the robot's state), and ans
 gains and QP backend come from the ``controller`` section of the config file (parameter ``config``), the same
 file the simulation node reads: both nodes recompute a situation's fault-time snapshot, which must agree.
 The controller values are exposed read-only as ROS parameters (``mtmb param get /wbc_node hand_weight``).
+In a composed worker the lockstep messages to and from the sim node of the same process are delivered
+in-process (:mod:`mtmb_ros.nodes.intra_process`; DDS copies, sent only for monitors, are dropped here).
 """
 
 import json
@@ -39,9 +41,10 @@ class WbcNode(Node):
         self.sc = cfg.scenario
         self.prepared = {}
         self.episode, self.stepping = None, False
+        self.link = None        # an intra_process.Link when the sim node runs in this process
         self.pub = self.create_publisher(ControllerCommand, 'controller_command', LOCKSTEP_QOS)
-        self.create_subscription(EpisodeStart, 'episode_start', self.on_start, LOCKSTEP_QOS)
-        self.create_subscription(SimStep, 'sim_step', self.on_step, LOCKSTEP_QOS)
+        self.create_subscription(EpisodeStart, 'episode_start', self._dds(self.on_start), LOCKSTEP_QOS)
+        self.create_subscription(SimStep, 'sim_step', self._dds(self.on_step), LOCKSTEP_QOS)
         self.get_logger().info(f'ready (backend {cfg.wbc.backend}, '
                                f'{"open loop" if cfg.wbc.open_loop else "closed loop"})')
 
@@ -53,11 +56,24 @@ class WbcNode(Node):
                                        'shared with the simulation node; restart both with another config')
         return SetParametersResult(successful=True)
 
+    def _dds(self, callback):
+        """Return the DDS callback: ``callback``, unless linked (then the sim node's messages come in-process)."""
+        def on_dds(msg):
+            if self.link is None:
+                callback(msg)
+        return on_dds
+
+    def _send(self, msg):
+        if self.link is None:
+            self.pub.publish(msg)
+        else:
+            self.link.send(self.pub, msg)
+
     def on_start(self, msg):
         """Restore the fault-time state of the episode's situation and answer ready."""
         if msg.episode == self.episode:
             if not self.stepping:     # a repeated start: our ready answer may have been lost
-                self.pub.publish(ControllerCommand(episode=msg.episode, step=ControllerCommand.STEP_READY, ok=True))
+                self._send(ControllerCommand(episode=msg.episode, step=ControllerCommand.STEP_READY, ok=True))
             return
         try:
             s = convert.situation_from_msg(msg.situation, self.sc)
@@ -74,7 +90,7 @@ class WbcNode(Node):
             self.episode = None
             return          # the simulation node's watchdog ends the episode
         self.episode, self.stepping = msg.episode, False
-        self.pub.publish(ControllerCommand(episode=msg.episode, step=ControllerCommand.STEP_READY, ok=True))
+        self._send(ControllerCommand(episode=msg.episode, step=ControllerCommand.STEP_READY, ok=True))
 
     def on_step(self, msg):
         """Answer one control period."""
@@ -82,7 +98,7 @@ class WbcNode(Node):
             return
         self.stepping = True
         out = self.side.compute(convert.observation_from_msg(msg))
-        self.pub.publish(convert.output_to_msg(out, msg.episode, self.side.ctl.relaxed_steps))
+        self._send(convert.output_to_msg(out, msg.episode, self.side.ctl.relaxed_steps))
 
 
 def main(args=None):

@@ -4,12 +4,13 @@ import time
 
 import pytest
 
-from mtmb_interfaces.msg import ContactTargets, EpisodeResult
+from mtmb_interfaces.msg import ContactTargets, ControllerCommand, EpisodeResult, SimStep
 from mtmb_interfaces.srv import ResetScenario
 from rosgraph_msgs.msg import Clock
 
 from mtmb_ros.nodes import convert
 from mtmb_ros.nodes.episode_client import EpisodeClient, EpisodeError
+from mtmb_ros.nodes.sim_node import LOCKSTEP_QOS
 from mtmb_ros.scenario.episode import Evaluator
 from mtmb_ros.scenario.situation import sample_situation
 
@@ -48,6 +49,36 @@ def test_ros_episode_gives_the_in_process_result(composed_worker, ros_client, lo
         _same(ros, core)
         ids.append(ros.episode)
     assert ids[1] == ids[0] + 1 and ids[2] == ids[1] + 1
+
+
+def test_composed_lockstep_topics_stay_on_the_graph_and_echo_able(composed_worker, ros_client, local):
+    # The composed worker delivers the lockstep messages in-process; the topics keep their publisher and
+    # subscriber, a monitor still receives them over DDS, and being watched changes no result.
+    ns, _ = composed_worker
+    node, ex = ros_client
+    ev, s = local
+    client = EpisodeClient(node, ns)
+    client.wait_ready(ex)
+    for topic in ('episode_start', 'sim_step', 'controller_command'):
+        assert node.count_publishers(f'{ns}/{topic}') == 1 and node.count_subscribers(f'{ns}/{topic}') == 1
+    steps, commands = [], []
+    subs = [node.create_subscription(SimStep, f'{ns}/sim_step', lambda m: steps.append(m.step), LOCKSTEP_QOS),
+            node.create_subscription(ControllerCommand, f'{ns}/controller_command',
+                                     lambda m: commands.append(m.step), LOCKSTEP_QOS)]
+    try:
+        end = time.monotonic() + 10
+        while any(sub.get_publisher_count() == 0 for sub in subs) and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        cmd = (0.3, 1.0, 0.6, 1.2)
+        ros = client.run(ex, convert.situation_to_msg(s), BOTH, cmd)
+        for _ in range(20):
+            ex.spin_once(timeout_sec=0.02)
+    finally:
+        for sub in subs:
+            node.destroy_subscription(sub)
+    _same(ros, ev.evaluate(s, 'both', cmd))
+    assert len(steps) > 100 and len(commands) > 100
+    assert steps == sorted(steps) and commands == sorted(commands)
 
 
 def test_clock_advances_in_lockstep_with_the_episode(composed_worker, ros_client, local):
