@@ -1,5 +1,7 @@
 """The one place where mtmb_interfaces messages become core objects and back."""
 
+import array
+
 import numpy as np
 
 from mtmb_interfaces.msg import ContactTargets, ControllerCommand, EpisodeResult, Fault, SimStep, Situation
@@ -74,6 +76,11 @@ def result_to_msg(r, episode):
     return m
 
 
+def _f64(values):
+    """Return float64 values as the array.array a float64[] field stores (one bytes copy, same bits)."""
+    return array.array('d', np.ascontiguousarray(values, dtype=np.float64).tobytes())
+
+
 def observation_to_msg(obs, episode, t):
     """Return the SimStep message of an observation at simulated time ``t``."""
     m = SimStep(episode=int(episode), step=int(obs.step), touch_right=bool(obs.touch_right),
@@ -81,7 +88,7 @@ def observation_to_msg(obs, episode, t):
     set_time(m.stamp, t)
     if obs.state is not None:
         st = obs.state
-        m.base_qpos, m.base_qvel, m.q, m.v = st.base_qpos, st.base_qvel, st.q, st.v
+        m.base_qpos, m.base_qvel, m.q, m.v = _f64(st.base_qpos), _f64(st.base_qvel), _f64(st.q), _f64(st.v)
     return m
 
 
@@ -97,7 +104,7 @@ def observation_from_msg(m):
 def output_to_msg(out, episode, relaxed_steps=0):
     """Return the ControllerCommand message of a controller output."""
     return ControllerCommand(episode=int(episode), step=int(out.step), ok=bool(out.ok),
-                             command=[] if out.command is None else out.command,
+                             command=[] if out.command is None else _f64(out.command),
                              head_height=float(out.head_height), base_height=float(out.base_height),
                              relaxed_steps=int(relaxed_steps))
 
