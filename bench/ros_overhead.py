@@ -1,8 +1,9 @@
 """Cost of running episodes over ROS, measured side by side in one run.
 
 The same episodes (situation 2 of seed 0, a few right-hand and both-hand commands) are run in-process, on a
-composed worker (sim_node + wbc_node in one process), on a separate pair (two processes), and on two composed
-workers at once. Each worker first runs one warm-up episode (it prepares the situation's fault-time snapshot).
+composed worker (sim_node + wbc_node in one process), on a separate pair (two processes), interleaved job by
+job so that all three see the same load, and then on two composed workers at once. Each worker first runs one
+warm-up episode (it prepares the situation's fault-time snapshot).
 Prints the ratios to in-process time per episode, the episodes per second with 1 and 2 workers, and one JSON
 line. Runs on a ROS domain of its own with localhost discovery. Usage: python bench/ros_overhead.py [--repeats 2]
 """
@@ -56,30 +57,35 @@ def main(argv=None):
     s = sample_situation(2, 0, ev)
     msg = convert.situation_to_msg(s)
     jobs = COMMANDS * args.repeats
-    t0 = time.perf_counter()
-    for hands, cmd in jobs:
-        ev.evaluate(s, hands, cmd)
-    t_inproc = (time.perf_counter() - t0) / len(jobs)
 
     rclpy.init()
     node = rclpy.create_node('ros_overhead_bench')
     ex = SingleThreadedExecutor()
     ex.add_node(node)
-    results = {}
+    setups = (('composed', [('mtmb_ros.nodes.worker', '/b0')]),
+              ('separate', [('mtmb_ros.nodes.sim_node', '/b1'), ('mtmb_ros.nodes.wbc_node', '/b1')]))
+    totals = {'inproc': 0.0, 'composed': 0.0, 'separate': 0.0}
     try:
-        for label, modules in (('composed', [('mtmb_ros.nodes.worker', '/b0')]),
-                               ('separate', [('mtmb_ros.nodes.sim_node', '/b1'), ('mtmb_ros.nodes.wbc_node', '/b1')])):
-            procs = [start(m, ns) for m, ns in modules]
-            try:
-                client = EpisodeClient(node, modules[0][1])
+        # Both set-ups are up at once and each job runs in-process, composed and separate in turn, so that
+        # the three see the same machine load (this machine is shared); an idle worker costs nothing.
+        procs = [start(m, ns) for _, modules in setups for m, ns in modules]
+        try:
+            clients = {label: EpisodeClient(node, modules[0][1]) for label, modules in setups}
+            for client in clients.values():
                 client.wait_ready(ex, timeout=120)
                 client.run(ex, msg, 0, (0.75, 0.75))                       # warm-up: both nodes prepare
+            for hands, cmd in jobs:
                 t0 = time.perf_counter()
-                for hands, cmd in jobs:
+                ev.evaluate(s, hands, cmd)
+                totals['inproc'] += time.perf_counter() - t0
+                for label, client in clients.items():
+                    t0 = time.perf_counter()
                     client.run(ex, msg, convert.HANDS_TO_MSG[hands], cmd)
-                results[label] = (time.perf_counter() - t0) / len(jobs)
-            finally:
-                stop(procs)
+                    totals[label] += time.perf_counter() - t0
+        finally:
+            stop(procs)
+        t_inproc = totals['inproc'] / len(jobs)
+        results = {label: totals[label] / len(jobs) for label, _ in setups}
         procs = [start('mtmb_ros.nodes.worker', ns) for ns in ('/c0', '/c1')]
         try:
             clients = [EpisodeClient(node, ns) for ns in ('/c0', '/c1')]
