@@ -10,7 +10,7 @@ import pytest
 from mtmb_interfaces.msg import ExperimentProgress, ExperimentStatus
 from mtmb_interfaces.srv import GetStatus, StartExperiment, StopExperiment
 
-from conftest import start_node_process, stop_process_group, wait_for_node
+from conftest import run_mtmb, start_node_process, stop_process_group, wait_for_node
 
 WORKERS = ('/a0', '/a1')
 
@@ -212,7 +212,6 @@ def test_one_worker_and_a_seed_give_the_same_archive(analytic_workers, ros_clien
 
 
 def test_cli_starts_waits_and_summarises(optimizer, ros_client, tmp_path):
-    from conftest import run_mtmb
     folder = str(tmp_path / 'cli')
     r = run_mtmb('experiment', 'start', '--namespace', '/opt', '--algorithm', 'grid', '--budget', '120',
                  '--situations', '3', '--set', analytic_yaml(tmp_path), '--results-dir', folder, '--wait',
