@@ -205,15 +205,20 @@ def report(out, folders, algorithms, cfg, stability, elapsed, workers, posture):
         sums = [json.load(open(os.path.join(f, 'summary.json'))) for f in folders[a]]
         curves[NAMES[a]] = [s['curve'] for s in sums]
         solved = mean_std([s['tasks_solved_pct'] for s in sums])
-        sols = mean_std([s['solutions_per_solved_task'] for s in sums])
+        # Solutions per solved task is undefined for a replication that solved nothing: left out of the mean.
+        with_solved = [s['solutions_per_solved_task'] for s in sums if s['tasks_solved']]
+        sols = mean_std(with_solved) if with_solved else (float('nan'), float('nan'))
         rows[a] = {'tasks_solved_pct': solved, 'solutions_per_solved_task': sols, 'replications': len(sums),
+                   'replications_with_a_solved_task': len(with_solved),
+                   'solved_tasks': sorted({t['task'] for s in sums for t in s['per_task'] if t['solutions']}),
                    'evaluations': [s['evaluations'] for s in sums], 'tasks': sums[0]['tasks'],
                    'mean_episode_wall_time': mean_std([s['mean_episode_wall_time'] for s in sums])[0]}
         for s in sums:
             n_eval += s['evaluations']
             wall += s['evaluations'] * s['mean_episode_wall_time']
         p = PAPER.get(a)
-        table.append(f'| {NAMES[a]} | {solved[0]:.1f} +- {solved[1]:.1f} | {sols[0]:.2f} +- {sols[1]:.2f} | '
+        note = f' ({len(with_solved)} of {len(sums)} runs)' if len(with_solved) < len(sums) else ''
+        table.append(f'| {NAMES[a]} | {solved[0]:.1f} +- {solved[1]:.1f} | {sols[0]:.2f} +- {sols[1]:.2f}{note} | '
                      + (f'{p[0]:.1f} +- {p[1]:.1f} | {p[2]:.1f} +- {p[3]:.1f} |' if p else '- | - |'))
     e0 = json.load(open(os.path.join(folders[algorithms[0]][0], 'summary.json')))
     episode = wall / n_eval if n_eval else 0.0
@@ -224,7 +229,10 @@ def report(out, folders, algorithms, cfg, stability, elapsed, workers, posture):
         '| algorithm | % tasks solved | solutions per solved task | paper: % solved | paper: solutions |',
         '| --- | --- | --- | --- | --- |', *table, '',
         f'Mean +- standard deviation over replications (seeds 1..R), same situations (situation seed '
-        f'{e0["situation_seed"]}). Paper: 200 tasks, 25,000 evaluations, 25 replications.', '',
+        f'{e0["situation_seed"]}). Solutions per solved task: over the runs that solved a task. Tasks solved by at '
+        f'least one run of any algorithm: {sorted({t for r in rows.values() for t in r["solved_tasks"]})} '
+        f'(task 2 s: situation s, right hand; 2 s + 1: both hands). Paper: 200 tasks, 25,000 evaluations, '
+        f'25 replications.', '',
         f'Evaluations: {n_eval}; wall time of the whole comparison: {elapsed / 60:.1f} min with {workers} '
         f'worker(s); mean episode wall time on a worker: {episode:.2f} s.',
         f'Extrapolated full protocol (4 algorithms x 25 replications x 25,000 episodes = 2.5 M episodes at '

@@ -1,13 +1,13 @@
 # `make reproduce` (bench/reproduce.py): the paper's comparison at a scale that runs in about an hour on a 2-core
-# machine: 6 situations x 2 hand sets = 12 tasks, 25 evaluations per task, 3 replications of each algorithm.
+# machine: 10 situations x 2 hand sets = 20 tasks, 25 evaluations per task, 3 replications of each algorithm.
 launch:
   workers: 2
   timeout: 60
 
 experiment:
-  situations: 6
+  situations: 10
   situation_seed: 0
-  budget: 300              # 25 per task (the paper: 125)
+  budget: 500              # 25 per task (the paper: 125)
   checkpoint_every: 10
 
 compare:
