@@ -98,16 +98,15 @@ def follow(s, args, results_dir):
             m = last.pop('msg', None)
             if m is not None:
                 bar.total = m.budget
-                bar.n = m.evaluations
                 bar.set_postfix_str(f'{m.tasks_solved_pct:.1f}% solved, {m.solutions_per_solved_task:.2f} sol/solved, '
                                     f'{m.evaluations_per_second:.2f} eval/s', refresh=False)
-                bar.refresh()
+                bar.update(m.evaluations - bar.n)    # update() prints at most once per mininterval
             if time.monotonic() >= next_poll:
                 next_poll = time.monotonic() + 2.0
                 st = call_service(s, _srv(args, 'get_status'), GetStatus, GetStatus.Request(), args.timeout).status
                 if st.progress.budget:
-                    bar.total, bar.n = st.progress.budget, st.progress.evaluations
-                    bar.refresh()
+                    bar.total = st.progress.budget
+                    bar.update(st.progress.evaluations - bar.n)
                 if st.state in ('done', 'failed', 'idle'):
                     state = st
                     break
