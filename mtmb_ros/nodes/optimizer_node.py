@@ -83,6 +83,7 @@ class OptimizerNode(Node):
         self.create_timer(1.0, self.discover)
         self.create_timer(0.1, self.tick)
         self.create_timer(float(self.get_parameter('progress_period').value), self.publish_progress)
+        self.discover()             # workers already on the graph, without waiting for the first timer tick
         self.publish_status()
         self.get_logger().info('ready')
 
@@ -192,6 +193,7 @@ class OptimizerNode(Node):
         except ValueError as e:
             response.success, response.message = False, f'bad request: {e}'
             return response
+        self.discover()
         self.cfg, self.results_dir, self.exp_id = cfg, folder, os.path.basename(folder)
         self.prepared, self.phase = None, PREPARING
         self.set_state(ExperimentStatus.STATE_RUNNING, 'preparing the situations')

@@ -105,7 +105,7 @@ def test_experiment_runs_over_both_workers_with_an_exact_budget(optimizer, ros_c
     progress = []
     sub = node.create_subscription(ExperimentProgress, '/opt/experiment_progress', progress.append, 10)
     try:
-        r = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='mtmb', budget=300, situations=6,
+        r = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='mtmb', budget=600, situations=6,
                  seed=3, config_yaml=analytic_yaml(tmp_path))
         assert r.success, r.message
         assert r.results_dir.startswith(str(tmp_path)) and r.experiment_id in r.results_dir
@@ -120,14 +120,14 @@ def test_experiment_runs_over_both_workers_with_an_exact_budget(optimizer, ros_c
     finally:
         node.destroy_subscription(sub)
     log = rows(r.results_dir)
-    assert len(log) == 300 and sorted(x['ask'] for x in log) == list(range(300))
+    assert len(log) == 600 and sorted(x['ask'] for x in log) == list(range(600))
     assert {x['worker'] for x in log} == set(WORKERS)
     summary = json.load(open(os.path.join(r.results_dir, 'summary.json')))
-    assert summary['evaluations'] == 300 and summary['algorithm'] == 'mtmb' and summary['seed'] == 3
+    assert summary['evaluations'] == 600 and summary['algorithm'] == 'mtmb' and summary['seed'] == 3
     assert summary['tasks'] == 12 and summary['state'] == 'done'
-    assert st.progress.evaluations == 300 and st.progress.budget == 300
+    assert st.progress.evaluations == 600 and st.progress.budget == 600
     assert abs(st.progress.tasks_solved_pct - summary['tasks_solved_pct']) < 1e-9
-    assert progress and max(p.evaluations for p in progress) == 300
+    assert progress and max(p.evaluations for p in progress) == 600
     assert os.path.exists(os.path.join(r.results_dir, 'plots', 'progress.png'))
 
 
