@@ -19,8 +19,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import numpy as np  # noqa: E402
 
 from mtmb_ros.qd import make_algorithm  # noqa: E402
-from mtmb_ros.qd.analytic import AnalyticFamily  # noqa: E402
-from mtmb_ros.qd.base import Outcome  # noqa: E402
+from mtmb_ros.qd.analytic import AnalyticFamily, run_on_family  # noqa: E402
 from mtmb_ros.qd.metrics import summarize  # noqa: E402
 from mtmb_ros.qd.space import make_tasks  # noqa: E402
 
@@ -29,13 +28,7 @@ def run(name, seed, situations, per_task, family_seed):
     tasks = make_tasks(situations)
     fam = AnalyticFamily(situations, family_seed)
     alg = make_algorithm(name, tasks, per_task * len(tasks), seed, fam.cfg.f_max)
-    while True:
-        a = alg.ask()
-        if a is None:
-            break
-        t = tasks[a.task]
-        f, cell, reached, status = fam.evaluate(t.situation, t.hands, a.genome)
-        alg.tell(a, Outcome(f, cell, reached, status))
+    run_on_family(alg, fam, tasks)
     return summarize(alg.archive)
 
 

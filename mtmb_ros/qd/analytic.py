@@ -104,3 +104,17 @@ class AnalyticFamily:
             return c.f_max, cell, reached, 'timeout'
         t = c.fault_time + (c.f_max - c.fault_time) * math.exp(-4.0 * max(worst, 0.0)) * 0.95
         return float(t), cell, reached, 'fall'
+
+
+def run_on_family(alg, family, tasks):
+    """Ask and tell ``alg`` on ``family`` until it has nothing to ask; return the asks in order."""
+    from .base import Outcome
+    asks = []
+    while True:
+        a = alg.ask()
+        if a is None:
+            return asks
+        t = tasks[a.task]
+        f, cell, reached, status = family.evaluate(t.situation, t.hands, a.genome)
+        alg.tell(a, Outcome(f, cell, reached, status))
+        asks.append(a)

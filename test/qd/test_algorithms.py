@@ -8,7 +8,7 @@ import pytest
 from mtmb_ros.qd import ALGORITHMS, make_algorithm
 from mtmb_ros.qd.baselines import balanced_counts, grid_points
 from mtmb_ros.qd.base import Outcome
-from mtmb_ros.qd.analytic import AnalyticFamily
+from mtmb_ros.qd.analytic import AnalyticFamily, run_on_family as run_on_family_loop
 from mtmb_ros.qd.metrics import summarize
 from mtmb_ros.qd.space import CommandSpace, make_tasks
 
@@ -17,16 +17,7 @@ def run_on_family(name, seed, situations=10, per_task=125, family_seed=1, params
     tasks = make_tasks(situations)
     fam = AnalyticFamily(situations, family_seed)
     alg = make_algorithm(name, tasks, per_task * len(tasks), seed, 10.0, params)
-    asks = []
-    while True:
-        a = alg.ask()
-        if a is None:
-            break
-        t = tasks[a.task]
-        f, cell, reached, status = fam.evaluate(t.situation, t.hands, a.genome)
-        alg.tell(a, Outcome(f, cell, reached, status))
-        asks.append(a)
-    return alg, asks
+    return alg, run_on_family_loop(alg, fam, tasks)
 
 
 @pytest.fixture
