@@ -2,8 +2,12 @@
 
 For each backend: median microseconds per control step over repeated blocks of an episode (a sampled
 faulted situation, right hand sent to the wall), split into Pinocchio (model update), QP build, QP solve and
-physics (MuJoCo); the physics-only loop (same model, time step and substeps, servo targets held, no
-controller); their ratio; and the real-time factor (simulated time / wall time). One JSON line per backend.
+physics (MuJoCo); the physics-only loop (same model, time step and substeps, no controller); their ratio; and
+the real-time factor (simulated time / wall time). One JSON line per backend.
+The physics-only loop replays the servo targets that the controller sent in the same block (so the robot
+makes the same motion and the same contacts: the ratio is the controller's cost on top of the same physics);
+the table also shows the loop with the targets held at the fault-time pose (a robot standing still, cheaper
+to simulate), and the ratio to it.
 Usage: python bench/control_step.py [--steps 1000] [--repeats 5] [--situation 2] [--seed 0]
 """
 
@@ -19,6 +23,7 @@ from mtmb_ros.scenario.situation import sample_situation
 
 
 def physics_only(sim, snapshot, ctrl, steps):
+    """Physics with the servo targets held at ``ctrl``."""
     sim.load(snapshot, ctrl=ctrl)
     t0 = time.perf_counter()
     for _ in range(steps):
@@ -26,7 +31,17 @@ def physics_only(sim, snapshot, ctrl, steps):
     return (time.perf_counter() - t0) / steps
 
 
-def controlled(ev, sim, situation, steps, target):
+def physics_replay(sim, snapshot, targets):
+    """Physics with the recorded servo targets of a controlled block, one row per step."""
+    sim.load(snapshot, ctrl=targets[0])
+    t0 = time.perf_counter()
+    for u in targets:
+        sim.set_targets(u)
+        sim.step()
+    return (time.perf_counter() - t0) / len(targets)
+
+
+def controlled(ev, sim, situation, steps, target, record=None):
     ctl = ev.ctl
     ctl.set_state(situation.snapshot.controller)
     sim.load(situation.snapshot.robot, ctrl=ctl.joint_positions())
@@ -38,7 +53,10 @@ def controlled(ev, sim, situation, steps, target):
     for k in range(steps):
         if not ctl.step():
             raise RuntimeError(f'{ctl.cfg.backend}: the QP failed at step {k}')
-        sim.set_targets(ctl.joint_positions())
+        u = ctl.joint_positions()
+        if record is not None:
+            record[k] = u
+        sim.set_targets(u)
         t1 = time.perf_counter()
         sim.step()
         t_phys += time.perf_counter() - t1
@@ -60,28 +78,36 @@ def main(argv=None):
     target = sit.wall.to_world(0.0, 1.0, evs['osqp'].cfg.scenario.target_offset)
     dt = evs['osqp'].cfg.sim.control_dt
     rows = {b: [] for b in evs}
-    phys = []
+    phys, held = [], []
+    targets = np.zeros((args.steps, evs['osqp'].desc.n_joints))
     for _ in range(args.repeats):     # interleaved, so that machine load hits every variant alike
         for b, ev in evs.items():
             sim = ev.simulator(sit.faults)
             sim.set_wall(sit.wall)
-            rows[b].append(controlled(ev, sim, sit, args.steps, target))
+            rows[b].append(controlled(ev, sim, sit, args.steps, target, targets if b == 'osqp' else None))
         sim = evs['osqp'].simulator(sit.faults)
-        phys.append(physics_only(sim, sit.snapshot.robot, sit.snapshot.robot.q, args.steps))
+        sim.set_wall(sit.wall)
+        phys.append(physics_replay(sim, sit.snapshot.robot, targets))
+        held.append(physics_only(sim, sit.snapshot.robot, sit.snapshot.robot.q, args.steps))
     p_us = float(np.median(phys)) * 1e6
+    h_us = float(np.median(held)) * 1e6
     print(f'situation {sit.id} (seed {args.seed}): {sit.faults}; {args.steps} steps x {args.repeats} repeats, '
           f'control {dt * 1e3:g} ms, physics {evs["osqp"].cfg.sim.timestep * 1e3:g} ms')
     print(f'{"backend":8s} {"us/step":>8s} {"pinocchio":>9s} {"QP build":>9s} {"solve":>8s} {"physics":>8s} '
           f'{"ratio":>6s} {"RT x":>6s}')
-    print(f'{"physics":8s} {p_us:8.0f} {"":>9s} {"":>9s} {"":>8s} {p_us:8.0f} {1.0:6.2f} {dt * 1e6 / p_us:6.1f}')
+    print(f'{"physics":8s} {p_us:8.0f} {"":>9s} {"":>9s} {"":>8s} {p_us:8.0f} {1.0:6.2f} {dt * 1e6 / p_us:6.1f}'
+          f'  (replayed targets)')
+    print(f'{"held":8s} {h_us:8.0f} {"":>9s} {"":>9s} {"":>8s} {h_us:8.0f} {p_us / h_us:6.2f} {dt * 1e6 / h_us:6.1f}'
+          f'  (targets held: the robot standing still)')
     out = []
     for b, r in rows.items():
         med = np.median(np.array(r), axis=0) * 1e6
         us = float(med[0])
         print(f'{b:8s} {us:8.0f} {med[1]:9.0f} {med[2]:9.0f} {med[3]:8.0f} {med[4]:8.0f} {us / p_us:6.2f} '
-              f'{dt * 1e6 / us:6.1f}')
+              f'{dt * 1e6 / us:6.1f}  (x{us / h_us:.2f} the held loop)')
         out.append({'bench': 'control_step', 'backend': b, 'us_per_step': round(us, 1),
                     'physics_us_per_step': round(p_us, 1), 'ratio': round(us / p_us, 2),
+                    'physics_held_us_per_step': round(h_us, 1), 'ratio_held': round(us / h_us, 2),
                     'realtime_factor': round(dt * 1e6 / us, 2), 'pinocchio_us': round(float(med[1]), 1),
                     'qp_build_us': round(float(med[2]), 1), 'solve_us': round(float(med[3]), 1),
                     'sim_us': round(float(med[4]), 1)})

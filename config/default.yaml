@@ -43,6 +43,8 @@ controller:
   limit_horizon: 0.02      # s, joint limits enforced this far ahead
   relax_on_failure: true   # an infeasible QP is retried with velocity limits only and no torque limits
                            # (the simulated servos still clamp torques); episodes report how often
+  torque_limits: null      # QP torque-limit rows: null = in closed loop (torque actuation) only; open loop never
+                           # applies the QP's torques (the servos clamp theirs) and D-Reflex's TSID has none
 
 scenario:
   fault_time: 4.0          # s

@@ -7,7 +7,8 @@ robot).
 
 Constraints (rows of ``l <= A x <= u``; the first ``n_eq`` are always equalities):
   floating-base dynamics (6), rigid foot contacts (12), for OSQP the task rows ``J dv - e = r`` (one per task
-  row), joint torque limits (n), joint position / velocity limits on dv (n), foot friction pyramids (4 per
+  row), joint torque limits (n, only with ``torque_limits``), joint position / velocity limits on dv (n),
+  foot friction pyramids (4 per
   corner) and normal-force bounds (one per corner, which also keeps the centre of pressure inside the foot),
   hand friction pyramids and force bounds (zero while the hand is free).
 Costs: CoM (xy by default), torso orientation, hand positions (high weight) or, for a hand on the wall, its
@@ -68,6 +69,10 @@ class WbcConfig:
     dv_reg: float = 1e-6
     limit_horizon: float = 0.02                # s: joint position limits are enforced this far ahead
     relax_on_failure: bool = True              # retry an infeasible QP without position and torque limits
+    # Torque-limit rows: None = only in closed loop. Open loop never applies the QP's torques (the servos make
+    # their own, clamped to the URDF efforts) and D-Reflex's TSID has no actuation bounds; these dense rows
+    # were two thirds of A's nonzeros and about 40% of an OSQP step.
+    torque_limits: object = None
 
     @classmethod
     def from_dict(cls, d):
@@ -87,6 +92,9 @@ class WbcConfig:
                   'hand_mu'):
             if getattr(self, k) < 0:
                 raise ValueError(f'controller parameter {k} must be >= 0, got {getattr(self, k)}')
+        if self.torque_limits not in (None, True, False):
+            raise ValueError(f'controller parameter torque_limits must be true, false or null, got '
+                             f'{self.torque_limits!r}')
         if not 0 <= self.foot_fmin < self.foot_fmax or not 0 <= self.hand_fmin < self.hand_fmax:
             raise ValueError('force bounds must satisfy 0 <= fmin < fmax')
 
@@ -150,8 +158,9 @@ class WholeBodyController:
         self.n_eq = 18 + ne
         # Row offsets.
         self._r_task = 18
+        self.torque_rows = (not c.open_loop) if c.torque_limits is None else bool(c.torque_limits)
         self._r_tau = self.n_eq
-        self._r_lim = self._r_tau + n
+        self._r_lim = self._r_tau + (n if self.torque_rows else 0)
         self._r_fric = self._r_lim + n
         self._r_fz = self._r_fric + 32
         self._r_hfric = self._r_fz + 8
@@ -206,6 +215,7 @@ class WholeBodyController:
         self.v = np.zeros(nv)
         self.dv = np.zeros(nv)
         self.tau = np.zeros(n)
+        self.solution = np.zeros(self.nx)     # the last step's QP solution (dv, contact forces, residuals)
 
     # ----------------------------------------------------------------------------------------------------
     # Set-up
@@ -417,11 +427,12 @@ class WholeBodyController:
         A[:6, :nv] = M[:6]
         np.negative(JcT[:6], out=A[:6, nv:nc])
         lb[:6] = ub[:6] = -h[:6]
-        r = self._r_tau
-        A[r:r + n, :nv] = M[6:]
-        np.negative(JcT[6:], out=A[r:r + n, nv:nc])
-        lb[r:r + n] = -self._tau_max - h[6:]
-        ub[r:r + n] = self._tau_max - h[6:]
+        if self.torque_rows:
+            r = self._r_tau
+            A[r:r + n, :nv] = M[6:]
+            np.negative(JcT[6:], out=A[r:r + n, nv:nc])
+            lb[r:r + n] = -self._tau_max - h[6:]
+            ub[r:r + n] = self._tau_max - h[6:]
         # Joint limits over a short horizon, and velocity limits, as bounds on dv.
         H = c.limit_horizon
         qa, va = q[7:], v[6:]
@@ -495,14 +506,18 @@ class WholeBodyController:
             # servos enforce the torque limits (they clamp to the URDF efforts anyway); count the step.
             n, r, t = self.n, self._r_lim, self._r_tau
             self.lb[r:r + n], self.ub[r:r + n] = self._vlo, self._vhi
-            self.lb[t:t + n], self.ub[t:t + n] = -np.inf, np.inf
+            if self.torque_rows:
+                self.lb[t:t + n], self.ub[t:t + n] = -np.inf, np.inf
             x, ok = self.solver.solve(self.P, self.g, self.A, self.lb, self.ub)
             self.relaxed_steps += ok
         if not ok:
             return False
         nv = self.nv
+        self.solution[:] = x
         self.dv[:] = x[:nv]
-        self.tau[:] = (self.A[self._r_tau:self._r_tau + self.n] @ x) + self.data.nle[6:]
+        # tau = M_a dv + h_a - J_a' f (the actuated rows of the dynamics).
+        nc = nv + self.nf
+        self.tau[:] = self.data.M[6:] @ x[:nv] - self._JcT[6:] @ x[nv:nc] + self.data.nle[6:]
         self.v += c.dt * self.dv
         self.q = pin.integrate(self.model, self.q, c.dt * self.v)
         return True

@@ -1,18 +1,26 @@
-"""Intra-process delivery of the lockstep messages between a sim node and a wbc node of one process.
+"""Intra-process delivery of the lockstep between a sim node and a wbc node of one process.
 
-As rclcpp's intra-process communication: when both ends of the lockstep live in one process (the composed
-``worker``), the ``episode_start``, ``sim_step`` and ``controller_command`` message objects are handed to the
-other node's callback directly: no serialization, no DDS, no executor round (an EventsExecutor ``spin_once``
-alone costs 50-100 us here). The topics still exist and both nodes keep their publishers and subscriptions, so
-the graph is unchanged, and ``mtmb topic echo /worker_0/sim_step`` still works: a lockstep message also goes
-out over DDS whenever a subscriber other than the peer node is matched (the peer drops those DDS copies, it
-has the message already). Separate processes (``sim_node`` + ``wbc_node``) use DDS only.
+As rclcpp's intra-process communication, but one step further: when both ends of the lockstep live in one
+process (the composed ``worker``), what goes on ``episode_start``, ``sim_step`` and ``controller_command`` is
+handed to the other node's callback as it is: for the per-step topics, the core objects themselves
+(:class:`~mtmb_ros.scenario.episode.Observation`, :class:`~mtmb_ros.scenario.episode.Output`), with no message
+built, no serialization, no DDS and no executor round (an EventsExecutor ``spin_once`` alone costs 50-100 us
+here, building and converting the two messages of a step about 30 us). The topics still exist and both nodes
+keep their publishers and subscriptions, so the graph is unchanged, and ``mtmb topic echo /worker_0/sim_step``
+still works: a lockstep message is built and published over DDS whenever a subscriber other than the peer
+node is matched (the peer drops those DDS copies, it has the data already). Separate processes
+(``sim_node`` + ``wbc_node``) use DDS only.
 
 Deliveries are queued, never nested (an episode is thousands of round trips): :func:`spinning.spin` serves
 the queue and gives the executor a round (services, timers, parameters) every ``SERVE_EXECUTOR_EVERY`` s.
 """
 
 from collections import deque
+import time
+
+# Subscriber counts are read from the graph at most this often (s): a monitor that subscribes mid-episode
+# gets its first message within this delay; reading the count every step cost about 10 us.
+MONITOR_REFRESH = 0.05
 
 
 class Link:
@@ -21,23 +29,37 @@ class Link:
     def __init__(self):
         self.queue = deque()
         self.routes = {}
+        self._monitored = {}        # publisher -> (another subscriber matched, when that was read)
 
     def route(self, publisher, callback):
-        """Deliver what is sent on ``publisher`` to ``callback`` (the peer node's subscription callback)."""
+        """Deliver what is sent on ``publisher`` to ``callback`` (the peer node's in-process callback)."""
         self.routes[publisher] = callback
 
-    def send(self, publisher, msg):
-        """Queue ``msg`` for the peer; also publish it over DDS if anyone else subscribes to the topic."""
-        self.queue.append((self.routes[publisher], msg))
-        if publisher.get_subscription_count() > 1:      # the peer's own subscription is one of them
-            publisher.publish(msg)
+    def monitored(self, publisher):
+        """Whether a subscriber other than the peer node listens to ``publisher`` (read every MONITOR_REFRESH s)."""
+        now = time.monotonic()
+        seen = self._monitored.get(publisher)
+        if seen is None or now - seen[1] > MONITOR_REFRESH:
+            seen = (publisher.get_subscription_count() > 1, now)     # the peer's own subscription is one
+            self._monitored[publisher] = seen
+        return seen[0]
+
+    def refresh(self):
+        """Read the subscriber counts again at the next send (the sim node calls this at each episode start)."""
+        self._monitored.clear()
+
+    def send(self, publisher, args, make_msg):
+        """Queue ``callback(*args)`` for the peer; publish ``make_msg()`` over DDS too if anyone else listens."""
+        self.queue.append((self.routes[publisher], args))
+        if self.monitored(publisher):
+            publisher.publish(make_msg())
 
 
 def connect(sim, wbc):
     """Route the lockstep topics of ``sim`` (SimNode) and ``wbc`` (WbcNode) in-process; return the Link."""
     link = Link()
     link.route(sim.pub_start, wbc.on_start)
-    link.route(sim.pub_step, wbc.on_step)
-    link.route(wbc.pub, sim.on_command)
+    link.route(sim.pub_step, wbc.on_observation)
+    link.route(wbc.pub, sim.on_output)
     sim.link = wbc.link = link
     return link

@@ -115,7 +115,9 @@ class SimNode(Node):
         self.t0 = time.perf_counter()
         self.start_msg = EpisodeStart(episode=self.episode, situation=convert.situation_to_msg(situation),
                                       hands=request.hands, command=list(cmd))
-        self._lockstep(self.pub_start, self.start_msg)
+        if self.link is not None:
+            self.link.refresh()     # a monitor that subscribed since the last episode gets all of this one
+        self._send_start()
         self.state, self.last_seen = WAITING, time.monotonic()
         self.last_start = self.last_seen
         response.message = f'episode {self.episode} started'
@@ -140,42 +142,56 @@ class SimNode(Node):
         return response
 
     # -- lockstep ---------------------------------------------------------------------------------------
-    def _lockstep(self, pub, msg):
-        """Send a lockstep message: in-process to a linked wbc node (and DDS if monitored), else over DDS."""
+    def _send_start(self):
+        """Send the episode start: in-process to a linked wbc node (and DDS if monitored), else over DDS."""
+        msg = self.start_msg
         if self.link is None:
-            pub.publish(msg)
+            self.pub_start.publish(msg)
         else:
-            self.link.send(pub, msg)
+            self.link.send(self.pub_start, (msg,), lambda: msg)
+
+    def _send_step(self, obs):
+        """Send the observation of a step: the core object in-process when linked, a message over DDS else."""
+        t = self.current[0].fault_time + obs.step * self.side.dt
+        episode = self.episode
+        if self.link is None:
+            self.pub_step.publish(convert.observation_to_msg(obs, episode, t))
+        else:
+            self.link.send(self.pub_step, (episode, obs), lambda: convert.observation_to_msg(obs, episode, t))
 
     def _on_command_dds(self, msg):
         if self.link is None:       # linked: the peer's commands arrive in-process, this is a monitoring copy
             self.on_command(msg)
 
     def on_command(self, msg):
-        """Advance one control period with the controller's answer."""
-        if self.state == IDLE or msg.episode != self.episode:
+        """Take a ``controller_command`` message from DDS (separate processes)."""
+        ready = msg.step == ControllerCommand.STEP_READY
+        self.on_output(msg.episode, msg.step, None if ready else convert.output_from_msg(msg), msg.relaxed_steps)
+
+    def on_output(self, episode, step, out, relaxed_steps):
+        """Advance one control period with the controller's answer (``out``: a core Output; None: ready)."""
+        if self.state == IDLE or episode != self.episode:
             return
         self.last_seen = time.monotonic()
         if self.state == WAITING:
-            if msg.step != ControllerCommand.STEP_READY:
+            if step != ControllerCommand.STEP_READY:
                 return
             situation, hands, cmd, max_time = self.current
             obs = self.side.start(situation, hands, cmd, max_time)
             self.state = RUNNING
         else:
-            if msg.step != self.side.k:
-                if msg.step == ControllerCommand.STEP_READY:
+            if step != self.side.k:
+                if step == ControllerCommand.STEP_READY:
                     return          # a second ready answer (to a repeated episode start)
-                self.get_logger().warn(f'ignored a command for step {msg.step} (at step {self.side.k})')
+                self.get_logger().warn(f'ignored a command for step {step} (at step {self.side.k})')
                 return
-            obs = self.side.advance(convert.output_from_msg(msg))
-            self.relaxed = msg.relaxed_steps
+            obs = self.side.advance(out)
+            self.relaxed = relaxed_steps
             self.monitor()
             if obs is None:
                 self.finish()
                 return
-        t = self.current[0].fault_time + obs.step * self.side.dt
-        self._lockstep(self.pub_step, convert.observation_to_msg(obs, self.episode, t))
+        self._send_step(obs)
 
     def finish(self, status=None, why=None):
         """Publish the result of the current episode and go idle."""
@@ -201,7 +217,7 @@ class SimNode(Node):
             return
         if self.state == WAITING and time.monotonic() - self.last_start > 0.5:
             # A controller that (re)joined just now may not have been matched yet when the start went out.
-            self._lockstep(self.pub_start, self.start_msg)
+            self._send_start()
             self.last_start = time.monotonic()
         limit = self.get_parameter('ready_timeout' if self.state == WAITING else 'step_timeout').value
         if time.monotonic() - self.last_seen > limit:

@@ -46,8 +46,8 @@ def spin(nodes, link=None):
         served = time.monotonic()
         while rclpy.ok():
             if queue:
-                callback, msg = queue.popleft()
-                callback(msg)
+                callback, args = queue.popleft()
+                callback(*args)
                 if time.monotonic() - served < SERVE_EXECUTOR_EVERY:
                     continue
                 ex.spin_once(timeout_sec=0.0)

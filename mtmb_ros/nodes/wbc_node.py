@@ -29,14 +29,18 @@ class WbcNode(Node):
         super().__init__('wbc_node', **kwargs)
         self.declare_parameter('config', '')
         cfg = load_config(self.get_parameter('config').value or None)
+        self.ev = Evaluator(cfg)
         for key, value in sorted(cfg.raw.get('controller', {}).items()):
-            if isinstance(value, dict):
+            if key == 'torque_limits':
+                value = bool(self.ev.ctl.torque_rows)     # null (auto) shown as what it resolved to
+            elif value is None:
+                value = 'null'
+            elif isinstance(value, dict):
                 value = json.dumps(value)
             elif isinstance(value, list):
                 value = [float(v) for v in value]
             self.declare_parameter(key, value)
         self.add_on_set_parameters_callback(self._read_only)
-        self.ev = Evaluator(cfg)
         self.side = ControllerSide(self.ev)
         self.sc = cfg.scenario
         self.prepared = {}
@@ -63,17 +67,26 @@ class WbcNode(Node):
                 callback(msg)
         return on_dds
 
-    def _send(self, msg):
+    def _send_ready(self, episode):
+        msg = ControllerCommand(episode=episode, step=ControllerCommand.STEP_READY, ok=True)
         if self.link is None:
             self.pub.publish(msg)
         else:
-            self.link.send(self.pub, msg)
+            self.link.send(self.pub, (episode, ControllerCommand.STEP_READY, None, 0), lambda: msg)
+
+    def _send_output(self, episode, out):
+        relaxed = self.side.ctl.relaxed_steps
+        if self.link is None:
+            self.pub.publish(convert.output_to_msg(out, episode, relaxed))
+        else:
+            self.link.send(self.pub, (episode, out.step, out, relaxed),
+                           lambda: convert.output_to_msg(out, episode, relaxed))
 
     def on_start(self, msg):
         """Restore the fault-time state of the episode's situation and answer ready."""
         if msg.episode == self.episode:
             if not self.stepping:     # a repeated start: our ready answer may have been lost
-                self._send(ControllerCommand(episode=msg.episode, step=ControllerCommand.STEP_READY, ok=True))
+                self._send_ready(msg.episode)
             return
         try:
             s = convert.situation_from_msg(msg.situation, self.sc)
@@ -90,15 +103,18 @@ class WbcNode(Node):
             self.episode = None
             return          # the simulation node's watchdog ends the episode
         self.episode, self.stepping = msg.episode, False
-        self._send(ControllerCommand(episode=msg.episode, step=ControllerCommand.STEP_READY, ok=True))
+        self._send_ready(msg.episode)
 
     def on_step(self, msg):
-        """Answer one control period."""
-        if msg.episode != self.episode:
+        """Take a ``sim_step`` message from DDS (separate processes)."""
+        self.on_observation(msg.episode, convert.observation_from_msg(msg))
+
+    def on_observation(self, episode, obs):
+        """Answer one control period (``obs``: a core Observation, from DDS or in-process)."""
+        if episode != self.episode:
             return
         self.stepping = True
-        out = self.side.compute(convert.observation_from_msg(msg))
-        self._send(convert.output_to_msg(out, msg.episode, self.side.ctl.relaxed_steps))
+        self._send_output(episode, self.side.compute(obs))
 
 
 def main(args=None):

@@ -74,7 +74,8 @@ def test_closed_loop_step_needs_a_measured_state(ev):
 
 
 def test_an_infeasible_qp_reports_failure_instead_of_raising(ev):
-    cfg = WbcConfig(foot_fmin=5000.0, foot_fmax=6000.0, relax_on_failure=False)   # the torques cannot do it
+    cfg = WbcConfig(foot_fmin=5000.0, foot_fmax=6000.0, relax_on_failure=False,
+                    torque_limits=True)   # the torques cannot do it
     c = WholeBodyController(ev.desc, cfg)
     c.reset(ev.q_start)
     q0 = c.q.copy()
@@ -83,10 +84,37 @@ def test_an_infeasible_qp_reports_failure_instead_of_raising(ev):
 
 
 def test_relaxing_the_limits_recovers_a_torque_infeasible_qp_and_is_counted(ev):
-    c = WholeBodyController(ev.desc, WbcConfig(foot_fmin=5000.0, foot_fmax=6000.0))
+    c = WholeBodyController(ev.desc, WbcConfig(foot_fmin=5000.0, foot_fmax=6000.0, torque_limits=True))
     c.reset(ev.q_start)
     assert c.step() is True
     assert c.relaxed_steps == 1
+
+
+def test_torque_limit_rows_are_in_the_qp_in_closed_loop_only_unless_set(ev):
+    rows = {}
+    for open_loop, limits in ((True, None), (False, None), (True, True), (False, False)):
+        c = WholeBodyController(ev.desc, WbcConfig(open_loop=open_loop, torque_limits=limits))
+        rows[open_loop, limits] = (c.torque_rows, c.m_rows)
+    assert rows[True, None][0] is False and rows[False, None][0] is True
+    assert rows[True, True][0] is True and rows[False, False][0] is False
+    assert rows[False, None][1] - rows[True, None][1] == ev.desc.n_joints
+    with pytest.raises(ValueError, match='torque_limits'):
+        WbcConfig(torque_limits='yes').validate()
+
+
+def test_without_torque_rows_the_torques_still_satisfy_the_dynamics(ev):
+    # tau = M_a dv + h_a - J_a' f: the same torques the torque rows would have bounded.
+    c = WholeBodyController(ev.desc, WbcConfig(torque_limits=False))
+    c.reset(ev.q_start)
+    c.set_hand_target('right', c.hand_position('right') + [0.1, -0.1, 0.1])
+    assert c.step()
+    x = c.solution
+    nv, nc = c.nv, c.nv + c.nf
+    expected = c.data.M[6:] @ x[:nv] - c._JcT[6:] @ x[nv:nc] + c.data.nle[6:]
+    assert np.allclose(c.tau, expected)
+    base = c.data.M[:6] @ x[:nv] + c.data.nle[:6] - c._JcT[:6] @ x[nv:nc]
+    # The unactuated rows hold to OSQP's termination criterion: eps_abs + eps_rel * |row scale| (1e-4 each).
+    assert np.abs(base).max() < 1e-4 * (1.0 + np.abs(c.data.nle[:6]).max())
 
 
 def test_a_nan_state_fails_the_step_without_raising(ev):

@@ -151,7 +151,10 @@ def test_stop_keeps_partial_results_and_a_restart_resumes(optimizer, ros_client,
              situations=5, seed=1, results_dir=folder, config_yaml=analytic_yaml(tmp_path))
     assert r.success, r.message
     wait_state(ros_client, {ExperimentStatus.STATE_RUNNING})
-    time.sleep(0.7)
+    end = time.monotonic() + 30     # stop once some evaluations are logged (a fixed sleep was flaky under load)
+    while not os.path.exists(os.path.join(folder, 'evaluations.jsonl')) or len(rows(folder)) < 50:
+        assert time.monotonic() < end
+        time.sleep(0.05)
     s = call(ros_client, StopExperiment, '/opt/stop_experiment')
     assert s.success, s.message
     st = wait_state(ros_client, {ExperimentStatus.STATE_IDLE})
