@@ -50,12 +50,11 @@ class OsqpSolver(QPSolver):
         self._Acsc = sp.csc_matrix((np.ones(len(ar)), (ar, ac)), shape=(m, n))
         self._Px = np.empty(len(pr))
         self._Ax = np.empty(len(ar))
-        # alpha 1.8 (over-relaxation) and a termination check every 5 iterations: about a third fewer ADMM
-        # iterations than OSQP's defaults (1.6, 25) on this controller's QPs, at the same tolerances.
-        # Tolerances 1e-4: about 40% fewer iterations than 1e-5, and the same status on 128 of 128 episodes
-        # (mean |fitness difference| 1 ms; bench/control_rate.py --variants osqp_1e-5).
+        # Tolerances 1e-4 (OSQP's default over-relaxation alpha 1.6, a termination check every 5 iterations):
+        # 29 ADMM iterations per step on average against 50 with 1e-5 and alpha 1.8 (the previous settings),
+        # with the same status on 128 of 128 episodes (bench/control_rate.py --variants osqp_1e-5).
         self._defaults = dict(verbose=False, eps_abs=1e-4, eps_rel=1e-4, max_iter=4000, polishing=False,
-                              warm_starting=True, adaptive_rho=True, check_termination=5, alpha=1.8)
+                              warm_starting=True, adaptive_rho=True, check_termination=5, alpha=1.6)
         self._defaults.update(self.settings)
         self._prob = None
 

@@ -193,6 +193,14 @@ class WholeBodyController:
         self._fill_constant_rows()
         self._zero_a = np.zeros(nv)
         self._tril = np.tril_indices(nv, -1)
+        self._tril6 = np.tril_indices(6, -1)
+        # Work arrays of _build.
+        self._e6, self._a6, self._a3 = np.zeros(6), np.zeros(6), np.zeros(3)
+        self._vlo, self._vhi, self._lo, self._hi = (np.zeros(n) for _ in range(4))
+        self._hand_task_rows = [slice(self._t_hand + 3 * k, self._t_hand + 3 * k + 3) for k in range(2)]
+        self._w_hand, self._w_contact = math.sqrt(c.hand_weight), math.sqrt(c.hand_contact_weight)
+        self._w_torso = math.sqrt(c.torso_weight)
+        self._hand_rows_set = [None, None]     # contact state the hand force rows were last set for
         # Corner wrenches in the sole frame: [f; c x f] for the four corners (constant, see _build).
         G = np.zeros((6, 12))
         for j, cj in enumerate(self._corners):
@@ -265,6 +273,7 @@ class WholeBodyController:
             self.v[:] = rng.normal(size=self.nv)
             self._contacts = [True, True]
             self._hand_normal = [np.array([0.3, 0.8, 0.1]) / np.linalg.norm([0.3, 0.8, 0.1])] * 2
+            self._normals_changed()
             self._build()
             A_mask |= self.A != 0
             P_mask |= self.P != 0
@@ -290,6 +299,7 @@ class WholeBodyController:
         self._contacts = [False, False]
         self._hand_contact_ref = [np.zeros(3), np.zeros(3)]
         self._hand_normal = [np.array([0.0, 1.0, 0.0]), np.array([0.0, 1.0, 0.0])]
+        self._normals_changed()
         self.solver.reset() if hasattr(self, 'solver') else None
 
     def get_state(self):
@@ -317,6 +327,7 @@ class WholeBodyController:
         self._contacts = list(s['contacts'])
         self._hand_contact_ref = [p.copy() for p in s['hand_contact_ref']]
         self._hand_normal = [p.copy() for p in s['hand_normal']]
+        self._normals_changed()
         self.solver.reset()
         self.relaxed_steps = 0
 
@@ -336,6 +347,7 @@ class WholeBodyController:
         self._pin.framesForwardKinematics(self.model, self._contact_data, self.q)
         self._hand_contact_ref[h] = self._contact_data.oMf[self._hf[h]].translation.copy()
         self._hand_normal[h] = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+        self._normals_changed()
         self._contacts[h] = True
 
     def in_contact(self, hand):
@@ -360,6 +372,8 @@ class WholeBodyController:
     # ----------------------------------------------------------------------------------------------------
     # Control step
     def _build(self):
+        # Called at every control period: numpy views and in-place operations on preallocated arrays, no
+        # per-step allocation beyond Pinocchio's own returns (see bench/control_step.py).
         pin, model, data, c = self._pin, self.model, self.data, self.cfg
         q, v, nv, n = self.q, self.v, self.nv, self.n
         LWA, LOCAL = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED, pin.ReferenceFrame.LOCAL
@@ -369,7 +383,8 @@ class WholeBodyController:
         pin.computeAllTerms(model, data, q, v)
         pin.updateFramePlacements(model, data)
         M = data.M
-        M[self._tril] = M.T[self._tril]     # CRBA fills the upper triangle only
+        # CRBA fills the upper triangle only; the QP reads the base rows, whose missing part is the 6 x 6 block.
+        M[self._tril6] = M.T[self._tril6]
         h = data.nle
         # Drifts (dJ v) from a zero-acceleration pass.
         pin.forwardKinematics(model, data, q, v, self._zero_a)
@@ -378,68 +393,81 @@ class WholeBodyController:
             self.timing[0] += tp1 - tp0
         A, lb, ub, JcT, g = self.A, self.lb, self.ub, self._JcT, self.g
         task_J, task_r = self._task_J, self._task_r
+        oMf = data.oMf
         # Feet: rigid 6-D contacts, forces at the four sole corners (in the sole frame, so that the corner
         # wrench map is constant in the local frame: J_local' G).
+        kp, kd = c.foot_kp, _kd(c.foot_kp)
+        e, a6 = self._e6, self._a6
         for k, fid in enumerate(self._lf):
-            J6 = pin.getFrameJacobian(model, data, fid, LWA)
-            JcT[:, 12 * k:12 * k + 12] = pin.getFrameJacobian(model, data, fid, LOCAL).T @ self._G_sole
-            R = data.oMf[fid].rotation
-            acc = pin.getFrameClassicalAcceleration(model, data, fid, LWA).vector
-            vel = pin.getFrameVelocity(model, data, fid, LWA).vector
-            ref = self._foot_ref[k]
-            e = np.concatenate([data.oMf[fid].translation - ref.translation,
-                                ref.rotation @ pin.log3(ref.rotation.T @ R)])
             r0 = 6 + 6 * k
-            A[r0:r0 + 6, :nv] = J6
-            lb[r0:r0 + 6] = ub[r0:r0 + 6] = -c.foot_kp * e - _kd(c.foot_kp) * vel - acc
+            A[r0:r0 + 6, :nv] = pin.getFrameJacobian(model, data, fid, LWA)
+            np.matmul(pin.getFrameJacobian(model, data, fid, LOCAL).T, self._G_sole, out=JcT[:, 12 * k:12 * k + 12])
+            ref, pose = self._foot_ref[k], oMf[fid]
+            np.subtract(pose.translation, ref.translation, out=e[:3])
+            np.matmul(ref.rotation, pin.log3(ref.rotation.T @ pose.rotation), out=e[3:])
+            # a = -kp e - kd vel - drift
+            np.multiply(-kd, pin.getFrameVelocity(model, data, fid, LWA).vector, out=a6)
+            a6 -= pin.getFrameClassicalAcceleration(model, data, fid, LWA).vector
+            a6 -= kp * e
+            lb[r0:r0 + 6] = a6
+            ub[r0:r0 + 6] = a6
         # Hands: position tasks while free, unilateral contacts once they touch.
-        w_h = math.sqrt(c.hand_weight)
-        w_c = math.sqrt(c.hand_contact_weight)
+        a3 = self._a3
         for k, fid in enumerate(self._hf):
             J = pin.getFrameJacobian(model, data, fid, LWA)[:3]
-            p = data.oMf[fid].translation
+            p = oMf[fid].translation
             vel = pin.getFrameVelocity(model, data, fid, LWA).linear
             drift = pin.getFrameClassicalAcceleration(model, data, fid, LWA).linear
-            col = nv + 24 + 3 * k
-            tr = slice(self._t_hand + 3 * k, self._t_hand + 3 * k + 3)
-            JcT[:, 24 + 3 * k:27 + 3 * k] = J.T @ _contact_frame(self._hand_normal[k])
-            hb = slice(self._r_hbox + 3 * k, self._r_hbox + 3 * k + 3)
+            tr = self._hand_task_rows[k]
+            np.matmul(J.T, self._hand_R[k], out=JcT[:, 24 + 3 * k:27 + 3 * k])
             if self._contacts[k]:
-                kp = c.hand_contact_kp
-                a = -kp * (p - self._hand_contact_ref[k]) - _kd(kp) * vel - drift
                 # The contact's motion is a high-weight cost, not an equality: with both feet rigid, a rigid
                 # hand closes a kinematic loop that joint and torque limits can make infeasible.
-                np.multiply(w_c, J, out=task_J[tr])
-                task_r[tr] = w_c * a
-                lb[hb] = (-np.inf, -np.inf, c.hand_fmin)
-                ub[hb] = (np.inf, np.inf, c.hand_fmax)
-                g[col:col + 3] = self._hand_push_g
+                kp, w = c.hand_contact_kp, self._w_contact
+                np.subtract(p, self._hand_contact_ref[k], out=a3)
+                a3 *= -kp
+                a3 -= _kd(kp) * vel
             else:
-                kp = c.hand_kp
-                a = (self._hand_aref[k] - kp * (p - self._hand_ref[k])
-                     - _kd(kp) * (vel - self._hand_vref[k]) - drift)
-                np.multiply(w_h, J, out=task_J[tr])
-                task_r[tr] = w_h * a
-                lb[hb] = ub[hb] = 0.0
-                g[col:col + 3] = 0.0
+                kp, w = c.hand_kp, self._w_hand
+                np.subtract(p, self._hand_ref[k], out=a3)
+                a3 *= -kp
+                a3 -= _kd(kp) * (vel - self._hand_vref[k])
+                a3 += self._hand_aref[k]
+            a3 -= drift
+            np.multiply(w, J, out=task_J[tr])
+            np.multiply(w, a3, out=task_r[tr])
+            if self._contacts[k] != self._hand_rows_set[k]:       # force bounds change with the contact only
+                self._set_hand_force_rows(k)
         # Dynamics: M dv + h = S' tau + Jc' f; base rows are equalities, actuated rows are torque bounds.
         nc = nv + self.nf
         A[:6, :nv] = M[:6]
         np.negative(JcT[:6], out=A[:6, nv:nc])
-        lb[:6] = ub[:6] = -h[:6]
+        np.negative(h[:6], out=lb[:6])
+        ub[:6] = lb[:6]
         if self.torque_rows:
             r = self._r_tau
+            M[self._tril] = M.T[self._tril]
             A[r:r + n, :nv] = M[6:]
             np.negative(JcT[6:], out=A[r:r + n, nv:nc])
-            lb[r:r + n] = -self._tau_max - h[6:]
-            ub[r:r + n] = self._tau_max - h[6:]
+            np.subtract(-self._tau_max, h[6:], out=lb[r:r + n])
+            np.subtract(self._tau_max, h[6:], out=ub[r:r + n])
         # Joint limits over a short horizon, and velocity limits, as bounds on dv.
-        H = c.limit_horizon
+        H, idt = c.limit_horizon, 1.0 / c.dt
         qa, va = q[7:], v[6:]
-        self._vlo = (-self._vmax - va) / c.dt
-        self._vhi = (self._vmax - va) / c.dt
-        lo = np.maximum(2 * (self._qlo - qa - H * va) / H ** 2, self._vlo)
-        hi = np.minimum(2 * (self._qhi - qa - H * va) / H ** 2, self._vhi)
+        vlo, vhi, lo, hi = self._vlo, self._vhi, self._lo, self._hi
+        np.subtract(-self._vmax, va, out=vlo)
+        vlo *= idt
+        np.subtract(self._vmax, va, out=vhi)
+        vhi *= idt
+        # 2 (q_lim - q - H v) / H^2, capped by the velocity limits
+        np.multiply(H, va, out=lo)
+        lo += qa
+        np.subtract(self._qhi, lo, out=hi)
+        np.subtract(self._qlo, lo, out=lo)
+        lo *= 2.0 / H ** 2
+        hi *= 2.0 / H ** 2
+        np.maximum(lo, vlo, out=lo)
+        np.minimum(hi, vhi, out=hi)
         r = self._r_lim
         np.minimum(lo, hi, out=lb[r:r + n])
         np.maximum(hi, lo, out=ub[r:r + n])
@@ -450,37 +478,55 @@ class WholeBodyController:
         a_com = -kp * (data.com[0] - self._com_ref) - _kd(kp) * data.vcom[0] - data.acom[0]
         ci, w = self._com_rows, self._w_com
         nc_ = len(ci)
-        task_J[:nc_] = w[:, None] * data.Jcom[ci]
-        task_r[:nc_] = w * a_com[ci]
+        np.multiply(w[:, None], data.Jcom[ci], out=task_J[:nc_])
+        np.multiply(w, a_com[ci], out=task_r[:nc_])
         # Torso orientation.
-        Jt = pin.getFrameJacobian(model, data, self._torso, LWA)[3:]
-        Rt = data.oMf[self._torso].rotation
-        wt = pin.getFrameVelocity(model, data, self._torso, LWA).angular
-        dt_ = pin.getFrameClassicalAcceleration(model, data, self._torso, LWA).angular
-        e = self._torso_ref @ pin.log3(self._torso_ref.T @ Rt)
-        kp = c.torso_kp
-        ws = math.sqrt(c.torso_weight)
-        t0 = self._t_torso
-        np.multiply(ws, Jt, out=task_J[t0:t0 + 3])
-        task_r[t0:t0 + 3] = ws * (-kp * e - _kd(kp) * wt - dt_)
+        Rt = oMf[self._torso].rotation
+        kp, ws, t0 = c.torso_kp, self._w_torso, self._t_torso
+        np.multiply(ws, pin.getFrameJacobian(model, data, self._torso, LWA)[3:], out=task_J[t0:t0 + 3])
+        np.matmul(self._torso_ref, pin.log3(self._torso_ref.T @ Rt), out=a3)
+        a3 *= -kp
+        a3 -= _kd(kp) * pin.getFrameVelocity(model, data, self._torso, LWA).angular
+        a3 -= pin.getFrameClassicalAcceleration(model, data, self._torso, LWA).angular
+        np.multiply(ws, a3, out=task_r[t0:t0 + 3])
         # Cost: tasks, posture (the diagonal of P is constant, see __init__), force regularisation.
         kp = c.posture_kp
-        g[6:nv] = self._posture_w * (kp * (qa - self._posture_ref) + _kd(kp) * va)
+        gp = g[6:nv]
+        np.subtract(qa, self._posture_ref, out=gp)
+        gp *= kp
+        gp += _kd(kp) * va
+        gp *= self._posture_w
         if self.lifted:
             # Task residuals e = J dv - r as variables: rows J dv - e = r, cost 1/2 |e|^2.
             r = self._r_task
             A[r:r + self.n_task, :nv] = task_J
-            lb[r:r + self.n_task] = ub[r:r + self.n_task] = task_r
-            g[:6] = 0.0
+            lb[r:r + self.n_task] = task_r
+            ub[r:r + self.n_task] = task_r
         else:
             P = self.P
             np.matmul(task_J.T, task_J, out=P[:nv, :nv])
             P[self._diag[:nv], self._diag[:nv]] += self._P_diag[:nv]
             g[:6] = 0.0
             g[:nv] -= task_J.T @ task_r
-        g[nv:nv + 24] = 0.0
         if prof:
             self.timing[1] += perf_counter() - tp1
+
+    def _set_hand_force_rows(self, k):
+        """Force bounds and push of hand ``k``: free (zero force) or in contact (unilateral push)."""
+        c, col = self.cfg, self.nv + 24 + 3 * k
+        hb = slice(self._r_hbox + 3 * k, self._r_hbox + 3 * k + 3)
+        if self._contacts[k]:
+            self.lb[hb] = (-np.inf, -np.inf, c.hand_fmin)
+            self.ub[hb] = (np.inf, np.inf, c.hand_fmax)
+            self.g[col:col + 3] = self._hand_push_g
+        else:
+            self.lb[hb] = self.ub[hb] = 0.0
+            self.g[col:col + 3] = 0.0
+        self._hand_rows_set[k] = self._contacts[k]
+
+    def _normals_changed(self):
+        """Recompute the hands' contact frames (wall tangent, up, normal) after a change of normal."""
+        self._hand_R = [_contact_frame(nrm) for nrm in self._hand_normal]
 
     def step(self, q_meas=None, v_meas=None):
         """One control period. Returns True on success; False if the QP failed (the state is then unchanged).
@@ -515,13 +561,13 @@ class WholeBodyController:
         nv = self.nv
         self.solution[:] = x
         self.dv[:] = x[:nv]
-        # tau = M_a dv + h_a - J_a' f (the actuated rows of the dynamics).
-        nc = nv + self.nf
-        self.tau[:] = self.data.M[6:] @ x[:nv] - self._JcT[6:] @ x[nv:nc] + self.data.nle[6:]
         self.v += c.dt * self.dv
         self.q = pin.integrate(self.model, self.q, c.dt * self.v)
         return True
 
     def torques(self):
-        """Joint torques of the last step, in description order."""
+        """Joint torques of the last step, in description order: tau = M_a dv + h_a - J_a' f (actuated rows)."""
+        M, nv, nc, x = self.data.M, self.nv, self.nv + self.nf, self.solution
+        M[self._tril] = M.T[self._tril]       # _build completes only the rows it needs
+        self.tau[:] = M[6:] @ x[:nv] - self._JcT[6:] @ x[nv:nc] + self.data.nle[6:]
         return self.tau[self.v_idx - 6]

@@ -110,9 +110,10 @@ def test_without_torque_rows_the_torques_still_satisfy_the_dynamics(ev):
     assert c.step()
     x = c.solution
     nv, nc = c.nv, c.nv + c.nf
-    expected = c.data.M[6:] @ x[:nv] - c._JcT[6:] @ x[nv:nc] + c.data.nle[6:]
-    assert np.allclose(c.tau, expected)
-    base = c.data.M[:6] @ x[:nv] + c.data.nle[:6] - c._JcT[:6] @ x[nv:nc]
+    M = np.triu(c.data.M) + np.triu(c.data.M, 1).T
+    expected = M[6:] @ x[:nv] - c._JcT[6:] @ x[nv:nc] + c.data.nle[6:]
+    assert np.allclose(c.torques(), expected[c.v_idx - 6])
+    base = M[:6] @ x[:nv] + c.data.nle[:6] - c._JcT[:6] @ x[nv:nc]
     # The unactuated rows hold to OSQP's termination criterion: eps_abs + eps_rel * |row scale| (1e-4 each).
     assert np.abs(base).max() < 1e-4 * (1.0 + np.abs(c.data.nle[:6]).max())
 
