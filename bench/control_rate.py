@@ -5,7 +5,8 @@ control on 2 ms physics, the paper's controller rate), (b) 500 Hz control on 1 m
 (c) 1 kHz control on 1 ms physics (inria_wbc's tests), (d) the QP with torque-limit rows (the default before
 they became closed-loop only) and (e) OSQP at 1e-5 tolerances and alpha 1.8 (the settings before), and
 reports, against (a), the share of episodes with the same status, the share that agree on reaching f_max,
-and the mean |fitness difference|. Situations are prepared under each configuration (the pre-fault run depends on it too).
+and the mean |fitness difference|. Situations are prepared under each configuration (the pre-fault run
+depends on it too).
 Usage: python bench/control_rate.py [--situations 6] [--grid 4] [--seed 0] [--jobs 2] [--variants a,b,...]
 """
 
