@@ -4,7 +4,9 @@ The same episodes (situation 2 of seed 0, a few right-hand and both-hand command
 composed worker (sim_node + wbc_node in one process), on a separate pair (two processes), interleaved job by
 job so that all three see the same load, and then on two composed workers at once. Each worker first runs one
 warm-up episode (it prepares the situation's fault-time snapshot).
-Prints the ratios to in-process time per episode, the episodes per second with 1 and 2 workers, and one JSON
+Prints the ratios to in-process time per episode (the median over the jobs of each job's ratio, the three
+runs of a job being back to back, so that a load spike on this shared machine moves one job, not the figure;
+the ratio of the summed times is printed too), the episodes per second with 1 and 2 workers, and one JSON
 line. Runs on a ROS domain of its own with localhost discovery. Usage: python bench/ros_overhead.py [--repeats 2]
 """
 
@@ -15,6 +17,8 @@ import signal
 import subprocess
 import sys
 import time
+
+import numpy as np
 
 from mtmb_ros import ros_env
 
@@ -64,7 +68,7 @@ def main(argv=None):
     ex.add_node(node)
     setups = (('composed', [('mtmb_ros.nodes.worker', '/b0')]),
               ('separate', [('mtmb_ros.nodes.sim_node', '/b1'), ('mtmb_ros.nodes.wbc_node', '/b1')]))
-    totals = {'inproc': 0.0, 'composed': 0.0, 'separate': 0.0}
+    times = {'inproc': [], 'composed': [], 'separate': []}
     try:
         # Both set-ups are up at once and each job runs in-process, composed and separate in turn, so that
         # the three see the same machine load (this machine is shared); an idle worker costs nothing.
@@ -77,15 +81,16 @@ def main(argv=None):
             for hands, cmd in jobs:
                 t0 = time.perf_counter()
                 ev.evaluate(s, hands, cmd)
-                totals['inproc'] += time.perf_counter() - t0
+                times['inproc'].append(time.perf_counter() - t0)
                 for label, client in clients.items():
                     t0 = time.perf_counter()
                     client.run(ex, msg, convert.HANDS_TO_MSG[hands], cmd)
-                    totals[label] += time.perf_counter() - t0
+                    times[label].append(time.perf_counter() - t0)
         finally:
             stop(procs)
-        t_inproc = totals['inproc'] / len(jobs)
-        results = {label: totals[label] / len(jobs) for label, _ in setups}
+        t_inproc = float(np.mean(times['inproc']))
+        results = {label: float(np.mean(times[label])) for label, _ in setups}
+        ratio = {label: float(np.median(np.array(times[label]) / np.array(times['inproc']))) for label, _ in setups}
         procs = [start('mtmb_ros.nodes.worker', ns) for ns in ('/c0', '/c1')]
         try:
             clients = [EpisodeClient(node, ns) for ns in ('/c0', '/c1')]
@@ -113,12 +118,14 @@ def main(argv=None):
         rclpy.shutdown()
     one = 1.0 / results['composed']
     out = {'bench': 'ros_overhead', 'episodes': len(jobs), 'inproc_s_per_episode': round(t_inproc, 3),
-           'composed_ratio': round(results['composed'] / t_inproc, 3),
-           'separate_ratio': round(results['separate'] / t_inproc, 3),
+           'composed_ratio': round(ratio['composed'], 3), 'separate_ratio': round(ratio['separate'], 3),
+           'composed_ratio_of_sums': round(results['composed'] / t_inproc, 3),
+           'separate_ratio_of_sums': round(results['separate'] / t_inproc, 3),
            'episodes_per_s_1_worker': round(one, 3), 'episodes_per_s_2_workers': round(two, 3),
            'two_worker_speedup': round(two / one, 3)}
-    print(f"{len(jobs)} episodes: in-process {t_inproc:.2f} s each; composed worker x{out['composed_ratio']:.2f}, "
-          f"separate processes x{out['separate_ratio']:.2f}; episodes/s: 1 worker {one:.2f}, 2 workers {two:.2f} "
+    print(f"{len(jobs)} episodes: in-process {t_inproc:.2f} s each; composed worker x{out['composed_ratio']:.2f} "
+          f"(sums x{out['composed_ratio_of_sums']:.2f}), separate processes x{out['separate_ratio']:.2f} "
+          f"(sums x{out['separate_ratio_of_sums']:.2f}); episodes/s: 1 worker {one:.2f}, 2 workers {two:.2f} "
           f"(x{out['two_worker_speedup']:.2f})")
     print(json.dumps(out))
 

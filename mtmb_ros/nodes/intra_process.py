@@ -16,11 +16,8 @@ the queue and gives the executor a round (services, timers, parameters) every ``
 """
 
 from collections import deque
-import time
 
-# Subscriber counts are read from the graph at most this often (s): a monitor that subscribes mid-episode
-# gets its first message within this delay; reading the count every step cost about 10 us.
-MONITOR_REFRESH = 0.05
+from mtmb_ros.nodes.listeners import Listeners
 
 
 class Link:
@@ -29,24 +26,19 @@ class Link:
     def __init__(self):
         self.queue = deque()
         self.routes = {}
-        self._monitored = {}        # publisher -> (another subscriber matched, when that was read)
+        self.listeners = Listeners()
 
     def route(self, publisher, callback):
         """Deliver what is sent on ``publisher`` to ``callback`` (the peer node's in-process callback)."""
         self.routes[publisher] = callback
 
     def monitored(self, publisher):
-        """Whether a subscriber other than the peer node listens to ``publisher`` (read every MONITOR_REFRESH s)."""
-        now = time.monotonic()
-        seen = self._monitored.get(publisher)
-        if seen is None or now - seen[1] > MONITOR_REFRESH:
-            seen = (publisher.get_subscription_count() > 1, now)     # the peer's own subscription is one
-            self._monitored[publisher] = seen
-        return seen[0]
+        """Whether a subscriber other than the peer node listens to ``publisher`` (cached, see Listeners)."""
+        return self.listeners.count(publisher) > 1      # the peer's own subscription is one
 
     def refresh(self):
         """Read the subscriber counts again at the next send (the sim node calls this at each episode start)."""
-        self._monitored.clear()
+        self.listeners.clear()
 
     def send(self, publisher, args, make_msg):
         """Queue ``callback(*args)`` for the peer; publish ``make_msg()`` over DDS too if anyone else listens."""

@@ -29,6 +29,7 @@ from sensor_msgs.msg import JointState
 
 from mtmb_ros.config import load_config
 from mtmb_ros.nodes import convert, spinning
+from mtmb_ros.nodes.listeners import Listeners
 from mtmb_ros.scenario.episode import check_command, Evaluator, invalid_result, SimulationSide
 
 LOCKSTEP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -63,6 +64,7 @@ class SimNode(Node):
         self.create_service(ResetScenario, 'reset_scenario', self.on_reset)
         self.create_timer(0.05, self.watchdog)
         self._joints = JointState(name=list(self.ev.desc.joint_names))
+        self.listeners = Listeners()     # monitoring messages are built only when someone subscribes
         self.monitor_every = self.get_parameter('monitor_every').value    # read per step: keep a copy
         self.add_on_set_parameters_callback(self._on_params)
         self.get_logger().info('ready')
@@ -115,8 +117,9 @@ class SimNode(Node):
         self.t0 = time.perf_counter()
         self.start_msg = EpisodeStart(episode=self.episode, situation=convert.situation_to_msg(situation),
                                       hands=request.hands, command=list(cmd))
+        self.listeners.clear()      # a monitor that subscribed since the last episode gets all of this one
         if self.link is not None:
-            self.link.refresh()     # a monitor that subscribed since the last episode gets all of this one
+            self.link.refresh()
         self._send_start()
         self.state, self.last_seen = WAITING, time.monotonic()
         self.last_start = self.last_seen
@@ -226,7 +229,7 @@ class SimNode(Node):
             self.finish(EpisodeResult.STATUS_WORKER_TIMEOUT, why)
 
     def monitor(self, force=False):
-        """Publish clock and joint states every monitor_every steps."""
+        """Publish clock and joint states every monitor_every steps, to whoever subscribes to them."""
         every = self.monitor_every
         if not force and (every <= 0 or self.side.k % every):
             return
@@ -234,14 +237,16 @@ class SimNode(Node):
         t = float(d.time)
         clock = Clock()
         convert.set_time(clock.clock, t)
-        self.pub_clock.publish(clock)
-        st = self.side.sim.state()
-        js = self._joints
-        js.header.stamp = clock.clock
-        js.position = np.nan_to_num(st.q, nan=0.0).tolist()
-        js.velocity = np.nan_to_num(st.v, nan=0.0).tolist()
-        js.effort = self._efforts()
-        self.pub_joints.publish(js)
+        if force or self.listeners.count(self.pub_clock):
+            self.pub_clock.publish(clock)
+        if force or self.listeners.count(self.pub_joints):
+            st = self.side.sim.state()
+            js = self._joints
+            js.header.stamp = clock.clock
+            js.position = np.nan_to_num(st.q, nan=0.0).tolist()
+            js.velocity = np.nan_to_num(st.v, nan=0.0).tolist()
+            js.effort = self._efforts()
+            self.pub_joints.publish(js)
 
     def _efforts(self):
         """Actuator forces in description order (0 for amputated joints)."""
