@@ -197,6 +197,11 @@ def mean_std(values):
     return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
 
 
+def _duration(seconds):
+    """Hours, or minutes below an hour (a 0 h figure said nothing)."""
+    return f'{seconds / 3600:,.0f} h' if seconds >= 3600 else f'{seconds / 60:.0f} min'
+
+
 def report(out, folders, algorithms, cfg, stability, elapsed, workers, posture):
     from mtmb_ros.experiment import dataset, plots
     rows, curves, table = {}, {}, []
@@ -236,7 +241,7 @@ def report(out, folders, algorithms, cfg, stability, elapsed, workers, posture):
         f'Evaluations: {n_eval}; wall time of the whole comparison: {elapsed / 60:.1f} min with {workers} '
         f'worker(s); mean episode wall time on a worker: {episode:.2f} s.',
         f'Extrapolated full protocol (4 algorithms x 25 replications x 25,000 episodes = 2.5 M episodes at '
-        f'{episode:.2f} s): ' + ', '.join(f'{full / n / 3600:,.0f} h on {n} cores' for n in (2, 32, 128, 512))
+        f'{episode:.2f} s): ' + ', '.join(f'{_duration(full / n)} on {n} cores' for n in (2, 32, 128, 512))
         + ' (one worker per core, episodes only).',
     ]
     if stability:
