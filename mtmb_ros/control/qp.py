@@ -6,6 +6,8 @@ update its matrices in place step after step; ProxQP (dense) takes the matrices 
 A solver never raises on a bad problem: ``solve`` returns ``(x, ok)`` with ``ok`` False when it failed.
 """
 
+import math
+
 import numpy as np
 
 
@@ -14,6 +16,7 @@ class QPSolver:
 
     name = 'base'
     dense = False        # True: the backend takes dense matrices (the controller then condenses its cost)
+    constant_P = False   # set by a caller whose P never changes after the first solve (skips its update)
 
     def __init__(self, n, m, n_eq, P_mask, A_mask, settings=None):
         self.n, self.m, self.n_eq = n, m, n_eq
@@ -75,7 +78,7 @@ class OsqpSolver(QPSolver):
         """
         s = self._prob._solver
         s.update_data_vec(q=g, l=np.maximum(lb, -self._inf), u=np.minimum(ub, self._inf))
-        if np.array_equal(self._Px, self._Px_set):
+        if self.constant_P or np.array_equal(self._Px, self._Px_set):
             s.update_data_mat(P_x=None, P_i=None, A_x=self._Ax, A_i=None)
         else:
             self._Px_set[:] = self._Px
@@ -159,7 +162,14 @@ class ProxqpSolver(QPSolver):
 
 
 def _well_formed(P, g, A, lb, ub):
-    """Whether the matrices and the cost are finite and the bounds free of NaN (infinite bounds are fine)."""
+    """Whether the matrices and the cost are finite and the bounds free of NaN (infinite bounds are fine).
+
+    Fast path: a sum is finite only if every term is, and a sum of bounds is NaN only if a bound is NaN or
+    bounds of both signs are infinite; anything else (or an overflow) falls back to the element-wise check.
+    """
+    if (math.isfinite(P.sum() + g.sum() + A.sum()) and not math.isnan(lb.sum())
+            and not math.isnan(ub.sum())):
+        return True
     return bool(np.isfinite(P).all() and np.isfinite(g).all() and np.isfinite(A).all()
                 and not np.isnan(lb).any() and not np.isnan(ub).any())
 

@@ -201,6 +201,10 @@ class WholeBodyController:
         self._w_hand, self._w_contact = math.sqrt(c.hand_weight), math.sqrt(c.hand_contact_weight)
         self._w_torso = math.sqrt(c.torso_weight)
         self._hand_rows_set = [None, None]     # contact state the hand force rows were last set for
+        self._a_com = np.zeros(3)
+        self._w_com_col = self._w_com[:, None].copy()
+        self._kd_foot, self._kd_hand, self._kd_contact = _kd(c.foot_kp), _kd(c.hand_kp), _kd(c.hand_contact_kp)
+        self._kd_com, self._kd_torso, self._kd_posture = _kd(c.com_kp), _kd(c.torso_kp), _kd(c.posture_kp)
         # Corner wrenches in the sole frame: [f; c x f] for the four corners (constant, see _build).
         G = np.zeros((6, 12))
         for j, cj in enumerate(self._corners):
@@ -219,6 +223,7 @@ class WholeBodyController:
         self.timing = np.zeros(3)
         P_mask, A_mask = self._sparsity()
         self.solver = make_solver(c.backend, self.nx, self.m_rows, self.n_eq, P_mask, A_mask, c.qp_settings)
+        self.solver.constant_P = self.lifted      # lifted: P is the constant diagonal set above
         self.q = None
         self.v = np.zeros(nv)
         self.dv = np.zeros(nv)
@@ -291,6 +296,7 @@ class WholeBodyController:
         pin.framesForwardKinematics(self.model, self.data, self.q)
         self._foot_ref = [self.data.oMf[f].copy() for f in self._lf]
         self._torso_ref = self.data.oMf[self._torso].rotation.copy()
+        self._refs_changed()
         self._hand_ref = [self.data.oMf[f].translation.copy() for f in self._hf]
         self._hand_vref = [np.zeros(3), np.zeros(3)]
         self._hand_aref = [np.zeros(3), np.zeros(3)]
@@ -320,6 +326,7 @@ class WholeBodyController:
         self.q, self.v = s['q'].copy(), s['v'].copy()
         self._foot_ref = [pin.SE3(R.copy(), p.copy()) for p, R in s['foot_ref']]
         self._torso_ref, self._com_ref = s['torso_ref'].copy(), s['com_ref'].copy()
+        self._refs_changed()
         self._hand_ref = [p.copy() for p in s['hand_ref']]
         self._hand_vref = [p.copy() for p in s['hand_vref']]
         self._hand_aref = [p.copy() for p in s['hand_aref']]
@@ -396,15 +403,15 @@ class WholeBodyController:
         oMf = data.oMf
         # Feet: rigid 6-D contacts, forces at the four sole corners (in the sole frame, so that the corner
         # wrench map is constant in the local frame: J_local' G).
-        kp, kd = c.foot_kp, _kd(c.foot_kp)
+        kp, kd = c.foot_kp, self._kd_foot
         e, a6 = self._e6, self._a6
         for k, fid in enumerate(self._lf):
             r0 = 6 + 6 * k
             A[r0:r0 + 6, :nv] = pin.getFrameJacobian(model, data, fid, LWA)
             np.matmul(pin.getFrameJacobian(model, data, fid, LOCAL).T, self._G_sole, out=JcT[:, 12 * k:12 * k + 12])
-            ref, pose = self._foot_ref[k], oMf[fid]
-            np.subtract(pose.translation, ref.translation, out=e[:3])
-            np.matmul(ref.rotation, pin.log3(ref.rotation.T @ pose.rotation), out=e[3:])
+            pose = oMf[fid]
+            np.subtract(pose.translation, self._foot_p[k], out=e[:3])
+            np.matmul(self._foot_R[k], pin.log3(self._foot_RT[k] @ pose.rotation), out=e[3:])
             # a = -kp e - kd vel - drift
             np.multiply(-kd, pin.getFrameVelocity(model, data, fid, LWA).vector, out=a6)
             a6 -= pin.getFrameClassicalAcceleration(model, data, fid, LWA).vector
@@ -426,12 +433,12 @@ class WholeBodyController:
                 kp, w = c.hand_contact_kp, self._w_contact
                 np.subtract(p, self._hand_contact_ref[k], out=a3)
                 a3 *= -kp
-                a3 -= _kd(kp) * vel
+                a3 -= self._kd_contact * vel
             else:
                 kp, w = c.hand_kp, self._w_hand
                 np.subtract(p, self._hand_ref[k], out=a3)
                 a3 *= -kp
-                a3 -= _kd(kp) * (vel - self._hand_vref[k])
+                a3 -= self._kd_hand * (vel - self._hand_vref[k])
                 a3 += self._hand_aref[k]
             a3 -= drift
             np.multiply(w, J, out=task_J[tr])
@@ -474,19 +481,21 @@ class WholeBodyController:
         # CoM (weighted axes): its velocity and drift from the zero-acceleration pass above (no second
         # kinematics pass).
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
-        kp = c.com_kp
-        a_com = -kp * (data.com[0] - self._com_ref) - _kd(kp) * data.vcom[0] - data.acom[0]
-        ci, w = self._com_rows, self._w_com
+        a_com, ci, w = self._a_com, self._com_rows, self._w_com
+        np.subtract(data.com[0], self._com_ref, out=a_com)
+        a_com *= -c.com_kp
+        a_com -= self._kd_com * data.vcom[0]
+        a_com -= data.acom[0]
         nc_ = len(ci)
-        np.multiply(w[:, None], data.Jcom[ci], out=task_J[:nc_])
+        np.multiply(self._w_com_col, data.Jcom[ci], out=task_J[:nc_])
         np.multiply(w, a_com[ci], out=task_r[:nc_])
         # Torso orientation.
         Rt = oMf[self._torso].rotation
         kp, ws, t0 = c.torso_kp, self._w_torso, self._t_torso
         np.multiply(ws, pin.getFrameJacobian(model, data, self._torso, LWA)[3:], out=task_J[t0:t0 + 3])
-        np.matmul(self._torso_ref, pin.log3(self._torso_ref.T @ Rt), out=a3)
+        np.matmul(self._torso_ref, pin.log3(self._torso_RT @ Rt), out=a3)
         a3 *= -kp
-        a3 -= _kd(kp) * pin.getFrameVelocity(model, data, self._torso, LWA).angular
+        a3 -= self._kd_torso * pin.getFrameVelocity(model, data, self._torso, LWA).angular
         a3 -= pin.getFrameClassicalAcceleration(model, data, self._torso, LWA).angular
         np.multiply(ws, a3, out=task_r[t0:t0 + 3])
         # Cost: tasks, posture (the diagonal of P is constant, see __init__), force regularisation.
@@ -494,7 +503,7 @@ class WholeBodyController:
         gp = g[6:nv]
         np.subtract(qa, self._posture_ref, out=gp)
         gp *= kp
-        gp += _kd(kp) * va
+        gp += self._kd_posture * va
         gp *= self._posture_w
         if self.lifted:
             # Task residuals e = J dv - r as variables: rows J dv - e = r, cost 1/2 |e|^2.
@@ -523,6 +532,13 @@ class WholeBodyController:
             self.lb[hb] = self.ub[hb] = 0.0
             self.g[col:col + 3] = 0.0
         self._hand_rows_set[k] = self._contacts[k]
+
+    def _refs_changed(self):
+        """Cache the foot and torso references as plain arrays (an SE3 attribute read costs about 0.5 us)."""
+        self._foot_p = [f.translation.copy() for f in self._foot_ref]
+        self._foot_R = [f.rotation.copy() for f in self._foot_ref]
+        self._foot_RT = [R.T.copy() for R in self._foot_R]
+        self._torso_RT = self._torso_ref.T.copy()
 
     def _normals_changed(self):
         """Recompute the hands' contact frames (wall tangent, up, normal) after a change of normal."""

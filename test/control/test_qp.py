@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mtmb_ros.control.qp import make_solver
+from mtmb_ros.control.qp import _well_formed, make_solver
 
 
 def _problem():
@@ -50,3 +50,22 @@ def test_infeasible_problem_reports_failure():
 def test_unknown_backend_is_a_clear_error():
     with pytest.raises(ValueError, match='unknown QP backend'):
         make_solver('cplex', 1, 1, 0, np.ones((1, 1), bool), np.ones((1, 1), bool))
+
+
+def test_well_formed_fast_path_agrees_with_the_element_wise_check():
+    rng = np.random.default_rng(0)
+    P, g, A = np.eye(3), rng.normal(size=3), rng.normal(size=(4, 3))
+    lb, ub = np.array([-np.inf, -1.0, 0.0, -np.inf]), np.array([np.inf, 1.0, 0.0, 2.0])
+    assert _well_formed(P, g, A, lb, ub)                   # infinite bounds of both signs are fine
+    assert _well_formed(P, g, A, np.array([-np.inf, np.inf, 0.0, 0.0]), ub)    # -inf + inf: the slow path
+    big = np.full((4, 3), 1e308)                           # the sum overflows, every entry is finite
+    assert _well_formed(P, g, big, lb, ub)
+    for bad in ('P', 'g', 'A'):
+        for value in (np.nan, np.inf):
+            args = {'P': P.copy(), 'g': g.copy(), 'A': A.copy()}
+            args[bad].flat[1] = value
+            assert not _well_formed(args['P'], args['g'], args['A'], lb, ub)
+    for which in (0, 1):
+        bounds = [lb.copy(), ub.copy()]
+        bounds[which][2] = np.nan
+        assert not _well_formed(P, g, A, *bounds)
