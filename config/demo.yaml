@@ -1,5 +1,5 @@
 # `make demo`: two composed Talos workers, the optimizer, and a small MTMB-MAP-Elites experiment
-# (3 situations x 2 hand sets = 6 tasks, 800 episodes) that takes about 10 minutes on a 2-core machine.
+# (3 situations x 2 hand sets = 6 tasks, 800 episodes) that takes about 3 minutes on a 2-core machine.
 launch:
   workers: 2
   timeout: 60
