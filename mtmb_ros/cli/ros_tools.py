@@ -280,8 +280,13 @@ def cmd_topic_hz(args):
     with Session() as s:
         cls = _wait_topic_type(s, topic, args.type, args.timeout)
         stamps = []
-        s.node.create_subscription(cls, topic, lambda _m: stamps.append(time.monotonic()), _qos_for(s, topic),
-                                   raw=True)
+
+        def on_message(_msg, info):
+            # The middleware's reception time, not the callback's: a busy machine delays the executor and
+            # serves queued messages in a burst, which skewed a 1 s window by up to 50%.
+            t = info.get('received_timestamp', 0) if isinstance(info, dict) else 0
+            stamps.append(t * 1e-9 if t else time.monotonic())
+        s.node.create_subscription(cls, topic, on_message, _qos_for(s, topic), raw=True)
         start = time.monotonic()
         next_report = start + 1.0
         reports = 0
