@@ -90,7 +90,8 @@ class OsqpSolver(QPSolver):
         return s.info.status_val, s.solution.x
 
     def solve(self, P, g, A, lb, ub):
-        np.take(P.ravel(), self._p_idx, out=self._Px)
+        if self._prob is None or not self.constant_P:
+            np.take(P.ravel(), self._p_idx, out=self._Px)
         np.take(A.ravel(), self._a_idx, out=self._Ax)
         if not _well_formed(self._Px, g, self._Ax, lb, ub):
             return self._fail('non-finite problem data (NaN state?)')

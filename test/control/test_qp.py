@@ -69,3 +69,18 @@ def test_well_formed_fast_path_agrees_with_the_element_wise_check():
         bounds = [lb.copy(), ub.copy()]
         bounds[which][2] = np.nan
         assert not _well_formed(P, g, A, *bounds)
+
+
+def test_a_constant_p_is_read_at_each_set_up_only():
+    # constant_P (the controller's lifted form): P is gathered when OSQP is set up, not at every solve; a
+    # failure sets it up again, from the P it is given then.
+    P, g, A, lb, ub = _problem()
+    s = make_solver('osqp', 3, 4, 1, np.ones((3, 3), bool), A != 0)
+    s.constant_P = True
+    x, ok = s.solve(P, g, A, lb, ub)
+    assert ok and np.allclose(x, [0.25, 1.25, 1.5], atol=1e-3)
+    x, ok = s.solve(2 * P, g, A, lb, ub)          # not read: the same optimum as with P
+    assert ok and np.allclose(x, [0.25, 1.25, 1.5], atol=1e-3)
+    s.reset()
+    x, ok = s.solve(2 * P, g, A, lb, ub)          # set up again: min |x|^2 - g'x with P = 2 I
+    assert ok and np.allclose(x, [0.5, 1.0, 1.5], atol=1e-3)
