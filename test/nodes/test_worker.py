@@ -70,6 +70,13 @@ def test_composed_lockstep_topics_stay_on_the_graph_and_echo_able(composed_worke
         while any(sub.get_publisher_count() == 0 for sub in subs) and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.05)
         cmd = (0.3, 1.0, 0.6, 1.2)
+        # A warm-up episode: the worker may discover the monitor's subscriptions a little after the monitor
+        # sees its publishers; it reads the subscriber counts again at each episode start.
+        client.run(ex, convert.situation_to_msg(s), BOTH, cmd)
+        for _ in range(20):
+            ex.spin_once(timeout_sec=0.02)
+        steps.clear()
+        commands.clear()
         ros = client.run(ex, convert.situation_to_msg(s), BOTH, cmd)
         for _ in range(20):
             ex.spin_once(timeout_sec=0.02)
@@ -143,14 +150,16 @@ def test_killed_controller_gives_worker_timeout_then_a_normal_episode(separate_w
     msg = convert.situation_to_msg(s)
     first = client.run(ex, msg, RIGHT, (0.75, 0.75))          # both nodes have the situation prepared now
     _same(first, ev.evaluate(s, 'right', (0.75, 0.75)))
-    episode = client.start(ex, msg, RIGHT, (0.75, 0.75))
+    # A 60 s episode (max_time): on a loaded machine the start's answer can come late, and a 10 s episode
+    # (a few seconds of wall time here) once ended by itself before the kill.
+    episode = client.start(ex, msg, RIGHT, (0.75, 0.75), max_time=60.0)
     end = time.monotonic() + 0.3
     while time.monotonic() < end:
         ex.spin_once(timeout_sec=0.01)
-    stop_process_group(procs['wbc'])                         # mid-episode (it lasts about 2 s)
+    stop_process_group(procs['wbc'])                         # mid-episode
     r = client.wait(ex, episode, timeout=30)
     assert r.status == EpisodeResult.STATUS_WORKER_TIMEOUT
-    assert 4.0 <= r.fitness < 10.0
+    assert 4.0 <= r.fitness < 60.0
     assert procs['sim'].poll() is None
     procs['wbc'] = start_node_process('mtmb_ros.nodes.wbc_node', ns)
     wait_for_node(f'{ns}/wbc_node', timeout=60, proc=procs['wbc'])
