@@ -6,11 +6,11 @@ import pytest
 
 from mtmb_interfaces.msg import ContactTargets, ControllerCommand, EpisodeResult, SimStep
 from mtmb_interfaces.srv import ResetScenario
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from mtmb_ros.nodes import convert
 from mtmb_ros.nodes.episode_client import EpisodeClient, EpisodeError
-from mtmb_ros.nodes.sim_node import LOCKSTEP_QOS
 from mtmb_ros.scenario.episode import Evaluator
 from mtmb_ros.scenario.situation import sample_situation
 
@@ -62,9 +62,12 @@ def test_composed_lockstep_topics_stay_on_the_graph_and_echo_able(composed_worke
     for topic in ('episode_start', 'sim_step', 'controller_command'):
         assert node.count_publishers(f'{ns}/{topic}') == 1 and node.count_subscribers(f'{ns}/{topic}') == 1
     steps, commands = [], []
-    subs = [node.create_subscription(SimStep, f'{ns}/sim_step', lambda m: steps.append(m.step), LOCKSTEP_QOS),
+    # The monitor keeps 1000 messages: with the lockstep's depth of 10, a test process starved by a loaded
+    # machine lost 19 steps in a row (a monitor never slows the lockstep, so a slow one misses messages).
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    subs = [node.create_subscription(SimStep, f'{ns}/sim_step', lambda m: steps.append((m.episode, m.step)), qos),
             node.create_subscription(ControllerCommand, f'{ns}/controller_command',
-                                     lambda m: commands.append(m.step), LOCKSTEP_QOS)]
+                                     lambda m: commands.append((m.episode, m.step)), qos)]
     try:
         end = time.monotonic() + 10
         while any(sub.get_publisher_count() == 0 for sub in subs) and time.monotonic() < end:
@@ -73,10 +76,6 @@ def test_composed_lockstep_topics_stay_on_the_graph_and_echo_able(composed_worke
         # A warm-up episode: the worker may discover the monitor's subscriptions a little after the monitor
         # sees its publishers; it reads the subscriber counts again at each episode start.
         client.run(ex, convert.situation_to_msg(s), BOTH, cmd)
-        for _ in range(20):
-            ex.spin_once(timeout_sec=0.02)
-        steps.clear()
-        commands.clear()
         ros = client.run(ex, convert.situation_to_msg(s), BOTH, cmd)
         for _ in range(20):
             ex.spin_once(timeout_sec=0.02)
@@ -84,6 +83,8 @@ def test_composed_lockstep_topics_stay_on_the_graph_and_echo_able(composed_worke
         for sub in subs:
             node.destroy_subscription(sub)
     _same(ros, ev.evaluate(s, 'both', cmd))
+    steps = [k for e, k in steps if e == ros.episode]        # the measured episode's, not the warm-up's
+    commands = [k for e, k in commands if e == ros.episode]
     assert len(steps) > 100 and len(commands) > 100
     assert steps == sorted(steps) and commands == sorted(commands)
 
