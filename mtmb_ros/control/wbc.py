@@ -338,6 +338,28 @@ class WholeBodyController:
         self.solver.reset()
         self.relaxed_steps = 0
 
+    def checkpoint(self):
+        """Copy what a control step changes (open loop, no contact switch in between), for :meth:`rollback`."""
+        return (self.q.copy(), self.v.copy(), [p.copy() for p in self._hand_ref],
+                [p.copy() for p in self._hand_vref], [p.copy() for p in self._hand_aref], self.relaxed_steps,
+                list(self._contacts))
+
+    def rollback(self, cp):
+        """Go back to a :meth:`checkpoint` taken in the same episode; the QP restarts cold.
+
+        Exact only when the next step switches a hand to contact (which restarts the QP cold as well): that is
+        the only rollback a controller computing ahead needs (a first touch it did not foresee).
+        """
+        q, v, ref, vref, aref, relaxed, contacts = cp
+        if contacts != self._contacts:
+            raise ValueError('rollback across a contact switch')
+        self.q, self.v = q.copy(), v.copy()
+        for dst, src in ((self._hand_ref, ref), (self._hand_vref, vref), (self._hand_aref, aref)):
+            for d, s in zip(dst, src):
+                d[:] = s
+        self.relaxed_steps = relaxed
+        self.solver.reset()
+
     def set_hand_target(self, hand, pos, vel=None, acc=None):
         """Track world position ``pos`` (with optional reference velocity and acceleration) with ``hand``."""
         h = HANDS.index(hand)
@@ -356,6 +378,10 @@ class WholeBodyController:
         self._hand_normal[h] = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
         self._normals_changed()
         self._contacts[h] = True
+        # The QP changes a lot at a switch (a force appears, a task becomes a contact): restart it cold. This also
+        # makes the QP state after a switch independent of the steps before it, which lets a controller that
+        # computed steps ahead (rollback) answer a touch exactly as a step-by-step one does.
+        self.solver.reset()
 
     def in_contact(self, hand):
         return self._contacts[HANDS.index(hand)]

@@ -106,15 +106,30 @@ def observation_from_msg(m):
     return Observation(int(m.step), bool(m.touch_right), bool(m.touch_left), st)
 
 
-def output_to_msg(out, episode, relaxed_steps=0):
-    """Return the ControllerCommand message of a controller output."""
-    return ControllerCommand(episode=int(episode), step=int(out.step), ok=bool(out.ok),
-                             command=[] if out.command is None else _f64(out.command),
-                             head_height=float(out.head_height), base_height=float(out.base_height),
-                             relaxed_steps=int(relaxed_steps))
+def outputs_to_msg(outs, episode):
+    """Return the ControllerCommand message of consecutive controller outputs (see ControllerSide.compute_ahead)."""
+    n = len(outs)
+    last = outs[-1]
+    width = len(next((o.command for o in outs if o.command is not None), ()))
+    cmd = np.zeros((n, width))
+    for i, o in enumerate(outs):
+        if o.command is not None:
+            cmd[i] = o.command
+    return ControllerCommand(episode=int(episode), step=int(outs[0].step), periods=n, ok=bool(last.ok),
+                             command=_f64(cmd.ravel()), head_height=_f64([o.head_height for o in outs]),
+                             base_height=_f64([o.base_height for o in outs]),
+                             relaxed_steps=array.array('I', [int(o.relaxed_steps) for o in outs]))
 
 
-def output_from_msg(m):
-    """Return the core Output of a ControllerCommand message."""
-    return Output(int(m.step), bool(m.ok), np.asarray(m.command) if m.ok else None, float(m.head_height),
-                  float(m.base_height))
+def outputs_from_msg(m):
+    """Return the core Outputs of a ControllerCommand message (an empty list for the ready answer)."""
+    n = int(m.periods)
+    if n == 0:
+        return []
+    if len(m.head_height) != n or len(m.base_height) != n or len(m.relaxed_steps) != n or len(m.command) % n:
+        raise ValueError(f'malformed controller command: {n} periods, {len(m.command)} command values, '
+                         f'{len(m.head_height)} / {len(m.base_height)} / {len(m.relaxed_steps)} per-period values')
+    cmd = np.asarray(m.command).reshape(n, -1)
+    heads, bases, relaxed = np.asarray(m.head_height), np.asarray(m.base_height), np.asarray(m.relaxed_steps)
+    return [Output(int(m.step) + i, bool(m.ok) or i < n - 1, cmd[i] if (m.ok or i < n - 1) else None,
+                   float(heads[i]), float(bases[i]), int(relaxed[i])) for i in range(n)]

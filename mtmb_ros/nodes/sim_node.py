@@ -3,9 +3,11 @@
 Services: ``run_episode`` (mtmb_interfaces/RunEpisode: starts an episode; its EpisodeResult, with the same
 episode id, is published on ``episode_result``) and ``reset_scenario`` (mtmb_interfaces/ResetScenario: put the
 robot at a situation's fault time and publish its state). Lockstep: it publishes ``episode_start``, waits for the
-controller's ready answer on ``controller_command``, then publishes one ``sim_step`` per control period and
-advances the physics only when the controller's command for that step has arrived, so results never depend on
-machine speed. A controller that stays silent for ``step_timeout`` s ends the episode with ``worker_timeout``.
+controller's ready answer on ``controller_command``, then publishes ``sim_step`` and advances the physics only
+by the control periods whose commands have arrived, so results never depend on machine speed. A command message
+may answer several periods (computed ahead by the controller): the node applies them in turn and sends the next
+``sim_step`` after the last, or at once at a hand's first wall touch, which the controller did not foresee.
+A controller that stays silent for ``step_timeout`` s ends the episode with ``worker_timeout``.
 Monitoring: ``clock`` (rosgraph_msgs/Clock) and ``joint_states`` (sensor_msgs/JointState) every
 ``monitor_every`` control periods (0: never). Parameters: ``config`` (YAML file, empty: defaults),
 ``step_timeout``, ``ready_timeout``, ``monitor_every``.
@@ -168,11 +170,18 @@ class SimNode(Node):
 
     def on_command(self, msg):
         """Take a ``controller_command`` message from DDS (separate processes)."""
+        if self.state == IDLE or msg.episode != self.episode:
+            return
         ready = msg.step == ControllerCommand.STEP_READY
-        self.on_output(msg.episode, msg.step, None if ready else convert.output_from_msg(msg), msg.relaxed_steps)
+        try:
+            outs = None if ready else convert.outputs_from_msg(msg)
+        except ValueError as e:
+            self.get_logger().error(f'episode {msg.episode}: {e}')
+            return          # the watchdog ends the episode if no good command follows
+        self.on_output(msg.episode, msg.step, outs)
 
-    def on_output(self, episode, step, out, relaxed_steps):
-        """Advance one control period with the controller's answer (``out``: a core Output; None: ready)."""
+    def on_output(self, episode, step, outs):
+        """Advance by the controller's answer (``outs``: core Outputs of consecutive periods; None: ready)."""
         if self.state == IDLE or episode != self.episode:
             return
         self.last_seen = time.monotonic()
@@ -183,14 +192,12 @@ class SimNode(Node):
             obs = self.side.start(situation, hands, cmd, max_time)
             self.state = RUNNING
         else:
-            if step != self.side.k:
+            if step != self.side.k or not outs:
                 if step == ControllerCommand.STEP_READY:
                     return          # a second ready answer (to a repeated episode start)
                 self.get_logger().warn(f'ignored a command for step {step} (at step {self.side.k})')
                 return
-            obs = self.side.advance(out)
-            self.relaxed = relaxed_steps
-            self.monitor()
+            obs = self.side.advance_many(outs, self.monitor)
             if obs is None:
                 self.finish()
                 return
@@ -206,11 +213,10 @@ class SimNode(Node):
                 result.fitness = situation.fault_time
             else:
                 self.side._stop(status, self.side.situation.fault_time + self.side.k * self.side.dt, why)
-                result = self.side.result(getattr(self, 'relaxed', 0))
+                result = self.side.result()
         else:
-            result = self.side.result(getattr(self, 'relaxed', 0))
+            result = self.side.result()
         result.wall_time = time.perf_counter() - self.t0
-        self.relaxed = 0
         self.state = IDLE
         self.pub_result.publish(convert.result_to_msg(result, self.episode))
 

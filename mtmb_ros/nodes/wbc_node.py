@@ -6,6 +6,11 @@ to ``sim_step`` (contact events and, in closed loop, the robot's state), and ans
 gains and QP backend come from the ``controller`` section of the config file (parameter ``config``), the same
 file the simulation node reads: both nodes recompute a situation's fault-time snapshot, which must agree.
 The controller values are exposed read-only as ROS parameters (``mtmb param get /wbc_node hand_weight``).
+Parameter ``lookahead``: control periods answered per ``sim_step`` in open loop (0, the default: 16 across
+processes, 1 in a composed worker, where a round trip costs next to nothing). The periods after the observed one
+are computed on the assumption that no hand touches the wall for the first time; at such a touch the sim node
+sends that step and the controller rolls back to it, so the result is the step-by-step one, bit for bit
+(:meth:`~mtmb_ros.scenario.episode.ControllerSide.compute_ahead`).
 In a composed worker the lockstep messages to and from the sim node of the same process are delivered
 in-process (:mod:`mtmb_ros.nodes.intra_process`; DDS copies, sent only for monitors, are dropped here).
 """
@@ -21,6 +26,8 @@ from mtmb_ros.nodes import convert, spinning
 from mtmb_ros.nodes.sim_node import LOCKSTEP_QOS
 from mtmb_ros.scenario.episode import ControllerSide, Evaluator
 
+DDS_LOOKAHEAD = 16      # a round trip across processes is ~250 us here, half a control step (bench/ros_overhead.py)
+
 
 class WbcNode(Node):
     """ROS shell over :class:`ControllerSide`."""
@@ -28,6 +35,7 @@ class WbcNode(Node):
     def __init__(self, **kwargs):
         super().__init__('wbc_node', **kwargs)
         self.declare_parameter('config', '')
+        self.declare_parameter('lookahead', 0)
         cfg = load_config(self.get_parameter('config').value or None)
         self.ev = Evaluator(cfg)
         for key, value in sorted(cfg.raw.get('controller', {}).items()):
@@ -54,7 +62,10 @@ class WbcNode(Node):
 
     def _read_only(self, params):
         from rcl_interfaces.msg import SetParametersResult
-        names = [p.name for p in params if p.name != 'use_sim_time']
+        for p in params:
+            if p.name == 'lookahead' and (not isinstance(p.value, int) or p.value < 0):
+                return SetParametersResult(successful=False, reason='lookahead must be an integer >= 0')
+        names = [p.name for p in params if p.name not in ('use_sim_time', 'lookahead')]
         if names:
             return SetParametersResult(successful=False, reason='controller parameters come from the config file '
                                        'shared with the simulation node; restart both with another config')
@@ -72,15 +83,18 @@ class WbcNode(Node):
         if self.link is None:
             self.pub.publish(msg)
         else:
-            self.link.send(self.pub, (episode, ControllerCommand.STEP_READY, None, 0), lambda: msg)
+            self.link.send(self.pub, (episode, ControllerCommand.STEP_READY, None), lambda: msg)
 
-    def _send_output(self, episode, out):
-        relaxed = self.side.ctl.relaxed_steps
+    def _send_outputs(self, episode, outs):
         if self.link is None:
-            self.pub.publish(convert.output_to_msg(out, episode, relaxed))
+            self.pub.publish(convert.outputs_to_msg(outs, episode))
         else:
-            self.link.send(self.pub, (episode, out.step, out, relaxed),
-                           lambda: convert.output_to_msg(out, episode, relaxed))
+            self.link.send(self.pub, (episode, outs[0].step, outs), lambda: convert.outputs_to_msg(outs, episode))
+
+    def lookahead(self):
+        """Control periods to answer per observation (the parameter, 0 resolved by the route)."""
+        n = self.get_parameter('lookahead').value
+        return n if n > 0 else (1 if self.link is not None else DDS_LOOKAHEAD)
 
     def on_start(self, msg):
         """Restore the fault-time state of the episode's situation and answer ready."""
@@ -103,6 +117,7 @@ class WbcNode(Node):
             self.episode = None
             return          # the simulation node's watchdog ends the episode
         self.episode, self.stepping = msg.episode, False
+        self.periods = self.lookahead()     # read once per episode: a step is too short for a parameter lookup
         self._send_ready(msg.episode)
 
     def on_step(self, msg):
@@ -114,7 +129,12 @@ class WbcNode(Node):
         if episode != self.episode:
             return
         self.stepping = True
-        self._send_output(episode, self.side.compute(obs))
+        try:
+            outs = self.side.compute_ahead(obs, self.periods)
+        except ValueError as e:       # an observation out of sequence: no answer, the sim node's watchdog ends it
+            self.get_logger().error(f'episode {episode}: {e}')
+            return
+        self._send_outputs(episode, outs)
 
 
 def main(args=None):

@@ -151,11 +151,13 @@ class Evaluator:
         situation.snapshot = Snapshot(sim.state(), ctl.get_state())
         return None
 
-    def evaluate(self, situation, hands, command, max_time=None):
+    def evaluate(self, situation, hands, command, max_time=None, lookahead=1):
         """Evaluate ``command`` on the task (``situation``, ``hands``); never raises on a bad command.
 
         The loop is the one the ROS nodes run, with the two sides in one process: the controller turns an
-        :class:`Observation` into an :class:`Output`, the simulation turns that into the next observation.
+        :class:`Observation` into :class:`Output` (s), the simulation turns them into the next observation.
+        ``lookahead`` > 1 makes the controller compute that many control periods per observation, as the wbc
+        node does across processes (:meth:`ControllerSide.compute_ahead`); the result is the same, bit for bit.
         """
         t0 = time.perf_counter()
         cmd, why = check_command(command, hands, self.cfg.scenario)
@@ -170,8 +172,8 @@ class Evaluator:
         obs = sim_side.start(situation, hands, cmd, max_time)
         ctl_side.start(situation, hands, cmd)
         while obs is not None:
-            obs = sim_side.advance(ctl_side.compute(obs))
-        result = sim_side.result(self.ctl.relaxed_steps)
+            obs = sim_side.advance_many(ctl_side.compute_ahead(obs, lookahead))
+        result = sim_side.result()
         result.wall_time = time.perf_counter() - t0
         return result
 
@@ -204,6 +206,7 @@ class Output:
     command: np.ndarray         # position targets (position actuation) or torques, description order
     head_height: float
     base_height: float
+    relaxed_steps: int = 0      # steps of the episode so far solved only after relaxing the QP's limits
 
 
 class SimulationSide:
@@ -230,6 +233,7 @@ class SimulationSide:
         self.steps = int(round((self.max_time - situation.fault_time) / self.dt))
         self.reached, self.events = {}, []
         self.status, self.t_stop = TIMEOUT, self.max_time
+        self.relaxed, self.new_touch = 0, False
         return self._observe(False, False)
 
     def _observe(self, right, left):
@@ -249,6 +253,8 @@ class SimulationSide:
             raise ValueError(f'controller output for step {out.step}, expected {self.k}')
         if not out.ok:
             return self._stop(CONTROLLER_FAILURE, t_now, f'QP failed at {t_now:.3f} s')
+        self.relaxed = out.relaxed_steps
+        self.new_touch = False
         sim.set_targets(out.command)
         sim.step()
         self.k += 1
@@ -258,6 +264,7 @@ class SimulationSide:
         code, right, left = sim.contact_event()
         for h, touch in (('right', right), ('left', left)):
             if touch and h not in self.reached:
+                self.new_touch = True       # the controller switches this hand to contact on this observation
                 self.reached[h] = tuple(float(x) for x in wall.to_wall(sim.hand_position(h)))
                 x, z = self.reached[h]
                 self.events.append(f'{h} hand on the wall at {t:.3f} s, X={x:.3f} Z={z:.3f}')
@@ -272,10 +279,29 @@ class SimulationSide:
             return None
         return self._observe(right, left)
 
-    def result(self, relaxed_steps=0):
-        """Return the :class:`EpisodeResult` of the episode that ended."""
+    def advance_many(self, outs, on_step=None):
+        """Apply consecutive outputs (from :meth:`ControllerSide.compute_ahead`), calling ``on_step()`` after each.
+
+        Returns the next observation, or None when the episode ends. It stops early at a hand's first wall
+        touch, which the controller did not foresee: the rest of ``outs`` assumed none, and that observation
+        makes the controller roll back to it.
+        """
+        for out in outs:
+            obs = self.advance(out)
+            if on_step is not None:
+                on_step()
+            if obs is None or self.new_touch:
+                return obs
+        return obs
+
+    def result(self, relaxed_steps=None):
+        """Return the :class:`EpisodeResult` of the episode that ended.
+
+        ``relaxed_steps`` defaults to the count the last applied output carried.
+        """
         active = HANDS_OF_TASK[self.hands]
         events = list(self.events)
+        relaxed_steps = self.relaxed if relaxed_steps is None else relaxed_steps
         if relaxed_steps:
             events.append(f'QP solved with relaxed joint and torque limits on {relaxed_steps} step(s)')
         cells = None
@@ -305,6 +331,40 @@ class ControllerSide:
         self.targets = {h: wall.to_world(command[2 * i], command[2 * i + 1], self.sc.target_offset)
                         for i, h in enumerate(self.active)}
         self.starts = {}
+        self.next_step, self.checkpoints = 0, {}
+
+    def compute_ahead(self, obs, periods=1):
+        """Answer ``obs`` and the ``periods - 1`` control periods after it; return the list of outputs.
+
+        In open loop the controller never reads the robot's state: its only input is a hand's first wall touch.
+        The periods after ``obs`` are computed on the assumption that no hand touches the wall for the first
+        time (the list stops early at a failed QP). If one does, the simulation stops applying the list there and
+        sends that step's observation: the controller then rolls back to its checkpoint of that step and goes on
+        from it, exactly as if it had computed one step per observation (the touch restarts the QP cold either
+        way, see ``WholeBodyController.set_hand_contact``). Lists start after step 1 (which sets the reach's
+        start) and never in closed loop, which needs every measured state.
+        """
+        ctl, k = self.ctl, obs.step
+        if k < self.next_step:
+            cp = self.checkpoints.get(k)
+            if cp is None:
+                raise ValueError(f'observation of step {k}: no checkpoint (next step {self.next_step})')
+            if not any(t and not ctl.in_contact(h) for h, t in (('right', obs.touch_right),
+                                                                ('left', obs.touch_left))):
+                raise ValueError(f'observation of step {k} before the next step {self.next_step} without a '
+                                 'first touch: the computed steps would not be exact')
+            ctl.rollback(cp)
+        elif k != self.next_step:
+            raise ValueError(f'observation of step {k}, expected {self.next_step}')
+        self.checkpoints.clear()
+        outs = [self.compute(obs)]
+        n = periods if ctl.cfg.open_loop and k >= 1 else 1
+        while len(outs) < n and outs[-1].ok:
+            j = k + len(outs)
+            self.checkpoints[j] = ctl.checkpoint()
+            outs.append(self.compute(Observation(j, ctl.in_contact('right'), ctl.in_contact('left'))))
+        self.next_step = k + len(outs)
+        return outs
 
     def compute(self, obs):
         """Answer ``obs`` with the next servo targets (or torques)."""
@@ -326,7 +386,7 @@ class ControllerSide:
             q, v = simmod.measured_pin_state(obs.state, ctl)
             ok = ctl.step(q, v)
             u = ctl.torques() if ok else None
-        return Output(k, ok, u, ctl.head_height, ctl.base_height)
+        return Output(k, ok, u, ctl.head_height, ctl.base_height, ctl.relaxed_steps)
 
 
 _DEFAULT = None

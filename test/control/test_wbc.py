@@ -123,3 +123,38 @@ def test_a_nan_state_fails_the_step_without_raising(ev):
     c.reset(ev.q_start)
     c.q[10] = np.nan
     assert c.step() is False
+
+
+def test_a_contact_switch_restarts_the_qp_cold_and_a_rollback_replays_exactly(ev):
+    ctl = ev.ctl
+    ctl.reset(ev.q_start)
+    target = ctl.hand_position('right') + np.array([0.1, -0.1, 0.1])
+    ctl.set_hand_target('right', target)
+    for _ in range(5):
+        assert ctl.step()
+    assert ctl.solver._prob is not None                 # warm: OSQP kept between steps
+    cp = ctl.checkpoint()
+    ctl.set_hand_contact('right', [0.0, 1.0, 0.0])
+    assert ctl.solver._prob is None                     # cold after the switch
+    with pytest.raises(ValueError, match='contact switch'):
+        ctl.rollback(cp)
+    # Steps computed ahead, then a rollback before a switch: the same as switching at once.
+    ctl.reset(ev.q_start)
+    ctl.set_hand_target('right', target)
+    for _ in range(5):
+        assert ctl.step()
+    cp = ctl.checkpoint()
+    for _ in range(3):
+        assert ctl.step()
+    ctl.set_hand_target('right', target + 0.05)          # what the speculative steps changed
+    ctl.rollback(cp)
+    ctl.set_hand_contact('right', [0.0, 1.0, 0.0])
+    assert ctl.step()
+    ahead = ctl.q.copy()
+    ctl.reset(ev.q_start)
+    ctl.set_hand_target('right', target)
+    for _ in range(5):
+        assert ctl.step()
+    ctl.set_hand_contact('right', [0.0, 1.0, 0.0])
+    assert ctl.step()
+    assert np.array_equal(ctl.q, ahead)

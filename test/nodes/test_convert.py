@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from builtin_interfaces.msg import Time
-from mtmb_interfaces.msg import Fault
+from mtmb_interfaces.msg import ControllerCommand, Fault
 
 from mtmb_ros.nodes import convert
 from mtmb_ros.robot.faults import FaultSet
@@ -42,10 +42,31 @@ def test_lockstep_messages_round_trip_exactly():
     assert (obs.step, obs.touch_right, obs.touch_left) == (5, True, False)
     assert np.array_equal(obs.state.q, st.q, equal_nan=True) and np.array_equal(obs.state.base_qvel, st.base_qvel)
     assert convert.observation_from_msg(convert.observation_to_msg(Observation(1, False, True), 1, 4.0)).state is None
-    out = Output(5, True, np.array([0.1, 1 / 3]), 1.4, 1.0)
-    back = convert.output_from_msg(convert.output_to_msg(out, 1, 2))
-    assert back.step == 5 and back.ok and np.array_equal(back.command, out.command)
-    assert (back.head_height, back.base_height) == (1.4, 1.0)
+    outs = [Output(5, True, np.array([0.1, 1 / 3]), 1.4, 1.0, 2), Output(6, True, np.array([0.2, 2 / 3]), 1.3, 0.9, 3)]
+    back = convert.outputs_from_msg(convert.outputs_to_msg(outs, 1))
+    assert [o.step for o in back] == [5, 6] and all(o.ok for o in back)
+    for o, b in zip(outs, back):
+        assert np.array_equal(b.command, o.command)
+        assert (b.head_height, b.base_height, b.relaxed_steps) == (o.head_height, o.base_height, o.relaxed_steps)
+
+
+def test_a_failed_last_period_round_trips_and_ready_has_no_outputs():
+    outs = [Output(5, True, np.array([0.1, 0.2]), 1.4, 1.0), Output(6, False, None, 1.3, 0.9)]
+    back = convert.outputs_from_msg(convert.outputs_to_msg(outs, 1))
+    assert back[0].ok and np.array_equal(back[0].command, outs[0].command)
+    assert not back[1].ok and back[1].command is None and back[1].step == 6
+    ready = ControllerCommand(episode=1, step=ControllerCommand.STEP_READY, ok=True)
+    assert convert.outputs_from_msg(ready) == []
+
+
+def test_a_malformed_controller_command_raises_value_error():
+    bad = ControllerCommand(episode=1, step=3, periods=2, ok=True, command=[0.1] * 3, head_height=[1.0, 1.0],
+                            base_height=[1.0, 1.0], relaxed_steps=[0, 0])
+    with pytest.raises(ValueError, match='malformed'):
+        convert.outputs_from_msg(bad)
+    bad.command, bad.head_height = [0.1] * 4, [1.0]
+    with pytest.raises(ValueError, match='malformed'):
+        convert.outputs_from_msg(bad)
 
 
 def test_result_to_msg_uses_wall_coordinates():

@@ -36,8 +36,11 @@ def _same(ros, core):
     assert list(ros.events) == list(core.events)
 
 
-def test_ros_episode_gives_the_in_process_result(composed_worker, ros_client, local):
-    ns, _ = composed_worker
+@pytest.mark.parametrize('worker', ['composed_worker', 'separate_worker'])
+def test_ros_episode_gives_the_in_process_result(worker, request, ros_client, local):
+    # Across processes the controller answers 16 control periods per sim_step and rolls back at a first
+    # touch (the first command touches the wall): still the in-process, step-by-step result.
+    ns, _ = request.getfixturevalue(worker)
     node, ex = ros_client
     ev, s = local
     client = EpisodeClient(node, ns)

@@ -73,3 +73,53 @@ def test_qp_failure_ends_the_episode_with_a_status(evaluator, saved_situation, m
     r = evaluator.evaluate(saved_situation, 'right', (0.75, 0.75))
     assert r.status == ep.CONTROLLER_FAILURE
     assert abs(r.fitness - (saved_situation.fault_time + 50 * evaluator.cfg.sim.control_dt)) < 1e-9
+
+
+def _same_result(a, b):
+    da, db = a.to_dict(), b.to_dict()
+    da.pop('wall_time')
+    db.pop('wall_time')
+    assert da == db
+
+
+@pytest.mark.parametrize('hands,command', [('right', (0.75, 0.75)), ('both', (0.3, 1.0, 0.6, 1.2))])
+def test_computing_ahead_gives_the_step_by_step_result_bit_for_bit(evaluator, saved_situation, monkeypatch,
+                                                                   hands, command):
+    ref = evaluator.evaluate(saved_situation, hands, command)
+    rollbacks = []
+    real = evaluator.ctl.rollback
+    monkeypatch.setattr(evaluator.ctl, 'rollback', lambda cp: (rollbacks.append(1), real(cp)))
+    for n in (5, 16):
+        _same_result(evaluator.evaluate(saved_situation, hands, command, lookahead=n), ref)
+    if ref.reached:      # a first touch fell inside a list of computed steps at least once: the rollback ran
+        assert rollbacks
+
+
+def test_computing_ahead_stops_at_a_failed_qp_with_the_same_status_and_time(evaluator, saved_situation,
+                                                                            monkeypatch):
+    calls = {'n': 0}
+    real = evaluator.ctl.solver.solve
+
+    def failing(*args):
+        calls['n'] += 1
+        if calls['n'] > 50:
+            return np.full(evaluator.ctl.nx, np.nan), False
+        return real(*args)
+    monkeypatch.setattr(evaluator.ctl.solver, 'solve', failing)
+    r = evaluator.evaluate(saved_situation, 'right', (0.75, 0.75), lookahead=16)
+    assert r.status == ep.CONTROLLER_FAILURE
+    assert abs(r.fitness - (saved_situation.fault_time + 50 * evaluator.cfg.sim.control_dt)) < 1e-9
+
+
+def test_an_observation_out_of_sequence_is_refused(evaluator, saved_situation):
+    side = ep.ControllerSide(evaluator)
+    side.start(saved_situation, 'right', (0.75, 0.75))
+    side.compute_ahead(ep.Observation(0, False, False))
+    outs = side.compute_ahead(ep.Observation(1, False, False), 8)
+    assert [o.step for o in outs] == list(range(1, 9))
+    with pytest.raises(ValueError, match='without a first touch'):
+        side.compute_ahead(ep.Observation(4, False, False), 8)       # a rollback that no touch explains
+    with pytest.raises(ValueError, match='expected 9'):
+        side.compute_ahead(ep.Observation(12, False, False), 8)
+    assert [o.step for o in side.compute_ahead(ep.Observation(4, True, False), 8)] == list(range(4, 12))
+    assert evaluator.ctl.in_contact('right')
