@@ -2,8 +2,8 @@
 
 The same episodes (situation 2 of seed 0, a few right-hand and both-hand commands) are run in-process, on a
 composed worker (sim_node + wbc_node in one process), on a separate pair (two processes), interleaved job by
-job so that all three see the same load, and then on two composed workers at once. Each worker first runs one
-warm-up episode (it prepares the situation's fault-time snapshot).
+job so that all three see the same load, and then on two composed workers at once (each job twice, longest
+first). Each worker first runs one warm-up episode (it prepares the situation's fault-time snapshot).
 Prints the ratios to in-process time per episode (the median over the jobs of each job's ratio, the three
 runs of a job being back to back, so that a load spike on this shared machine moves one job, not the figure;
 the ratio of the summed times is printed too), the episodes per second with 1 and 2 workers, and one JSON
@@ -99,7 +99,10 @@ def main(argv=None):
                 c.run(ex, msg, 0, (0.75, 0.75))
             t0 = time.perf_counter()
             pending = {}
-            queue = list(jobs) * 2
+            # Longest first (durations from the composed runs above): a batch this small would otherwise end
+            # with one worker idle while the other runs a 10 s episode; an optimizer's queue has no such end.
+            order = np.argsort(-np.array(times['composed']), kind='stable')
+            queue = [jobs[i] for i in order for _ in range(2)]
             while queue or pending:
                 for c in clients:
                     if c not in pending and queue:

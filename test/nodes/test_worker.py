@@ -183,3 +183,51 @@ def test_namespaced_workers_do_not_cross_talk(composed_worker, separate_worker, 
     r1, r0 = c1.wait(ex, e1), c0.wait(ex, e0)
     _same(r0, ev.evaluate(s, 'right', (0.75, 0.75)))
     _same(r1, ev.evaluate(s, 'right', (-0.5, 1.4)))
+
+
+def _set_lookahead(node, ex, ns, value):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    cli = node.create_client(SetParameters, f'{ns}/wbc_node/set_parameters')
+    assert cli.wait_for_service(timeout_sec=10)
+    p = Parameter(name='lookahead', value=ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value))
+    fut = cli.call_async(SetParameters.Request(parameters=[p]))
+    ex.spin_until_future_complete(fut, timeout_sec=20)
+    node.destroy_client(cli)
+    return fut.result().results[0]
+
+
+def test_lookahead_is_a_checked_parameter_and_any_value_gives_the_same_result(separate_worker, ros_client, local):
+    ns, procs = separate_worker
+    node, ex = ros_client
+    ev, s = local
+    client = EpisodeClient(node, ns)
+    client.wait_ready(ex)
+    bad = _set_lookahead(node, ex, ns, -1)
+    assert not bad.successful and 'lookahead' in bad.reason
+    try:
+        for n in (1, 3):
+            assert _set_lookahead(node, ex, ns, n).successful
+            ros = client.run(ex, convert.situation_to_msg(s), RIGHT, (0.75, 0.75))
+            _same(ros, ev.evaluate(s, 'right', (0.75, 0.75)))
+    finally:
+        assert _set_lookahead(node, ex, ns, 0).successful
+
+
+def test_a_malformed_controller_command_is_refused_and_the_sim_node_stays_up(separate_worker, ros_client, local):
+    ns, procs = separate_worker
+    node, ex = ros_client
+    ev, s = local
+    client = EpisodeClient(node, ns)
+    client.wait_ready(ex)
+    pub = node.create_publisher(ControllerCommand, f'{ns}/controller_command',
+                                QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    try:
+        episode = client.start(ex, convert.situation_to_msg(s), RIGHT, (0.0, 1.0))
+        pub.publish(ControllerCommand(episode=episode, step=0, periods=3, ok=True, command=[0.1] * 5,
+                                      head_height=[1.0], base_height=[1.0], relaxed_steps=[0]))
+        r = client.wait(ex, episode)      # the real controller's answers still run the episode
+        _same(r, ev.evaluate(s, 'right', (0.0, 1.0)))
+    finally:
+        node.destroy_publisher(pub)
+    assert all(p.poll() is None for p in procs.values())
