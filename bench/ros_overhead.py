@@ -2,8 +2,9 @@
 
 The same episodes (situation 2 of seed 0, a few right-hand and both-hand commands) are run in-process, on a
 composed worker (sim_node + wbc_node in one process), on a separate pair (two processes), interleaved job by
-job so that all three see the same load, and then on two composed workers at once (each job twice, longest
-first). Each worker first runs one warm-up episode (it prepares the situation's fault-time snapshot).
+job (each job starting with another of the three) so that all three see the same load, and then on two
+composed workers at once (each job twice, longest first). Each worker first runs one warm-up episode (it
+prepares the situation's fault-time snapshot).
 Prints the ratios to in-process time per episode (the median over the jobs of each job's ratio, the three
 runs of a job being back to back, so that a load spike on this shared machine moves one job, not the figure;
 the ratio of the summed times is printed too), the episodes per second with 1 and 2 workers, and one JSON
@@ -78,13 +79,15 @@ def main(argv=None):
             for client in clients.values():
                 client.wait_ready(ex, timeout=120)
                 client.run(ex, msg, 0, (0.75, 0.75))                       # warm-up: both nodes prepare
-            for hands, cmd in jobs:
-                t0 = time.perf_counter()
-                ev.evaluate(s, hands, cmd)
-                times['inproc'].append(time.perf_counter() - t0)
-                for label, client in clients.items():
+            runs = [('inproc', lambda hands, cmd: ev.evaluate(s, hands, cmd))]
+            runs += [(label, lambda hands, cmd, c=client: c.run(ex, msg, convert.HANDS_TO_MSG[hands], cmd))
+                     for label, client in clients.items()]
+            for j, (hands, cmd) in enumerate(jobs):
+                # The three runs of a job in turn, starting with a different one each job: a machine that
+                # slows down for a few seconds then weighs on no variant more than on the others.
+                for label, run in runs[j % 3:] + runs[:j % 3]:
                     t0 = time.perf_counter()
-                    client.run(ex, msg, convert.HANDS_TO_MSG[hands], cmd)
+                    run(hands, cmd)
                     times[label].append(time.perf_counter() - t0)
         finally:
             stop(procs)
