@@ -53,10 +53,11 @@ class OsqpSolver(QPSolver):
         self._Acsc = sp.csc_matrix((np.ones(len(ar)), (ar, ac)), shape=(m, n))
         self._Px = np.empty(len(pr))
         self._Ax = np.empty(len(ar))
-        # Tolerances 1e-4 (OSQP's default over-relaxation alpha 1.6, a termination check every 5 iterations):
-        # 29 ADMM iterations per step on average against 50 with 1e-5 and alpha 1.8 (the previous settings),
-        # with the same status on 128 of 128 episodes (bench/control_rate.py --variants osqp_1e-5).
-        self._defaults = dict(verbose=False, eps_abs=1e-4, eps_rel=1e-4, max_iter=4000, polishing=False,
+        # Tolerances: absolute 1e-4, relative 1e-3 (OSQP's default over-relaxation alpha 1.6, a termination check
+        # every 5 iterations). 21 ADMM iterations per step against 46 with a relative 1e-4, and 50 with 1e-5 and
+        # alpha 1.8 (the settings of session 2); the same status on 99.6% of 500 episodes and on saved / not
+        # saved on all (bench/control_rate.py --variants osqp_rel_1e-4, osqp_1e-5).
+        self._defaults = dict(verbose=False, eps_abs=1e-4, eps_rel=1e-3, max_iter=4000, polishing=False,
                               warm_starting=True, adaptive_rho=True, check_termination=5, alpha=1.6)
         self._defaults.update(self.settings)
         self._prob = None

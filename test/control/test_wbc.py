@@ -114,8 +114,10 @@ def test_without_torque_rows_the_torques_still_satisfy_the_dynamics(ev):
     expected = M[6:] @ x[:nv] - c._JcT[6:] @ x[nv:nc] + c.data.nle[6:]
     assert np.allclose(c.torques(), expected[c.v_idx - 6])
     base = M[:6] @ x[:nv] + c.data.nle[:6] - c._JcT[:6] @ x[nv:nc]
-    # The unactuated rows hold to OSQP's termination criterion: eps_abs + eps_rel * |row scale| (1e-4 each).
-    assert np.abs(base).max() < 1e-4 * (1.0 + np.abs(c.data.nle[:6]).max())
+    # The unactuated rows hold to OSQP's termination criterion, eps_abs + eps_rel * |row scale| (the settings in
+    # use: 1e-4 and 1e-3 by default).
+    st = c.solver._prob._solver.get_settings()
+    assert np.abs(base).max() < st.eps_abs + st.eps_rel * np.abs(c.data.nle[:6]).max()
 
 
 def test_a_nan_state_fails_the_step_without_raising(ev):
