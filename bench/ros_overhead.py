@@ -8,7 +8,9 @@ prepares the situation's fault-time snapshot).
 Prints the ratios to in-process time per episode (the median over the jobs of each job's ratio, the three
 runs of a job being back to back, so that a load spike on this shared machine moves one job, not the figure;
 the ratio of the summed times is printed too), the episodes per second with 1 and 2 workers, and one JSON
-line. Runs on a ROS domain of its own with localhost discovery. Usage: python bench/ros_overhead.py [--repeats 2]
+line. The separate pair runs as `mtmb up --separate` does (the controller answers 16 control periods per
+round trip, see wbc_node). Runs on a ROS domain of its own with localhost discovery.
+Usage: python bench/ros_overhead.py [--repeats 2]
 """
 
 import argparse
