@@ -60,7 +60,8 @@ def test_right_task_takes_the_first_two_values_of_a_4d_command(evaluator, saved_
     assert why is None and cmd == (0.75, 0.75)
 
 
-def test_qp_failure_ends_the_episode_with_a_status(evaluator, saved_situation, monkeypatch):
+@pytest.mark.parametrize('lookahead', [1, 16])     # 16: the list of computed steps stops at the failed QP
+def test_qp_failure_ends_the_episode_with_a_status(evaluator, saved_situation, monkeypatch, lookahead):
     calls = {'n': 0}
     real = evaluator.ctl.solver.solve
 
@@ -70,7 +71,7 @@ def test_qp_failure_ends_the_episode_with_a_status(evaluator, saved_situation, m
             return np.full(evaluator.ctl.nx, np.nan), False
         return real(*args)
     monkeypatch.setattr(evaluator.ctl.solver, 'solve', failing)
-    r = evaluator.evaluate(saved_situation, 'right', (0.75, 0.75))
+    r = evaluator.evaluate(saved_situation, 'right', (0.75, 0.75), lookahead=lookahead)
     assert r.status == ep.CONTROLLER_FAILURE
     assert abs(r.fitness - (saved_situation.fault_time + 50 * evaluator.cfg.sim.control_dt)) < 1e-9
 
@@ -93,22 +94,6 @@ def test_computing_ahead_gives_the_step_by_step_result_bit_for_bit(evaluator, sa
         _same_result(evaluator.evaluate(saved_situation, hands, command, lookahead=n), ref)
     if ref.reached:      # a first touch fell inside a list of computed steps at least once: the rollback ran
         assert rollbacks
-
-
-def test_computing_ahead_stops_at_a_failed_qp_with_the_same_status_and_time(evaluator, saved_situation,
-                                                                            monkeypatch):
-    calls = {'n': 0}
-    real = evaluator.ctl.solver.solve
-
-    def failing(*args):
-        calls['n'] += 1
-        if calls['n'] > 50:
-            return np.full(evaluator.ctl.nx, np.nan), False
-        return real(*args)
-    monkeypatch.setattr(evaluator.ctl.solver, 'solve', failing)
-    r = evaluator.evaluate(saved_situation, 'right', (0.75, 0.75), lookahead=16)
-    assert r.status == ep.CONTROLLER_FAILURE
-    assert abs(r.fitness - (saved_situation.fault_time + 50 * evaluator.cfg.sim.control_dt)) < 1e-9
 
 
 def test_an_observation_out_of_sequence_is_refused(evaluator, saved_situation):
