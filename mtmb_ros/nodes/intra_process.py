@@ -23,10 +23,10 @@ from mtmb_ros.nodes.listeners import Listeners
 class Link:
     """The in-process route of the lockstep topics between two nodes."""
 
-    def __init__(self):
+    def __init__(self, listeners=None):
         self.queue = deque()
         self.routes = {}
-        self.listeners = Listeners()
+        self.listeners = listeners if listeners is not None else Listeners()
 
     def route(self, publisher, callback):
         """Deliver what is sent on ``publisher`` to ``callback`` (the peer node's in-process callback)."""
@@ -35,10 +35,6 @@ class Link:
     def monitored(self, publisher):
         """Whether a subscriber other than the peer node listens to ``publisher`` (cached, see Listeners)."""
         return self.listeners.count(publisher) > 1      # the peer's own subscription is one
-
-    def refresh(self):
-        """Read the subscriber counts again at the next send (the sim node calls this at each episode start)."""
-        self.listeners.clear()
 
     def send(self, publisher, args, make_msg):
         """Queue ``callback(*args)`` for the peer; publish ``make_msg()`` over DDS too if anyone else listens."""
@@ -49,7 +45,7 @@ class Link:
 
 def connect(sim, wbc):
     """Route the lockstep topics of ``sim`` (SimNode) and ``wbc`` (WbcNode) in-process; return the Link."""
-    link = Link()
+    link = Link(sim.listeners)      # one cache of subscriber counts, cleared by the sim node at each episode start
     link.route(sim.pub_start, wbc.on_start)
     link.route(sim.pub_step, wbc.on_observation)
     link.route(wbc.pub, sim.on_output)

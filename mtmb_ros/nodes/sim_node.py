@@ -120,8 +120,6 @@ class SimNode(Node):
         self.start_msg = EpisodeStart(episode=self.episode, situation=convert.situation_to_msg(situation),
                                       hands=request.hands, command=list(cmd))
         self.listeners.clear()      # a monitor that subscribed since the last episode gets all of this one
-        if self.link is not None:
-            self.link.refresh()
         self._send_start()
         self.state, self.last_seen = WAITING, time.monotonic()
         self.last_start = self.last_seen
