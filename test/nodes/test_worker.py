@@ -223,6 +223,10 @@ def test_a_malformed_controller_command_is_refused_and_the_sim_node_stays_up(sep
     pub = node.create_publisher(ControllerCommand, f'{ns}/controller_command',
                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
     try:
+        deadline = time.monotonic() + 20
+        while pub.get_subscription_count() < 1:        # matched with the sim node, so that it gets the message
+            assert time.monotonic() < deadline
+            ex.spin_once(timeout_sec=0.05)
         episode = client.start(ex, convert.situation_to_msg(s), RIGHT, (0.0, 1.0))
         pub.publish(ControllerCommand(episode=episode, step=0, periods=3, ok=True, command=[0.1] * 5,
                                       head_height=[1.0], base_height=[1.0], relaxed_steps=[0]))
