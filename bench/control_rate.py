@@ -3,8 +3,9 @@
 Runs the same right-hand grid on the same sampled situations with (a) the default configuration (500 Hz
 control on 2 ms physics, the paper's controller rate), (b) 500 Hz control on 1 ms physics (2 substeps),
 (c) 1 kHz control on 1 ms physics (inria_wbc's tests), (d) the QP with torque-limit rows (the default before
-they became closed-loop only), (e) OSQP at 1e-5 tolerances and alpha 1.8 (session 2's settings) and (f) OSQP
-at a relative tolerance of 1e-4 (session 3's; 1e-3 now), and
+they became closed-loop only), (e) OSQP at 1e-5 tolerances and alpha 1.8 (session 2's settings), (f) OSQP at
+a relative tolerance of 1e-4 (session 3's; 1e-3 now), (g) the torso orientation task off and (h) the left
+arm's posture weight not raised (D-Reflex's values for both), and
 reports, against (a), the share of episodes with the same status, the share that agree on reaching f_max,
 and the mean |fitness difference|. Situations are prepared under each configuration (the pre-fault run
 depends on it too).
@@ -29,6 +30,8 @@ VARIANTS = {
     'torque_rows': {'controller': {'torque_limits': True}},
     'osqp_1e-5': {'controller': {'qp_settings': {'eps_abs': 1e-5, 'eps_rel': 1e-5, 'alpha': 1.8}}},
     'osqp_rel_1e-4': {'controller': {'qp_settings': {'eps_rel': 1e-4}}},
+    'torso_0': {'controller': {'torso_weight': 0.0}},              # D-Reflex's tasks.yaml: torso weight 0
+    'left_arm_1': {'controller': {'left_arm_posture_scale': 1.0}},  # D-Reflex: one posture weight for all
 }
 REFERENCE = '500Hz_2ms'
 
