@@ -1,76 +1,159 @@
-"""Fidelity figure: is there a search problem? D-Reflex's right-hand grid on sampled situations.
+"""Fidelity figure: how many tasks can be solved at all, under each stop-rule set.
 
-For each situation, evaluate a G x G grid of right-hand targets over the command range (D-Reflex: 21 x 21
-over X in [-0.75, 0.75] m, Z in [0.25, 1.75] m, 7 cm in front of the wall) and report the share of
-situations with at least one contact reaching f_max, the share of all contacts that do, and the histogram of
-stop statuses. Usage: python bench/fidelity.py [--situations 20] [--grid 21] [--seed 0] [--jobs 2] [--config FILE]
-(--jobs runs situations in that many processes; each prints its line as it finishes.)
+For each situation, a G x G grid of right-hand targets over the command range (D-Reflex: 21 x 21 over X in
+[-0.75, 0.75] m, Z in [0.25, 1.75] m, 7 cm in front of the wall) and, on the first ``--both-situations``, a
+B^4 grid of both-hands targets. Every episode runs once past all self-collision events and gives its outcome
+under every rule set (``Evaluator.evaluate(..., all_rules=True)``, ``mtmb_ros/scenario/stop_rules.py``).
+
+A contact *saves* a task when the episode reaches f_max with every hand of the task on the wall (a solution in
+the paper's sense: it has a behaviour). Situations are sampled under the rule set ``none``; a situation whose
+pre-fault run would be rejected under a rule set (it would have been redrawn) is left out of that rule set's
+figures and counted in ``prefault_rejected``.
+
+Usage: python bench/fidelity.py [--situations 20] [--grid 21] [--both-situations 10] [--both-grid 4]
+[--seed 0] [--jobs 2] [--config FILE] [--set YAML] [--name LABEL]
+(--set overrides config sections, e.g. '{controller: {hand_contact: reflex}}'; --jobs runs situations in that
+many processes.) Prints a table per rule set and one JSON line per rule set.
 """
 
 import argparse
 import collections
+import itertools
 import json
 import multiprocessing
+import re
 import time
 
 import numpy as np
+import yaml
 
 from mtmb_ros.config import load_config
 from mtmb_ros.scenario.episode import Evaluator
 from mtmb_ros.scenario.situation import sample_situation
+from mtmb_ros.scenario.stop_rules import RULE_SETS
+
+
+def _stop_key(text):
+    """Return a short name for what stopped an episode: a body or sphere pair, 'height gap', 'timeout', ..."""
+    if 'height gap' in text:
+        return 'height gap'
+    m = re.search(r': (.*)$', text)
+    if not m:
+        return text.split(' at ')[0]
+    first = m.group(1).split(', ')[0]
+    return re.sub(r'#\d+', '', first)
+
+
+def _config(args):
+    overrides = yaml.safe_load(args.set) if args.set else {}
+    overrides = dict(overrides or {})
+    overrides['scenario'] = dict(overrides.get('scenario') or {}, stop_rules='none')
+    return overrides
 
 
 def _run_situation(job):
-    """Evaluate the grid on one situation (in a worker process); return its counts."""
-    i, seed, grid, config = job
-    cfg = load_config(config)
+    """Evaluate the grids on one situation (in a worker process); return per-rule counts."""
+    i, args = job
+    cfg = load_config(args.config, _config(args))
     ev = Evaluator(cfg)
-    t0 = time.perf_counter()
-    s = sample_situation(i, seed, ev)
-    t_sample = time.perf_counter() - t0
     sc = cfg.scenario
-    status = collections.Counter()
-    ok = 0
+    t0 = time.perf_counter()
+    s = sample_situation(i, args.seed, ev)
+    t_sample = time.perf_counter() - t0
+    xs = np.linspace(*sc.command_x, args.grid)
+    zs = np.linspace(*sc.command_z, args.grid)
+    cmds = [('right', (x, z)) for x in xs for z in zs]
+    if i < args.both_situations:
+        bx = np.linspace(*sc.command_x, args.both_grid)
+        bz = np.linspace(*sc.command_z, args.both_grid)
+        cmds += [('both', c) for c in itertools.product(bx, bz, bx, bz)]
+    per_rule = {r: {'right': [0, 0], 'both': [0, 0], 'status': collections.Counter(),
+                    'stops': collections.Counter()} for r in RULE_SETS}
     t1 = time.perf_counter()
-    for x in np.linspace(*sc.command_x, grid):
-        for z in np.linspace(*sc.command_z, grid):
-            r = ev.evaluate(s, 'right', (x, z))
-            status[r.status] += 1
-            ok += r.fitness >= sc.max_time
-    line = (f'situation {s.id:3d} ({s.faults}; wall {s.wall.distance:.2f} m, {s.wall.angle:+.2f} rad): '
-            f'{ok}/{grid * grid} reach {sc.max_time:g} s; {dict(status)}')
-    return line, ok, dict(status), t_sample, time.perf_counter() - t1
+    for hands, cmd in cmds:
+        res = ev.evaluate(s, hands, cmd, all_rules=True)
+        for rule, o in res.outcomes.items():
+            d = per_rule[rule]
+            saved = o['fitness'] >= sc.max_time and o['cells'] is not None
+            d[hands][0] += 1
+            d[hands][1] += saved
+            d['status'][o['status']] += 1
+            if o['status'] != 'timeout':
+                d['stops'][f"{o['status']}: {_stop_key(o['event'])}"] += 1
+    info = {'id': s.id, 'faults': str(s.faults), 'wall': [s.wall.distance, s.wall.angle], 'draws': s.draws,
+            'prefault': dict(s.prefault or {})}
+    return info, per_rule, t_sample, time.perf_counter() - t1, len(cmds)
+
+
+def summarise(rule, results, args, minutes, default_rule):
+    """Return the figures of one rule set over all situations (those its pre-fault check would reject left out)."""
+    kept = [(info, pr[rule]) for info, pr, *_ in results if rule not in info['prefault']]
+    both = [(info, d) for info, d in kept if info['id'] < args.both_situations]
+    status, stops = collections.Counter(), collections.Counter()
+    for _, d in kept:
+        status.update(d['status'])
+        stops.update(d['stops'])
+    n_right = sum(d['right'][0] for _, d in kept)
+    right_saved = sum(d['right'][1] for _, d in kept)
+    n_both = sum(d['both'][0] for _, d in both)
+    both_saved = sum(d['both'][1] for _, d in both)
+    solvable = sum((d['right'][1] > 0) + (d['both'][1] > 0) for _, d in both)
+
+    def pct(a, b):
+        return round(100.0 * a / b, 1) if b else None
+    return {
+        'bench': 'fidelity', 'rules': rule, 'default': rule == default_rule, 'name': args.name,
+        'set': args.set, 'situations': args.situations, 'right_grid': args.grid,
+        'both_situations': args.both_situations, 'both_grid': args.both_grid,
+        'prefault_rejected': len(results) - len(kept),
+        'right_situations_saved_pct': pct(sum(d['right'][1] > 0 for _, d in kept), len(kept)),
+        'right_contacts_saved_pct': pct(right_saved, n_right),
+        'both_situations_saved_pct': pct(sum(d['both'][1] > 0 for _, d in both), len(both)),
+        'both_contacts_saved_pct': pct(both_saved, n_both),
+        'tasks_solvable_pct': pct(solvable, 2 * len(both)),
+        'statuses': dict(status), 'top_stops': stops.most_common(6),
+        'episodes': sum(n for *_, n in results), 'minutes': round(minutes, 1)}
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--situations', type=int, default=20)
     ap.add_argument('--grid', type=int, default=21)
+    ap.add_argument('--both-situations', type=int, default=10)
+    ap.add_argument('--both-grid', type=int, default=4)
     ap.add_argument('--seed', type=int, default=0)
-    ap.add_argument('--jobs', type=int, default=1)
+    ap.add_argument('--jobs', type=int, default=2)
     ap.add_argument('--config', default=None)
+    ap.add_argument('--set', default=None, help='YAML mapping of config sections overriding the config')
+    ap.add_argument('--name', default='', help='a label for this set-up in the JSON lines')
     args = ap.parse_args(argv)
-    jobs = [(i, args.seed, args.grid, args.config) for i in range(args.situations)]
-    status = collections.Counter()
-    saved_sit, n_ok, t_sample, t_eval = 0, 0, 0.0, 0.0
+    default_rule = load_config(args.config, yaml.safe_load(args.set) if args.set else None).scenario.stop_rules
+    jobs = [(i, args) for i in range(args.situations)]
+    results = []
     t0 = time.perf_counter()
     with multiprocessing.get_context('spawn').Pool(max(1, args.jobs)) as pool:
-        for line, ok, st, ts, te in pool.imap(_run_situation, jobs):
-            print(line, flush=True)
-            status.update(st)
-            n_ok += ok
-            saved_sit += ok > 0
-            t_sample += ts
-            t_eval += te
-    n = sum(status.values())
-    out = {'bench': 'fidelity', 'situations': args.situations, 'grid': args.grid, 'episodes': n,
-           'situations_saved_pct': 100.0 * saved_sit / max(args.situations, 1),
-           'contacts_saved_pct': 100.0 * n_ok / max(n, 1), 'statuses': dict(status),
-           'episode_wall_s': t_eval / max(n, 1), 'sampling_wall_s': t_sample,
-           'elapsed_s': time.perf_counter() - t0, 'jobs': args.jobs}
-    print(f"situations with a saving contact: {out['situations_saved_pct']:.1f}%  "
-          f"contacts that save: {out['contacts_saved_pct']:.1f}%  statuses: {dict(status)}")
-    print(json.dumps(out))
+        for info, per_rule, ts, te, n in pool.imap(_run_situation, jobs):
+            results.append((info, per_rule, ts, te, n))
+            saved = {r: (per_rule[r]['right'][1], per_rule[r]['both'][1]) for r in RULE_SETS}
+            print(f"situation {info['id']:3d} ({info['faults']}; wall {info['wall'][0]:.2f} m "
+                  f"{info['wall'][1]:+.2f} rad; draws {info['draws']}): saving right/both contacts "
+                  + ', '.join(f'{r} {a}/{b}' + (' (pre-fault)' if r in info['prefault'] else '')
+                              for r, (a, b) in saved.items())
+                  + f'; {te / max(n, 1):.2f} s/episode', flush=True)
+    minutes = (time.perf_counter() - t0) / 60
+    rows = [summarise(r, results, args, minutes, default_rule) for r in RULE_SETS]
+    print(f"\n{'rules':14s} {'pre-fault':>9s} {'right sit %':>11s} {'right cont %':>12s} {'both sit %':>10s} "
+          f"{'both cont %':>11s} {'solvable %':>10s}  top stops")
+    for r in rows:
+        def f(v):
+            return '-' if v is None else f'{v:.1f}'
+        print(f"{r['rules'] + (' *' if r['default'] else ''):14s} {r['prefault_rejected']:9d} "
+              f"{f(r['right_situations_saved_pct']):>11s} {f(r['right_contacts_saved_pct']):>12s} "
+              f"{f(r['both_situations_saved_pct']):>10s} {f(r['both_contacts_saved_pct']):>11s} "
+              f"{f(r['tasks_solvable_pct']):>10s}  {r['top_stops'][:3]}")
+    print(f"({rows[0]['episodes']} episodes in {minutes:.1f} min; * = the configuration's rule set)")
+    for r in rows:
+        print(json.dumps(r))
 
 
 if __name__ == '__main__':

@@ -13,6 +13,8 @@ simulation:
   solref: [0.02, 1.0]      # floor and wall contact softness (time constant s, damping ratio)
   lock_solref: [0.004, 1.0]        # locked-joint equality (stiff: 2 x timestep)
   height_gap: 0.4          # m: head or base height gap between robot and controller model that counts as a fall
+  self_contacts: true      # robot bodies collide with each other (false: they pass through, as in DART for
+                           # D-Reflex, which never enables DART's self-collision check)
 
 controller:
   backend: osqp            # osqp (default) or proxqp
@@ -66,6 +68,8 @@ scenario:
   p_passive: 0.375
   p_locked: 0.375
   max_draws: 100
+  stop_rules: robot_meshes # self-collision rule: robot_meshes (simulated bodies touch), model_spheres (inria_wbc
+                           # spheres overlap on the controller's model) or none (README "Stop rules")
 
 experiment:
   algorithm: mtmb          # mtmb, random, grid or taskwise (see README "Algorithms")

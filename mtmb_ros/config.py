@@ -95,6 +95,9 @@ def config_from_dict(raw):
         wbc = WbcConfig.from_dict(dict(raw.get('controller') or {}, dt=sim.control_dt,
                                        open_loop=(sim.actuation == 'position')))
         scen = ScenarioConfig.from_dict(raw.get('scenario'))
+        if scen.stop_rules == 'robot_meshes' and not sim.self_contacts:
+            raise ValueError('scenario.stop_rules robot_meshes needs simulation.self_contacts: true '
+                             '(without robot-robot contacts there is nothing to detect)')
         exp = ExperimentConfig.from_dict(raw.get('experiment'))
         algorithms = _algorithm_params(raw.get('algorithms') or {})
         var = VariationConfig.from_dict(raw.get('variation'))

@@ -49,6 +49,8 @@ class WbcConfig:
     com_axes: tuple = (1.0, 1.0, 0.0)          # xy only
     torso_weight: float = 100.0
     torso_kp: float = 30.0
+    momentum_weight: float = 0.0               # angular momentum (x, y) damping task; D-Reflex: 1000
+    momentum_kp: float = 30.0
     hand_weight: float = 1000.0
     hand_kp: float = 30.0
     posture_weight: float = 0.3
@@ -57,6 +59,10 @@ class WbcConfig:
     foot_kp: float = 30.0                      # drift correction of the rigid foot contacts
     hand_contact_kp: float = 30.0
     hand_contact_weight: float = 10000.0       # hand held at its contact point (cost, see _build)
+    # When a hand becomes a contact: 'touch' (at its first wall contact, held where it touched) or 'reflex'
+    # (D-Reflex: at the reflex time, with the wall target as its reference and at least hand_fmin of push,
+    # the reference moved to the touching pose at the first wall contact).
+    hand_contact: str = 'touch'
     mu: float = 0.3
     foot_fmin: float = 5.0
     foot_fmax: float = 1500.0
@@ -87,8 +93,11 @@ class WbcConfig:
                 raise ValueError(f'controller parameter {f.name} must be finite, got {v}')
         if not 0 < self.dt <= 0.02:
             raise ValueError(f'controller dt must be in (0, 0.02] s, got {self.dt}')
-        for k in ('com_weight', 'torso_weight', 'hand_weight', 'posture_weight', 'force_reg', 'com_kp',
-                  'torso_kp', 'hand_kp', 'posture_kp', 'foot_kp', 'hand_contact_kp', 'hand_contact_weight', 'mu',
+        if self.hand_contact not in ('touch', 'reflex'):
+            raise ValueError("controller parameter hand_contact must be 'touch' or 'reflex', got "
+                             f'{self.hand_contact!r}')
+        for k in ('momentum_weight', 'momentum_kp', 'com_weight', 'torso_weight', 'hand_weight', 'posture_weight',
+                  'force_reg', 'com_kp', 'torso_kp', 'hand_kp', 'posture_kp', 'foot_kp', 'hand_contact_kp', 'hand_contact_weight', 'mu',
                   'hand_mu'):
             if getattr(self, k) < 0:
                 raise ValueError(f'controller parameter {k} must be >= 0, got {getattr(self, k)}')
@@ -129,6 +138,7 @@ class WholeBodyController:
         self.model = build_pin_model(desc)
         self.data = self.model.createData()
         self._contact_data = self.model.createData()
+        self._mom_data = self.model.createData()
         m = self.model
         self.nv, self.nq, self.n = m.nv, m.nq, desc.n_joints
         jids = [m.getJointId(n) for n in desc.joint_names]
@@ -147,7 +157,9 @@ class WholeBodyController:
         self._w_com = w_com[self._com_rows]
         self._t_torso = len(self._com_rows)
         self._t_hand = self._t_torso + 3
-        self.n_task = self._t_hand + 6
+        self._t_mom = self._t_hand + 6
+        self.n_mom = 2 if c.momentum_weight > 0 else 0     # angular momentum about x and y (TSID mask 000110)
+        self.n_task = self._t_mom + self.n_mom
         # Sparse backends (OSQP) get the task residuals as variables e = J dv - r with a unit cost and equality
         # rows: P stays diagonal and constant, A keeps the tree sparsity of the Jacobians, and the KKT factor
         # stays small. Dense backends (ProxQP) get the condensed cost J'J instead (fewer variables).
@@ -200,6 +212,7 @@ class WholeBodyController:
         self._hand_task_rows = [slice(self._t_hand + 3 * k, self._t_hand + 3 * k + 3) for k in range(2)]
         self._w_hand, self._w_contact = math.sqrt(c.hand_weight), math.sqrt(c.hand_contact_weight)
         self._w_torso = math.sqrt(c.torso_weight)
+        self._w_mom = math.sqrt(c.momentum_weight)
         self._hand_rows_set = [None, None]     # contact state the hand force rows were last set for
         self._a_com = np.zeros(3)
         self._w_com_col = self._w_com[:, None].copy()
@@ -367,14 +380,15 @@ class WholeBodyController:
         self._hand_vref[h][:] = 0.0 if vel is None else vel
         self._hand_aref[h][:] = 0.0 if acc is None else acc
 
-    def set_hand_contact(self, hand, normal):
-        """Switch ``hand`` to a unilateral contact at its current (model) position; ``normal`` points to the robot."""
+    def set_hand_contact(self, hand, normal, ref=None):
+        """Switch ``hand`` to a unilateral contact; ``normal`` points to the robot.
+
+        The contact is held at ``ref`` (world), or at the hand's current model position when None.
+        """
         h = HANDS.index(hand)
         if self._contacts[h]:
             return
-        # Its own data: the step's kinematics (head height, hand positions) must stay as the QP saw them.
-        self._pin.framesForwardKinematics(self.model, self._contact_data, self.q)
-        self._hand_contact_ref[h] = self._contact_data.oMf[self._hf[h]].translation.copy()
+        self._hand_contact_ref[h] = self._model_hand_position(h) if ref is None else np.array(ref, dtype=float)
         self._hand_normal[h] = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
         self._normals_changed()
         self._contacts[h] = True
@@ -382,6 +396,22 @@ class WholeBodyController:
         # makes the QP state after a switch independent of the steps before it, which lets a controller that
         # computed steps ahead (rollback) answer a touch exactly as a step-by-step one does.
         self.solver.reset()
+
+    def move_hand_contact(self, hand):
+        """Move the reference of ``hand``'s contact to its current model position (its first wall touch).
+
+        The QP restarts cold, as at a contact switch (same reason: exact rollbacks, see :meth:`set_hand_contact`).
+        """
+        h = HANDS.index(hand)
+        if not self._contacts[h]:
+            raise ValueError(f'{hand} hand is not in contact')
+        self._hand_contact_ref[h] = self._model_hand_position(h)
+        self.solver.reset()
+
+    def _model_hand_position(self, h):
+        # Its own data: the step's kinematics (head height, hand positions) must stay as the QP saw them.
+        self._pin.framesForwardKinematics(self.model, self._contact_data, self.q)
+        return self._contact_data.oMf[self._hf[h]].translation.copy()
 
     def in_contact(self, hand):
         return self._contacts[HANDS.index(hand)]
@@ -524,6 +554,15 @@ class WholeBodyController:
         a3 -= self._kd_torso * pin.getFrameVelocity(model, data, self._torso, LWA).angular
         a3 -= pin.getFrameClassicalAcceleration(model, data, self._torso, LWA).angular
         np.multiply(ws, a3, out=task_r[t0:t0 + 3])
+        if self.n_mom:
+            # Angular momentum about the CoM damped toward zero (TSID TaskMEquality: dL = -kp L), x and y only.
+            md = self._mom_data        # its own data: this pass redoes the kinematics the QP rows read
+            pin.computeCentroidalMapTimeVariation(model, md, q, v)
+            Ag, dAg, t0 = md.Ag, md.dAg, self._t_mom
+            np.multiply(self._w_mom, Ag[3:5], out=task_J[t0:t0 + 2])
+            np.multiply(-c.momentum_kp, Ag[3:5] @ v, out=task_r[t0:t0 + 2])
+            task_r[t0:t0 + 2] -= dAg[3:5] @ v
+            task_r[t0:t0 + 2] *= self._w_mom
         # Cost: tasks, posture (the diagonal of P is constant, see __init__), force regularisation.
         kp = c.posture_kp
         gp = g[6:nv]

@@ -17,6 +17,7 @@ import numpy as np
 from mtmb_ros.config import Config, load_config
 from mtmb_ros.control.wbc import WholeBodyController
 from mtmb_ros.robot.model import half_sitting_pin, load_description
+from mtmb_ros.scenario import stop_rules
 from mtmb_ros.scenario.situation import Snapshot
 from mtmb_ros.sim import simulator as simmod
 from mtmb_ros.sim.simulator import Simulator
@@ -44,13 +45,17 @@ class EpisodeResult:
     cells: tuple = None                             # (i, j) per hand of the task, or None (no behaviour)
     events: list = field(default_factory=list)
     wall_time: float = 0.0
+    outcomes: dict = None       # rule set -> outcome (fitness, status, reached, cells, event); all_rules only
 
     def to_dict(self):
-        return {'situation_id': self.situation_id, 'hands': self.hands, 'command': list(self.command),
-                'fitness': self.fitness, 'status': self.status,
-                'reached': {h: list(p) for h, p in self.reached.items()},
-                'cells': None if self.cells is None else list(self.cells), 'events': list(self.events),
-                'wall_time': self.wall_time}
+        d = {'situation_id': self.situation_id, 'hands': self.hands, 'command': list(self.command),
+             'fitness': self.fitness, 'status': self.status,
+             'reached': {h: list(p) for h, p in self.reached.items()},
+             'cells': None if self.cells is None else list(self.cells), 'events': list(self.events),
+             'wall_time': self.wall_time}
+        if self.outcomes is not None:
+            d['outcomes'] = self.outcomes
+        return d
 
 
 def min_jerk(p0, p1, T, t):
@@ -93,7 +98,15 @@ class Evaluator:
         self.desc = load_description()
         self.ctl = WholeBodyController(self.desc, self.cfg.wbc)
         self._sims = {}
+        self._spheres = None
         self.q_start = half_sitting_pin(self.ctl.model, self.desc)
+
+    def model_spheres(self):
+        """Return the controller model's sphere check (built on first use: only the sphere rule needs it)."""
+        if self._spheres is None:
+            from mtmb_ros.robot.spheres import ModelSpheres
+            self._spheres = ModelSpheres(self.desc)
+        return self._spheres
 
     def simulator(self, fault_set=None):
         key = fault_set
@@ -121,9 +134,14 @@ class Evaluator:
     def prepare(self, situation):
         """Run ``situation`` to its fault time on the undamaged robot; set its snapshot.
 
-        Returns None when it is usable, else the reason it is rejected (wall contact, fall, ...).
+        Returns None when it is usable, else the reason it is rejected (wall contact, fall, QP failure, or the
+        active rule set's self-collision). ``situation.prefault`` records, for every self-collision rule, the
+        event that would have rejected it under that rule (if any).
         """
         sc = self.cfg.scenario
+        rules = sc.stop_rules
+        spheres = self.model_spheres()
+        situation.prefault = {}
         sim = self.simulator(None)
         sim.set_wall(situation.wall)
         ctl = self.ctl
@@ -144,15 +162,29 @@ class Evaluator:
             code, right, left = sim.contact_event()
             if right or left:
                 return f'wall touched before the fault at {sim.data.time:.3f} s'
-            if code != simmod.OK:
+            if code == simmod.SELF and 'robot_meshes' not in situation.prefault:
+                pairs = sim.contact_names(code)
+                situation.prefault['robot_meshes'] = (f'self_collision (robot meshes) before the fault at '
+                                                      f'{sim.data.time:.3f} s: ' + _pairs_text(pairs))
+            elif code not in (simmod.OK, simmod.SELF):
                 return f'{simmod.EVENT_STATUS[code]} before the fault at {sim.data.time:.3f} s'
+            if 'model_spheres' not in situation.prefault:
+                pair = spheres.first_collision(ctl.joint_positions())
+                if pair is not None:
+                    situation.prefault['model_spheres'] = (f'self_collision (model spheres) before the fault at '
+                                                           f'{sim.data.time:.3f} s: {spheres.describe(pair)}')
+            if rules in situation.prefault:
+                return situation.prefault[rules]
             if simmod.height_mismatch(sim, ctl) > self.cfg.sim.height_gap:
                 return f'fall (height gap) before the fault at {sim.data.time:.3f} s'
         situation.snapshot = Snapshot(sim.state(), ctl.get_state())
         return None
 
-    def evaluate(self, situation, hands, command, max_time=None, lookahead=1):
+    def evaluate(self, situation, hands, command, max_time=None, lookahead=1, all_rules=False):
         """Evaluate ``command`` on the task (``situation``, ``hands``); never raises on a bad command.
+
+        ``all_rules`` runs past every self-collision event and adds the outcome under each rule set
+        (``result.outcomes``, see ``scenario/stop_rules.py``); the result itself is then the ``none`` rule's.
 
         The loop is the one the ROS nodes run, with the two sides in one process: the controller turns an
         :class:`Observation` into :class:`Output` (s), the simulation turns them into the next observation.
@@ -169,13 +201,17 @@ class Evaluator:
                 raise ValueError(f'situation {situation.id} cannot be used: {why}')
         sim_side = SimulationSide(self)
         ctl_side = ControllerSide(self)
-        obs = sim_side.start(situation, hands, cmd, max_time)
+        obs = sim_side.start(situation, hands, cmd, max_time, all_rules=all_rules)
         ctl_side.start(situation, hands, cmd)
         while obs is not None:
             obs = sim_side.advance_many(ctl_side.compute_ahead(obs, lookahead))
         result = sim_side.result()
         result.wall_time = time.perf_counter() - t0
         return result
+
+
+def _pairs_text(pairs):
+    return ', '.join(f'{a}-{b}' for a, b in pairs[:4])
 
 
 def invalid_result(situation_id, hands, command, why):
@@ -217,10 +253,11 @@ class SimulationSide:
         self.sc = evaluator.cfg.scenario
         self.dt = evaluator.cfg.sim.control_dt
 
-    def start(self, situation, hands, command, max_time=None):
+    def start(self, situation, hands, command, max_time=None, all_rules=False):
         """Load the fault-time snapshot on the damaged robot; return the first observation (step 0).
 
         ``max_time`` (s, total) overrides f_max for this episode, e.g. for a longer stability check.
+        ``all_rules``: stop on no self-collision rule, record the first event of each (see :meth:`result`).
         """
         self.situation, self.hands, self.command = situation, hands, command
         self.max_time = self.sc.max_time if max_time is None else float(max_time)
@@ -234,16 +271,29 @@ class SimulationSide:
         self.reached, self.events = {}, []
         self.status, self.t_stop = TIMEOUT, self.max_time
         self.relaxed, self.new_touch = 0, False
+        self.all_rules = all_rules
+        self.rules = None if all_rules else self.sc.stop_rules
+        use_spheres = all_rules or self.rules == 'model_spheres'
+        self.spheres = self.ev.model_spheres() if use_spheres else None
+        self.first, self.touches = {}, {}
+        self.end = stop_rules.Event(self.steps, 'timeout', TIMEOUT, self.max_time, 'timeout')
         return self._observe(False, False)
 
     def _observe(self, right, left):
         st = self.sim.state() if not self.ev.cfg.wbc.open_loop else None
         return Observation(self.k, right, left, st)
 
-    def _stop(self, status, t, event):
+    def _stop(self, status, t, event, kind):
         self.status, self.t_stop = status, t
         self.events.append(event)
+        self.end = stop_rules.Event(self.k, kind, status, t, event)
         return None
+
+    def _self_collision(self, rule, t, text):
+        """Record the first event of a self-collision ``rule``; True when it stops this episode."""
+        if rule not in self.first:
+            self.first[rule] = stop_rules.Event(self.k, rule, SELF_COLLISION, t, text)
+        return rule == self.rules
 
     def advance(self, out):
         """Apply the controller's output, step; return the next observation, or None when the episode ends."""
@@ -252,7 +302,7 @@ class SimulationSide:
         if out.step != self.k:
             raise ValueError(f'controller output for step {out.step}, expected {self.k}')
         if not out.ok:
-            return self._stop(CONTROLLER_FAILURE, t_now, f'QP failed at {t_now:.3f} s')
+            return self._stop(CONTROLLER_FAILURE, t_now, f'QP failed at {t_now:.3f} s', 'controller_failure')
         self.relaxed = out.relaxed_steps
         self.new_touch = False
         sim.set_targets(out.command)
@@ -260,21 +310,33 @@ class SimulationSide:
         self.k += 1
         t = self.situation.fault_time + self.k * self.dt
         if not sim.finite():
-            return self._stop(CONTROLLER_FAILURE, t, f'physics diverged at {t:.3f} s')
+            return self._stop(CONTROLLER_FAILURE, t, f'physics diverged at {t:.3f} s', 'diverged')
         code, right, left = sim.contact_event()
         for h, touch in (('right', right), ('left', left)):
             if touch and h not in self.reached:
                 self.new_touch = True       # the controller switches this hand to contact on this observation
                 self.reached[h] = tuple(float(x) for x in wall.to_wall(sim.hand_position(h)))
+                self.touches[h] = (self.k, self.reached[h])
                 x, z = self.reached[h]
                 self.events.append(f'{h} hand on the wall at {t:.3f} s, X={x:.3f} Z={z:.3f}')
-        if code in simmod.EVENT_STATUS:
+        if code == simmod.FALL or code == simmod.WALL_BAD:
             status = simmod.EVENT_STATUS[code]
-            pairs = sim.contact_names(code)
-            return self._stop(status, t, f'{status} at {t:.3f} s: ' + ', '.join(f'{a}-{b}' for a, b in pairs[:4]))
+            return self._stop(status, t, f'{status} at {t:.3f} s: ' + _pairs_text(sim.contact_names(code)), 'contact')
+        if code == simmod.SELF and 'robot_meshes' not in self.first:
+            text = f'self_collision (robot meshes) at {t:.3f} s: ' + _pairs_text(sim.contact_names(code))
+            if self._self_collision('robot_meshes', t, text):
+                return self._stop(SELF_COLLISION, t, text, 'robot_meshes')
+        if self.spheres is not None and 'model_spheres' not in self.first:
+            q = out.command if self.ev.cfg.wbc.open_loop else self.sim.state().q
+            pair = self.spheres.first_collision(q)
+            if pair is not None:
+                text = f'self_collision (model spheres) at {t:.3f} s: {self.spheres.describe(pair)}'
+                if self._self_collision('model_spheres', t, text):
+                    return self._stop(SELF_COLLISION, t, text, 'model_spheres')
         gap = max(abs(sim.head_height - out.head_height), abs(sim.base_height - out.base_height))
         if gap > self.ev.cfg.sim.height_gap:
-            return self._stop(FALL, t, f'fall at {t:.3f} s: height gap {gap:.2f} m between robot and model')
+            return self._stop(FALL, t, f'fall at {t:.3f} s: height gap {gap:.2f} m between robot and model',
+                              'height_gap')
         if self.k >= self.steps:
             return None
         return self._observe(right, left)
@@ -308,9 +370,14 @@ class SimulationSide:
         if all(h in self.reached for h in active):
             cs = self.sc.cell_size
             cells = tuple(int(math.floor(v / cs)) for h in active for v in self.reached[h])
+        outcomes = None
+        if self.all_rules:
+            events += [e.text for e in self.first.values()]
+            outcomes = {rule: stop_rules.derive(self.end, self.first, self.touches, active, self.sc.cell_size, rule)
+                        for rule in stop_rules.RULE_SETS}
         return EpisodeResult(self.situation.id, self.hands, self.command, float(round(self.t_stop, 9)),
                              self.status, {h: self.reached[h] for h in active if h in self.reached}, cells,
-                             events)
+                             events, outcomes=outcomes)
 
 
 class ControllerSide:
@@ -331,6 +398,7 @@ class ControllerSide:
         self.targets = {h: wall.to_world(command[2 * i], command[2 * i + 1], self.sc.target_offset)
                         for i, h in enumerate(self.active)}
         self.starts = {}
+        self.touched = set()        # hands whose first wall touch the controller has seen
         self.next_step, self.checkpoints = 0, {}
 
     def compute_ahead(self, obs, periods=1):
@@ -349,8 +417,8 @@ class ControllerSide:
             cp = self.checkpoints.get(k)
             if cp is None:
                 raise ValueError(f'observation of step {k}: no checkpoint (next step {self.next_step})')
-            if not any(t and not ctl.in_contact(h) for h, t in (('right', obs.touch_right),
-                                                                ('left', obs.touch_left))):
+            touches = (('right', obs.touch_right), ('left', obs.touch_left))
+            if not any(t and h not in self.touched for h, t in touches):
                 raise ValueError(f'observation of step {k} before the next step {self.next_step} without a '
                                  'first touch: the computed steps would not be exact')
             ctl.rollback(cp)
@@ -362,18 +430,27 @@ class ControllerSide:
         while len(outs) < n and outs[-1].ok:
             j = k + len(outs)
             self.checkpoints[j] = ctl.checkpoint()
-            outs.append(self.compute(Observation(j, ctl.in_contact('right'), ctl.in_contact('left'))))
+            outs.append(self.compute(Observation(j, 'right' in self.touched, 'left' in self.touched)))
         self.next_step = k + len(outs)
         return outs
 
     def compute(self, obs):
         """Answer ``obs`` with the next servo targets (or torques)."""
         ctl, k = self.ctl, obs.step
+        normal = self.situation.wall.normal
         for h, touch in (('right', obs.touch_right), ('left', obs.touch_left)):
-            if touch and not ctl.in_contact(h):
-                ctl.set_hand_contact(h, self.situation.wall.normal)
+            if touch and h not in self.touched:
+                self.touched.add(h)
+                if ctl.in_contact(h):           # a reflex contact: its reference moves to where it touched
+                    ctl.move_hand_contact(h)
+                else:
+                    ctl.set_hand_contact(h, normal)
         if k == 1:   # the targets arrive one control period after the fault (D-Reflex: 4.002 s)
             self.starts = {h: ctl.hand_position(h) for h in self.active}
+            if ctl.cfg.hand_contact == 'reflex':
+                for h in self.active:
+                    if h not in self.touched:
+                        ctl.set_hand_contact(h, normal, ref=self.targets[h])
         if k >= 1:
             tk = (k - 1) * self.dt
             for h in self.active:

@@ -39,6 +39,7 @@ class ScenarioConfig:
     p_passive: float = 0.375
     p_locked: float = 0.375
     max_draws: int = 100                        # rejected draws allowed per situation
+    stop_rules: str = 'robot_meshes'            # what counts as a self-collision (scenario/stop_rules.py)
 
     @classmethod
     def from_dict(cls, d):
@@ -59,6 +60,8 @@ class ScenarioConfig:
         if self.cell_size <= 0 or self.reach_time < 0 or self.max_draws < 1:
             raise ValueError('scenario: cell_size > 0, reach_time >= 0 and max_draws >= 1 are required')
         Wall(self.wall_distance[0], 0.0, self.wall_size, self.wall_center_z)   # raises if impossible
+        from mtmb_ros.scenario.stop_rules import check_rule_set
+        check_rule_set(self.stop_rules)
 
     def command_bounds(self, hands):
         """Lower and upper bounds of a command for ``hands`` ('right': X, Z; 'both': X, Z, X, Z)."""
@@ -89,6 +92,7 @@ class Situation:
     fault_time: float = 4.0
     snapshot: Snapshot = field(default=None, repr=False)
     draws: int = 1           # how many draws it took (rejections + 1)
+    prefault: dict = field(default=None, repr=False)   # rule set -> the pre-fault event it would reject
 
     def describe(self):
         """Plain dict (JSON-able) of the parameters; the snapshot is recomputed from them, never stored."""

@@ -1,12 +1,15 @@
 """The simulated Talos: MuJoCo stepping, faults, state transfer between models, contacts and stop rules.
 
-Stop rules (checked after every control period; D-Reflex's ``damage_run.cpp`` plus the paper's self-collision):
+Contact events (classified after every control period; which of them stop an episode is the scenario's
+``stop_rules``, see ``scenario/stop_rules.py``; D-Reflex's ``damage_run.cpp`` has the first two):
 - ``fall``: the floor touches any body but a foot (``leg_*_6_link``). An amputation stump is not a foot, so a
   stump on the floor is a fall (the robot may not stand on it). Also a fall: the head or base height of the
   simulated robot differs from the controller's model by more than ``height_gap`` (0.4 m).
 - ``forbidden_wall_contact``: the wall touches any body but the grippers (``gripper_*``) and arms (``arm_*``,
   ``wrist_*``); before the fault any wall contact at all rejects the situation.
-- ``self_collision``: two robot bodies touch (pairs disabled in the SRDF are excluded, as are parent-child).
+- ``self_collision``: two robot bodies touch (pairs disabled in the SRDF are excluded, as are parent-child);
+  only with ``self_contacts`` (robot bodies that collide with each other at all: DART, D-Reflex's simulator,
+  does not check self-collisions, so its links pass through each other).
 - a gripper touching the wall is the "good contact" of that hand: its first one fixes the reached position.
 Contacts are classified with a lookup table over geom classes, without a Python loop over contacts.
 """
@@ -59,6 +62,7 @@ class SimConfig:
     solref: tuple = (0.02, 1.0)
     lock_solref: tuple = (0.004, 1.0)
     height_gap: float = 0.4
+    self_contacts: bool = True             # robot bodies collide with each other (False: D-Reflex's DART)
 
     @classmethod
     def from_dict(cls, d):
@@ -75,6 +79,8 @@ class SimConfig:
             raise ValueError(f"actuation must be 'position' or 'torque', got {self.actuation!r}")
         if not (self.kp > 0 and self.kv >= 0 and self.height_gap > 0):
             raise ValueError('kp > 0, kv >= 0 and height_gap > 0 are required')
+        if not isinstance(self.self_contacts, bool):
+            raise ValueError(f'simulation.self_contacts must be true or false, got {self.self_contacts!r}')
 
     @property
     def substeps(self):
@@ -96,6 +102,11 @@ def compiled_model(cfg, fault_set=None):
         desc = load_description()
         spec = build_mj_spec(desc, actuation=cfg.actuation, kp=cfg.kp, kv=cfg.kv, joint_damping=cfg.joint_damping)
         add_floor_and_wall(spec, friction=cfg.friction, solref=cfg.solref)
+        if not cfg.self_contacts:
+            # Robot geoms collide with the scene only: (contype & conaffinity) is 0 between two robot geoms.
+            for g in spec.geoms:
+                scene = g.name in ('floor', 'wall')
+                g.contype, g.conaffinity = (2, 1) if scene else (1, 2)
         faults_mod.apply_to_spec(spec, fault_set, lock_solref=cfg.lock_solref)
         spec.option.timestep = cfg.timestep
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST

@@ -1,0 +1,57 @@
+"""Stop rules: one episode run past the self-collision events gives the outcome of a run under each rule set."""
+
+import pytest
+
+from mtmb_ros.config import load_config
+from mtmb_ros.scenario import stop_rules
+from mtmb_ros.scenario.episode import Evaluator
+
+COMMANDS = [('right', (0.0, 1.0)), ('right', (-0.5, 0.5)), ('right', (0.75, 0.75)), ('right', (0.4, 1.6)),
+            ('both', (0.3, 1.0, -0.3, 1.0)), ('both', (0.6, 0.6, 0.0, 1.4))]
+
+
+@pytest.fixture(scope='module')
+def rule_evaluators():
+    return {r: Evaluator(load_config(overrides={'scenario': {'stop_rules': r}})) for r in stop_rules.RULE_SETS}
+
+
+def test_derived_outcomes_equal_runs_under_each_rule_set(evaluator, rule_evaluators, saved_situation,
+                                                         hopeless_situation):
+    differ = 0
+    for situation in (saved_situation, hopeless_situation):
+        for hands, cmd in COMMANDS:
+            r = evaluator.evaluate(situation, hands, cmd, all_rules=True)
+            assert set(r.outcomes) == set(stop_rules.RULE_SETS)
+            for rule, ev in rule_evaluators.items():
+                run = ev.evaluate(situation, hands, cmd)
+                o = r.outcomes[rule]
+                assert (o['fitness'], o['status']) == (run.fitness, run.status), (situation.id, hands, cmd, rule)
+                assert o['reached'] == {h: list(p) for h, p in run.reached.items()}
+                assert o['cells'] == (None if run.cells is None else list(run.cells))
+                assert o['event'] == run.events[-1] or run.status == 'timeout'
+            differ += len({(o['status'], o['fitness']) for o in r.outcomes.values()}) > 1
+    assert differ > 0      # the rule sets disagree on some of these episodes (else nothing was tested)
+
+
+def test_the_none_rule_is_the_all_rules_episode_itself(evaluator, hopeless_situation):
+    r = evaluator.evaluate(hopeless_situation, 'right', (0.0, 1.0), all_rules=True)
+    assert (r.outcomes['none']['status'], r.outcomes['none']['fitness']) == (r.status, r.fitness)
+
+
+def test_a_tie_goes_to_the_event_checked_first():
+    end = stop_rules.Event(10, 'contact', 'fall', 4.02, 'fall')
+    first = {'robot_meshes': stop_rules.Event(10, 'robot_meshes', 'self_collision', 4.02, 'mesh'),
+             'model_spheres': stop_rules.Event(9, 'model_spheres', 'self_collision', 4.018, 'spheres')}
+    touches = {'right': (10, (0.1, 1.0))}
+    assert stop_rules.derive(end, first, touches, ('right',), 0.2, 'robot_meshes')['status'] == 'fall'
+    o = stop_rules.derive(end, first, touches, ('right',), 0.2, 'model_spheres')
+    assert o['status'] == 'self_collision' and o['fitness'] == 4.018 and o['reached'] == {} and o['cells'] is None
+    gap = stop_rules.Event(9, 'height_gap', 'fall', 4.018, 'gap')
+    assert stop_rules.derive(gap, first, touches, ('right',), 0.2, 'model_spheres')['status'] == 'self_collision'
+
+
+def test_unknown_rule_set_is_refused():
+    with pytest.raises(ValueError, match='stop_rules'):
+        load_config(overrides={'scenario': {'stop_rules': 'spheres'}})
+    with pytest.raises(ValueError, match='self_contacts'):
+        load_config(overrides={'simulation': {'self_contacts': False}})      # robot_meshes needs them
