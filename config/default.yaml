@@ -68,6 +68,8 @@ scenario:
   p_passive: 0.375
   p_locked: 0.375
   max_draws: 100
+  start_posture: half_sitting  # half_sitting (SRDF) or inria_start (D-Reflex's start posture); the posture task's
+                           # reference and the pre-fault hand offsets start from it
   stop_rules: robot_meshes # self-collision rule: robot_meshes (simulated bodies touch), model_spheres (inria_wbc
                            # spheres overlap on the controller's model) or none (README "Stop rules")
 

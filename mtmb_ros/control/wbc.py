@@ -97,7 +97,8 @@ class WbcConfig:
             raise ValueError("controller parameter hand_contact must be 'touch' or 'reflex', got "
                              f'{self.hand_contact!r}')
         for k in ('momentum_weight', 'momentum_kp', 'com_weight', 'torso_weight', 'hand_weight', 'posture_weight',
-                  'force_reg', 'com_kp', 'torso_kp', 'hand_kp', 'posture_kp', 'foot_kp', 'hand_contact_kp', 'hand_contact_weight', 'mu',
+                  'force_reg', 'com_kp', 'torso_kp', 'hand_kp', 'posture_kp', 'foot_kp', 'hand_contact_kp',
+                  'hand_contact_weight', 'mu',
                   'hand_mu'):
             if getattr(self, k) < 0:
                 raise ValueError(f'controller parameter {k} must be >= 0, got {getattr(self, k)}')

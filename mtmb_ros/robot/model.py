@@ -183,6 +183,43 @@ def build_pin_model(desc):
     return model
 
 
+# D-Reflex's start posture (``inria_start`` of its configurations.srdf, a TSID-converged stance): knees less bent
+# than half-sitting, torso pitched forward, elbows bent with the hands in front of the body. Base pose
+# (x, y, z, qx, qy, qz, qw) and joint angles; the fingers (not in the reduced model) are left out.
+INRIA_START_BASE = (-0.0374385, 0.0, 1.051606, 2.2858e-06, -0.0328617, 6.66461e-05, 0.99946)
+INRIA_START = {
+    'leg_left_1_joint': -0.000138691, 'leg_left_2_joint': 7.6436e-05, 'leg_left_3_joint': -0.233079,
+    'leg_left_4_joint': 0.611222, 'leg_left_5_joint': -0.312407, 'leg_left_6_joint': -8.55702e-05,
+    'leg_right_1_joint': -0.000138691, 'leg_right_2_joint': 7.64337e-05, 'leg_right_3_joint': -0.233048,
+    'leg_right_4_joint': 0.611226, 'leg_right_5_joint': -0.312443, 'leg_right_6_joint': -8.55679e-05,
+    'torso_1_joint': -0.000162128, 'torso_2_joint': 0.0973496, 'arm_left_1_joint': 0.218615,
+    'arm_left_2_joint': 0.566335, 'arm_left_3_joint': -0.582134, 'arm_left_4_joint': -1.4169,
+    'arm_left_5_joint': 0.315339, 'arm_left_6_joint': 0.0615923, 'arm_left_7_joint': -0.146577,
+    'gripper_left_joint': 0.0, 'arm_right_1_joint': -0.218505, 'arm_right_2_joint': -0.566321,
+    'arm_right_3_joint': 0.582227, 'arm_right_4_joint': -1.41689, 'arm_right_5_joint': -0.315343,
+    'arm_right_6_joint': -0.0617214, 'arm_right_7_joint': -0.146588, 'gripper_right_joint': 0.0,
+    'head_1_joint': -0.0041334, 'head_2_joint': 1.98607e-05}
+START_POSTURES = ('half_sitting', 'inria_start')
+
+
+def start_pin(model, desc, name='half_sitting'):
+    """Pinocchio configuration of a start posture (``half_sitting`` or ``inria_start``), soles on the floor."""
+    import pinocchio as pin
+    if name == 'half_sitting':
+        return half_sitting_pin(model, desc)
+    if name != 'inria_start':
+        raise ValueError(f'unknown start posture {name!r}; known: {START_POSTURES}')
+    q = pin.neutral(model)
+    q[:7] = INRIA_START_BASE
+    q[3:7] /= np.linalg.norm(q[3:7])
+    for joint, v in INRIA_START.items():
+        q[model.joints[model.getJointId(joint)].idx_q] = v
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    q[2] -= np.mean([data.oMf[model.getFrameId(f)].translation[2] for f in ('left_sole_link', 'right_sole_link')])
+    return q
+
+
 def half_sitting_pin(model, desc):
     """Pinocchio configuration (nq = 7 + n) of the SRDF half-sitting pose."""
     import pinocchio as pin

@@ -98,7 +98,7 @@ class ModelSpheres:
         self._d2 = np.zeros((n, n))
 
     def centres(self, q):
-        """Return the sphere centres (base frame at the origin) for joint positions ``q`` (description order)."""
+        """Return the sphere centres, base at the origin, for joint positions ``q`` (description order)."""
         d = self.data
         d.qpos[self._qadr] = q
         self._mj.mj_kinematics(self.model, d)

@@ -16,7 +16,7 @@ import numpy as np
 
 from mtmb_ros.config import Config, load_config
 from mtmb_ros.control.wbc import WholeBodyController
-from mtmb_ros.robot.model import half_sitting_pin, load_description
+from mtmb_ros.robot.model import load_description, start_pin
 from mtmb_ros.scenario import stop_rules
 from mtmb_ros.scenario.situation import Snapshot
 from mtmb_ros.sim import simulator as simmod
@@ -99,7 +99,7 @@ class Evaluator:
         self.ctl = WholeBodyController(self.desc, self.cfg.wbc)
         self._sims = {}
         self._spheres = None
-        self.q_start = half_sitting_pin(self.ctl.model, self.desc)
+        self.q_start = start_pin(self.ctl.model, self.desc, self.cfg.scenario.start_posture)
 
     def model_spheres(self):
         """Return the controller model's sphere check (built on first use: only the sphere rule needs it)."""

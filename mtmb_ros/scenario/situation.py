@@ -40,6 +40,7 @@ class ScenarioConfig:
     p_locked: float = 0.375
     max_draws: int = 100                        # rejected draws allowed per situation
     stop_rules: str = 'robot_meshes'            # what counts as a self-collision (scenario/stop_rules.py)
+    start_posture: str = 'half_sitting'         # half_sitting (SRDF) or inria_start (D-Reflex)
 
     @classmethod
     def from_dict(cls, d):
@@ -62,6 +63,9 @@ class ScenarioConfig:
         Wall(self.wall_distance[0], 0.0, self.wall_size, self.wall_center_z)   # raises if impossible
         from mtmb_ros.scenario.stop_rules import check_rule_set
         check_rule_set(self.stop_rules)
+        if self.start_posture not in ('half_sitting', 'inria_start'):
+            raise ValueError(f"scenario.start_posture must be 'half_sitting' or 'inria_start', got "
+                             f'{self.start_posture!r}')
 
     def command_bounds(self, hands):
         """Lower and upper bounds of a command for ``hands`` ('right': X, Z; 'both': X, Z, X, Z)."""
