@@ -127,7 +127,11 @@ def main(argv=None):
     ap.add_argument('--set', default=None, help='YAML mapping of config sections overriding the config')
     ap.add_argument('--name', default='', help='a label for this set-up in the JSON lines')
     args = ap.parse_args(argv)
-    default_rule = load_config(args.config, yaml.safe_load(args.set) if args.set else None).scenario.stop_rules
+    cfg = load_config(args.config, _config(args))
+    default_rule = (yaml.safe_load(args.set or '{}') or {}).get('scenario', {}).get('stop_rules')
+    default_rule = default_rule or load_config(args.config).scenario.stop_rules
+    # Without robot-robot contacts (simulation.self_contacts: false) the robot_meshes rule sees nothing.
+    rule_sets = [r for r in RULE_SETS if cfg.sim.self_contacts or r != 'robot_meshes']
     jobs = [(i, args) for i in range(args.situations)]
     results = []
     t0 = time.perf_counter()
@@ -141,7 +145,7 @@ def main(argv=None):
                               for r, (a, b) in saved.items())
                   + f'; {te / max(n, 1):.2f} s/episode', flush=True)
     minutes = (time.perf_counter() - t0) / 60
-    rows = [summarise(r, results, args, minutes, default_rule) for r in RULE_SETS]
+    rows = [summarise(r, results, args, minutes, default_rule) for r in rule_sets]
     print(f"\n{'rules':14s} {'pre-fault':>9s} {'right sit %':>11s} {'right cont %':>12s} {'both sit %':>10s} "
           f"{'both cont %':>11s} {'solvable %':>10s}  top stops")
     for r in rows:
