@@ -2,7 +2,8 @@
 
 For each backend: median microseconds per control step over repeated blocks of an episode (a sampled
 faulted situation, right hand sent to the wall), split into Pinocchio (model update), QP build, QP solve and
-physics (MuJoCo); the physics-only loop (same model, time step and substeps, no controller); their ratio; and
+physics (MuJoCo), and the stop-rule checks of an episode (contacts, the controller model's spheres, the
+height gap; included in the step); the physics-only loop (same model, time step and substeps, no controller); their ratio; and
 the real-time factor (simulated time / wall time). One JSON line per backend.
 The physics-only loop replays the servo targets that the controller sent in the same block (so the robot
 makes the same motion and the same contacts: the ratio is the controller's cost on top of the same physics);
@@ -20,6 +21,7 @@ import numpy as np
 from mtmb_ros.config import load_config
 from mtmb_ros.scenario.episode import Evaluator
 from mtmb_ros.scenario.situation import sample_situation
+from mtmb_ros.sim import simulator as simmod
 
 
 def physics_only(sim, snapshot, ctrl, steps):
@@ -42,13 +44,15 @@ def physics_replay(sim, snapshot, targets):
 
 
 def controlled(ev, sim, situation, steps, target, record=None):
+    """Time ``steps`` control periods: controller, physics and the stop-rule checks an episode makes."""
     ctl = ev.ctl
+    spheres = ev.model_spheres()
     ctl.set_state(situation.snapshot.controller)
     sim.load(situation.snapshot.robot, ctrl=ctl.joint_positions())
     ctl.set_hand_target('right', target)
     ctl.timing[:] = 0.0
     ctl.profile = True
-    t_phys = 0.0
+    t_phys = t_rules = 0.0
     t0 = time.perf_counter()
     for k in range(steps):
         if not ctl.step():
@@ -59,11 +63,17 @@ def controlled(ev, sim, situation, steps, target, record=None):
         sim.set_targets(u)
         t1 = time.perf_counter()
         sim.step()
-        t_phys += time.perf_counter() - t1
+        t2 = time.perf_counter()
+        t_phys += t2 - t1
+        # The checks of SimulationSide.advance: contacts, the model's spheres, the height gap.
+        sim.contact_event()
+        spheres.first_collision(u)
+        simmod.height_mismatch(sim, ctl)
+        t_rules += time.perf_counter() - t2
     total = (time.perf_counter() - t0) / steps
     ctl.profile = False
     pin_, build, solve = ctl.timing / steps
-    return total, pin_, build, solve, t_phys / steps
+    return total, pin_, build, solve, t_phys / steps, t_rules / steps
 
 
 def main(argv=None):
@@ -94,7 +104,7 @@ def main(argv=None):
     print(f'situation {sit.id} (seed {args.seed}): {sit.faults}; {args.steps} steps x {args.repeats} repeats, '
           f'control {dt * 1e3:g} ms, physics {evs["osqp"].cfg.sim.timestep * 1e3:g} ms')
     print(f'{"backend":8s} {"us/step":>8s} {"pinocchio":>9s} {"QP build":>9s} {"solve":>8s} {"physics":>8s} '
-          f'{"ratio":>6s} {"RT x":>6s}')
+          f'{"rules":>6s} {"ratio":>6s} {"RT x":>6s}')
     print(f'{"physics":8s} {p_us:8.0f} {"":>9s} {"":>9s} {"":>8s} {p_us:8.0f} {1.0:6.2f} {dt * 1e6 / p_us:6.1f}'
           f'  (replayed targets)')
     print(f'{"held":8s} {h_us:8.0f} {"":>9s} {"":>9s} {"":>8s} {h_us:8.0f} {p_us / h_us:6.2f} {dt * 1e6 / h_us:6.1f}'
@@ -103,14 +113,14 @@ def main(argv=None):
     for b, r in rows.items():
         med = np.median(np.array(r), axis=0) * 1e6
         us = float(med[0])
-        print(f'{b:8s} {us:8.0f} {med[1]:9.0f} {med[2]:9.0f} {med[3]:8.0f} {med[4]:8.0f} {us / p_us:6.2f} '
-              f'{dt * 1e6 / us:6.1f}  (x{us / h_us:.2f} the held loop)')
+        print(f'{b:8s} {us:8.0f} {med[1]:9.0f} {med[2]:9.0f} {med[3]:8.0f} {med[4]:8.0f} {med[5]:6.0f} '
+              f'{us / p_us:6.2f} {dt * 1e6 / us:6.1f}  (x{us / h_us:.2f} the held loop)')
         out.append({'bench': 'control_step', 'backend': b, 'us_per_step': round(us, 1),
                     'physics_us_per_step': round(p_us, 1), 'ratio': round(us / p_us, 2),
                     'physics_held_us_per_step': round(h_us, 1), 'ratio_held': round(us / h_us, 2),
                     'realtime_factor': round(dt * 1e6 / us, 2), 'pinocchio_us': round(float(med[1]), 1),
                     'qp_build_us': round(float(med[2]), 1), 'solve_us': round(float(med[3]), 1),
-                    'sim_us': round(float(med[4]), 1)})
+                    'sim_us': round(float(med[4]), 1), 'stop_rules_us': round(float(med[5]), 1)})
     for o in out:
         print(json.dumps(o))
 

@@ -7,14 +7,14 @@ simulation:
   actuation: position      # position: stable position servos fed by the open-loop controller (paper's set-up)
                            # torque: motors fed by a closed-loop controller that reads the robot's state
   kp: 5000.0               # servo stiffness (N m / rad); DART SPD in D-Reflex: 10000 / (dt * 1000) at 2 ms
-  kv: 60.0                 # servo damping (N m s / rad), implicit in MuJoCo's implicitfast
+  kv: 50.0                 # servo damping (N m s / rad), implicit in MuJoCo's implicitfast; SPD: 100 / (dt * 1000)
   joint_damping: 0.0       # passive joint damping (N m s / rad)
   friction: [1.0, 0.005, 0.0001]   # floor and wall: sliding, torsional, rolling
   solref: [0.02, 1.0]      # floor and wall contact softness (time constant s, damping ratio)
   lock_solref: [0.004, 1.0]        # locked-joint equality (stiff: 2 x timestep)
   height_gap: 0.4          # m: head or base height gap between robot and controller model that counts as a fall
-  self_contacts: true      # robot bodies collide with each other (false: they pass through, as in DART for
-                           # D-Reflex, which never enables DART's self-collision check)
+  self_contacts: false     # robot bodies collide with each other (false: they pass through, as in DART for
+                           # D-Reflex, which never enables DART's self-collision check; true for robot_meshes)
 
 controller:
   backend: osqp            # osqp (default) or proxqp
@@ -22,16 +22,21 @@ controller:
   com_weight: 1000.0
   com_kp: 30.0
   com_axes: [1.0, 1.0, 0.0]        # CoM task on x and y only
-  torso_weight: 100.0
+  torso_weight: 0.0        # D-Reflex: 0 (the angular momentum task keeps the trunk instead)
   torso_kp: 30.0
+  momentum_weight: 1000.0  # angular momentum about x and y damped toward zero (TSID's momentum task, mask 000110)
+  momentum_kp: 30.0
   hand_weight: 1000.0
   hand_kp: 30.0
   posture_weight: 0.3
   posture_kp: 10.0
-  left_arm_posture_scale: 10.0     # x posture weight on the left arm (keeps it off the left thigh)
+  left_arm_posture_scale: 1.0      # x posture weight on the left arm (D-Reflex: 1, every joint alike)
   foot_kp: 30.0
   hand_contact_kp: 30.0
   hand_contact_weight: 10000.0   # a hand on the wall is held there by this cost (not a hard constraint)
+  hand_contact: reflex     # reflex (D-Reflex): at the reflex time the hand becomes a contact whose reference is the
+                           # wall target, with hand_fmin of push, moved to where it touches at the first touch;
+                           # touch: the hand tracks the target as a task and becomes a contact when it touches
   mu: 0.3                  # foot friction coefficient in the QP
   foot_fmin: 5.0           # N per foot (split over its 4 corners)
   foot_fmax: 1500.0
@@ -51,7 +56,7 @@ controller:
 scenario:
   fault_time: 4.0          # s
   max_time: 10.0           # s, f_max
-  posture_time: 3.0        # s, pre-fault hand targets reached along a minimum-jerk path
+  posture_time: 4.0        # s, pre-fault hand targets reached along a minimum-jerk path (D-Reflex: 4 s)
   hand_offset_low: [-0.1, -0.4, -0.5]    # right-hand target offsets from the start pose (m)
   hand_offset_high: [0.2, 0.4, 0.4]      # (the left hand uses the mirror image in y)
   wall_distance: [0.4, 1.0]              # m
@@ -68,9 +73,9 @@ scenario:
   p_passive: 0.375
   p_locked: 0.375
   max_draws: 100
-  start_posture: half_sitting  # half_sitting (SRDF) or inria_start (D-Reflex's start posture); the posture task's
+  start_posture: inria_start   # half_sitting (SRDF) or inria_start (D-Reflex's start posture); the posture task's
                            # reference and the pre-fault hand offsets start from it
-  stop_rules: robot_meshes # self-collision rule: robot_meshes (simulated bodies touch), model_spheres (inria_wbc
+  stop_rules: model_spheres # self-collision rule: robot_meshes (simulated bodies touch), model_spheres (inria_wbc
                            # spheres overlap on the controller's model) or none (README "Stop rules")
 
 experiment:

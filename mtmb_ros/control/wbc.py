@@ -47,22 +47,22 @@ class WbcConfig:
     com_weight: float = 1000.0
     com_kp: float = 30.0
     com_axes: tuple = (1.0, 1.0, 0.0)          # xy only
-    torso_weight: float = 100.0
+    torso_weight: float = 0.0
     torso_kp: float = 30.0
-    momentum_weight: float = 0.0               # angular momentum (x, y) damping task; D-Reflex: 1000
+    momentum_weight: float = 1000.0            # angular momentum (x, y) damping task (D-Reflex)
     momentum_kp: float = 30.0
     hand_weight: float = 1000.0
     hand_kp: float = 30.0
     posture_weight: float = 0.3
     posture_kp: float = 10.0
-    left_arm_posture_scale: float = 10.0       # keeps the balance task from swinging the left arm into the thigh
+    left_arm_posture_scale: float = 1.0        # > 1 keeps the balance task from swinging the left arm
     foot_kp: float = 30.0                      # drift correction of the rigid foot contacts
     hand_contact_kp: float = 30.0
     hand_contact_weight: float = 10000.0       # hand held at its contact point (cost, see _build)
     # When a hand becomes a contact: 'touch' (at its first wall contact, held where it touched) or 'reflex'
     # (D-Reflex: at the reflex time, with the wall target as its reference and at least hand_fmin of push,
     # the reference moved to the touching pose at the first wall contact).
-    hand_contact: str = 'touch'
+    hand_contact: str = 'reflex'
     mu: float = 0.3
     foot_fmin: float = 5.0
     foot_fmax: float = 1500.0

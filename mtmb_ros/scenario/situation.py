@@ -22,7 +22,7 @@ class ScenarioConfig:
 
     fault_time: float = 4.0
     max_time: float = 10.0                      # f_max
-    posture_time: float = 3.0                   # hands reach their pre-fault targets (min-jerk) in this time
+    posture_time: float = 4.0                   # hands reach their pre-fault targets (min-jerk) in this time
     hand_offset_low: tuple = (-0.1, -0.4, -0.5)     # right hand; the left hand uses the mirror image in y
     hand_offset_high: tuple = (0.2, 0.4, 0.4)
     wall_distance: tuple = (0.4, 1.0)
@@ -39,8 +39,8 @@ class ScenarioConfig:
     p_passive: float = 0.375
     p_locked: float = 0.375
     max_draws: int = 100                        # rejected draws allowed per situation
-    stop_rules: str = 'robot_meshes'            # what counts as a self-collision (scenario/stop_rules.py)
-    start_posture: str = 'half_sitting'         # half_sitting (SRDF) or inria_start (D-Reflex)
+    stop_rules: str = 'model_spheres'           # what counts as a self-collision (scenario/stop_rules.py)
+    start_posture: str = 'inria_start'          # half_sitting (SRDF) or inria_start (D-Reflex)
 
     @classmethod
     def from_dict(cls, d):

@@ -56,13 +56,13 @@ class SimConfig:
     control_dt: float = 0.002
     actuation: str = 'position'        # 'position' servos (paper) or 'torque' (closed-loop option)
     kp: float = 5000.0
-    kv: float = 60.0
+    kv: float = 50.0
     joint_damping: float = 0.0
     friction: tuple = (1.0, 0.005, 0.0001)
     solref: tuple = (0.02, 1.0)
     lock_solref: tuple = (0.004, 1.0)
     height_gap: float = 0.4
-    self_contacts: bool = True             # robot bodies collide with each other (False: D-Reflex's DART)
+    self_contacts: bool = False            # robot bodies collide with each other (False: D-Reflex's DART)
 
     @classmethod
     def from_dict(cls, d):

@@ -40,7 +40,7 @@ def test_export_of_analytic_experiments(tmp_path):
 def test_talos_rows_carry_the_situation_and_its_fault_time_posture(tmp_path):
     from mtmb_ros.scenario.episode import Evaluator
     from mtmb_ros.scenario.situation import sample_situation
-    d = sample_situation(2, 0, Evaluator()).describe()      # the same draw as test/scenario's saved situation
+    d = sample_situation(3, 0, Evaluator()).describe()      # the same draw as test/scenario's saved situation
     folder = tmp_path / 'talos'
     folder.mkdir()
     (folder / 'situations.json').write_text(json.dumps([d]))
@@ -48,8 +48,8 @@ def test_talos_rows_carry_the_situation_and_its_fault_time_posture(tmp_path):
     archive = [{'task': 0, 'situation': d['id'], 'hands': 'right', 'elites': [{'evaluation': 1}]}]
     (folder / 'archives.json').write_text(json.dumps(archive))
     row = {'n': 1, 'ask': 0, 'asked': 1, 'task': 0, 'situation': d['id'], 'hands': 'right',
-           'command': [0.75, 0.75], 'fitness': 10.0, 'status': 'timeout', 'cells': [3, 3],
-           'reached': {'right': [0.71, 0.73]}}
+           'command': [0.0, 1.0], 'fitness': 10.0, 'status': 'timeout', 'cells': [0, 4],
+           'reached': {'right': [0.04, 0.93]}}
     (folder / 'evaluations.jsonl').write_text(json.dumps(row) + '\n')
     path = str(tmp_path / 'talos.npz')
     assert dataset.export([str(folder)], path, posture=True) == 1
@@ -57,5 +57,5 @@ def test_talos_rows_carry_the_situation_and_its_fault_time_posture(tmp_path):
     assert np.allclose(a['wall'][0], [d['wall']['distance'], d['wall']['angle']])
     kinds = dict((j, k) for j, k in d['faults'])
     assert list(a['fault'][0]) == [dataset.FAULT_CODES[kinds.get(j)] for j in meta['fault_joints']]
-    assert a['solution'][0] and np.allclose(a['reached'][0, :2], [0.71, 0.73])
+    assert a['solution'][0] and np.allclose(a['reached'][0, :2], [0.04, 0.93])
     assert np.isfinite(a['posture_q'][0]).all() and 0.5 < a['posture_base'][0, 2] < 1.2    # base height (m)

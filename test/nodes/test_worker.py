@@ -21,9 +21,9 @@ RIGHT, BOTH = ContactTargets.HANDS_RIGHT, ContactTargets.HANDS_BOTH
 
 @pytest.fixture(scope='module')
 def local():
-    """Return the in-process reference: evaluator and situation 2 of seed 0 (saved by (0.75, 0.75))."""
+    """Return the in-process reference: evaluator and situation 3 of seed 0 (saved by (0.0, 1.0))."""
     ev = Evaluator()
-    return ev, sample_situation(2, 0, ev)
+    return ev, sample_situation(3, 0, ev)
 
 
 def _same(ros, core):
@@ -46,7 +46,7 @@ def test_ros_episode_gives_the_in_process_result(worker, request, ros_client, lo
     client = EpisodeClient(node, ns)
     client.wait_ready(ex)
     ids = []
-    for hands, cmd in ((RIGHT, (0.75, 0.75)), (BOTH, (0.3, 1.0, 0.6, 1.2)), (RIGHT, (-0.5, 1.4))):
+    for hands, cmd in ((RIGHT, (0.0, 1.0)), (BOTH, (0.3, 1.0, 0.6, 1.2)), (RIGHT, (-0.5, 1.4))):
         ros = client.run(ex, convert.situation_to_msg(s), hands, cmd)
         core = ev.evaluate(s, convert.HANDS_TO_CORE[hands], cmd)
         _same(ros, core)
@@ -104,7 +104,7 @@ def test_clock_advances_in_lockstep_with_the_episode(composed_worker, ros_client
         end = time.monotonic() + 10
         while sub.get_publisher_count() == 0 and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.05)
-        r = client.run(ex, convert.situation_to_msg(local[1]), RIGHT, (0.75, 0.75))
+        r = client.run(ex, convert.situation_to_msg(local[1]), RIGHT, (0.0, 1.0))
         for _ in range(20):
             ex.spin_once(timeout_sec=0.02)
     finally:
@@ -142,7 +142,7 @@ def test_bad_requests_get_errors_and_the_node_stays_up(composed_worker, ros_clie
     ex.spin_until_future_complete(fut, timeout_sec=20)
     assert fut.result().success and fut.result().sim_time.sec == 4
     assert proc.poll() is None
-    assert client.run(ex, convert.situation_to_msg(local[1]), RIGHT, (0.75, 0.75)).fitness == 10.0
+    assert client.run(ex, convert.situation_to_msg(local[1]), RIGHT, (0.0, 1.0)).fitness == 10.0
 
 
 def test_killed_controller_gives_worker_timeout_then_a_normal_episode(separate_worker, ros_client, local):
@@ -152,11 +152,11 @@ def test_killed_controller_gives_worker_timeout_then_a_normal_episode(separate_w
     client = EpisodeClient(node, ns)
     client.wait_ready(ex)
     msg = convert.situation_to_msg(s)
-    first = client.run(ex, msg, RIGHT, (0.75, 0.75))          # both nodes have the situation prepared now
-    _same(first, ev.evaluate(s, 'right', (0.75, 0.75)))
+    first = client.run(ex, msg, RIGHT, (0.0, 1.0))          # both nodes have the situation prepared now
+    _same(first, ev.evaluate(s, 'right', (0.0, 1.0)))
     # A 60 s episode (max_time): on a loaded machine the start's answer can come late, and a 10 s episode
     # (a few seconds of wall time here) once ended by itself before the kill.
-    episode = client.start(ex, msg, RIGHT, (0.75, 0.75), max_time=60.0)
+    episode = client.start(ex, msg, RIGHT, (0.0, 1.0), max_time=60.0)
     end = time.monotonic() + 0.3
     while time.monotonic() < end:
         ex.spin_once(timeout_sec=0.01)
@@ -167,7 +167,7 @@ def test_killed_controller_gives_worker_timeout_then_a_normal_episode(separate_w
     assert procs['sim'].poll() is None
     procs['wbc'] = start_node_process('mtmb_ros.nodes.wbc_node', ns)
     wait_for_node(f'{ns}/wbc_node', timeout=60, proc=procs['wbc'])
-    _same(client.run(ex, msg, RIGHT, (0.75, 0.75)), ev.evaluate(s, 'right', (0.75, 0.75)))
+    _same(client.run(ex, msg, RIGHT, (0.0, 1.0)), ev.evaluate(s, 'right', (0.0, 1.0)))
 
 
 def test_namespaced_workers_do_not_cross_talk(composed_worker, separate_worker, ros_client, local):
@@ -178,10 +178,10 @@ def test_namespaced_workers_do_not_cross_talk(composed_worker, separate_worker, 
     c0.wait_ready(ex)
     c1.wait_ready(ex)
     msg = convert.situation_to_msg(s)
-    e0 = c0.start(ex, msg, RIGHT, (0.75, 0.75))
+    e0 = c0.start(ex, msg, RIGHT, (0.0, 1.0))
     e1 = c1.start(ex, msg, RIGHT, (-0.5, 1.4))      # both run at once
     r1, r0 = c1.wait(ex, e1), c0.wait(ex, e0)
-    _same(r0, ev.evaluate(s, 'right', (0.75, 0.75)))
+    _same(r0, ev.evaluate(s, 'right', (0.0, 1.0)))
     _same(r1, ev.evaluate(s, 'right', (-0.5, 1.4)))
 
 
@@ -208,8 +208,8 @@ def test_lookahead_is_a_checked_parameter_and_any_value_gives_the_same_result(se
     try:
         for n in (1, 3):
             assert _set_lookahead(node, ex, ns, n).successful
-            ros = client.run(ex, convert.situation_to_msg(s), RIGHT, (0.75, 0.75))
-            _same(ros, ev.evaluate(s, 'right', (0.75, 0.75)))
+            ros = client.run(ex, convert.situation_to_msg(s), RIGHT, (0.0, 1.0))
+            _same(ros, ev.evaluate(s, 'right', (0.0, 1.0)))
     finally:
         assert _set_lookahead(node, ex, ns, 0).successful
 

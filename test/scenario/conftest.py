@@ -13,14 +13,14 @@ def evaluator():
 
 @pytest.fixture(scope='session')
 def saved_situation(evaluator):
-    """Situation 2 of seed 0: passive hip yaw, locked hip roll and knee, passive ankle roll; wall at 0.42 m.
+    """Situation 3 of seed 0: right leg amputated at the hip yaw; wall at 0.59 m, +0.45 rad.
 
-    The right hand at (0.75, 0.75) on the wall saves it (found with bench/fidelity.py).
+    The right hand at (0.0, 1.0) on the wall saves it (found with a 5 x 5 grid of bench/fidelity.py's).
     """
-    return sample_situation(2, 0, evaluator)
+    return sample_situation(3, 0, evaluator)
 
 
 @pytest.fixture(scope='session')
 def hopeless_situation(evaluator):
-    """Situation 3 of seed 0: right leg amputated at the hip yaw."""
-    return sample_situation(3, 0, evaluator)
+    """Situation 6 of seed 0: right leg amputated at the hip yaw; wall at 0.89 m, -0.86 rad (no saving contact)."""
+    return sample_situation(6, 0, evaluator)

@@ -9,9 +9,8 @@ from mtmb_ros.scenario import episode as ep
 
 
 def test_known_saved_situation_reaches_f_max_with_its_hand_on_the_wall(evaluator, saved_situation):
-    assert str(saved_situation.faults) == ('leg_right_1 passive, leg_right_2 locked, leg_right_4 locked, '
-                                           'leg_right_6 passive')
-    r = evaluator.evaluate(saved_situation, 'right', (0.75, 0.75))
+    assert str(saved_situation.faults) == 'leg_right_1 amputated'
+    r = evaluator.evaluate(saved_situation, 'right', (0.0, 1.0))
     assert r.status == ep.TIMEOUT and r.fitness == 10.0
     x, z = r.reached['right']
     assert r.cells == (math.floor(x / 0.2), math.floor(z / 0.2))
@@ -71,7 +70,7 @@ def test_qp_failure_ends_the_episode_with_a_status(evaluator, saved_situation, m
             return np.full(evaluator.ctl.nx, np.nan), False
         return real(*args)
     monkeypatch.setattr(evaluator.ctl.solver, 'solve', failing)
-    r = evaluator.evaluate(saved_situation, 'right', (0.75, 0.75), lookahead=lookahead)
+    r = evaluator.evaluate(saved_situation, 'right', (0.0, 1.0), lookahead=lookahead)
     assert r.status == ep.CONTROLLER_FAILURE
     assert abs(r.fitness - (saved_situation.fault_time + 50 * evaluator.cfg.sim.control_dt)) < 1e-9
 
@@ -83,14 +82,14 @@ def _same_result(a, b):
     assert da == db
 
 
-@pytest.mark.parametrize('hands,command', [('right', (0.75, 0.75)), ('both', (0.3, 1.0, 0.6, 1.2))])
+@pytest.mark.parametrize('hands,command', [('right', (0.0, 1.0)), ('both', (0.3, 1.0, 0.6, 1.2))])
 def test_computing_ahead_gives_the_step_by_step_result_bit_for_bit(evaluator, saved_situation, monkeypatch,
                                                                    hands, command):
     ref = evaluator.evaluate(saved_situation, hands, command)
     rollbacks = []
     real = evaluator.ctl.rollback
     monkeypatch.setattr(evaluator.ctl, 'rollback', lambda cp: (rollbacks.append(1), real(cp)))
-    for n in (5, 16):
+    for n in (7, 16):      # 7: a first touch at a step that no list ends on
         _same_result(evaluator.evaluate(saved_situation, hands, command, lookahead=n), ref)
     if ref.reached:      # a first touch fell inside a list of computed steps at least once: the rollback ran
         assert rollbacks
@@ -98,7 +97,7 @@ def test_computing_ahead_gives_the_step_by_step_result_bit_for_bit(evaluator, sa
 
 def test_an_observation_out_of_sequence_is_refused(evaluator, saved_situation):
     side = ep.ControllerSide(evaluator)
-    side.start(saved_situation, 'right', (0.75, 0.75))
+    side.start(saved_situation, 'right', (0.0, 1.0))
     side.compute_ahead(ep.Observation(0, False, False))
     outs = side.compute_ahead(ep.Observation(1, False, False), 8)
     assert [o.step for o in outs] == list(range(1, 9))

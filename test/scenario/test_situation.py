@@ -20,7 +20,7 @@ def test_drawing_is_reproducible_and_in_range():
 
 
 def test_sampled_situation_is_prepared_and_same_from_same_seed(evaluator, saved_situation):
-    again = sample_situation(2, 0, evaluator)
+    again = sample_situation(3, 0, evaluator)
     assert again.describe() == saved_situation.describe()
     snap, snap2 = saved_situation.snapshot, again.snapshot
     assert snap.robot.time == pytest.approx(4.0)

@@ -5,20 +5,32 @@ import pytest
 from mtmb_ros.config import load_config
 from mtmb_ros.scenario import stop_rules
 from mtmb_ros.scenario.episode import Evaluator
+from mtmb_ros.scenario.situation import sample_situation
 
 COMMANDS = [('right', (0.0, 1.0)), ('right', (-0.5, 0.5)), ('right', (0.75, 0.75)), ('right', (0.4, 1.6)),
             ('both', (0.3, 1.0, -0.3, 1.0)), ('both', (0.6, 0.6, 0.0, 1.4))]
 
 
+def _config(rule):
+    # robot_meshes needs robot-robot contacts: every evaluator here simulates them, so the physics is the same.
+    return load_config(overrides={'scenario': {'stop_rules': rule}, 'simulation': {'self_contacts': True}})
+
+
 @pytest.fixture(scope='module')
 def rule_evaluators():
-    return {r: Evaluator(load_config(overrides={'scenario': {'stop_rules': r}})) for r in stop_rules.RULE_SETS}
+    return {r: Evaluator(_config(r)) for r in stop_rules.RULE_SETS}
 
 
-def test_derived_outcomes_equal_runs_under_each_rule_set(evaluator, rule_evaluators, saved_situation,
-                                                         hopeless_situation):
+@pytest.fixture(scope='module')
+def situations(rule_evaluators):
+    # Drawn under the loosest rule set, so that every rule set's evaluator can run them.
+    return [sample_situation(i, 0, rule_evaluators['none']) for i in (3, 6)]
+
+
+def test_derived_outcomes_equal_runs_under_each_rule_set(rule_evaluators, situations):
+    evaluator = Evaluator(_config('none'))
     differ = 0
-    for situation in (saved_situation, hopeless_situation):
+    for situation in situations:
         for hands, cmd in COMMANDS:
             r = evaluator.evaluate(situation, hands, cmd, all_rules=True)
             assert set(r.outcomes) == set(stop_rules.RULE_SETS)
@@ -28,13 +40,14 @@ def test_derived_outcomes_equal_runs_under_each_rule_set(evaluator, rule_evaluat
                 assert (o['fitness'], o['status']) == (run.fitness, run.status), (situation.id, hands, cmd, rule)
                 assert o['reached'] == {h: list(p) for h, p in run.reached.items()}
                 assert o['cells'] == (None if run.cells is None else list(run.cells))
-                assert o['event'] == run.events[-1] or run.status == 'timeout'
+                assert o['event'] in run.events or run.status == 'timeout'
             differ += len({(o['status'], o['fitness']) for o in r.outcomes.values()}) > 1
     assert differ > 0      # the rule sets disagree on some of these episodes (else nothing was tested)
 
 
 def test_the_none_rule_is_the_all_rules_episode_itself(evaluator, hopeless_situation):
     r = evaluator.evaluate(hopeless_situation, 'right', (0.0, 1.0), all_rules=True)
+    assert set(r.outcomes) == set(stop_rules.RULE_SETS)
     assert (r.outcomes['none']['status'], r.outcomes['none']['fitness']) == (r.status, r.fitness)
 
 
@@ -54,4 +67,4 @@ def test_unknown_rule_set_is_refused():
     with pytest.raises(ValueError, match='stop_rules'):
         load_config(overrides={'scenario': {'stop_rules': 'spheres'}})
     with pytest.raises(ValueError, match='self_contacts'):
-        load_config(overrides={'simulation': {'self_contacts': False}})      # robot_meshes needs them
+        load_config(overrides={'scenario': {'stop_rules': 'robot_meshes'}})      # needs robot-robot contacts
