@@ -34,9 +34,10 @@ controller:
   foot_kp: 30.0
   hand_contact_kp: 30.0
   hand_contact_weight: 10000.0   # a hand on the wall is held there by this cost (not a hard constraint)
-  hand_contact: reflex     # reflex (D-Reflex): at the reflex time the hand becomes a contact whose reference is the
-                           # wall target, with hand_fmin of push, moved to where it touches at the first touch;
-                           # touch: the hand tracks the target as a task and becomes a contact when it touches
+  hand_contact: touch      # touch: the hand tracks the target as a task and becomes a contact when it touches;
+                           # reflex (D-Reflex): at the reflex time the hand becomes a contact whose reference is the
+                           # wall target, with hand_fmin of push, moved to where it touches at the first touch
+                           # (measured: it blocks most both-hands tasks here, see docs/fidelity.md)
   mu: 0.3                  # foot friction coefficient in the QP
   foot_fmin: 5.0           # N per foot (split over its 4 corners)
   foot_fmax: 1500.0
@@ -75,7 +76,7 @@ scenario:
   max_draws: 100
   start_posture: inria_start   # half_sitting (SRDF) or inria_start (D-Reflex's start posture); the posture task's
                            # reference and the pre-fault hand offsets start from it
-  stop_rules: model_spheres # self-collision rule: robot_meshes (simulated bodies touch), model_spheres (inria_wbc
+  stop_rules: none         # self-collision rule: robot_meshes (simulated bodies touch), model_spheres (inria_wbc
                            # spheres overlap on the controller's model) or none (README "Stop rules")
 
 experiment:

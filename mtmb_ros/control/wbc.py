@@ -62,7 +62,7 @@ class WbcConfig:
     # When a hand becomes a contact: 'touch' (at its first wall contact, held where it touched) or 'reflex'
     # (D-Reflex: at the reflex time, with the wall target as its reference and at least hand_fmin of push,
     # the reference moved to the touching pose at the first wall contact).
-    hand_contact: str = 'reflex'
+    hand_contact: str = 'touch'
     mu: float = 0.3
     foot_fmin: float = 5.0
     foot_fmax: float = 1500.0

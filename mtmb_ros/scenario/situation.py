@@ -39,7 +39,7 @@ class ScenarioConfig:
     p_passive: float = 0.375
     p_locked: float = 0.375
     max_draws: int = 100                        # rejected draws allowed per situation
-    stop_rules: str = 'model_spheres'           # what counts as a self-collision (scenario/stop_rules.py)
+    stop_rules: str = 'none'                    # what counts as a self-collision (scenario/stop_rules.py)
     start_posture: str = 'inria_start'          # half_sitting (SRDF) or inria_start (D-Reflex)
 
     @classmethod
