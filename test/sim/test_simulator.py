@@ -52,7 +52,8 @@ def test_torso_on_the_wall_is_forbidden_and_gripper_on_the_wall_is_good():
 
 
 def test_legs_crossing_is_a_self_collision():
-    sim = _sim()
+    sim = simmod.Simulator(simmod.SimConfig(self_contacts=True))
+    sim.set_wall(Wall(1.0, 0.0))
     st = half_sitting_state(sim.desc)
     st.base_qpos[2] = 1.5                  # in the air: no floor contact
     st.q[sim.desc.joint_names.index('leg_left_2_joint')] = -0.5    # left hip roll toward the right leg
@@ -61,6 +62,10 @@ def test_legs_crossing_is_a_self_collision():
     assert code == simmod.SELF
     pairs = sim.contact_names(simmod.SELF)
     assert any('leg_left' in a + b and 'leg_right' in a + b for a, b in pairs)
+    # Without self-contacts (D-Reflex's DART) the same legs pass through each other.
+    sim = _sim()
+    sim.load(st)
+    assert sim.contact_event()[0] == simmod.OK
 
 
 def test_height_gap_between_robot_and_model():
