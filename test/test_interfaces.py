@@ -5,7 +5,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from mtmb_interfaces import msg, srv
 from mtmb_ros.cli import msg_yaml
-from mtmb_ros.cli.ros_tools import all_interfaces, show_lines
+from mtmb_ros.cli.interface import all_interfaces, show_lines
 
 MESSAGES = ['Fault', 'Wall', 'Situation', 'ContactTargets', 'EpisodeResult', 'ExperimentProgress', 'ExperimentStatus',
             'EpisodeStart', 'SimStep', 'ControllerCommand']

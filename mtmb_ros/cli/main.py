@@ -6,21 +6,32 @@ input gives one ``mtmb: error: ...`` line on stderr and exit code 1; a missing s
 """
 
 import argparse
+import importlib
 import importlib.util
 import os
 import sys
+from typing import Any, List, Optional, TextIO
 
 from mtmb_ros import ros_env
 
 SETUP_HINT = 'run `make venv` (or `make demo`) in the mtmb_ros repository, then use .venv/bin/mtmb'
 
 
-def _add_spin_time(p, default=3.5):
-    p.add_argument('--spin-time', type=float, default=default,
-                   help='max seconds to let discovery run (stops earlier once the graph is stable)')
+#: The command families after the launcher's ``up``, ``demo`` and ``run``: each is a module
+#: ``mtmb_ros.cli.<family>`` with ``add_parser(subparsers)`` (its command and verbs) and ``COMMANDS``
+#: (verb -> function of the parsed arguments, returning the exit code).
+FAMILIES = ('experiment', 'node', 'topic', 'service', 'param', 'interface')
+
+#: The launcher's commands (``mtmb_ros.cli.launcher``), defined below.
+LAUNCHER_COMMANDS = ('up', 'demo', 'run')
 
 
-def build_parser():
+def family_module(family: str) -> Any:
+    """Return the module of a command family (imported on first use: it imports rclpy)."""
+    return importlib.import_module(f'mtmb_ros.cli.{family}')
+
+
+def build_parser() -> argparse.ArgumentParser:
     """Return the argparse parser of ``mtmb``."""
     parser = argparse.ArgumentParser(prog='mtmb', description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
@@ -43,93 +54,12 @@ def build_parser():
     p.add_argument('node', help='node executable name')
     p.add_argument('node_args', nargs=argparse.REMAINDER, help='arguments for the node, e.g. --ros-args ...')
 
-    node = sub.add_parser('node', help='nodes on the graph').add_subparsers(dest='verb', required=True)
-    p = node.add_parser('list', help='list nodes')
-    p.add_argument('-a', '--all', action='store_true', help='include hidden nodes')
-    p.add_argument('-c', '--count-nodes', action='store_true', help='also print the number of nodes')
-    _add_spin_time(p)
-
-    topic = sub.add_parser('topic', help='topics').add_subparsers(dest='verb', required=True)
-    p = topic.add_parser('list', help='list topics')
-    p.add_argument('-t', '--show-types', action='store_true')
-    p.add_argument('-c', '--count-topics', action='store_true')
-    p.add_argument('--include-hidden-topics', dest='include_hidden', action='store_true')
-    _add_spin_time(p)
-    p = topic.add_parser('info', help='type and publisher/subscription counts')
-    p.add_argument('topic')
-    _add_spin_time(p, 5.0)
-    p = topic.add_parser('echo', help='print messages as YAML')
-    p.add_argument('topic')
-    p.add_argument('type', nargs='?', help='message type (default: from the graph)')
-    p.add_argument('--once', action='store_true', help='print one message and exit')
-    p.add_argument('--count', type=int, default=0, help='exit after N messages')
-    p.add_argument('--timeout', type=float, default=0.0, help='exit after S seconds (error if nothing came)')
-    p = topic.add_parser('hz', help='print the publishing rate')
-    p.add_argument('topic')
-    p.add_argument('type', nargs='?')
-    p.add_argument('--window', '-w', type=int, default=10000, help='number of intervals averaged')
-    p.add_argument('--duration', type=float, default=0.0, help='exit after S seconds')
-    p.add_argument('--reports', type=int, default=0, help='exit after N reports (one per second)')
-    p.add_argument('--timeout', type=float, default=5.0, help='seconds to wait for the topic and 2 messages')
-    p = topic.add_parser('pub', help='publish a message given as YAML')
-    p.add_argument('topic')
-    p.add_argument('type')
-    p.add_argument('values', nargs='?', default='', help="YAML, e.g. \"{data: 'hi'}\"")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument('-1', '--once', action='store_true')
-    g.add_argument('-t', '--times', type=int, default=0, help='publish N times')
-    p.add_argument('-r', '--rate', type=float, default=1.0, help='Hz (default 1)')
-    p.add_argument('-w', '--wait-matching-subscriptions', type=int, default=None,
-                   help='wait for N subscriptions first (default 1 with --once/--times, else 0)')
-    p.add_argument('--wait-timeout', type=float, default=2.0)
-
-    service = sub.add_parser('service', help='services').add_subparsers(dest='verb', required=True)
-    p = service.add_parser('list', help='list services')
-    p.add_argument('-t', '--show-types', action='store_true')
-    p.add_argument('-c', '--count-services', action='store_true')
-    p.add_argument('--include-hidden-services', dest='include_hidden', action='store_true')
-    _add_spin_time(p)
-    p = service.add_parser('type', help='type of a service')
-    p.add_argument('service')
-    p.add_argument('--timeout', type=float, default=5.0)
-    p = service.add_parser('call', help='call a service with a request given as YAML')
-    p.add_argument('service')
-    p.add_argument('type', help='service type, e.g. std_srvs/srv/SetBool')
-    p.add_argument('values', nargs='?', default='', help="YAML request, e.g. '{data: true}'")
-    p.add_argument('--timeout', type=float, default=10.0, help='seconds to wait for the service and reply')
-
-    param = sub.add_parser('param', help='node parameters').add_subparsers(dest='verb', required=True)
-    p = param.add_parser('list', help='list parameters of one node or all')
-    p.add_argument('node', nargs='?')
-    p.add_argument('--timeout', type=float, default=5.0)
-    p = param.add_parser('get', help='get a parameter')
-    p.add_argument('node')
-    p.add_argument('name')
-    p.add_argument('--timeout', type=float, default=5.0)
-    p = param.add_parser('set', help='set a parameter (value as YAML: 3, 1.5, true, [1, 2], text)')
-    p.add_argument('node')
-    p.add_argument('name')
-    p.add_argument('value')
-    p.add_argument('--timeout', type=float, default=5.0)
-
-    from mtmb_ros.cli import experiment
-    experiment.add_parser(sub)
-
-    iface = sub.add_parser('interface', help='message and service types')
-    iface = iface.add_subparsers(dest='verb', required=True)
-    p = iface.add_parser('list', help='list installed interfaces')
-    p.add_argument('-m', '--only-msgs', action='store_true')
-    p.add_argument('-s', '--only-srvs', action='store_true')
-    p.add_argument('-a', '--only-actions', action='store_true')
-    p = iface.add_parser('package', help='interfaces of one package')
-    p.add_argument('package')
-    p = iface.add_parser('show', help='show a definition (nested types expanded)')
-    p.add_argument('type', help='pkg/msg/Name or pkg/srv/Name')
-    p.add_argument('--raw', action='store_true', help='do not expand nested types')
+    for family in FAMILIES:
+        family_module(family).add_parser(sub)
     return parser
 
 
-def check_setup():
+def check_setup() -> Optional[str]:
     """Return an error message if rclpy or mtmb_interfaces is missing from this Python, else None."""
     for module, what in (('rclpy', 'rclpy (ROS 2 Jazzy wheels)'), ('mtmb_interfaces', 'mtmb_interfaces')):
         try:
@@ -143,18 +73,15 @@ def check_setup():
     return None
 
 
-def _dispatch(args):
-    if args.command in ('up', 'demo', 'run'):
+def _dispatch(args: argparse.Namespace) -> int:
+    if args.command in LAUNCHER_COMMANDS:
         from mtmb_ros.cli import launcher
-        return {'up': launcher.cmd_up, 'demo': launcher.cmd_demo, 'run': launcher.cmd_run}[args.command](args)
-    if args.command == 'experiment':
-        from mtmb_ros.cli import experiment
-        return experiment.COMMANDS[args.verb](args)
-    from mtmb_ros.cli import ros_tools
-    return getattr(ros_tools, f'cmd_{args.command}_{args.verb}')(args)
+        commands = {'up': launcher.cmd_up, 'demo': launcher.cmd_demo, 'run': launcher.cmd_run}
+        return commands[args.command](args)
+    return family_module(args.command).COMMANDS[args.verb](args)
 
 
-def main(argv=None, out=None):
+def main(argv: Optional[List[str]] = None, out: Optional[TextIO] = None) -> int:
     """Run ``mtmb`` with argv (default: sys.argv[1:]); return the exit code."""
     ros_env.apply()
     args = build_parser().parse_args(argv)
