@@ -85,7 +85,7 @@ def main():
             folders = run_all(out, algorithms, reps, overrides)
             stability = None if args.analytic else stability_check(out, folders, namespaces, cfg, compare)
             report(out, folders, algorithms, cfg, stability, time.time() - t0, workers, not args.no_posture)
-        except Exception as e:    # noqa: B902 (report, then let the launcher stop the nodes)
+        except Exception as e:    # report, then let the launcher stop the nodes
             import traceback
             traceback.print_exc()
             print(f'reproduce: {e}', flush=True)

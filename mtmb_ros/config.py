@@ -4,8 +4,8 @@
 over the defaults section by section. Unknown keys and out-of-range values raise ``ValueError`` with the key.
 """
 
-from dataclasses import dataclass, field
 import copy
+from dataclasses import dataclass, field
 import os
 
 import yaml

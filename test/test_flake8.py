@@ -1,4 +1,4 @@
-"""Code style of the whole package (ament_flake8, max line length 120)."""
+"""Code style of the whole package (ament_flake8 with the settings of setup.cfg's [flake8] section)."""
 
 import os
 
@@ -13,5 +13,5 @@ PATHS = [os.path.join(ROOT, p) for p in ('mtmb_ros', 'test', 'tools', 'bench', '
 @pytest.mark.flake8
 @pytest.mark.linter
 def test_flake8():
-    rc, errors = main_with_errors(argv=['--linelength', '120'] + PATHS)
+    rc, errors = main_with_errors(argv=['--config', os.path.join(ROOT, 'setup.cfg'), '--linelength', '120'] + PATHS)
     assert rc == 0, 'Found %d code style errors / warnings:\n' % len(errors) + '\n'.join(errors)

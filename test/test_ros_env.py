@@ -4,6 +4,8 @@ import os
 import subprocess
 import sys
 
+from conftest import test_env as session_env
+
 from mtmb_ros import ros_env
 
 
@@ -37,8 +39,22 @@ def test_test_domain_ids_are_in_range_and_never_0_or_the_project_domain():
 
 
 def test_this_session_runs_on_its_own_domain():
-    assert os.environ['ROS_DOMAIN_ID'] == str(ros_env.test_domain_id())
-    assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    # The domain rclpy really joins, in this process and in a process started with the tests' environment:
+    # the session's own (from its pid), never 0 or the project's, with localhost discovery.
+    import rclpy
+    domain = ros_env.test_domain_id()
+    assert domain not in (0, ros_env.PROJECT_DOMAIN_ID)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        assert ctx.get_domain_id() == domain
+    finally:
+        ctx.try_shutdown()
+    code = 'import rclpy; c = rclpy.Context(); rclpy.init(context=c); print(c.get_domain_id()); c.try_shutdown()'
+    env = session_env()
+    assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    out = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.split() == [str(domain)]
 
 
 def test_ros_env_does_not_import_rclpy():

@@ -7,8 +7,8 @@ import os
 
 import matplotlib
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 METRICS = (('tasks_solved_pct', '% of tasks solved'), ('solutions_per_solved_task', 'solutions per solved task'))

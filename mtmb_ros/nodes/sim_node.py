@@ -23,11 +23,11 @@ import time
 import numpy as np
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
 
 from mtmb_interfaces.msg import ControllerCommand, EpisodeResult, EpisodeStart, SimStep
 from mtmb_interfaces.srv import ResetScenario, RunEpisode
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
 
 from mtmb_ros.config import load_config
 from mtmb_ros.nodes import convert, spinning

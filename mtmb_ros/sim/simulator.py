@@ -17,7 +17,7 @@ import numpy as np
 
 from mtmb_ros.params import from_mapping
 from mtmb_ros.robot import faults as faults_mod
-from mtmb_ros.robot.model import FOOT_BODIES, HAND_FRAMES, HEAD_BODY, build_mj_spec, load_description
+from mtmb_ros.robot.model import build_mj_spec, FOOT_BODIES, HAND_FRAMES, HEAD_BODY, load_description
 from mtmb_ros.sim.scene import add_floor_and_wall, place_wall
 
 # Geom classes.

@@ -7,7 +7,7 @@ import subprocess
 import sys
 import time
 
-from conftest import FIXTURE_NODE, mtmb_inproc, stop_process_group, test_env as ros_test_env, TEST_DOMAIN, wait_for_node
+from conftest import FIXTURE_NODE, mtmb_inproc, stop_process_group, TEST_DOMAIN, test_env as ros_test_env, wait_for_node
 import pytest
 import yaml
 

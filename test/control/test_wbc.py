@@ -16,7 +16,11 @@ def ev():
     return Evaluator()
 
 
-def _start(ev, wall=Wall(1.0, 0.0)):
+#: The default wall of these tests (frozen: one instance serves every call).
+WALL = Wall(1.0, 0.0)
+
+
+def _start(ev, wall=WALL):
     sim = ev.simulator(None)
     sim.set_wall(wall)
     ev.ctl.reset(ev.q_start)

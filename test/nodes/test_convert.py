@@ -1,9 +1,9 @@
 """Message <-> core conversions."""
 
+from builtin_interfaces.msg import Time
 import numpy as np
 import pytest
 
-from builtin_interfaces.msg import Time
 from mtmb_interfaces.msg import ControllerCommand, Fault
 
 from mtmb_ros.nodes import convert

@@ -2,19 +2,18 @@
 
 import time
 
+from conftest import start_node_process, stop_process_group, wait_for_node
 import pytest
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 
 from mtmb_interfaces.msg import ContactTargets, ControllerCommand, EpisodeResult, SimStep
 from mtmb_interfaces.srv import ResetScenario
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
 
 from mtmb_ros.nodes import convert
 from mtmb_ros.nodes.episode_client import EpisodeClient, EpisodeError
 from mtmb_ros.scenario.episode import Evaluator
 from mtmb_ros.scenario.situation import sample_situation
-
-from conftest import start_node_process, stop_process_group, wait_for_node
 
 RIGHT, BOTH = ContactTargets.HANDS_RIGHT, ContactTargets.HANDS_BOTH
 
@@ -215,11 +214,18 @@ def test_lookahead_is_a_checked_parameter_and_any_value_gives_the_same_result(se
 
 
 def test_a_malformed_controller_command_is_refused_and_the_sim_node_stays_up(separate_worker, ros_client, local):
+    # The refusal is the sim node's error log on /rosout (transient local: a late match still gets it); the
+    # real controller's answers then run the episode to the in-process result, and no process died.
+    from rcl_interfaces.msg import Log
     ns, procs = separate_worker
     node, ex = ros_client
     ev, s = local
     client = EpisodeClient(node, ns)
     client.wait_ready(ex)
+    logs = []
+    rosout = node.create_subscription(Log, '/rosout', logs.append,
+                                      QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                                                 durability=DurabilityPolicy.TRANSIENT_LOCAL))
     pub = node.create_publisher(ControllerCommand, f'{ns}/controller_command',
                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
     try:
@@ -232,6 +238,16 @@ def test_a_malformed_controller_command_is_refused_and_the_sim_node_stays_up(sep
                                       head_height=[1.0], base_height=[1.0], relaxed_steps=[0]))
         r = client.wait(ex, episode)      # the real controller's answers still run the episode
         _same(r, ev.evaluate(s, 'right', (0.0, 1.0)))
+        refusal = f'episode {episode}: malformed controller command: 3 periods, 5 command values'
+
+        def refused():
+            return [m for m in logs if m.name == f'{ns.strip("/")}.sim_node' and m.msg.startswith(refusal)]
+        deadline = time.monotonic() + 20
+        while not refused():
+            assert time.monotonic() < deadline, [(m.name, m.msg) for m in logs]
+            ex.spin_once(timeout_sec=0.05)
+        assert refused()[0].level == Log.ERROR
     finally:
         node.destroy_publisher(pub)
+        node.destroy_subscription(rosout)
     assert all(p.poll() is None for p in procs.values())

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from mtmb_ros.qd import ALGORITHMS, make_algorithm
-from mtmb_ros.qd.baselines import balanced_counts, grid_points
-from mtmb_ros.qd.base import Outcome
 from mtmb_ros.qd.analytic import AnalyticFamily, run_on_family as run_on_family_loop
+from mtmb_ros.qd.base import Outcome
+from mtmb_ros.qd.baselines import balanced_counts, grid_points
 from mtmb_ros.qd.metrics import summarize
 from mtmb_ros.qd.space import CommandSpace, make_tasks
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mtmb_ros.qd.variation import iso_dd, polynomial_mutation, sbx, vary, VariationConfig
+from mtmb_ros.qd.variation import iso_dd, polynomial_mutation, sbx, VariationConfig, vary
 
 
 def test_sbx_children_are_bounded_and_between_or_near_parents():

@@ -4,9 +4,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from mtmb_ros.robot.model import (build_mj_spec, build_pin_model, half_sitting_pin, load_description,
-                                  HAND_FRAMES)
-from mtmb_ros.sim.simulator import Simulator, SimConfig, pin_to_robot_state
+from mtmb_ros.robot.model import build_mj_spec, build_pin_model, half_sitting_pin, HAND_FRAMES, load_description
+from mtmb_ros.sim.simulator import pin_to_robot_state, SimConfig, Simulator
 
 
 def test_sizes_match_talos_reduced():

@@ -8,8 +8,11 @@ from mtmb_ros.sim import simulator as simmod
 from mtmb_ros.sim.scene import Wall
 from mtmb_ros.sim.simulator import half_sitting_state, SimConfig, Simulator
 
+#: The default wall of these tests (frozen: one instance serves every call).
+WALL = Wall(1.0, 0.0)
 
-def _sim(wall=Wall(1.0, 0.0)):
+
+def _sim(wall=WALL):
     sim = Simulator(SimConfig())
     sim.set_wall(wall)
     return sim
