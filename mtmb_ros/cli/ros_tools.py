@@ -66,9 +66,8 @@ class Session:
     def __enter__(self) -> 'Session':
         return self
 
-    def __exit__(self, *exc: object) -> bool:
+    def __exit__(self, *exc: object) -> None:
         self.close()
-        return False
 
     def close(self) -> None:
         """Destroy the node and shut the context down (idempotent)."""

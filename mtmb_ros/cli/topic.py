@@ -161,7 +161,8 @@ def cmd_hz(args: argparse.Namespace) -> int:
             # serves queued messages in a burst, which skewed a 1 s window by up to 50%.
             t = info.get('received_timestamp', 0) if isinstance(info, dict) else 0
             stamps.append(t * 1e-9 if t else time.monotonic())
-        s.node.create_subscription(cls, topic, on_message, qos_for(s, topic), raw=True)
+        # rclpy passes the message info to a callback of two parameters; its annotation names only the other form.
+        s.node.create_subscription(cls, topic, on_message, qos_for(s, topic), raw=True)  # type: ignore[arg-type]
         start = time.monotonic()
         next_report = start + 1.0
         reports = 0

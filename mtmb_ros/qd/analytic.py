@@ -20,10 +20,16 @@ Both-hands tasks need both hands in their discs, so they are rarer, as in the pa
 
 from dataclasses import dataclass
 import math
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from mtmb_ros.params import from_mapping
+
+from .archive import Cell, Reached
+from .base import Algorithm, Ask, Outcome
+from .space import CommandSpace, Task
 
 
 @dataclass
@@ -32,21 +38,23 @@ class AnalyticConfig:
 
     f_max: float = 10.0
     fault_time: float = 4.0
-    center: tuple = (0.62, 0.55)       # family-wide safe-zone centre (normalised X, Z)
+    center: Tuple[float, float] = (0.62, 0.55)       # family-wide safe-zone centre (normalised X, Z)
     center_spread: float = 0.12        # situation-specific shift of the centre (std, per axis)
-    left_shift: tuple = (-0.25, 0.0)   # the left hand's disc is beside the right one's
-    radius: tuple = (0.1, 0.25)       # safe-disc radius range (normalised)
+    left_shift: Tuple[float, float] = (-0.25, 0.0)   # the left hand's disc is beside the right one's
+    radius: Tuple[float, float] = (0.1, 0.25)      # safe-disc radius range (normalised)
     p_hopeless: float = 0.3
     offset_std: float = 0.05           # reached = command + offset (per situation and hand)
-    reach_margin: tuple = (0.05, 0.2)  # reachable rectangle: [m, 1 - m] with m drawn in this range
+    reach_margin: Tuple[float, float] = (0.05, 0.2)  # reachable rectangle: [m, 1 - m] with m drawn in this range
     no_contact_time: float = 4.5
 
     @classmethod
-    def from_dict(cls, d):
+    def from_dict(cls, d: Optional[Mapping[str, Any]]) -> 'AnalyticConfig':
         """Build from a mapping; unknown keys and bad values raise ``ValueError``."""
-        return from_mapping(cls, d, 'analytic')
+        cfg: AnalyticConfig = from_mapping(cls, d, 'analytic')
+        return cfg
 
-    def validate(self):
+    def validate(self) -> None:
+        """Raise ``ValueError`` for inconsistent parameters."""
         if not 0 < self.fault_time < self.f_max:
             raise ValueError('analytic: 0 < fault_time < f_max is required')
         if not (0 <= self.radius[0] <= self.radius[1]) or not 0 <= self.p_hopeless <= 1:
@@ -56,22 +64,22 @@ class AnalyticConfig:
 class AnalyticFamily:
     """The tasks of ``n`` situations drawn from ``seed``; :meth:`evaluate` is pure and deterministic."""
 
-    def __init__(self, n, seed, cfg=None, space=None, cell_size=0.2):
-        from .space import CommandSpace
+    def __init__(self, n: int, seed: int, cfg: Optional[AnalyticConfig] = None,
+                 space: Optional[CommandSpace] = None, cell_size: float = 0.2) -> None:
         self.cfg = cfg or AnalyticConfig()
         self.seed = int(seed)
         self.space = space or CommandSpace((-0.75, 0.75), (0.25, 1.75))
         self.cell_size = float(cell_size)
         self.n = int(n)
-        self._situations = {}
+        self._situations: Dict[int, Dict[str, Any]] = {}
 
-    def situation(self, i):
+    def situation(self, i: int) -> Dict[str, Any]:
         """Return the parameters of situation ``i`` (drawn from its own stream: independent of ``n``)."""
         if i not in self._situations:
             self._situations[i] = self._draw(i)
         return self._situations[i]
 
-    def _draw(self, i):
+    def _draw(self, i: int) -> Dict[str, Any]:
         c = self.cfg
         rng = np.random.default_rng(np.random.SeedSequence([self.seed, int(i), 0x616e61]))
         centre = np.array(c.center) + rng.normal(0.0, c.center_spread, 2)
@@ -84,12 +92,14 @@ class AnalyticFamily:
             'margin': rng.uniform(*c.reach_margin, 2),
         }
 
-    def evaluate(self, situation, hands, genome):
+    def evaluate(self, situation: int, hands: str,
+                 genome: ArrayLike) -> Tuple[float, Optional[Cell], Reached, str]:
         """Return ``(fitness, cell or None, reached {hand: (X, Z) on the wall}, status)`` of a genome."""
         c, s = self.cfg, self.situation(int(situation))
         g = np.asarray(genome, dtype=float)
         active = ('right',) if hands == 'right' else ('right', 'left')
-        reached, worst = {}, 0.0
+        reached: Reached = {}
+        worst = 0.0
         lo, hi = s['margin'], 1.0 - s['margin']
         for k, h in enumerate(active):
             p = g[2 * k:2 * k + 2] + s['offset'][h]
@@ -106,10 +116,9 @@ class AnalyticFamily:
         return float(t), cell, reached, 'fall'
 
 
-def run_on_family(alg, family, tasks):
+def run_on_family(alg: Algorithm, family: AnalyticFamily, tasks: Sequence[Task]) -> List[Ask]:
     """Ask and tell ``alg`` on ``family`` until it has nothing to ask; return the asks in order."""
-    from .base import Outcome
-    asks = []
+    asks: List[Ask] = []
     while True:
         a = alg.ask()
         if a is None:

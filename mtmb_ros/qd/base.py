@@ -10,11 +10,19 @@ give the same asks: this is what makes resuming from the evaluation log exact.
 """
 
 from dataclasses import dataclass, field
+from typing import Any, Dict, Iterable, Optional, Sequence, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from .archive import Elite, MultiTaskArchive
-from .space import GENES
+from .archive import Cell, Elite, MultiTaskArchive, Reached
+from .space import GENES, Task
+from .variation import VariationConfig
+
+#: A parent of a variation: (task, cell) of the elite.
+Parent = Tuple[int, Optional[Cell]]
+#: What :meth:`Algorithm._propose` returns: task, genome, origin, parents.
+Proposal = Tuple[int, ArrayLike, str, Tuple[Parent, ...]]
 
 
 @dataclass
@@ -25,7 +33,7 @@ class Ask:
     task: int
     genome: np.ndarray       # normalised, GENES values
     origin: str              # 'random', 'variation' or 'grid'
-    parents: tuple = ()      # (task, cell) of each parent, for variation
+    parents: Tuple[Parent, ...] = ()      # (task, cell) of each parent, for variation
 
 
 @dataclass
@@ -33,8 +41,8 @@ class Outcome:
     """What an evaluation returned (an EpisodeResult reduced to what the algorithms need)."""
 
     fitness: float
-    cell: tuple = None                              # behaviour cell(s), None when no behaviour
-    reached: dict = field(default_factory=dict)
+    cell: Optional[Cell] = None                     # behaviour cell(s), None when no behaviour
+    reached: Reached = field(default_factory=dict)
     status: str = ''
 
 
@@ -43,20 +51,22 @@ class Algorithm:
 
     name = 'base'
 
-    def __init__(self, tasks, budget, seed, f_max, params=None, variation=None):
+    def __init__(self, tasks: Iterable[Task], budget: int, seed: int, f_max: float,
+                 params: Optional[Dict[str, Any]] = None,
+                 variation: Optional[VariationConfig] = None) -> None:
         if int(budget) <= 0:
             raise ValueError(f'the budget must be > 0, got {budget}')
         self.tasks = list(tasks)
         self.budget = int(budget)
         self.seed = int(seed)
         self.params = dict(params or {})
-        self.variation = variation
+        self.variation = variation or VariationConfig()
         self.rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0x6d746d62]))
         self.archive = MultiTaskArchive(len(self.tasks), f_max)
         self.asked = 0
         self.told = 0
 
-    def ask(self):
+    def ask(self) -> Optional[Ask]:
         """Next :class:`Ask`, or ``None`` (budget asked, or nothing until a tell)."""
         if self.asked >= self.budget:
             return None
@@ -68,7 +78,7 @@ class Algorithm:
         self.asked += 1
         return a
 
-    def tell(self, ask, outcome, command=(), evaluation=-1):
+    def tell(self, ask: Ask, outcome: Outcome, command: Sequence[float] = (), evaluation: int = -1) -> str:
         """Insert the outcome of ``ask``; return the insertion status (see archive.py)."""
         self.told += 1
         elite = Elite(tuple(float(g) for g in ask.genome), tuple(command), float(outcome.fitness),
@@ -78,12 +88,13 @@ class Algorithm:
         return status
 
     # -- for subclasses ---------------------------------------------------------------------------------
-    def _propose(self):
+    def _propose(self) -> Optional[Proposal]:
         """Return ``(task, genome, origin, parents)`` or None."""
         raise NotImplementedError
 
-    def _told(self, ask, outcome, status):
+    def _told(self, ask: Ask, outcome: Outcome, status: str) -> None:
         """Run after an insertion (a hook for subclasses)."""
 
-    def _random_genome(self):
+    def _random_genome(self) -> np.ndarray:
+        """Return a uniform genome in [0, 1]^GENES."""
         return self.rng.random(GENES)

@@ -15,10 +15,11 @@ Grid and task-wise searches are sequential per task; as in the paper, the tasks 
 """
 
 import itertools
+from typing import Any, Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .base import Algorithm
+from .base import Algorithm, Proposal
 from .variation import vary
 
 
@@ -27,11 +28,11 @@ class RandomSearch(Algorithm):
 
     name = 'random'
 
-    def _propose(self):
+    def _propose(self) -> Optional[Proposal]:
         return int(self.rng.integers(len(self.tasks))), self._random_genome(), 'random', ()
 
 
-def balanced_counts(points, dims):
+def balanced_counts(points: int, dims: int) -> Tuple[int, ...]:
     """Per-dimension counts (differing by at most one) of the largest regular grid with <= ``points`` points."""
     if points < 1:
         raise ValueError(f'a grid needs at least one point per task, got {points}')
@@ -47,13 +48,13 @@ def balanced_counts(points, dims):
     return tuple(counts)
 
 
-def grid_points(counts):
+def grid_points(counts: Sequence[int]) -> np.ndarray:
     """Normalised grid: cell centres of ``counts[i]`` equal intervals per dimension (0.5 for a count of 1)."""
     axes = [(np.arange(c) + 0.5) / c for c in counts]
     return np.array(list(itertools.product(*axes)), dtype=float)
 
 
-PAPER_COUNTS = {'right': (5, 5), 'both': (5, 2, 5, 2)}
+PAPER_COUNTS: Dict[str, Tuple[int, ...]] = {'right': (5, 5), 'both': (5, 2, 5, 2)}
 
 
 class GridSearch(Algorithm):
@@ -61,12 +62,12 @@ class GridSearch(Algorithm):
 
     name = 'grid'
 
-    def __init__(self, *args, **kwargs):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         mode = self.params.get('mode', 'balanced')
         per_task = self.budget // len(self.tasks)
         counts = self.params.get('counts') or {}
-        self.counts = {}
+        self.counts: Dict[str, Tuple[int, ...]] = {}
         for hands, dims in (('right', 2), ('both', 4)):
             if hands in counts:
                 c = tuple(int(v) for v in counts[hands])
@@ -85,7 +86,7 @@ class GridSearch(Algorithm):
         self.queue.reverse()    # pop() from the end
         self.budget = min(self.budget, len(self.queue))
 
-    def _propose(self):
+    def _propose(self) -> Optional[Proposal]:
         t, p = self.queue.pop()
         g = np.zeros(4)
         pt = self.points[self.tasks[t].hands][p]
@@ -100,7 +101,7 @@ class TaskWiseMapElites(Algorithm):
 
     name = 'taskwise'
 
-    def __init__(self, *args, **kwargs):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.init_elites = int(self.params.get('init_elites', 1))
         if self.init_elites < 1:
@@ -114,7 +115,7 @@ class TaskWiseMapElites(Algorithm):
         self.current = 0           # position in order
         self.asked_on = 0          # asks made on the current task
 
-    def _propose(self):
+    def _propose(self) -> Optional[Proposal]:
         if self.asked_on >= self.per_task:
             self.current += 1
             self.asked_on = 0

@@ -8,21 +8,26 @@
 """
 
 import math
+from typing import Any, Dict, List, Mapping, Optional, Sequence
+
+from .archive import MultiTaskArchive
+from .space import Task
 
 
-def cells_per_hand(x_range, z_range, cell_size):
+def cells_per_hand(x_range: Sequence[float], z_range: Sequence[float], cell_size: float) -> int:
     """Return the number of behaviour cells covering the commanded X x Z range of one hand."""
-    def n(lo, hi):
+    def n(lo: float, hi: float) -> int:
         return math.floor(hi / cell_size) - math.floor(lo / cell_size) + 1
     return n(*x_range) * n(*z_range)
 
 
-def summarize(archive, tasks=None, n_cells=None):
+def summarize(archive: MultiTaskArchive, tasks: Optional[Sequence[Task]] = None,
+              n_cells: Optional[Mapping[str, int]] = None) -> Dict[str, Any]:
     """Return a dict of the metrics of a :class:`MultiTaskArchive` (``n_cells``: hands -> reference cells)."""
     sols = archive.solutions_per_task()
     solved = int((sols > 0).sum())
     n = len(archive)
-    out = {
+    out: Dict[str, Any] = {
         'tasks': n,
         'tasks_solved': solved,
         'tasks_solved_pct': 100.0 * solved / n if n else 0.0,
@@ -32,7 +37,7 @@ def summarize(archive, tasks=None, n_cells=None):
         'qd_score': float(sum(a.qd_score() for a in archive.archives)),
     }
     if tasks is not None:
-        per = []
+        per: List[Dict[str, Any]] = []
         for t, a in zip(tasks, archive.archives):
             row = {'task': t.index, 'situation': t.situation, 'hands': t.hands, 'elites': len(a),
                    'solutions': len(a.solutions()), 'qd_score': a.qd_score()}
@@ -43,7 +48,7 @@ def summarize(archive, tasks=None, n_cells=None):
     return out
 
 
-def progress_row(archive, evaluations):
+def progress_row(archive: MultiTaskArchive, evaluations: int) -> Dict[str, Any]:
     """Return a point of the progress curve: evaluations, % solved, solutions per solved task."""
     sols = archive.solutions_per_task()
     solved = int((sols > 0).sum())

@@ -11,7 +11,9 @@ they are when it is asked (results still running are not in them). With one work
 sequential loop.
 """
 
-from .base import Algorithm
+from typing import Any, Optional
+
+from .base import Algorithm, Proposal
 from .variation import vary
 
 
@@ -20,7 +22,7 @@ class MTMBMapElites(Algorithm):
 
     name = 'mtmb'
 
-    def __init__(self, *args, **kwargs):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         n = int(self.params.get('init_elites', 0))
         if n < 0:
@@ -28,7 +30,7 @@ class MTMBMapElites(Algorithm):
         self.init_elites = n or len(self.tasks)
         self.initialising = True
 
-    def _propose(self):
+    def _propose(self) -> Optional[Proposal]:
         if self.initialising and self.archive.n_elites() >= self.init_elites:
             self.initialising = False
         if self.initialising:

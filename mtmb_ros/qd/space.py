@@ -8,8 +8,10 @@ wall units (m).
 """
 
 from dataclasses import dataclass
+from typing import Iterable, List, Sequence, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 HAND_SETS = ('right', 'both')
 GENES = 4
@@ -24,12 +26,12 @@ class Task:
     hands: str
 
     @property
-    def dims(self):
+    def dims(self) -> int:
         """Return the number of genes this task reads (2 for the right hand, 4 for both)."""
         return 2 if self.hands == 'right' else 4
 
 
-def make_tasks(situations, hands=HAND_SETS):
+def make_tasks(situations: int, hands: Iterable[str] = HAND_SETS) -> List[Task]:
     """Tasks of situations ``0..situations-1``, situation-major: task 2 s is (s, right), 2 s + 1 is (s, both)."""
     hands = tuple(hands)
     if not hands or any(h not in HAND_SETS for h in hands) or len(set(hands)) != len(hands):
@@ -42,19 +44,19 @@ def make_tasks(situations, hands=HAND_SETS):
 class CommandSpace:
     """Bounds of the wall coordinates of a command: X in ``x_range``, Z in ``z_range`` (m), per hand."""
 
-    def __init__(self, x_range, z_range):
+    def __init__(self, x_range: Sequence[float], z_range: Sequence[float]) -> None:
         self.low = np.array([x_range[0], z_range[0]] * 2, dtype=float)
         self.high = np.array([x_range[1], z_range[1]] * 2, dtype=float)
         if not (np.isfinite(self.low).all() and np.isfinite(self.high).all() and (self.high > self.low).all()):
             raise ValueError(f'command ranges must be finite with low < high, got X {x_range}, Z {z_range}')
 
-    def command(self, genome, task):
+    def command(self, genome: ArrayLike, task: Task) -> Tuple[float, ...]:
         """Command (tuple of floats, 2 or 4 values) of ``genome`` on ``task``."""
         g = np.clip(np.asarray(genome, dtype=float)[:task.dims], 0.0, 1.0)
         c = self.low[:task.dims] + g * (self.high[:task.dims] - self.low[:task.dims])
         return tuple(float(v) for v in c)
 
-    def genome(self, command):
+    def genome(self, command: ArrayLike) -> np.ndarray:
         """Normalised genome of a command (inverse of :meth:`command` on the genes it sets)."""
         c = np.asarray(command, dtype=float)
         return (c - self.low[:c.size]) / (self.high[:c.size] - self.low[:c.size])

@@ -10,8 +10,10 @@ sigma_line N(0, 1) (y - x)``, as pymap_elites' ``iso_dd`` (sigma_iso 0.01, sigma
 
 from dataclasses import dataclass
 import math
+from typing import Any, Mapping, Optional
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from mtmb_ros.params import from_mapping
 
@@ -31,11 +33,13 @@ class VariationConfig:
     sigma_line: float = 0.2
 
     @classmethod
-    def from_dict(cls, d):
+    def from_dict(cls, d: Optional[Mapping[str, Any]]) -> 'VariationConfig':
         """Build from a mapping; unknown keys and bad values raise ``ValueError``."""
-        return from_mapping(cls, d, 'variation')
+        cfg: VariationConfig = from_mapping(cls, d, 'variation')
+        return cfg
 
-    def validate(self):
+    def validate(self) -> None:
+        """Raise ``ValueError`` for an unknown operator or an out-of-range value."""
         if self.operator not in OPERATORS:
             raise ValueError(f'variation: operator must be one of {list(OPERATORS)}, got {self.operator!r}')
         for k in ('sbx_eta', 'mutation_eta', 'sigma_iso', 'sigma_line'):
@@ -48,7 +52,7 @@ class VariationConfig:
                 raise ValueError(f'variation: {k} must be in [0, 1], got {v}')
 
 
-def sbx(x, y, eta, rate, rng):
+def sbx(x: ArrayLike, y: ArrayLike, eta: float, rate: float, rng: np.random.Generator) -> np.ndarray:
     """One child of the bounded SBX crossover of ``x`` and ``y`` (arrays in [0, 1])."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     n = x.size
@@ -72,7 +76,7 @@ def sbx(x, y, eta, rate, rng):
     return np.clip(child, 0.0, 1.0)
 
 
-def polynomial_mutation(x, eta, rate, rng):
+def polynomial_mutation(x: ArrayLike, eta: float, rate: float, rng: np.random.Generator) -> np.ndarray:
     """Bounded polynomial mutation of each gene of ``x`` (in [0, 1]) with probability ``rate``."""
     x = np.array(x, dtype=float)
     n = x.size
@@ -86,14 +90,15 @@ def polynomial_mutation(x, eta, rate, rng):
     return np.clip(np.where(mutate, x + dq, x), 0.0, 1.0)
 
 
-def iso_dd(x, y, sigma_iso, sigma_line, rng):
+def iso_dd(x: ArrayLike, y: ArrayLike, sigma_iso: float, sigma_line: float,
+           rng: np.random.Generator) -> np.ndarray:
     """Iso+LineDD child of ``x`` toward ``y``."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     z = x + sigma_iso * rng.standard_normal(x.size) + sigma_line * rng.standard_normal() * (y - x)
     return np.clip(z, 0.0, 1.0)
 
 
-def vary(x, y, cfg, rng):
+def vary(x: ArrayLike, y: ArrayLike, cfg: VariationConfig, rng: np.random.Generator) -> np.ndarray:
     """Child of parents ``x`` and ``y`` by the operator of ``cfg`` (a :class:`VariationConfig`)."""
     if cfg.operator == 'sbx':
         return polynomial_mutation(sbx(x, y, cfg.sbx_eta, cfg.sbx_rate, rng), cfg.mutation_eta,

@@ -7,6 +7,7 @@ with p = 0.25 (ending the chain), passive with 0.375, locked with 0.375; a draw 
 """
 
 from dataclasses import dataclass
+from typing import Any, Iterable, List, Optional, Sequence, Set, Tuple
 
 import numpy as np
 
@@ -30,9 +31,9 @@ class Fault:
 class FaultSet:
     """A valid combination of faults, in chain order (hip to ankle); hashable, so it keys the model cache."""
 
-    faults: tuple = ()
+    faults: Tuple[Fault, ...] = ()
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         seen = set()
         order = {j: i for i, j in enumerate(RIGHT_LEG_JOINTS)}
         for f in self.faults:
@@ -52,31 +53,33 @@ class FaultSet:
             raise ValueError(f'nothing can be damaged below the amputated {amp[0].joint}')
 
     @classmethod
-    def from_pairs(cls, pairs):
+    def from_pairs(cls, pairs: Iterable[Tuple[str, str]]) -> 'FaultSet':
         """Build from ``[(joint, kind), ...]``."""
         return cls(tuple(Fault(str(j), str(k)) for j, k in pairs))
 
-    def of_kind(self, kind):
+    def of_kind(self, kind: str) -> Tuple[str, ...]:
+        """Return the joints damaged with ``kind``, in chain order."""
         return tuple(f.joint for f in self.faults if f.kind == kind)
 
     @property
-    def amputated(self):
+    def amputated(self) -> Optional[str]:
         """Return the amputated joint, or None."""
         a = self.of_kind(AMPUTATED)
         return a[0] if a else None
 
-    def __str__(self):
+    def __str__(self) -> str:
         return ', '.join(f'{f.joint.replace("_joint", "")} {f.kind}' for f in self.faults) or 'none'
 
 
-def sample_faults(rng, p_damage=0.5, p_amputated=0.25, p_passive=0.375, p_locked=0.375):
+def sample_faults(rng: np.random.Generator, p_damage: float = 0.5, p_amputated: float = 0.25,
+                  p_passive: float = 0.375, p_locked: float = 0.375) -> FaultSet:
     """Draw a non-empty :class:`FaultSet` with D-Reflex's distribution."""
     probs = np.array([p_amputated, p_passive, p_locked], dtype=float)
     if not (0 < p_damage <= 1) or np.any(probs < 0) or not np.isclose(probs.sum(), 1.0):
         raise ValueError('fault probabilities: 0 < p_damage <= 1 and the three kinds must sum to 1')
     kinds = (AMPUTATED, PASSIVE, LOCKED)
     while True:
-        faults = []
+        faults: List[Fault] = []
         for joint in RIGHT_LEG_JOINTS:
             if rng.random() < p_damage:
                 kind = kinds[rng.choice(3, p=probs)]
@@ -87,12 +90,12 @@ def sample_faults(rng, p_damage=0.5, p_amputated=0.25, p_passive=0.375, p_locked
             return FaultSet(tuple(faults))
 
 
-def child_link(joint):
+def child_link(joint: str) -> str:
     """URDF child link of a leg joint (``leg_right_4_joint`` -> ``leg_right_4_link``)."""
     return joint.replace('_joint', '_link')
 
 
-def apply_to_spec(spec, faults, lock_solref=(0.004, 1.0)):
+def apply_to_spec(spec: Any, faults: FaultSet, lock_solref: Sequence[float] = (0.004, 1.0)) -> Set[str]:
     """Damage a Talos ``MjSpec`` in place: amputate, zero passive/locked actuators, add lock equalities.
 
     Locked joints get a joint equality whose target angle (``eq_data[0]``) is set at fault time, and their
@@ -100,7 +103,7 @@ def apply_to_spec(spec, faults, lock_solref=(0.004, 1.0)):
     """
     import mujoco
     amp = faults.amputated
-    removed_joints = set()
+    removed_joints: Set[str] = set()
     if amp is not None:
         body = spec.body(child_link(amp))
         stack = [body]
@@ -108,7 +111,7 @@ def apply_to_spec(spec, faults, lock_solref=(0.004, 1.0)):
             b = stack.pop()
             removed_joints.update(j.name for j in b.joints)
             stack.extend(b.bodies)
-        removed_bodies = set()
+        removed_bodies: Set[str] = set()
         stack = [body]
         while stack:
             b = stack.pop()

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 import importlib.metadata
 import os
+from typing import Any, Dict, List, Sequence, Tuple
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -26,7 +27,7 @@ TORSO_BODY = 'torso_2_link'
 RIGHT_LEG_JOINTS = tuple(f'leg_right_{i}_joint' for i in range(1, 7))
 
 
-def talos_data_dir():
+def talos_data_dir() -> str:
     """Return the ``talos_data`` folder that ``example-robot-data`` installs (URDF, SRDF, meshes)."""
     # The wheel ships data only (no Python module), under its cmeel prefix.
     dist = importlib.metadata.distribution('example-robot-data')
@@ -41,7 +42,7 @@ class RobotDescription:
     """What both sides need to know about Talos, read once from the URDF and SRDF."""
 
     urdf_xml: str                       # URDF with absolute mesh paths and box feet
-    joint_names: tuple                  # actuated joints, URDF order (the order used everywhere here)
+    joint_names: Tuple[str, ...]        # actuated joints, URDF order (the order used everywhere here)
     lower: np.ndarray
     upper: np.ndarray
     effort: np.ndarray
@@ -49,34 +50,41 @@ class RobotDescription:
     armature: np.ndarray                # rotor inertia x gear ratio^2 (SRDF rotor_params)
     half_sitting: np.ndarray            # joint angles, same order as joint_names
     base_height: float                  # half-sitting base height (SRDF)
-    disabled_pairs: tuple               # SRDF disable_collisions (link, link) pairs
-    mesh_assets: dict                   # unique asset name -> mesh file bytes (MuJoCo side)
-    foot_size: tuple                    # (length, width, thickness) of the box feet
+    disabled_pairs: Tuple[Tuple[str, str], ...]   # SRDF disable_collisions (link, link) pairs
+    mesh_assets: Dict[str, bytes]       # unique asset name -> mesh file bytes (MuJoCo side)
+    foot_size: Tuple[float, ...]        # (length, width, thickness) of the box feet
     sole_offset: float                  # sole plane below the ankle frame (m, > 0)
 
     @property
-    def n_joints(self):
+    def n_joints(self) -> int:
+        """Return the number of actuated joints."""
         return len(self.joint_names)
 
 
-def _parse_srdf(path):
-    root = ET.parse(path).getroot()
+#: The parsed URDF / SRDF trees are read as untyped data: their attributes are those of the files shipped with
+#: example-robot-data (ElementTree types every attribute as optional).
+Xml = Any
+
+
+def _parse_srdf(path: str) -> Tuple[Tuple[Tuple[str, str], ...], Dict[str, List[float]], Dict[str, float]]:
+    root: Xml = ET.parse(path).getroot()
     pairs = tuple((e.get('link1'), e.get('link2')) for e in root.iter('disable_collisions'))
-    hs = {}
+    hs: Dict[str, List[float]] = {}
     for gs in root.iter('group_state'):
         if gs.get('name') == 'half_sitting':
             for j in gs.iter('joint'):
                 hs[j.get('name')] = [float(x) for x in j.get('value').split()]
-    rotor = {}
+    rotor: Dict[str, float] = {}
     for rp in root.iter('rotor_params'):
         for j in rp.iter('joint'):
             rotor[j.get('name')] = float(j.get('mass')) * float(j.get('gear_ratio')) ** 2
     return pairs, hs, rotor
 
 
-def _rewrite_urdf(root, mesh_dir, foot_size, sole_offset):
+def _rewrite_urdf(root: Xml, mesh_dir: str, foot_size: Sequence[float],
+                  sole_offset: float) -> Dict[str, bytes]:
     """Absolute, unique mesh names (MuJoCo strips folders), no visuals, box feet instead of foot meshes."""
-    assets = {}
+    assets: Dict[str, bytes] = {}
     for link in root.iter('link'):
         for vis in list(link.findall('visual')):
             link.remove(vis)
@@ -107,12 +115,17 @@ def _rewrite_urdf(root, mesh_dir, foot_size, sole_offset):
 
 
 @lru_cache(maxsize=1)
-def load_description(foot_size=(0.21, 0.13, 0.02), sole_offset=0.107):
+def load_description(foot_size: Tuple[float, float, float] = (0.21, 0.13, 0.02),
+                     sole_offset: float = 0.107) -> RobotDescription:
     """Read Talos from example-robot-data (cached: it is the same for the whole process)."""
     base = talos_data_dir()
-    root = ET.parse(os.path.join(base, 'robots', 'talos_reduced.urdf')).getroot()
+    root: Xml = ET.parse(os.path.join(base, 'robots', 'talos_reduced.urdf')).getroot()
     pairs, hs, rotor = _parse_srdf(os.path.join(base, 'srdf', 'talos.srdf'))
-    names, lo, hi, eff, vel = [], [], [], [], []
+    names: List[str] = []
+    lo: List[float] = []
+    hi: List[float] = []
+    eff: List[float] = []
+    vel: List[float] = []
     for j in root.iter('joint'):
         if j.get('type') not in ('revolute', 'continuous', 'prismatic'):
             continue
@@ -134,7 +147,8 @@ def load_description(foot_size=(0.21, 0.13, 0.02), sole_offset=0.107):
         mesh_assets=assets, foot_size=tuple(foot_size), sole_offset=sole_offset)
 
 
-def build_mj_spec(desc, actuation='position', kp=5000.0, kv=60.0, joint_damping=0.0):
+def build_mj_spec(desc: RobotDescription, actuation: str = 'position', kp: float = 5000.0, kv: float = 60.0,
+                  joint_damping: float = 0.0) -> Any:
     """Talos as a MuJoCo ``MjSpec``: free-floating base, armature, joint limits, SRDF excludes, one actuator a joint.
 
     ``actuation`` is ``'position'`` (position servos with gains kp / kv, the paper's set-up) or ``'torque'``
@@ -173,7 +187,7 @@ def build_mj_spec(desc, actuation='position', kp=5000.0, kv=60.0, joint_damping=
     return spec
 
 
-def build_pin_model(desc):
+def build_pin_model(desc: RobotDescription) -> Any:
     """Build the controller's model: the *undamaged* Talos, free-flyer root, from the same URDF."""
     import pinocchio as pin
     model = pin.buildModelFromXML(desc.urdf_xml, pin.JointModelFreeFlyer())
@@ -183,7 +197,7 @@ def build_pin_model(desc):
     return model
 
 
-def half_sitting_pin(model, desc):
+def half_sitting_pin(model: Any, desc: RobotDescription) -> np.ndarray:
     """Pinocchio configuration (nq = 7 + n) of the SRDF half-sitting pose."""
     import pinocchio as pin
     q = pin.neutral(model)

@@ -1,0 +1,30 @@
+"""Type checking of the typed packages (mypy with setup.cfg's [mypy] settings: every function annotated)."""
+
+import os
+
+from mypy import api
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+#: The packages and modules whose public API is typed and checked.
+PACKAGES = ('mtmb_ros.qd', 'mtmb_ros.robot')
+MODULES = ('mtmb_ros.cli.main', 'mtmb_ros.cli.ros_tools', 'mtmb_ros.cli.node', 'mtmb_ros.cli.topic',
+           'mtmb_ros.cli.service', 'mtmb_ros.cli.param', 'mtmb_ros.cli.interface')
+
+
+@pytest.mark.linter
+@pytest.mark.mypy
+def test_mypy():
+    argv = ['--config-file', os.path.join(ROOT, 'setup.cfg'), '--no-incremental', '--no-error-summary']
+    for p in PACKAGES:
+        argv += ['-p', p]
+    for m in MODULES:
+        argv += ['-m', m]
+    cwd = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        out, err, status = api.run(argv)
+    finally:
+        os.chdir(cwd)
+    assert status == 0 and not out.strip(), f'mypy found type errors:\n{out}{err}'
