@@ -11,12 +11,16 @@ skips it and fills NaN).
 
 import json
 import os
+from typing import Any, Dict, List, Optional, Sequence, Tuple, TYPE_CHECKING
 
 import numpy as np
 
 from mtmb_ros.robot.model import RIGHT_LEG_JOINTS
 from mtmb_ros.scenario.episode import STATUSES
 from . import results as res
+
+if TYPE_CHECKING:
+    from mtmb_ros.config import Config
 
 FAULT_CODES = {None: 0, 'passive': 1, 'locked': 2, 'amputated': 3}
 ALL_STATUSES = STATUSES + ('worker_timeout',)
@@ -48,9 +52,11 @@ SCHEMA = {
 }
 
 
-def export(folders, path, posture=True, config=None):
+def export(folders: Sequence[str], path: str, posture: bool = True, config: Optional['Config'] = None) -> int:
     """Write the dataset of the results ``folders`` to ``path`` (.npz) and its schema; return the row count."""
-    rows, meta_exp, sits = [], [], {}
+    rows: List[Tuple[int, Dict[str, Any], bool]] = []
+    meta_exp: List[Dict[str, Any]] = []
+    sits: Dict[Tuple[Any, int], Dict[str, Any]] = {}
     f_max = None
     for k, folder in enumerate(folders):
         summary = res.read_json(os.path.join(folder, 'summary.json'))
@@ -68,7 +74,7 @@ def export(folders, path, posture=True, config=None):
     f_max = cfg.scenario.max_time
     postures = _postures(sits, cfg) if posture else {}
     jn = _joint_names()
-    out = {
+    out: Dict[str, np.ndarray] = {
         'experiment': np.zeros(n, np.int32), 'evaluation': np.zeros(n, np.int32),
         'situation': np.zeros(n, np.int32), 'hands': np.zeros(n, np.int8),
         'right_hand_offset': np.full((n, 3), np.nan), 'left_hand_offset': np.full((n, 3), np.nan),
@@ -103,24 +109,26 @@ def export(folders, path, posture=True, config=None):
         out['solution'][i] = is_elite and r['fitness'] >= f_max - 1e-9
     meta = {'experiments': meta_exp, 'statuses': list(ALL_STATUSES), 'fault_joints': list(RIGHT_LEG_JOINTS),
             'joint_names': jn, 'f_max': f_max, 'posture': bool(posture)}
-    np.savez_compressed(path, meta=np.array(json.dumps(meta)), **out)
+    # numpy's annotation lets ``**out`` fill its ``allow_pickle`` flag too, which mypy cannot rule out.
+    np.savez_compressed(path, meta=np.array(json.dumps(meta)), **out)  # type: ignore[arg-type]
     schema = dict(SCHEMA, meta=meta)
     with open(os.path.splitext(path)[0] + '.schema.json', 'w') as f:
         json.dump(schema, f, indent=1)
     return n
 
 
-def _joint_names():
+def _joint_names() -> List[str]:
     from mtmb_ros.robot.model import load_description
     return list(load_description().joint_names)
 
 
-def _postures(sits, cfg):
+def _postures(sits: Dict[Tuple[Any, int], Dict[str, Any]],
+              cfg: 'Config') -> Dict[Tuple[Any, int], Tuple[np.ndarray, np.ndarray]]:
     """Joint positions and base pose at the fault time of each situation (recomputed: deterministic)."""
     from mtmb_ros.scenario.episode import Evaluator
     from mtmb_ros.scenario.situation import situation_from_dict
     ev = Evaluator(cfg)
-    out = {}
+    out: Dict[Tuple[Any, int], Tuple[np.ndarray, np.ndarray]] = {}
     for key, d in sits.items():
         if 'wall' not in d:
             continue
@@ -132,7 +140,7 @@ def _postures(sits, cfg):
     return out
 
 
-def load(path):
+def load(path: str) -> Tuple[Dict[str, np.ndarray], Dict[str, Any]]:
     """Load a dataset: (dict of arrays, meta dict)."""
     with np.load(path) as z:
         arrays = {k: z[k] for k in z.files if k != 'meta'}

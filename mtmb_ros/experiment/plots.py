@@ -4,6 +4,7 @@ matplotlib with the Agg backend (no display needed).
 """
 
 import os
+from typing import Any, Dict, List, Mapping, Sequence
 
 import matplotlib
 matplotlib.use('Agg')
@@ -14,7 +15,7 @@ import numpy as np  # noqa: E402
 METRICS = (('tasks_solved_pct', '% of tasks solved'), ('solutions_per_solved_task', 'solutions per solved task'))
 
 
-def _on_grid(curve, grid, key):
+def _on_grid(curve: Sequence[Mapping[str, Any]], grid: np.ndarray, key: str) -> np.ndarray:
     ev = np.array([p['evaluations'] for p in curve], dtype=float)
     val = np.array([p[key] for p in curve], dtype=float)
     if ev.size == 0:
@@ -24,7 +25,7 @@ def _on_grid(curve, grid, key):
     return np.where(idx >= 0, val[np.clip(idx, 0, None)], 0.0)
 
 
-def plot_progress(curves, path, title=''):
+def plot_progress(curves: Mapping[str, Sequence[Sequence[Mapping[str, Any]]]], path: str, title: str = '') -> None:
     """``curves``: algorithm -> list (replications) of curves (lists of progress rows). Median, 25-75, 5-95."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for k, (name, reps) in enumerate(sorted(curves.items())):
@@ -51,7 +52,8 @@ def plot_progress(curves, path, title=''):
     plt.close(fig)
 
 
-def plot_situation_archive(tasks, path, x_range, z_range, cell_size, f_max, title=''):
+def plot_situation_archive(tasks: Sequence[Mapping[str, Any]], path: str, x_range: Sequence[float],
+                           z_range: Sequence[float], cell_size: float, f_max: float, title: str = '') -> None:
     """One figure per situation: its right-hand and both-hands archives as boxes on the wall (X, Z).
 
     Solutions are filled boxes, other elites outlines; for both hands, a line joins the two hands of an elite.
@@ -88,13 +90,14 @@ def plot_situation_archive(tasks, path, x_range, z_range, cell_size, f_max, titl
     plt.close(fig)
 
 
-def write_experiment_plots(folder, summary, archives, space, cell_size, f_max, max_situations=50):
+def write_experiment_plots(folder: str, summary: Mapping[str, Any], archives: Sequence[Mapping[str, Any]],
+                           space: Any, cell_size: float, f_max: float, max_situations: int = 50) -> str:
     """progress.png and archive_situation_<i>.png (first ``max_situations`` situations) in folder/plots."""
     out = os.path.join(folder, 'plots')
     os.makedirs(out, exist_ok=True)
     plot_progress({summary['algorithm']: [summary['curve']]}, os.path.join(out, 'progress.png'),
                   f'{summary["algorithm"]}, seed {summary["seed"]}: {summary["evaluations"]} evaluations')
-    by_sit = {}
+    by_sit: Dict[int, List[Mapping[str, Any]]] = {}
     for t in archives:
         by_sit.setdefault(t['situation'], []).append(t)
     x_range = (space.low[0], space.high[0])

@@ -10,17 +10,25 @@ k of them, and is extended when more are needed.
 import hashlib
 import json
 import os
+from typing import Any, Callable, Dict, List, Optional, TYPE_CHECKING
 
 from . import results as res
 
+if TYPE_CHECKING:
+    from mtmb_ros.config import Config
+    from mtmb_ros.scenario.episode import Evaluator
+    from mtmb_ros.scenario.situation import Situation
 
-def cache_key(cfg):
+
+def cache_key(cfg: 'Config') -> str:
+    """Return the cache key of the situations of ``cfg`` (16 hex digits)."""
     raw = {k: cfg.raw.get(k) for k in ('simulation', 'controller', 'scenario')}
     raw['situation_seed'] = cfg.experiment.situation_seed
     return hashlib.sha256(json.dumps(raw, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
-def talos_situations(cfg, evaluator=None, cache_dir=None, progress=None):
+def talos_situations(cfg: 'Config', evaluator: Optional['Evaluator'] = None, cache_dir: Optional[str] = None,
+                     progress: Optional[Callable[[int, int], Any]] = None) -> List['Situation']:
     """``cfg.experiment.situations`` Talos situations (core objects, snapshot set only if freshly sampled)."""
     from mtmb_ros.scenario.situation import sample_situation, situation_from_dict
     n, seed = cfg.experiment.situations, cfg.experiment.situation_seed
@@ -35,12 +43,12 @@ def talos_situations(cfg, evaluator=None, cache_dir=None, progress=None):
             if progress:
                 progress(i + 1, n)
         if path:
-            os.makedirs(cache_dir, exist_ok=True)
+            os.makedirs(os.path.dirname(path), exist_ok=True)
             res.write_json(path, [s.describe() for s in out], indent=1)
     return out
 
 
-def analytic_meta(cfg):
+def analytic_meta(cfg: 'Config') -> List[Dict[str, Any]]:
     """situations.json rows of the analytic family."""
     from mtmb_ros.experiment.runner import analytic_family
     fam = analytic_family(cfg)
