@@ -4,8 +4,6 @@ import os
 import subprocess
 import sys
 
-from conftest import test_env as session_env
-
 from mtmb_ros import ros_env
 
 
@@ -51,7 +49,7 @@ def test_this_session_runs_on_its_own_domain():
     finally:
         ctx.try_shutdown()
     code = 'import rclpy; c = rclpy.Context(); rclpy.init(context=c); print(c.get_domain_id()); c.try_shutdown()'
-    env = session_env()
+    env = ros_env.child_env(domain_id=domain, force_domain=True)      # as test/conftest.py's test_env()
     assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
     out = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True, check=True)
     assert out.stdout.split() == [str(domain)]
