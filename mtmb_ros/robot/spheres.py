@@ -11,14 +11,18 @@ check runs on a fixed-base copy of the model.
 
 from dataclasses import dataclass
 import os
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 import yaml
+
+from .model import RobotDescription
 
 MEMBERS = ('leg_left', 'leg_right', 'arm_left', 'arm_right', 'torso')
 
 
-def default_spheres_path():
+def default_spheres_path() -> str:
     """``config/talos_collision_spheres.yaml`` of the source tree (or of the installed share/mtmb_ros)."""
     here = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     path = os.path.join(here, 'config', 'talos_collision_spheres.yaml')
@@ -35,18 +39,19 @@ class Sphere:
     member: str
     link: str
     index: int
-    offset: tuple
+    offset: Tuple[float, ...]
     radius: float
 
-    def label(self):
+    def label(self) -> str:
+        """Return ``link#index``."""
         return f'{self.link}#{self.index}'
 
 
-def load_spheres(path=None, radius_scale=0.5):
+def load_spheres(path: Optional[str] = None, radius_scale: float = 0.5) -> List[Sphere]:
     """Read the sphere file; ``radius_scale`` turns its fourth value into a radius (0.5: it is a diameter)."""
     with open(path or default_spheres_path()) as f:
         raw = yaml.safe_load(f)
-    out = []
+    out: List[Sphere] = []
     for member, links in raw['members'].items():
         if member not in MEMBERS:
             raise ValueError(f'unknown collision member {member!r}; known: {MEMBERS}')
@@ -65,7 +70,7 @@ class ModelSpheres:
     would need one Python call per joint pose.
     """
 
-    def __init__(self, desc, spheres=None):
+    def __init__(self, desc: RobotDescription, spheres: Optional[List[Sphere]] = None) -> None:
         import mujoco
         import pinocchio as pin
         self._mj = mujoco
@@ -97,7 +102,7 @@ class ModelSpheres:
         self._c = np.zeros((n, 3))
         self._d2 = np.zeros((n, n))
 
-    def centres(self, q):
+    def centres(self, q: ArrayLike) -> np.ndarray:
         """Return the sphere centres, base at the origin, for joint positions ``q`` (description order)."""
         d = self.data
         d.qpos[self._qadr] = q
@@ -107,7 +112,7 @@ class ModelSpheres:
         self._c += d.xpos[self._body]
         return self._c
 
-    def first_collision(self, q):
+    def first_collision(self, q: ArrayLike) -> Optional[Tuple[Sphere, Sphere]]:
         """Return the first overlapping pair of spheres ``(a, b)`` for joint positions ``q``, or None."""
         c = self.centres(q)
         sq = np.einsum('ki,ki->k', c, c)
@@ -121,16 +126,16 @@ class ModelSpheres:
         i, j = divmod(int(hit[0]), len(self.spheres))
         return self.spheres[min(i, j)], self.spheres[max(i, j)]
 
-    def describe(self, pair):
+    def describe(self, pair: Tuple[Sphere, Sphere]) -> str:
         """``'member:link#i - member:link#j'`` for a pair returned by :meth:`first_collision`."""
         a, b = pair
         return f'{a.member}:{a.label()} - {b.member}:{b.label()}'
 
 
-_KINEMATIC = {}
+_KINEMATIC: Dict[int, Any] = {}
 
 
-def _kinematic_model(desc):
+def _kinematic_model(desc: RobotDescription) -> Any:
     """Return the undamaged robot as a MuJoCo model (kinematics only; compiled once per process)."""
     key = id(desc)
     if key not in _KINEMATIC:
