@@ -94,8 +94,8 @@ def test_without_self_contacts_robot_geoms_never_collide_with_each_other(dr):
 
 def test_prefault_self_collision_rejects_only_under_its_rule():
     desc = load_description()
-    evs = {r: ep.Evaluator(load_config(overrides={'scenario': {'stop_rules': r, 'start_posture': 'half_sitting',
-                                                                'posture_time': 3.0}}))
+    half_sitting = {'start_posture': 'half_sitting', 'posture_time': 3.0}
+    evs = {r: ep.Evaluator(load_config(overrides={'scenario': dict(half_sitting, stop_rules=r)}))
            for r in ('none', 'model_spheres')}
     # Situation 1 of seed 0 (first draw) from half-sitting: its pre-fault posture overlaps the model's spheres.
     s = sample_situation(1, 0, evs['none'])
