@@ -46,7 +46,8 @@ def physics_replay(sim, snapshot, targets):
 def controlled(ev, sim, situation, steps, target, record=None):
     """Time ``steps`` control periods: controller, physics and the stop-rule checks an episode makes."""
     ctl = ev.ctl
-    spheres = ev.model_spheres()
+    # The sphere check runs in an episode only under the model_spheres rule set (see spheres_cost for its cost).
+    spheres = ev.model_spheres() if ev.cfg.scenario.stop_rules == 'model_spheres' else None
     ctl.set_state(situation.snapshot.controller)
     sim.load(situation.snapshot.robot, ctrl=ctl.joint_positions())
     ctl.set_hand_target('right', target)
@@ -67,13 +68,23 @@ def controlled(ev, sim, situation, steps, target, record=None):
         t_phys += t2 - t1
         # The checks of SimulationSide.advance: contacts, the model's spheres, the height gap.
         sim.contact_event()
-        spheres.first_collision(u)
+        if spheres is not None:
+            spheres.first_collision(u)
         simmod.height_mismatch(sim, ctl)
         t_rules += time.perf_counter() - t2
     total = (time.perf_counter() - t0) / steps
     ctl.profile = False
     pin_, build, solve = ctl.timing / steps
     return total, pin_, build, solve, t_phys / steps, t_rules / steps
+
+
+def spheres_cost(ev, targets):
+    """Median microseconds of the model-sphere check on the recorded targets (the model_spheres rule's cost)."""
+    spheres = ev.model_spheres()
+    t0 = time.perf_counter()
+    for u in targets:
+        spheres.first_collision(u)
+    return (time.perf_counter() - t0) / len(targets)
 
 
 def main(argv=None):
@@ -88,7 +99,7 @@ def main(argv=None):
     target = sit.wall.to_world(0.0, 1.0, evs['osqp'].cfg.scenario.target_offset)
     dt = evs['osqp'].cfg.sim.control_dt
     rows = {b: [] for b in evs}
-    phys, held = [], []
+    phys, held, sph = [], [], []
     targets = np.zeros((args.steps, evs['osqp'].desc.n_joints))
     for _ in range(args.repeats):     # interleaved, so that machine load hits every variant alike
         for b, ev in evs.items():
@@ -99,6 +110,7 @@ def main(argv=None):
         sim.set_wall(sit.wall)
         phys.append(physics_replay(sim, sit.snapshot.robot, targets))
         held.append(physics_only(sim, sit.snapshot.robot, sit.snapshot.robot.q, args.steps))
+        sph.append(spheres_cost(evs['osqp'], targets))
     p_us = float(np.median(phys)) * 1e6
     h_us = float(np.median(held)) * 1e6
     print(f'situation {sit.id} (seed {args.seed}): {sit.faults}; {args.steps} steps x {args.repeats} repeats, '
@@ -109,6 +121,9 @@ def main(argv=None):
           f'  (replayed targets)')
     print(f'{"held":8s} {h_us:8.0f} {"":>9s} {"":>9s} {"":>8s} {h_us:8.0f} {p_us / h_us:6.2f} {dt * 1e6 / h_us:6.1f}'
           f'  (targets held: the robot standing still)')
+    s_us = float(np.median(sph)) * 1e6
+    print(f'{"spheres":8s} {s_us:8.0f} {"":>9s} {"":>9s} {"":>8s} {"":>8s} {s_us:6.0f} {s_us / p_us:6.2f}'
+          f'  (the model_spheres rule\'s check alone: add it under that rule set; rules = {sit_rules(evs)})')
     out = []
     for b, r in rows.items():
         med = np.median(np.array(r), axis=0) * 1e6
@@ -120,9 +135,14 @@ def main(argv=None):
                     'physics_held_us_per_step': round(h_us, 1), 'ratio_held': round(us / h_us, 2),
                     'realtime_factor': round(dt * 1e6 / us, 2), 'pinocchio_us': round(float(med[1]), 1),
                     'qp_build_us': round(float(med[2]), 1), 'solve_us': round(float(med[3]), 1),
-                    'sim_us': round(float(med[4]), 1), 'stop_rules_us': round(float(med[5]), 1)})
+                    'sim_us': round(float(med[4]), 1), 'stop_rules_us': round(float(med[5]), 1),
+                    'spheres_us': round(s_us, 1), 'stop_rules': sit_rules(evs)})
     for o in out:
         print(json.dumps(o))
+
+
+def sit_rules(evs):
+    return evs['osqp'].cfg.scenario.stop_rules
 
 
 if __name__ == '__main__':
