@@ -1,7 +1,8 @@
 """``mtmb``: the project's launcher and ROS command line (what ``ros2 launch`` / ``ros2 run`` / ``ros2 ...`` give).
 
-Subcommands: ``up``, ``demo``, ``run``, ``experiment``, ``node``, ``topic``, ``service``, ``param``,
-``interface``. The ROS network defaults (:mod:`mtmb_ros.ros_env`) are applied before rclpy is imported. Bad
+Subcommands: ``up``, ``demo``, ``run``, ``experiment``, ``render``, ``archive-figure``, ``bag``, ``node``,
+``topic``, ``service``, ``param``, ``interface``.
+The ROS network defaults (:mod:`mtmb_ros.ros_env`) are applied before rclpy is imported. Bad
 input gives one ``mtmb: error: ...`` line on stderr and exit code 1; a missing set-up says which make target to run.
 """
 
@@ -112,8 +113,10 @@ def build_parser():
     p.add_argument('value')
     p.add_argument('--timeout', type=float, default=5.0)
 
-    from mtmb_ros.cli import experiment
+    from mtmb_ros.cli import bag, experiment, render
     experiment.add_parser(sub)
+    render.add_parser(sub)
+    bag.add_parser(sub)
 
     iface = sub.add_parser('interface', help='message and service types')
     iface = iface.add_subparsers(dest='verb', required=True)
@@ -150,6 +153,12 @@ def _dispatch(args):
     if args.command == 'experiment':
         from mtmb_ros.cli import experiment
         return experiment.COMMANDS[args.verb](args)
+    if args.command in ('render', 'archive-figure'):
+        from mtmb_ros.cli import render
+        return render.COMMANDS[args.command](args)
+    if args.command == 'bag':
+        from mtmb_ros.cli import bag
+        return bag.COMMANDS[args.verb](args)
     from mtmb_ros.cli import ros_tools
     return getattr(ros_tools, f'cmd_{args.command}_{args.verb}')(args)
 

@@ -9,7 +9,8 @@ may answer several periods (computed ahead by the controller): the node applies 
 ``sim_step`` after the last, or at once at a hand's first wall touch, which the controller did not foresee.
 A controller that stays silent for ``step_timeout`` s ends the episode with ``worker_timeout``.
 Monitoring: ``clock`` (rosgraph_msgs/Clock) and ``joint_states`` (sensor_msgs/JointState) every
-``monitor_every`` control periods (0: never). Parameters: ``config`` (YAML file, empty: defaults),
+``monitor_every`` control periods (0: never); ``robot_description`` (std_msgs/String, transient local: the
+URDF, for viewers). Parameters: ``config`` (YAML file, empty: defaults),
 ``step_timeout``, ``ready_timeout``, ``monitor_every``.
 
 In a composed worker the lockstep messages to and from the wbc node of the same process are delivered
@@ -18,16 +19,18 @@ in-process (:mod:`mtmb_ros.nodes.intra_process`); they go out over DDS as well o
 """
 
 import json
+import os
 import time
 
 import numpy as np
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from mtmb_interfaces.msg import ControllerCommand, EpisodeResult, EpisodeStart, SimStep
 from mtmb_interfaces.srv import ResetScenario, RunEpisode
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
 from mtmb_ros.config import load_config
 from mtmb_ros.nodes import convert, spinning
@@ -35,6 +38,8 @@ from mtmb_ros.nodes.listeners import Listeners
 from mtmb_ros.scenario.episode import check_command, Evaluator, invalid_result, SimulationSide
 
 LOCKSTEP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 IDLE, WAITING, RUNNING = 'idle', 'waiting for the controller', 'running'
 
 
@@ -60,6 +65,9 @@ class SimNode(Node):
         self.pub_result = self.create_publisher(EpisodeResult, 'episode_result', LOCKSTEP_QOS)
         self.pub_clock = self.create_publisher(Clock, 'clock', 10)
         self.pub_joints = self.create_publisher(JointState, 'joint_states', 10)
+        # The URDF for viewers (latched, as robot_state_publisher does), with its package:// mesh URIs.
+        self.pub_description = self.create_publisher(String, 'robot_description', DESCRIPTION_QOS)
+        self.pub_description.publish(String(data=robot_description()))
         self.link = None        # an intra_process.Link when the wbc node runs in this process
         self.create_subscription(ControllerCommand, 'controller_command', self._on_command_dds, LOCKSTEP_QOS)
         self.create_service(RunEpisode, 'run_episode', self.on_run_episode)
@@ -258,6 +266,13 @@ class SimNode(Node):
         e = np.zeros(len(sim.desc.joint_names))
         e[sim.present] = sim.data.actuator_force[sim._act]
         return e.tolist()
+
+
+def robot_description():
+    """Return the Talos URDF the robot is built from (example-robot-data's talos_reduced.urdf), as it ships."""
+    from mtmb_ros.robot.model import talos_data_dir
+    with open(os.path.join(talos_data_dir(), 'robots', 'talos_reduced.urdf')) as f:
+        return f.read()
 
 
 def main(args=None):

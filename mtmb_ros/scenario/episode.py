@@ -151,13 +151,15 @@ class Evaluator:
         situation.snapshot = Snapshot(sim.state(), ctl.get_state())
         return None
 
-    def evaluate(self, situation, hands, command, max_time=None, lookahead=1):
+    def evaluate(self, situation, hands, command, max_time=None, lookahead=1, on_step=None):
         """Evaluate ``command`` on the task (``situation``, ``hands``); never raises on a bad command.
 
         The loop is the one the ROS nodes run, with the two sides in one process: the controller turns an
         :class:`Observation` into :class:`Output` (s), the simulation turns them into the next observation.
         ``lookahead`` > 1 makes the controller compute that many control periods per observation, as the wbc
         node does across processes (:meth:`ControllerSide.compute_ahead`); the result is the same, bit for bit.
+        ``on_step(sim_side)``, if given, is called at the fault and after every control period (the renderer's
+        recorder: :mod:`mtmb_ros.viz.record`); None costs nothing.
         """
         t0 = time.perf_counter()
         cmd, why = check_command(command, hands, self.cfg.scenario)
@@ -171,8 +173,11 @@ class Evaluator:
         ctl_side = ControllerSide(self)
         obs = sim_side.start(situation, hands, cmd, max_time)
         ctl_side.start(situation, hands, cmd)
+        step = None if on_step is None else (lambda: on_step(sim_side))
+        if step is not None:
+            step()
         while obs is not None:
-            obs = sim_side.advance_many(ctl_side.compute_ahead(obs, lookahead))
+            obs = sim_side.advance_many(ctl_side.compute_ahead(obs, lookahead), step)
         result = sim_side.result()
         result.wall_time = time.perf_counter() - t0
         return result

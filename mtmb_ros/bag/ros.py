@@ -1,0 +1,174 @@
+"""The ROS side of bags (rclpy): record topics into an MCAP bag, play a bag back (``mtmb bag record|play``).
+
+:class:`Recorder` subscribes to topics as they appear on the graph, in raw mode (the CDR bytes go to the file
+unchanged), with a QoS that matches every publisher (reliable only if all of them are, transient local only if
+all of them are: a latched ``robot_description`` is recorded too), and stores the publishers' offered QoS.
+:class:`Player` publishes a bag's messages in log-time order, with the recorded QoS (transient local stays
+transient local), at ``rate`` times the recorded pace, optionally publishing ``/clock`` (rosgraph_msgs/Clock)
+with the bag's time just before each message (``ros2 bag play --clock``), so that nodes with
+``use_sim_time`` follow the bag's time.
+"""
+
+import time
+
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from mtmb_ros.bag import mcap_bag
+from mtmb_ros.cli.msg_yaml import get_interface
+
+
+def _name(policy):
+    return policy.name.lower() if hasattr(policy, 'name') else str(policy)
+
+
+def offered(info):
+    """Return the QoS dict of a publisher's ``TopicEndpointInfo`` (as :func:`mcap_bag.qos_yaml` stores it)."""
+    q = info.qos_profile
+    return {'history': _name(q.history), 'depth': int(q.depth), 'reliability': _name(q.reliability),
+            'durability': _name(q.durability), 'liveliness': _name(q.liveliness)}
+
+
+def recording_qos(profiles, depth=1000):
+    """Return the subscription QoS that every offered profile matches."""
+    reliable = bool(profiles) and all(p['reliability'] == 'reliable' for p in profiles)
+    latched = bool(profiles) and all(p['durability'] == 'transient_local' for p in profiles)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def playing_qos(profiles):
+    """Return the publisher QoS of a recorded topic: its first publisher's reliability and durability."""
+    p = profiles[0] if profiles else {}
+    rel = ReliabilityPolicy.BEST_EFFORT if p.get('reliability') == 'best_effort' else ReliabilityPolicy.RELIABLE
+    dur = DurabilityPolicy.TRANSIENT_LOCAL if p.get('durability') == 'transient_local' else DurabilityPolicy.VOLATILE
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(int(p.get('depth', 10) or 10), 10),
+                      reliability=rel, durability=dur)
+
+
+class Recorder:
+    """Record ``topics`` (absolute names), or every topic with ``all_topics``, from ``node`` into ``writer``.
+
+    Call :meth:`poll` now and then (e.g. from a timer): it subscribes to the topics that have appeared.
+    """
+
+    def __init__(self, node, writer, topics=(), all_topics=False, include_hidden=False, log=None):
+        self.node, self.writer = node, writer
+        self.wanted = [t if t.startswith('/') else '/' + t for t in topics]
+        self.all, self.hidden = all_topics, include_hidden
+        self.subs = {}
+        self.log = log or (lambda text: None)
+        self.counts = {}
+
+    def poll(self):
+        """Subscribe to the wanted topics that are on the graph now; return how many are subscribed."""
+        for topic, types in self.node.get_topic_names_and_types():
+            if topic in self.subs:
+                continue
+            if self.all:
+                if not self.hidden and any(p.startswith('_') for p in topic.split('/')):
+                    continue
+            elif topic not in self.wanted:
+                continue
+            pubs = self.node.get_publishers_info_by_topic(topic)
+            if not pubs:
+                continue            # a subscription only: wait for a publisher (and its QoS)
+            type_name = types[0]
+            try:
+                cls = get_interface(type_name)
+                self.writer.add_topic(topic, type_name, [offered(p) for p in pubs])
+            except (mcap_bag.BagError, ImportError, AttributeError, ValueError) as e:
+                self.log(f'not recording {topic} ({type_name}): {e}')
+                self.subs[topic] = None
+                continue
+            self.counts[topic] = 0
+            self.subs[topic] = self.node.create_subscription(
+                cls, topic, self._callback(topic), recording_qos([offered(p) for p in pubs]), raw=True)
+            self.log(f'Subscribed to topic {topic} ({type_name})')
+        return sum(1 for s in self.subs.values() if s is not None)
+
+    def _callback(self, topic):
+        def on_message(data, info):
+            received = _get(info, 'received_timestamp') or time.time_ns()
+            source = _get(info, 'source_timestamp') or received
+            self.writer.write(topic, data, log_time=received, publish_time=source)
+            self.counts[topic] += 1
+        return on_message
+
+    def missing(self):
+        """Wanted topics not subscribed yet."""
+        return [t for t in self.wanted if t not in self.subs]
+
+    def close(self):
+        for s in self.subs.values():
+            if s is not None:
+                self.node.destroy_subscription(s)
+        self.subs = {}
+
+
+def _get(info, key):
+    if isinstance(info, dict):
+        return info.get(key)
+    return getattr(info, key, None)
+
+
+class Player:
+    """Publish the messages of a bag from ``node``, in log-time order."""
+
+    def __init__(self, node, path, topics=None, rate=1.0, clock=False):
+        if not rate > 0:
+            raise ValueError(f'rate must be > 0, got {rate}')
+        self.node, self.path, self.rate, self.clock = node, path, float(rate), clock
+        self.info = mcap_bag.info(path)
+        wanted = None if not topics else {t if t.startswith('/') else '/' + t for t in topics}
+        self.topics = [t for t in self.info['topics'] if wanted is None or t['topic'] in wanted]
+        self.pubs = {}
+        for t in self.topics:
+            cls = get_interface(t['type'])
+            self.pubs[t['topic']] = node.create_publisher(cls, t['topic'], playing_qos(t['offered_qos_profiles']))
+        self.clock_pub = None
+        if clock:
+            from rosgraph_msgs.msg import Clock
+            self.clock_pub = node.create_publisher(Clock, '/clock', 10)
+        self.published = {t: 0 for t in self.pubs}
+
+    def wait_for_subscribers(self, spin, timeout):
+        """Wait until every topic has a subscriber (``spin(dt)`` runs the executor); return the ones without."""
+        end = time.monotonic() + timeout
+        while True:
+            alone = [t for t, p in self.pubs.items() if p.get_subscription_count() == 0]
+            if not alone or time.monotonic() > end:
+                return alone
+            spin(0.05)
+
+    def play(self, spin, should_stop=lambda: False):
+        """Publish every message at its recorded pace / rate; return the number published."""
+        from rosgraph_msgs.msg import Clock
+        start_wall, start_log, n = None, None, 0
+        for topic, _type, log_time, _pub, data, _qos in mcap_bag.read_raw(self.path, list(self.pubs) or None):
+            if should_stop():
+                break
+            if start_wall is None:
+                start_wall, start_log = time.monotonic(), log_time
+            due = start_wall + (log_time - start_log) / 1e9 / self.rate
+            while True:
+                wait = due - time.monotonic()
+                if wait <= 0:
+                    break
+                spin(min(wait, 0.05))
+            if self.clock_pub is not None:
+                c = Clock()
+                c.clock.sec, c.clock.nanosec = divmod(int(log_time), 1000000000)
+                self.clock_pub.publish(c)
+            self.pubs[topic].publish(data)
+            self.published[topic] += 1
+            n += 1
+        return n
+
+    def wait_for_acks(self, timeout=5.0):
+        """Wait until the reliable subscribers have acknowledged everything; return True if they all did."""
+        ok = True
+        for p in self.pubs.values():
+            ok = p.wait_for_all_acked(Duration(seconds=timeout)) and ok
+        return ok

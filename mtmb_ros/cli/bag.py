@@ -1,0 +1,146 @@
+"""``mtmb bag record|info|play``: ROS 2 bags in MCAP (what ``ros2 bag ... -s mcap`` does; core: :mod:`mtmb_ros.bag`).
+
+``record TOPIC... [-a] -o FILE.mcap [--duration S]`` records until Ctrl-C / SIGTERM or the duration;
+``info FILE`` prints the topics, types, counts and times; ``play FILE [--rate R] [--clock]`` publishes the
+messages with their recorded QoS.
+"""
+
+import os
+import signal
+import time
+
+from mtmb_ros.cli.ros_tools import CliError
+
+
+def add_parser(sub):
+    """Add ``bag`` and its verbs to the ``mtmb`` parser."""
+    bag = sub.add_parser('bag', help='record topics to a ROS 2 MCAP bag, inspect it, play it back')
+    verbs = bag.add_subparsers(dest='verb', required=True)
+    p = verbs.add_parser('record', help='record topics (CDR, with their schemas) into an MCAP file')
+    p.add_argument('topics', nargs='*', help='topics to record (absolute, or relative to /)')
+    p.add_argument('-a', '--all', action='store_true', help='record every topic, including ones that appear later')
+    p.add_argument('--include-hidden-topics', action='store_true', help='with -a: hidden topics too')
+    p.add_argument('-o', '--output', default=None, help='MCAP file (default: rosbag2_<UTC time>.mcap)')
+    p.add_argument('--duration', type=float, default=0.0, help='stop after S seconds (0: until Ctrl-C)')
+    p = verbs.add_parser('info', help='print what a bag holds')
+    p.add_argument('file')
+    p = verbs.add_parser('play', help='publish the messages of a bag')
+    p.add_argument('file')
+    p.add_argument('-r', '--rate', type=float, default=1.0, help='playback speed factor (default 1)')
+    p.add_argument('--clock', action='store_true',
+                   help='publish /clock (rosgraph_msgs/Clock) with the bag time before each message')
+    p.add_argument('--topics', nargs='+', default=None, help='play only these topics')
+    p.add_argument('--wait-for-subscribers', type=float, default=0.0, metavar='S',
+                   help='first wait up to S s until every topic has a subscriber')
+
+
+class _Ros:
+    """An rclpy context, a node and an executor of its own (Ctrl-C stays a KeyboardInterrupt)."""
+
+    def __init__(self, name):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+        self._rclpy = rclpy
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node(name, context=self.ctx, start_parameter_services=False)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+
+    def spin(self, dt):
+        self.executor.spin_once(timeout_sec=max(dt, 0.0))
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.shutdown(context=self.ctx)
+
+
+def cmd_record(args):
+    """mtmb bag record TOPIC... [-a] -o FILE [--duration S]."""
+    from mtmb_ros.bag.mcap_bag import BagWriter
+    from mtmb_ros.bag.ros import Recorder
+    if not args.topics and not args.all:
+        raise CliError('name the topics to record, or -a for all')
+    if args.duration < 0:
+        raise CliError('--duration must be >= 0')
+    path = args.output or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S.mcap', time.gmtime())
+    if not path.endswith('.mcap'):
+        path += '.mcap'
+    if os.path.exists(path):
+        raise CliError(f'{path} exists: choose another output')
+    stop = {'now': False}
+
+    def on_signal(signum, frame):
+        stop['now'] = True
+    old = signal.signal(signal.SIGTERM, on_signal)
+    out = args.out
+    try:
+        with _Ros('mtmb_bag_recorder') as ros, BagWriter(path) as writer:
+            rec = Recorder(ros.node, writer, args.topics, args.all, args.include_hidden_topics,
+                           log=lambda text: print(text, file=out, flush=True))
+            print(f'Recording to {path}', file=out, flush=True)
+            end = time.monotonic() + args.duration if args.duration else None
+            last_poll = 0.0
+            try:
+                while not stop['now'] and (end is None or time.monotonic() < end):
+                    if time.monotonic() - last_poll > 0.1:
+                        rec.poll()
+                        last_poll = time.monotonic()
+                    ros.spin(0.05)
+            except KeyboardInterrupt:
+                pass
+            rec.close()
+            counts = dict(writer.counts)
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    total = sum(counts.values())
+    print(f'Recorded {total} messages on {len(counts)} topics to {path}', file=out, flush=True)
+    return 0
+
+
+def cmd_info(args):
+    """mtmb bag info FILE."""
+    from mtmb_ros.bag import mcap_bag
+    if not os.path.exists(args.file):
+        raise CliError(f'{args.file}: no such file')
+    try:
+        print(mcap_bag.format_info(mcap_bag.info(args.file)), file=args.out)
+    except mcap_bag.BagError as e:
+        raise CliError(str(e)) from None
+    return 0
+
+
+def cmd_play(args):
+    """mtmb bag play FILE [--rate R] [--clock]."""
+    from mtmb_ros.bag import mcap_bag
+    from mtmb_ros.bag.ros import Player
+    if not os.path.exists(args.file):
+        raise CliError(f'{args.file}: no such file')
+    if not args.rate > 0:
+        raise CliError('--rate must be > 0')
+    out = args.out
+    with _Ros('mtmb_bag_player') as ros:
+        try:
+            player = Player(ros.node, args.file, args.topics, args.rate, args.clock)
+        except (mcap_bag.BagError, ImportError, AttributeError, ValueError) as e:
+            raise CliError(str(e)) from None
+        if args.wait_for_subscribers > 0:
+            alone = player.wait_for_subscribers(ros.spin, args.wait_for_subscribers)
+            if alone:
+                print(f'no subscriber after {args.wait_for_subscribers:g} s on: {", ".join(alone)}', file=out)
+        try:
+            n = player.play(ros.spin)
+        except KeyboardInterrupt:
+            n = sum(player.published.values())
+        acked = player.wait_for_acks()
+        print(f'Played {n} messages of {args.file}' + ('' if acked else ' (not all acknowledged)'),
+              file=out, flush=True)
+    return 0
+
+
+COMMANDS = {'record': cmd_record, 'info': cmd_info, 'play': cmd_play}

@@ -1,0 +1,1 @@
+"""Rendering episodes and archives (no rclpy): recording, headless OpenGL, snapshots, video, figures."""

@@ -1,0 +1,135 @@
+"""Recording an episode for rendering: MuJoCo positions at a frame rate, the snapshots, what to highlight.
+
+:func:`record_episode` runs the episode with the evaluator everything else uses
+(:meth:`Evaluator.evaluate` with its ``on_step`` observer) and keeps, besides the :class:`EpisodeResult`:
+the MuJoCo ``qpos`` every ``1 / fps`` s of simulated time from the fault, and at three instants (the fault,
+the first wall contact of a gripper, the end). Nothing is drawn here and nothing is kept when no one records:
+rendering is always a separate pass over a finished recording, never part of an experiment's control loop.
+
+Stop events name the bodies (or geoms) that triggered them, e.g. ``'self_collision at 4.348 s:
+leg_left_3_link-leg_right_3_link'``; :func:`stop_names` takes every word of the stop event that names a body
+or a geom of the model, so that any format that mentions the names is understood, and an event without names
+highlights nothing (its text is still written on the frames).
+"""
+
+from dataclasses import dataclass, field
+import copy
+import math
+import re
+
+import numpy as np
+
+FAULT, CONTACT, END = 'fault', 'first wall contact', 'end'
+_WORD = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
+
+
+@dataclass
+class Instant:
+    """The robot at one instant: simulated time (s) and MuJoCo positions."""
+
+    time: float
+    qpos: np.ndarray
+    label: str = ''
+
+
+@dataclass
+class Recording:
+    """An episode as rendering needs it (see :func:`record_episode`)."""
+
+    result: object                          # the EpisodeResult
+    situation: object                       # the Situation (its wall gives the scene)
+    model: object                           # a copy of the episode's MuJoCo model (damaged robot, its wall)
+    mocap_pos: np.ndarray
+    mocap_quat: np.ndarray
+    fps: float
+    frames: list = field(default_factory=list)       # Instant every 1/fps s of simulated time from the fault
+    snapshots: list = field(default_factory=list)    # Instant at the fault, first wall contact, end
+    targets: dict = field(default_factory=dict)      # hand -> world point the controller aimed at
+    reached: dict = field(default_factory=dict)      # hand -> world point on the wall face of the first contact
+    touch_times: dict = field(default_factory=dict)  # hand -> time of its first wall contact (s)
+    cell_size: float = 0.2
+
+    @property
+    def duration(self):
+        """Return the simulated time from the fault to the end of the episode (s)."""
+        return self.result.fitness - self.situation.fault_time
+
+
+def expected_frames(duration, fps):
+    """Return the number of frames of an episode of ``duration`` s at ``fps``: one every 1/fps s from the fault."""
+    return int(math.floor(duration * fps + 1e-6)) + 1
+
+
+class EpisodeRecorder:
+    """The ``on_step`` observer of :meth:`Evaluator.evaluate`: keeps positions at the frame times."""
+
+    def __init__(self, fps, dt):
+        if not fps > 0:
+            raise ValueError(f'fps must be > 0, got {fps}')
+        self.fps, self.dt = float(fps), float(dt)
+        self.frames, self.snapshots = [], []
+        self._next = 0          # index of the next frame
+        self._touched = 0
+        self.touch_times = {}   # hand -> time of its first wall contact
+        self.side = None
+
+    def __call__(self, side):
+        self.side = side
+        d = side.sim.data
+        t_rel = side.k * self.dt
+        if side.k == 0:
+            self.snapshots.append(Instant(float(d.time), d.qpos.copy(), FAULT))
+        if t_rel + 1e-9 >= self._next / self.fps:
+            self.frames.append(Instant(float(d.time), d.qpos.copy()))
+            self._next += 1
+        if len(side.reached) > self._touched:
+            if self._touched == 0:
+                self.snapshots.append(Instant(float(d.time), d.qpos.copy(), CONTACT))
+            for h in side.reached:
+                self.touch_times.setdefault(h, float(d.time))
+            self._touched = len(side.reached)
+
+
+def record_episode(evaluator, situation, hands, command, fps=25.0, max_time=None):
+    """Run one episode with ``evaluator`` and return its :class:`Recording` (raises on an invalid command)."""
+    rec = EpisodeRecorder(fps, evaluator.cfg.sim.control_dt)
+    result = evaluator.evaluate(situation, hands, command, max_time=max_time, on_step=rec)
+    if rec.side is None:
+        raise ValueError(f'nothing was simulated: {result.status}: {"; ".join(result.events)}')
+    sim, d = rec.side.sim, rec.side.sim.data
+    end = Instant(float(d.time), d.qpos.copy(), END)
+    sc = evaluator.cfg.scenario
+    wall = situation.wall
+    targets = {h: wall.to_world(result.command[2 * i], result.command[2 * i + 1], sc.target_offset)
+               for i, h in enumerate(('right', 'left')[:len(result.command) // 2])}
+    reached = {h: wall.to_world(x, z, wall.size[1] / 2) for h, (x, z) in result.reached.items()}
+    return Recording(result, situation, copy.deepcopy(sim.model), d.mocap_pos.copy(), d.mocap_quat.copy(),
+                     float(fps), rec.frames, rec.snapshots + [end], targets, reached, rec.touch_times, sc.cell_size)
+
+
+def stop_event(result):
+    """Return the event text of the stop (None for a timeout or when there is none)."""
+    if result.status == 'timeout':
+        return None
+    for e in result.events:
+        text = e if isinstance(e, str) else str(e)
+        if text.startswith(result.status):
+            return text
+    others = [str(e) for e in result.events if 'hand on the wall' not in str(e)]
+    return others[0] if others else None
+
+
+def stop_names(result, model):
+    """Bodies and geoms of ``model`` named by the stop event: (body ids, geom ids), both sorted."""
+    text = stop_event(result)
+    if not text:
+        return [], []
+    bodies, geoms = set(), set()
+    for word in _WORD.findall(text):
+        for kind, out in (('body', bodies), ('geom', geoms)):
+            try:
+                out.add(getattr(model, kind)(word).id)
+            except KeyError:
+                pass
+    bodies.discard(0)       # the world body
+    return sorted(bodies), sorted(geoms)
