@@ -132,4 +132,9 @@ def stop_names(result, model):
             except KeyError:
                 pass
     bodies.discard(0)       # the world body
+    for scenery in ('floor', 'wall'):
+        try:
+            geoms.discard(model.geom(scenery).id)
+        except KeyError:
+            pass
     return sorted(bodies), sorted(geoms)
