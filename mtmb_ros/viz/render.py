@@ -4,7 +4,8 @@ What is drawn: the robot (its collision geometry: the URDF's meshes and box feet
 the commanded target of each hand (green sphere, where the controller aims, in front of the wall), each
 reached contact (blue: right hand, orange: left) with its 20 cm behaviour cell on the wall face, from the
 moment of the contact, and over the last 0.4 s the bodies or geoms named by the stop event (red) with red
-spheres at their contacts (over the last half of an episode shorter than 0.8 s). Time, status and command are written on every frame.
+spheres at their contacts (over the last half of an episode shorter than 0.8 s). Time, status and command
+are written on every frame.
 
 The video has :func:`mtmb_ros.viz.record.expected_frames` frames: one every 1/fps s of simulated time from the
 fault to the end of the episode (``imageio`` with the ffmpeg that ``imageio-ffmpeg`` ships, H.264).

@@ -145,7 +145,7 @@ def test_the_bodies_of_a_self_collision_are_highlighted_at_the_end(local, backen
 
 
 def _results_folder(path, s):
-    """A results folder with the layout of mtmb_ros.experiment.results: one situation, two logged episodes."""
+    """Write a results folder with the layout of mtmb_ros.experiment.results: one situation, two logged episodes."""
     os.makedirs(path)
     (path / 'config.yaml').write_text('{}\n')
     (path / 'situations.json').write_text(json.dumps([s.describe()]))
