@@ -38,13 +38,21 @@ def recording_qos(profiles, depth=1000):
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
-def playing_qos(profiles):
-    """Return the publisher QoS of a recorded topic: its first publisher's reliability and durability."""
+def playing_qos(profiles, depth=1000):
+    """Return the publisher QoS of a recorded topic: its first publisher's reliability and durability.
+
+    A volatile topic gets a deep history (``depth``), so that a burst played faster than a subscriber reads is
+    not overwritten before it is delivered; a transient local one keeps its recorded depth (what a late
+    subscriber receives).
+    """
     p = profiles[0] if profiles else {}
     rel = ReliabilityPolicy.BEST_EFFORT if p.get('reliability') == 'best_effort' else ReliabilityPolicy.RELIABLE
-    dur = DurabilityPolicy.TRANSIENT_LOCAL if p.get('durability') == 'transient_local' else DurabilityPolicy.VOLATILE
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(int(p.get('depth', 10) or 10), 10),
-                      reliability=rel, durability=dur)
+    recorded = max(int(p.get('depth', 1) or 1), 1)
+    if p.get('durability') == 'transient_local':
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=recorded, reliability=rel,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(recorded, depth), reliability=rel,
+                      durability=DurabilityPolicy.VOLATILE)
 
 
 class Recorder:
@@ -94,6 +102,8 @@ class Recorder:
             source = _get(info, 'source_timestamp') or received
             self.writer.write(topic, data, log_time=received, publish_time=source)
             self.counts[topic] += 1
+            if self.counts[topic] == 1:
+                self.log(f'First message on {topic}')
         return on_message
 
     def missing(self):
@@ -130,7 +140,7 @@ class Player:
         self.clock_pub = None
         if clock:
             from rosgraph_msgs.msg import Clock
-            self.clock_pub = node.create_publisher(Clock, '/clock', 10)
+            self.clock_pub = node.create_publisher(Clock, '/clock', playing_qos([]))
         self.published = {t: 0 for t in self.pubs}
 
     def wait_for_subscribers(self, spin, timeout):
@@ -169,6 +179,6 @@ class Player:
     def wait_for_acks(self, timeout=5.0):
         """Wait until the reliable subscribers have acknowledged everything; return True if they all did."""
         ok = True
-        for p in self.pubs.values():
+        for p in list(self.pubs.values()) + ([self.clock_pub] if self.clock_pub is not None else []):
             ok = p.wait_for_all_acked(Duration(seconds=timeout)) and ok
         return ok
