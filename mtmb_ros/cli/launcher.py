@@ -443,7 +443,11 @@ def cmd_demo(args):
         except ros_tools.CliError as e:
             print(f'mtmb: error: {e}', file=out, flush=True)
             outcome['code'] = 1
+    started = time.time()
     code = launcher.run(duration=0.0, on_ready=show)
+    if outcome['code'] == 0:        # then render the best solution found (guarded: never fails the demo)
+        from mtmb_ros.cli.render import render_demo_best
+        render_demo_best(args.config, since=started, out=launcher.out)
     return code or outcome['code']
 
 

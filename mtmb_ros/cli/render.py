@@ -175,3 +175,60 @@ def cmd_archive_figure(args):
 
 
 COMMANDS = {'render': cmd_render, 'archive-figure': cmd_archive_figure}
+
+
+def best_elite(archives):
+    """Return (task, elite) of the highest fitness among ``archives`` (archives.json rows), or None."""
+    best = None
+    for t in archives:
+        for e in t['elites']:
+            key = (e['fitness'], -int(e.get('evaluation', 0)))
+            if best is None or key > best[0]:
+                best = (key, t, e)
+    return None if best is None else best[1:]
+
+
+def render_demo_best(config=None, since=0.0, out=None, size='640x480'):
+    """After ``mtmb demo``: render the best elite of the experiment it ran into ``<results>/render/best``.
+
+    The experiment's folder is the newest one under the config's ``results_root`` written since ``since``.
+    Rendering runs in a child process (``mtmb render --from``), after every node has stopped; any failure is
+    reported in one line and never changes the demo's outcome. Returns the output folder, or None.
+    """
+    import glob
+    import subprocess
+    import sys
+    from mtmb_ros import ros_env
+    try:
+        from mtmb_ros.config import load_config
+        from mtmb_ros.experiment.results import read_json
+        cfg = load_config(config)
+        if cfg.experiment.family != 'talos':
+            print(f'\nrender: the {cfg.experiment.family} family has no robot to render', file=out, flush=True)
+            return None
+        root = cfg.experiment.results_root
+        done = [os.path.dirname(p) for p in glob.glob(os.path.join(root, '*', 'summary.json'))
+                if os.path.getmtime(p) >= since]
+        if not done:
+            print(f'\nrender: no results folder under {root} to render', file=out, flush=True)
+            return None
+        folder = max(done, key=os.path.getmtime)
+        best = best_elite(read_json(os.path.join(folder, 'archives.json')))
+        if best is None:
+            print(f'\nrender: no elite in {folder}: nothing to render', file=out, flush=True)
+            return None
+        task, elite = best
+        target = os.path.join(folder, 'render', 'best')
+        argv = ['render', '--from', folder, '--evaluation', str(elite['evaluation']), '--out', target, '--size', size]
+        print(f'\n$ mtmb {" ".join(argv)}   (the best elite: task {task["task"]}, {task["hands"]}, '
+              f'fitness {elite["fitness"]:.3f} s)', file=out, flush=True)
+        child = subprocess.run([sys.executable, '-m', 'mtmb_ros.cli.main'] + argv, env=ros_env.child_env(),
+                               capture_output=True, text=True, timeout=900, stdin=subprocess.DEVNULL)
+        print((child.stdout + child.stderr).rstrip(), file=out, flush=True)
+        if child.returncode != 0:
+            print('render: failed (the experiment and its results are complete)', file=out, flush=True)
+            return None
+        return target
+    except Exception as e:      # a render problem never fails the demo
+        print(f'\nrender: skipped ({type(e).__name__}: {e})', file=out, flush=True)
+        return None

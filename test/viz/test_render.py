@@ -6,6 +6,7 @@ headless OpenGL backend (EGL or OSMesa); without one the rendering tests are ski
 
 import json
 import os
+import time
 import types
 
 import numpy as np
@@ -215,3 +216,29 @@ def test_no_backend_says_what_to_install(monkeypatch):
     monkeypatch.setenv('MUJOCO_GL', 'glfw')
     with pytest.raises(gl.RenderUnavailable, match='egl, osmesa'):
         gl.select_backend()
+
+
+def test_the_demo_ends_by_rendering_the_best_elite(local, backend, tmp_path, monkeypatch):
+    import io
+    from mtmb_ros.cli.render import best_elite, render_demo_best
+    _, s = local
+    root = tmp_path / 'results'
+    folder = _results_folder(root / 'mtmb-s0-1', s)
+    (folder / 'summary.json').write_text('{}\n')
+    config = tmp_path / 'demo.yaml'
+    config.write_text(f'experiment: {{results_root: {root}}}\n')
+    task, elite = best_elite(json.loads((folder / 'archives.json').read_text()))
+    assert elite['evaluation'] == 2 and elite['fitness'] == 10.0
+    monkeypatch.setenv('MUJOCO_GL', backend)
+    out = io.StringIO()
+    target = render_demo_best(str(config), since=0.0, out=out, size='64x48')
+    assert target == str(folder / 'render' / 'best'), out.getvalue()
+    names = sorted(os.listdir(target))
+    assert 'episode.mp4' in names and sum(n.endswith('.png') for n in names) == 3
+    assert 'timeout at 10.000 s' in out.getvalue()
+    # Nothing to render, or the analytic family: one line, no failure.
+    out = io.StringIO()
+    assert render_demo_best(str(config), since=time.time() + 60, out=out) is None
+    assert 'no results folder' in out.getvalue()
+    config.write_text('experiment: {family: analytic}\n')
+    assert render_demo_best(str(config), out=out) is None and 'no robot to render' in out.getvalue()
