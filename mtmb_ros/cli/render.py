@@ -168,8 +168,8 @@ def cmd_archive_figure(args):
                                      size=size, backend=backend)
     except (OSError, ValueError) as e:
         raise CliError(str(e)) from None
-    print(f'{args.out_file}: situations {", ".join(str(i) for i in info["situations"])}, '
-          f'{info["postures"]} final postures', file=args.out)
+    print(f'{args.out_file}: situations {", ".join(str(i) for i in info["situations"])} '
+          f'({info["postures"]} final postures)', file=args.out)
     print(json.dumps(info['shown']), file=args.out)
     return 0
 

@@ -60,17 +60,16 @@ def pick_diverse(tasks, k, f_max):
     cands = [(t, e) for t in tasks for e in t['elites']]
     cands.sort(key=lambda te: (-te[1]['fitness'], te[1].get('evaluation', 0)))
     sols = [c for c in cands if c[1]['fitness'] >= f_max - 1e-9]
+    rest = [c for c in cands if c[1]['fitness'] < f_max - 1e-9]
     chosen = []
-    pool = sols
-    while len(chosen) < k and pool:
-        if not chosen:
-            best = pool[0]
-        else:
-            best = max(pool, key=lambda c: min(np.linalg.norm(key(*c) - key(*d)) for d in chosen))
-        chosen.append(best)
-        pool = [c for c in pool if c is not best]
-    rest = [c for c in cands if c not in sols]
-    chosen += rest[:k - len(chosen)]
+    for pool in (sols, rest):
+        while len(chosen) < k and pool:
+            if not chosen:
+                best = pool[0]
+            else:   # the farthest from those chosen; among equals, the fittest (pool is sorted by fitness)
+                best = max(pool, key=lambda c: min(np.linalg.norm(key(*c) - key(*d)) for d in chosen))
+            chosen.append(best)
+            pool = [c for c in pool if c is not best]
     return chosen
 
 
@@ -81,7 +80,7 @@ def _posture(ev, situation, task, elite, size, backend):
     rec = record_episode(ev, situation, task['hands'], tuple(elite['command']), fps=1.0)
     scene = EpisodeScene(rec, *size, backend=backend)
     try:
-        img = scene.image(rec.snapshots[-1])
+        img = scene.image(rec.snapshots[-1], text=False)
     finally:
         scene.close()
     return img, rec.result

@@ -131,10 +131,12 @@ def stop_names(result, model):
                 out.add(getattr(model, kind)(word).id)
             except KeyError:
                 pass
-    bodies.discard(0)       # the world body
-    for scenery in ('floor', 'wall'):
+    bodies.discard(0)       # the world body (the floor's)
+    for scenery in ('floor', 'wall'):   # the scene is drawn as it is: only robot parts are highlighted
         try:
-            geoms.discard(model.geom(scenery).id)
+            g = model.geom(scenery)
         except KeyError:
-            pass
+            continue
+        geoms.discard(g.id)
+        bodies.discard(int(model.geom_bodyid[g.id]))
     return sorted(bodies), sorted(geoms)

@@ -85,7 +85,7 @@ class EpisodeScene:
         cam.lookat[:] = [(base[0] + near[0]) / 2, (base[1] + near[1]) / 2, 0.75]
         u = 0.55 * n + t
         cam.azimuth = math.degrees(math.atan2(-u[1], -u[0]))
-        cam.elevation = -18.0
+        cam.elevation = -24.0
         cam.distance = 3.0
 
     def set_state(self, qpos):
@@ -143,8 +143,11 @@ class EpisodeScene:
             out.append((mj.mjtGridPos.mjGRID_BOTTOMLEFT, 'stop', note[:110]))
         return out
 
-    def image(self, instant, end=None):
-        """Render the robot at ``instant``; ``end`` (default: whether it is the end) writes the final status."""
+    def image(self, instant, end=None, text=True):
+        """Render the robot at ``instant``; ``end`` (default: whether it is the end) writes the final status.
+
+        ``text=False`` leaves the time, status and command off the image.
+        """
         t_end = self.rec.result.fitness
         end = (instant.label == END or instant.time >= t_end - 1e-9) if end is None else end
         window = min(HIGHLIGHT_WINDOW, self.rec.duration / 2)
@@ -154,7 +157,8 @@ class EpisodeScene:
         self.set_state(instant.qpos)
         if highlight:
             m.geom_rgba[self.stop_geom_ids] = STOP_RGBA
-        return self.renderer.render(self.data, self.decorate(instant.time, highlight), self.overlays(instant.time, end))
+        overlays = self.overlays(instant.time, end) if text else ()
+        return self.renderer.render(self.data, self.decorate(instant.time, highlight), overlays)
 
     def close(self):
         self.renderer.close()

@@ -85,7 +85,10 @@ def test_stop_names_takes_the_model_names_of_the_stop_event(local):
     assert sorted(model.body(b).name for b in bodies) == ['leg_left_4_link', 'leg_right_4_link']
     assert geoms == []
     # A geom name (e.g. a model sphere) is highlighted as a geom.
-    fake = types.SimpleNamespace(body=_lookup({}), geom=_lookup({'knee_sphere_2': 7}))
+    r.events = ['forbidden_wall_contact at 5.15 s: wall_body-torso_2_link']
+    assert [model.body(b).name for b in stop_names(r, model)[0]] == ['torso_2_link']
+    r.events = ['self_collision at 4.3 s: knee_sphere_2']
+    fake = types.SimpleNamespace(body=_lookup({}), geom=_lookup({'knee_sphere_2': 7}), geom_bodyid=[])
     assert stop_names(r, fake) == ([], [7])
     # No names, or a timeout: nothing to highlight, and no stop event for a timeout.
     r.events = ['self_collision at 4.3 s']
