@@ -133,6 +133,8 @@ class Player:
         self.info = mcap_bag.info(path)
         wanted = None if not topics else {t if t.startswith('/') else '/' + t for t in topics}
         self.topics = [t for t in self.info['topics'] if wanted is None or t['topic'] in wanted]
+        if wanted and not self.topics:
+            raise ValueError(f'none of {sorted(wanted)} is in {path}')
         self.pubs = {}
         for t in self.topics:
             cls = get_interface(t['type'])

@@ -82,10 +82,16 @@ def cmd_render(args):
             raise CliError(f'--command: {why}')
         if args.situation < 0:
             raise CliError('--situation must be >= 0')
-        situation = sample_situation(args.situation, args.situation_seed, ev)
+        try:
+            situation = sample_situation(args.situation, args.situation_seed, ev)
+        except RuntimeError as e:
+            raise CliError(str(e)) from None
         hands, command, logged, out = args.hands, cmd, None, args.out_dir
-    summary = render_episode(ev, situation, hands, command, out, fps=args.fps, size=size,
-                             max_time=args.max_time, video=not args.no_video, backend=backend)
+    try:
+        summary = render_episode(ev, situation, hands, command, out, fps=args.fps, size=size,
+                                 max_time=args.max_time, video=not args.no_video, backend=backend)
+    except ValueError as e:     # a logged command outside this config's bounds, a max_time before the fault
+        raise CliError(str(e)) from None
     _report(args.out, summary, out, time.perf_counter() - t0, logged)
     return 0
 

@@ -1,11 +1,14 @@
 """Rendering episodes (mtmb_ros.viz): the recorder, stop highlights, snapshots, the video, the CLI, the figure.
 
 Images are tiny (64x48) and videos short, so that the whole module runs in seconds of rendering. It needs a
-headless OpenGL backend (EGL or OSMesa); without one the rendering tests are skipped with the reason.
+headless OpenGL backend (EGL or OSMesa); without one the rendering tests are skipped with the reason. The
+session's conftest (run first) has set this process's ROS domain and test mark, which children inherit.
 """
 
 import json
 import os
+import subprocess
+import sys
 import time
 import types
 
@@ -17,7 +20,17 @@ from mtmb_ros.scenario.situation import sample_situation
 from mtmb_ros.viz import gl
 from mtmb_ros.viz.record import expected_frames, record_episode, stop_event, stop_names
 
-from conftest import run_mtmb
+
+def run_mtmb(*args, timeout=60.0, check=None):
+    """Run ``mtmb`` in a child process with this test session's environment (its ROS domain, its mark).
+
+    Not conftest's helper: test/scenario/conftest.py takes the module name ``conftest`` before this directory.
+    """
+    r = subprocess.run([sys.executable, '-m', 'mtmb_ros.cli.main'] + [str(a) for a in args], env=dict(os.environ),
+                       capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
+    if check is not None:
+        assert r.returncode == check, (r.returncode, r.stdout, r.stderr)
+    return r
 
 SAVED = ('right', (0.75, 0.75))           # situation 2 of seed 0: the right hand touches, 10 s (timeout)
 SELF = ('right', (0.3, 1.0))              # situation 2 of seed 0: knees collide at 4.348 s
