@@ -32,6 +32,7 @@ def run_mtmb(*args, timeout=60.0, check=None):
         assert r.returncode == check, (r.returncode, r.stdout, r.stderr)
     return r
 
+
 SAVED = ('right', (0.75, 0.75))           # situation 2 of seed 0: the right hand touches, 10 s (timeout)
 SELF = ('right', (0.3, 1.0))              # situation 2 of seed 0: knees collide at 4.348 s
 SIZE = (64, 48)
