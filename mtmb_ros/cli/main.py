@@ -1,7 +1,8 @@
 """``mtmb``: the project's launcher and ROS command line (what ``ros2 launch`` / ``ros2 run`` / ``ros2 ...`` give).
 
-Subcommands: ``up``, ``demo``, ``run``, ``experiment``, ``node``, ``topic``, ``service``, ``param``,
-``interface``. The ROS network defaults (:mod:`mtmb_ros.ros_env`) are applied before rclpy is imported. Bad
+Subcommands: ``up``, ``demo``, ``run``, ``experiment``, ``render``, ``archive-figure``, ``bag``, ``node``,
+``topic``, ``service``, ``param``, ``interface``.
+The ROS network defaults (:mod:`mtmb_ros.ros_env`) are applied before rclpy is imported. Bad
 input gives one ``mtmb: error: ...`` line on stderr and exit code 1; a missing set-up says which make target to run.
 """
 
@@ -20,7 +21,10 @@ SETUP_HINT = 'run `make venv` (or `make demo`) in the mtmb_ros repository, then 
 #: The command families after the launcher's ``up``, ``demo`` and ``run``: each is a module
 #: ``mtmb_ros.cli.<family>`` with ``add_parser(subparsers)`` (its command and verbs) and ``COMMANDS``
 #: (verb -> function of the parsed arguments, returning the exit code).
-FAMILIES = ('experiment', 'node', 'topic', 'service', 'param', 'interface')
+FAMILIES = ('experiment', 'render', 'bag', 'node', 'topic', 'service', 'param', 'interface')
+
+#: Commands that live in a module of another name (``mtmb archive-figure`` is in ``cli/render.py``).
+MODULE_OF = {'archive-figure': 'render'}
 
 #: The launcher's commands (``mtmb_ros.cli.launcher``), defined below.
 LAUNCHER_COMMANDS = ('up', 'demo', 'run')
@@ -78,7 +82,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         from mtmb_ros.cli import launcher
         commands = {'up': launcher.cmd_up, 'demo': launcher.cmd_demo, 'run': launcher.cmd_run}
         return commands[args.command](args)
-    return family_module(args.command).COMMANDS[args.verb](args)
+    module = family_module(MODULE_OF.get(args.command, args.command))
+    return module.COMMANDS[getattr(args, 'verb', None) or args.command](args)
 
 
 def main(argv: Optional[List[str]] = None, out: Optional[TextIO] = None) -> int:
