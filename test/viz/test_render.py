@@ -33,15 +33,15 @@ def run_mtmb(*args, timeout=60.0, check=None):
     return r
 
 
-SAVED = ('right', (0.75, 0.75))           # situation 2 of seed 0: the right hand touches, 10 s (timeout)
-SELF = ('right', (0.3, 1.0))              # situation 2 of seed 0: knees collide at 4.348 s
+SAVED = ('right', (0.0, 1.0))            # situation 3 of seed 0: the right hand touches at 4.482 s, 10 s (timeout)
+STOP = ('right', (0.75, 1.75))            # situation 3 of seed 0: touches at 4.442 s, torso on the wall at 5.920 s
 SIZE = (64, 48)
 
 
 @pytest.fixture(scope='module')
 def local():
     ev = Evaluator()
-    return ev, sample_situation(2, 0, ev)
+    return ev, sample_situation(3, 0, ev)
 
 
 @pytest.fixture(scope='module')
@@ -78,15 +78,15 @@ def test_recording_gives_the_evaluators_result_and_frames_at_the_fps(local):
 def test_an_unwatched_episode_is_unchanged_by_the_observer_argument(local):
     ev, s = local
     calls = []
-    watched = ev.evaluate(s, *SELF, on_step=lambda side: calls.append(side.k))
-    assert _plain(watched) == _plain(ev.evaluate(s, *SELF))
+    watched = ev.evaluate(s, *STOP, on_step=lambda side: calls.append(side.k))
+    assert _plain(watched) == _plain(ev.evaluate(s, *STOP))
     assert calls[0] == 0 and calls == list(range(len(calls)))
     assert calls[-1] == round((watched.fitness - s.fault_time) / ev.cfg.sim.control_dt)
 
 
 def test_stop_names_takes_the_model_names_of_the_stop_event(local):
     ev, s = local
-    model = ev.simulator(s.faults).model
+    model = ev.simulator(None).model      # the undamaged robot: every link is there
     r = EpisodeResult(2, 'right', (0.3, 1.0), 4.348, 'self_collision',
                       events=['right hand on the wall at 4.2 s, X=0.1 Z=0.9',
                               'self_collision at 4.348 s: leg_left_3_link-leg_right_3_link'])
@@ -147,15 +147,18 @@ def test_render_writes_the_snapshots_and_a_video_with_one_frame_per_period(local
     assert json.loads((out / 'render.json').read_text())['status'] == 'timeout'
 
 
-def test_the_bodies_of_a_self_collision_are_highlighted_at_the_end(local, backend, tmp_path):
+def test_the_bodies_of_a_stop_are_highlighted_at_the_end(backend, tmp_path):
+    from mtmb_ros.config import load_config
     from mtmb_ros.viz.render import EpisodeScene
-    ev, s = local
-    rec = record_episode(ev, s, *SELF, fps=25)
-    assert rec.result.status == 'self_collision'
-    assert [i.label for i in rec.snapshots] == ['fault', 'end']     # no wall contact in this one
+    # The robot-mesh rule (with robot-robot contacts): situation 2 of seed 0 stops on the knees at 4.454 s.
+    ev = Evaluator(load_config(overrides={'simulation': {'self_contacts': True},
+                                          'scenario': {'stop_rules': 'robot_meshes'}}))
+    s = sample_situation(2, 0, ev)
+    rec = record_episode(ev, s, 'right', (0.3, 1.0), fps=25)
+    assert rec.result.status == 'self_collision' and rec.result.fitness == 4.454
     scene = EpisodeScene(rec, 160, 120, backend=backend)
     try:
-        assert sorted(rec.model.body(b).name for b in scene.stop_bodies) == ['leg_left_3_link', 'leg_right_3_link']
+        assert sorted(rec.model.body(b).name for b in scene.stop_bodies) == ['leg_left_4_link', 'leg_right_4_link']
         start, end = scene.image(rec.snapshots[0]), scene.image(rec.snapshots[-1])
     finally:
         scene.close()
@@ -167,13 +170,13 @@ def _results_folder(path, s):
     os.makedirs(path)
     (path / 'config.yaml').write_text('{}\n')
     (path / 'situations.json').write_text(json.dumps([s.describe()]))
-    rows = [{'n': 1, 'situation': s.id, 'hands': 'right', 'command': list(SELF[1]), 'fitness': 4.348,
-             'status': 'self_collision'},
+    rows = [{'n': 1, 'situation': s.id, 'hands': 'right', 'command': list(STOP[1]), 'fitness': 5.92,
+             'status': 'forbidden_wall_contact'},
             {'n': 2, 'situation': s.id, 'hands': 'right', 'command': list(SAVED[1]), 'fitness': 10.0,
              'status': 'timeout'}]
     (path / 'evaluations.jsonl').write_text(''.join(json.dumps(r) + '\n' for r in rows))
     archives = [{'task': 2 * s.id, 'situation': s.id, 'hands': 'right', 'elites': [
-        {'command': list(SAVED[1]), 'fitness': 10.0, 'cell': [2, 4], 'evaluation': 2},
+        {'command': list(SAVED[1]), 'fitness': 10.0, 'cell': [0, 4], 'evaluation': 2},
         {'command': [0.1, 1.2], 'fitness': 5.0, 'cell': [0, 5], 'evaluation': 3}]},
         {'task': 2 * s.id + 1, 'situation': s.id, 'hands': 'both', 'elites': []}]
     (path / 'archives.json').write_text(json.dumps(archives))
@@ -183,21 +186,21 @@ def _results_folder(path, s):
 def test_cli_render_and_render_from_a_results_folder(local, backend, tmp_path):
     _, s = local
     out = tmp_path / 'cli'
-    r = run_mtmb('render', '--situation-seed', 0, '--situation', 2, '--hands', 'right', '--command', *SELF[1],
+    r = run_mtmb('render', '--situation-seed', 0, '--situation', 3, '--hands', 'right', '--command', *STOP[1],
                  '--out', out, '--size', '64x48', timeout=240, check=0)
-    assert 'self_collision at 4.348 s' in r.stdout
+    assert 'forbidden_wall_contact at 5.920 s' in r.stdout
     assert sorted(p.name for p in out.iterdir()) == ['episode.mp4', 'render.json', 'snapshot_4.000.png',
-                                                     'snapshot_4.348.png']
+                                                     'snapshot_4.442.png', 'snapshot_5.920.png']
     summary = json.loads((out / 'render.json').read_text())
-    assert summary['frames'] == expected_frames(0.348, 25) == 9
+    assert summary['frames'] == expected_frames(1.92, 25) == 49
     folder = _results_folder(tmp_path / 'results', s)
     r = run_mtmb('render', '--from', folder, '--evaluation', 1, '--size', '64x48', '--no-video', timeout=240,
                  check=0)
-    assert 'logged: self_collision at 4.348 s' in r.stdout and 'differs' not in r.stdout
-    assert (folder / 'render' / 'evaluation_1' / 'snapshot_4.348.png').exists()
+    assert 'logged: forbidden_wall_contact at 5.920 s' in r.stdout and 'differs' not in r.stdout
+    assert (folder / 'render' / 'evaluation_1' / 'snapshot_5.920.png').exists()
     r = run_mtmb('render', '--from', folder, '--evaluation', 7, timeout=60)
     assert r.returncode == 1 and 'no evaluation 7' in r.stderr
-    r = run_mtmb('render', '--situation-seed', 0, '--situation', 2, '--hands', 'right', '--command', 9, 9,
+    r = run_mtmb('render', '--situation-seed', 0, '--situation', 3, '--hands', 'right', '--command', 9, 9,
                  '--out', out, timeout=60)
     assert r.returncode == 1 and 'outside the bounds' in r.stderr
 
