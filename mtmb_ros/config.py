@@ -1,7 +1,12 @@
 """Configuration: read once from YAML, validated, and passed down as plain dataclasses.
 
 ``config/default.yaml`` documents every parameter. A user file only needs the keys it changes; it is merged
-over the defaults section by section. Unknown keys and out-of-range values raise ``ValueError`` with the key.
+over the defaults section by section. Unknown keys and mistyped or out-of-range values raise ``ValueError``
+naming the key, the value and what was expected.
+
+Every YAML source of the project (config files, ``config_yaml`` of a request, ``mtmb experiment --set``, a
+results folder's ``config.yaml``, ``mtmb up``'s file) is read by :func:`parse_yaml` / :func:`read_yaml`: one
+set of limits (size, nesting depth) and one error format with the line and column.
 """
 
 from dataclasses import dataclass, field
@@ -12,6 +17,7 @@ import yaml
 
 from mtmb_ros.control.wbc import WbcConfig
 from mtmb_ros.experiment.spec import ExperimentConfig
+from mtmb_ros.params import show
 from mtmb_ros.qd.analytic import AnalyticConfig
 from mtmb_ros.qd.variation import VariationConfig
 from mtmb_ros.scenario.situation import ScenarioConfig
@@ -21,8 +27,158 @@ from mtmb_ros.sim.simulator import SimConfig
 # sections by the nodes and the core.
 SECTIONS = ('simulation', 'controller', 'scenario', 'experiment', 'algorithms', 'variation', 'analytic', 'launch',
             'compare')
-ALGORITHM_PARAMS = {'mtmb': {'init_elites'}, 'random': set(), 'grid': {'mode', 'counts'},
-                    'taskwise': {'init_elites'}}
+MAX_YAML_BYTES = 1 << 20        # a config is a few kB; a request of megabytes is refused before parsing
+MAX_DEPTH = 32                  # nesting levels of a config (default.yaml has 4)
+
+
+def _positive_int(v):
+    return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+
+def _grid_counts(v):
+    if not isinstance(v, dict) or set(v) - {'right', 'both'}:
+        return False
+    return all(isinstance(c, list) and len(c) == {'right': 2, 'both': 4}[h]
+               and all(isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= 1000 for x in c)
+               for h, c in v.items())
+
+
+#: The parameters of each algorithm (section ``algorithms.<name>``): name -> {parameter: (default, check,
+#: what is expected)}.
+ALGORITHM_PARAMS = {
+    'mtmb': {'init_elites': (0, _positive_int, 'an integer >= 0 (0: the number of tasks)')},
+    'random': {},
+    'grid': {'mode': ('balanced', lambda v: v in ('balanced', 'paper'), "'balanced' or 'paper'"),
+             'counts': ({}, _grid_counts, 'a mapping {right: [2 integers >= 1], both: [4 integers >= 1]}')},
+    'taskwise': {'init_elites': (1, lambda v: _positive_int(v) and v >= 1, 'an integer >= 1')},
+}
+
+
+class YamlError(ValueError):
+    """A YAML source that cannot be read: the message names the source, the line and the column."""
+
+
+def parse_yaml(text, source='YAML'):
+    """Return the data of a YAML text; ``YamlError`` (a ``ValueError``) names the source, line and column."""
+    if not isinstance(text, str):
+        raise YamlError(f'{source}: expected YAML text, got {show(text)}')
+    if len(text) > MAX_YAML_BYTES:
+        raise YamlError(f'{source}: {len(text)} characters, more than the {MAX_YAML_BYTES} accepted')
+    try:
+        data = yaml.safe_load(text)
+    except yaml.MarkedYAMLError as e:
+        mark = e.problem_mark or e.context_mark
+        where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
+        raise YamlError(f'{source}: not valid YAML{where}: {e.problem or e.context}') from None
+    except yaml.YAMLError as e:
+        raise YamlError(f'{source}: not valid YAML: {str(e).splitlines()[0] if str(e) else type(e).__name__}') \
+            from None
+    except RecursionError:
+        raise YamlError(f'{source}: nested too deeply (at most {MAX_DEPTH} levels)') from None
+    _check_depth(data, source)
+    return data
+
+
+def _check_depth(data, source):
+    """``YamlError`` if ``data`` nests more than MAX_DEPTH levels (checked without recursion)."""
+    stack = [(data, 1)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, (dict, list)):
+            if depth > MAX_DEPTH:
+                raise YamlError(f'{source}: nested too deeply (at most {MAX_DEPTH} levels)')
+            values = item.values() if isinstance(item, dict) else item
+            stack.extend((v, depth + 1) for v in values)
+
+
+def read_yaml(path, source=None):
+    """Return the data of a YAML file; ``YamlError`` if it cannot be read or parsed."""
+    source = source or path
+    try:
+        with open(path, encoding='utf-8') as f:
+            text = f.read(MAX_YAML_BYTES + 1)
+    except (OSError, UnicodeDecodeError) as e:
+        raise YamlError(f'{source}: cannot read: {getattr(e, "strerror", None) or e}') from None
+    return parse_yaml(text, source)
+
+
+def parse_mapping(text, source='YAML'):
+    """Return a YAML text that must be a mapping of config sections (empty text: ``{}``)."""
+    data = parse_yaml(text, source) if text.strip() else None
+    return _mapping(data, source)
+
+
+def read_mapping(path, source=None):
+    """Return a YAML file that must be a mapping of config sections (an empty file: ``{}``)."""
+    return _mapping(read_yaml(path, source), source or path)
+
+
+def _mapping(data, source):
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise YamlError(f'{source}: expected a mapping of config sections, got {show(data)}')
+    bad = [k for k in data if not isinstance(k, str)]
+    if bad:
+        raise YamlError(f'{source}: section names must be strings, got {show(bad[0])}')
+    return data
+
+
+@dataclass
+class LaunchConfig:
+    """The ``launch`` section (``mtmb up``): see mtmb_ros/cli/launcher.py."""
+
+    workers: int = 1
+    timeout: float = 30.0
+    nodes: object = None          # None: every registered node (see launcher.default_entries)
+    restarts: int = 5             # a node that dies is restarted at most this many times, then given up
+    restart_delay: float = 1.0    # s before the first restart; doubled at each one, at most 30 s
+
+    @classmethod
+    def from_dict(cls, d):
+        """Build from a mapping; ``ValueError`` names the key."""
+        from mtmb_ros.params import from_mapping
+        d = dict(d) if isinstance(d, dict) else d
+        return from_mapping(cls, d, 'launch')
+
+    def validate(self):
+        if not 1 <= self.workers <= 256:
+            raise ValueError(f'launch.workers: expected an integer in [1, 256], got {self.workers}')
+        if not 0 < self.timeout <= 3600:
+            raise ValueError(f'launch.timeout: expected a number of seconds in (0, 3600], got {self.timeout}')
+        if self.nodes is not None and not (isinstance(self.nodes, list) and all(
+                isinstance(e, dict) and isinstance(e.get('executable'), str) for e in self.nodes)):
+            raise ValueError(f'launch.nodes: expected a list of mappings with an executable, got '
+                             f'{show(self.nodes)}')
+        if not 0 <= self.restarts <= 1000:
+            raise ValueError(f'launch.restarts: expected an integer in [0, 1000], got {self.restarts}')
+        if not 0 < self.restart_delay <= 60:
+            raise ValueError(f'launch.restart_delay: expected seconds in (0, 60], got {self.restart_delay}')
+
+
+@dataclass
+class CompareConfig:
+    """The ``compare`` section (bench/reproduce.py)."""
+
+    algorithms: tuple = ('mtmb', 'random', 'grid', 'taskwise')
+    replications: int = 3
+    stability_time: float = 15.0
+
+    @classmethod
+    def from_dict(cls, d):
+        """Build from a mapping; ``ValueError`` names the key."""
+        from mtmb_ros.params import from_mapping
+        return from_mapping(cls, d, 'compare')
+
+    def validate(self):
+        unknown = [a for a in self.algorithms if a not in ALGORITHM_PARAMS]
+        if not self.algorithms or unknown:
+            raise ValueError(f'compare.algorithms: expected a non-empty list of {sorted(ALGORITHM_PARAMS)}, got '
+                             f'{list(self.algorithms)}')
+        if not 1 <= self.replications <= 10000:
+            raise ValueError(f'compare.replications: expected an integer in [1, 10000], got {self.replications}')
+        if not 0 < self.stability_time <= 1e4:
+            raise ValueError(f'compare.stability_time: expected seconds in (0, 1e4], got {self.stability_time}')
 
 
 def default_config_path():
@@ -37,7 +193,7 @@ def default_config_path():
 
 @dataclass
 class Config:
-    """The whole physics configuration."""
+    """The whole configuration, validated."""
 
     sim: SimConfig = field(default_factory=SimConfig)
     wbc: WbcConfig = field(default_factory=WbcConfig)
@@ -46,6 +202,8 @@ class Config:
     algorithms: dict = field(default_factory=dict)     # algorithm name -> its parameters
     variation: VariationConfig = field(default_factory=VariationConfig)
     analytic: AnalyticConfig = field(default_factory=AnalyticConfig)
+    launch: LaunchConfig = field(default_factory=LaunchConfig)
+    compare: CompareConfig = field(default_factory=CompareConfig)
     raw: dict = field(default_factory=dict)
 
     def algorithm_params(self, name=None):
@@ -60,61 +218,88 @@ def merge(base, over):
         if isinstance(v, dict) and isinstance(out.get(k), dict):
             out[k] = merge(out[k], v)
         else:
-            out[k] = v
+            out[k] = copy.deepcopy(v)
     return out
 
 
-def load_config(path=None, overrides=None):
-    """Defaults, then the file at ``path`` (if any), then ``overrides`` (a dict of sections)."""
-    with open(default_config_path()) as f:
-        raw = yaml.safe_load(f) or {}
+_DEFAULTS = {}
+
+
+def default_raw():
+    """Return the mapping of config/default.yaml (read once per process; a copy)."""
+    path = default_config_path()
+    if path not in _DEFAULTS:
+        _DEFAULTS[path] = read_mapping(path)
+    return copy.deepcopy(_DEFAULTS[path])
+
+
+def raw_config(path=None, overrides=None):
+    """Return the merged, unvalidated mapping: defaults, then the file at ``path`` (if any), then ``overrides``."""
+    raw = default_raw()
     if path:
-        with open(path) as f:
-            try:
-                user = yaml.safe_load(f) or {}
-            except yaml.YAMLError as e:
-                raise ValueError(f'{path}: not valid YAML: {e}') from None
-        if not isinstance(user, dict):
-            raise ValueError(f'{path}: the top level must be a mapping')
-        raw = merge(raw, user)
-    raw = merge(raw, overrides or {})
-    return config_from_dict(raw)
+        raw = merge(raw, read_mapping(path))
+    return merge(raw, _mapping(overrides, 'overrides'))
+
+
+def load_config(path=None, overrides=None):
+    """Defaults, then the file at ``path`` (if any), then ``overrides`` (a dict of sections), validated."""
+    return config_from_dict(raw_config(path, overrides))
 
 
 def config_from_dict(raw):
-    """Validate a merged mapping into a :class:`Config`."""
+    """Validate a merged mapping into a :class:`Config`; ``ValueError`` names the key."""
+    raw = _mapping(raw, 'config')
+    _check_depth(raw, 'config')
     unknown = sorted(set(raw) - set(SECTIONS))
     if unknown:
         raise ValueError(f'unknown config sections {unknown}; known: {list(SECTIONS)}')
     for k in SECTIONS:
         if k in raw and raw[k] is not None and not isinstance(raw[k], dict):
-            raise ValueError(f'config section {k!r} must be a mapping')
-    try:
-        sim = SimConfig.from_dict(raw.get('simulation'))
-        # The actuation mode decides the loop: servos follow the open-loop model, torques need feedback.
-        wbc = WbcConfig.from_dict(dict(raw.get('controller') or {}, dt=sim.control_dt,
-                                       open_loop=(sim.actuation == 'position')))
-        scen = ScenarioConfig.from_dict(raw.get('scenario'))
-        exp = ExperimentConfig.from_dict(raw.get('experiment'))
-        algorithms = _algorithm_params(raw.get('algorithms') or {})
-        var = VariationConfig.from_dict(raw.get('variation'))
-        # The analytic family keeps the fault time and f_max of the scenario.
-        ana = AnalyticConfig.from_dict(dict(raw.get('analytic') or {}, f_max=scen.max_time,
-                                            fault_time=scen.fault_time))
-    except TypeError as e:
-        raise ValueError(f'bad config value: {e}') from None
+            raise ValueError(f'config section {k}: expected a mapping, got {show(raw[k])}')
+    sec = {k: dict(raw.get(k) or {}) for k in SECTIONS}
+    sim = SimConfig.from_dict(sec['simulation'])
+    # The actuation mode decides the loop: servos follow the open-loop model, torques need feedback.
+    for k in ('dt', 'open_loop'):
+        if k in sec['controller']:
+            raise ValueError(f'controller.{k}: set by the simulation section, not here')
+    wbc = WbcConfig.from_dict(dict(sec['controller'], dt=sim.control_dt, open_loop=(sim.actuation == 'position')))
+    scen = ScenarioConfig.from_dict(sec['scenario'])
+    exp = ExperimentConfig.from_dict(sec['experiment'])
+    algorithms = algorithm_params(sec['algorithms'])
+    var = VariationConfig.from_dict(sec['variation'])
+    # The analytic family keeps the fault time and f_max of the scenario.
+    for k in ('f_max', 'fault_time'):
+        if k in sec['analytic']:
+            raise ValueError(f'analytic.{k}: set by the scenario section, not here')
+    ana = AnalyticConfig.from_dict(dict(sec['analytic'], f_max=scen.max_time, fault_time=scen.fault_time))
+    launch = LaunchConfig.from_dict(sec['launch'])
+    compare = CompareConfig.from_dict(sec['compare'])
     return Config(sim=sim, wbc=wbc, scenario=scen, experiment=exp, algorithms=algorithms, variation=var,
-                  analytic=ana, raw=raw)
+                  analytic=ana, launch=launch, compare=compare, raw=raw)
 
 
-def _algorithm_params(section):
+def algorithm_params(section):
+    """Validate the ``algorithms`` section: every algorithm's parameters against its declaration."""
     out = {}
     for name, params in section.items():
         if name not in ALGORITHM_PARAMS:
-            raise ValueError(f'algorithms: unknown algorithm {name!r}; known: {sorted(ALGORITHM_PARAMS)}')
-        params = dict(params or {})
-        unknown = sorted(set(params) - ALGORITHM_PARAMS[name])
+            raise ValueError(f'algorithms: unknown algorithm {show(name)}; known: {sorted(ALGORITHM_PARAMS)}')
+        if params is None:
+            params = {}
+        if not isinstance(params, dict):
+            raise ValueError(f'algorithms.{name}: expected a mapping of parameters, got {show(params)}')
+        declared = ALGORITHM_PARAMS[name]
+        unknown = sorted(str(k) for k in set(params) - set(declared))
         if unknown:
-            raise ValueError(f'algorithms.{name}: unknown parameters {unknown}')
-        out[name] = params
+            raise ValueError(f'algorithms.{name}: unknown parameters {unknown}; known: {sorted(declared)}')
+        for key, value in params.items():
+            _, check, expected = declared[key]
+            if not check(value):
+                raise ValueError(f'algorithms.{name}.{key}: expected {expected}, got {show(value)}')
+        out[name] = dict(params)
     return out
+
+
+def algorithm_defaults():
+    """Return the declared default parameters of every algorithm (what config/default.yaml must say)."""
+    return {name: {k: copy.deepcopy(d) for k, (d, _, _) in params.items()} for name, params in ALGORITHM_PARAMS.items()}

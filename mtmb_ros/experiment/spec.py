@@ -8,6 +8,11 @@ from mtmb_ros.qd import ALGORITHMS
 from mtmb_ros.qd.space import HAND_SETS
 
 FAMILIES = ('talos', 'analytic')
+#: Upper bounds (documented in config/default.yaml): the paper's protocol is 100 situations and 25,000
+#: evaluations; these leave two orders of magnitude above it and keep a request from asking for years of work
+#: before the first evaluation (each Talos situation is seconds of physics to prepare).
+MAX_SITUATIONS = 10_000
+MAX_BUDGET = 1_000_000
 
 
 @dataclass
@@ -29,37 +34,35 @@ class ExperimentConfig:
 
     @classmethod
     def from_dict(cls, d):
-        """Build from a mapping; unknown keys and bad values raise ``ValueError``."""
-        d = dict(d or {})
-        if 'hands' in d:
-            if not isinstance(d['hands'], (list, tuple)):
-                raise ValueError(f'experiment: hands must be a list, got {d["hands"]!r}')
-            d['hands'] = tuple(str(h) for h in d['hands'])
-        for k in ('budget', 'situations', 'situation_seed', 'seed', 'checkpoint_every', 'curve_points',
-                  'worker_retries'):
-            if k in d and (isinstance(d[k], bool) or not isinstance(d[k], int)):
-                raise ValueError(f'experiment: {k} must be an integer, got {d[k]!r}')
+        """Build from a mapping; unknown keys and bad values raise ``ValueError`` naming the key."""
         return from_mapping(cls, d, 'experiment')
 
     def validate(self):
         if self.algorithm not in ALGORITHMS:
-            raise ValueError(f'experiment: unknown algorithm {self.algorithm!r}; '
+            raise ValueError(f'experiment.algorithm: unknown algorithm {self.algorithm!r}; '
                              f'known: {", ".join(sorted(ALGORITHMS))}')
-        if self.budget <= 0:
-            raise ValueError(f'experiment: budget must be > 0, got {self.budget}')
-        if self.situations <= 0:
-            raise ValueError(f'experiment: situations must be > 0, got {self.situations}')
-        if self.seed < 0 or self.situation_seed < 0:
-            raise ValueError('experiment: seeds must be >= 0')
+        if not 0 < self.budget <= MAX_BUDGET:
+            raise ValueError(f'experiment.budget: expected an integer in [1, {MAX_BUDGET}], got {self.budget}')
+        if not 0 < self.situations <= MAX_SITUATIONS:
+            raise ValueError(f'experiment.situations: expected an integer in [1, {MAX_SITUATIONS}], '
+                             f'got {self.situations}')
+        for k in ('seed', 'situation_seed'):
+            if not 0 <= getattr(self, k) < 2 ** 63:
+                raise ValueError(f'experiment.{k}: expected an integer in [0, 2^63), got {getattr(self, k)}')
         if not self.hands or any(h not in HAND_SETS for h in self.hands) or len(set(self.hands)) != len(self.hands):
-            raise ValueError(f'experiment: hands must be a non-empty subset of {list(HAND_SETS)}, '
+            raise ValueError(f'experiment.hands: expected a non-empty subset of {list(HAND_SETS)}, '
                              f'got {list(self.hands)}')
         if self.family not in FAMILIES:
-            raise ValueError(f'experiment: family must be one of {list(FAMILIES)}, got {self.family!r}')
-        if self.checkpoint_every < 1 or self.curve_points < 2 or self.worker_retries < 0:
-            raise ValueError('experiment: checkpoint_every >= 1, curve_points >= 2, worker_retries >= 0 required')
-        if not (math.isfinite(self.episode_timeout) and self.episode_timeout > 0):
-            raise ValueError('experiment: episode_timeout must be > 0')
+            raise ValueError(f'experiment.family: expected one of {list(FAMILIES)}, got {self.family!r}')
+        if not self.results_root.strip() or '\0' in self.results_root:
+            raise ValueError(f'experiment.results_root: expected a folder name, got {self.results_root!r}')
+        for k, low, high in (('checkpoint_every', 1, 10 ** 9), ('curve_points', 2, 10 ** 6),
+                             ('worker_retries', 0, 1000)):
+            if not low <= getattr(self, k) <= high:
+                raise ValueError(f'experiment.{k}: expected an integer in [{low}, {high}], got {getattr(self, k)}')
+        if not (math.isfinite(self.episode_timeout) and 0 < self.episode_timeout <= 86400):
+            raise ValueError(f'experiment.episode_timeout: expected seconds in (0, 86400], '
+                             f'got {self.episode_timeout}')
 
     @property
     def n_tasks(self):
