@@ -18,6 +18,7 @@ import os
 import yaml
 
 LOG = 'evaluations.jsonl'
+IDENTITY = 'identity.json'
 
 
 def write_json(path, obj, indent=None):
@@ -77,3 +78,26 @@ class EvalLog:
         if not self.f.closed:
             os.fsync(self.f.fileno())
             self.f.close()
+
+
+def create_folder(folder, files):
+    """Create the experiment folder ``folder`` with ``files`` (name -> JSON object, or YAML for ``.yaml``).
+
+    The files are written into a temporary folder beside it, which is then renamed: the folder appears whole
+    or not at all, so a kill at any moment never leaves a folder without its identity. ``FileExistsError`` if
+    ``folder`` exists meanwhile.
+    """
+    parent = os.path.dirname(folder)
+    os.makedirs(parent, exist_ok=True)
+    tmp = os.path.join(parent, f'.{os.path.basename(folder)}.creating-{os.getpid()}')
+    os.makedirs(os.path.join(tmp, 'plots'), exist_ok=True)
+    try:
+        for name, obj in files.items():
+            (write_yaml if name.endswith('.yaml') else write_json)(os.path.join(tmp, name), obj)
+        if os.path.lexists(folder):
+            raise FileExistsError(f'{folder} exists')
+        os.rename(tmp, folder)
+    except BaseException:
+        import shutil
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

@@ -40,6 +40,16 @@ def experiment_identity(cfg):
     return ident
 
 
+def folder_files(cfg):
+    """Return the files that make a folder this experiment's: config.yaml (as run) and identity.json."""
+    ident = experiment_identity(cfg)
+    snapshot = dict(cfg.raw)
+    snapshot['experiment'] = {**dict(cfg.raw.get('experiment') or {}), **ident}
+    snapshot['experiment'].pop('algorithm_params', None)
+    snapshot['experiment'].pop('variation', None)
+    return {'config.yaml': snapshot, res.IDENTITY: ident}
+
+
 class Experiment:
     """An experiment in ``folder`` (created, or resumed when it already has a log)."""
 
@@ -54,7 +64,6 @@ class Experiment:
         self.n_cells = {'right': per_hand, 'both': per_hand ** 2}
         self.alg = make_algorithm(e.algorithm, self.tasks, e.budget, e.seed, self.f_max, cfg.algorithm_params(),
                                   cfg.variation)
-        os.makedirs(os.path.join(folder, 'plots'), exist_ok=True)
         self._check_or_write_config(situations_meta)
         self.pending = {}                     # ask id -> Ask, asked and not yet told
         self.retry = collections.deque()      # asks to run (again) before asking anew
@@ -71,22 +80,28 @@ class Experiment:
 
     # -- folder ------------------------------------------------------------------------------------------
     def _check_or_write_config(self, situations_meta):
-        path = os.path.join(self.folder, 'config.yaml')
+        """Check the identity of an existing folder, or write config.yaml and identity.json into a new one."""
         ident = experiment_identity(self.cfg)
+        path = os.path.join(self.folder, res.IDENTITY)
         if os.path.exists(path):
-            old = res.read_json(path.replace('config.yaml', 'identity.json'))
+            try:
+                old = res.read_json(path)
+            except (OSError, ValueError) as e:
+                raise ValueError(f'{path}: unreadable ({e})') from None
+            if not isinstance(old, dict):
+                raise ValueError(f'{path}: expected a JSON object, got {type(old).__name__}')
             diff = sorted(k for k in set(old) | set(ident) if old.get(k) != ident.get(k))
             if diff:
                 raise ValueError(f'{self.folder} holds another experiment (differs in {", ".join(diff)}); '
                                  f'use a new results_dir or the same settings to resume')
-            return
-        snapshot = dict(self.cfg.raw)
-        snapshot['experiment'] = {**dict(self.cfg.raw.get('experiment') or {}), **ident}
-        snapshot['experiment'].pop('algorithm_params', None)
-        snapshot['experiment'].pop('variation', None)
-        res.write_yaml(path, snapshot)
-        res.write_json(os.path.join(self.folder, 'identity.json'), ident)
-        res.write_json(os.path.join(self.folder, 'situations.json'), list(situations_meta))
+        else:
+            os.makedirs(os.path.join(self.folder, 'plots'), exist_ok=True)
+            for name, obj in folder_files(self.cfg).items():
+                (res.write_yaml if name.endswith('.yaml') else res.write_json)(os.path.join(self.folder, name), obj)
+        os.makedirs(os.path.join(self.folder, 'plots'), exist_ok=True)
+        sits = os.path.join(self.folder, 'situations.json')
+        if not os.path.exists(sits):
+            res.write_json(sits, list(situations_meta))
 
     def _replay(self, rows):
         alg = self.alg

@@ -7,115 +7,162 @@ Topics: ``experiment_progress`` (ExperimentProgress, once a second while running
 Workers are found by name: every ``<namespace>/run_episode`` service of type mtmb_interfaces/RunEpisode on the
 graph (the ``workers`` parameter restricts them to a list of namespaces). Evaluations go to every idle worker
 (one ask each, asked ahead: with several workers an asynchronous steady state; with one, the paper's
-sequential loop), results come back on ``<namespace>/episode_result``. A worker that disappears, refuses, or
-stays silent for ``episode_timeout`` s gets its evaluation taken back and run elsewhere (not counted twice).
+sequential loop), results come back on ``<namespace>/episode_result``. A worker that disappears, refuses,
+stays silent for ``episode_timeout`` s or loses its controller gets its evaluation taken back and run
+elsewhere (not counted twice), and is benched for a while (:mod:`mtmb_ros.experiment.pool`).
 
-Everything about the experiment itself is :class:`mtmb_ros.experiment.runner.Experiment`; this node only turns
-messages into its calls. Parameters: ``config`` (YAML, empty: defaults), ``workers``, ``progress_period``.
+This node only turns messages into calls of plain modules: :mod:`mtmb_ros.experiment.request` (the validation
+boundary and the results confinement), :mod:`mtmb_ros.experiment.pool` (the workers) and
+:class:`mtmb_ros.experiment.runner.Experiment` (the experiment). Every callback is wrapped by
+:mod:`mtmb_ros.nodes.guard`. Parameters: ``config`` (YAML, empty: defaults), ``workers``, ``progress_period``,
+``results_root`` (empty: the config's ``experiment.results_root``, from the working directory) and
+``allow_results_outside_root`` (false: every results folder must resolve inside the results root).
 """
 
+import enum
 import os
 import threading
 import time
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-import yaml
 
 from mtmb_interfaces.msg import EpisodeResult, ExperimentProgress, ExperimentStatus
 from mtmb_interfaces.srv import GetStatus, RunEpisode, StartExperiment, StopExperiment
 
-from mtmb_ros.config import config_from_dict, load_config, merge
+from mtmb_ros.config import config_from_dict, raw_config
+from mtmb_ros.experiment import request as start_request
 from mtmb_ros.experiment import runner
-from mtmb_ros.nodes import convert, spinning
+from mtmb_ros.experiment.pool import WorkerPool
+from mtmb_ros.nodes import convert, guard, spinning
 from mtmb_ros.nodes.sim_node import LOCKSTEP_QOS
 
-IDLE, PREPARING, RUNNING, STOPPING = 'idle', 'preparing', 'running', 'stopping'
 STATUS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 RUN_EPISODE_TYPE = 'mtmb_interfaces/srv/RunEpisode'
 
 
-class Worker:
-    """One worker namespace seen from the optimizer: its client, its result subscription, its evaluation."""
+class Phase(enum.Enum):
+    """The one state of the node (what ``get_status`` reports is derived from it)."""
 
-    def __init__(self, node, ns):
-        self.ns = ns
-        self.cli = node.create_client(RunEpisode, f'{ns}/run_episode')
-        self.sub = node.create_subscription(EpisodeResult, f'{ns}/episode_result',
-                                            lambda m: node.on_result(self, m), LOCKSTEP_QOS)
-        self.ask = None           # the evaluation it runs
-        self.episode = None       # its episode id, once the worker accepted it
-        self.since = 0.0
-        self.refusals = 0
-        self.benched_until = 0.0  # not used before this time (it refused or timed out)
-        self.early = {}           # results that arrived before the service's answer (no order across DDS)
+    IDLE = 'idle'              # no experiment yet, or the last one was stopped
+    PREPARING = 'preparing'    # sampling the situations (in a thread)
+    RUNNING = 'running'        # dispatching evaluations
+    STOPPING = 'stopping'      # writing the results, or waiting for the preparation to end
+    DONE = 'done'
+    FAILED = 'failed'
 
     @property
-    def name(self):
-        return self.ns or '/'
+    def busy(self):
+        """Return True while an experiment holds the node (a start is refused)."""
+        return self in (Phase.PREPARING, Phase.RUNNING, Phase.STOPPING)
+
+
+STATUS_OF = {Phase.IDLE: ExperimentStatus.STATE_IDLE, Phase.PREPARING: ExperimentStatus.STATE_RUNNING,
+             Phase.RUNNING: ExperimentStatus.STATE_RUNNING, Phase.STOPPING: ExperimentStatus.STATE_STOPPING,
+             Phase.DONE: ExperimentStatus.STATE_DONE, Phase.FAILED: ExperimentStatus.STATE_FAILED}
+
+
+class Cancelled(Exception):
+    """The preparation was stopped."""
+
+
+class RosWorker:
+    """The ROS side of one worker namespace: its service client and its result subscription."""
+
+    def __init__(self, node, ns, name):
+        self.ns, self.name = ns, name
+        self.cli = node.create_client(RunEpisode, f'{ns}/run_episode')
+        self.sub = node.create_subscription(EpisodeResult, f'{ns}/episode_result',
+                                            guard.callback(node, lambda m: node.on_result(name, m), 'on_result'),
+                                            LOCKSTEP_QOS)
 
     def ready(self):
         return self.cli.service_is_ready() and self.sub.get_publisher_count() > 0
 
 
 class OptimizerNode(Node):
-    """ROS shell over :class:`~mtmb_ros.experiment.runner.Experiment`."""
+    """ROS shell over the request boundary, the worker pool and :class:`~mtmb_ros.experiment.runner.Experiment`."""
 
     def __init__(self, **kwargs):
         super().__init__('optimizer_node', **kwargs)
         self.declare_parameter('config', '')
         self.declare_parameter('workers', [''])
         self.declare_parameter('progress_period', 1.0)
+        self.declare_parameter('results_root', '')
+        self.declare_parameter('allow_results_outside_root', False)
         self.config_path = self.get_parameter('config').value or None
-        load_config(self.config_path)     # fail at start-up, not at the first experiment, on a bad file
-        self.workers = {}
+        # A bad file fails here, at start-up, not at the first experiment.
+        self.node_raw = raw_config(self.config_path)
+        node_cfg = config_from_dict(self.node_raw)
+        self.root = os.path.abspath(self.get_parameter('results_root').value or node_cfg.experiment.results_root)
+        self.allow_outside = bool(self.get_parameter('allow_results_outside_root').value)
+        self.workers = {}               # name -> RosWorker
+        self.pool = WorkerPool(node_cfg.experiment.episode_timeout)
         self.exp = None
-        self.state, self.message, self.results_dir, self.exp_id = ExperimentStatus.STATE_IDLE, '', '', ''
-        self.phase = IDLE
+        self.phase, self.message, self.results_dir, self.exp_id = Phase.IDLE, '', '', ''
         self.prepared = self.final = None
+        self.cancel = threading.Event()
         self.situation_msgs = []
+        self.using = None               # workers counted in the status message
         self.pub_progress = self.create_publisher(ExperimentProgress, 'experiment_progress', 10)
         self.pub_status = self.create_publisher(ExperimentStatus, 'experiment_status', STATUS_QOS)
-        self.create_service(StartExperiment, 'start_experiment', self.on_start)
-        self.create_service(StopExperiment, 'stop_experiment', self.on_stop)
-        self.create_service(GetStatus, 'get_status', self.on_status)
-        self.create_timer(1.0, self.discover)
-        self.create_timer(0.1, self.tick)
-        self.create_timer(float(self.get_parameter('progress_period').value), self.publish_progress)
+        self.create_service(StartExperiment, 'start_experiment', guard.service(self, self.on_start))
+        self.create_service(StopExperiment, 'stop_experiment', guard.service(self, self.on_stop))
+        self.create_service(GetStatus, 'get_status', guard.service(self, self.on_status))
+        self.create_timer(1.0, guard.callback(self, self.discover))
+        self.create_timer(0.1, guard.callback(self, self.tick))
+        self.create_timer(float(self.get_parameter('progress_period').value),
+                          guard.callback(self, self.publish_progress))
         self.discover()             # workers already on the graph, without waiting for the first timer tick
         self.publish_status()
-        self.get_logger().info('ready')
+        self.get_logger().info(f'ready; results root {self.root}'
+                               + (' (folders outside it allowed)' if self.allow_outside else ''))
 
     # -- workers ------------------------------------------------------------------------------------------
     def discover(self):
         """Add the worker namespaces that appeared on the graph."""
         only = [w for w in self.get_parameter('workers').value if w]
-        for name, types in self.get_service_names_and_types():
-            if not name.endswith('/run_episode') or RUN_EPISODE_TYPE not in types:
+        for srv, types in self.get_service_names_and_types():
+            if not srv.endswith('/run_episode') or RUN_EPISODE_TYPE not in types:
                 continue
-            ns = name[:-len('/run_episode')]
+            ns = srv[:-len('/run_episode')]
             if only and ns not in only and ns.lstrip('/') not in only:
                 continue
-            if ns not in self.workers:
-                self.workers[ns] = Worker(self, ns)
-                self.get_logger().info(f'worker {ns or "/"} found')
+            name = ns or '/'
+            if name not in self.workers:
+                self.workers[name] = RosWorker(self, ns, name)
+                self.pool.seen(name, False)       # present once its client and subscription are matched
+                self.get_logger().info(f'worker {name} found')
 
-    def _take_back(self, w, why):
-        """Return the worker's evaluation to the experiment (it runs again elsewhere)."""
-        if w.ask is not None and self.exp is not None and w.ask.id in self.exp.pending:
-            self.exp.release(w.ask)
-            self.get_logger().warn(f'{w.name}: {why}; its evaluation runs again')
-        w.ask, w.episode = None, None
+    def _refresh_workers(self):
+        for name, w in self.workers.items():
+            self.pool.seen(name, w.ready())
+
+    def _release(self, name, ask, why):
+        """Return an evaluation to the experiment: it is the next to run, on another worker."""
+        if self.exp is not None and ask.id in self.exp.pending:
+            self.exp.release(ask)
+            self.get_logger().warn(f'{name}: {why}; its evaluation runs again elsewhere')
+
+    def _apply(self, name, outcome):
+        if outcome is None:
+            return
+        kind, ask, what = outcome
+        if kind == 'take_back':
+            self._release(name, ask, what)
+            self.dispatch()
+        else:
+            self._record(name, ask, what)
 
     def dispatch(self):
-        """Give one evaluation to every idle, ready worker."""
+        """Give one evaluation to every idle, usable worker."""
+        if self.phase is not Phase.RUNNING:
+            return
         now = time.monotonic()
-        for w in self.workers.values():
-            if w.ask is not None or now < w.benched_until or self.exp.done:
-                continue
-            if not w.ready():
-                continue
+        for name in self.pool.idle(now):
+            if self.exp.done:
+                return
             ask = self.exp.next_ask()
             if ask is None:
                 return
@@ -123,208 +170,193 @@ class OptimizerNode(Node):
             req = RunEpisode.Request(situation=self.situation_msgs[task.situation],
                                      hands=convert.HANDS_TO_MSG[task.hands],
                                      command=[float(c) for c in self.exp.command_of(ask)])
-            w.ask, w.episode, w.since = ask, None, now
-            w.cli.call_async(req).add_done_callback(lambda fut, w=w, ask=ask: self.on_accepted(w, ask, fut))
+            self.pool.assign(name, ask, now)
+            fut = self.workers[name].cli.call_async(req)
+            fut.add_done_callback(guard.callback(
+                self, lambda f, name=name, ask=ask: self.on_accepted(name, ask, f), 'on_accepted'))
 
-    def on_accepted(self, w, ask, fut):
-        if w.ask is not ask:
-            return
+    def on_accepted(self, name, ask, fut):
         try:
             resp = fut.result()
-        except Exception as e:     # noqa: B902 (a failed call must not kill the node)
+        except Exception as e:     # noqa: B902 (a failed call is a refusal, not a dead node)
             resp = RunEpisode.Response(success=False, message=f'call failed: {e}')
-        if resp.success:
-            w.episode, w.refusals = resp.episode, 0
-            early, w.early = w.early.pop(resp.episode, None), {}
-            if early is not None:
-                self.on_result(w, early)
-            return
-        w.refusals += 1
-        w.benched_until = time.monotonic() + min(30.0, 2.0 ** w.refusals)
-        self._take_back(w, f'refused the episode ({resp.message})')
-        if w.refusals >= 3 and all(x.refusals >= 3 for x in self.workers.values()):
-            self.fail(f'every worker refuses episodes; last answer from {w.name}: {resp.message}')
+        self._apply(name, self.pool.accepted(name, ask, resp.success, resp.episode, resp.message,
+                                             time.monotonic()))
 
-    def on_result(self, w, msg):
+    def on_result(self, name, msg):
         """Record an EpisodeResult of a worker if it is the one we wait for."""
-        if w.ask is not None and w.episode is None:
-            w.early[msg.episode] = msg
+        self._apply(name, self.pool.result(name, msg.episode, result_from_msg(msg), time.monotonic()))
+
+    def _record(self, name, ask, result):
+        if self.exp is None or self.phase is not Phase.RUNNING or ask.id not in self.exp.pending:
             return
-        if w.ask is None or msg.episode != w.episode or self.exp is None:
+        try:
+            self.exp.record(ask, result, name)
+        except Exception as e:     # noqa: B902 (e.g. a full disk: the experiment fails, the node stays)
+            self.fail(f'recording a result failed: {type(e).__name__}: {e}')
             return
-        ask, w.ask, w.episode = w.ask, None, None
-        if ask.id not in self.exp.pending:
-            return
-        result = result_from_msg(msg)
-        self.exp.record(ask, result, w.name)
-        if self.phase == RUNNING:
-            self.dispatch()
+        self.dispatch()
 
     # -- the experiment loop --------------------------------------------------------------------------------
     def tick(self):
         """Start dispatching once prepared; watch workers; finish when done."""
-        if self.phase == PREPARING and self.prepared is not None:
-            self._begin()
-        if self.phase == STOPPING and self.final is not None:
+        if self.prepared is not None:
+            self._prepared()
+        if self.phase is Phase.STOPPING and self.final is not None:
             self._finished()
-        if self.phase != RUNNING:
+        self._refresh_workers()
+        if self.phase is not Phase.RUNNING:
             return
-        now = time.monotonic()
-        limit = self.exp.spec.episode_timeout
-        for w in self.workers.values():
-            if w.ask is None:
-                continue
-            if not w.cli.service_is_ready():
-                self._take_back(w, 'left the graph')
-            elif now - w.since > limit:
-                w.benched_until = now + 10.0
-                self._take_back(w, f'no result after {limit:g} s')
+        for name, ask, why in self.pool.tick(time.monotonic()):
+            self._release(name, ask, why)
         if self.exp.done:
             self.finish()
-        else:
-            self.dispatch()
+            return
+        self.dispatch()
+        self._say_workers()
+
+    def _say_workers(self, force=False):
+        """Keep the status message's worker count current (workers come and go)."""
+        using = len(self.pool.usable(time.monotonic()))
+        if using == self.using and not force:
+            return
+        self.using = using
+        resumed = f' (resumed after {self.exp.resumed} evaluations)' if self.exp.resumed else ''
+        text = f'running on {using} worker(s){resumed}' if using else f'waiting for a worker{resumed}'
+        self.set_phase(Phase.RUNNING, text)
 
     def on_start(self, request, response):
-        if self.phase != IDLE:
-            response.success, response.message = False, f'an experiment is {self.phase}: {self.exp_id}'
+        if self.phase.busy:
+            response.success, response.message = False, f'an experiment is {self.phase.value}: {self.exp_id}'
             return response
+        fields = {k: getattr(request, k) for k in ('algorithm', 'budget', 'situations', 'seed', 'config_yaml',
+                                                   'results_dir')}
         try:
-            cfg, folder = self._experiment_config(request)
+            plan = start_request.plan_start(fields, self.node_raw, self.root, self.allow_outside)
+            # The folder (identity, config) exists before any work: a kill from now on leaves it resumable.
+            start_request.create(plan)
         except ValueError as e:
             response.success, response.message = False, f'bad request: {e}'
             return response
         self.discover()
-        self.cfg, self.results_dir, self.exp_id = cfg, folder, os.path.basename(folder)
-        self.prepared, self.phase = None, PREPARING
-        self.set_state(ExperimentStatus.STATE_RUNNING, 'preparing the situations')
+        self.exp, self.cfg, self.results_dir, self.exp_id = None, plan.cfg, plan.folder, plan.experiment_id
+        self.pool.episode_timeout = plan.cfg.experiment.episode_timeout
+        self.prepared, self.cancel = None, threading.Event()
+        self.set_phase(Phase.PREPARING, 'preparing the situations')
         # Sampling Talos situations runs physics (seconds each): off the executor's thread.
-        threading.Thread(target=self._prepare, daemon=True).start()
-        response.success, response.message = True, f'experiment {self.exp_id} starting'
-        response.experiment_id, response.results_dir = self.exp_id, folder
+        threading.Thread(target=self._prepare, args=(plan, self.cancel), daemon=True).start()
+        verb = 'resuming' if plan.resume else 'starting'
+        response.success, response.message = True, f'experiment {self.exp_id} {verb}'
+        response.experiment_id, response.results_dir = self.exp_id, plan.folder
         return response
 
-    def _experiment_config(self, request):
-        """Merge: node config (or, to resume, the folder's config.yaml), config_yaml, the request's fields."""
-        folder = request.results_dir
-        snapshot = os.path.join(folder, 'config.yaml') if folder else ''
-        if snapshot and os.path.exists(snapshot):
-            with open(snapshot) as f:
-                raw = yaml.safe_load(f)
-        else:
-            raw = load_config(self.config_path).raw
-        over = {}
-        if request.config_yaml.strip():
-            try:
-                over = yaml.safe_load(request.config_yaml)
-            except yaml.YAMLError as e:
-                raise ValueError(f'config_yaml is not valid YAML: {str(e).splitlines()[0]}') from None
-            if not isinstance(over, dict):
-                raise ValueError('config_yaml must be a YAML mapping of config sections')
-        raw = merge(raw, over)
-        exp = dict(raw.get('experiment') or {})
-        if request.algorithm:
-            exp['algorithm'] = request.algorithm
-        if request.budget:
-            exp['budget'] = int(request.budget)
-        if request.situations:
-            exp['situations'] = int(request.situations)
-        if request.seed:
-            exp['seed'] = int(request.seed)
-        raw['experiment'] = exp
-        cfg = config_from_dict(raw)
-        if not folder:
-            folder = runner.new_folder(cfg.experiment.results_root, cfg.experiment.algorithm, cfg.experiment.seed)
-        return cfg, os.path.abspath(folder)
-
-    def _prepare(self):
-        """Sample (or read back) the situations, then open the experiment folder (worker thread)."""
+    def _prepare(self, plan, cancel):
+        """Sample (or read back) the situations, then open the experiment (worker thread)."""
         from mtmb_ros.experiment import situations as sits
+        cfg = plan.cfg
+
+        def progress(i, n):
+            if cancel.is_set():
+                raise Cancelled()
+            self.message = f'situation {i}/{n} prepared'
         try:
-            cfg = self.cfg
+            progress(0, cfg.experiment.situations)
             if cfg.experiment.family == 'talos':
-                cache = os.path.join(cfg.experiment.results_root, '.situations')
-                core = sits.talos_situations(cfg, cache_dir=cache, progress=lambda i, n: self.set_message(
-                    f'situation {i}/{n} prepared'))
+                core = sits.talos_situations(cfg, cache_dir=os.path.join(plan.root, '.situations'),
+                                             progress=progress)
                 msgs = [convert.situation_to_msg(s) for s in core]
                 meta = [s.describe() for s in core]
             else:
                 meta = sits.analytic_meta(cfg)
                 msgs = [convert.analytic_situation_msg(i, cfg.experiment.situation_seed)
                         for i in range(cfg.experiment.situations)]
-            exp = runner.Experiment(self.results_dir, cfg, meta)
+            progress(cfg.experiment.situations, cfg.experiment.situations)
+            exp = runner.Experiment(plan.folder, cfg, meta)
             self.prepared = (exp, msgs)
         except Exception as e:     # noqa: B902 (any failure becomes the experiment's status, not a dead node)
             self.prepared = e
 
-    def _begin(self):
-        if isinstance(self.prepared, Exception):
-            e, self.prepared = self.prepared, None
-            self.phase = IDLE
-            self.set_state(ExperimentStatus.STATE_FAILED, f'could not start: {e}')
+    def _prepared(self):
+        """Start running once the preparation ended, or report why not (from tick, on the executor's thread)."""
+        p, self.prepared = self.prepared, None
+        if self.phase is Phase.STOPPING or isinstance(p, Cancelled):
+            if isinstance(p, tuple):
+                p[0].log.close()
+            self.set_phase(Phase.IDLE, f'stopped while preparing; results_dir {self.results_dir} resumes it')
+            self.get_logger().info(f'experiment {self.exp_id}: {self.message}')
             return
-        self.exp, self.situation_msgs = self.prepared
-        self.prepared = None
-        self.phase = RUNNING
+        if isinstance(p, Exception):
+            self.set_phase(Phase.FAILED, f'could not start: {p}')
+            self.get_logger().error(f'experiment {self.exp_id}: {self.message}')
+            return
+        self.exp, self.situation_msgs = p
+        self.phase, self.using = Phase.RUNNING, None
+        self._say_workers(force=True)
         resumed = f' (resumed after {self.exp.resumed} evaluations)' if self.exp.resumed else ''
-        self.set_state(ExperimentStatus.STATE_RUNNING, f'running on {len(self.workers)} worker(s){resumed}')
         self.get_logger().info(f'experiment {self.exp_id}: {self.exp.spec.algorithm}, budget '
                                f'{self.exp.alg.budget}, {len(self.exp.tasks)} tasks{resumed}')
         self.dispatch()
 
     def finish(self, state=None):
-        """Write the final results (in a thread: plots take seconds) and go idle."""
+        """Write the final results (in a thread: plots take seconds); then DONE, or IDLE if stopped."""
         exp = self.exp
-        for w in self.workers.values():
-            w.ask, w.episode = None, None
-        self.phase = STOPPING
-        self.set_state(ExperimentStatus.STATE_STOPPING, 'writing results')
+        self.pool.release_all()
+        self.set_phase(Phase.STOPPING, 'writing results')
 
         def write():
             try:
                 summary = exp.finish(state)
-                st = ExperimentStatus.STATE_DONE if summary['state'] == runner.STATE_DONE else \
-                    ExperimentStatus.STATE_IDLE
+                phase = Phase.DONE if summary['state'] == runner.STATE_DONE else Phase.IDLE
                 msg = (f"{summary['state']}: {summary['evaluations']} evaluations, "
                        f"{summary['tasks_solved_pct']:.1f}% tasks solved, "
                        f"{summary['solutions_per_solved_task']:.2f} solutions per solved task")
             except Exception as e:     # noqa: B902
-                st, msg = ExperimentStatus.STATE_FAILED, f'writing results failed: {e}'
-            self.final = (st, msg)
+                phase, msg = Phase.FAILED, f'writing results failed: {e}'
+            self.final = (phase, msg)
         self.final = None
         threading.Thread(target=write, daemon=True).start()
 
     def _finished(self):
         """Go idle once the results are written (from tick, on the executor's thread)."""
-        st, msg = self.final
-        self.final, self.phase = None, IDLE
+        phase, msg = self.final
+        self.final = None
         self.publish_progress(force=True)
-        self.set_state(st, msg)
+        self.set_phase(phase, msg)
         self.get_logger().info(f'experiment {self.exp_id}: {msg}')
 
     def fail(self, why):
         self.get_logger().error(why)
         if self.exp is not None:
-            for w in self.workers.values():
-                self._take_back(w, 'experiment failed')
-            self.exp.finish(runner.STATE_STOPPED, plots=False)
-        self.phase = IDLE
-        self.set_state(ExperimentStatus.STATE_FAILED, why)
+            for name, ask in self.pool.release_all():
+                self._release(name, ask, 'experiment failed')
+            try:
+                self.exp.finish(runner.STATE_STOPPED, plots=False)
+            except Exception as e:     # noqa: B902 (the log is what counts; it is flushed line by line)
+                self.get_logger().error(f'could not write the final summary: {e}')
+        self.set_phase(Phase.FAILED, why)
 
     def on_stop(self, request, response):
-        if self.phase == RUNNING:
-            for w in self.workers.values():
-                self._take_back(w, 'experiment stopped')
+        if self.phase is Phase.RUNNING:
+            for name, ask in self.pool.release_all():
+                self._release(name, ask, 'experiment stopped')
             self.finish(runner.STATE_STOPPED)
             response.success, response.message = True, f'stopping {self.exp_id}; results in {self.results_dir}'
-        elif self.phase == PREPARING:
-            response.success, response.message = False, 'the experiment is preparing its situations; try again'
+        elif self.phase is Phase.PREPARING:
+            self.cancel.set()
+            self.set_phase(Phase.STOPPING, 'stopping: the preparation ends after the current situation')
+            response.success = True
+            response.message = (f'stopping {self.exp_id} during its preparation; results_dir {self.results_dir} '
+                                f'resumes it')
+        elif self.phase is Phase.STOPPING:
+            response.success, response.message = True, f'{self.exp_id} is already stopping'
         else:
-            response.success, response.message = False, f'no experiment is running ({self.phase})'
+            response.success, response.message = False, f'no experiment is running ({self.phase.value})'
         return response
 
     def destroy_node(self):
         """On shutdown (Ctrl-C, SIGTERM), leave a running experiment's folder complete and resumable."""
-        if self.phase == RUNNING and self.exp is not None:
+        self.cancel.set()
+        if self.phase is Phase.RUNNING and self.exp is not None:
             try:
                 self.exp.finish(runner.STATE_STOPPED, plots=False)
             except Exception as e:     # noqa: B902 (the log itself is already complete)
@@ -344,19 +376,16 @@ class OptimizerNode(Node):
         return m
 
     def publish_progress(self, force=False):
-        if self.phase == RUNNING or force:
+        if self.phase is Phase.RUNNING or force:
             self.pub_progress.publish(self.progress_msg())
 
     def status_msg(self):
-        return ExperimentStatus(state=self.state, message=self.message, results_dir=self.results_dir,
+        return ExperimentStatus(state=STATUS_OF[self.phase], message=self.message, results_dir=self.results_dir,
                                 progress=self.progress_msg())
 
-    def set_state(self, state, message):
-        self.state, self.message = state, message
+    def set_phase(self, phase, message):
+        self.phase, self.message = phase, message
         self.publish_status()
-
-    def set_message(self, message):
-        self.message = message
 
     def publish_status(self):
         self.pub_status.publish(self.status_msg())

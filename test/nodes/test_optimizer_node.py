@@ -15,9 +15,16 @@ from conftest import run_mtmb, start_node_process, stop_process_group, wait_for_
 WORKERS = ('/a0', '/a1')
 
 
-def start_optimizer(ns, workers):
+def start_optimizer(ns, workers, root):
+    """Start an optimizer whose results root is ``root`` (the tests' folders are under pytest's base temp)."""
     return start_node_process('mtmb_ros.nodes.optimizer_node', ns, '-p',
-                              f'workers:=[{", ".join(repr(w) for w in workers)}]', '-p', 'progress_period:=0.2')
+                              f'workers:=[{", ".join(repr(w) for w in workers)}]', '-p', 'progress_period:=0.2',
+                              '-p', f'results_root:={root}')
+
+
+@pytest.fixture(scope='module')
+def results_root(tmp_path_factory):
+    return str(tmp_path_factory.getbasetemp())
 
 
 @pytest.fixture(scope='module')
@@ -33,11 +40,11 @@ def analytic_workers():
 
 
 @pytest.fixture
-def optimizer(analytic_workers):
+def optimizer(analytic_workers, results_root):
     """Start an optimizer in /opt that uses both analytic workers; yield a restartable handle."""
     class Handle:
         def start(self, workers=WORKERS):
-            self.proc = start_optimizer('/opt', workers)
+            self.proc = start_optimizer('/opt', workers, results_root)
             wait_for_node('/opt/optimizer_node', proc=self.proc)
             return self.proc
     h = Handle()
@@ -195,10 +202,10 @@ def test_killed_optimizer_resumes_without_losing_or_repeating(optimizer, ros_cli
     assert [x['n'] for x in log] == list(range(1, 1501))
 
 
-def test_one_worker_and_a_seed_give_the_same_archive(analytic_workers, ros_client, tmp_path):
+def test_one_worker_and_a_seed_give_the_same_archive(analytic_workers, ros_client, tmp_path, results_root):
     archives = []
     for k in range(2):
-        proc = start_optimizer('/opt', WORKERS[:1])
+        proc = start_optimizer('/opt', WORKERS[:1], results_root)
         try:
             wait_for_node('/opt/optimizer_node', proc=proc)
             wait_responsive(ros_client)
