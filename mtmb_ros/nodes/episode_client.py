@@ -36,20 +36,28 @@ class EpisodeClient:
                 raise EpisodeError(f'no worker at {self.cli.srv_name} after {timeout:g} s')
             executor.spin_once(timeout_sec=0.05)
 
-    def start(self, executor, situation, hands, command, max_time=0.0, timeout=120.0):
-        """Start an episode; return its id (``EpisodeError`` if refused)."""
+    def start(self, executor, situation, hands, command, max_time=0.0, timeout=120.0, controller_wait=10.0):
+        """Start an episode; return its id (``EpisodeError`` if refused).
+
+        A sim node refuses while its controller is not on its graph yet (``no controller``): a controller that
+        just started is asked again for up to ``controller_wait`` s.
+        """
         req = RunEpisode.Request(situation=situation, hands=hands, command=[float(c) for c in command],
                                  max_time=float(max_time))
-        fut = self.cli.call_async(req)
-        end = time.monotonic() + timeout
-        while not fut.done():
-            if time.monotonic() > end:
-                raise EpisodeError(f'{self.cli.srv_name} did not answer in {timeout:g} s')
-            executor.spin_once(timeout_sec=0.05)
-        resp = fut.result()
-        if not resp.success:
-            raise EpisodeError(resp.message)
-        return resp.episode
+        patience = time.monotonic() + controller_wait
+        while True:
+            fut = self.cli.call_async(req)
+            end = time.monotonic() + timeout
+            while not fut.done():
+                if time.monotonic() > end:
+                    raise EpisodeError(f'{self.cli.srv_name} did not answer in {timeout:g} s')
+                executor.spin_once(timeout_sec=0.05)
+            resp = fut.result()
+            if resp.success:
+                return resp.episode
+            if not resp.message.startswith('no controller') or time.monotonic() > patience:
+                raise EpisodeError(resp.message)
+            executor.spin_once(timeout_sec=0.2)
 
     def wait(self, executor, episode, timeout=600.0):
         """Spin until the result of ``episode`` arrives; return it."""

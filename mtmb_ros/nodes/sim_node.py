@@ -7,7 +7,10 @@ controller's ready answer on ``controller_command``, then publishes ``sim_step``
 by the control periods whose commands have arrived, so results never depend on machine speed. A command message
 may answer several periods (computed ahead by the controller): the node applies them in turn and sends the next
 ``sim_step`` after the last, or at once at a hand's first wall touch, which the controller did not foresee.
-A controller that stays silent for ``step_timeout`` s ends the episode with ``worker_timeout``.
+A controller that stays silent for ``step_timeout`` s, or leaves the graph, ends the episode with
+``worker_timeout``. Across processes the node watches its peer: an episode is refused (``no controller: ...``)
+while no controller publishes on ``controller_command``, or while the only ones are those that went silent
+(a killed process stays on the graph until its DDS lease expires; one that answers again counts again).
 Monitoring: ``clock`` (rosgraph_msgs/Clock) and ``joint_states`` (sensor_msgs/JointState) every
 ``monitor_every`` control periods (0: never). Parameters: ``config`` (YAML file, empty: defaults),
 ``step_timeout``, ``ready_timeout``, ``monitor_every``.
@@ -30,7 +33,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from mtmb_ros.config import load_config
-from mtmb_ros.nodes import convert, spinning
+from mtmb_ros.nodes import convert, guard, spinning
 from mtmb_ros.nodes.listeners import Listeners
 from mtmb_ros.scenario.episode import check_command, Evaluator, invalid_result, SimulationSide
 
@@ -61,24 +64,39 @@ class SimNode(Node):
         self.pub_clock = self.create_publisher(Clock, 'clock', 10)
         self.pub_joints = self.create_publisher(JointState, 'joint_states', 10)
         self.link = None        # an intra_process.Link when the wbc node runs in this process
-        self.create_subscription(ControllerCommand, 'controller_command', self._on_command_dds, LOCKSTEP_QOS)
-        self.create_service(RunEpisode, 'run_episode', self.on_run_episode)
-        self.create_service(ResetScenario, 'reset_scenario', self.on_reset)
-        self.create_timer(0.05, self.watchdog)
+        self.cmd_sub = self.create_subscription(ControllerCommand, 'controller_command',
+                                                guard.callback(self, self._on_command_dds), LOCKSTEP_QOS)
+        self.silent = set()     # endpoint ids of controllers that stopped answering (see controller_present)
+        self.create_service(RunEpisode, 'run_episode', guard.service(self, self.on_run_episode))
+        self.create_service(ResetScenario, 'reset_scenario', guard.service(self, self.on_reset))
+        self.create_timer(0.05, guard.callback(self, self.watchdog))
         self._joints = JointState(name=list(self.ev.desc.joint_names))
         self.listeners = Listeners()     # monitoring messages are built only when someone subscribes
         self.monitor_every = self.get_parameter('monitor_every').value    # read per step: keep a copy
+        for name in ('step_timeout', 'ready_timeout', 'monitor_every'):
+            why = _check_param(name, self.get_parameter(name).value)
+            if why:
+                raise ValueError(why)
         self.add_on_set_parameters_callback(self._on_params)
         self.get_logger().info('ready')
 
     def _on_params(self, params):
         from rcl_interfaces.msg import SetParametersResult
         for p in params:
+            why = _check_param(p.name, p.value)
+            if why:
+                return SetParametersResult(successful=False, reason=why)
+        for p in params:
             if p.name == 'monitor_every':
-                if not isinstance(p.value, int) or p.value < 0:
-                    return SetParametersResult(successful=False, reason='monitor_every must be an integer >= 0')
                 self.monitor_every = p.value
         return SetParametersResult(successful=True)
+
+    def controller_present(self):
+        """Return True if a controller that has not gone silent publishes on controller_command (or one is linked)."""
+        if self.link is not None:
+            return True
+        gids = {bytes(i.endpoint_gid) for i in self.get_publishers_info_by_topic(self.cmd_sub.topic_name)}
+        return bool(gids - self.silent)
 
     # -- situations -------------------------------------------------------------------------------------
     def situation(self, msg):
@@ -97,6 +115,11 @@ class SimNode(Node):
         """Start an episode (answer at once); its result comes on episode_result."""
         if self.state != IDLE:
             response.success, response.message = False, f'busy: episode {self.episode} is {self.state}'
+            return response
+        if not self.controller_present():
+            response.success = False
+            response.message = (f'no controller: nothing that answers publishes on {self.cmd_sub.topic_name}'
+                                + (' (the last one went silent)' if self.silent else ''))
             return response
         try:
             hands = convert.hands_from_msg(request.hands)
@@ -164,6 +187,7 @@ class SimNode(Node):
 
     def _on_command_dds(self, msg):
         if self.link is None:       # linked: the peer's commands arrive in-process, this is a monitoring copy
+            self.silent.clear()     # a controller answers: it is not dead
             self.on_command(msg)
 
     def on_command(self, msg):
@@ -227,9 +251,15 @@ class SimNode(Node):
             self._send_start()
             self.last_start = time.monotonic()
         limit = self.get_parameter('ready_timeout' if self.state == WAITING else 'step_timeout').value
-        if time.monotonic() - self.last_seen > limit:
-            why = f'no answer from the controller for {limit:g} s ({self.state})'
+        gone = not self.controller_present()
+        if gone or time.monotonic() - self.last_seen > limit:
+            why = 'the controller left the graph' if gone else \
+                f'no answer from the controller for {limit:g} s ({self.state})'
             self.get_logger().warn(f'episode {self.episode}: {why}')
+            if self.link is None:
+                # Refuse episodes until a controller answers again or a new one appears.
+                self.silent = {bytes(i.endpoint_gid)
+                               for i in self.get_publishers_info_by_topic(self.cmd_sub.topic_name)}
             self.finish(EpisodeResult.STATUS_WORKER_TIMEOUT, why)
 
     def monitor(self, force=False):
@@ -258,6 +288,16 @@ class SimNode(Node):
         e = np.zeros(len(sim.desc.joint_names))
         e[sim.present] = sim.data.actuator_force[sim._act]
         return e.tolist()
+
+
+def _check_param(name, value):
+    """Return why ``value`` is not valid for parameter ``name`` (None if it is, or not one of ours)."""
+    if name in ('step_timeout', 'ready_timeout'):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= 3600:
+            return f'{name} must be a number of seconds in (0, 3600], got {value!r}'
+    if name == 'monitor_every' and (isinstance(value, bool) or not isinstance(value, int) or value < 0):
+        return f'monitor_every must be an integer >= 0, got {value!r}'
+    return None
 
 
 def main(args=None):
