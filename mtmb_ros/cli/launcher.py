@@ -7,6 +7,8 @@ config, or, without one, from the node registry (:mod:`mtmb_ros.cli.nodes`)::
     launch:
       workers: 2                 # default for --workers
       timeout: 30                # s to wait for each node on the graph
+      restarts: 5                # a node that dies is restarted at most this many times
+      restart_delay: 1.0         # s before the first restart, doubled at each one (at most 30 s)
       nodes:
         - {executable: optimizer_node}
         - {executable: worker, per_worker: true}                   # /worker_0/worker, /worker_1/worker
@@ -19,9 +21,12 @@ node (the composition) exists, ``sim_node`` and ``wbc_node`` are not started sep
 
 Each child gets its own process group, the project's ROS environment (:mod:`mtmb_ros.ros_env`), a log file
 (stdout and stderr) under the log dir, and dies with the launcher (``PR_SET_PDEATHSIG``). ``up`` waits until
-every expected node name is on the graph (polling, with a timeout), then supervises: Ctrl-C or SIGTERM stops all
-children (SIGINT, then SIGTERM, then SIGKILL to each process group, with timeouts); a child that exits is
-reported by name and the others are stopped (exit code 1).
+every expected node name is on the graph (polling, with a timeout; a death before that stops everything, exit
+code 1), then supervises: a child that exits is reported by name and restarted after a back-off
+(:class:`RestartPolicy`, ``launch.restarts`` / ``launch.restart_delay``); the others go on. A worker (an entry
+with ``per_worker``) restarted too often is given up and the rest goes on; any other node given up stops
+everything (exit code 1). Ctrl-C or SIGTERM stops all children (SIGINT, then SIGTERM, then SIGKILL to each
+process group, with timeouts).
 """
 
 import ctypes
@@ -62,6 +67,7 @@ class NodeSpec:
     ros_args: list = dataclasses.field(default_factory=list)
     parameters: dict = dataclasses.field(default_factory=dict)
     cmd: list = None            # explicit command instead of the registered executable
+    worker: bool = False        # one of the per-worker entries (given up alone when it keeps dying)
 
     def expected(self):
         """Return the full node names this process should put on the graph."""
@@ -108,21 +114,14 @@ def unknown_node_message(name, registry):
 
 
 def load_config(path=None):
-    """Return the config dict from path, or config/default.yaml of the repository if it exists, else {}."""
-    if path is None:
-        path = os.path.join(REPO_DIR, 'config', 'default.yaml')
-        if not os.path.isfile(path):
-            return {}
+    """Return the validated config mapping: config/default.yaml merged with the file at ``path`` (if any)."""
+    from mtmb_ros.config import config_from_dict, raw_config
     try:
-        with open(path, encoding='utf-8') as f:
-            data = yaml.safe_load(f) or {}
-    except OSError as exc:
-        raise CliError(f'cannot read config {path}: {exc.strerror}') from None
-    except yaml.YAMLError as exc:
-        raise CliError(f'malformed YAML in config {path}: {str(exc).splitlines()[0]}') from None
-    if not isinstance(data, dict):
-        raise CliError(f'config {path} must be a YAML mapping')
-    return data
+        raw = raw_config(path)
+        config_from_dict(raw)
+    except ValueError as exc:
+        raise CliError(f'config {path or "config/default.yaml"}: {exc}') from None
+    return raw
 
 
 def default_entries(registry, separate=False):
@@ -175,7 +174,7 @@ def plan_nodes(config=None, workers=None, registry=None, separate=False, config_
             base_ns = '/' + base_ns
         namespaces = [f"{base_ns.rstrip('/')}/worker_{i}" for i in range(workers)] if per_worker else [base_ns]
         for ns in namespaces:
-            spec = NodeSpec(namespace=ns, **entry)
+            spec = NodeSpec(namespace=ns, worker=bool(per_worker), **entry)
             if config_path and not spec.cmd and 'config' not in spec.parameters:
                 spec.parameters = dict(spec.parameters, config=os.path.abspath(config_path))
             specs.append(spec)
@@ -190,11 +189,34 @@ def _pdeathsig():
         pass
 
 
+class RestartPolicy:
+    """When to restart a child that died.
+
+    After ``delay`` s, doubled at each restart in a row (at most ``max_delay``), at most ``limit`` times; a
+    child that stayed up ``stable`` s before it died starts afresh.
+    """
+
+    def __init__(self, limit=5, delay=1.0, max_delay=30.0, stable=60.0):
+        self.limit, self.delay, self.max_delay, self.stable = limit, delay, max_delay, stable
+
+    def next(self, restarts, started, died):
+        """Return (restarts so far, when to restart), or (restarts, None) to give up."""
+        if died - started >= self.stable:
+            restarts = 0
+        if restarts >= self.limit:
+            return restarts, None
+        return restarts, died + min(self.max_delay, self.delay * 2 ** restarts)
+
+
 class Child:
     """A running child process of the launcher."""
 
     def __init__(self, spec, proc, log_path):
         self.spec, self.proc, self.log_path = spec, proc, log_path
+        self.started = time.monotonic()
+        self.restarts = 0
+        self.restart_at = None      # set while it waits for a restart
+        self.given_up = False
 
     def describe_exit(self):
         """Return 'exit code N' or 'signal NAME'."""
@@ -210,8 +232,10 @@ class Child:
 class Launcher:
     """Start, wait for, supervise and stop a list of NodeSpecs."""
 
-    def __init__(self, specs, log_dir=None, timeout=DEFAULT_TIMEOUT, out=None, env=None, registry=None):
+    def __init__(self, specs, log_dir=None, timeout=DEFAULT_TIMEOUT, out=None, env=None, registry=None,
+                 policy=None):
         self.specs = list(specs)
+        self.policy = policy or RestartPolicy()
         stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
         self.log_dir = os.path.abspath(log_dir or os.path.join('log', f'up-{stamp}-{os.getpid()}'))
         self.timeout = timeout
@@ -228,22 +252,56 @@ class Launcher:
     def start(self):
         """Start every child (own process group, log file, project ROS environment)."""
         os.makedirs(self.log_dir, exist_ok=True)
-        env = dict(self.env, ROS_LOG_DIR=self.log_dir, PYTHONUNBUFFERED='1')
-        self.say(f'{ros_env.describe(env)}; logs in {self.log_dir}')
+        self.say(f'{ros_env.describe(self.env)}; logs in {self.log_dir}')
         for spec in self.specs:
-            argv = spec.argv(self.registry)
-            log_path = os.path.join(self.log_dir, spec.label.strip('/').replace('/', '.') + '.log')
-            with open(log_path, 'ab') as log:
-                log.write(f"$ {' '.join(argv)}\n".encode())
-                log.flush()
-                proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                                        env=env, start_new_session=True, preexec_fn=_pdeathsig)
-            self.children.append(Child(spec, proc, log_path))
+            self.children.append(self._spawn(spec))
+
+    def _spawn(self, spec, child=None):
+        """Start the process of ``spec`` (a new Child, or ``child`` restarted)."""
+        env = dict(self.env, ROS_LOG_DIR=self.log_dir, PYTHONUNBUFFERED='1')
+        argv = spec.argv(self.registry)
+        log_path = os.path.join(self.log_dir, spec.label.strip('/').replace('/', '.') + '.log')
+        with open(log_path, 'ab') as log:
+            log.write(f"$ {' '.join(argv)}\n".encode())
+            log.flush()
+            proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                                    env=env, start_new_session=True, preexec_fn=_pdeathsig)
+        if child is None:
+            child = Child(spec, proc, log_path)
             self.say(f'started {spec.label} (pid {proc.pid}), log: {log_path}')
+        else:
+            child.proc, child.started, child.restart_at = proc, time.monotonic(), None
+            self.say(f'restarted {spec.label} (pid {proc.pid}, restart {child.restarts} of {self.policy.limit})')
+        return child
 
     def dead_child(self):
         """Return the first child that has exited, or None."""
         return next((c for c in self.children if c.proc.poll() is not None), None)
+
+    def check_children(self, now=None):
+        """Restart the children that died, when their back-off is over; return a child given up that is fatal.
+
+        A worker given up is left out and the rest goes on; any other node given up is fatal (returned).
+        """
+        now = time.monotonic() if now is None else now
+        for c in self.children:
+            if c.given_up or c.proc.poll() is None:
+                continue
+            if c.restart_at is None:
+                self.report_death(c)
+                c.restarts, c.restart_at = self.policy.next(c.restarts, c.started, now)
+                if c.restart_at is None:
+                    c.given_up = True
+                    self.say(f'giving up {c.spec.label} after {c.restarts} restart(s)'
+                             + ('; the other nodes go on' if c.spec.worker else ''))
+                    if not c.spec.worker:
+                        return c
+                    continue
+                self.say(f'restarting {c.spec.label} in {c.restart_at - now:.1f} s')
+            if now >= c.restart_at and not self.stop_requested:
+                c.restarts += 1
+                self._spawn(c.spec, c)
+        return None
 
     def report_death(self, child):
         """Say which node died, how, and where its log is."""
@@ -272,12 +330,12 @@ class Launcher:
         return None
 
     def supervise(self, duration=None):
-        """Block until a stop request, the duration, or a child's death; return that child or None."""
+        """Block until a stop request, the duration, or a fatal death (returned); restart the others."""
         end = None if duration is None else time.monotonic() + duration
         while not self.stop_requested:
-            dead = self.dead_child()
-            if dead is not None:
-                return dead
+            fatal = self.check_children()
+            if fatal is not None:
+                return fatal
             if end is not None and time.monotonic() >= end:
                 return None
             time.sleep(0.05)
@@ -308,13 +366,28 @@ class Launcher:
             self.stop_requested = signal.Signals(signum).name
             raise KeyboardInterrupt
         saved = {s: signal.signal(s, interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+        # Children are supervised meanwhile (restarted) by a thread; a fatal death ends the run afterwards.
+        import threading
+        done, fatal = threading.Event(), []
+
+        def watch():
+            while not done.wait(0.1):
+                if not fatal:
+                    dead = self.check_children()
+                    if dead is not None:
+                        fatal.append(dead)
+        watcher = threading.Thread(target=watch, daemon=True)
+        watcher.start()
         try:
             on_ready(self)
         except KeyboardInterrupt:
             self.stop_requested = self.stop_requested or 'SIGINT'
         finally:
+            done.set()
+            watcher.join()
             for s, handler in saved.items():
                 signal.signal(s, handler)
+        return fatal[0] if fatal else None
 
     def run(self, duration=None, on_ready=None):
         """Start, wait, supervise until Ctrl-C/SIGTERM/duration/death, stop; return the exit code."""
@@ -334,10 +407,12 @@ class Launcher:
                 if dead is None and not self.stop_requested:
                     self.say(f'all {len(self.children)} node(s) are up; Ctrl-C stops them')
                     if on_ready is not None:
-                        self._run_interruptible(on_ready)
-                    dead = self.supervise(duration) if not self.stop_requested else None
+                        dead = self._run_interruptible(on_ready)
+                    if dead is None and not self.stop_requested:
+                        dead = self.supervise(duration)
+                elif dead is not None:
+                    self.report_death(dead)
             if dead is not None:
-                self.report_death(dead)
                 self.say('stopping the other nodes')
                 code = 1
             elif self.stop_requested:
@@ -379,7 +454,9 @@ def launcher_from_args(args):
                                 config_path=args.config)
     launch = config.get('launch') or {}
     timeout = getattr(args, 'timeout', None) or launch.get('timeout', DEFAULT_TIMEOUT)
-    return Launcher(specs, log_dir=args.log_dir, timeout=timeout, out=getattr(args, 'out', None)), skipped
+    policy = RestartPolicy(limit=launch.get('restarts', 5), delay=launch.get('restart_delay', 1.0))
+    return Launcher(specs, log_dir=args.log_dir, timeout=timeout, out=getattr(args, 'out', None),
+                    policy=policy), skipped
 
 
 def cmd_up(args):

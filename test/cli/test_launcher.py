@@ -78,9 +78,9 @@ def fixture_entry(name, **params):
             'parameters': params}
 
 
-def start_up(tmp_path, entries, extra_env=None):
+def start_up(tmp_path, entries, extra_env=None, **launch):
     cfg = tmp_path / 'up.yaml'
-    cfg.write_text(yaml.safe_dump({'launch': {'timeout': 20, 'nodes': entries}}))
+    cfg.write_text(yaml.safe_dump({'launch': {'timeout': 20, 'nodes': entries, **launch}}))
     env = ros_test_env(**(extra_env or {}))
     env.pop('ROS_AUTOMATIC_DISCOVERY_RANGE')  # mtmb must default it for its children
     exe = os.path.join(os.path.dirname(sys.executable), 'mtmb')
@@ -149,14 +149,45 @@ def test_up_waits_for_nodes_and_sigint_stops_all(tmp_path):
             stop_process_group(proc)
 
 
-def test_up_reports_the_node_that_died(tmp_path):
-    proc = start_up(tmp_path, [fixture_entry('doomed', exit_after=1.0), fixture_entry('survivor')])
+def test_up_restarts_a_node_that_died_then_gives_up_and_stops_everything(tmp_path):
+    # Not a worker: once given up, nothing can go on without it.
+    proc = start_up(tmp_path, [fixture_entry('doomed', exit_after=1.0), fixture_entry('survivor')],
+                    restarts=1, restart_delay=0.2)
     try:
         out, _ = proc.communicate(timeout=40)
     finally:
         if proc.poll() is None:
             stop_process_group(proc)
     assert proc.returncode == 1, out
-    assert re.search(r'node /up_test/doomed \(pid \d+\) died with exit code 3; see \S+up_test.doomed.log', out)
+    deaths = re.findall(r'node /up_test/doomed \(pid \d+\) died with exit code 3; see \S+up_test.doomed.log', out)
+    assert len(deaths) == 2, out
+    assert 'restarted /up_test/doomed' in out and 'giving up /up_test/doomed after 1 restart(s)' in out
     assert 'stopping the other nodes' in out
     assert not any(alive(p) for p in pids_of(out.splitlines()))
+
+
+def test_up_restarts_a_dying_worker_gives_it_up_and_the_others_go_on(tmp_path):
+    entry = dict(fixture_entry('doomed', exit_after=0.5), per_worker=True)
+    proc = start_up(tmp_path, [entry, fixture_entry('survivor')], restarts=2, restart_delay=0.2)
+    try:
+        lines = read_until(proc, r'giving up /up_test/worker_0/doomed after 2 restart\(s\); the other nodes go on')
+        assert sum('restarted /up_test/worker_0/doomed' in line for line in lines) == 2, lines
+        survivor = [p for line in lines for p in pids_of([line]) if 'survivor' in line]
+        assert len(survivor) == 1 and alive(survivor[0])
+        wait_for_node('/up_test/survivor', timeout=5.0)
+        proc.send_signal(signal.SIGINT)
+        rest, _ = proc.communicate(timeout=20)
+        assert proc.returncode == 0, rest
+        assert not alive(survivor[0])
+    finally:
+        if proc.poll() is None:
+            stop_process_group(proc)
+
+
+def test_restart_policy_backs_off_gives_up_and_forgets_after_a_stable_run():
+    policy = launcher.RestartPolicy(limit=3, delay=1.0, max_delay=3.0, stable=60.0)
+    assert policy.next(0, started=0.0, died=5.0) == (0, 6.0)
+    assert policy.next(1, started=6.0, died=7.0) == (1, 9.0)
+    assert policy.next(2, started=9.0, died=10.0) == (2, 13.0)     # 4 s capped at 3
+    assert policy.next(3, started=13.0, died=14.0) == (3, None)     # given up
+    assert policy.next(3, started=13.0, died=100.0) == (0, 101.0)   # it ran 87 s: a fresh start
