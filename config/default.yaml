@@ -1,4 +1,5 @@
-# mtmb_ros default configuration: physics, controller and scenario.
+# mtmb_ros default configuration: physics, controller, scenario, experiments, launcher and comparison.
+# test/test_config.py checks that every value here equals the default of its dataclass.
 # A user config only lists what it changes (merged section by section); unknown keys are errors.
 
 simulation:
@@ -70,12 +71,14 @@ scenario:
 experiment:
   algorithm: mtmb          # mtmb, random, grid or taskwise (see README "Algorithms")
   budget: 250              # evaluations (episodes); the paper: 25000
-  situations: 2            # sampled situations; each gives a right-hand and a both-hands task (paper: 100)
+  situations: 2            # sampled situations; each gives a right-hand and a both-hands task (paper: 100);
+                           # at most 10000 (budget: at most 1000000)
   situation_seed: 0        # the situations are drawn from this seed (fixed across algorithms and replications)
   seed: 0                  # the algorithm's seed (one replication)
   hands: [right, both]     # the task of each situation per hand set
   family: talos            # talos (episodes on the workers) or analytic (the cheap test family, in-process)
-  results_root: results    # a new experiment gets results_root/<algorithm>-s<seed>-<time>
+  results_root: results    # a new experiment gets results_root/<algorithm>-s<seed>-<time>; it must lie inside
+                           # the optimizer's results root (its parameter results_root, default this value)
   checkpoint_every: 25     # evaluations between archive/summary snapshots (the log itself is always current)
   curve_points: 100        # points of the progress curve kept in summary.json
   worker_retries: 2        # an episode lost with its worker (worker_timeout) is re-run this many times
@@ -110,3 +113,15 @@ analytic:                  # the analytic family (tests and quick comparisons on
   offset_std: 0.05
   reach_margin: [0.05, 0.2]
   no_contact_time: 4.5
+
+launch:                    # mtmb up (mtmb_ros/cli/launcher.py)
+  workers: 1               # worker namespaces /worker_<i> (--workers)
+  timeout: 30.0            # s to wait for each node on the graph (--timeout)
+  nodes: null              # null: every registered node; or a list of entries (see launcher.py)
+  restarts: 5              # a node that dies is restarted at most this many times in a row, then given up
+  restart_delay: 1.0       # s before the first restart, doubled at each one (at most 30 s)
+
+compare:                   # bench/reproduce.py
+  algorithms: [mtmb, random, grid, taskwise]
+  replications: 3
+  stability_time: 15.0     # s: every solution is re-run with this timeout

@@ -49,3 +49,75 @@ def test_malformed_yaml_file(tmp_path):
     p.write_text('simulation: [unclosed\n')
     with pytest.raises(ValueError, match='not valid YAML'):
         load_config(str(p))
+
+
+@pytest.mark.parametrize('over,match', [
+    # The classes of malformed input that once escaped as bare TypeErrors, each now naming its key.
+    ({'experiment': 5}, 'config section experiment: expected a mapping, got 5'),
+    ({'experiment': [1, 2]}, 'config section experiment: expected a mapping'),
+    ({'experiment': {'results_root': None}}, 'experiment.results_root: expected a string, got None'),
+    ({'experiment': {'results_root': 5}}, 'experiment.results_root: expected a string'),
+    ({'experiment': {'results_root': ['a']}}, 'experiment.results_root: expected a string'),
+    ({'experiment': {'results_root': True}}, 'experiment.results_root: expected a string'),
+    ({'experiment': {'budget': float('nan')}}, 'experiment.budget: expected an integer, got nan'),
+    ({'experiment': {'hands': [['right']]}}, 'experiment.hands: expected a list of strings'),
+    ({'experiment': {'hands': 'right'}}, 'experiment.hands: expected a list'),
+    ({'experiment': {'situations': 1000000}}, r'experiment.situations: expected an integer in \[1, 10000\]'),
+    ({'experiment': {'episode_timeout': float('inf')}}, 'experiment.episode_timeout: expected a finite number'),
+    ({'simulation': {'friction': 5}}, 'simulation.friction: expected a list, got 5'),
+    ({'simulation': {'friction': [1.0, 'a', 0.0]}}, 'simulation.friction: expected a list of 3 finite numbers'),
+    ({'controller': {'qp_settings': [1]}}, 'controller.qp_settings: expected a mapping'),
+    ({'controller': {'dt': 0.001}}, 'controller.dt: set by the simulation section'),
+    ({'algorithms': {'grid': {'counts': {'right': 5}}}}, 'algorithms.grid.counts: expected a mapping'),
+    ({'algorithms': {'grid': {'mode': 'zigzag'}}}, "algorithms.grid.mode: expected 'balanced' or 'paper'"),
+    ({'algorithms': {'taskwise': {'init_elites': 0}}}, 'algorithms.taskwise.init_elites: expected an integer >= 1'),
+    ({'algorithms': {'mtmb': [1]}}, 'algorithms.mtmb: expected a mapping'),
+    ({'launch': {'workers': 'two'}}, 'launch.workers: expected an integer'),
+    ({'launch': {'restart_delay': 0}}, 'launch.restart_delay'),
+    ({'compare': {'algorithms': ['cmaes']}}, 'compare.algorithms'),
+    ({'compare': {'replications': 0}}, 'compare.replications'),
+])
+def test_malformed_values_name_the_key_the_value_and_what_was_expected(over, match):
+    with pytest.raises(ValueError, match=match):
+        load_config(overrides=over)
+
+
+def test_yaml_errors_give_the_line_and_column(tmp_path):
+    from mtmb_ros.config import parse_yaml, read_mapping, YamlError
+    with pytest.raises(YamlError, match=r'config_yaml: not valid YAML at line 3, column 18: .*found'):
+        parse_yaml('experiment:\n  budget: 5\n  hands: [right, }\n', 'config_yaml')
+    p = tmp_path / 'list.yaml'
+    p.write_text('- 1\n- 2\n')
+    with pytest.raises(YamlError, match='list.yaml: expected a mapping of config sections'):
+        read_mapping(str(p))
+    with pytest.raises(YamlError, match='cannot read'):
+        read_mapping(str(tmp_path / 'missing.yaml'))
+
+
+@pytest.mark.parametrize('text', ['[' * 5000 + ']' * 5000, 'a: ' * 3000 + '1', '{a: ' * 100 + '1' + '}' * 100])
+def test_deeply_nested_yaml_is_refused(text):
+    from mtmb_ros.config import parse_yaml, YamlError
+    with pytest.raises(YamlError, match='nested too deeply|not valid YAML'):
+        parse_yaml(text, 'config_yaml')
+
+
+def test_default_yaml_equals_the_dataclass_defaults():
+    # Every default is written twice (config/default.yaml documents it, the dataclass holds it): keep them equal.
+    import dataclasses
+    from mtmb_ros import config as c
+
+    def plain(v):
+        return [plain(x) for x in v] if isinstance(v, (list, tuple)) else v
+
+    def defaults(cls, derived=()):
+        return {f.name: plain(getattr(cls(), f.name)) for f in dataclasses.fields(cls) if f.name not in derived}
+    raw = c.read_mapping(c.default_config_path())
+    expected = {
+        'simulation': defaults(c.SimConfig), 'controller': defaults(c.WbcConfig, ('dt', 'open_loop')),
+        'scenario': defaults(c.ScenarioConfig), 'experiment': defaults(c.ExperimentConfig),
+        'algorithms': c.algorithm_defaults(), 'variation': defaults(c.VariationConfig),
+        'analytic': defaults(c.AnalyticConfig, ('f_max', 'fault_time')), 'launch': defaults(c.LaunchConfig),
+        'compare': defaults(c.CompareConfig)}
+    assert sorted(raw) == sorted(expected) == sorted(c.SECTIONS)
+    for section, values in expected.items():
+        assert {k: plain(v) for k, v in raw[section].items()} == values, section
