@@ -19,7 +19,7 @@ from mtmb_interfaces.msg import EpisodeResult
 from mtmb_interfaces.srv import RunEpisode
 
 from mtmb_ros.config import load_config
-from mtmb_ros.nodes import convert, spinning
+from mtmb_ros.nodes import convert, guard, spinning
 from mtmb_ros.nodes.sim_node import LOCKSTEP_QOS
 from mtmb_ros.qd.analytic import AnalyticFamily
 from mtmb_ros.qd.space import CommandSpace
@@ -40,8 +40,8 @@ class AnalyticWorker(Node):
         self.ids = itertools.count(int(time.time() * 1000))
         self.queue = collections.deque()
         self.pub = self.create_publisher(EpisodeResult, 'episode_result', LOCKSTEP_QOS)
-        self.create_service(RunEpisode, 'run_episode', self.on_run_episode)
-        self.create_timer(0.002, self.flush)
+        self.create_service(RunEpisode, 'run_episode', guard.service(self, self.on_run_episode))
+        self.create_timer(0.002, guard.callback(self, self.flush))
         self.get_logger().info('ready')
 
     def family(self, seed):

@@ -305,7 +305,7 @@ class OptimizerNode(Node):
 
         def write():
             try:
-                summary = exp.finish(state)
+                summary = exp.finish(state, plots=exp.evaluations > 0)   # nothing to plot yet: no empty plots
                 phase = Phase.DONE if summary['state'] == runner.STATE_DONE else Phase.IDLE
                 msg = (f"{summary['state']}: {summary['evaluations']} evaluations, "
                        f"{summary['tasks_solved_pct']:.1f}% tasks solved, "

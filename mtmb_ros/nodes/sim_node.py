@@ -102,6 +102,9 @@ class SimNode(Node):
     def situation(self, msg):
         """Return the prepared core situation of a message (cached); ``ValueError`` if unusable."""
         s = convert.situation_from_msg(msg, self.sc)
+        unknown = sorted({f.joint for f in s.faults.faults} - set(self.ev.desc.joint_names))
+        if unknown:
+            raise ValueError(f'situation faults: unknown joint(s) {unknown}')
         key = json.dumps(s.describe(), sort_keys=True)
         if key not in self.prepared:
             why = self.ev.prepare(s)
