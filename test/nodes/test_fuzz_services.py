@@ -71,7 +71,7 @@ class Caller:
 
 @pytest.fixture(scope='module')
 def places(tmp_path_factory):
-    """The results root, a folder outside it, and the things a request may point at."""
+    """Make the results root, a folder outside it, and the things a request may point at."""
     root = str(tmp_path_factory.mktemp('fuzz-root'))
     outside = str(tmp_path_factory.mktemp('fuzz-outside'))
     os.symlink(outside, os.path.join(root, 'link-out'))
@@ -86,7 +86,7 @@ def places(tmp_path_factory):
 
 @pytest.fixture(scope='module')
 def nodes(places, composed_worker):
-    """The optimizer (/fz) and an analytic worker (/fz_a), plus the composed Talos worker of conftest (/w0)."""
+    """Start the optimizer (/fz) and an analytic worker (/fz_a); the composed Talos worker is conftest's (/w0)."""
     procs = {
         'optimizer': start_node_process('mtmb_ros.nodes.optimizer_node', '/fz', '-p', f'config:={places["config"]}',
                                         '-p', "workers:=['/nobody']", '-p', f'results_root:={places["root"]}'),
@@ -109,8 +109,10 @@ def caller(ros_client, nodes):
 
 
 def outside_snapshot(places):
-    """What exists outside the root where a request could have written: the outside folder's tree, and
-    results files in the system folders named by the strategies."""
+    """Return what exists outside the root where a request could have written.
+
+    That is the outside folder's tree, and results files in the system folders named by the strategies.
+    """
     tree = sorted(os.path.relpath(os.path.join(d, f), places['outside'])
                   for d, dirs, files in os.walk(places['outside']) for f in dirs + files)
     marks = sorted(p for base in ('/', '/etc', '/root', '/tmp', os.path.dirname(places['root']))
@@ -213,7 +215,7 @@ def base_situation():
 
 
 def malformed_situation(draw):
-    """A copy of the base situation with at least one field that no sim node may accept."""
+    """Return a copy of the base situation with at least one field that no sim node may accept."""
     import copy
     m = copy.deepcopy(base_situation())
     kind = draw(st.sampled_from(['offset', 'wall', 'fault_kind', 'fault_joint', 'fault_time', 'many']))

@@ -40,12 +40,14 @@ def analytic_workers():
 
 
 @pytest.fixture
-def optimizer(analytic_workers, results_root):
+def optimizer(analytic_workers, results_root, ros_client):
     """Start an optimizer in /opt that uses both analytic workers; yield a restartable handle."""
     class Handle:
         def start(self, workers=WORKERS):
             self.proc = start_optimizer('/opt', workers, results_root)
             wait_for_node('/opt/optimizer_node', proc=self.proc)
+            # An optimizer killed by an earlier test stays on the graph for a while: wait for a live answer.
+            wait_responsive(ros_client)
             return self.proc
     h = Handle()
     h.start()
@@ -236,3 +238,45 @@ def test_cli_starts_waits_and_summarises(optimizer, ros_client, tmp_path):
     assert 'unknown algorithm' in r.stderr
     r = run_mtmb('experiment', 'status', '--namespace', '/opt', check=0)
     assert 'state: done' in r.stdout
+
+
+def test_kill_and_stop_during_preparation_then_resume_that_experiment(optimizer, ros_client, tmp_path):
+    # Talos situations take seconds each to prepare: the folder (identity, config) is there before the first.
+    folder = str(tmp_path / 'prep')
+    yaml_text = json.dumps({'experiment': {'family': 'talos', 'situations': 30, 'situation_seed': 11,
+                                           'results_root': str(tmp_path)}})
+    r = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='random', budget=77, seed=5,
+             results_dir=folder, config_yaml=yaml_text)
+    assert r.success, r.message
+    ident = json.load(open(os.path.join(folder, 'identity.json')))
+    assert (ident['algorithm'], ident['budget'], ident['seed'], ident['situations']) == ('random', 77, 5, 30)
+    os.killpg(optimizer.proc.pid, signal.SIGKILL)
+    optimizer.proc.wait(timeout=5)
+    optimizer.start()
+    wait_responsive(ros_client)
+    r = call(ros_client, StartExperiment, '/opt/start_experiment', results_dir=folder)
+    assert r.success and 'resuming' in r.message, r.message
+    st = call(ros_client, GetStatus, '/opt/get_status').status
+    assert st.state == ExperimentStatus.STATE_RUNNING and 'situation' in st.message and st.results_dir == folder
+    assert json.load(open(os.path.join(folder, 'identity.json'))) == ident
+    s = call(ros_client, StopExperiment, '/opt/stop_experiment')
+    assert s.success and 'preparation' in s.message, s.message
+    busy = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='random', budget=5)
+    assert not busy.success and 'stopping' in busy.message
+    st = wait_state(ros_client, {ExperimentStatus.STATE_IDLE}, timeout=120)
+    assert 'stopped while preparing' in st.message and folder in st.message
+    assert optimizer.proc.poll() is None
+
+
+def test_results_outside_the_root_are_refused_and_nothing_is_written(optimizer, ros_client, tmp_path_factory):
+    outside = str(tmp_path_factory.mktemp('outside-root', numbered=True))
+    # The optimizer's root is pytest's base temp; its parent is outside it.
+    parent = os.path.dirname(str(tmp_path_factory.getbasetemp()))
+    for results_dir in (parent, os.path.join(parent, 'x'), '/', '/etc', '/dev/null'):
+        r = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='random', budget=5,
+                 results_dir=results_dir)
+        assert not r.success and 'outside the results root' in r.message, (results_dir, r.message)
+    r = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='random', budget=5,
+             results_dir=outside)
+    assert not r.success and 'not an experiment folder' in r.message, r.message
+    assert os.listdir(outside) == [] and not os.path.exists(os.path.join(parent, 'x'))

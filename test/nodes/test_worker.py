@@ -170,6 +170,31 @@ def test_killed_controller_gives_worker_timeout_then_a_normal_episode(separate_w
     _same(client.run(ex, msg, RIGHT, (0.75, 0.75)), ev.evaluate(s, 'right', (0.75, 0.75)))
 
 
+def test_a_killed_controller_is_noticed_and_episodes_are_refused_until_one_answers(separate_worker, ros_client, local):
+    # SIGKILL: no goodbye on the graph, the dead controller stays listed until its DDS lease expires. The sim
+    # node still refuses at once (it went silent) instead of accepting and waiting for ready_timeout again.
+    import os
+    import signal
+    ns, procs = separate_worker
+    node, ex = ros_client
+    ev, s = local
+    client = EpisodeClient(node, ns)
+    client.wait_ready(ex)
+    msg = convert.situation_to_msg(s)
+    client.run(ex, msg, RIGHT, (0.75, 0.75))
+    episode = client.start(ex, msg, RIGHT, (0.75, 0.75), max_time=60.0)
+    os.killpg(procs['wbc'].pid, signal.SIGKILL)
+    procs['wbc'].wait(timeout=10)
+    r = client.wait(ex, episode, timeout=30)
+    assert r.status == EpisodeResult.STATUS_WORKER_TIMEOUT
+    with pytest.raises(EpisodeError, match='no controller'):
+        client.start(ex, msg, RIGHT, (0.75, 0.75), controller_wait=0.0)
+    assert procs['sim'].poll() is None
+    procs['wbc'] = start_node_process('mtmb_ros.nodes.wbc_node', ns)
+    wait_for_node(f'{ns}/wbc_node', timeout=60, proc=procs['wbc'])
+    _same(client.run(ex, msg, RIGHT, (0.75, 0.75)), ev.evaluate(s, 'right', (0.75, 0.75)))
+
+
 def test_namespaced_workers_do_not_cross_talk(composed_worker, separate_worker, ros_client, local):
     node, ex = ros_client
     ev, s = local
