@@ -42,20 +42,13 @@ def _common(p):
 
 
 def _overrides(args):
-    from mtmb_ros.config import merge
-    import yaml
-    over = {}
-    for text, what in ((open(args.config).read() if args.config else '', args.config), (args.set, '--set')):
-        if not text.strip():
-            continue
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as e:
-            raise CliError(f'{what}: not valid YAML: {str(e).splitlines()[0]}') from None
-        if not isinstance(data, dict):
-            raise CliError(f'{what}: must be a YAML mapping of config sections')
-        over = merge(over, data)
-    return over
+    """Return the config sections of ``--config`` then ``--set`` (the project's one YAML loader)."""
+    from mtmb_ros.config import merge, parse_mapping, read_mapping
+    try:
+        over = read_mapping(args.config) if args.config else {}
+        return merge(over, parse_mapping(args.set, '--set'))
+    except ValueError as e:
+        raise CliError(str(e)) from None
 
 
 def cmd_start(args):
@@ -146,32 +139,44 @@ def cmd_stop(args):
     return 0
 
 
-def print_summaries(paths, out):
-    """Print one row per summary.json."""
+def print_summaries(paths, out, err=None):
+    """Print one row per readable summary.json; return the folders without one (each said on ``err``)."""
     out = out or sys.stdout
-    rows = []
+    err = err or sys.stderr
+    rows, missing = [], []
     for p in paths:
         if os.path.isdir(p):
             p = os.path.join(p, 'summary.json')
         try:
             with open(p) as f:
                 d = json.load(f)
-        except (OSError, json.JSONDecodeError) as e:
-            raise CliError(f'{p}: no readable summary.json ({e})') from None
-        rows.append([fmt.format(d.get(k, '')) for k, fmt in SUMMARY_COLUMNS])
-    head = [k.replace('solutions_per_solved_task', 'sol/solved').replace('tasks_solved_pct', '% solved')
-            for k, _ in SUMMARY_COLUMNS]
-    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
-    print('  '.join(h.rjust(w) for h, w in zip(head, widths)), file=out)
-    for r in rows:
-        print('  '.join(c.rjust(w) for c, w in zip(r, widths)), file=out)
+            if not isinstance(d, dict):
+                raise ValueError('not a JSON object')
+            rows.append([_cell(fmt, d.get(k, '')) for k, fmt in SUMMARY_COLUMNS])
+        except (OSError, ValueError) as e:
+            missing.append(p)
+            print(f'mtmb: {p}: no readable summary.json ({e})', file=err, flush=True)
+    if rows:
+        head = [k.replace('solutions_per_solved_task', 'sol/solved').replace('tasks_solved_pct', '% solved')
+                for k, _ in SUMMARY_COLUMNS]
+        widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
+        print('  '.join(h.rjust(w) for h, w in zip(head, widths)), file=out)
+        for r in rows:
+            print('  '.join(c.rjust(w) for c, w in zip(r, widths)), file=out)
     out.flush()
+    return missing
+
+
+def _cell(fmt, value):
+    try:
+        return fmt.format(value)
+    except (ValueError, TypeError):
+        return str(value)
 
 
 def cmd_summary(args):
-    """mtmb experiment summary FOLDER..."""
-    print_summaries(args.folders, args.out)
-    return 0
+    """mtmb experiment summary FOLDER...: one row per folder with a summary; exit code 1 if one had none."""
+    return 1 if print_summaries(args.folders, args.out) else 0
 
 
 COMMANDS = {'start': cmd_start, 'status': cmd_status, 'stop': cmd_stop, 'summary': cmd_summary}

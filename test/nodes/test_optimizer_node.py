@@ -238,6 +238,17 @@ def test_cli_starts_waits_and_summarises(optimizer, ros_client, tmp_path):
     assert 'unknown algorithm' in r.stderr
     r = run_mtmb('experiment', 'status', '--namespace', '/opt', check=0)
     assert 'state: done' in r.stdout
+    r = run_mtmb('experiment', 'start', '--namespace', '/opt', '--set', '{experiment: 5}', check=1)
+    assert 'config section experiment: expected a mapping, got 5' in r.stderr
+    r = run_mtmb('experiment', 'start', '--namespace', '/opt', '--set', '{experiment: [1,', check=1)
+    assert '--set: not valid YAML at line 1, column' in r.stderr
+    assert optimizer.proc.poll() is None
+    # A folder without a summary is reported; the others still get their row.
+    empty = tmp_path / 'no-summary'
+    empty.mkdir()
+    r = run_mtmb('experiment', 'summary', str(empty), folder, check=1)
+    assert 'no-summary/summary.json: no readable summary.json' in r.stderr
+    assert r.stdout.splitlines()[1].split()[0] == 'grid'
 
 
 def test_kill_and_stop_during_preparation_then_resume_that_experiment(optimizer, ros_client, tmp_path):
