@@ -74,7 +74,8 @@ def main():
     namespaces = sorted({s.namespace for s in specs if s.executable in ('worker', 'sim_node', 'analytic_worker')})
     for s in specs:
         if s.executable == 'optimizer_node':
-            s.parameters = dict(s.parameters, workers=namespaces)
+            # Its results root is the comparison's folder: every experiment and the situation cache go there.
+            s.parameters = dict(s.parameters, workers=namespaces, results_root=out)
     launcher = la.Launcher(specs, log_dir=os.path.join(out, 'logs'), timeout=(raw.get('launch') or {}).get(
         'timeout', 60))
     state = {'code': 0}

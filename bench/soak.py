@@ -1,0 +1,132 @@
+"""Soak: thousands of Talos episodes on one worker over ROS, with the resident memory of every process sampled.
+
+It starts one Talos worker (composed, or ``--separate``: sim_node and wbc_node as two processes) and the
+optimizer with ``mtmb up``'s launcher (LOCALHOST discovery, a ROS domain of its own), runs a random-search
+experiment of ``--episodes`` evaluations through ``start_experiment`` (results in a temporary folder), and reads
+``VmRSS`` of each process (and its children) from /proc once a second. The growth is measured from the
+``--warmup`` evaluation (default 10% of the episodes: caches, the situation snapshots and the allocator have
+settled by then) to the last one:
+
+    {"bench": "soak", "episodes": 2000, "rss_growth_pct": {"/optimizer_node": .., "/worker_0/worker": ..}, ...}
+
+Run: ``.venv/bin/python bench/soak.py`` (2,000 episodes, about 10 minutes on a free core) or with a smaller
+``--episodes``. The issue's bar is a growth under 5%.
+"""
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+
+
+def parse():
+    p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    p.add_argument('--episodes', type=int, default=2000)
+    p.add_argument('--warmup', type=int, default=None, help='evaluation from which growth is measured '
+                   '(default: 10%% of --episodes)')
+    p.add_argument('--situations', type=int, default=2)
+    p.add_argument('--separate', action='store_true', help='sim_node and wbc_node as two processes')
+    p.add_argument('--keep', help='keep the results in this folder (default: a temporary one, removed)')
+    return p.parse_args()
+
+
+def rss_kb(pid):
+    """Return the resident set of ``pid`` and its descendants (kB), or 0 if it is gone."""
+    total, todo, seen = 0, [pid], set()
+    while todo:
+        p = todo.pop()
+        if p in seen:
+            continue
+        seen.add(p)
+        try:
+            with open(f'/proc/{p}/status') as f:
+                for line in f:
+                    if line.startswith('VmRSS:'):
+                        total += int(line.split()[1])
+            with open(f'/proc/{p}/task/{p}/children') as f:
+                todo.extend(int(c) for c in f.read().split())
+        except (OSError, ValueError):
+            continue
+    return total
+
+
+def main():
+    args = parse()
+    from mtmb_ros import ros_env
+    # A domain of its own (never the user's 42), localhost discovery, before rclpy is imported.
+    ros_env.apply(domain_id=ros_env.test_domain_id(), force_domain=True)
+    from mtmb_ros.cli import launcher as la
+    from mtmb_ros.cli.ros_tools import call_service, Session
+    from mtmb_interfaces.srv import GetStatus, StartExperiment
+
+    warmup = args.warmup if args.warmup is not None else max(1, args.episodes // 10)
+    out = os.path.abspath(args.keep) if args.keep else tempfile.mkdtemp(prefix='mtmb-soak-')
+    os.makedirs(out, exist_ok=True)
+    specs, _ = la.plan_nodes({}, 1, separate=args.separate)
+    la.pin_optimizer_to_plan(specs)
+    for s in specs:
+        if s.executable == 'optimizer_node':
+            s.parameters = dict(s.parameters, results_root=out)
+    launcher = la.Launcher(specs, log_dir=os.path.join(out, 'logs'), timeout=120)
+    state = {'code': 0}
+
+    def body(_launcher):
+        samples = []            # (evaluations, {label: rss kB})
+
+        def sample(evaluations):
+            samples.append((evaluations, {c.spec.label: rss_kb(c.proc.pid) for c in launcher.children}))
+        req = StartExperiment.Request(algorithm='random', budget=args.episodes, situations=args.situations, seed=1,
+                                      config_yaml=json.dumps({'experiment': {'results_root': out,
+                                                                             'checkpoint_every': 100}}),
+                                      results_dir=os.path.join(out, 'soak'))
+        t0 = time.time()
+        with Session() as s:
+            r = call_service(s, '/start_experiment', StartExperiment, req, 60.0)
+            if not r.success:
+                raise RuntimeError(r.message)
+            last_print = 0.0
+            while True:
+                s.spin_for(1.0)
+                st = call_service(s, '/get_status', GetStatus, GetStatus.Request(), 60.0).status
+                sample(st.progress.evaluations)
+                if time.time() - last_print > 30:
+                    last_print = time.time()
+                    print(f'soak: {st.progress.evaluations}/{args.episodes} ({st.message})', flush=True)
+                if st.state in ('done', 'failed', 'idle') and 'writing' not in st.message:
+                    break
+        if st.state != 'done':
+            raise RuntimeError(f'the experiment ended {st.state}: {st.message}')
+        start = next((m for n, m in samples if n >= warmup), None)
+        end = [m for n, m in samples if n >= args.episodes]
+        end = end[0] if end else samples[-1][1]
+        growth = {k: round(100.0 * (end[k] - start[k]) / start[k], 2) for k in start if start[k] and end.get(k)}
+        print(f'{"process":<24} {"RSS at " + str(warmup):>14} {"RSS at end":>12} {"growth":>8}')
+        for k in start:
+            print(f'{k:<24} {start[k] / 1024:>11.1f} MB {end[k] / 1024:>9.1f} MB {growth.get(k, 0.0):>7.2f}%')
+        print(json.dumps({'bench': 'soak', 'episodes': args.episodes, 'warmup': warmup,
+                          'rss_growth_pct': growth,
+                          'rss_mb': {k: [round(start[k] / 1024, 1), round(end[k] / 1024, 1)] for k in start},
+                          'wall_time_s': round(time.time() - t0, 1), 'separate': args.separate}), flush=True)
+
+    def guarded(_launcher):
+        try:
+            body(_launcher)
+        except Exception as e:     # noqa: B902 (report, then let the launcher stop the nodes)
+            print(f'soak: {e}', flush=True)
+            state['code'] = 1
+    try:
+        code = launcher.run(duration=0.0, on_ready=guarded)
+    finally:
+        if not args.keep:
+            shutil.rmtree(out, ignore_errors=True)
+    return code or state['code']
+
+
+if __name__ == '__main__':
+    sys.exit(main())
