@@ -291,3 +291,37 @@ def test_results_outside_the_root_are_refused_and_nothing_is_written(optimizer, 
              results_dir=outside)
     assert not r.success and 'not an experiment folder' in r.message, r.message
     assert os.listdir(outside) == [] and not os.path.exists(os.path.join(parent, 'x'))
+
+
+def test_the_status_counts_the_workers_as_they_come_and_go(analytic_workers, ros_client, tmp_path, results_root):
+    proc = start_optimizer('/opt', WORKERS + ('/late',), results_root)
+    late = None
+    try:
+        wait_for_node('/opt/optimizer_node', proc=proc)
+        wait_responsive(ros_client)
+        r = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='random', budget=100000,
+                 situations=3, config_yaml=analytic_yaml(tmp_path))
+        assert r.success, r.message
+
+        def wait_message(text, timeout=60.0):
+            end = time.monotonic() + timeout
+            while True:
+                st = call(ros_client, GetStatus, '/opt/get_status').status
+                if text in st.message:
+                    return st
+                assert time.monotonic() < end, f'status {st.message!r}, expected {text!r}'
+                time.sleep(0.2)
+        wait_message('running on 2 worker(s)')
+        late = start_node_process('mtmb_ros.nodes.analytic_worker', '/late', '-p', 'delay:=0.003')
+        wait_for_node('/late/analytic_worker', proc=late)
+        wait_message('running on 3 worker(s)')
+        stop_process_group(late)
+        wait_message('running on 2 worker(s)')
+        assert call(ros_client, StopExperiment, '/opt/stop_experiment').success
+        wait_state(ros_client, {ExperimentStatus.STATE_IDLE})
+        log = rows(r.results_dir)
+        assert len({x['ask'] for x in log}) == len(log) and '/late' in {x['worker'] for x in log}
+    finally:
+        if late is not None and late.poll() is None:
+            stop_process_group(late)
+        stop_process_group(proc)
