@@ -339,6 +339,69 @@ def test_sim_node_reset_scenario_requests(caller, nodes, case):
     assert_alive(nodes)
 
 
+def parameter_value(draw):
+    from rcl_interfaces.msg import ParameterType, ParameterValue
+    kind = draw(st.sampled_from(['bool', 'int', 'double', 'string', 'ints', 'doubles', 'strings', 'unset']))
+    v = ParameterValue()
+    if kind == 'bool':
+        v.type, v.bool_value = ParameterType.PARAMETER_BOOL, draw(st.booleans())
+    elif kind == 'int':
+        v.type, v.integer_value = ParameterType.PARAMETER_INTEGER, draw(st.integers(-2 ** 63, 2 ** 63 - 1))
+    elif kind == 'double':
+        v.type, v.double_value = ParameterType.PARAMETER_DOUBLE, draw(FLOATS)
+    elif kind == 'string':
+        v.type, v.string_value = ParameterType.PARAMETER_STRING, draw(text(max_size=30))
+    elif kind == 'ints':
+        v.type, v.integer_array_value = ParameterType.PARAMETER_INTEGER_ARRAY, draw(st.lists(st.integers(-9, 9)))
+    elif kind == 'doubles':
+        v.type, v.double_array_value = ParameterType.PARAMETER_DOUBLE_ARRAY, draw(st.lists(FLOATS, max_size=3))
+    elif kind == 'strings':
+        v.type, v.string_array_value = ParameterType.PARAMETER_STRING_ARRAY, draw(st.lists(text(max_size=8),
+                                                                                           max_size=3))
+    return v
+
+
+@st.composite
+def set_parameters_request(draw):
+    from rcl_interfaces.msg import Parameter
+    from rcl_interfaces.srv import SetParameters
+    names = st.one_of(st.sampled_from(['step_timeout', 'ready_timeout', 'monitor_every', 'config', 'workers',
+                                       'progress_period', 'results_root', 'allow_results_outside_root',
+                                       'use_sim_time', 'delay', 'lookahead', 'hand_weight']), text(max_size=20))
+    target = draw(st.sampled_from(['/fz/optimizer_node', '/w0/sim_node', '/w0/wbc_node', '/fz_a/analytic_worker']))
+    params = [Parameter(name=draw(names), value=parameter_value(draw)) for _ in range(draw(st.integers(1, 3)))]
+    return target, SetParameters.Request(parameters=params)
+
+
+@settings(max_examples=80, **SETTINGS)
+@given(case=set_parameters_request())
+def test_set_parameters_requests(caller, nodes, case):
+    from rcl_interfaces.srv import SetParameters
+    target, req = case
+    r = caller.call(SetParameters, f'{target}/set_parameters', req, 'set_parameters')
+    assert len(r.results) == len(req.parameters)
+    assert_alive(nodes)
+
+
+def test_zz_the_talos_worker_still_runs_an_episode(caller, nodes, ros_client):
+    # After all of that (the fuzzed parameters set back), a short real episode still runs to its result.
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from mtmb_interfaces.msg import EpisodeResult
+    from mtmb_ros.nodes.episode_client import EpisodeClient
+    node, ex = ros_client
+    reset = [Parameter(name=k, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v))
+             for k, v in (('step_timeout', 2.0), ('ready_timeout', 60.0))]
+    r = caller.call(SetParameters, '/w0/sim_node/set_parameters', SetParameters.Request(parameters=reset),
+                    'set_parameters')
+    assert all(x.successful for x in r.results)
+    client = EpisodeClient(node, '/w0')
+    client.wait_ready(ex)
+    result = client.run(ex, base_situation(), ContactTargets.HANDS_RIGHT, (0.3, 1.0), max_time=4.1, timeout=120)
+    assert result.status != EpisodeResult.STATUS_WORKER_TIMEOUT and result.fitness >= 4.0
+    assert_alive(nodes)
+
+
 def test_zz_at_least_a_thousand_requests(nodes):
     counts = {k: v for k, v in COUNT.items() if k != 'base'}
     total = sum(counts.values())
