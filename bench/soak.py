@@ -5,7 +5,8 @@ optimizer with ``mtmb up``'s launcher (LOCALHOST discovery, a ROS domain of its 
 experiment of ``--episodes`` evaluations through ``start_experiment`` (results in a temporary folder), and reads
 ``VmRSS`` of each process (and its children) from /proc once a second. The growth is measured from the
 ``--warmup`` evaluation (default 10% of the episodes: caches, the situation snapshots and the allocator have
-settled by then) to the last one:
+settled by then) to the last sample taken while evaluating (the final write is left out: it imports matplotlib
+for the plots, tens of MB that are not the run's growth):
 
     {"bench": "soak", "episodes": 2000, "rss_growth_pct": {"/optimizer_node": .., "/worker_0/worker": ..}, ...}
 
@@ -77,10 +78,10 @@ def main():
     state = {'code': 0}
 
     def body(_launcher):
-        samples = []            # (evaluations, {label: rss kB})
+        samples = []            # (evaluations, running, {label: rss kB})
 
-        def sample(evaluations):
-            samples.append((evaluations, {c.spec.label: rss_kb(c.proc.pid) for c in launcher.children}))
+        def sample(evaluations, running):
+            samples.append((evaluations, running, {c.spec.label: rss_kb(c.proc.pid) for c in launcher.children}))
         req = StartExperiment.Request(algorithm='random', budget=args.episodes, situations=args.situations, seed=1,
                                       config_yaml=json.dumps({'experiment': {'results_root': out,
                                                                              'checkpoint_every': 100}}),
@@ -94,7 +95,9 @@ def main():
             while True:
                 s.spin_for(1.0)
                 st = call_service(s, '/get_status', GetStatus, GetStatus.Request(), 60.0).status
-                sample(st.progress.evaluations)
+                # The final write (summary, archives, plots: matplotlib is imported then, tens of MB) is not the
+                # run's growth: only samples taken while evaluating count.
+                sample(st.progress.evaluations, st.state == 'running' and 'situation' not in st.message)
                 if time.time() - last_print > 30:
                     last_print = time.time()
                     print(f'soak: {st.progress.evaluations}/{args.episodes} ({st.message})', flush=True)
@@ -102,14 +105,15 @@ def main():
                     break
         if st.state != 'done':
             raise RuntimeError(f'the experiment ended {st.state}: {st.message}')
-        start = next((m for n, m in samples if n >= warmup), None)
-        end = [m for n, m in samples if n >= args.episodes]
-        end = end[0] if end else samples[-1][1]
+        running = [(n, m) for n, ok, m in samples if ok]
+        n_start, start = next((n, m) for n, m in running if n >= warmup)
+        n_end, end = running[-1]
         growth = {k: round(100.0 * (end[k] - start[k]) / start[k], 2) for k in start if start[k] and end.get(k)}
-        print(f'{"process":<24} {"RSS at " + str(warmup):>14} {"RSS at end":>12} {"growth":>8}')
+        print(f'{"process":<24} {"RSS at " + str(n_start):>14} {"RSS at " + str(n_end):>12} {"growth":>8}')
         for k in start:
             print(f'{k:<24} {start[k] / 1024:>11.1f} MB {end[k] / 1024:>9.1f} MB {growth.get(k, 0.0):>7.2f}%')
         print(json.dumps({'bench': 'soak', 'episodes': args.episodes, 'warmup': warmup,
+                          'sampled_from_to': [n_start, n_end],
                           'rss_growth_pct': growth,
                           'rss_mb': {k: [round(start[k] / 1024, 1), round(end[k] / 1024, 1)] for k in start},
                           'wall_time_s': round(time.time() - t0, 1), 'separate': args.separate}), flush=True)
