@@ -22,7 +22,7 @@ from rclpy.node import Node
 from mtmb_interfaces.msg import ControllerCommand, EpisodeStart, SimStep
 
 from mtmb_ros.config import load_config
-from mtmb_ros.nodes import convert, spinning
+from mtmb_ros.nodes import convert, guard, spinning
 from mtmb_ros.nodes.sim_node import LOCKSTEP_QOS
 from mtmb_ros.scenario.episode import ControllerSide, Evaluator
 
@@ -76,7 +76,7 @@ class WbcNode(Node):
         def on_dds(msg):
             if self.link is None:
                 callback(msg)
-        return on_dds
+        return guard.callback(self, on_dds, callback.__name__)   # a malformed message is logged, never fatal
 
     def _send_ready(self, episode):
         msg = ControllerCommand(episode=episode, step=ControllerCommand.STEP_READY, ok=True)
