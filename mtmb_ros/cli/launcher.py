@@ -21,8 +21,8 @@ node (the composition) exists, ``sim_node`` and ``wbc_node`` are not started sep
 
 Each child gets its own process group, the project's ROS environment (:mod:`mtmb_ros.ros_env`), a log file
 (stdout and stderr) under the log dir, and dies with the launcher (``PR_SET_PDEATHSIG``). ``up`` waits until
-every expected node name is on the graph (polling, with a timeout; a death before that stops everything, exit
-code 1), then supervises: a child that exits is reported by name and restarted after a back-off
+every expected node name is on the graph (polling, with a timeout), and supervises from the start: a child that
+exits is reported by name and restarted after a back-off
 (:class:`RestartPolicy`, ``launch.restarts`` / ``launch.restart_delay``); the others go on. A worker (an entry
 with ``per_worker``) restarted too often is given up and the rest goes on; any other node given up stops
 everything (exit code 1). Ctrl-C or SIGTERM stops all children (SIGINT, then SIGTERM, then SIGKILL to each
@@ -274,10 +274,6 @@ class Launcher:
             self.say(f'restarted {spec.label} (pid {proc.pid}, restart {child.restarts} of {self.policy.limit})')
         return child
 
-    def dead_child(self):
-        """Return the first child that has exited, or None."""
-        return next((c for c in self.children if c.proc.poll() is not None), None)
-
     def check_children(self, now=None):
         """Restart the children that died, when their back-off is over; return a child given up that is fatal.
 
@@ -315,9 +311,13 @@ class Launcher:
         while pending:
             if self.stop_requested:
                 return None
-            dead = self.dead_child()
-            if dead is not None:
-                return dead
+            # A node that dies before it is up is restarted like any other (whether it was seen up first
+            # depends on the machine's load); a worker given up is no longer waited for.
+            fatal = self.check_children()
+            if fatal is not None:
+                return fatal
+            for name in [n for n, c in pending.items() if c.given_up]:
+                del pending[name]
             if time.monotonic() >= end:
                 missing = ', '.join(sorted(pending))
                 logs = ', '.join(sorted({c.log_path for c in pending.values()}))
@@ -410,8 +410,6 @@ class Launcher:
                         dead = self._run_interruptible(on_ready)
                     if dead is None and not self.stop_requested:
                         dead = self.supervise(duration)
-                elif dead is not None:
-                    self.report_death(dead)
             if dead is not None:
                 self.say('stopping the other nodes')
                 code = 1

@@ -152,9 +152,9 @@ def test_up_waits_for_nodes_and_sigint_stops_all(tmp_path):
 def test_up_restarts_a_node_that_died_then_gives_up_and_stops_everything(tmp_path):
     # Not a worker: once given up, nothing can go on without it.
     proc = start_up(tmp_path, [fixture_entry('doomed', exit_after=1.0), fixture_entry('survivor')],
-                    restarts=1, restart_delay=0.2)
+                    restarts=1, restart_delay=0.2, timeout=60)
     try:
-        out, _ = proc.communicate(timeout=40)
+        out, _ = proc.communicate(timeout=90)
     finally:
         if proc.poll() is None:
             stop_process_group(proc)
@@ -168,9 +168,10 @@ def test_up_restarts_a_node_that_died_then_gives_up_and_stops_everything(tmp_pat
 
 def test_up_restarts_a_dying_worker_gives_it_up_and_the_others_go_on(tmp_path):
     entry = dict(fixture_entry('doomed', exit_after=0.5), per_worker=True)
-    proc = start_up(tmp_path, [entry, fixture_entry('survivor')], restarts=2, restart_delay=0.2)
+    proc = start_up(tmp_path, [entry, fixture_entry('survivor')], restarts=2, restart_delay=0.2, timeout=60)
     try:
-        lines = read_until(proc, r'giving up /up_test/worker_0/doomed after 2 restart\(s\); the other nodes go on')
+        lines = read_until(proc, r'giving up /up_test/worker_0/doomed after 2 restart\(s\); the other nodes go on',
+                           timeout=90)
         assert sum('restarted /up_test/worker_0/doomed' in line for line in lines) == 2, lines
         survivor = [p for line in lines for p in pids_of([line]) if 'survivor' in line]
         assert len(survivor) == 1 and alive(survivor[0])
