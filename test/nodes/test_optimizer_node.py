@@ -14,9 +14,16 @@ from mtmb_interfaces.srv import GetStatus, StartExperiment, StopExperiment
 WORKERS = ('/a0', '/a1')
 
 
-def start_optimizer(ns, workers):
+def start_optimizer(ns, workers, root):
+    """Start an optimizer whose results root is ``root`` (the tests' folders are under pytest's base temp)."""
     return start_node_process('mtmb_ros.nodes.optimizer_node', ns, '-p',
-                              f'workers:=[{", ".join(repr(w) for w in workers)}]', '-p', 'progress_period:=0.2')
+                              f'workers:=[{", ".join(repr(w) for w in workers)}]', '-p', 'progress_period:=0.2',
+                              '-p', f'results_root:={root}')
+
+
+@pytest.fixture(scope='module')
+def results_root(tmp_path_factory):
+    return str(tmp_path_factory.getbasetemp())
 
 
 @pytest.fixture(scope='module')
@@ -32,12 +39,14 @@ def analytic_workers():
 
 
 @pytest.fixture
-def optimizer(analytic_workers):
+def optimizer(analytic_workers, results_root, ros_client):
     """Start an optimizer in /opt that uses both analytic workers; yield a restartable handle."""
     class Handle:
         def start(self, workers=WORKERS):
-            self.proc = start_optimizer('/opt', workers)
+            self.proc = start_optimizer('/opt', workers, results_root)
             wait_for_node('/opt/optimizer_node', proc=self.proc)
+            # An optimizer killed by an earlier test stays on the graph for a while: wait for a live answer.
+            wait_responsive(ros_client)
             return self.proc
     h = Handle()
     h.start()
@@ -194,10 +203,10 @@ def test_killed_optimizer_resumes_without_losing_or_repeating(optimizer, ros_cli
     assert [x['n'] for x in log] == list(range(1, 1501))
 
 
-def test_one_worker_and_a_seed_give_the_same_archive(analytic_workers, ros_client, tmp_path):
+def test_one_worker_and_a_seed_give_the_same_archive(analytic_workers, ros_client, tmp_path, results_root):
     archives = []
     for k in range(2):
-        proc = start_optimizer('/opt', WORKERS[:1])
+        proc = start_optimizer('/opt', WORKERS[:1], results_root)
         try:
             wait_for_node('/opt/optimizer_node', proc=proc)
             wait_responsive(ros_client)
@@ -228,3 +237,90 @@ def test_cli_starts_waits_and_summarises(optimizer, ros_client, tmp_path):
     assert 'unknown algorithm' in r.stderr
     r = run_mtmb('experiment', 'status', '--namespace', '/opt', check=0)
     assert 'state: done' in r.stdout
+    r = run_mtmb('experiment', 'start', '--namespace', '/opt', '--set', '{experiment: 5}', check=1)
+    assert 'config section experiment: expected a mapping, got 5' in r.stderr
+    r = run_mtmb('experiment', 'start', '--namespace', '/opt', '--set', '{experiment: [1,', check=1)
+    assert '--set: not valid YAML at line 1, column' in r.stderr
+    assert optimizer.proc.poll() is None
+    # A folder without a summary is reported; the others still get their row.
+    empty = tmp_path / 'no-summary'
+    empty.mkdir()
+    r = run_mtmb('experiment', 'summary', str(empty), folder, check=1)
+    assert 'no-summary/summary.json: no readable summary.json' in r.stderr
+    assert r.stdout.splitlines()[1].split()[0] == 'grid'
+
+
+def test_kill_and_stop_during_preparation_then_resume_that_experiment(optimizer, ros_client, tmp_path):
+    # Talos situations take seconds each to prepare: the folder (identity, config) is there before the first.
+    folder = str(tmp_path / 'prep')
+    yaml_text = json.dumps({'experiment': {'family': 'talos', 'situations': 30, 'situation_seed': 11,
+                                           'results_root': str(tmp_path)}})
+    r = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='random', budget=77, seed=5,
+             results_dir=folder, config_yaml=yaml_text)
+    assert r.success, r.message
+    ident = json.load(open(os.path.join(folder, 'identity.json')))
+    assert (ident['algorithm'], ident['budget'], ident['seed'], ident['situations']) == ('random', 77, 5, 30)
+    os.killpg(optimizer.proc.pid, signal.SIGKILL)
+    optimizer.proc.wait(timeout=5)
+    optimizer.start()
+    wait_responsive(ros_client)
+    r = call(ros_client, StartExperiment, '/opt/start_experiment', results_dir=folder)
+    assert r.success and 'resuming' in r.message, r.message
+    st = call(ros_client, GetStatus, '/opt/get_status').status
+    assert st.state == ExperimentStatus.STATE_RUNNING and 'situation' in st.message and st.results_dir == folder
+    assert json.load(open(os.path.join(folder, 'identity.json'))) == ident
+    s = call(ros_client, StopExperiment, '/opt/stop_experiment')
+    assert s.success and 'preparation' in s.message, s.message
+    busy = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='random', budget=5)
+    assert not busy.success and 'stopping' in busy.message
+    st = wait_state(ros_client, {ExperimentStatus.STATE_IDLE}, timeout=120)
+    assert 'stopped while preparing' in st.message and folder in st.message
+    assert optimizer.proc.poll() is None
+
+
+def test_results_outside_the_root_are_refused_and_nothing_is_written(optimizer, ros_client, tmp_path_factory):
+    outside = str(tmp_path_factory.mktemp('outside-root', numbered=True))
+    # The optimizer's root is pytest's base temp; its parent is outside it.
+    parent = os.path.dirname(str(tmp_path_factory.getbasetemp()))
+    for results_dir in (parent, os.path.join(parent, 'x'), '/', '/etc', '/dev/null'):
+        r = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='random', budget=5,
+                 results_dir=results_dir)
+        assert not r.success and 'outside the results root' in r.message, (results_dir, r.message)
+    r = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='random', budget=5,
+             results_dir=outside)
+    assert not r.success and 'not an experiment folder' in r.message, r.message
+    assert os.listdir(outside) == [] and not os.path.exists(os.path.join(parent, 'x'))
+
+
+def test_the_status_counts_the_workers_as_they_come_and_go(analytic_workers, ros_client, tmp_path, results_root):
+    proc = start_optimizer('/opt', WORKERS + ('/late',), results_root)
+    late = None
+    try:
+        wait_for_node('/opt/optimizer_node', proc=proc)
+        wait_responsive(ros_client)
+        r = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='random', budget=100000,
+                 situations=3, config_yaml=analytic_yaml(tmp_path))
+        assert r.success, r.message
+
+        def wait_message(text, timeout=60.0):
+            end = time.monotonic() + timeout
+            while True:
+                st = call(ros_client, GetStatus, '/opt/get_status').status
+                if text in st.message:
+                    return st
+                assert time.monotonic() < end, f'status {st.message!r}, expected {text!r}'
+                time.sleep(0.2)
+        wait_message('running on 2 worker(s)')
+        late = start_node_process('mtmb_ros.nodes.analytic_worker', '/late', '-p', 'delay:=0.003')
+        wait_for_node('/late/analytic_worker', proc=late)
+        wait_message('running on 3 worker(s)')
+        stop_process_group(late)
+        wait_message('running on 2 worker(s)')
+        assert call(ros_client, StopExperiment, '/opt/stop_experiment').success
+        wait_state(ros_client, {ExperimentStatus.STATE_IDLE})
+        log = rows(r.results_dir)
+        assert len({x['ask'] for x in log}) == len(log) and '/late' in {x['worker'] for x in log}
+    finally:
+        if late is not None and late.poll() is None:
+            stop_process_group(late)
+        stop_process_group(proc)
