@@ -13,13 +13,12 @@ import math
 import os
 import time
 
+from conftest import start_node_process, stop_process_group, wait_for_node
 from hypothesis import given, HealthCheck, settings, strategies as st
 import pytest
 
 from mtmb_interfaces.msg import ContactTargets, ExperimentStatus, Fault, Situation
 from mtmb_interfaces.srv import GetStatus, ResetScenario, RunEpisode, StartExperiment, StopExperiment
-
-from conftest import start_node_process, stop_process_group, wait_for_node
 
 COUNT = {}
 CHARS = st.characters(codec='utf-8', exclude_characters='\x00')     # what a ROS string can carry
