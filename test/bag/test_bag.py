@@ -32,7 +32,7 @@ from mtmb_ros.scenario.situation import sample_situation
 
 NS = '/w0'
 TOPICS = [f'{NS}/{t}' for t in ('joint_states', 'clock', 'episode_result', 'robot_description')]
-COMMAND = (0.3, 1.0)        # situation 2 of seed 0, right hand: self-collision at 4.348 s (174 control periods)
+COMMAND = (-0.75, 0.25)     # situation 0 of seed 0, right hand: the left knee on the floor at 5.022 s (511 periods)
 
 
 def test_schema_text_and_a_round_trip_without_ros(tmp_path):
@@ -72,7 +72,7 @@ def test_schema_text_and_a_round_trip_without_ros(tmp_path):
 @pytest.fixture(scope='module')
 def local():
     ev = Evaluator()
-    return ev, sample_situation(2, 0, ev)
+    return ev, sample_situation(0, 0, ev)
 
 
 def _expected_joint_states(ev, s, every=10):
@@ -137,7 +137,7 @@ def test_an_episode_recorded_to_a_bag_reads_back_as_published(recorded, local):
     path, seen, result = recorded
     ev, s = local
     expected, core = _expected_joint_states(ev, s)
-    assert result.status == core.status == 'self_collision' and result.fitness == core.fitness
+    assert result.status == core.status == 'fall' and result.fitness == core.fitness == 5.022
     info = mcap_bag.info(path)
     types = {t['topic']: t['type'] for t in info['topics']}
     assert types == {TOPICS[0]: 'sensor_msgs/msg/JointState', TOPICS[1]: 'rosgraph_msgs/msg/Clock',
@@ -157,7 +157,7 @@ def test_an_episode_recorded_to_a_bag_reads_back_as_published(recorded, local):
     # Joint states: each recorded message is the in-process state at its stamp, bit for bit, and in order.
     exp = dict(expected)
     js = got[TOPICS[0]]
-    assert len(js) >= 0.9 * len(expected) and len(expected) == 17        # 174 periods / 10
+    assert len(js) >= 0.9 * len(expected) and len(expected) == 51        # 511 periods / 10
     for m in js:
         t = _stamp(m.header.stamp)
         key = min(exp, key=lambda k: abs(k - t))
