@@ -245,7 +245,7 @@ class SimNode(Node):
                 result.status, result.command = status, cmd
                 result.fitness = situation.fault_time
             else:
-                self.side._stop(status, self.side.situation.fault_time + self.side.k * self.side.dt, why)
+                self.side.abort(status, why)
                 result = self.side.result()
         else:
             result = self.side.result()

@@ -294,6 +294,10 @@ class SimulationSide:
         self.end = stop_rules.Event(self.k, kind, status, t, event)
         return None
 
+    def abort(self, status, why):
+        """End the episode now with ``status`` (its controller is gone, say); :meth:`result` then reports it."""
+        self._stop(status, self.situation.fault_time + self.k * self.dt, why, 'controller_failure')
+
     def _self_collision(self, rule, t, text):
         """Record the first event of a self-collision ``rule``; True when it stops this episode."""
         if rule not in self.first:
