@@ -38,7 +38,7 @@ controller:
   hand_contact: touch      # touch: the hand tracks the target as a task and becomes a contact when it touches;
                            # reflex (D-Reflex): at the reflex time the hand becomes a contact whose reference is the
                            # wall target, with hand_fmin of push, moved to where it touches at the first touch
-                           # (measured: it blocks most both-hands tasks here, see docs/fidelity.md)
+                           # (measured: it blocks most both-hands tasks here, see doc/fidelity.md)
   mu: 0.3                  # foot friction coefficient in the QP
   foot_fmin: 5.0           # N per foot (split over its 4 corners)
   foot_fmax: 1500.0
