@@ -52,37 +52,52 @@ def plot_progress(curves: Mapping[str, Sequence[Sequence[Mapping[str, Any]]]], p
     plt.close(fig)
 
 
+HAND_COLORS = ('tab:blue', 'tab:orange')
+
+
+def draw_archive(ax: Any, task: Mapping[str, Any], x_range: Sequence[float], z_range: Sequence[float],
+                 cell_size: float, f_max: float, marked: Any = (), fontsize: float = 9) -> int:
+    """Draw one task's archive on ``ax`` as boxes on the wall (X, Z); return its number of solutions.
+
+    Solutions are filled boxes, other elites outlines (blue: right hand, orange: left hand); a grey line joins
+    the two hands of a both-hands solution; ``marked`` evaluations get a star; dashed: the command range.
+    """
+    sols = 0
+    for e in task['elites']:
+        solution = e['fitness'] >= f_max - 1e-9
+        sols += solution
+        cells = e['cell']
+        for h, color in enumerate(HAND_COLORS):
+            if 2 * h + 1 >= len(cells):
+                continue
+            x, z = cells[2 * h] * cell_size, cells[2 * h + 1] * cell_size
+            ax.add_patch(Rectangle((x, z), cell_size, cell_size, facecolor=color if solution else 'none',
+                                   edgecolor=color, alpha=0.6 if solution else 0.55, lw=1))
+            if e.get('evaluation') in marked:
+                ax.plot(x + cell_size / 2, z + cell_size / 2, marker='*', color='k', ms=7)
+        if len(cells) == 4 and solution:
+            ax.plot([(cells[0] + 0.5) * cell_size, (cells[2] + 0.5) * cell_size],
+                    [(cells[1] + 0.5) * cell_size, (cells[3] + 0.5) * cell_size], color='0.4', lw=0.6)
+    ax.add_patch(Rectangle((x_range[0], z_range[0]), x_range[1] - x_range[0], z_range[1] - z_range[0],
+                           facecolor='none', edgecolor='k', ls='--', lw=0.8))
+    ax.set_xlim(x_range[0] - 2 * cell_size, x_range[1] + 2 * cell_size)
+    ax.set_ylim(0, z_range[1] + 2 * cell_size)
+    ax.set_aspect('equal')
+    ax.tick_params(labelsize=fontsize - 1)
+    ax.set_xlabel('wall X (m)', fontsize=fontsize)
+    ax.set_ylabel('wall Z (m)', fontsize=fontsize)
+    hands = task['hands']
+    ax.set_title(f'{hands} hand{"s" if hands == "both" else ""}: {len(task["elites"])} elites, {sols} solutions',
+                 fontsize=fontsize)
+    return sols
+
+
 def plot_situation_archive(tasks: Sequence[Mapping[str, Any]], path: str, x_range: Sequence[float],
                            z_range: Sequence[float], cell_size: float, f_max: float, title: str = '') -> None:
-    """One figure per situation: its right-hand and both-hands archives as boxes on the wall (X, Z).
-
-    Solutions are filled boxes, other elites outlines; for both hands, a line joins the two hands of an elite.
-    """
+    """One figure per situation: its right-hand and both-hands archives as boxes on the wall (X, Z)."""
     fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 4.4), squeeze=False)
     for ax, t in zip(axes[0], tasks):
-        sols = 0
-        for e in t['elites']:
-            solution = e['fitness'] >= f_max - 1e-9
-            sols += solution
-            cells = e['cell']
-            for h, color in ((0, 'tab:blue'), (1, 'tab:orange')):
-                if 2 * h + 1 >= len(cells):
-                    continue
-                x, z = cells[2 * h] * cell_size, cells[2 * h + 1] * cell_size
-                ax.add_patch(Rectangle((x, z), cell_size, cell_size, facecolor=color if solution else 'none',
-                                       edgecolor=color, alpha=0.55 if solution else 0.5, lw=1))
-            if len(cells) == 4 and solution:
-                ax.plot([(cells[0] + 0.5) * cell_size, (cells[2] + 0.5) * cell_size],
-                        [(cells[1] + 0.5) * cell_size, (cells[3] + 0.5) * cell_size], color='0.4', lw=0.6)
-        ax.add_patch(Rectangle((x_range[0], z_range[0]), x_range[1] - x_range[0], z_range[1] - z_range[0],
-                               facecolor='none', edgecolor='k', ls='--', lw=0.8))
-        ax.set_xlim(x_range[0] - 2 * cell_size, x_range[1] + 2 * cell_size)
-        ax.set_ylim(0, z_range[1] + 2 * cell_size)
-        ax.set_aspect('equal')
-        ax.set_xlabel('wall X (m)')
-        ax.set_ylabel('wall Z (m)')
-        ax.set_title(f'{t["hands"]} hand{"s" if t["hands"] == "both" else ""}: {len(t["elites"])} elites, '
-                     f'{sols} solutions', fontsize=9)
+        draw_archive(ax, t, x_range, z_range, cell_size, f_max)
     fig.suptitle(title + '  (filled: solution; blue: right hand, orange: left hand; dashed: command range)',
                  fontsize=9)
     fig.tight_layout()

@@ -12,43 +12,10 @@ import os
 
 import matplotlib
 matplotlib.use('Agg')
-from matplotlib.patches import Rectangle  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-HAND_COLORS = ('tab:blue', 'tab:orange')
-
-
-def draw_archive(ax, task, x_range, z_range, cell_size, f_max, marked=()):
-    """Draw one task's archive on ``ax``: outlined elites, filled solutions; ``marked`` evaluations get a star."""
-    sols = 0
-    for e in task['elites']:
-        solution = e['fitness'] >= f_max - 1e-9
-        sols += solution
-        cells = e['cell']
-        for h, color in enumerate(HAND_COLORS):
-            if 2 * h + 1 >= len(cells):
-                continue
-            x, z = cells[2 * h] * cell_size, cells[2 * h + 1] * cell_size
-            ax.add_patch(Rectangle((x, z), cell_size, cell_size, facecolor=color if solution else 'none',
-                                   edgecolor=color, alpha=0.6 if solution else 0.55, lw=1))
-            if e.get('evaluation') in marked:
-                ax.plot(x + cell_size / 2, z + cell_size / 2, marker='*', color='k', ms=7)
-        if len(cells) == 4 and solution:
-            ax.plot([(cells[0] + 0.5) * cell_size, (cells[2] + 0.5) * cell_size],
-                    [(cells[1] + 0.5) * cell_size, (cells[3] + 0.5) * cell_size], color='0.4', lw=0.6)
-    ax.add_patch(Rectangle((x_range[0], z_range[0]), x_range[1] - x_range[0], z_range[1] - z_range[0],
-                           facecolor='none', edgecolor='k', ls='--', lw=0.8))
-    ax.set_xlim(x_range[0] - 2 * cell_size, x_range[1] + 2 * cell_size)
-    ax.set_ylim(0, z_range[1] + 2 * cell_size)
-    ax.set_aspect('equal')
-    ax.tick_params(labelsize=7)
-    ax.set_xlabel('wall X (m)', fontsize=8)
-    ax.set_ylabel('wall Z (m)', fontsize=8)
-    hands = task['hands']
-    ax.set_title(f'{hands} hand{"s" if hands == "both" else ""}: {len(task["elites"])} elites, {sols} solutions',
-                 fontsize=8)
-    return sols
+from mtmb_ros.experiment.plots import draw_archive  # noqa: E402
 
 
 def pick_diverse(tasks, k, f_max):
@@ -123,7 +90,7 @@ def archive_figure(results_dir, out, situations=None, snapshots=3, size=(320, 32
                 ax.set_axis_off()
                 ax.set_title(f'{hands}: no task', fontsize=8)
                 continue
-            draw_archive(ax, task, sc.command_x, sc.command_z, cs, f_max, marked)
+            draw_archive(ax, task, sc.command_x, sc.command_z, cs, f_max, marked, fontsize=8)
         row[0].text(-0.42, 0.5, f'situation {sid}', transform=row[0].transAxes, rotation=90, va='center',
                     fontsize=10)
         situation = situation_from_dict(sits[sid], sc) if picks else None
