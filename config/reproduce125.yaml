@@ -1,0 +1,21 @@
+# The paper's comparison at the paper's 125 evaluations per task (bench/reproduce.py --config
+# config/reproduce125.yaml --out results/reproduce125): 6 situations of seed 0 x 2 hand sets = 12 tasks,
+# B = 1,500 (B/n = 125, the paper's), initialisation until n = 12 elites, all four algorithms, 3 replications.
+# 6 situations rather than 10: on the default task set-up an episode costs about 0.6-1 s of a core (the
+# episodes run until a fall or 10 s; no early self-collision stop), so 20 tasks x 4 x 3 would be about 5 h on 2
+# cores; 12 tasks x 4 x 3 is about 2 h. The grid is the balanced one (B/n = 125: 11 x 11 = 121 and
+# 3 x 3 x 3 x 4 = 108 points per task, README "Algorithms").
+launch:
+  workers: 2
+  timeout: 60
+
+experiment:
+  situations: 6
+  situation_seed: 0
+  budget: 1500             # 125 per task, as in the paper
+  checkpoint_every: 25
+
+compare:
+  algorithms: [mtmb, random, grid, taskwise]
+  replications: 3
+  stability_time: 15.0     # s: every solution is re-run with this timeout
