@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Reproduce the paper's comparison: MTMB-MAP-Elites against random, grid and task-wise MAP-Elites on Talos.
 
-    make reproduce                                 # config/reproduce.yaml: the reduced scale (about an hour here)
+    make reproduce                                 # config/reproduce.yaml: 25 evaluations per task (reduced)
+    .venv/bin/python bench/reproduce.py --config config/reproduce125.yaml --out results/reproduce125 \
+        --publish results/published/reproduce125   # the paper's 125 evaluations per task, 12 tasks
     .venv/bin/python bench/reproduce.py --config config/paper.yaml --out results/paper   # the full protocol
 
 It starts the workers and the optimizer (``mtmb up``'s launcher, LOCALHOST discovery, the project's domain),
@@ -10,14 +12,19 @@ runs every algorithm of ``compare.algorithms`` ``compare.replications`` times (s
 
 - re-runs every distinct solution with a ``compare.stability_time`` (15 s) timeout (the paper's stability
   check) and reports the share that fall after 10 s;
-- writes ``comparison.md`` / ``comparison.json`` (mean +- std of % solved and of solutions per solved task, the
-  paper's figures beside them), ``comparison.png`` (Fig. 2: median, 25-75% and 5-95% over replications),
+- writes ``comparison.md`` / ``comparison.json`` (per algorithm mean +- std and median [25%, 75%] of % solved
+  and of solutions per solved task, two-sided Mann-Whitney U tests of MTMB-MAP-Elites against each baseline,
+  the paper's figures beside them; mtmb_ros/experiment/comparison.py), ``comparison.png`` (Fig. 2: median,
+  25-75% and 5-95% over replications against evaluations), ``provenance.json`` (the commit and wall time of
+  every run that worked on the folder),
   ``stability.json``, ``dataset.npz`` + ``dataset.schema.json`` (every evaluation, see
   mtmb_ros/experiment/dataset.py), and the measured episode cost with the extrapolated wall time of the paper's
   full protocol.
 
 Finished experiments are kept: running it again on the same ``--out`` resumes where it stopped (an interrupted
-experiment resumes from its log). ``--analytic`` runs the same pipeline on analytic workers (seconds; a check
+experiment resumes from its log). ``--publish DIR`` copies the small outputs (report, plot, stability check,
+provenance, each experiment's summary.json and gzipped log) into DIR; ``--report-only`` reports finished
+experiments without starting nodes. ``--analytic`` runs the same pipeline on analytic workers (seconds; a check
 of the tooling, not a result about Talos).
 """
 
@@ -34,10 +41,6 @@ from mtmb_ros import ros_env  # noqa: E402
 
 ros_env.apply()
 
-PAPER = {'mtmb': (67.8, 3.7, 10.2, 0.8), 'random': (47.0, 2.8, 4.9, 0.4), 'grid': (57.9, 4.3, 3.4, 0.3),
-         'taskwise': (47.1, 2.6, 4.9, 0.4)}
-NAMES = {'mtmb': 'MTMB-MAP-Elites', 'random': 'Random search', 'grid': 'Grid search',
-         'taskwise': 'Task-wise MAP-Elites'}
 PAPER_PROTOCOL = {'algorithms': 4, 'replications': 25, 'budget': 25000}
 
 
@@ -50,6 +53,10 @@ def parse():
     p.add_argument('--algorithms', nargs='+', default=None)
     p.add_argument('--analytic', action='store_true', help='analytic workers and family (tooling check)')
     p.add_argument('--no-posture', action='store_true', help='dataset without fault-time postures (faster)')
+    p.add_argument('--publish', default=None, metavar='DIR',
+                   help='also copy the small outputs (report, plot, stability, summaries, gzipped logs) into DIR')
+    p.add_argument('--report-only', action='store_true',
+                   help='start no node: report (and publish) the finished experiments of --out as they are')
     return p.parse_args()
 
 
@@ -63,6 +70,8 @@ def main():
     reps = args.replications or int(compare.get('replications', 3))
     out = os.path.abspath(args.out)
     os.makedirs(out, exist_ok=True)
+    if args.report_only:
+        return report_only(out, algorithms, reps, cfg, args)
     raw = la.load_config(args.config)
     workers = args.workers or (raw.get('launch') or {}).get('workers', 2)
     overrides = {'experiment': {'results_root': out}}
@@ -80,12 +89,16 @@ def main():
         'timeout', 60))
     state = {'code': 0}
     t0 = time.time()
+    record_provenance(out, workers)
 
     def body(_launcher):
         try:
-            folders = run_all(out, algorithms, reps, overrides)
+            folders = run_all(out, algorithms, reps, overrides, t0)
             stability = None if args.analytic else stability_check(out, folders, namespaces, cfg, compare)
-            report(out, folders, algorithms, cfg, stability, time.time() - t0, workers, not args.no_posture)
+            record_elapsed(out, time.time() - t0)
+            report(out, folders, algorithms, cfg, stability, workers, not args.no_posture)
+            if args.publish:
+                publish(out, folders, algorithms, os.path.abspath(args.publish))
         except Exception as e:    # report, then let the launcher stop the nodes
             import traceback
             traceback.print_exc()
@@ -100,7 +113,26 @@ def call(s, name, srv, req, timeout=60.0):
     return call_service(s, name, srv, req, timeout)
 
 
-def run_all(out, algorithms, reps, overrides):
+def report_only(out, algorithms, reps, cfg, args):
+    """Report the experiments of ``out`` that are done (the first ``reps`` replications), without nodes."""
+    from mtmb_ros.experiment import results as res
+    folders = {a: [os.path.join(out, f'{a}-r{r}') for r in range(reps)] for a in algorithms}
+    unfinished = [f for fs in folders.values() for f in fs if not os.path.exists(os.path.join(f, 'summary.json'))
+                  or res.read_json(os.path.join(f, 'summary.json')).get('state') != 'done']
+    if unfinished:
+        print('reproduce: not done yet: ' + ', '.join(os.path.basename(f) for f in unfinished), flush=True)
+        return 1
+    path = os.path.join(out, 'stability.json')
+    stability = res.read_json(path) if os.path.exists(path) else None
+    if stability is not None and 'solutions' not in stability:
+        stability = None          # an interrupted check (episodes only): not a result
+    report(out, folders, algorithms, cfg, stability, None, not args.no_posture)
+    if args.publish:
+        publish(out, folders, algorithms, os.path.abspath(args.publish))
+    return 0
+
+
+def run_all(out, algorithms, reps, overrides, t_start):
     """Run (or resume, or skip when done) every experiment; return {algorithm: [folders]}."""
     from mtmb_interfaces.srv import GetStatus, StartExperiment
     from mtmb_ros.cli.ros_tools import Session
@@ -134,6 +166,7 @@ def run_all(out, algorithms, reps, overrides):
                 if st.state != 'done':
                     raise RuntimeError(f'{a} replication {r} ended {st.state}: {st.message}')
                 print(f'{a} replication {r}: {st.message} ({time.time() - t0:.0f} s)', flush=True)
+                record_elapsed(out, time.time() - t_start)
     return folders
 
 
@@ -192,55 +225,87 @@ def stability_check(out, folders, namespaces, cfg, compare):
     return result
 
 
-def mean_std(values):
-    import numpy as np
-    v = np.asarray(values, dtype=float)
-    return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
-
-
 def _duration(seconds):
     """Hours, or minutes below an hour (a 0 h figure said nothing)."""
     return f'{seconds / 3600:,.0f} h' if seconds >= 3600 else f'{seconds / 60:.0f} min'
 
 
-def report(out, folders, algorithms, cfg, stability, elapsed, workers, posture):
-    from mtmb_ros.experiment import dataset, plots
-    rows, curves, table = {}, {}, []
-    n_eval, wall = 0, 0.0
-    for a in algorithms:
-        sums = [json.load(open(os.path.join(f, 'summary.json'))) for f in folders[a]]
-        curves[NAMES[a]] = [s['curve'] for s in sums]
-        solved = mean_std([s['tasks_solved_pct'] for s in sums])
-        # Solutions per solved task is undefined for a replication that solved nothing: left out of the mean.
-        with_solved = [s['solutions_per_solved_task'] for s in sums if s['tasks_solved']]
-        sols = mean_std(with_solved) if with_solved else (float('nan'), float('nan'))
-        rows[a] = {'tasks_solved_pct': solved, 'solutions_per_solved_task': sols, 'replications': len(sums),
-                   'replications_with_a_solved_task': len(with_solved),
-                   'solved_tasks': sorted({t['task'] for s in sums for t in s['per_task'] if t['solutions']}),
-                   'evaluations': [s['evaluations'] for s in sums], 'tasks': sums[0]['tasks'],
-                   'mean_episode_wall_time': mean_std([s['mean_episode_wall_time'] for s in sums])[0]}
-        for s in sums:
-            n_eval += s['evaluations']
-            wall += s['evaluations'] * s['mean_episode_wall_time']
-        p = PAPER.get(a)
-        note = f' ({len(with_solved)} of {len(sums)} runs)' if len(with_solved) < len(sums) else ''
-        table.append(f'| {NAMES[a]} | {solved[0]:.1f} +- {solved[1]:.1f} | {sols[0]:.2f} +- {sols[1]:.2f}{note} | '
-                     + (f'{p[0]:.1f} +- {p[1]:.1f} | {p[2]:.1f} +- {p[3]:.1f} |' if p else '- | - |'))
-    e0 = json.load(open(os.path.join(folders[algorithms[0]][0], 'summary.json')))
+def git_commit():
+    """The code's commit and whether the tree has uncommitted changes (None, None outside a git checkout)."""
+    import subprocess
+    root = os.path.dirname(HERE)
+    try:
+        sha = subprocess.run(['git', '-C', root, 'rev-parse', 'HEAD'], capture_output=True, text=True,
+                             check=True).stdout.strip()
+        dirty = bool(subprocess.run(['git', '-C', root, 'status', '--porcelain', '--untracked-files=no'],
+                                    capture_output=True, text=True, check=True).stdout.strip())
+    except (OSError, subprocess.CalledProcessError):
+        return None, None
+    return sha, dirty
+
+
+def record_provenance(out, workers):
+    """Append this run (commit, start time) to ``out/provenance.json``: a resumed comparison lists every run."""
+    from mtmb_ros.experiment import results as res
+    path = os.path.join(out, 'provenance.json')
+    prov = res.read_json(path) if os.path.exists(path) else {'runs': []}
+    sha, dirty = git_commit()
+    prov['runs'].append({'commit': sha, 'dirty': dirty, 'workers': workers,
+                         'started': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())})
+    res.write_json(path, prov, indent=1)
+    return prov
+
+
+def record_elapsed(out, seconds):
+    """Set this run's wall time so far in ``out/provenance.json`` (kept if the run is killed later)."""
+    from mtmb_ros.experiment import results as res
+    path = os.path.join(out, 'provenance.json')
+    prov = res.read_json(path)
+    prov['runs'][-1]['elapsed_s'] = round(seconds, 1)
+    res.write_json(path, prov, indent=1)
+
+
+def report(out, folders, algorithms, cfg, stability, workers, posture):
+    """Write comparison.md / .json / .png and the dataset of ``folders``; return the comparison."""
+    from mtmb_ros.experiment import comparison, dataset, plots
+    from mtmb_ros.experiment import results as res
+    cmp = comparison.compare({a: folders[a] for a in algorithms})
+    sums = {a: [res.read_json(os.path.join(f, 'summary.json')) for f in folders[a]] for a in algorithms}
+    n_eval = sum(s['evaluations'] for ss in sums.values() for s in ss)
+    wall = sum(s['evaluations'] * s['mean_episode_wall_time'] for ss in sums.values() for s in ss)
     episode = wall / n_eval if n_eval else 0.0
+    prov_path = os.path.join(out, 'provenance.json')
+    runs = res.read_json(prov_path)['runs'] if os.path.exists(prov_path) else []
+    commits = list(dict.fromkeys(r['commit'] for r in runs if r.get('commit')))
+    elapsed = sum(r.get('elapsed_s', 0.0) for r in runs)
+    workers = workers or (runs[-1].get('workers') if runs else None)
+    statuses = {}
+    for ss in sums.values():
+        for s in ss:
+            for k, v in s['statuses'].items():
+                statuses[k] = statuses.get(k, 0) + v
+    cmp.update({'default_rules': cfg.scenario.stop_rules, 'commit': commits[0] if commits else None,
+                'commits': commits, 'stability': None if not stability else
+                {k: v for k, v in stability.items() if k != 'episodes'},
+                'episode_cost_s': episode, 'minutes': elapsed / 60, 'evaluations': n_eval, 'workers': workers,
+                'statuses': dict(sorted(statuses.items(), key=lambda kv: -kv[1])), 'paper': comparison.PAPER})
     full = PAPER_PROTOCOL['algorithms'] * PAPER_PROTOCOL['replications'] * PAPER_PROTOCOL['budget'] * episode
+    solved_any = sorted({t for r in cmp['algorithms'].values() for t in r['solved_tasks']})
+    reps = cmp['replications']
     lines = [
-        f'# Comparison ({len(folders[algorithms[0]])} replications, {e0["tasks"]} tasks, '
-        f'budget {e0["budget"]} = {e0["budget"] // e0["tasks"]} per task; family {e0["family"]})', '',
-        '| algorithm | % tasks solved | solutions per solved task | paper: % solved | paper: solutions |',
-        '| --- | --- | --- | --- | --- |', *table, '',
-        f'Mean +- standard deviation over replications (seeds 1..R), same situations (situation seed '
-        f'{e0["situation_seed"]}). Solutions per solved task: over the runs that solved a task. Tasks solved by at '
-        f'least one run of any algorithm: {sorted({t for r in rows.values() for t in r["solved_tasks"]})} '
-        f'(task 2 s: situation s, right hand; 2 s + 1: both hands). Paper: 200 tasks, 25,000 evaluations, '
-        f'25 replications.', '',
+        f'# Comparison ({reps} replications, {cmp["tasks"]} tasks, budget {cmp["budget"]} = '
+        f'{cmp["evaluations_per_task"]} per task; family {cmp["family"]}; stop rules {cmp["default_rules"]})', '',
+        *comparison.table(cmp), '',
+        f'Mean +- standard deviation; median [25%, 75%] over replications (seeds 1..R), same situations (situation '
+        f'seed {cmp["situation_seed"]}). Solutions per solved task: over the runs that solved a task. p: two-sided '
+        f'Mann-Whitney U test against {comparison.NAMES["mtmb"]}. Tasks solved by at least one run of any '
+        f'algorithm: {solved_any} (task 2 s: situation s, right hand; 2 s + 1: both hands). Paper: 200 tasks, '
+        f'25,000 evaluations, 25 replications.', '',
+        comparison.conclusion(cmp), '',
         f'Evaluations: {n_eval}; wall time of the whole comparison: {elapsed / 60:.1f} min with {workers} '
-        f'worker(s); mean episode wall time on a worker: {episode:.2f} s.',
+        f'worker(s); mean episode wall time on a worker: {episode:.2f} s. Statuses: '
+        + ', '.join(f'{k} {v}' for k, v in cmp['statuses'].items()) + '.',
+        f'Code: {", ".join(c[:7] for c in commits) or "unknown"}.',
         f'Extrapolated full protocol (4 algorithms x 25 replications x 25,000 episodes = 2.5 M episodes at '
         f'{episode:.2f} s): ' + ', '.join(f'{_duration(full / n)} on {n} cores' for n in (2, 32, 128, 512))
         + ' (one worker per core, episodes only).',
@@ -252,17 +317,41 @@ def report(out, folders, algorithms, cfg, stability, elapsed, workers, posture):
     text = '\n'.join(lines) + '\n'
     with open(os.path.join(out, 'comparison.md'), 'w') as f:
         f.write(text)
-    with open(os.path.join(out, 'comparison.json'), 'w') as f:
-        json.dump({'algorithms': rows, 'paper': PAPER, 'evaluations': n_eval, 'elapsed_s': elapsed,
-                   'workers': workers, 'mean_episode_wall_time': episode, 'full_protocol_core_hours': full / 3600,
-                   'stability': None if not stability else
-                   {k: v for k, v in stability.items() if k != 'episodes'}}, f, indent=1)
+    res.write_json(os.path.join(out, 'comparison.json'), cmp, indent=1)
+    curves = {comparison.NAMES[a]: [s['curve'] for s in sums[a]] for a in algorithms}
     plots.plot_progress(curves, os.path.join(out, 'comparison.png'),
-                        f'{e0["tasks"]} tasks, {len(folders[algorithms[0]])} replications')
+                        f'{cmp["tasks"]} tasks, {cmp["evaluations_per_task"]} evaluations per task, {reps} '
+                        f'replications')
     all_folders = [f for a in algorithms for f in folders[a]]
-    n = dataset.export(all_folders, os.path.join(out, 'dataset.npz'), posture=posture and e0['family'] == 'talos',
+    n = dataset.export(all_folders, os.path.join(out, 'dataset.npz'), posture=posture and cmp['family'] == 'talos',
                        config=cfg)
     print(text + f'\ndataset: {n} rows in {os.path.join(out, "dataset.npz")}\nresults: {out}', flush=True)
+    return cmp
+
+
+PUBLISHED = ('comparison.json', 'comparison.md', 'comparison.png', 'stability.json', 'provenance.json')
+
+
+def publish(out, folders, algorithms, target):
+    """Copy the small outputs into ``target``: the report, the plot, the stability check, and per experiment
+    its summary.json and its log gzipped (evaluations.jsonl.gz). Returns the total size in bytes."""
+    import gzip
+    import shutil
+    os.makedirs(target, exist_ok=True)
+    for name in PUBLISHED:
+        if os.path.exists(os.path.join(out, name)):
+            shutil.copyfile(os.path.join(out, name), os.path.join(target, name))
+    for a in algorithms:
+        for folder in folders[a]:
+            dst = os.path.join(target, os.path.basename(folder))
+            os.makedirs(dst, exist_ok=True)
+            shutil.copyfile(os.path.join(folder, 'summary.json'), os.path.join(dst, 'summary.json'))
+            with open(os.path.join(folder, 'evaluations.jsonl'), 'rb') as src, \
+                    gzip.GzipFile(os.path.join(dst, 'evaluations.jsonl.gz'), 'wb', compresslevel=9, mtime=0) as gz:
+                shutil.copyfileobj(src, gz)
+    total = sum(os.path.getsize(os.path.join(d, f)) for d, _, fs in os.walk(target) for f in fs)
+    print(f'published: {target} ({total / 1e6:.2f} MB)', flush=True)
+    return total
 
 
 if __name__ == '__main__':

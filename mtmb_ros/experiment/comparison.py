@@ -1,0 +1,180 @@
+"""A comparison of algorithms over replications: per-algorithm statistics, Mann-Whitney U tests, the report.
+
+Input: each algorithm's experiment folders (one per replication, each with its ``summary.json``). Output: the
+dictionary written as ``comparison.json`` and the Markdown of ``comparison.md``. The two metrics are the
+paper's: % of tasks solved and solutions per solved task (undefined, ``None``, for a replication that solved
+nothing; left out of its statistics and tests). Tests are two-sided Mann-Whitney U tests of the first algorithm
+(MTMB-MAP-Elites) against each other one, exact over all permutations when the samples are small (ties
+included), which is what a handful of replications needs; the report states the smallest p-value the sample
+sizes allow, so that a reader sees what can be concluded at all.
+"""
+
+import math
+import os
+from typing import Any, Dict, List, Mapping, Optional, Sequence
+
+import numpy as np
+
+from . import results as res
+
+METRICS = ('tasks_solved_pct', 'solutions_per_solved_task')
+METRIC_NAMES = {'tasks_solved_pct': '% tasks solved', 'solutions_per_solved_task': 'solutions per solved task'}
+NAMES = {'mtmb': 'MTMB-MAP-Elites', 'random': 'Random search', 'grid': 'Grid search',
+         'taskwise': 'Task-wise MAP-Elites'}
+# The paper's Fig. 2 / text: mean and std of % solved, then of solutions per solved task (200 tasks, 25 reps).
+PAPER = {'mtmb': (67.8, 3.7, 10.2, 0.8), 'random': (47.0, 2.8, 4.9, 0.4), 'grid': (57.9, 4.3, 3.4, 0.3),
+         'taskwise': (47.1, 2.6, 4.9, 0.4)}
+# Exact permutation tests up to this many arrangements (C(n1 + n2, n1)); above it, scipy's default method.
+EXACT_LIMIT = 200_000
+
+
+def replication_values(summaries: Sequence[Mapping[str, Any]]) -> Dict[str, List[Optional[float]]]:
+    """Both metrics, one value per replication (``None``: no task solved, so no solutions per solved task)."""
+    return {'tasks_solved_pct': [float(s['tasks_solved_pct']) for s in summaries],
+            'solutions_per_solved_task': [float(s['solutions_per_solved_task']) if s['tasks_solved'] else None
+                                          for s in summaries]}
+
+
+def describe(values: Sequence[Optional[float]]) -> Dict[str, Any]:
+    """n, mean, std (ddof 1), median and 25 / 75% quantiles of the defined values."""
+    v = np.array([x for x in values if x is not None], dtype=float)
+    if v.size == 0:
+        return {'n': 0, 'mean': None, 'std': None, 'median': None, 'q25': None, 'q75': None}
+    q25, med, q75 = np.percentile(v, [25, 50, 75])
+    return {'n': int(v.size), 'mean': float(v.mean()), 'std': float(v.std(ddof=1)) if v.size > 1 else 0.0,
+            'median': float(med), 'q25': float(q25), 'q75': float(q75)}
+
+
+def smallest_p(n1: int, n2: int) -> float:
+    """The smallest two-sided p-value a Mann-Whitney U test can reach with samples of n1 and n2 (no ties)."""
+    return min(1.0, 2.0 / math.comb(n1 + n2, n1)) if n1 and n2 else 1.0
+
+
+def mann_whitney(a: Sequence[Optional[float]], b: Sequence[Optional[float]]) -> Dict[str, Any]:
+    """Two-sided Mann-Whitney U test of ``a`` against ``b`` (undefined values dropped).
+
+    ``u`` is a's U statistic (how often a value of a beats one of b, ties counting half); ``p`` is None when a
+    sample is empty. Small samples get the exact permutation distribution (correct with ties, unlike the normal
+    approximation); ``smallest_p`` is what these sample sizes allow at best.
+    """
+    from scipy import stats
+    x = [float(v) for v in a if v is not None]
+    y = [float(v) for v in b if v is not None]
+    out: Dict[str, Any] = {'n': [len(x), len(y)], 'u': None, 'p': None, 'method': None,
+                           'smallest_p': smallest_p(len(x), len(y))}
+    if not x or not y:
+        return out
+    if min(len(x), len(y)) < 2:
+        method: Any = 'exact'         # scipy's permutation test needs two values a side; no tie correction here
+        out['method'] = 'exact'
+    elif math.comb(len(x) + len(y), len(x)) <= EXACT_LIMIT:
+        method = stats.PermutationMethod(n_resamples=np.inf)
+        out['method'] = 'exact permutation'
+    else:
+        method = 'auto'
+        out['method'] = 'scipy auto'
+    r = stats.mannwhitneyu(x, y, alternative='two-sided', method=method)
+    out['u'], out['p'] = float(r.statistic), float(r.pvalue)
+    return out
+
+
+def compare(folders: Mapping[str, Sequence[str]], reference: str = 'mtmb') -> Dict[str, Any]:
+    """Statistics per algorithm and the tests of ``reference`` against every other algorithm.
+
+    ``folders``: algorithm -> its experiment folders (one per replication). Returns ``{"algorithms": {a:
+    {metric: [values], "folders", "statistics", ...}}, "tests": {metric: {other: test}}}`` plus what every
+    summary shares (tasks, budget).
+    """
+    algorithms: Dict[str, Any] = {}
+    first = None
+    for a, fs in folders.items():
+        sums = [res.read_json(os.path.join(f, 'summary.json')) for f in fs]
+        first = first or sums[0]
+        values = replication_values(sums)
+        algorithms[a] = dict(values, folders=[os.path.basename(f) for f in fs],
+                             statistics={m: describe(values[m]) for m in METRICS},
+                             evaluations=[int(s['evaluations']) for s in sums],
+                             states=[s.get('state') for s in sums],
+                             solved_tasks=sorted({int(t['task']) for s in sums for t in s['per_task']
+                                                  if t['solutions']}),
+                             mean_episode_wall_time=[float(s['mean_episode_wall_time']) for s in sums])
+    tests: Dict[str, Any] = {m: {} for m in METRICS}
+    if reference in algorithms:
+        for other in algorithms:
+            if other != reference:
+                for m in METRICS:
+                    tests[m][other] = mann_whitney(algorithms[reference][m], algorithms[other][m])
+    assert first is not None, 'no experiment folders'
+    return {'tasks': int(first['tasks']), 'budget': int(first['budget']),
+            'evaluations_per_task': int(first['budget']) // int(first['tasks']),
+            'situation_seed': first.get('situation_seed'), 'family': first.get('family'),
+            'replications': min(len(fs) for fs in folders.values()), 'reference': reference,
+            'algorithms': algorithms, 'tests': tests}
+
+
+def _fmt(x: Optional[float], digits: int) -> str:
+    return '-' if x is None else f'{x:.{digits}f}'
+
+
+def _cell(st: Mapping[str, Any], digits: int) -> str:
+    if not st['n']:
+        return '-'
+    return (f'{_fmt(st["mean"], digits)} +- {_fmt(st["std"], digits)}; {_fmt(st["median"], digits)} '
+            f'[{_fmt(st["q25"], digits)}, {_fmt(st["q75"], digits)}]')
+
+
+def _p(test: Optional[Mapping[str, Any]]) -> str:
+    if not test or test['p'] is None:
+        return '-'
+    return f'{test["p"]:.3g}'
+
+
+def table(cmp: Mapping[str, Any]) -> List[str]:
+    """The Markdown table: per algorithm, both metrics as mean +- std; median [25%, 75%], the p-values."""
+    ref = cmp['reference']
+    lines = ['| algorithm | runs | % tasks solved | p vs ' + NAMES.get(ref, ref) + ' | solutions per solved task '
+             '| p vs ' + NAMES.get(ref, ref) + ' | paper: % solved | paper: solutions |',
+             '| --- | --- | --- | --- | --- | --- | --- | --- |']
+    for a, row in cmp['algorithms'].items():
+        st = row['statistics']
+        p = PAPER.get(a)
+        paper = f'{p[0]:.1f} +- {p[1]:.1f} | {p[2]:.1f} +- {p[3]:.1f}' if p else '- | -'
+        sol = _cell(st['solutions_per_solved_task'], 2)
+        if st['solutions_per_solved_task']['n'] < len(row['folders']):
+            sol += f' ({st["solutions_per_solved_task"]["n"]} runs with a solved task)'
+        lines.append(f'| {NAMES.get(a, a)} | {len(row["folders"])} | {_cell(st["tasks_solved_pct"], 1)} | '
+                     f'{"" if a == ref else _p(cmp["tests"]["tasks_solved_pct"].get(a))} | {sol} | '
+                     f'{"" if a == ref else _p(cmp["tests"]["solutions_per_solved_task"].get(a))} | {paper} |')
+    return lines
+
+
+def conclusion(cmp: Mapping[str, Any], alpha: float = 0.05) -> str:
+    """What the tests can and cannot say with these replications (computed, not written for one result)."""
+    ref = cmp['reference']
+    tests = [(m, o, t) for m, by in cmp['tests'].items() for o, t in by.items()]
+    if not tests:
+        return 'No test: one algorithm only.'
+    best = min(t['smallest_p'] for _, _, t in tests)
+    sig = [(m, o, t) for m, o, t in tests if t['p'] is not None and t['p'] < alpha]
+    text = [f'Two-sided Mann-Whitney U tests of {NAMES.get(ref, ref)} against each baseline, over '
+            f'{cmp["replications"]} replications per algorithm (exact permutation p-values).']
+    if best >= alpha:
+        text.append(f'With this many replications the smallest p-value any outcome can give is {best:.3g}: no '
+                    f'difference can be significant at {alpha:g}, however large it is. The table describes these '
+                    f'runs; it cannot confirm or refute the paper\'s claim. Replications needed for a '
+                    f'p below {alpha:g} to be possible at all: {min_replications(alpha)} per algorithm '
+                    f'(the paper ran 25).')
+    elif sig:
+        text.append('Significant at ' + f'{alpha:g}: ' + '; '.join(
+            f'{METRIC_NAMES[m]} against {NAMES.get(o, o)} (p = {t["p"]:.3g})' for m, o, t in sig) + '.')
+    else:
+        text.append(f'No difference is significant at {alpha:g}.')
+    return ' '.join(text)
+
+
+def min_replications(alpha: float = 0.05) -> int:
+    """The fewest replications per algorithm for which a two-sided p below ``alpha`` is attainable."""
+    n = 1
+    while smallest_p(n, n) >= alpha:
+        n += 1
+    return n
