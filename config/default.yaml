@@ -95,6 +95,9 @@ experiment:
   curve_points: 100        # points of the progress curve kept in summary.json
   worker_retries: 2        # an episode lost with its worker (worker_timeout) is re-run this many times
   episode_timeout: 300.0   # s of wall time after which an episode's worker is considered lost
+  reuse_episodes: false    # true: an episode that a sibling experiment (same parent folder, config and situations)
+                           # already ran is taken from its log, not run again (episodes are deterministic); grid
+                           # search's replications then cost nothing (they differ only in the order of tasks)
 
 algorithms:
   mtmb:

@@ -11,6 +11,7 @@ experiment:
   situation_seed: 0
   budget: 25000
   checkpoint_every: 100
+  reuse_episodes: true     # grid search's replications rerun the same episodes: taken from the first one's log
 
 algorithms:
   mtmb:

@@ -9,6 +9,7 @@ experiment:
   situation_seed: 0
   budget: 500              # 25 per task (the paper: 125)
   checkpoint_every: 10
+  reuse_episodes: true     # grid search's replications rerun the same episodes: taken from the first one's log
 
 compare:
   algorithms: [mtmb, random, grid, taskwise]

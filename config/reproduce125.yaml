@@ -14,6 +14,7 @@ experiment:
   situation_seed: 0
   budget: 1500             # 125 per task, as in the paper
   checkpoint_every: 25
+  reuse_episodes: true     # grid search's replications rerun the same episodes: taken from the first one's log
 
 compare:
   algorithms: [mtmb, random, grid, taskwise]

@@ -26,6 +26,7 @@ from mtmb_ros.qd.space import CommandSpace, make_tasks
 from . import results as res
 
 WORKER_TIMEOUT = 'worker_timeout'
+REUSED = 'reused'     # the worker of a log row taken from a sibling experiment's log (reuse_episodes)
 STATE_RUNNING, STATE_DONE, STATE_STOPPED = 'running', 'done', 'stopped'
 # The keys of the experiment that a resumed folder must share with the new request.
 IDENTITY = ('algorithm', 'budget', 'situations', 'situation_seed', 'seed', 'hands', 'family')
@@ -73,7 +74,9 @@ class Experiment:
         self.curve_every = max(1, self.alg.budget // e.curve_points)
         self.evaluations = 0
         self.wall_time_sum = 0.0
+        self.reused = 0
         self.resumed = self._replay(res.read_log(os.path.join(folder, res.LOG)))
+        self.known = sibling_episodes(folder) if e.reuse_episodes else {}
         self.log = res.EvalLog(os.path.join(folder, res.LOG))
         self.t_start, self.n_start = self.clock(), self.evaluations
         self.since_checkpoint, self.last_checkpoint = 0, 0.0
@@ -121,7 +124,23 @@ class Experiment:
 
     # -- the loop ---------------------------------------------------------------------------------------
     def next_ask(self):
-        """Return the next ask to run: a re-run first, then a new one; None when there is nothing to run now."""
+        """Return the next ask to run: a re-run first, then a new one; None when there is nothing to run now.
+
+        With ``reuse_episodes``, an ask whose episode a sibling experiment already ran is recorded from that
+        log at once and the next one is considered.
+        """
+        while True:
+            a = self._next_ask()
+            if a is None:
+                return None
+            known = self.known.get(_episode_key(self.tasks[a.task], self.command_of(a)))
+            if known is None:
+                return a
+            self.record(a, known, REUSED)
+            if self.done:
+                return None
+
+    def _next_ask(self):
         if self.retry:
             a = self.retry.popleft()
         else:
@@ -190,6 +209,7 @@ class Experiment:
         self.evaluations += 1
         self.statuses[row['status']] += 1
         self.wall_time_sum += row.get('wall_time', 0.0)
+        self.reused += row.get('worker') == REUSED
         status = self.alg.tell(ask, outcome, row['command'], row['n'])
         if self.evaluations % self.curve_every == 0 or self.done:
             self.curve.append(progress_row(self.alg.archive, self.evaluations))
@@ -217,7 +237,10 @@ class Experiment:
             **{k: m[k] for k in ('tasks', 'tasks_solved', 'tasks_solved_pct', 'solutions',
                                  'solutions_per_solved_task', 'elites', 'qd_score')},
             'statuses': dict(sorted(self.statuses.items())),
-            'mean_episode_wall_time': self.wall_time_sum / self.evaluations if self.evaluations else 0.0,
+            # Over the episodes run here (a reused one cost nothing).
+            'mean_episode_wall_time': (self.wall_time_sum / (self.evaluations - self.reused)
+                                       if self.evaluations > self.reused else 0.0),
+            'reused_episodes': self.reused,
             'evaluations_per_second': prog['evaluations_per_second'],
             'resumed_from': self.resumed, 'curve': list(self.curve), 'per_task': m['per_task'],
         }
@@ -246,6 +269,47 @@ class Experiment:
             pl.write_experiment_plots(self.folder, summary, self.archives(), self.space,
                                       self.cfg.scenario.cell_size, self.f_max)
         return summary
+
+
+def _episode_key(task, command):
+    return task.situation, task.hands, tuple(float(c) for c in command)
+
+
+def sibling_episodes(folder):
+    """Episodes already run by the experiments beside ``folder`` on the same config and situations.
+
+    Returns ``{(situation, hands, command): result}`` from their logs; an episode is a deterministic function
+    of these and the config (its result does not depend on the worker or the order: tested bit for bit), so
+    such a result is what running it again would give. Lost-worker rows are left out.
+    """
+    import yaml
+
+    def sections(path):
+        with open(path) as f:
+            raw = yaml.safe_load(f) or {}
+        raw.pop('experiment', None)     # the algorithm, seed and budget may differ; the task may not
+        return raw
+    mine = sections(os.path.join(folder, 'config.yaml'))
+    situations = res.read_json(os.path.join(folder, 'situations.json'))
+    parent, name = os.path.split(os.path.abspath(folder))
+    known = {}
+    for other in sorted(os.listdir(parent)):
+        path = os.path.join(parent, other)
+        if other == name or not os.path.exists(os.path.join(path, res.LOG)):
+            continue
+        try:
+            same = (sections(os.path.join(path, 'config.yaml')) == mine
+                    and res.read_json(os.path.join(path, 'situations.json')) == situations)
+        except (OSError, ValueError, yaml.YAMLError):
+            continue
+        if not same:
+            continue
+        for row in res.read_log(os.path.join(path, res.LOG)):
+            if row.get('status') != WORKER_TIMEOUT:
+                key = (row['situation'], row['hands'], tuple(float(c) for c in row['command']))
+                result = {k: row.get(k) for k in ('fitness', 'status', 'cells', 'reached', 'events', 'episode')}
+                known.setdefault(key, dict(result, wall_time=0.0))
+    return known
 
 
 def run_serial(exp, evaluate, on_result=None, should_stop=None):

@@ -31,6 +31,7 @@ class ExperimentConfig:
     curve_points: int = 100
     worker_retries: int = 2
     episode_timeout: float = 300.0
+    reuse_episodes: bool = False
 
     @classmethod
     def from_dict(cls, d):

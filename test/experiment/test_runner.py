@@ -162,3 +162,28 @@ def test_asynchronous_resume_loses_and_repeats_nothing(tmp_path):
     rows = log_rows(tmp_path)
     assert sorted(r['ask'] for r in rows) == list(range(150))
     assert [r['n'] for r in rows] == list(range(1, 151))
+
+
+def test_reused_episodes_give_the_result_of_running_them(tmp_path):
+    # Grid search on fixed situations: a second replication (another seed, another task order) runs the same
+    # episodes; with reuse_episodes it takes them from the first one's log and ends with the same archives.
+    first, second, fresh = tmp_path / 'grid-r0', tmp_path / 'grid-r1', tmp_path / 'alone' / 'grid-r1'
+    run_all(first, config(algorithm='grid', seed=1))
+    exp, s = run_all(second, config(algorithm='grid', seed=2, reuse_episodes=True))
+    _, s_fresh = run_all(fresh, config(algorithm='grid', seed=2))
+    rows, rows_fresh = log_rows(second), log_rows(fresh)
+    assert s['reused_episodes'] == s['evaluations'] == len(rows) and {r['worker'] for r in rows} == {'reused'}
+    strip = ('worker', 'wall_time', 'time', 'episode')
+    assert [{k: v for k, v in r.items() if k not in strip} for r in rows] == \
+        [{k: v for k, v in r.items() if k not in strip} for r in rows_fresh]
+    assert json.load(open(second / 'archives.json')) == json.load(open(fresh / 'archives.json'))
+    assert s['mean_episode_wall_time'] == 0.0 and s_fresh['reused_episodes'] == 0
+    # Another task set-up (here another command range) is not reused.
+    other = load_config(overrides={'experiment': {'family': 'analytic', 'situations': 4, 'budget': 120,
+                                                  'algorithm': 'grid', 'seed': 3, 'reuse_episodes': True},
+                                   'scenario': {'command_x': [-0.7, 0.7]}})
+    _, s_other = run_all(tmp_path / 'grid-r2', other)
+    assert s_other['reused_episodes'] == 0
+    # MTMB's commands are continuous: reuse finds nothing to take, and the run is that of reuse off.
+    _, s_mtmb = run_all(tmp_path / 'mtmb-r0', config(algorithm='mtmb', seed=1, reuse_episodes=True))
+    assert s_mtmb['reused_episodes'] == 0
