@@ -17,6 +17,7 @@ the queue and gives the executor a round (services, timers, parameters) every ``
 
 from collections import deque
 
+from mtmb_ros.nodes import guard
 from mtmb_ros.nodes.listeners import Listeners
 
 
@@ -46,8 +47,10 @@ class Link:
 def connect(sim, wbc):
     """Route the lockstep topics of ``sim`` (SimNode) and ``wbc`` (WbcNode) in-process; return the Link."""
     link = Link(sim.listeners)      # one cache of subscriber counts, cleared by the sim node at each episode start
-    link.route(sim.pub_start, wbc.on_start)
-    link.route(sim.pub_step, wbc.on_observation)
-    link.route(wbc.pub, sim.on_output)
+    # Guarded as the DDS callbacks are: an exception is logged, the process lives on, and the sim node's
+    # watchdog ends the episode that lost its answer (worker_timeout).
+    link.route(sim.pub_start, guard.callback(wbc, wbc.on_start, 'on_start (in-process)'))
+    link.route(sim.pub_step, guard.callback(wbc, wbc.on_observation, 'on_observation (in-process)'))
+    link.route(wbc.pub, guard.callback(sim, sim.on_output, 'on_output (in-process)'))
     sim.link = wbc.link = link
     return link
