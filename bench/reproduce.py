@@ -170,6 +170,20 @@ def run_all(out, algorithms, reps, overrides, t_start):
     return folders
 
 
+def choose_solutions(keys, sample, seed=0):
+    """The solutions the stability check re-runs: all (``sample`` 0), or a seeded uniform sample of them.
+
+    The paper re-ran 310 solutions; a sample keeps the check's cost bounded, and the same seed gives the same
+    sample on every resume.
+    """
+    population = sorted(keys)
+    if 0 < sample < len(population):
+        import numpy as np
+        keep = np.random.default_rng(seed).choice(len(population), size=sample, replace=False)
+        population = [population[i] for i in sorted(keep)]
+    return population
+
+
 def stability_check(out, folders, namespaces, cfg, compare):
     """Re-run every distinct solution with the longer timeout on the workers; return the stability dict."""
     from mtmb_interfaces.msg import ContactTargets
@@ -189,11 +203,14 @@ def stability_check(out, folders, namespaces, cfg, compare):
                     if e['fitness'] >= f_max - 1e-9:
                         key = (t['situation'], t['hands'], tuple(round(c, 12) for c in e['command']))
                         todo.setdefault(key, sits[t['situation']])
+    population = choose_solutions(todo, int(compare.get('stability_sample', 0) or 0))
+    chosen = set(population)
     done = json.load(open(path))['episodes'] if os.path.exists(path) else []
+    done = [d for d in done if (d['situation'], d['hands'], tuple(d['command'])) in chosen]
     seen = {(d['situation'], d['hands'], tuple(d['command'])) for d in done}
-    queue = [k for k in sorted(todo) if k not in seen]
-    print(f'stability: {len(todo)} distinct solutions, {len(queue)} to re-run with a {t_long:g} s timeout',
-          flush=True)
+    queue = [k for k in population if k not in seen]
+    print(f'stability: {len(todo)} distinct solutions, {len(population)} checked, {len(queue)} to re-run with a '
+          f'{t_long:g} s timeout', flush=True)
     hands_msg = {'right': ContactTargets.HANDS_RIGHT, 'both': ContactTargets.HANDS_BOTH}
     with Session() as s:
         clients = [EpisodeClient(s.node, ns) for ns in namespaces]
@@ -216,7 +233,8 @@ def stability_check(out, folders, namespaces, cfg, compare):
                     with open(path, 'w') as f:
                         json.dump({'stability_time': t_long, 'episodes': done}, f, indent=1)
     fell = [d for d in done if d['fitness'] < t_long - 1e-9]
-    result = {'stability_time': t_long, 'solutions': len(done), 'fell_after_f_max': len(fell),
+    result = {'stability_time': t_long, 'distinct_solutions': len(todo), 'solutions': len(done),
+              'fell_after_f_max': len(fell),
               'share_fell': len(fell) / len(done) if done else 0.0,
               'statuses_of_falls': sorted({d['status'] for d in fell}), 'episodes': done}
     with open(path, 'w') as f:
@@ -311,7 +329,10 @@ def report(out, folders, algorithms, cfg, stability, workers, posture):
         + ' (one worker per core, episodes only).',
     ]
     if stability:
-        lines += ['', f'Stability: {stability["fell_after_f_max"]} of {stability["solutions"]} distinct solutions '
+        of = stability.get('distinct_solutions', stability['solutions'])
+        sampled = f' (a uniform sample of the {of} distinct solutions)' if of > stability['solutions'] else \
+            ' distinct solutions'
+        lines += ['', f'Stability: {stability["fell_after_f_max"]} of {stability["solutions"]}{sampled} '
                       f'({100 * stability["share_fell"]:.1f}%) fall between {cfg.scenario.max_time:g} s and '
                       f'{stability["stability_time"]:g} s (paper: 1 of 310).']
     text = '\n'.join(lines) + '\n'

@@ -140,3 +140,4 @@ compare:                   # bench/reproduce.py
   algorithms: [mtmb, random, grid, taskwise]
   replications: 3
   stability_time: 15.0     # s: every solution is re-run with this timeout
+  stability_sample: 0      # re-run a seeded uniform sample of this many distinct solutions (0: all of them)

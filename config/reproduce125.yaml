@@ -20,3 +20,4 @@ compare:
   algorithms: [mtmb, random, grid, taskwise]
   replications: 3
   stability_time: 15.0     # s: every solution is re-run with this timeout
+  stability_sample: 300    # a seeded uniform sample of the distinct solutions (the paper re-ran 310)

@@ -163,6 +163,7 @@ class CompareConfig:
     algorithms: tuple = ('mtmb', 'random', 'grid', 'taskwise')
     replications: int = 3
     stability_time: float = 15.0
+    stability_sample: int = 0
 
     @classmethod
     def from_dict(cls, d):
@@ -179,6 +180,9 @@ class CompareConfig:
             raise ValueError(f'compare.replications: expected an integer in [1, 10000], got {self.replications}')
         if not 0 < self.stability_time <= 1e4:
             raise ValueError(f'compare.stability_time: expected seconds in (0, 1e4], got {self.stability_time}')
+        if not 0 <= self.stability_sample <= 10 ** 7:
+            raise ValueError(f'compare.stability_sample: expected an integer in [0, 1e7] (0: every solution), got '
+                             f'{self.stability_sample}')
 
 
 def default_config_path():

@@ -27,6 +27,8 @@ from . import results as res
 
 WORKER_TIMEOUT = 'worker_timeout'
 REUSED = 'reused'     # the worker of a log row taken from a sibling experiment's log (reuse_episodes)
+# Config sections that do not change an episode's result (the algorithm, its budget, the launcher, the report).
+NOT_EPISODE = ('experiment', 'algorithms', 'variation', 'launch', 'compare')
 STATE_RUNNING, STATE_DONE, STATE_STOPPED = 'running', 'done', 'stopped'
 # The keys of the experiment that a resumed folder must share with the new request.
 IDENTITY = ('algorithm', 'budget', 'situations', 'situation_seed', 'seed', 'hands', 'family')
@@ -287,7 +289,8 @@ def sibling_episodes(folder):
     def sections(path):
         with open(path) as f:
             raw = yaml.safe_load(f) or {}
-        raw.pop('experiment', None)     # the algorithm, seed and budget may differ; the task may not
+        for key in NOT_EPISODE:         # what is run and how may differ; the physics, controller and task may not
+            raw.pop(key, None)
         return raw
     mine = sections(os.path.join(folder, 'config.yaml'))
     situations = res.read_json(os.path.join(folder, 'situations.json'))

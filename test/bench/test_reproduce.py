@@ -51,3 +51,16 @@ def test_reproduce_pipeline_on_the_analytic_family(tmp_path):
                          '--report-only'], env=ros_test_env(), capture_output=True, text=True, timeout=120,
                         stdin=subprocess.DEVNULL)
     assert r4.returncode == 1 and 'not done yet: mtmb-r2' in r4.stdout
+
+
+def test_the_stability_check_reruns_all_solutions_or_a_seeded_sample():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location('reproduce', SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    keys = {(s, 'right', (0.1 * k, 1.0)) for s in range(4) for k in range(25)}
+    assert mod.choose_solutions(keys, 0) == sorted(keys) == mod.choose_solutions(keys, 500)
+    sample = mod.choose_solutions(keys, 30)
+    assert len(set(sample)) == 30 and set(sample) <= keys and sample == sorted(sample)
+    assert mod.choose_solutions(set(keys), 30) == sample          # the same on every resume
+    assert mod.choose_solutions(keys, 30, seed=1) != sample

@@ -184,6 +184,12 @@ def test_reused_episodes_give_the_result_of_running_them(tmp_path):
                                    'scenario': {'command_x': [-0.7, 0.7]}})
     _, s_other = run_all(tmp_path / 'grid-r2', other)
     assert s_other['reused_episodes'] == 0
+    # Sections that do not change an episode (the algorithms' parameters, the report's) may differ.
+    report = load_config(overrides={'experiment': {'family': 'analytic', 'situations': 4, 'budget': 120,
+                                                   'algorithm': 'grid', 'seed': 4, 'reuse_episodes': True},
+                                    'compare': {'replications': 5}, 'algorithms': {'taskwise': {'init_elites': 2}}})
+    _, s_report = run_all(tmp_path / 'grid-r3', report)
+    assert s_report['reused_episodes'] == s_report['evaluations']
     # MTMB's commands are continuous: reuse finds nothing to take, and the run is that of reuse off.
     _, s_mtmb = run_all(tmp_path / 'mtmb-r0', config(algorithm='mtmb', seed=1, reuse_episodes=True))
     assert s_mtmb['reused_episodes'] == 0
