@@ -68,9 +68,9 @@ class WholeBodyController:
         self.nx, self.m_rows, self.nf = len(qp.cols), len(qp.rows), qp.JcT.shape[1]
         self.n_eq = qp.rows['tasks'].stop
         self.P, self.g, self.A, self.lb, self.ub = qp.P, qp.g, qp.A, qp.lb, qp.ub
+        self._lb_tasks, self._ub_tasks = qp.lb[qp.rows['tasks']], qp.ub[qp.rows['tasks']]
         if self.lifted:
-            e = qp.cols['residuals']
-            self.A[qp.rows['tasks'], e] = -np.eye(self.n_task)
+            self.A[qp.rows['tasks'], qp.cols['residuals']] = -np.eye(self.n_task)
         # Effort limits, joint limits and posture weights in pin v order (actuated part).
         va = self.v_idx - 6
         tau_max, qlo, qhi, vmax, posture_w = (np.empty(self.n) for _ in range(5))
@@ -309,8 +309,7 @@ class WholeBodyController:
         qp = self.qp
         if self.lifted:
             # Task residuals e = J dv - r as variables: rows J dv - e = r (the tasks wrote A and lb), cost 1/2 |e|^2.
-            r = qp.rows['tasks']
-            qp.ub[r] = qp.lb[r]
+            self._ub_tasks[:] = self._lb_tasks
         else:
             P, g, task_J, nv = qp.P, qp.g, qp.task_J, self.nv
             np.matmul(task_J.T, task_J, out=P[:nv, :nv])
