@@ -10,13 +10,13 @@ import subprocess
 import sys
 import time
 
-from conftest import run_mtmb, stop_process_group
-from conftest import test_env as child_env
 import numpy as np
 import pytest
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
+from ros_session import run_mtmb, stop_process_group
+from ros_session import test_env as child_env
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String

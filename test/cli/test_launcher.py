@@ -7,8 +7,9 @@ import subprocess
 import sys
 import time
 
-from conftest import FIXTURE_NODE, mtmb_inproc, stop_process_group, TEST_DOMAIN, test_env as ros_test_env, wait_for_node
 import pytest
+from ros_session import FIXTURE_NODE, mtmb_inproc, stop_process_group, TEST_DOMAIN, wait_for_node
+from ros_session import test_env as ros_test_env
 import yaml
 
 from mtmb_ros.cli import launcher

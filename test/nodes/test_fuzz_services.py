@@ -13,9 +13,9 @@ import math
 import os
 import time
 
-from conftest import start_node_process, stop_process_group, wait_for_node
 from hypothesis import given, HealthCheck, settings, strategies as st
 import pytest
+from ros_session import start_node_process, stop_process_group, wait_for_node
 
 from mtmb_interfaces.msg import ContactTargets, ExperimentStatus, Fault, Situation
 from mtmb_interfaces.srv import GetStatus, ResetScenario, RunEpisode, StartExperiment, StopExperiment

@@ -2,9 +2,9 @@
 
 import time
 
-from conftest import start_node_process, stop_process_group, wait_for_node
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from ros_session import start_node_process, stop_process_group, wait_for_node
 from rosgraph_msgs.msg import Clock
 
 from mtmb_interfaces.msg import ContactTargets, ControllerCommand, EpisodeResult, SimStep
