@@ -23,9 +23,9 @@ from mtmb_ros.qd import make_algorithm
 from mtmb_ros.qd.base import Outcome
 from mtmb_ros.qd.metrics import cells_per_hand, progress_row, summarize
 from mtmb_ros.qd.space import CommandSpace, make_tasks
+from mtmb_ros.scenario.result import WORKER_TIMEOUT
 from . import results as res
 
-WORKER_TIMEOUT = 'worker_timeout'
 STATE_RUNNING, STATE_DONE, STATE_STOPPED = 'running', 'done', 'stopped'
 # The keys of the experiment that a resumed folder must share with the new request.
 IDENTITY = ('algorithm', 'budget', 'situations', 'situation_seed', 'seed', 'hands', 'family')

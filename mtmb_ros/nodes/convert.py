@@ -6,7 +6,7 @@ import numpy as np
 
 from mtmb_interfaces.msg import ContactTargets, ControllerCommand, EpisodeResult, Fault, SimStep, Situation
 from mtmb_ros.robot import faults as core_faults
-from mtmb_ros.scenario.episode import Observation, Output
+from mtmb_ros.scenario.lockstep import Observation, Output
 from mtmb_ros.scenario.situation import situation_from_dict
 from mtmb_ros.sim.simulator import RobotState
 

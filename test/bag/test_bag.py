@@ -23,11 +23,12 @@ from std_msgs.msg import String
 
 from mtmb_interfaces.msg import ContactTargets, EpisodeResult
 from mtmb_ros.bag import mcap_bag
+from mtmb_ros.config import load_config
+from mtmb_ros.experiment.situations import sample_situation
 from mtmb_ros.nodes import convert
 from mtmb_ros.nodes.episode_client import EpisodeClient
 from mtmb_ros.nodes.sim_node import DESCRIPTION_QOS, LOCKSTEP_QOS, robot_description
 from mtmb_ros.scenario.episode import Evaluator
-from mtmb_ros.scenario.situation import sample_situation
 
 
 NS = '/w0'
@@ -71,7 +72,7 @@ def test_schema_text_and_a_round_trip_without_ros(tmp_path):
 
 @pytest.fixture(scope='module')
 def local():
-    ev = Evaluator()
+    ev = Evaluator(load_config())
     return ev, sample_situation(0, 0, ev)
 
 

@@ -205,11 +205,12 @@ def point(m, xyz):
 
 def base_situation():
     """Situation 2 of seed 0 (the one test_worker saves), as a message; built once."""
+    from mtmb_ros.config import load_config
+    from mtmb_ros.experiment.situations import sample_situation
     from mtmb_ros.nodes import convert
     from mtmb_ros.scenario.episode import Evaluator
-    from mtmb_ros.scenario.situation import sample_situation
     if 'base' not in COUNT:
-        COUNT['base'] = convert.situation_to_msg(sample_situation(2, 0, Evaluator()))
+        COUNT['base'] = convert.situation_to_msg(sample_situation(2, 0, Evaluator(load_config())))
     return COUNT['base']
 
 
