@@ -81,6 +81,17 @@ def result_to_msg(r, episode):
     return m
 
 
+def result_dict_from_msg(m):
+    """Return the result dict of an EpisodeResult message (what ``Experiment.record`` takes)."""
+    reached = {}
+    if m.right_reached:
+        reached['right'] = (m.right_contact.x, m.right_contact.z)
+    if m.left_reached:
+        reached['left'] = (m.left_contact.x, m.left_contact.z)
+    return {'fitness': m.fitness, 'status': m.status, 'cells': list(m.cells) if len(m.cells) else None,
+            'reached': reached, 'events': list(m.events), 'wall_time': m.wall_time, 'episode': m.episode}
+
+
 def _f64(values):
     """Return float64 values as the array.array a float64[] field stores (one bytes copy, same bits)."""
     return array.array('d', np.ascontiguousarray(values, dtype=np.float64).tobytes())
