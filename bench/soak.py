@@ -122,7 +122,7 @@ def main():
     def guarded(_launcher):
         try:
             body(_launcher)
-        except Exception as e:     # noqa: B902 (report, then let the launcher stop the nodes)
+        except Exception as e:     # report, then let the launcher stop the nodes
             print(f'soak: {e}', flush=True)
             state['code'] = 1
     try:
