@@ -1,4 +1,4 @@
-"""The import graph of ``mtmb_ros``: no cycle, and no ROS in the core.
+"""The import graph of ``mtmb_ros``: no cycle, and no ROS in the core (and no test importing a conftest).
 
 Every import statement counts, wherever it is (module level, inside a function, under ``TYPE_CHECKING``): a
 deferred import hides a cycle from Python, not from the reader. The graph is read from the source with
@@ -120,3 +120,16 @@ def test_the_core_imports_no_ros():
             if ros:
                 bad.append(f'{name}: {", ".join(ros)}')
     assert not bad, 'core modules that import ROS:\n' + '\n'.join(bad)
+
+
+def test_no_test_module_imports_a_conftest():
+    """Every conftest.py is the module ``conftest``: which one an import gets depends on what pytest collected."""
+    bad = []
+    for folder, dirs, files in os.walk(os.path.join(ROOT, 'test')):
+        dirs[:] = [d for d in dirs if d != '__pycache__']
+        for f in files:
+            if f.endswith('.py'):
+                path = os.path.join(folder, f)
+                if any(base.split('.')[0] == 'conftest' for base, _ in imported_names('test', path)):
+                    bad.append(os.path.relpath(path, ROOT))
+    assert not bad, f'import the helpers from ros_session instead: {bad}'
