@@ -140,10 +140,11 @@ class Evaluator:
         ``all_rules`` runs past every self-collision event and adds the outcome under each rule set
         (``result.outcomes``, see ``scenario/stop_rules.py``); the result itself is then the ``none`` rule's.
 
-        The loop is the one the ROS nodes run, with the two sides in one process: the controller turns an
-        :class:`Observation` into :class:`Output` (s), the simulation turns them into the next observation.
-        ``lookahead`` > 1 makes the controller compute that many control periods per observation, as the wbc
-        node does across processes (:meth:`ControllerSide.compute_ahead`); the result is the same, bit for bit.
+        The loop is the one the ROS nodes run, with the two sides of :mod:`mtmb_ros.scenario.lockstep` in one
+        process: the controller turns an ``Observation`` into ``Output`` (s), the simulation turns them into the
+        next observation. ``lookahead`` > 1 makes the controller compute that many control periods per
+        observation, as the wbc node does across processes (``ControllerSide.compute_ahead``); the result is the
+        same, bit for bit.
         ``on_step(sim_side)``, if given, is called at the fault and after every control period (the renderer's
         recorder: :mod:`mtmb_ros.viz.record`); None costs nothing.
         """
