@@ -172,7 +172,7 @@ def run_all(out, algorithms, reps, overrides, t_start):
 
 
 def choose_solutions(keys, sample, seed=0):
-    """The solutions the stability check re-runs: all (``sample`` 0), or a seeded uniform sample of them.
+    """Return the solutions the stability check re-runs: all (``sample`` 0), or a seeded uniform sample.
 
     The paper re-ran 310 solutions; a sample keeps the check's cost bounded, and the same seed gives the same
     sample on every resume.
@@ -250,7 +250,7 @@ def _duration(seconds):
 
 
 def git_commit():
-    """The code's commit and whether the tree has uncommitted changes (None, None outside a git checkout)."""
+    """Return the code's commit and whether the tree has uncommitted changes (None, None outside git)."""
     import subprocess
     root = os.path.dirname(HERE)
     try:
@@ -355,8 +355,11 @@ PUBLISHED = ('comparison.json', 'comparison.md', 'comparison.png', 'stability.js
 
 
 def publish(out, folders, algorithms, target):
-    """Copy the small outputs into ``target``: the report, the plot, the stability check, and per experiment
-    its summary.json and its log gzipped (evaluations.jsonl.gz). Returns the total size in bytes."""
+    """Copy the small outputs into ``target``; return their total size in bytes.
+
+    The report, the plot, the stability check, the provenance, and per experiment its summary.json and its
+    log gzipped (evaluations.jsonl.gz).
+    """
     import gzip
     import shutil
     os.makedirs(target, exist_ok=True)

@@ -46,7 +46,7 @@ def describe(values: Sequence[Optional[float]]) -> Dict[str, Any]:
 
 
 def smallest_p(n1: int, n2: int) -> float:
-    """The smallest two-sided p-value a Mann-Whitney U test can reach with samples of n1 and n2 (no ties)."""
+    """Return the smallest two-sided p-value a Mann-Whitney U test can reach with n1 and n2 values (no ties)."""
     return min(1.0, 2.0 / math.comb(n1 + n2, n1)) if n1 and n2 else 1.0
 
 
@@ -130,7 +130,7 @@ def _p(test: Optional[Mapping[str, Any]]) -> str:
 
 
 def table(cmp: Mapping[str, Any]) -> List[str]:
-    """The Markdown table: per algorithm, both metrics as mean +- std; median [25%, 75%], the p-values."""
+    """Return the Markdown table: per algorithm, both metrics as mean +- std; median [25%, 75%], the p-values."""
     ref = cmp['reference']
     lines = ['| algorithm | runs | % tasks solved | p vs ' + NAMES.get(ref, ref) + ' | solutions per solved task '
              '| p vs ' + NAMES.get(ref, ref) + ' | paper: % solved | paper: solutions |',
@@ -149,7 +149,7 @@ def table(cmp: Mapping[str, Any]) -> List[str]:
 
 
 def conclusion(cmp: Mapping[str, Any], alpha: float = 0.05) -> str:
-    """What the tests can and cannot say with these replications (computed, not written for one result)."""
+    """Say what the tests can and cannot show with these replications (computed, not written for one result)."""
     ref = cmp['reference']
     tests = [(m, o, t) for m, by in cmp['tests'].items() for o, t in by.items()]
     if not tests:
@@ -173,7 +173,7 @@ def conclusion(cmp: Mapping[str, Any], alpha: float = 0.05) -> str:
 
 
 def min_replications(alpha: float = 0.05) -> int:
-    """The fewest replications per algorithm for which a two-sided p below ``alpha`` is attainable."""
+    """Return the fewest replications per algorithm for which a two-sided p below ``alpha`` is attainable."""
     n = 1
     while smallest_p(n, n) >= alpha:
         n += 1
