@@ -291,8 +291,11 @@ def report(out, folders, algorithms, cfg, stability, workers, posture):
     cmp = comparison.compare({a: folders[a] for a in algorithms})
     sums = {a: [res.read_json(os.path.join(f, 'summary.json')) for f in folders[a]] for a in algorithms}
     n_eval = sum(s['evaluations'] for ss in sums.values() for s in ss)
-    wall = sum(s['evaluations'] * s['mean_episode_wall_time'] for ss in sums.values() for s in ss)
-    episode = wall / n_eval if n_eval else 0.0
+    # Episodes simulated: evaluations less those taken from a sibling's log (reuse_episodes), which cost none.
+    n_run = sum(s['evaluations'] - s.get('reused_episodes', 0) for ss in sums.values() for s in ss)
+    wall = sum((s['evaluations'] - s.get('reused_episodes', 0)) * s['mean_episode_wall_time']
+               for ss in sums.values() for s in ss)
+    episode = wall / n_run if n_run else 0.0
     prov_path = os.path.join(out, 'provenance.json')
     runs = res.read_json(prov_path)['runs'] if os.path.exists(prov_path) else []
     commits = list(dict.fromkeys(r['commit'] for r in runs if r.get('commit')))
@@ -306,7 +309,8 @@ def report(out, folders, algorithms, cfg, stability, workers, posture):
     cmp.update({'default_rules': cfg.scenario.stop_rules, 'commit': commits[0] if commits else None,
                 'commits': commits, 'stability': None if not stability else
                 {k: v for k, v in stability.items() if k != 'episodes'},
-                'episode_cost_s': episode, 'minutes': elapsed / 60, 'evaluations': n_eval, 'workers': workers,
+                'episode_cost_s': episode, 'minutes': elapsed / 60, 'evaluations': n_eval,
+                'episodes_simulated': n_run, 'workers': workers,
                 'statuses': dict(sorted(statuses.items(), key=lambda kv: -kv[1])), 'paper': comparison.PAPER})
     full = PAPER_PROTOCOL['algorithms'] * PAPER_PROTOCOL['replications'] * PAPER_PROTOCOL['budget'] * episode
     solved_any = sorted({t for r in cmp['algorithms'].values() for t in r['solved_tasks']})
@@ -321,7 +325,8 @@ def report(out, folders, algorithms, cfg, stability, workers, posture):
         f'algorithm: {solved_any} (task 2 s: situation s, right hand; 2 s + 1: both hands). Paper: 200 tasks, '
         f'25,000 evaluations, 25 replications.', '',
         comparison.conclusion(cmp), '',
-        f'Evaluations: {n_eval}; wall time of the whole comparison: {elapsed / 60:.1f} min with {workers} '
+        f'Evaluations: {n_eval} ({n_run} episodes simulated, the rest reused from a sibling experiment\'s log); '
+        f'wall time of the whole comparison: {elapsed / 60:.1f} min with {workers} '
         f'worker(s); mean episode wall time on a worker: {episode:.2f} s. Statuses: '
         + ', '.join(f'{k} {v}' for k, v in cmp['statuses'].items()) + '.',
         f'Code: {", ".join(c[:7] for c in commits) or "unknown"}.',
