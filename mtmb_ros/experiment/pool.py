@@ -12,8 +12,7 @@ goes to another worker at once instead of back to the same one.
 
 from dataclasses import dataclass, field
 
-from mtmb_ros.scenario.result import WORKER_TIMEOUT
-
+WORKER_TIMEOUT = 'worker_timeout'
 BENCH_FIRST, BENCH_MAX = 2.0, 30.0       # s: a worker that failed waits 2, 4, 8 ... s, at most 30 s
 
 

@@ -2,14 +2,13 @@
 
 import pytest
 
-from mtmb_ros.config import load_config
-from mtmb_ros.experiment.situations import sample_situation
 from mtmb_ros.scenario.episode import Evaluator
+from mtmb_ros.scenario.situation import sample_situation
 
 
 @pytest.fixture(scope='session')
 def evaluator():
-    return Evaluator(load_config())
+    return Evaluator()
 
 
 @pytest.fixture(scope='session')
