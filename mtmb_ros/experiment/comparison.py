@@ -178,3 +178,21 @@ def min_replications(alpha: float = 0.05) -> int:
     while smallest_p(n, n) >= alpha:
         n += 1
     return n
+
+
+def recount(rows: Sequence[Mapping[str, Any]], tasks: int, f_max: float) -> Dict[str, Any]:
+    """Recount both metrics from an experiment's log rows alone (what a reader of a published log can check).
+
+    A solution is an archive cell (a pair of cells for both hands) holding an elite of fitness ``f_max``: the
+    number of distinct cells of a task that some evaluation reached with fitness ``f_max``, whatever came first
+    (an elite is replaced only by a better one, and nothing beats ``f_max``).
+    """
+    cells: Dict[int, set] = {t: set() for t in range(tasks)}
+    for r in rows:
+        if r.get('cells') is not None and r['fitness'] >= f_max - 1e-9:
+            cells[int(r['task'])].add(tuple(r['cells']))
+    solved = [t for t, c in cells.items() if c]
+    n_sol = sum(len(c) for c in cells.values())
+    return {'evaluations': len(rows), 'tasks_solved': len(solved), 'tasks_solved_pct': 100.0 * len(solved) / tasks,
+            'solutions': n_sol, 'solutions_per_solved_task': n_sol / len(solved) if solved else 0.0,
+            'solved_tasks': solved}
