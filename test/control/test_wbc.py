@@ -115,9 +115,9 @@ def test_without_torque_rows_the_torques_still_satisfy_the_dynamics(ev):
     x = c.solution
     nv, nc = c.nv, c.nv + c.nf
     M = np.triu(c.data.M) + np.triu(c.data.M, 1).T
-    expected = M[6:] @ x[:nv] - c._JcT[6:] @ x[nv:nc] + c.data.nle[6:]
+    expected = M[6:] @ x[:nv] - c.qp.JcT[6:] @ x[nv:nc] + c.data.nle[6:]
     assert np.allclose(c.torques(), expected[c.v_idx - 6])
-    base = M[:6] @ x[:nv] + c.data.nle[:6] - c._JcT[:6] @ x[nv:nc]
+    base = M[:6] @ x[:nv] + c.data.nle[:6] - c.qp.JcT[:6] @ x[nv:nc]
     # The unactuated rows hold to OSQP's termination criterion, eps_abs + eps_rel * |row scale| (the settings in
     # use: 1e-4 and 1e-3 by default).
     st = c.solver._prob._solver.get_settings()

@@ -47,14 +47,14 @@ def test_reflex_contact_starts_at_the_target_and_moves_to_the_touch(dr, dr_situa
     assert not ctl.in_contact('right')
     side.compute_ahead(ep.Observation(1, False, False))
     assert ctl.in_contact('right') and not ctl.in_contact('left')
-    assert np.allclose(ctl._hand_contact_ref[0], side.targets['right'])
+    assert np.allclose(ctl.hands[0].contact_ref, side.targets['right'])
     # The model believes in a push of at least hand_fmin (30 N) before the hand touches anything, to OSQP's
     # tolerance (relative 1e-3 of the largest constraint row: the dynamics rows, hundreds of N).
     nv = ctl.nv
     assert ctl.solution[nv + 24 + 2] > ctl.cfg.hand_fmin - 0.5
     before = ctl._model_hand_position(0)
     side.compute_ahead(ep.Observation(2, True, False))      # the first touch: the reference moves there
-    assert np.allclose(ctl._hand_contact_ref[0], before)
+    assert np.allclose(ctl.hands[0].contact_ref, before)
     assert np.linalg.norm(before - side.targets['right']) > 0.05
 
 
@@ -77,10 +77,10 @@ def test_momentum_rows_are_the_weighted_angular_centroidal_map(dr):
     d = ctl.model.createData()
     pin.computeCentroidalMapTimeVariation(ctl.model, d, ctl.q, ctl.v)
     w = np.sqrt(ctl.cfg.momentum_weight)
-    rows = slice(ctl._t_mom, ctl._t_mom + 2)
-    assert np.allclose(ctl._task_J[rows], w * d.Ag[3:5])
+    rows = ctl.qp.task_rows['momentum']
+    assert np.allclose(ctl.qp.task_J[rows], w * d.Ag[3:5])
     L = d.Ag[3:5] @ ctl.v
-    assert np.allclose(ctl._task_r[rows], w * (-ctl.cfg.momentum_kp * L - d.dAg[3:5] @ ctl.v))
+    assert np.allclose(ctl.qp.task_r[rows], w * (-ctl.cfg.momentum_kp * L - d.dAg[3:5] @ ctl.v))
 
 
 def test_without_self_contacts_robot_geoms_never_collide_with_each_other(dr):

@@ -1,0 +1,79 @@
+"""The whole-body controller's parameters: task weights and gains, contact and limit settings, the QP backend."""
+
+from dataclasses import dataclass, field, fields
+import math
+
+from mtmb_ros.params import from_mapping
+
+
+@dataclass
+class WbcConfig:
+    """Weights and gains (D-Reflex's starting values unless said otherwise; kd = 2 sqrt(kp))."""
+
+    dt: float = 0.002
+    open_loop: bool = True
+    backend: str = 'osqp'
+    qp_settings: dict = field(default_factory=dict)
+    com_weight: float = 1000.0
+    com_kp: float = 30.0
+    com_axes: tuple = (1.0, 1.0, 0.0)          # xy only
+    torso_weight: float = 0.0
+    torso_kp: float = 30.0
+    momentum_weight: float = 1000.0            # angular momentum (x, y) damping task (D-Reflex)
+    momentum_kp: float = 30.0
+    hand_weight: float = 1000.0
+    hand_kp: float = 30.0
+    posture_weight: float = 0.3
+    posture_kp: float = 10.0
+    left_arm_posture_scale: float = 1.0        # > 1 keeps the balance task from swinging the left arm
+    foot_kp: float = 30.0                      # drift correction of the rigid foot contacts
+    hand_contact_kp: float = 30.0
+    hand_contact_weight: float = 10000.0       # hand held at its contact point (cost, see _build)
+    # When a hand becomes a contact: 'touch' (at its first wall contact, held where it touched) or 'reflex'
+    # (D-Reflex: at the reflex time, with the wall target as its reference and at least hand_fmin of push,
+    # the reference moved to the touching pose at the first wall contact).
+    hand_contact: str = 'touch'
+    mu: float = 0.3
+    foot_fmin: float = 5.0
+    foot_fmax: float = 1500.0
+    foot_corners: tuple = (0.1, -0.11, 0.069, -0.069)   # x+, x-, y+, y- of the sole (0.21 x 0.138 m)
+    hand_mu: float = 0.3
+    hand_fmin: float = 30.0
+    hand_fmax: float = 1500.0
+    hand_push: float = 30.0                    # the hand force is regularised toward this push (N)
+    force_reg: float = 1e-3
+    dv_reg: float = 1e-6
+    limit_horizon: float = 0.02                # s: joint position limits are enforced this far ahead
+    relax_on_failure: bool = True              # retry an infeasible QP without position and torque limits
+    # Torque-limit rows: None = only in closed loop. Open loop never applies the QP's torques (the servos make
+    # their own, clamped to the URDF efforts) and D-Reflex's TSID has no actuation bounds; these dense rows
+    # were two thirds of A's nonzeros and about 40% of an OSQP step.
+    torque_limits: object = None
+
+    @classmethod
+    def from_dict(cls, d):
+        """Build from a mapping (a config section); unknown keys and bad values raise ``ValueError``."""
+        return from_mapping(cls, d, 'controller')
+
+    def validate(self):
+        """Raise ``ValueError`` on an out-of-range value."""
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ValueError(f'controller parameter {f.name} must be finite, got {v}')
+        if not 0 < self.dt <= 0.02:
+            raise ValueError(f'controller dt must be in (0, 0.02] s, got {self.dt}')
+        if self.hand_contact not in ('touch', 'reflex'):
+            raise ValueError("controller parameter hand_contact must be 'touch' or 'reflex', got "
+                             f'{self.hand_contact!r}')
+        for k in ('momentum_weight', 'momentum_kp', 'com_weight', 'torso_weight', 'hand_weight', 'posture_weight',
+                  'force_reg', 'com_kp', 'torso_kp', 'hand_kp', 'posture_kp', 'foot_kp', 'hand_contact_kp',
+                  'hand_contact_weight', 'mu',
+                  'hand_mu'):
+            if getattr(self, k) < 0:
+                raise ValueError(f'controller parameter {k} must be >= 0, got {getattr(self, k)}')
+        if self.torque_limits not in (None, True, False):
+            raise ValueError(f'controller parameter torque_limits must be true, false or null, got '
+                             f'{self.torque_limits!r}')
+        if not 0 <= self.foot_fmin < self.foot_fmax or not 0 <= self.hand_fmin < self.hand_fmax:
+            raise ValueError('force bounds must satisfy 0 <= fmin < fmax')

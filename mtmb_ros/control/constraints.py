@@ -1,0 +1,95 @@
+"""The controller's hard constraints besides the contacts: dynamics, joint limits, and the friction pyramids."""
+
+import numpy as np
+
+
+def friction_pyramid(qp, rows, cols, mu):
+    """Linearised friction cones ``|f_t| <= mu f_n`` (two tangents) of consecutive contact points.
+
+    ``cols``: the points' forces, 3 per point (two tangents, then the normal); ``rows``: 4 per point.
+    The rows are constant: each force is expressed in its contact's own frame.
+    """
+    a = qp.A[rows, cols]
+    for j in range(a.shape[1] // 3):
+        r, c = 4 * j, 3 * j
+        a[r, c], a[r, c + 2] = 1.0, -mu
+        a[r + 1, c], a[r + 1, c + 2] = -1.0, -mu
+        a[r + 2, c + 1], a[r + 2, c + 2] = 1.0, -mu
+        a[r + 3, c + 1], a[r + 3, c + 2] = -1.0, -mu
+    qp.lb[rows] = -np.inf
+    qp.ub[rows] = 0.0
+
+
+class Dynamics:
+    """Floating-base dynamics ``M dv + h = S' tau + Jc' f``.
+
+    The base rows are equalities; the actuated rows (with ``torque_rows``) bound the torques by the efforts.
+    """
+
+    def __init__(self, data, qp, tau_max, torque_rows):
+        self._data, self._JcT, self.torque_rows = data, qp.JcT, torque_rows
+        dv, f = qp.cols['dv'], qp.cols.span('foot_forces', 'hand_forces')
+        r, t = qp.rows['dynamics'], qp.rows['torques']
+        self._A, self._Af, self._lb, self._ub = qp.A[r, dv], qp.A[r, f], qp.lb[r], qp.ub[r]
+        self._At, self._Atf, self._lbt, self._ubt = qp.A[t, dv], qp.A[t, f], qp.lb[t], qp.ub[t]
+        self._tau_max = tau_max
+        nv = dv.stop - dv.start
+        self._tril = np.tril_indices(nv, -1)
+        self._tril6 = np.tril_indices(6, -1)
+
+    def update(self, q, v):
+        M, h = self._data.M, self._data.nle
+        # CRBA fills the upper triangle only; the base rows miss the lower part of their 6 x 6 block.
+        M[self._tril6] = M.T[self._tril6]
+        self._A[:] = M[:6]
+        np.negative(self._JcT[:6], out=self._Af)
+        np.negative(h[:6], out=self._lb)
+        self._ub[:] = self._lb
+        if self.torque_rows:
+            M[self._tril] = M.T[self._tril]
+            self._At[:] = M[6:]
+            np.negative(self._JcT[6:], out=self._Atf)
+            np.subtract(-self._tau_max, h[6:], out=self._lbt)
+            np.subtract(self._tau_max, h[6:], out=self._ubt)
+
+    def relax(self):
+        """Drop the torque bounds (the simulated servos clamp to the efforts anyway)."""
+        if self.torque_rows:
+            self._lbt[:], self._ubt[:] = -np.inf, np.inf
+
+
+class JointLimits:
+    """Joint position limits, enforced ``limit_horizon`` ahead, and velocity limits, as bounds on dv."""
+
+    def __init__(self, qp, qlo, qhi, vmax, cfg):
+        r = qp.rows['limits']
+        n = r.stop - r.start
+        qp.A[r, qp.cols['dv']][:, 6:] = np.eye(n)
+        self._lb, self._ub = qp.lb[r], qp.ub[r]
+        self._qlo, self._qhi, self._vmax = qlo, qhi, vmax
+        self._H, self._idt = cfg.limit_horizon, 1.0 / cfg.dt
+        self._c = 2.0 / self._H ** 2
+        self.vlo, self.vhi, self._lo, self._hi = (np.zeros(n) for _ in range(4))
+
+    def update(self, q, v):
+        qa, va = q[7:], v[6:]
+        vlo, vhi, lo, hi = self.vlo, self.vhi, self._lo, self._hi
+        np.subtract(-self._vmax, va, out=vlo)
+        vlo *= self._idt
+        np.subtract(self._vmax, va, out=vhi)
+        vhi *= self._idt
+        # 2 (q_lim - q - H v) / H^2, capped by the velocity limits
+        np.multiply(self._H, va, out=lo)
+        lo += qa
+        np.subtract(self._qhi, lo, out=hi)
+        np.subtract(self._qlo, lo, out=lo)
+        lo *= self._c
+        hi *= self._c
+        np.maximum(lo, vlo, out=lo)
+        np.minimum(hi, vhi, out=hi)
+        np.minimum(lo, hi, out=self._lb)
+        np.maximum(hi, lo, out=self._ub)
+
+    def relax(self):
+        """Keep the velocity limits only (a joint at its position limit at full speed can make the QP infeasible)."""
+        self._lb[:], self._ub[:] = self.vlo, self.vhi

@@ -1,0 +1,266 @@
+"""The controller's tasks (contacts and costs): each fills its own blocks of the preallocated QP, in place.
+
+A task is built once on views of :class:`~mtmb_ros.control.layout.QPArrays` (its rows of A, lb and ub, its
+columns of the contact Jacobian, its rows of the weighted task Jacobians and references) and its ``update(q, v)``
+fills them at every control step from the model's data, which the controller has already brought to the
+step's state (all terms, frame placements, and a zero-acceleration pass whose classical accelerations are the
+drifts ``dJ v``). Task costs are ``1/2 |w (J dv - a)|^2`` with ``a = -kp e - kd de + a_ref - dJ v``; each task
+writes ``w J`` and ``w a``. Every update is numpy views and in-place operations: no per-step allocation beyond
+Pinocchio's returns and a few 3-vectors.
+"""
+
+from functools import lru_cache, partial
+import math
+
+import numpy as np
+
+from .constraints import friction_pyramid
+
+
+def _kd(kp):
+    return 2.0 * math.sqrt(kp)
+
+
+def _getters(pin, model, data, frame):
+    """Bound getters of a frame's Jacobian, velocity and classical acceleration (local world-aligned)."""
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    return (partial(pin.getFrameJacobian, model, data, frame, lwa),
+            partial(pin.getFrameVelocity, model, data, frame, lwa),
+            partial(pin.getFrameClassicalAcceleration, model, data, frame, lwa))
+
+
+@lru_cache(maxsize=64)
+def _contact_frame_cached(n):
+    nrm = np.array(n)
+    t1 = np.cross([0.0, 0.0, 1.0], nrm)
+    t1 /= max(np.linalg.norm(t1), 1e-9)
+    return np.column_stack([t1, np.cross(nrm, t1), nrm])
+
+
+def contact_frame(normal):
+    """Rotation whose columns are (wall tangent, up, normal): hand forces are expressed in it."""
+    return _contact_frame_cached(tuple(normal))
+
+
+def com_weights(cfg):
+    """Return the CoM task's axes (those of nonzero weight) and their square-root weights."""
+    w = math.sqrt(cfg.com_weight) * np.asarray(cfg.com_axes, dtype=float)
+    axes = np.flatnonzero(w)
+    return axes, w[axes]
+
+
+class FootContact:
+    """A sole held where it stands: 6 equality rows ``J dv = -kp e - kd J v - dJ v`` (rigid contact).
+
+    Its force is four corner forces in the sole frame, so that the corner wrench map is constant in the local
+    frame (``J_local' G``) and so are its rows: a friction pyramid per corner and a normal-force bound per
+    corner (which also keeps the centre of pressure inside the sole).
+    """
+
+    def __init__(self, pin, model, data, qp, name, frame, cfg):
+        self._data, self.frame, self._log3 = data, frame, pin.log3
+        self._jac, self._vel, self._acc = _getters(pin, model, data, frame)
+        self._jac_local = partial(pin.getFrameJacobian, model, data, frame, pin.ReferenceFrame.LOCAL)
+        r, f = qp.rows[f'feet/{name}'], qp.cols[f'foot_forces/{name}']
+        self._A, self._lb, self._ub = qp.A[r, qp.cols['dv']], qp.lb[r], qp.ub[r]
+        self._JcT = qp.contact_columns(f)
+        xp, xn, yp, yn = cfg.foot_corners
+        corners = np.array([[xp, yp, 0.0], [xp, yn, 0.0], [xn, yp, 0.0], [xn, yn, 0.0]])
+        G = np.zeros((6, 12))        # corner wrenches in the sole frame: [f; c x f]
+        for j, cj in enumerate(corners):
+            G[:3, 3 * j:3 * j + 3] = np.eye(3)
+            G[3:, 3 * j:3 * j + 3] = [[0.0, -cj[2], cj[1]], [cj[2], 0.0, -cj[0]], [-cj[1], cj[0], 0.0]]
+        self._G = G
+        self.kp, self._kd = cfg.foot_kp, _kd(cfg.foot_kp)
+        self._e, self._a = np.zeros(6), np.zeros(6)
+        friction_pyramid(qp, qp.rows[f'foot_friction/{name}'], f, cfg.mu)
+        fz = qp.rows[f'foot_fz/{name}']
+        for j in range(4):
+            qp.A[fz.start + j, f.start + 3 * j + 2] = 1.0
+        qp.lb[fz] = cfg.foot_fmin / 4
+        qp.ub[fz] = cfg.foot_fmax / 4
+
+    def set_reference(self, pose):
+        """Hold the sole at ``pose`` (SE3), cached as plain arrays (an SE3 attribute read costs about 0.5 us)."""
+        self.ref = pose
+        self._p = pose.translation.copy()
+        self._R = pose.rotation.copy()
+        self._RT = self._R.T.copy()
+
+    def update(self, q, v):
+        self._A[:] = self._jac()
+        np.matmul(self._jac_local().T, self._G, out=self._JcT)
+        pose = self._data.oMf[self.frame]
+        e, a = self._e, self._a
+        np.subtract(pose.translation, self._p, out=e[:3])
+        np.matmul(self._R, self._log3(self._RT @ pose.rotation), out=e[3:])
+        np.multiply(-self._kd, self._vel().vector, out=a)
+        a -= self._acc().vector
+        a -= self.kp * e
+        self._lb[:] = a
+        self._ub[:] = a
+
+
+class Hand:
+    """A hand: a position task while free; once it touches, a unilateral contact held at a point.
+
+    The contact's motion is a high-weight cost, not an equality: with both feet rigid, a rigid hand closes a
+    kinematic loop that joint and torque limits can make infeasible. Its force (in the wall's contact frame:
+    tangent, up, normal toward the robot) is zero while the hand is free, and in contact lies in a friction
+    pyramid with a bounded normal push, regularised toward ``hand_push``.
+    """
+
+    def __init__(self, pin, model, data, qp, name, frame, cfg):
+        self._data, self.frame = data, frame
+        self._jac, self._vel, self._acc = _getters(pin, model, data, frame)
+        f, tr = qp.cols[f'hand_forces/{name}'], qp.task_rows[f'hands/{name}']
+        self._JcT = qp.contact_columns(f)
+        self._J, self._r = qp.task_J[tr], qp.task_r[tr]
+        self.kp, self._kd, self._w = cfg.hand_kp, _kd(cfg.hand_kp), math.sqrt(cfg.hand_weight)
+        self.contact_kp, self._contact_kd = cfg.hand_contact_kp, _kd(cfg.hand_contact_kp)
+        self._w_contact = math.sqrt(cfg.hand_contact_weight)
+        self._a = np.zeros(3)
+        friction_pyramid(qp, qp.rows[f'hand_friction/{name}'], f, cfg.hand_mu)
+        box = qp.rows[f'hand_force/{name}']
+        qp.A[box, f] = np.eye(3)
+        self._lb_f, self._ub_f, self._g = qp.lb[box], qp.ub[box], qp.g[f]
+        self._fmin, self._fmax = cfg.hand_fmin, cfg.hand_fmax
+        self._push_g = -cfg.force_reg * np.array([0.0, 0.0, cfg.hand_push])
+        self._rows_set = None          # contact state the force rows were last set for
+        self.reset(np.zeros(3))
+
+    def reset(self, pos):
+        """Free, tracking ``pos`` at rest."""
+        self.ref, self.vref, self.aref = pos.copy(), np.zeros(3), np.zeros(3)
+        self.contact = False
+        self.contact_ref = np.zeros(3)
+        self.set_normal(np.array([0.0, 1.0, 0.0]))
+
+    def set_normal(self, normal):
+        """Set the contact normal (unit, toward the robot) and the contact frame built on it."""
+        self.normal = normal
+        self._R = contact_frame(normal)
+
+    def update(self, q, v):
+        J = self._jac()[:3]
+        p = self._data.oMf[self.frame].translation
+        vel = self._vel().linear
+        drift = self._acc().linear
+        np.matmul(J.T, self._R, out=self._JcT)
+        a = self._a
+        if self.contact:
+            w = self._w_contact
+            np.subtract(p, self.contact_ref, out=a)
+            a *= -self.contact_kp
+            a -= self._contact_kd * vel
+        else:
+            w = self._w
+            np.subtract(p, self.ref, out=a)
+            a *= -self.kp
+            a -= self._kd * (vel - self.vref)
+            a += self.aref
+        a -= drift
+        np.multiply(w, J, out=self._J)
+        np.multiply(w, a, out=self._r)
+        if self.contact != self._rows_set:       # the force bounds change with the contact only
+            self._set_force_rows()
+
+    def _set_force_rows(self):
+        if self.contact:
+            self._lb_f[:] = (-np.inf, -np.inf, self._fmin)
+            self._ub_f[:] = (np.inf, np.inf, self._fmax)
+            self._g[:] = self._push_g
+        else:
+            self._lb_f[:] = self._ub_f[:] = 0.0
+            self._g[:] = 0.0
+        self._rows_set = self.contact
+
+
+class ComTask:
+    """The centre of mass held at its reference on the weighted axes (xy by default)."""
+
+    def __init__(self, pin, model, data, qp, cfg):
+        self._data = data
+        # Its velocity and drift from the zero-acceleration pass (no second kinematics pass).
+        self._com = partial(pin.centerOfMass, model, data, pin.KinematicLevel.ACCELERATION, False)
+        self.axes, self._w = com_weights(cfg)
+        self._w_col = self._w[:, None].copy()
+        tr = qp.task_rows['com']
+        self._J, self._r = qp.task_J[tr], qp.task_r[tr]
+        self.kp, self._kd = cfg.com_kp, _kd(cfg.com_kp)
+        self._a = np.zeros(3)
+        self.ref = np.zeros(3)
+
+    def update(self, q, v):
+        self._com()
+        d, a = self._data, self._a
+        np.subtract(d.com[0], self.ref, out=a)
+        a *= -self.kp
+        a -= self._kd * d.vcom[0]
+        a -= d.acom[0]
+        np.multiply(self._w_col, d.Jcom[self.axes], out=self._J)
+        np.multiply(self._w, a[self.axes], out=self._r)
+
+
+class TorsoTask:
+    """The torso's orientation held at its reference."""
+
+    def __init__(self, pin, model, data, qp, frame, cfg):
+        self._data, self.frame, self._log3 = data, frame, pin.log3
+        self._jac, self._vel, self._acc = _getters(pin, model, data, frame)
+        tr = qp.task_rows['torso']
+        self._J, self._r = qp.task_J[tr], qp.task_r[tr]
+        self.kp, self._kd, self._w = cfg.torso_kp, _kd(cfg.torso_kp), math.sqrt(cfg.torso_weight)
+        self._a = np.zeros(3)
+        self.set_reference(np.eye(3))
+
+    def set_reference(self, R):
+        """Hold the torso at rotation ``R`` (world)."""
+        self.ref = R
+        self._RT = R.T.copy()
+
+    def update(self, q, v):
+        R = self._data.oMf[self.frame].rotation
+        a, w = self._a, self._w
+        np.multiply(w, self._jac()[3:], out=self._J)
+        np.matmul(self.ref, self._log3(self._RT @ R), out=a)
+        a *= -self.kp
+        a -= self._kd * self._vel().angular
+        a -= self._acc().angular
+        np.multiply(w, a, out=self._r)
+
+
+class MomentumTask:
+    """Angular momentum about the CoM damped toward zero (TSID TaskMEquality: dL = -kp L), x and y only."""
+
+    def __init__(self, pin, model, qp, cfg):
+        self._data = model.createData()   # its own data: this pass redoes the kinematics the QP rows read
+        self._map = partial(pin.computeCentroidalMapTimeVariation, model, self._data)
+        tr = qp.task_rows['momentum']
+        self._J, self._r = qp.task_J[tr], qp.task_r[tr]
+        self.kp, self._w = cfg.momentum_kp, math.sqrt(cfg.momentum_weight)
+
+    def update(self, q, v):
+        self._map(q, v)
+        Ag, dAg, r = self._data.Ag, self._data.dAg, self._r
+        np.multiply(self._w, Ag[3:5], out=self._J)
+        np.multiply(-self.kp, Ag[3:5] @ v, out=r)
+        r -= dAg[3:5] @ v
+        r *= self._w
+
+
+class PostureTask:
+    """Joints toward the reference posture: the diagonal of P (constant, ``weights``) and the gradient g."""
+
+    def __init__(self, qp, weights, cfg):
+        self.weights = weights
+        self._g = qp.g[qp.cols['dv']][6:]
+        self.kp, self._kd = cfg.posture_kp, _kd(cfg.posture_kp)
+        self.ref = np.zeros(len(weights))
+
+    def update(self, q, v):
+        g = self._g
+        np.subtract(q[7:], self.ref, out=g)
+        g *= self.kp
+        g += self._kd * v[6:]
+        g *= self.weights
