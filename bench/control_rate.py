@@ -20,8 +20,8 @@ import multiprocessing
 import numpy as np
 
 from mtmb_ros.config import load_config
+from mtmb_ros.experiment.situations import sample_situation
 from mtmb_ros.scenario.episode import Evaluator
-from mtmb_ros.scenario.situation import sample_situation
 
 VARIANTS = {
     '500Hz_2ms': {'simulation': {'timestep': 0.002, 'control_dt': 0.002}},

@@ -19,8 +19,8 @@ import time
 import numpy as np
 
 from mtmb_ros.config import load_config
+from mtmb_ros.experiment.situations import sample_situation
 from mtmb_ros.scenario.episode import Evaluator
-from mtmb_ros.scenario.situation import sample_situation
 from mtmb_ros.sim import simulator as simmod
 
 

@@ -28,8 +28,8 @@ import numpy as np
 import yaml
 
 from mtmb_ros.config import load_config
+from mtmb_ros.experiment.situations import sample_situation
 from mtmb_ros.scenario.episode import Evaluator
-from mtmb_ros.scenario.situation import sample_situation
 from mtmb_ros.scenario.stop_rules import RULE_SETS
 
 

@@ -62,7 +62,8 @@ def parse():
 
 def main():
     args = parse()
-    from mtmb_ros.cli import launcher as la
+    from mtmb_ros.cli import launch_plan
+    from mtmb_ros.cli.supervisor import Launcher
     from mtmb_ros.config import load_config
     cfg = load_config(args.config)
     compare = dict(cfg.raw.get('compare') or {})
@@ -72,20 +73,20 @@ def main():
     os.makedirs(out, exist_ok=True)
     if args.report_only:
         return report_only(out, algorithms, reps, cfg, args)
-    raw = la.load_config(args.config)
+    raw = launch_plan.load_config(args.config)
     workers = args.workers or (raw.get('launch') or {}).get('workers', 2)
     overrides = {'experiment': {'results_root': out}}
     if args.analytic:
         overrides['experiment']['family'] = 'analytic'
         raw['launch'] = dict(raw.get('launch') or {}, nodes=[
             {'executable': 'optimizer_node'}, {'executable': 'analytic_worker', 'per_worker': True}])
-    specs, _ = la.plan_nodes(raw, workers, config_path=args.config)
+    specs, _ = launch_plan.plan_nodes(raw, workers, config_path=args.config)
     namespaces = sorted({s.namespace for s in specs if s.executable in ('worker', 'sim_node', 'analytic_worker')})
     for s in specs:
         if s.executable == 'optimizer_node':
             # Its results root is the comparison's folder: every experiment and the situation cache go there.
             s.parameters = dict(s.parameters, workers=namespaces, results_root=out)
-    launcher = la.Launcher(specs, log_dir=os.path.join(out, 'logs'), timeout=(raw.get('launch') or {}).get(
+    launcher = Launcher(specs, log_dir=os.path.join(out, 'logs'), timeout=(raw.get('launch') or {}).get(
         'timeout', 60))
     state = {'code': 0}
     t0 = time.time()

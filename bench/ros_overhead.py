@@ -55,12 +55,13 @@ def main(argv=None):
     args = ap.parse_args(argv)
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from mtmb_ros.config import load_config
+    from mtmb_ros.experiment.situations import sample_situation
     from mtmb_ros.nodes import convert
     from mtmb_ros.nodes.episode_client import EpisodeClient
     from mtmb_ros.scenario.episode import Evaluator
-    from mtmb_ros.scenario.situation import sample_situation
 
-    ev = Evaluator()
+    ev = Evaluator(load_config())
     s = sample_situation(2, 0, ev)
     msg = convert.situation_to_msg(s)
     jobs = COMMANDS * args.repeats

@@ -62,19 +62,20 @@ def main():
     from mtmb_ros import ros_env
     # A domain of its own (never the user's 42), localhost discovery, before rclpy is imported.
     ros_env.apply(domain_id=ros_env.test_domain_id(), force_domain=True)
-    from mtmb_ros.cli import launcher as la
+    from mtmb_ros.cli.launch_plan import pin_optimizer_to_plan, plan_nodes
     from mtmb_ros.cli.ros_tools import call_service, Session
+    from mtmb_ros.cli.supervisor import Launcher
     from mtmb_interfaces.srv import GetStatus, StartExperiment
 
     warmup = args.warmup if args.warmup is not None else max(1, args.episodes // 10)
     out = os.path.abspath(args.keep) if args.keep else tempfile.mkdtemp(prefix='mtmb-soak-')
     os.makedirs(out, exist_ok=True)
-    specs, _ = la.plan_nodes({}, 1, separate=args.separate)
-    la.pin_optimizer_to_plan(specs)
+    specs, _ = plan_nodes({}, 1, separate=args.separate)
+    pin_optimizer_to_plan(specs)
     for s in specs:
         if s.executable == 'optimizer_node':
             s.parameters = dict(s.parameters, results_root=out)
-    launcher = la.Launcher(specs, log_dir=os.path.join(out, 'logs'), timeout=120)
+    launcher = Launcher(specs, log_dir=os.path.join(out, 'logs'), timeout=120)
     state = {'code': 0}
 
     def body(_launcher):
@@ -121,7 +122,7 @@ def main():
     def guarded(_launcher):
         try:
             body(_launcher)
-        except Exception as e:     # noqa: B902 (report, then let the launcher stop the nodes)
+        except Exception as e:     # report, then let the launcher stop the nodes
             print(f'soak: {e}', flush=True)
             state['code'] = 1
     try:

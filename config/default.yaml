@@ -129,10 +129,10 @@ analytic:                  # the analytic family (tests and quick comparisons on
   reach_margin: [0.05, 0.2]
   no_contact_time: 4.5
 
-launch:                    # mtmb up (mtmb_ros/cli/launcher.py)
+launch:                    # mtmb up (mtmb_ros/cli/launch_plan.py)
   workers: 1               # worker namespaces /worker_<i> (--workers)
   timeout: 30.0            # s to wait for each node on the graph (--timeout)
-  nodes: null              # null: every registered node; or a list of entries (see launcher.py)
+  nodes: null              # null: every registered node; or a list of entries (see launch_plan.py)
   restarts: 5              # a node that dies is restarted at most this many times in a row, then given up
   restart_delay: 1.0       # s before the first restart, doubled at each one (at most 30 s)
 

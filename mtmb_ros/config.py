@@ -126,11 +126,11 @@ def _mapping(data, source):
 
 @dataclass
 class LaunchConfig:
-    """The ``launch`` section (``mtmb up``): see mtmb_ros/cli/launcher.py."""
+    """The ``launch`` section (``mtmb up``): see mtmb_ros/cli/launch_plan.py."""
 
     workers: int = 1
     timeout: float = 30.0
-    nodes: object = None          # None: every registered node (see launcher.default_entries)
+    nodes: object = None          # None: every registered node (see launch_plan.default_entries)
     restarts: int = 5             # a node that dies is restarted at most this many times, then given up
     restart_delay: float = 1.0    # s before the first restart; doubled at each one, at most 30 s
 

@@ -1,85 +1,18 @@
-"""Test session set-up: a ROS domain of its own, localhost discovery, helpers that start and stop real nodes.
+"""Test session fixtures: real nodes started and stopped, a client context, no process left behind.
 
-This runs before any test module imports rclpy: the session's ``ROS_DOMAIN_ID`` (derived from the pid, in
-1..101, never 0) replaces whatever the user set, and ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to LOCALHOST.
-Every process the tests start carries ``MTMB_TEST_SESSION=<pid>``; at the end of the session none may remain.
+The session set-up and the plain helpers are in :mod:`ros_session` (imported first: it sets the ROS
+environment before anything imports rclpy).
 """
 
-import io
 import os
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 
 import pytest
-
-from mtmb_ros import ros_env
-
-TEST_DOMAIN = ros_env.test_domain_id()
-SESSION_MARK = str(os.getpid())
-LOG_DIR = tempfile.mkdtemp(prefix='mtmb-test-log-')
-ros_env.apply(domain_id=TEST_DOMAIN, force_domain=True)
-os.environ['ROS_LOG_DIR'] = LOG_DIR
-os.environ['MTMB_TEST_SESSION'] = SESSION_MARK
-
-HERE = os.path.dirname(os.path.abspath(__file__))
-FIXTURE_NODE = os.path.join(HERE, 'fixtures', 'fixture_node.py')
-
-
-def test_env(**extra):
-    """Return the environment for processes started by tests."""
-    return ros_env.child_env(domain_id=TEST_DOMAIN, force_domain=True, MTMB_TEST_SESSION=SESSION_MARK, **extra)
-
-
-def session_processes():
-    """Return the pids (other than this one) whose environment carries this session's mark."""
-    mark = f'MTMB_TEST_SESSION={SESSION_MARK}'.encode()
-    found = []
-    for entry in os.listdir('/proc'):
-        if not entry.isdigit() or int(entry) == os.getpid():
-            continue
-        try:
-            with open(f'/proc/{entry}/environ', 'rb') as f:
-                if mark in f.read().split(b'\0'):
-                    with open(f'/proc/{entry}/stat', 'rb') as s:
-                        if s.read().split(b')')[-1].split()[0] != b'Z':
-                            found.append(int(entry))
-        except OSError:
-            continue
-    return found
-
-
-def stop_process_group(proc, timeout=5.0):
-    """Stop proc's process group: SIGINT, then SIGKILL; always reap."""
-    for sig, wait in ((signal.SIGINT, timeout), (signal.SIGKILL, 2.0)):
-        if proc.poll() is not None:
-            break
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            break
-        try:
-            proc.wait(timeout=wait)
-        except subprocess.TimeoutExpired:
-            continue
-    try:
-        os.killpg(proc.pid, signal.SIGKILL)  # leftovers of the group, if any
-    except ProcessLookupError:
-        pass
-    proc.wait(timeout=2.0)
-
-
-def wait_for_node(full_name, timeout=15.0, proc=None):
-    """Wait until full_name is on the graph; fail if proc exits first or at timeout."""
-    from mtmb_ros.cli.ros_tools import Session
-    with Session() as s:
-        end = time.monotonic() + timeout
-        while full_name not in s.node_names(include_hidden=True):
-            assert proc is None or proc.poll() is None, f'{full_name} exited with {proc.returncode}'
-            assert time.monotonic() < end, f'{full_name} not on the graph after {timeout} s'
-            s.executor.spin_once(timeout_sec=0.05)
+from ros_session import FIXTURE_NODE, session_processes, start_node_process, stop_process_group, \
+    test_env, wait_for_node
 
 
 @pytest.fixture
@@ -122,25 +55,6 @@ def module_fixture_node():
         stop_process_group(proc)
 
 
-def run_mtmb(*args, timeout=30.0, env=None, check=None):
-    """Run the real ``mtmb`` entry point (this venv's script) in a subprocess; return CompletedProcess."""
-    exe = os.path.join(os.path.dirname(sys.executable), 'mtmb')
-    cmd = [exe] if os.path.exists(exe) else [sys.executable, '-m', 'mtmb_ros.cli.main']
-    result = subprocess.run(cmd + [str(a) for a in args], env=env or test_env(), capture_output=True, text=True,
-                            timeout=timeout, stdin=subprocess.DEVNULL)
-    if check is not None:
-        assert result.returncode == check, (result.returncode, result.stdout, result.stderr)
-    return result
-
-
-def mtmb_inproc(*args):
-    """Run ``mtmb`` in this process; return (exit code, stdout text). stderr goes to capsys."""
-    from mtmb_ros.cli.main import main
-    out = io.StringIO()
-    code = main([str(a) for a in args], out=out)
-    return code, out.getvalue()
-
-
 @pytest.fixture(autouse=True, scope='session')
 def no_leaked_processes():
     """At the end of the session, no process started by the tests may remain (they are killed, then fail)."""
@@ -159,13 +73,6 @@ def no_leaked_processes():
 
 
 # -- workers for the node tests (test/nodes) ---------------------------------------------------------
-def start_node_process(module, namespace, *ros_args):
-    """Start ``python -m module`` in ``namespace``; return the process (its own process group)."""
-    argv = [sys.executable, '-m', module, '--ros-args', '-r', f'__ns:={namespace}', *ros_args]
-    return subprocess.Popen(argv, env=test_env(), start_new_session=True, stdin=subprocess.DEVNULL,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-
-
 @pytest.fixture(scope='module')
 def composed_worker():
     """Start a composed worker (sim_node + wbc_node in one process) in /w0."""

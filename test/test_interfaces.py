@@ -6,6 +6,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from mtmb_interfaces import msg, srv
 from mtmb_ros.cli import msg_yaml
 from mtmb_ros.cli.interface import all_interfaces, show_lines
+from mtmb_ros.scenario import result
 
 MESSAGES = ['Fault', 'Wall', 'Situation', 'ContactTargets', 'EpisodeResult', 'ExperimentProgress', 'ExperimentStatus',
             'EpisodeStart', 'SimStep', 'ControllerCommand']
@@ -82,11 +83,17 @@ def test_dict_and_yaml_round_trip(name):
 def test_constants():
     assert (msg.Fault.PASSIVE, msg.Fault.LOCKED, msg.Fault.AMPUTATED) == (1, 2, 3)
     assert (msg.ContactTargets.HANDS_RIGHT, msg.ContactTargets.HANDS_BOTH) == (0, 1)
-    assert msg.EpisodeResult.STATUS_TIMEOUT == 'timeout'
-    assert msg.EpisodeResult.STATUS_FORBIDDEN_WALL_CONTACT == 'forbidden_wall_contact'
-    assert msg.EpisodeResult.STATUS_WORKER_TIMEOUT == 'worker_timeout'
     assert [getattr(msg.ExperimentStatus, f'STATE_{s.upper()}') for s in
             ('idle', 'running', 'stopping', 'done', 'failed')] == ['idle', 'running', 'stopping', 'done', 'failed']
+
+
+def test_the_status_constants_of_episode_result_are_the_core_statuses():
+    """EpisodeResult.msg's STATUS_<NAME> is scenario/result.py's <NAME>, and each side has all of them."""
+    in_msg = {n[len('STATUS_'):]: getattr(msg.EpisodeResult, n) for n in dir(msg.EpisodeResult)
+              if n.startswith('STATUS_')}
+    in_core = {n: getattr(result, n) for n in dir(result) if getattr(result, n, None) in result.STATUSES}
+    assert in_msg == in_core
+    assert sorted(in_msg.values()) == sorted(result.STATUSES) and len(set(result.STATUSES)) == len(result.STATUSES)
 
 
 def test_every_interface_is_listed_and_importable():

@@ -26,7 +26,7 @@ FAMILIES = ('experiment', 'render', 'bag', 'node', 'topic', 'service', 'param', 
 #: Commands that live in a module of another name (``mtmb archive-figure`` is in ``cli/render.py``).
 MODULE_OF = {'archive-figure': 'render'}
 
-#: The launcher's commands (``mtmb_ros.cli.launcher``), defined below.
+#: The launcher's commands (``mtmb_ros.cli.launcher``: up, run; ``mtmb_ros.cli.demo``: demo), defined below.
 LAUNCHER_COMMANDS = ('up', 'demo', 'run')
 
 
@@ -79,8 +79,8 @@ def check_setup() -> Optional[str]:
 
 def _dispatch(args: argparse.Namespace) -> int:
     if args.command in LAUNCHER_COMMANDS:
-        from mtmb_ros.cli import launcher
-        commands = {'up': launcher.cmd_up, 'demo': launcher.cmd_demo, 'run': launcher.cmd_run}
+        from mtmb_ros.cli import demo, launcher
+        commands = {'up': launcher.cmd_up, 'demo': demo.cmd_demo, 'run': launcher.cmd_run}
         return commands[args.command](args)
     module = family_module(MODULE_OF.get(args.command, args.command))
     return module.COMMANDS[getattr(args, 'verb', None) or args.command](args)

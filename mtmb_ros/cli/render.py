@@ -74,8 +74,8 @@ def cmd_render(args):
         ev, situation, hands, command, logged = _logged(args)
         out = args.out_dir or os.path.join(args.from_dir, 'render', f'evaluation_{args.evaluation}')
     else:
-        from mtmb_ros.scenario.episode import check_command
-        from mtmb_ros.scenario.situation import sample_situation
+        from mtmb_ros.experiment.situations import sample_situation
+        from mtmb_ros.scenario.command import check_command
         ev = _evaluator(args.config)
         cmd, why = check_command(args.values, args.hands, ev.cfg.scenario)
         if cmd is None:
@@ -110,9 +110,10 @@ def render_episode(ev, situation, hands, command, out, fps=25.0, size=(640, 480)
 
 
 def _evaluator(config):
+    from mtmb_ros.config import load_config
     from mtmb_ros.scenario.episode import Evaluator
     try:
-        return Evaluator(config)
+        return Evaluator(load_config(config))
     except (OSError, ValueError) as e:
         raise CliError(f'config: {e}') from None
 
@@ -120,6 +121,7 @@ def _evaluator(config):
 def _logged(args):
     """Return the evaluator, situation, hands, command and log line of evaluation N of a results folder."""
     from mtmb_ros.experiment.results import LOG, read_json, read_log
+    from mtmb_ros.scenario.result import INVALID_COMMAND, WORKER_TIMEOUT
     from mtmb_ros.scenario.situation import situation_from_dict
     folder = args.from_dir
     for f in ('config.yaml', 'situations.json', LOG):
@@ -130,7 +132,7 @@ def _logged(args):
     if not rows:
         raise CliError(f'{folder}: no evaluation {args.evaluation} in {LOG}')
     row = rows[0]
-    if row.get('status') in ('invalid_command', 'worker_timeout'):
+    if row.get('status') in (INVALID_COMMAND, WORKER_TIMEOUT):
         raise CliError(f'evaluation {args.evaluation} has status {row["status"]}: nothing to render')
     sits = {s['id']: s for s in read_json(os.path.join(folder, 'situations.json'))}
     if row['situation'] not in sits or sits[row['situation']].get('family') == 'analytic':

@@ -16,14 +16,13 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, TYPE_CHECKING
 import numpy as np
 
 from mtmb_ros.robot.model import RIGHT_LEG_JOINTS
-from mtmb_ros.scenario.episode import STATUSES
+from mtmb_ros.scenario.result import STATUSES
 from . import results as res
 
 if TYPE_CHECKING:
     from mtmb_ros.config import Config
 
 FAULT_CODES = {None: 0, 'passive': 1, 'locked': 2, 'amputated': 3}
-ALL_STATUSES = STATUSES + ('worker_timeout',)
 HANDS = {'right': 0, 'both': 1}
 
 SCHEMA = {
@@ -102,12 +101,12 @@ def export(folders: Sequence[str], path: str, posture: bool = True, config: Opti
             if h in r['reached']:
                 out['reached'][i, col:col + 2] = r['reached'][h]
         out['fitness'][i] = r['fitness']
-        out['status'][i] = ALL_STATUSES.index(r['status'])
+        out['status'][i] = STATUSES.index(r['status'])
         if r['cells'] is not None:
             out['cell'][i, :len(r['cells'])] = r['cells']
         out['elite'][i] = is_elite
         out['solution'][i] = is_elite and r['fitness'] >= f_max - 1e-9
-    meta = {'experiments': meta_exp, 'statuses': list(ALL_STATUSES), 'fault_joints': list(RIGHT_LEG_JOINTS),
+    meta = {'experiments': meta_exp, 'statuses': list(STATUSES), 'fault_joints': list(RIGHT_LEG_JOINTS),
             'joint_names': jn, 'f_max': f_max, 'posture': bool(posture)}
     # numpy's annotation lets ``**out`` fill its ``allow_pickle`` flag too, which mypy cannot rule out.
     np.savez_compressed(path, meta=np.array(json.dumps(meta)), **out)  # type: ignore[arg-type]

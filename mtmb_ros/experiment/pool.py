@@ -12,7 +12,8 @@ goes to another worker at once instead of back to the same one.
 
 from dataclasses import dataclass, field
 
-WORKER_TIMEOUT = 'worker_timeout'
+from mtmb_ros.scenario.result import WORKER_TIMEOUT
+
 BENCH_FIRST, BENCH_MAX = 2.0, 30.0       # s: a worker that failed waits 2, 4, 8 ... s, at most 30 s
 
 

@@ -23,9 +23,9 @@ from mtmb_ros.qd import make_algorithm
 from mtmb_ros.qd.base import Outcome
 from mtmb_ros.qd.metrics import cells_per_hand, progress_row, summarize
 from mtmb_ros.qd.space import CommandSpace, make_tasks
+from mtmb_ros.scenario.result import WORKER_TIMEOUT
 from . import results as res
 
-WORKER_TIMEOUT = 'worker_timeout'
 REUSED = 'reused'     # the worker of a log row taken from a sibling experiment's log (reuse_episodes)
 # Config sections that do not change an episode's result (the algorithm, its budget, the launcher, the report).
 NOT_EPISODE = ('experiment', 'algorithms', 'variation', 'launch', 'compare')

@@ -23,7 +23,8 @@ from mtmb_ros.nodes import convert, guard, spinning
 from mtmb_ros.nodes.sim_node import LOCKSTEP_QOS
 from mtmb_ros.qd.analytic import AnalyticFamily
 from mtmb_ros.qd.space import CommandSpace
-from mtmb_ros.scenario.episode import check_command, EpisodeResult as CoreResult, invalid_result
+from mtmb_ros.scenario.command import check_command
+from mtmb_ros.scenario.result import EpisodeResult as CoreResult, invalid_result
 
 
 class AnalyticWorker(Node):

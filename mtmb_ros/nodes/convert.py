@@ -6,7 +6,7 @@ import numpy as np
 
 from mtmb_interfaces.msg import ContactTargets, ControllerCommand, EpisodeResult, Fault, SimStep, Situation
 from mtmb_ros.robot import faults as core_faults
-from mtmb_ros.scenario.episode import Observation, Output
+from mtmb_ros.scenario.lockstep import Observation, Output
 from mtmb_ros.scenario.situation import situation_from_dict
 from mtmb_ros.sim.simulator import RobotState
 
@@ -79,6 +79,17 @@ def result_to_msg(r, episode):
             pt = getattr(m, field)
             pt.x, pt.z = (float(v) for v in r.reached[hand])
     return m
+
+
+def result_dict_from_msg(m):
+    """Return the result dict of an EpisodeResult message (what ``Experiment.record`` takes)."""
+    reached = {}
+    if m.right_reached:
+        reached['right'] = (m.right_contact.x, m.right_contact.z)
+    if m.left_reached:
+        reached['left'] = (m.left_contact.x, m.left_contact.z)
+    return {'fitness': m.fitness, 'status': m.status, 'cells': list(m.cells) if len(m.cells) else None,
+            'reached': reached, 'events': list(m.events), 'wall_time': m.wall_time, 'episode': m.episode}
 
 
 def _f64(values):

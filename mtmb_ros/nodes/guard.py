@@ -22,7 +22,7 @@ def service(node, callback, what=None):
     def guarded(request, response):
         try:
             return callback(request, response)
-        except Exception as e:     # noqa: B902 (the last resort: answer instead of dying)
+        except Exception as e:     # the last resort: answer instead of dying
             _log(node, what, e)
             if hasattr(response, 'success'):
                 response.success = False
@@ -40,7 +40,7 @@ def callback(node, fn, what=None):
     def guarded(*args):
         try:
             return fn(*args)
-        except Exception as e:     # noqa: B902 (the last resort)
+        except Exception as e:     # the last resort
             _log(node, what, e)
             return None
     return guarded

@@ -1,15 +1,15 @@
 """Intra-process delivery of the lockstep between a sim node and a wbc node of one process.
 
-As rclcpp's intra-process communication, but one step further: when both ends of the lockstep live in one
-process (the composed ``worker``), what goes on ``episode_start``, ``sim_step`` and ``controller_command`` is
-handed to the other node's callback as it is: for the per-step topics, the core objects themselves
-(:class:`~mtmb_ros.scenario.episode.Observation`, a list of :class:`~mtmb_ros.scenario.episode.Output`), with no message
-built, no serialization, no DDS and no executor round (an EventsExecutor ``spin_once`` alone costs 50-100 us
-here, building and converting the two messages of a step about 30 us). The topics still exist and both nodes
-keep their publishers and subscriptions, so the graph is unchanged, and ``mtmb topic echo /worker_0/sim_step``
-still works: a lockstep message is built and published over DDS whenever a subscriber other than the peer
-node is matched (the peer drops those DDS copies, it has the data already). Separate processes
-(``sim_node`` + ``wbc_node``) use DDS only.
+As rclcpp's intra-process communication, but one step further: when both ends of the lockstep live in one process
+(the composed ``worker``), what goes on ``episode_start``, ``sim_step`` and ``controller_command`` is handed to the
+other node's callback as it is: for the per-step topics, the core objects themselves
+(:class:`~mtmb_ros.scenario.lockstep.Observation`, a list of :class:`~mtmb_ros.scenario.lockstep.Output`), with no
+message built, no serialization, no DDS and no executor round (an EventsExecutor ``spin_once`` alone costs 50-100 us
+here, building and converting the two messages of a step about 30 us). The topics still exist and both nodes keep
+their publishers and subscriptions, so the graph is unchanged, and ``mtmb topic echo /worker_0/sim_step`` still
+works: a lockstep message is built and published over DDS whenever a subscriber other than the peer node is matched
+(the peer drops those DDS copies, it has the data already). Separate processes (``sim_node`` + ``wbc_node``) use DDS
+only.
 
 Deliveries are queued, never nested (an episode is thousands of round trips): :func:`spinning.spin` serves
 the queue and gives the executor a round (services, timers, parameters) every ``SERVE_EXECUTOR_EVERY`` s.

@@ -12,14 +12,14 @@ stays silent for ``episode_timeout`` s or loses its controller gets its evaluati
 elsewhere (not counted twice), and is benched for a while (:mod:`mtmb_ros.experiment.pool`).
 
 This node only turns messages into calls of plain modules: :mod:`mtmb_ros.experiment.request` (the validation
-boundary and the results confinement), :mod:`mtmb_ros.experiment.pool` (the workers) and
+boundary and the results confinement), :mod:`mtmb_ros.experiment.pool` (the workers),
+:mod:`mtmb_ros.experiment.lifecycle` (its phases, the preparation) and
 :class:`mtmb_ros.experiment.runner.Experiment` (the experiment). Every callback is wrapped by
 :mod:`mtmb_ros.nodes.guard`. Parameters: ``config`` (YAML, empty: defaults), ``workers``, ``progress_period``,
 ``results_root`` (empty: the config's ``experiment.results_root``, from the working directory) and
 ``allow_results_outside_root`` (false: every results folder must resolve inside the results root).
 """
 
-import enum
 import os
 import threading
 import time
@@ -33,6 +33,7 @@ from mtmb_interfaces.srv import GetStatus, RunEpisode, StartExperiment, StopExpe
 from mtmb_ros.config import config_from_dict, raw_config
 from mtmb_ros.experiment import request as start_request
 from mtmb_ros.experiment import runner
+from mtmb_ros.experiment.lifecycle import Cancelled, finished_text, Phase, prepare_situations, running_text
 from mtmb_ros.experiment.pool import WorkerPool
 from mtmb_ros.nodes import convert, guard, spinning
 from mtmb_ros.nodes.sim_node import LOCKSTEP_QOS
@@ -42,29 +43,9 @@ STATUS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 RUN_EPISODE_TYPE = 'mtmb_interfaces/srv/RunEpisode'
 
 
-class Phase(enum.Enum):
-    """The one state of the node (what ``get_status`` reports is derived from it)."""
-
-    IDLE = 'idle'              # no experiment yet, or the last one was stopped
-    PREPARING = 'preparing'    # sampling the situations (in a thread)
-    RUNNING = 'running'        # dispatching evaluations
-    STOPPING = 'stopping'      # writing the results, or waiting for the preparation to end
-    DONE = 'done'
-    FAILED = 'failed'
-
-    @property
-    def busy(self):
-        """Return True while an experiment holds the node (a start is refused)."""
-        return self in (Phase.PREPARING, Phase.RUNNING, Phase.STOPPING)
-
-
 STATUS_OF = {Phase.IDLE: ExperimentStatus.STATE_IDLE, Phase.PREPARING: ExperimentStatus.STATE_RUNNING,
              Phase.RUNNING: ExperimentStatus.STATE_RUNNING, Phase.STOPPING: ExperimentStatus.STATE_STOPPING,
              Phase.DONE: ExperimentStatus.STATE_DONE, Phase.FAILED: ExperimentStatus.STATE_FAILED}
-
-
-class Cancelled(Exception):
-    """The preparation was stopped."""
 
 
 class RosWorker:
@@ -178,21 +159,21 @@ class OptimizerNode(Node):
     def on_accepted(self, name, ask, fut):
         try:
             resp = fut.result()
-        except Exception as e:     # noqa: B902 (a failed call is a refusal, not a dead node)
+        except Exception as e:     # a failed call is a refusal, not a dead node
             resp = RunEpisode.Response(success=False, message=f'call failed: {e}')
         self._apply(name, self.pool.accepted(name, ask, resp.success, resp.episode, resp.message,
                                              time.monotonic()))
 
     def on_result(self, name, msg):
         """Record an EpisodeResult of a worker if it is the one we wait for."""
-        self._apply(name, self.pool.result(name, msg.episode, result_from_msg(msg), time.monotonic()))
+        self._apply(name, self.pool.result(name, msg.episode, convert.result_dict_from_msg(msg), time.monotonic()))
 
     def _record(self, name, ask, result):
         if self.exp is None or self.phase is not Phase.RUNNING or ask.id not in self.exp.pending:
             return
         try:
             self.exp.record(ask, result, name)
-        except Exception as e:     # noqa: B902 (e.g. a full disk: the experiment fails, the node stays)
+        except Exception as e:     # e.g. a full disk: the experiment fails, the node stays
             self.fail(f'recording a result failed: {type(e).__name__}: {e}')
             return
         self.dispatch()
@@ -221,9 +202,7 @@ class OptimizerNode(Node):
         if using == self.using and not force:
             return
         self.using = using
-        resumed = f' (resumed after {self.exp.resumed} evaluations)' if self.exp.resumed else ''
-        text = f'running on {using} worker(s){resumed}' if using else f'waiting for a worker{resumed}'
-        self.set_phase(Phase.RUNNING, text)
+        self.set_phase(Phase.RUNNING, running_text(using, self.exp.resumed))
 
     def on_start(self, request, response):
         if self.phase.busy:
@@ -252,7 +231,6 @@ class OptimizerNode(Node):
 
     def _prepare(self, plan, cancel):
         """Sample (or read back) the situations, then open the experiment (worker thread)."""
-        from mtmb_ros.experiment import situations as sits
         cfg = plan.cfg
 
         def progress(i, n):
@@ -260,20 +238,15 @@ class OptimizerNode(Node):
                 raise Cancelled()
             self.message = f'situation {i}/{n} prepared'
         try:
-            progress(0, cfg.experiment.situations)
-            if cfg.experiment.family == 'talos':
-                core = sits.talos_situations(cfg, cache_dir=os.path.join(plan.root, '.situations'),
-                                             progress=progress)
+            core, meta = prepare_situations(plan, progress)
+            if core is not None:
                 msgs = [convert.situation_to_msg(s) for s in core]
-                meta = [s.describe() for s in core]
             else:
-                meta = sits.analytic_meta(cfg)
                 msgs = [convert.analytic_situation_msg(i, cfg.experiment.situation_seed)
                         for i in range(cfg.experiment.situations)]
             progress(cfg.experiment.situations, cfg.experiment.situations)
-            exp = runner.Experiment(plan.folder, cfg, meta)
-            self.prepared = (exp, msgs)
-        except Exception as e:     # noqa: B902 (any failure becomes the experiment's status, not a dead node)
+            self.prepared = (runner.Experiment(plan.folder, cfg, meta), msgs)
+        except Exception as e:     # any failure becomes the experiment's status, not a dead node
             self.prepared = e
 
     def _prepared(self):
@@ -307,10 +280,8 @@ class OptimizerNode(Node):
             try:
                 summary = exp.finish(state, plots=exp.evaluations > 0)   # nothing to plot yet: no empty plots
                 phase = Phase.DONE if summary['state'] == runner.STATE_DONE else Phase.IDLE
-                msg = (f"{summary['state']}: {summary['evaluations']} evaluations, "
-                       f"{summary['tasks_solved_pct']:.1f}% tasks solved, "
-                       f"{summary['solutions_per_solved_task']:.2f} solutions per solved task")
-            except Exception as e:     # noqa: B902
+                msg = finished_text(summary)
+            except Exception as e:     # the failure is the experiment's status
                 phase, msg = Phase.FAILED, f'writing results failed: {e}'
             self.final = (phase, msg)
         self.final = None
@@ -331,7 +302,7 @@ class OptimizerNode(Node):
                 self._release(name, ask, 'experiment failed')
             try:
                 self.exp.finish(runner.STATE_STOPPED, plots=False)
-            except Exception as e:     # noqa: B902 (the log is what counts; it is flushed line by line)
+            except Exception as e:     # the log is what counts; it is flushed line by line
                 self.get_logger().error(f'could not write the final summary: {e}')
         self.set_phase(Phase.FAILED, why)
 
@@ -359,7 +330,7 @@ class OptimizerNode(Node):
         if self.phase is Phase.RUNNING and self.exp is not None:
             try:
                 self.exp.finish(runner.STATE_STOPPED, plots=False)
-            except Exception as e:     # noqa: B902 (the log itself is already complete)
+            except Exception as e:     # the log itself is already complete
                 self.get_logger().error(f'could not write the final summary: {e}')
         super().destroy_node()
 
@@ -393,17 +364,6 @@ class OptimizerNode(Node):
     def on_status(self, request, response):
         response.status = self.status_msg()
         return response
-
-
-def result_from_msg(m):
-    """Return the result dict of an EpisodeResult message (what Experiment.record takes)."""
-    reached = {}
-    if m.right_reached:
-        reached['right'] = (m.right_contact.x, m.right_contact.z)
-    if m.left_reached:
-        reached['left'] = (m.left_contact.x, m.left_contact.z)
-    return {'fitness': m.fitness, 'status': m.status, 'cells': list(m.cells) if len(m.cells) else None,
-            'reached': reached, 'events': list(m.events), 'wall_time': m.wall_time, 'episode': m.episode}
 
 
 def main(args=None):

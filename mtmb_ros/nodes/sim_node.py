@@ -21,7 +21,6 @@ in-process (:mod:`mtmb_ros.nodes.intra_process`); they go out over DDS as well o
 (a monitor) is matched. Alone in its process, the node speaks DDS only.
 """
 
-import json
 import os
 import time
 
@@ -38,7 +37,10 @@ from mtmb_interfaces.srv import ResetScenario, RunEpisode
 from mtmb_ros.config import load_config
 from mtmb_ros.nodes import convert, guard, spinning
 from mtmb_ros.nodes.listeners import Listeners
-from mtmb_ros.scenario.episode import check_command, Evaluator, invalid_result, SimulationSide
+from mtmb_ros.scenario.command import check_command
+from mtmb_ros.scenario.episode import Evaluator
+from mtmb_ros.scenario.lockstep import SimulationSide
+from mtmb_ros.scenario.result import invalid_result, WORKER_TIMEOUT
 
 LOCKSTEP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -59,7 +61,6 @@ class SimNode(Node):
         self.ev = Evaluator(cfg)
         self.side = SimulationSide(self.ev)
         self.sc = cfg.scenario
-        self.prepared = {}
         # Episode ids start at the wall clock in ms, so that a restarted sim node never reuses an id that a
         # controller that stayed up still holds as its current episode.
         self.state, self.episode, self.last_seen = IDLE, int(time.time() * 1000), 0.0
@@ -109,17 +110,7 @@ class SimNode(Node):
     # -- situations -------------------------------------------------------------------------------------
     def situation(self, msg):
         """Return the prepared core situation of a message (cached); ``ValueError`` if unusable."""
-        s = convert.situation_from_msg(msg, self.sc)
-        unknown = sorted({f.joint for f in s.faults.faults} - set(self.ev.desc.joint_names))
-        if unknown:
-            raise ValueError(f'situation faults: unknown joint(s) {unknown}')
-        key = json.dumps(s.describe(), sort_keys=True)
-        if key not in self.prepared:
-            why = self.ev.prepare(s)
-            if why is not None:
-                raise ValueError(f'situation rejected: {why}')
-            self.prepared[key] = s
-        return self.prepared[key]
+        return self.ev.prepared(convert.situation_from_msg(msg, self.sc))
 
     # -- services ---------------------------------------------------------------------------------------
     def on_run_episode(self, request, response):
@@ -271,7 +262,7 @@ class SimNode(Node):
                 # Refuse episodes until a controller answers again or a new one appears.
                 self.silent = {bytes(i.endpoint_gid)
                                for i in self.get_publishers_info_by_topic(self.cmd_sub.topic_name)}
-            self.finish(EpisodeResult.STATUS_WORKER_TIMEOUT, why)
+            self.finish(WORKER_TIMEOUT, why)
 
     def monitor(self, force=False):
         """Publish clock and joint states every monitor_every steps, to whoever subscribes to them."""

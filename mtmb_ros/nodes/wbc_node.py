@@ -10,7 +10,7 @@ Parameter ``lookahead``: control periods answered per ``sim_step`` in open loop 
 processes, 1 in a composed worker, where a round trip costs next to nothing). The periods after the observed one
 are computed on the assumption that no hand touches the wall for the first time; at such a touch the sim node
 sends that step and the controller rolls back to it, so the result is the step-by-step one, bit for bit
-(:meth:`~mtmb_ros.scenario.episode.ControllerSide.compute_ahead`).
+(:meth:`~mtmb_ros.scenario.lockstep.ControllerSide.compute_ahead`).
 In a composed worker the lockstep messages to and from the sim node of the same process are delivered
 in-process (:mod:`mtmb_ros.nodes.intra_process`; DDS copies, sent only for monitors, are dropped here).
 """
@@ -24,7 +24,8 @@ from mtmb_interfaces.msg import ControllerCommand, EpisodeStart, SimStep
 from mtmb_ros.config import load_config
 from mtmb_ros.nodes import convert, guard, spinning
 from mtmb_ros.nodes.sim_node import LOCKSTEP_QOS
-from mtmb_ros.scenario.episode import ControllerSide, Evaluator
+from mtmb_ros.scenario.episode import Evaluator
+from mtmb_ros.scenario.lockstep import ControllerSide
 
 DDS_LOOKAHEAD = 16      # a round trip across processes is ~250 us here, half a control step (bench/ros_overhead.py)
 
@@ -51,7 +52,6 @@ class WbcNode(Node):
         self.add_on_set_parameters_callback(self._read_only)
         self.side = ControllerSide(self.ev)
         self.sc = cfg.scenario
-        self.prepared = {}
         self.episode, self.stepping = None, False
         self.link = None        # an intra_process.Link when the sim node runs in this process
         self.pub = self.create_publisher(ControllerCommand, 'controller_command', LOCKSTEP_QOS)
@@ -103,14 +103,7 @@ class WbcNode(Node):
                 self._send_ready(msg.episode)
             return
         try:
-            s = convert.situation_from_msg(msg.situation, self.sc)
-            key = json.dumps(s.describe(), sort_keys=True)
-            if key not in self.prepared:
-                why = self.ev.prepare(s)
-                if why is not None:
-                    raise ValueError(why)
-                self.prepared[key] = s
-            s = self.prepared[key]
+            s = self.ev.prepared(convert.situation_from_msg(msg.situation, self.sc))
             self.side.start(s, convert.hands_from_msg(msg.hands), tuple(msg.command))
         except ValueError as e:
             self.get_logger().error(f'episode {msg.episode}: {e}')

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from mtmb_ros.params import from_mapping
+from mtmb_ros.scenario.result import FALL, TIMEOUT
 
 from .archive import Cell, Reached
 from .base import Algorithm, Ask, Outcome
@@ -104,16 +105,16 @@ class AnalyticFamily:
         for k, h in enumerate(active):
             p = g[2 * k:2 * k + 2] + s['offset'][h]
             if np.any(p < lo) or np.any(p > hi):
-                return c.no_contact_time, None, reached, 'fall'
+                return c.no_contact_time, None, reached, FALL
             lo_w, hi_w = self.space.low[:2], self.space.high[:2]
             reached[h] = tuple(float(v) for v in lo_w + p * (hi_w - lo_w))
             d = float(np.linalg.norm(p - s['centre'][h])) - s['radius']
             worst = max(worst, d)
         cell = tuple(int(math.floor(v / self.cell_size)) for h in active for v in reached[h])
         if s['radius'] > 0 and worst <= 0:
-            return c.f_max, cell, reached, 'timeout'
+            return c.f_max, cell, reached, TIMEOUT
         t = c.fault_time + (c.f_max - c.fault_time) * math.exp(-4.0 * max(worst, 0.0)) * 0.95
-        return float(t), cell, reached, 'fall'
+        return float(t), cell, reached, FALL
 
 
 def run_on_family(alg: Algorithm, family: AnalyticFamily, tasks: Sequence[Task]) -> List[Ask]:

@@ -1,9 +1,9 @@
 """Situations: a pre-fault posture (random hand targets), a wall and a right-leg fault.
 
-``sample_situations(n, seed)`` draws each situation, runs it on the undamaged robot up to the fault time
-(4 s) and keeps the simulator and controller state there (the *snapshot*), so that every evaluation of the
-situation restarts at the fault instead of re-simulating 4 of its 10 s. A draw whose robot touches the wall,
-falls, collides with itself or makes the QP fail before the fault is rejected and drawn again.
+:func:`draw_situation` draws the parameters. A prepared situation also holds the simulator and controller state
+at the fault time (its *snapshot*, set by ``Evaluator.prepare``), so that every evaluation of the situation
+restarts at the fault instead of re-simulating 4 of its 10 s. Sampling (drawing, preparing, drawing again when a
+draw is rejected before the fault) is :mod:`mtmb_ros.experiment.situations`.
 """
 
 from dataclasses import dataclass, field
@@ -116,36 +116,6 @@ def draw_situation(rng, cfg, sid=0, seed=0):
     wall = Wall(rng.uniform(*cfg.wall_distance), rng.uniform(*cfg.wall_angle), cfg.wall_size, cfg.wall_center_z)
     faults = sample_faults(rng, cfg.p_damage, cfg.p_amputated, cfg.p_passive, cfg.p_locked)
     return Situation(sid, seed, right, left, wall, faults, cfg.fault_time)
-
-
-def sample_situations(n, seed, config=None, evaluator=None, progress=None):
-    """``n`` situations, each run to its fault time and kept there; reproducible from ``seed``.
-
-    Situation ``i`` draws from its own stream (``SeedSequence([seed, i])``), so the first k situations
-    of a larger sample are the same as a sample of k.
-    """
-    from mtmb_ros.scenario.episode import Evaluator
-    if int(n) < 0:
-        raise ValueError(f'the number of situations must be >= 0, got {n}')
-    ev = evaluator or Evaluator(config)
-    out = []
-    for i in range(int(n)):
-        out.append(sample_situation(i, seed, ev))
-        if progress:
-            progress(i + 1, n)
-    return out
-
-
-def sample_situation(i, seed, evaluator):
-    """Situation ``i`` of the sample drawn from ``seed``, prepared (its fault-time snapshot is set)."""
-    cfg = evaluator.cfg.scenario
-    rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(i)]))
-    for draw in range(cfg.max_draws):
-        s = draw_situation(rng, cfg, int(i), int(seed))
-        s.draws = draw + 1
-        if evaluator.prepare(s) is None:
-            return s
-    raise RuntimeError(f'situation {i}: {cfg.max_draws} draws were all rejected')
 
 
 def situation_from_dict(d, cfg=None):

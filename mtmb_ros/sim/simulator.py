@@ -21,13 +21,14 @@ import numpy as np
 from mtmb_ros.params import from_mapping
 from mtmb_ros.robot import faults as faults_mod
 from mtmb_ros.robot.model import build_mj_spec, FOOT_BODIES, HAND_FRAMES, HEAD_BODY, load_description
+from mtmb_ros.scenario import result
 from mtmb_ros.sim.scene import add_floor_and_wall, place_wall
 
 # Geom classes.
 OTHER, FLOOR, WALL, FOOT, GRIPPER_R, GRIPPER_L, ARM, BODY = range(8)
 # Pair events, by priority (the largest code of a step wins).
 OK, GOOD_RIGHT, GOOD_LEFT, SELF, WALL_BAD, FALL = 0, 1, 2, 3, 4, 5
-EVENT_STATUS = {SELF: 'self_collision', WALL_BAD: 'forbidden_wall_contact', FALL: 'fall'}
+EVENT_STATUS = {SELF: result.SELF_COLLISION, WALL_BAD: result.FORBIDDEN_WALL_CONTACT, FALL: result.FALL}
 
 
 def _pair_table():

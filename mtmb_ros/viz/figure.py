@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from mtmb_ros.experiment.plots import draw_archive  # noqa: E402
+from mtmb_ros.scenario.result import TIMEOUT  # noqa: E402
 
 
 def pick_diverse(tasks, k, f_max):
@@ -55,13 +56,14 @@ def _posture(ev, situation, task, elite, size, backend):
 
 def archive_figure(results_dir, out, situations=None, snapshots=3, size=(320, 320), backend=None):
     """Write the figure of ``results_dir`` to ``out`` (PNG); return what it shows."""
+    from mtmb_ros.config import load_config
     from mtmb_ros.experiment.results import read_json
     from mtmb_ros.scenario.episode import Evaluator
     from mtmb_ros.scenario.situation import situation_from_dict
     for f in ('config.yaml', 'situations.json', 'archives.json'):
         if not os.path.exists(os.path.join(results_dir, f)):
             raise ValueError(f'{results_dir} is not a results folder with archives (no {f})')
-    ev = Evaluator(os.path.join(results_dir, 'config.yaml'))
+    ev = Evaluator(load_config(os.path.join(results_dir, 'config.yaml')))
     sc = ev.cfg.scenario
     archives = read_json(os.path.join(results_dir, 'archives.json'))
     sits = {s['id']: s for s in read_json(os.path.join(results_dir, 'situations.json'))}
@@ -102,7 +104,7 @@ def archive_figure(results_dir, out, situations=None, snapshots=3, size=(320, 32
             img, res = _posture(ev, situation, task, elite, size, backend)
             postures += 1
             ax.imshow(img)
-            saved = res.status == 'timeout'
+            saved = res.status == TIMEOUT
             cells = ','.join(str(c) for c in elite['cell'])
             ax.set_title(f'{task["hands"]}, cell ({cells}) *\n'
                          + (f'saved ({res.fitness:.0f} s)' if saved else f'{res.status} at {res.fitness:.2f} s'),

@@ -19,6 +19,8 @@ import re
 
 import numpy as np
 
+from mtmb_ros.scenario.result import TIMEOUT
+
 FAULT, CONTACT, END = 'fault', 'first wall contact', 'end'
 _WORD = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
 
@@ -109,7 +111,7 @@ def record_episode(evaluator, situation, hands, command, fps=25.0, max_time=None
 
 def stop_event(result):
     """Return the event text of the stop (None for a timeout or when there is none)."""
-    if result.status == 'timeout':
+    if result.status == TIMEOUT:
         return None
     for e in result.events:
         text = e if isinstance(e, str) else str(e)

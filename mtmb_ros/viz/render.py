@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 
+from mtmb_ros.scenario.result import TIMEOUT
 from mtmb_ros.viz import gl
 from mtmb_ros.viz.record import END, expected_frames, stop_event, stop_names
 
@@ -137,7 +138,7 @@ class EpisodeScene:
         right = f'{t:.3f} s (fault at {self.rec.situation.fault_time:.1f} s)\n{state}\n{cmd}'
         out = [(mj.mjtGridPos.mjGRID_TOPLEFT, left, right)]
         note = self.stop_text if end and self.stop_text else ''
-        if end and not note and r.status == 'timeout':
+        if end and not note and r.status == TIMEOUT:
             note = f'saved: no stop event before {r.fitness:.1f} s'
         if note:
             out.append((mj.mjtGridPos.mjGRID_BOTTOMLEFT, 'stop', note[:110]))

@@ -10,24 +10,25 @@ import subprocess
 import sys
 import time
 
-from conftest import run_mtmb, stop_process_group
-from conftest import test_env as child_env
 import numpy as np
 import pytest
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
+from ros_session import run_mtmb, stop_process_group
+from ros_session import test_env as child_env
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from mtmb_interfaces.msg import ContactTargets, EpisodeResult
 from mtmb_ros.bag import mcap_bag
+from mtmb_ros.config import load_config
+from mtmb_ros.experiment.situations import sample_situation
 from mtmb_ros.nodes import convert
 from mtmb_ros.nodes.episode_client import EpisodeClient
 from mtmb_ros.nodes.sim_node import DESCRIPTION_QOS, LOCKSTEP_QOS, robot_description
 from mtmb_ros.scenario.episode import Evaluator
-from mtmb_ros.scenario.situation import sample_situation
 
 
 NS = '/w0'
@@ -71,7 +72,7 @@ def test_schema_text_and_a_round_trip_without_ros(tmp_path):
 
 @pytest.fixture(scope='module')
 def local():
-    ev = Evaluator()
+    ev = Evaluator(load_config())
     return ev, sample_situation(0, 0, ev)
 
 

@@ -8,7 +8,7 @@ import subprocess
 import sys
 import time
 
-from conftest import run_mtmb, session_processes, test_env as ros_test_env
+from ros_session import run_mtmb, session_processes, test_env as ros_test_env
 
 
 def demo_config(tmp_path, budget, delay):

@@ -1,6 +1,6 @@
 """``mtmb interface list|package|show``: the installed types, read from the ament index."""
 
-from conftest import mtmb_inproc, run_mtmb, test_env as ros_test_env
+from ros_session import mtmb_inproc, run_mtmb, test_env as ros_test_env
 
 
 def test_interface_list_show_package(capsys):

@@ -7,11 +7,12 @@ import subprocess
 import sys
 import time
 
-from conftest import FIXTURE_NODE, mtmb_inproc, stop_process_group, TEST_DOMAIN, test_env as ros_test_env, wait_for_node
 import pytest
+from ros_session import FIXTURE_NODE, mtmb_inproc, stop_process_group, TEST_DOMAIN, wait_for_node
+from ros_session import test_env as ros_test_env
 import yaml
 
-from mtmb_ros.cli import launcher
+from mtmb_ros.cli import launch_plan, supervisor
 from mtmb_ros.cli.ros_tools import CliError
 
 REGISTRY = {'optimizer_node': 'mtmb_ros.nodes.optimizer_node:main', 'sim_node': 'mtmb_ros.nodes.sim_node:main',
@@ -19,12 +20,12 @@ REGISTRY = {'optimizer_node': 'mtmb_ros.nodes.optimizer_node:main', 'sim_node': 
 
 
 def test_default_plan_puts_worker_nodes_in_worker_namespaces():
-    specs, skipped = launcher.plan_nodes({}, workers=2, registry=REGISTRY)
+    specs, skipped = launch_plan.plan_nodes({}, workers=2, registry=REGISTRY)
     assert [s.label for s in specs] == ['/optimizer_node', '/worker_0/sim_node', '/worker_1/sim_node',
                                         '/worker_0/wbc_node', '/worker_1/wbc_node']
     assert skipped == []
     with_worker = dict(REGISTRY, worker='mtmb_ros.nodes.worker:main')
-    specs, _ = launcher.plan_nodes({}, workers=1, registry=with_worker)
+    specs, _ = launch_plan.plan_nodes({}, workers=1, registry=with_worker)
     assert [s.label for s in specs] == ['/optimizer_node', '/worker_0/worker']
 
 
@@ -33,7 +34,7 @@ def test_config_plan_params_and_skipped_nodes():
         {'executable': 'sim_node', 'per_worker': True, 'parameters': {'rate': 100.0, 'name': 'x'}},
         {'executable': 'not_yet_written'},
         {'executable': 'probe', 'cmd': ['python3', 'probe.py'], 'nodes': ['a', 'b'], 'namespace': 'ns'}]}}
-    specs, skipped = launcher.plan_nodes(config, registry=REGISTRY)
+    specs, skipped = launch_plan.plan_nodes(config, registry=REGISTRY)
     assert skipped == ['not_yet_written']
     assert [s.namespace for s in specs] == ['/worker_0', '/worker_1', '/worker_2', '/ns']
     argv = specs[0].argv(REGISTRY)
@@ -50,14 +51,14 @@ def test_config_plan_params_and_skipped_nodes():
 ])
 def test_bad_plans(config, message):
     with pytest.raises(CliError, match=message):
-        launcher.plan_nodes(config, registry=REGISTRY)
+        launch_plan.plan_nodes(config, registry=REGISTRY)
 
 
 def test_run_unknown_node_lists_the_known_ones(capsys):
     code, _ = mtmb_inproc('run', 'no_such_node')
     err = capsys.readouterr().err
     assert code == 1 and "unknown node 'no_such_node'" in err
-    known = launcher.node_registry.discover()
+    known = launch_plan.node_registry.discover()
     assert (f"known nodes: {', '.join(known)}" in err) if known else ('has no nodes yet' in err)
 
 
@@ -186,7 +187,7 @@ def test_up_restarts_a_dying_worker_gives_it_up_and_the_others_go_on(tmp_path):
 
 
 def test_restart_policy_backs_off_gives_up_and_forgets_after_a_stable_run():
-    policy = launcher.RestartPolicy(limit=3, delay=1.0, max_delay=3.0, stable=60.0)
+    policy = supervisor.RestartPolicy(limit=3, delay=1.0, max_delay=3.0, stable=60.0)
     assert policy.next(0, started=0.0, died=5.0) == (0, 6.0)
     assert policy.next(1, started=6.0, died=7.0) == (1, 9.0)
     assert policy.next(2, started=9.0, died=10.0) == (2, 13.0)     # 4 s capped at 3

@@ -1,6 +1,6 @@
 """``mtmb node list`` against a real fixture node (a real ``mtmb`` process, as a user runs it)."""
 
-from conftest import run_mtmb
+from ros_session import run_mtmb
 
 
 def test_node_list(module_fixture_node):

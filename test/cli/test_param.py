@@ -1,8 +1,8 @@
 """``mtmb param list|get|set`` against a real fixture node; the YAML value -> parameter type conversion."""
 
-from conftest import mtmb_inproc
 import pytest
 from rcl_interfaces.msg import ParameterType
+from ros_session import mtmb_inproc
 import yaml
 
 from mtmb_ros.cli.param import parameter_value_from_text

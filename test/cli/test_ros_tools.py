@@ -1,6 +1,6 @@
 """The graph session of the ROS commands (``mtmb_ros.cli.ros_tools``)."""
 
-from conftest import run_mtmb, TEST_DOMAIN, test_env as ros_test_env
+from ros_session import run_mtmb, TEST_DOMAIN, test_env as ros_test_env
 
 from mtmb_ros.cli.ros_tools import Session
 

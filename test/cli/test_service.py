@@ -1,6 +1,6 @@
 """``mtmb service list|type|call`` against a real fixture node (in-process calls of ``mtmb``, and real runs)."""
 
-from conftest import mtmb_inproc, run_mtmb
+from ros_session import mtmb_inproc, run_mtmb
 
 
 def test_service_list_and_call(module_fixture_node):

@@ -5,7 +5,7 @@ import subprocess
 import sys
 import threading
 
-from conftest import mtmb_inproc, run_mtmb, test_env as ros_test_env
+from ros_session import mtmb_inproc, run_mtmb, test_env as ros_test_env
 import yaml
 
 from mtmb_ros.cli.ros_tools import Session

@@ -8,7 +8,7 @@ import subprocess
 import sys
 import time
 
-from conftest import run_mtmb, stop_process_group, test_env as ros_test_env
+from ros_session import run_mtmb, stop_process_group, test_env as ros_test_env
 
 
 def read_until(proc, pattern, lines, timeout=60.0):

@@ -3,9 +3,12 @@
 import numpy as np
 import pytest
 
+from mtmb_ros.config import load_config
 from mtmb_ros.control.wbc import WbcConfig, WholeBodyController
 from mtmb_ros.robot.faults import FaultSet
-from mtmb_ros.scenario.episode import Evaluator, min_jerk, TIMEOUT
+from mtmb_ros.scenario.episode import Evaluator
+from mtmb_ros.scenario.min_jerk import min_jerk
+from mtmb_ros.scenario.result import TIMEOUT
 from mtmb_ros.scenario.situation import Situation
 from mtmb_ros.sim import simulator as simmod
 from mtmb_ros.sim.scene import Wall
@@ -13,7 +16,7 @@ from mtmb_ros.sim.scene import Wall
 
 @pytest.fixture(scope='module')
 def ev():
-    return Evaluator()
+    return Evaluator(load_config())
 
 
 #: The default wall of these tests (frozen: one instance serves every call).

@@ -38,9 +38,9 @@ def test_export_of_analytic_experiments(tmp_path):
 
 
 def test_talos_rows_carry_the_situation_and_its_fault_time_posture(tmp_path):
+    from mtmb_ros.experiment.situations import sample_situation
     from mtmb_ros.scenario.episode import Evaluator
-    from mtmb_ros.scenario.situation import sample_situation
-    d = sample_situation(3, 0, Evaluator()).describe()      # the same draw as test/scenario's saved situation
+    d = sample_situation(3, 0, Evaluator(load_config())).describe()   # the draw of test/scenario's saved situation
     folder = tmp_path / 'talos'
     folder.mkdir()
     (folder / 'situations.json').write_text(json.dumps([d]))

@@ -8,7 +8,8 @@ from mtmb_interfaces.msg import ControllerCommand, Fault
 
 from mtmb_ros.nodes import convert
 from mtmb_ros.robot.faults import FaultSet
-from mtmb_ros.scenario.episode import EpisodeResult, Observation, Output
+from mtmb_ros.scenario.lockstep import Observation, Output
+from mtmb_ros.scenario.result import EpisodeResult
 from mtmb_ros.scenario.situation import ScenarioConfig, Situation
 from mtmb_ros.sim.scene import Wall
 from mtmb_ros.sim.simulator import RobotState

@@ -13,9 +13,9 @@ import math
 import os
 import time
 
-from conftest import start_node_process, stop_process_group, wait_for_node
 from hypothesis import given, HealthCheck, settings, strategies as st
 import pytest
+from ros_session import start_node_process, stop_process_group, wait_for_node
 
 from mtmb_interfaces.msg import ContactTargets, ExperimentStatus, Fault, Situation
 from mtmb_interfaces.srv import GetStatus, ResetScenario, RunEpisode, StartExperiment, StopExperiment
@@ -205,11 +205,12 @@ def point(m, xyz):
 
 def base_situation():
     """Situation 2 of seed 0 (the one test_worker saves), as a message; built once."""
+    from mtmb_ros.config import load_config
+    from mtmb_ros.experiment.situations import sample_situation
     from mtmb_ros.nodes import convert
     from mtmb_ros.scenario.episode import Evaluator
-    from mtmb_ros.scenario.situation import sample_situation
     if 'base' not in COUNT:
-        COUNT['base'] = convert.situation_to_msg(sample_situation(2, 0, Evaluator()))
+        COUNT['base'] = convert.situation_to_msg(sample_situation(2, 0, Evaluator(load_config())))
     return COUNT['base']
 
 

@@ -5,8 +5,8 @@ import os
 import signal
 import time
 
-from conftest import run_mtmb, start_node_process, stop_process_group, wait_for_node
 import pytest
+from ros_session import run_mtmb, start_node_process, stop_process_group, wait_for_node
 
 from mtmb_interfaces.msg import ExperimentProgress, ExperimentStatus
 from mtmb_interfaces.srv import GetStatus, StartExperiment, StopExperiment

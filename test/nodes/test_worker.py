@@ -2,18 +2,19 @@
 
 import time
 
-from conftest import start_node_process, stop_process_group, wait_for_node
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from ros_session import start_node_process, stop_process_group, wait_for_node
 from rosgraph_msgs.msg import Clock
 
 from mtmb_interfaces.msg import ContactTargets, ControllerCommand, EpisodeResult, SimStep
 from mtmb_interfaces.srv import ResetScenario
 
+from mtmb_ros.config import load_config
+from mtmb_ros.experiment.situations import sample_situation
 from mtmb_ros.nodes import convert
 from mtmb_ros.nodes.episode_client import EpisodeClient, EpisodeError
 from mtmb_ros.scenario.episode import Evaluator
-from mtmb_ros.scenario.situation import sample_situation
 
 RIGHT, BOTH = ContactTargets.HANDS_RIGHT, ContactTargets.HANDS_BOTH
 
@@ -21,7 +22,7 @@ RIGHT, BOTH = ContactTargets.HANDS_RIGHT, ContactTargets.HANDS_BOTH
 @pytest.fixture(scope='module')
 def local():
     """Return the in-process reference: evaluator and situation 3 of seed 0 (saved by (0.0, 1.0))."""
-    ev = Evaluator()
+    ev = Evaluator(load_config())
     return ev, sample_situation(3, 0, ev)
 
 

@@ -2,13 +2,14 @@
 
 import pytest
 
+from mtmb_ros.config import load_config
+from mtmb_ros.experiment.situations import sample_situation
 from mtmb_ros.scenario.episode import Evaluator
-from mtmb_ros.scenario.situation import sample_situation
 
 
 @pytest.fixture(scope='session')
 def evaluator():
-    return Evaluator()
+    return Evaluator(load_config())
 
 
 @pytest.fixture(scope='session')

@@ -5,9 +5,10 @@ import pinocchio as pin
 import pytest
 
 from mtmb_ros.config import load_config
+from mtmb_ros.experiment.situations import sample_situation
 from mtmb_ros.robot.model import INRIA_START, load_description, start_pin
-from mtmb_ros.scenario import episode as ep
-from mtmb_ros.scenario.situation import sample_situation
+from mtmb_ros.scenario.episode import Evaluator
+from mtmb_ros.scenario.lockstep import ControllerSide, Observation
 from mtmb_ros.sim import simulator as simmod
 
 DREFLEX = {'controller': {'hand_contact': 'reflex', 'momentum_weight': 1000.0, 'torso_weight': 0.0,
@@ -18,7 +19,7 @@ DREFLEX = {'controller': {'hand_contact': 'reflex', 'momentum_weight': 1000.0, '
 
 @pytest.fixture(scope='module')
 def dr():
-    return ep.Evaluator(load_config(overrides=DREFLEX))
+    return Evaluator(load_config(overrides=DREFLEX))
 
 
 @pytest.fixture(scope='module')
@@ -40,12 +41,12 @@ def test_inria_start_has_its_joint_angles_and_flat_soles_on_the_floor(dr):
 
 
 def test_reflex_contact_starts_at_the_target_and_moves_to_the_touch(dr, dr_situation, monkeypatch):
-    side = ep.ControllerSide(dr)
+    side = ControllerSide(dr)
     side.start(dr_situation, 'right', (0.0, 1.0))
     ctl = dr.ctl
-    side.compute_ahead(ep.Observation(0, False, False))
+    side.compute_ahead(Observation(0, False, False))
     assert not ctl.in_contact('right')
-    side.compute_ahead(ep.Observation(1, False, False))
+    side.compute_ahead(Observation(1, False, False))
     assert ctl.in_contact('right') and not ctl.in_contact('left')
     assert np.allclose(ctl.hands[0].contact_ref, side.targets['right'])
     # The model believes in a push of at least hand_fmin (30 N) before the hand touches anything, to OSQP's
@@ -53,7 +54,7 @@ def test_reflex_contact_starts_at_the_target_and_moves_to_the_touch(dr, dr_situa
     nv = ctl.nv
     assert ctl.solution[nv + 24 + 2] > ctl.cfg.hand_fmin - 0.5
     before = ctl._model_hand_position(0)
-    side.compute_ahead(ep.Observation(2, True, False))      # the first touch: the reference moves there
+    side.compute_ahead(Observation(2, True, False))      # the first touch: the reference moves there
     assert np.allclose(ctl.hands[0].contact_ref, before)
     assert np.linalg.norm(before - side.targets['right']) > 0.05
 
@@ -95,7 +96,7 @@ def test_without_self_contacts_robot_geoms_never_collide_with_each_other(dr):
 def test_prefault_self_collision_rejects_only_under_its_rule():
     desc = load_description()
     half_sitting = {'start_posture': 'half_sitting', 'posture_time': 3.0}
-    evs = {r: ep.Evaluator(load_config(overrides={'scenario': dict(half_sitting, stop_rules=r)}))
+    evs = {r: Evaluator(load_config(overrides={'scenario': dict(half_sitting, stop_rules=r)}))
            for r in ('none', 'model_spheres')}
     # Situation 1 of seed 0 (first draw) from half-sitting: its pre-fault posture overlaps the model's spheres.
     s = sample_situation(1, 0, evs['none'])

@@ -5,13 +5,15 @@ import math
 import numpy as np
 import pytest
 
-from mtmb_ros.scenario import episode as ep
+from mtmb_ros.scenario import result as res
+from mtmb_ros.scenario.command import check_command
+from mtmb_ros.scenario.lockstep import ControllerSide, Observation
 
 
 def test_known_saved_situation_reaches_f_max_with_its_hand_on_the_wall(evaluator, saved_situation):
     assert str(saved_situation.faults) == 'leg_right_1 amputated'
     r = evaluator.evaluate(saved_situation, 'right', (0.0, 1.0))
-    assert r.status == ep.TIMEOUT and r.fitness == 10.0
+    assert r.status == res.TIMEOUT and r.fitness == 10.0
     x, z = r.reached['right']
     assert r.cells == (math.floor(x / 0.2), math.floor(z / 0.2))
     lo, hi = evaluator.cfg.scenario.command_bounds('right')
@@ -23,7 +25,7 @@ def test_known_bad_case_falls(evaluator, hopeless_situation):
     assert hopeless_situation.faults.amputated == 'leg_right_1_joint'
     r = evaluator.evaluate(hopeless_situation, 'right', (0.0, 1.0))
     assert r.fitness < 10.0
-    assert r.status in (ep.FALL, ep.SELF_COLLISION, ep.FORBIDDEN_WALL_CONTACT)
+    assert r.status in (res.FALL, res.SELF_COLLISION, res.FORBIDDEN_WALL_CONTACT)
 
 
 def test_same_inputs_same_result_bit_for_bit(evaluator, saved_situation, hopeless_situation):
@@ -49,13 +51,13 @@ def test_same_inputs_same_result_bit_for_bit(evaluator, saved_situation, hopeles
 def test_invalid_commands_are_not_simulated(evaluator, saved_situation, hands, command, why):
     steps_before = evaluator.simulator(saved_situation.faults).data.time
     r = evaluator.evaluate(saved_situation, hands, command)
-    assert r.status == ep.INVALID_COMMAND and r.fitness == 0.0 and r.cells is None
+    assert r.status == res.INVALID_COMMAND and r.fitness == 0.0 and r.cells is None
     assert why in r.events[0]
     assert evaluator.simulator(saved_situation.faults).data.time == steps_before
 
 
 def test_right_task_takes_the_first_two_values_of_a_4d_command(evaluator, saved_situation):
-    cmd, why = ep.check_command((0.75, 0.75, 0.1, 0.2), 'right', evaluator.cfg.scenario)
+    cmd, why = check_command((0.75, 0.75, 0.1, 0.2), 'right', evaluator.cfg.scenario)
     assert why is None and cmd == (0.75, 0.75)
 
 
@@ -71,7 +73,7 @@ def test_qp_failure_ends_the_episode_with_a_status(evaluator, saved_situation, m
         return real(*args)
     monkeypatch.setattr(evaluator.ctl.solver, 'solve', failing)
     r = evaluator.evaluate(saved_situation, 'right', (0.0, 1.0), lookahead=lookahead)
-    assert r.status == ep.CONTROLLER_FAILURE
+    assert r.status == res.CONTROLLER_FAILURE
     assert abs(r.fitness - (saved_situation.fault_time + 50 * evaluator.cfg.sim.control_dt)) < 1e-9
 
 
@@ -96,14 +98,14 @@ def test_computing_ahead_gives_the_step_by_step_result_bit_for_bit(evaluator, sa
 
 
 def test_an_observation_out_of_sequence_is_refused(evaluator, saved_situation):
-    side = ep.ControllerSide(evaluator)
+    side = ControllerSide(evaluator)
     side.start(saved_situation, 'right', (0.0, 1.0))
-    side.compute_ahead(ep.Observation(0, False, False))
-    outs = side.compute_ahead(ep.Observation(1, False, False), 8)
+    side.compute_ahead(Observation(0, False, False))
+    outs = side.compute_ahead(Observation(1, False, False), 8)
     assert [o.step for o in outs] == list(range(1, 9))
     with pytest.raises(ValueError, match='without a first touch'):
-        side.compute_ahead(ep.Observation(4, False, False), 8)       # a rollback that no touch explains
+        side.compute_ahead(Observation(4, False, False), 8)       # a rollback that no touch explains
     with pytest.raises(ValueError, match='expected 9'):
-        side.compute_ahead(ep.Observation(12, False, False), 8)
-    assert [o.step for o in side.compute_ahead(ep.Observation(4, True, False), 8)] == list(range(4, 12))
+        side.compute_ahead(Observation(12, False, False), 8)
+    assert [o.step for o in side.compute_ahead(Observation(4, True, False), 8)] == list(range(4, 12))
     assert evaluator.ctl.in_contact('right')

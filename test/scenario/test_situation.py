@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from mtmb_ros.experiment.situations import sample_situation
 from mtmb_ros.robot.faults import FaultSet
-from mtmb_ros.scenario.situation import (draw_situation, sample_situation, ScenarioConfig, Situation,
-                                         situation_from_dict)
+from mtmb_ros.scenario.situation import draw_situation, ScenarioConfig, Situation, situation_from_dict
 from mtmb_ros.sim.scene import Wall
 
 

@@ -3,9 +3,9 @@
 import pytest
 
 from mtmb_ros.config import load_config
+from mtmb_ros.experiment.situations import sample_situation
 from mtmb_ros.scenario import stop_rules
 from mtmb_ros.scenario.episode import Evaluator
-from mtmb_ros.scenario.situation import sample_situation
 
 COMMANDS = [('right', (0.0, 1.0)), ('right', (-0.5, 0.5)), ('right', (0.75, 0.75)), ('right', (0.4, 1.6)),
             ('both', (0.3, 1.0, -0.3, 1.0)), ('both', (0.6, 0.6, 0.0, 1.4))]

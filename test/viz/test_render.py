@@ -15,8 +15,10 @@ import types
 import numpy as np
 import pytest
 
-from mtmb_ros.scenario.episode import EpisodeResult, Evaluator
-from mtmb_ros.scenario.situation import sample_situation
+from mtmb_ros.config import load_config
+from mtmb_ros.experiment.situations import sample_situation
+from mtmb_ros.scenario.episode import Evaluator
+from mtmb_ros.scenario.result import EpisodeResult
 from mtmb_ros.viz import gl
 from mtmb_ros.viz.record import expected_frames, record_episode, stop_event, stop_names
 
@@ -40,7 +42,7 @@ SIZE = (64, 48)
 
 @pytest.fixture(scope='module')
 def local():
-    ev = Evaluator()
+    ev = Evaluator(load_config())
     return ev, sample_situation(3, 0, ev)
 
 
@@ -148,7 +150,6 @@ def test_render_writes_the_snapshots_and_a_video_with_one_frame_per_period(local
 
 
 def test_the_bodies_of_a_stop_are_highlighted_at_the_end(backend, tmp_path):
-    from mtmb_ros.config import load_config
     from mtmb_ros.viz.render import EpisodeScene
     # The robot-mesh rule (with robot-robot contacts): situation 2 of seed 0 stops on the knees at 4.454 s.
     ev = Evaluator(load_config(overrides={'simulation': {'self_contacts': True},

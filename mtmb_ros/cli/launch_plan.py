@@ -1,0 +1,171 @@
+"""What ``mtmb up`` starts: a plan, a list of :class:`NodeSpec`, built from the config or the node registry.
+
+A :class:`NodeSpec` is data: executable, namespace, node name, ROS arguments, parameters, or an explicit command
+line. :func:`plan_nodes` builds the list from the ``launch:`` section of the config, or, without one, from the
+node registry (:mod:`mtmb_ros.cli.nodes`)::
+
+    launch:
+      workers: 2                 # default for --workers
+      timeout: 30                # s to wait for each node on the graph
+      restarts: 5                # a node that dies is restarted at most this many times
+      restart_delay: 1.0         # s before the first restart, doubled at each one (at most 30 s)
+      nodes:
+        - {executable: optimizer_node}
+        - {executable: worker, per_worker: true}                   # /worker_0/worker, /worker_1/worker
+        - {executable: sim_node, namespace: /test, parameters: {rate: 100.0}}
+        - {executable: probe, cmd: [python3, probe.py], nodes: [probe]}   # any command (tests)
+
+Without ``launch.nodes``: every registered node once in ``/`` (the optimizer), except the per-worker ones
+(:data:`WORKER_NODES`), started in each ``/worker_<i>`` namespace, and :data:`NOT_BY_DEFAULT`; when a ``worker``
+node (the composition) exists, ``sim_node`` and ``wbc_node`` are not started separately.
+"""
+
+import dataclasses
+import os
+import sys
+
+import yaml
+
+from mtmb_ros.cli import nodes as node_registry
+from mtmb_ros.cli.ros_tools import CliError, full_name
+
+#: Nodes started once per worker namespace (/worker_<i>) by the default plan.
+WORKER_NODES = ('worker', 'sim_node', 'wbc_node')
+#: Nodes the ``worker`` composition already contains.
+COMPOSED_IN_WORKER = ('sim_node', 'wbc_node')
+#: Nodes the default plan never starts (test and comparison helpers; start them with ``mtmb run``).
+NOT_BY_DEFAULT = ('analytic_worker',)
+
+
+@dataclasses.dataclass
+class NodeSpec:
+    """One child process of ``mtmb up``."""
+
+    executable: str
+    namespace: str = '/'
+    name: str = None            # node name remap (-r __node:=NAME); default: the node's own name
+    nodes: list = None          # node names the process creates (default: [name or executable])
+    ros_args: list = dataclasses.field(default_factory=list)
+    parameters: dict = dataclasses.field(default_factory=dict)
+    cmd: list = None            # explicit command instead of the registered executable
+    worker: bool = False        # one of the per-worker entries (given up alone when it keeps dying)
+
+    def expected(self):
+        """Return the full node names this process should put on the graph."""
+        names = self.nodes or [self.name or self.executable]
+        return [full_name(n, self.namespace) for n in names]
+
+    @property
+    def label(self):
+        """Return the name used in messages and the log file name."""
+        return full_name(self.name or self.executable, self.namespace)
+
+    def argv(self, registry=None):
+        """Return the command line of the child."""
+        if self.cmd:
+            base = [str(c) for c in self.cmd]
+        else:
+            registry = node_registry.discover() if registry is None else registry
+            if self.executable not in registry:
+                raise CliError(unknown_node_message(self.executable, registry))
+            base = node_command(self.executable, registry[self.executable])
+        ros = ['--ros-args', '-r', f'__ns:={self.namespace}']
+        if self.name:
+            ros += ['-r', f'__node:={self.name}']
+        for key, value in self.parameters.items():
+            ros += ['-p', f'{key}:={yaml.safe_dump(value, default_flow_style=True).strip()}'.replace('\n...', '')]
+        extra = list(self.ros_args)
+        if extra and extra[0] == '--ros-args':
+            extra = extra[1:]
+        return base + ros + extra
+
+
+def node_command(executable, entry_point):
+    """Return the argv that runs a registered node's entry point 'module:function' with this Python."""
+    module, func = entry_point.split(':')
+    code = f'import sys; sys.argv[0] = {executable!r}; from {module} import {func}; sys.exit({func}())'
+    return [sys.executable, '-c', code]
+
+
+def unknown_node_message(name, registry):
+    """Return the error text for an unknown node, listing the known ones."""
+    if not registry:
+        return f"unknown node '{name}': mtmb_ros has no nodes yet (none in {node_registry.NODES_DIR})"
+    return f"unknown node '{name}'; known nodes: {', '.join(registry)}"
+
+
+def load_config(path=None):
+    """Return the validated config mapping: config/default.yaml merged with the file at ``path`` (if any)."""
+    from mtmb_ros.config import config_from_dict, raw_config
+    try:
+        raw = raw_config(path)
+        config_from_dict(raw)
+    except ValueError as exc:
+        raise CliError(f'config {path or "config/default.yaml"}: {exc}') from None
+    return raw
+
+
+def default_entries(registry, separate=False):
+    """Return the launch entries used when the config has no launch.nodes.
+
+    Per worker namespace: the composed ``worker`` (it creates sim_node and wbc_node), or, with ``separate``,
+    sim_node and wbc_node as two processes.
+    """
+    entries = []
+    composed = 'worker' in registry and not separate
+    for name in registry:
+        if (name in COMPOSED_IN_WORKER and composed) or (name == 'worker' and not composed) \
+                or name in NOT_BY_DEFAULT:
+            continue
+        entry = {'executable': name, 'per_worker': name in WORKER_NODES}
+        if name == 'worker':
+            entry['nodes'] = list(COMPOSED_IN_WORKER)
+        entries.append(entry)
+    return entries
+
+
+_ENTRY_KEYS = {'executable', 'namespace', 'name', 'nodes', 'ros_args', 'parameters', 'cmd', 'per_worker'}
+
+
+def plan_nodes(config=None, workers=None, registry=None, separate=False, config_path=None):
+    """Return (specs, skipped): the NodeSpecs to start and the executables skipped as not (yet) existing.
+
+    ``config_path`` is passed to the project's nodes as their ``config`` parameter (unless an entry sets it).
+    """
+    registry = node_registry.discover() if registry is None else registry
+    launch = (config or {}).get('launch') or {}
+    entries = launch.get('nodes')
+    if entries is None:
+        entries = default_entries(registry, separate)
+    workers = launch.get('workers', 1) if workers is None else workers
+    if not isinstance(workers, int) or workers < 1:
+        raise CliError(f'the number of workers must be a positive integer, got {workers!r}')
+    specs, skipped = [], []
+    for entry in entries:
+        if not isinstance(entry, dict) or 'executable' not in entry or set(entry) - _ENTRY_KEYS:
+            raise CliError(f'bad launch entry {entry!r}: expected a mapping with executable and any of '
+                           f'{", ".join(sorted(_ENTRY_KEYS - {"executable"}))}')
+        entry = dict(entry)
+        per_worker = entry.pop('per_worker', False)
+        if not entry.get('cmd') and entry['executable'] not in registry:
+            skipped.append(entry['executable'])
+            continue
+        base_ns = entry.pop('namespace', '/') or '/'
+        if not base_ns.startswith('/'):
+            base_ns = '/' + base_ns
+        namespaces = [f"{base_ns.rstrip('/')}/worker_{i}" for i in range(workers)] if per_worker else [base_ns]
+        for ns in namespaces:
+            spec = NodeSpec(namespace=ns, worker=bool(per_worker), **entry)
+            if config_path and not spec.cmd and 'config' not in spec.parameters:
+                spec.parameters = dict(spec.parameters, config=os.path.abspath(config_path))
+            specs.append(spec)
+    return specs, skipped
+
+
+def pin_optimizer_to_plan(specs):
+    """Make the plan's optimizer use only the plan's workers (not others that share the ROS domain)."""
+    workers = sorted({spec.namespace for spec in specs if spec.executable in ('worker', 'sim_node')})
+    for spec in specs:
+        if spec.executable == 'optimizer_node' and 'workers' not in spec.parameters and workers:
+            spec.parameters = dict(spec.parameters, workers=workers)
+    return workers

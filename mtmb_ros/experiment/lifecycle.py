@@ -1,0 +1,59 @@
+"""The life of an experiment in the optimizer node, without ROS: its phases, its preparation, its status texts.
+
+The node (:mod:`mtmb_ros.nodes.optimizer_node`) holds one :class:`Phase`; it prepares an experiment with
+:func:`prepare_situations` off the executor's thread, then opens the :class:`~mtmb_ros.experiment.runner.Experiment`.
+"""
+
+import enum
+import os
+
+from mtmb_ros.experiment import situations as sits
+
+
+class Phase(enum.Enum):
+    """The one state of the node (what ``get_status`` reports is derived from it)."""
+
+    IDLE = 'idle'              # no experiment yet, or the last one was stopped
+    PREPARING = 'preparing'    # sampling the situations (in a thread)
+    RUNNING = 'running'        # dispatching evaluations
+    STOPPING = 'stopping'      # writing the results, or waiting for the preparation to end
+    DONE = 'done'
+    FAILED = 'failed'
+
+    @property
+    def busy(self):
+        """Return True while an experiment holds the node (a start is refused)."""
+        return self in (Phase.PREPARING, Phase.RUNNING, Phase.STOPPING)
+
+
+class Cancelled(Exception):
+    """The preparation was stopped."""
+
+
+def prepare_situations(plan, progress):
+    """Return (situations, meta) of a planned start (:func:`mtmb_ros.experiment.request.plan_start`).
+
+    ``situations`` are the Talos situations (core objects, read back from the cache under the results root or
+    sampled: seconds each), None for the analytic family; ``meta`` their ``situations.json`` rows.
+    ``progress(i, n)`` is called with 0 first, then after each situation sampled; it may raise
+    :class:`Cancelled` to stop the preparation.
+    """
+    cfg = plan.cfg
+    progress(0, cfg.experiment.situations)
+    if cfg.experiment.family == 'talos':
+        core = sits.talos_situations(cfg, cache_dir=os.path.join(plan.root, '.situations'), progress=progress)
+        return core, [s.describe() for s in core]
+    return None, sits.analytic_meta(cfg)
+
+
+def running_text(workers, resumed=0):
+    """Return the status message of a running experiment on ``workers`` workers, resumed after ``resumed``."""
+    after = f' (resumed after {resumed} evaluations)' if resumed else ''
+    return f'running on {workers} worker(s){after}' if workers else f'waiting for a worker{after}'
+
+
+def finished_text(summary):
+    """Return the status message of an experiment whose results are written (``summary.json``'s content)."""
+    return (f"{summary['state']}: {summary['evaluations']} evaluations, "
+            f"{summary['tasks_solved_pct']:.1f}% tasks solved, "
+            f"{summary['solutions_per_solved_task']:.2f} solutions per solved task")

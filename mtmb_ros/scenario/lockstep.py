@@ -1,0 +1,270 @@
+"""The two halves of an episode in lockstep: the simulation's and the controller's.
+
+:class:`SimulationSide` turns the controller's :class:`Output` (s) into the next :class:`Observation`;
+:class:`ControllerSide` turns an observation into outputs. The :class:`~mtmb_ros.scenario.episode.Evaluator`
+runs both in one process; the sim node and the wbc node run one each and exchange the same objects as
+messages (or in-process in a composed worker), so an episode over ROS gives the in-process result bit for bit.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from mtmb_ros.scenario import stop_rules
+from mtmb_ros.scenario.command import HANDS_OF_TASK
+from mtmb_ros.scenario.min_jerk import min_jerk
+from mtmb_ros.scenario.result import CONTROLLER_FAILURE, EpisodeResult, FALL, SELF_COLLISION, TIMEOUT
+from mtmb_ros.sim import simulator as simmod
+
+
+def pairs_text(pairs):
+    """Return the first contact pairs of an event as text (``a-b, c-d``)."""
+    return ', '.join(f'{a}-{b}' for a, b in pairs[:4])
+
+
+@dataclass
+class Observation:
+    """What the simulation tells the controller after ``step`` control periods since the fault."""
+
+    step: int
+    touch_right: bool
+    touch_left: bool
+    state: object = None        # RobotState, for closed-loop control
+
+
+@dataclass
+class Output:
+    """What the controller answers to the observation of ``step``."""
+
+    step: int
+    ok: bool
+    command: np.ndarray         # position targets (position actuation) or torques, description order
+    head_height: float
+    base_height: float
+    relaxed_steps: int = 0      # steps of the episode so far solved only after relaxing the QP's limits
+
+
+class SimulationSide:
+    """The simulator's half of an episode: stepping, first touches, stop rules, the result."""
+
+    def __init__(self, evaluator):
+        self.ev = evaluator
+        self.sc = evaluator.cfg.scenario
+        self.dt = evaluator.cfg.sim.control_dt
+
+    def start(self, situation, hands, command, max_time=None, all_rules=False):
+        """Load the fault-time snapshot on the damaged robot; return the first observation (step 0).
+
+        ``max_time`` (s, total) overrides f_max for this episode, e.g. for a longer stability check.
+        ``all_rules``: stop on no self-collision rule, record the first event of each (see :meth:`result`).
+        """
+        self.situation, self.hands, self.command = situation, hands, command
+        self.max_time = self.sc.max_time if max_time is None else float(max_time)
+        if not situation.fault_time < self.max_time:
+            raise ValueError(f'max_time {self.max_time} s must be after the fault time {situation.fault_time} s')
+        self.sim = sim = self.ev.simulator(situation.faults)
+        sim.set_wall(situation.wall)
+        sim.load(situation.snapshot.robot, ctrl=situation.snapshot.controller['q'][self.ev.ctl.q_idx])
+        self.k = 0
+        self.steps = int(round((self.max_time - situation.fault_time) / self.dt))
+        self.reached, self.events = {}, []
+        self.status, self.t_stop = TIMEOUT, self.max_time
+        self.relaxed, self.new_touch = 0, False
+        self.all_rules = all_rules
+        self.rules = None if all_rules else self.sc.stop_rules
+        use_spheres = all_rules or self.rules == 'model_spheres'
+        self.spheres = self.ev.model_spheres() if use_spheres else None
+        self.first, self.touches = {}, {}
+        self.end = stop_rules.Event(self.steps, 'timeout', TIMEOUT, self.max_time, 'timeout')
+        return self._observe(False, False)
+
+    def _observe(self, right, left):
+        st = self.sim.state() if not self.ev.cfg.wbc.open_loop else None
+        return Observation(self.k, right, left, st)
+
+    def _stop(self, status, t, event, kind):
+        self.status, self.t_stop = status, t
+        self.events.append(event)
+        self.end = stop_rules.Event(self.k, kind, status, t, event)
+        return None
+
+    def abort(self, status, why):
+        """End the episode now with ``status`` (its controller is gone, say); :meth:`result` then reports it."""
+        self._stop(status, self.situation.fault_time + self.k * self.dt, why, 'controller_failure')
+
+    def _self_collision(self, rule, t, text):
+        """Record the first event of a self-collision ``rule``; True when it stops this episode."""
+        if rule not in self.first:
+            self.first[rule] = stop_rules.Event(self.k, rule, SELF_COLLISION, t, text)
+        return rule == self.rules
+
+    def advance(self, out):
+        """Apply the controller's output, step; return the next observation, or None when the episode ends."""
+        sim, wall = self.sim, self.situation.wall
+        t_now = self.situation.fault_time + self.k * self.dt
+        if out.step != self.k:
+            raise ValueError(f'controller output for step {out.step}, expected {self.k}')
+        if not out.ok:
+            return self._stop(CONTROLLER_FAILURE, t_now, f'QP failed at {t_now:.3f} s', 'controller_failure')
+        self.relaxed = out.relaxed_steps
+        self.new_touch = False
+        sim.set_targets(out.command)
+        sim.step()
+        self.k += 1
+        t = self.situation.fault_time + self.k * self.dt
+        if not sim.finite():
+            return self._stop(CONTROLLER_FAILURE, t, f'physics diverged at {t:.3f} s', 'diverged')
+        code, right, left = sim.contact_event()
+        for h, touch in (('right', right), ('left', left)):
+            if touch and h not in self.reached:
+                self.new_touch = True       # the controller switches this hand to contact on this observation
+                self.reached[h] = tuple(float(x) for x in wall.to_wall(sim.hand_position(h)))
+                self.touches[h] = (self.k, self.reached[h])
+                x, z = self.reached[h]
+                self.events.append(f'{h} hand on the wall at {t:.3f} s, X={x:.3f} Z={z:.3f}')
+        if code == simmod.FALL or code == simmod.WALL_BAD:
+            status = simmod.EVENT_STATUS[code]
+            return self._stop(status, t, f'{status} at {t:.3f} s: ' + pairs_text(sim.contact_names(code)), 'contact')
+        if code == simmod.SELF and 'robot_meshes' not in self.first:
+            text = f'self_collision (robot meshes) at {t:.3f} s: ' + pairs_text(sim.contact_names(code))
+            if self._self_collision('robot_meshes', t, text):
+                return self._stop(SELF_COLLISION, t, text, 'robot_meshes')
+        if self.spheres is not None and 'model_spheres' not in self.first:
+            q = out.command if self.ev.cfg.wbc.open_loop else self.sim.state().q
+            pair = self.spheres.first_collision(q)
+            if pair is not None:
+                text = f'self_collision (model spheres) at {t:.3f} s: {self.spheres.describe(pair)}'
+                if self._self_collision('model_spheres', t, text):
+                    return self._stop(SELF_COLLISION, t, text, 'model_spheres')
+        gap = max(abs(sim.head_height - out.head_height), abs(sim.base_height - out.base_height))
+        if gap > self.ev.cfg.sim.height_gap:
+            return self._stop(FALL, t, f'fall at {t:.3f} s: height gap {gap:.2f} m between robot and model',
+                              'height_gap')
+        if self.k >= self.steps:
+            return None
+        return self._observe(right, left)
+
+    def advance_many(self, outs, on_step=None):
+        """Apply consecutive outputs (from :meth:`ControllerSide.compute_ahead`), calling ``on_step()`` after each.
+
+        Returns the next observation, or None when the episode ends. It stops early at a hand's first wall
+        touch, which the controller did not foresee: the rest of ``outs`` assumed none, and that observation
+        makes the controller roll back to it.
+        """
+        for out in outs:
+            obs = self.advance(out)
+            if on_step is not None:
+                on_step()
+            if obs is None or self.new_touch:
+                return obs
+        return obs
+
+    def result(self, relaxed_steps=None):
+        """Return the :class:`EpisodeResult` of the episode that ended.
+
+        ``relaxed_steps`` defaults to the count the last applied output carried.
+        """
+        active = HANDS_OF_TASK[self.hands]
+        events = list(self.events)
+        relaxed_steps = self.relaxed if relaxed_steps is None else relaxed_steps
+        if relaxed_steps:
+            events.append(f'QP solved with relaxed joint and torque limits on {relaxed_steps} step(s)')
+        cells = None
+        if all(h in self.reached for h in active):
+            cs = self.sc.cell_size
+            cells = tuple(int(math.floor(v / cs)) for h in active for v in self.reached[h])
+        outcomes = None
+        if self.all_rules:
+            events += [e.text for e in self.first.values()]
+            outcomes = {rule: stop_rules.derive(self.end, self.first, self.touches, active, self.sc.cell_size, rule)
+                        for rule in stop_rules.RULE_SETS}
+        return EpisodeResult(self.situation.id, self.hands, self.command, float(round(self.t_stop, 9)),
+                             self.status, {h: self.reached[h] for h in active if h in self.reached}, cells,
+                             events, outcomes=outcomes)
+
+
+class ControllerSide:
+    """The controller's half of an episode: contact switches, wall targets, one QP per observation."""
+
+    def __init__(self, evaluator):
+        self.ev = evaluator
+        self.ctl = evaluator.ctl
+        self.sc = evaluator.cfg.scenario
+        self.dt = evaluator.cfg.sim.control_dt
+
+    def start(self, situation, hands, command):
+        """Restore the fault-time controller state and compute the wall target(s) of ``command``."""
+        self.situation = situation
+        self.ctl.set_state(situation.snapshot.controller)
+        self.active = HANDS_OF_TASK[hands]
+        wall = situation.wall
+        self.targets = {h: wall.to_world(command[2 * i], command[2 * i + 1], self.sc.target_offset)
+                        for i, h in enumerate(self.active)}
+        self.starts = {}
+        self.touched = set()        # hands whose first wall touch the controller has seen
+        self.next_step, self.checkpoints = 0, {}
+
+    def compute_ahead(self, obs, periods=1):
+        """Answer ``obs`` and the ``periods - 1`` control periods after it; return the list of outputs.
+
+        In open loop the controller never reads the robot's state: its only input is a hand's first wall touch.
+        The periods after ``obs`` are computed on the assumption that no hand touches the wall for the first
+        time (the list stops early at a failed QP). If one does, the simulation stops applying the list there and
+        sends that step's observation: the controller then rolls back to its checkpoint of that step and goes on
+        from it, exactly as if it had computed one step per observation (the touch restarts the QP cold either
+        way, see ``WholeBodyController.set_hand_contact``). Lists start after step 1 (which sets the reach's
+        start) and never in closed loop, which needs every measured state.
+        """
+        ctl, k = self.ctl, obs.step
+        if k < self.next_step:
+            cp = self.checkpoints.get(k)
+            if cp is None:
+                raise ValueError(f'observation of step {k}: no checkpoint (next step {self.next_step})')
+            touches = (('right', obs.touch_right), ('left', obs.touch_left))
+            if not any(t and h not in self.touched for h, t in touches):
+                raise ValueError(f'observation of step {k} before the next step {self.next_step} without a '
+                                 'first touch: the computed steps would not be exact')
+            ctl.rollback(cp)
+        elif k != self.next_step:
+            raise ValueError(f'observation of step {k}, expected {self.next_step}')
+        self.checkpoints.clear()
+        outs = [self.compute(obs)]
+        n = periods if ctl.cfg.open_loop and k >= 1 else 1
+        while len(outs) < n and outs[-1].ok:
+            j = k + len(outs)
+            self.checkpoints[j] = ctl.checkpoint()
+            outs.append(self.compute(Observation(j, 'right' in self.touched, 'left' in self.touched)))
+        self.next_step = k + len(outs)
+        return outs
+
+    def compute(self, obs):
+        """Answer ``obs`` with the next servo targets (or torques)."""
+        ctl, k = self.ctl, obs.step
+        normal = self.situation.wall.normal
+        for h, touch in (('right', obs.touch_right), ('left', obs.touch_left)):
+            if touch and h not in self.touched:
+                self.touched.add(h)
+                if ctl.in_contact(h):           # a reflex contact: its reference moves to where it touched
+                    ctl.move_hand_contact(h)
+                else:
+                    ctl.set_hand_contact(h, normal)
+        if k == 1:   # the targets arrive one control period after the fault (D-Reflex: 4.002 s)
+            self.starts = {h: ctl.hand_position(h) for h in self.active}
+            if ctl.cfg.hand_contact == 'reflex':
+                for h in self.active:
+                    if h not in self.touched:
+                        ctl.set_hand_contact(h, normal, ref=self.targets[h])
+        if k >= 1:
+            tk = (k - 1) * self.dt
+            for h in self.active:
+                if not ctl.in_contact(h):
+                    ctl.set_hand_target(h, *min_jerk(self.starts[h], self.targets[h], self.sc.reach_time, tk))
+        if ctl.cfg.open_loop:
+            ok = ctl.step()
+            u = ctl.joint_positions() if ok else None
+        else:
+            q, v = simmod.measured_pin_state(obs.state, ctl)
+            ok = ctl.step(q, v)
+            u = ctl.torques() if ok else None
+        return Output(k, ok, u, ctl.head_height, ctl.base_height, ctl.relaxed_steps)

@@ -1,0 +1,135 @@
+"""The import graph of ``mtmb_ros``: no cycle, and no ROS in the core (and no test importing a conftest).
+
+Every import statement counts, wherever it is (module level, inside a function, under ``TYPE_CHECKING``): a
+deferred import hides a cycle from Python, not from the reader. The graph is read from the source with
+``ast``; nothing is imported.
+"""
+
+import ast
+import os
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PACKAGE = os.path.join(ROOT, 'mtmb_ros')
+#: Packages and modules that must work without ROS (the functional core; the nodes and the CLI are the shell).
+CORE = ('mtmb_ros.robot', 'mtmb_ros.sim', 'mtmb_ros.control', 'mtmb_ros.scenario', 'mtmb_ros.qd',
+        'mtmb_ros.experiment', 'mtmb_ros.viz', 'mtmb_ros.config', 'mtmb_ros.params', 'mtmb_ros.ros_env')
+ROS = ('rclpy', 'rcl_interfaces', 'mtmb_interfaces', 'rosgraph_msgs', 'sensor_msgs', 'std_msgs')
+
+
+def modules():
+    """Return {dotted name: path} of every module of the package (a package is its ``__init__.py``)."""
+    found = {}
+    for folder, dirs, files in os.walk(PACKAGE):
+        dirs[:] = [d for d in dirs if d != '__pycache__']
+        for f in files:
+            if f.endswith('.py'):
+                parts = os.path.relpath(os.path.join(folder, f), ROOT)[:-3].split(os.sep)
+                if parts[-1] == '__init__':
+                    parts = parts[:-1]
+                found['.'.join(parts)] = os.path.join(folder, f)
+    return found
+
+
+def imported_names(name, path):
+    """Return (module, names) of every import of ``name``: ``import m`` gives (m, []), ``from m import x`` (m, [x]).
+
+    Relative imports are resolved against the package of ``name``.
+    """
+    tree = ast.parse(open(path, encoding='utf-8').read(), path)
+    package = name if path.endswith('__init__.py') else name.rpartition('.')[0]
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out += [(a.name, []) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ''
+            if node.level:
+                parts = package.split('.')
+                base = '.'.join(parts[:len(parts) - (node.level - 1)] + ([base] if base else []))
+            out.append((base, [a.name for a in node.names]))
+    return out
+
+
+def graph():
+    """Return {module: set of project modules it imports}."""
+    mods = modules()
+    edges = {}
+    for name, path in mods.items():
+        targets = set()
+        for base, names in imported_names(name, path):
+            # ``from pkg import mod`` imports the module pkg.mod; ``from mod import func`` the module mod.
+            subs = [f'{base}.{n}' for n in names if f'{base}.{n}' in mods]
+            targets.update(subs)
+            if len(subs) < len(names) or not names:
+                while base and base not in mods:
+                    base = base.rpartition('.')[0]
+                if base:
+                    targets.add(base)
+        targets.discard(name)
+        edges[name] = targets
+    return edges
+
+
+def find_cycle(edges):
+    """Return one import cycle as a list of modules (first == last), or None."""
+    state, stack = {}, []       # state: 1 on the current path, 2 done
+
+    def visit(m):
+        state[m] = 1
+        stack.append(m)
+        for t in sorted(edges[m]):
+            if state.get(t) == 1:
+                return stack[stack.index(t):] + [t]
+            if t not in state:
+                found = visit(t)
+                if found:
+                    return found
+        stack.pop()
+        state[m] = 2
+        return None
+    for m in sorted(edges):
+        if m not in state:
+            found = visit(m)
+            if found:
+                return found
+    return None
+
+
+def test_the_cycle_finder_finds_one():
+    assert find_cycle({'a': {'b'}, 'b': {'c'}, 'c': {'a'}, 'd': set()}) == ['a', 'b', 'c', 'a']
+    assert find_cycle({'a': {'b'}, 'b': set(), 'c': {'a', 'b'}}) is None
+
+
+def test_the_graph_sees_deferred_and_relative_imports():
+    edges = graph()
+    assert 'mtmb_ros.scenario.episode' in edges['mtmb_ros.experiment.situations']    # inside a function
+    assert 'mtmb_ros.experiment.results' in edges['mtmb_ros.experiment.situations']  # from . import results
+
+
+def test_no_import_cycle_in_mtmb_ros():
+    cycle = find_cycle(graph())
+    assert cycle is None, 'import cycle: ' + ' -> '.join(cycle)
+
+
+def test_the_core_imports_no_ros():
+    mods = modules()
+    bad = []
+    for name, path in sorted(mods.items()):
+        if any(name == c or name.startswith(c + '.') for c in CORE):
+            ros = sorted({base for base, _ in imported_names(name, path) if base.split('.')[0] in ROS})
+            if ros:
+                bad.append(f'{name}: {", ".join(ros)}')
+    assert not bad, 'core modules that import ROS:\n' + '\n'.join(bad)
+
+
+def test_no_test_module_imports_a_conftest():
+    """Every conftest.py is the module ``conftest``: which one an import gets depends on what pytest collected."""
+    bad = []
+    for folder, dirs, files in os.walk(os.path.join(ROOT, 'test')):
+        dirs[:] = [d for d in dirs if d != '__pycache__']
+        for f in files:
+            if f.endswith('.py'):
+                path = os.path.join(folder, f)
+                if any(base.split('.')[0] == 'conftest' for base, _ in imported_names('test', path)):
+                    bad.append(os.path.relpath(path, ROOT))
+    assert not bad, f'import the helpers from ros_session instead: {bad}'
