@@ -135,7 +135,8 @@ def report_only(out, algorithms, reps, cfg, args):
 
 def run_all(out, algorithms, reps, overrides, t_start):
     """Run (or resume, or skip when done) every experiment; return {algorithm: [folders]}."""
-    from mtmb_interfaces.srv import GetStatus, StartExperiment
+    from mtmb_interfaces.srv import StartExperiment
+    from mtmb_ros.cli import experiment
     from mtmb_ros.cli.ros_tools import Session
     folders = {a: [] for a in algorithms}
     with Session() as s:
@@ -155,14 +156,14 @@ def run_all(out, algorithms, reps, overrides, t_start):
                 t0, last = time.time(), 0.0
                 while True:
                     s.spin_for(2.0)
-                    st = call(s, '/get_status', GetStatus, GetStatus.Request()).status
+                    st = experiment.status_of(s, '/', resp.results_dir, 60.0)
                     if time.time() - last > 60:
                         last = time.time()
                         p = st.progress
                         print(f'{a} r{r}: {p.evaluations}/{p.budget}, {p.tasks_solved_pct:.1f}% solved, '
                               f'{p.solutions_per_solved_task:.2f} sol/solved, {p.evaluations_per_second:.2f} '
                               f'eval/s', flush=True)
-                    if st.state in ('done', 'failed', 'idle') and 'writing' not in st.message:
+                    if st.state in experiment.ENDED:
                         break
                 if st.state != 'done':
                     raise RuntimeError(f'{a} replication {r} ended {st.state}: {st.message}')

@@ -71,10 +71,28 @@ def cmd_start(args):
         return follow(s, args, r.results_dir)
 
 
+#: The states of an optimizer whose experiment has ended (its results are written: 'stopping' comes first).
+ENDED = ('done', 'failed', 'idle')
+
+
+def status_of(s, namespace, results_dir, timeout):
+    """Return the optimizer's status (ExperimentStatus) of the experiment in ``results_dir``.
+
+    Raise CliError if the optimizer answering is busy with another folder: two optimizers of one name on one
+    domain share the service, and the answer may be the other one's.
+    """
+    from mtmb_interfaces.srv import GetStatus
+    srv = f'{absolute(namespace).rstrip("/")}/get_status'
+    st = call_service(s, srv, GetStatus, GetStatus.Request(), timeout).status
+    if st.results_dir != results_dir:
+        raise CliError(f"{srv} answers for {st.results_dir or 'no experiment'} ({st.state}), not {results_dir}: "
+                       'another optimizer runs on this ROS_DOMAIN_ID (another `mtmb up` or demo?)')
+    return st
+
+
 def follow(s, args, results_dir):
     """Show the progress of the running experiment until it ends; print its summary; return the exit code."""
     from mtmb_interfaces.msg import ExperimentProgress
-    from mtmb_interfaces.srv import GetStatus
     from tqdm import tqdm
     last = {}
     s.node.create_subscription(ExperimentProgress, _srv(args, 'experiment_progress'),
@@ -96,11 +114,11 @@ def follow(s, args, results_dir):
                 bar.update(m.evaluations - bar.n)    # update() prints at most once per mininterval
             if time.monotonic() >= next_poll:
                 next_poll = time.monotonic() + 2.0
-                st = call_service(s, _srv(args, 'get_status'), GetStatus, GetStatus.Request(), args.timeout).status
+                st = status_of(s, args.namespace, results_dir, args.timeout)
                 if st.progress.budget:
                     bar.total = st.progress.budget
                     bar.update(st.progress.evaluations - bar.n)
-                if st.state in ('done', 'failed', 'idle'):
+                if st.state in ENDED:
                     state = st
                     break
     finally:

@@ -7,6 +7,9 @@ a child that exits is reported by name and restarted after a back-off (:class:`R
 ``launch.restarts`` / ``launch.restart_delay``); the others go on. A worker (an entry with ``per_worker``)
 restarted too often is given up and the rest goes on; any other node given up stops everything (exit code 1).
 Ctrl-C or SIGTERM stops all children (SIGINT, then SIGTERM, then SIGKILL to each process group, with timeouts).
+Before starting anything it looks at the graph for :data:`DISCOVERY_WINDOW` s: if a node of the plan already
+runs on this domain (another ``mtmb up``, a demo), nothing is started. Two launches on one domain would answer
+each other's services: a CLI asking its optimizer for the status gets the other one's.
 """
 
 import ctypes
@@ -22,6 +25,7 @@ from mtmb_ros import ros_env
 from mtmb_ros.cli.ros_tools import CliError, Session
 
 DEFAULT_TIMEOUT = 30.0
+DISCOVERY_WINDOW = 1.5      # s; LOCALHOST discovery of a running node takes 0.2-1 s here
 STOP_TIMEOUTS = (('SIGINT', 5.0), ('SIGTERM', 3.0), ('SIGKILL', 2.0))
 
 
@@ -148,6 +152,21 @@ class Launcher:
         self.say(f'node {child.spec.label} (pid {child.proc.pid}) died with {child.describe_exit()}; '
                  f'see {child.log_path}')
 
+    def check_free(self, session, window=DISCOVERY_WINDOW):
+        """Raise CliError if a node name of the plan is already on the graph (looked at for ``window`` s)."""
+        expected = {name for spec in self.specs for name in spec.expected()}
+        taken = set()
+
+        def seen():
+            taken.update(expected.intersection(session.node_names(include_hidden=True)))
+            return bool(taken)
+        session.spin_until(seen, window)
+        if taken:
+            raise CliError(
+                f"node(s) {', '.join(sorted(taken))} already run on ROS_DOMAIN_ID="
+                f"{self.env.get('ROS_DOMAIN_ID', '')} (another `mtmb up` or demo?): stop them, or start this one "
+                'with another ROS_DOMAIN_ID (and use that domain for its CLI commands)')
+
     def wait_ready(self, session):
         """Wait until every expected node is on the graph; return None, or the child that died meanwhile."""
         pending = {name: c for c in self.children for name in c.spec.expected()}
@@ -242,10 +261,11 @@ class Launcher:
             signal.signal(s, request_stop)
         code = 0
         try:
-            self.start()
-            if not self.children:
-                self.say('no nodes to start')
             with Session(f'_mtmb_up_{os.getpid()}') as session:
+                self.check_free(session)
+                self.start()
+                if not self.children:
+                    self.say('no nodes to start')
                 dead = self.wait_ready(session)
                 if dead is None and not self.stop_requested:
                     self.say(f'all {len(self.children)} node(s) are up; Ctrl-C stops them')

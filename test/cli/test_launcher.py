@@ -140,6 +140,14 @@ def test_up_waits_for_nodes_and_sigint_stops_all(tmp_path):
                         device = line.split()[1] if len(line.split()) > 1 else None
                     elif '0100FFEF' in line:  # 239.255.0.1
                         assert device == 'lo', f'multicast 239.255.0.1 joined on {device}'
+        # A second launch of the same plan on this domain starts nothing: its nodes would answer for ours.
+        (tmp_path / 'second').mkdir()
+        second = start_up(tmp_path / 'second', [fixture_entry('slow', start_delay=1.5), fixture_entry('fast')])
+        out, _ = second.communicate(timeout=60)
+        assert second.returncode == 1, out
+        assert f'/up_test/fast, /up_test/slow already run on ROS_DOMAIN_ID={TEST_DOMAIN}' in out
+        assert 'started' not in out
+        assert all(alive(p) for p in pids)
         proc.send_signal(signal.SIGINT)
         rest, _ = proc.communicate(timeout=20)
         assert proc.returncode == 0, rest
