@@ -18,16 +18,15 @@ many processes.) Prints a table per rule set and one JSON line per rule set.
 
 import argparse
 import collections
-import itertools
 import json
 import multiprocessing
 import re
 import time
 
-import numpy as np
 import yaml
 
 from mtmb_ros.config import load_config
+from mtmb_ros.reflex import candidates
 from mtmb_ros.scenario.episode import Evaluator
 from mtmb_ros.scenario.situation import sample_situation
 from mtmb_ros.scenario.stop_rules import RULE_SETS
@@ -60,13 +59,9 @@ def _run_situation(job):
     t0 = time.perf_counter()
     s = sample_situation(i, args.seed, ev)
     t_sample = time.perf_counter() - t0
-    xs = np.linspace(*sc.command_x, args.grid)
-    zs = np.linspace(*sc.command_z, args.grid)
-    cmds = [('right', (x, z)) for x in xs for z in zs]
+    cmds = [('right', tuple(c)) for c in candidates.grid('right', sc, args.grid)]
     if i < args.both_situations:
-        bx = np.linspace(*sc.command_x, args.both_grid)
-        bz = np.linspace(*sc.command_z, args.both_grid)
-        cmds += [('both', c) for c in itertools.product(bx, bz, bx, bz)]
+        cmds += [('both', tuple(c)) for c in candidates.grid('both', sc, args.both_grid)]
     per_rule = {r: {'right': [0, 0], 'both': [0, 0], 'status': collections.Counter(),
                     'stops': collections.Counter()} for r in RULE_SETS}
     t1 = time.perf_counter()
@@ -74,7 +69,7 @@ def _run_situation(job):
         res = ev.evaluate(s, hands, cmd, all_rules=True)
         for rule, o in res.outcomes.items():
             d = per_rule[rule]
-            saved = o['fitness'] >= sc.max_time and o['cells'] is not None
+            saved = candidates.saves(o['fitness'], o['cells'], sc.max_time)
             d[hands][0] += 1
             d[hands][1] += saved
             d['status'][o['status']] += 1

@@ -1,0 +1,16 @@
+"""A learned reflex: from what the robot knows at the fault, pick the wall contact most likely to save it.
+
+The core of issue 17 (no ``rclpy`` here; the ROS node is :mod:`mtmb_ros.nodes.reflex_node`):
+
+- :mod:`~mtmb_ros.reflex.features`: the situation features the robot knows online (its posture at the fault,
+  the wall's distance and angle; never the fault itself), for Talos and for the analytic test family;
+- :mod:`~mtmb_ros.reflex.candidates`: the dense contact grids the policy scores, and what *saved* means;
+- :mod:`~mtmb_ros.reflex.data`: training rows (situation features, hand set, command, saved) from results
+  folders of MTMB-MAP-Elites runs;
+- :mod:`~mtmb_ros.reflex.model`: the classifier (chosen by validation on held-out situations), the policy that
+  scores candidates and returns the best right-hand and both-hands contact, and its model file.
+"""
+
+from .model import Choice, load_model, ModelFileError, ReflexModel, Selection, train
+
+__all__ = ['Choice', 'load_model', 'ModelFileError', 'ReflexModel', 'Selection', 'train']

@@ -1,0 +1,34 @@
+"""Dense contact grids over the command space, and what it means that a contact saves a task.
+
+A contact *saves* a task when the episode reaches f_max with every hand of the task on the wall (a solution in
+the paper's sense: it has a behaviour). The grids are those of ``bench/fidelity.py``: G x G right-hand targets
+over X x Z, and B^4 both-hands targets.
+"""
+
+import itertools
+from typing import Any, Optional, Sequence, Tuple
+
+import numpy as np
+
+
+def right_grid(command_x: Sequence[float], command_z: Sequence[float], n: int) -> np.ndarray:
+    """Return the ``n`` x ``n`` right-hand commands (X, Z) over the ranges, X-major, shape (n^2, 2)."""
+    xs, zs = np.linspace(*command_x, n), np.linspace(*command_z, n)
+    return np.array([(x, z) for x in xs for z in zs], dtype=float).reshape(-1, 2)
+
+
+def both_grid(command_x: Sequence[float], command_z: Sequence[float], n: int) -> np.ndarray:
+    """Return the ``n``^4 both-hands commands (X1, Z1, X2, Z2) over the ranges, shape (n^4, 4)."""
+    xs, zs = np.linspace(*command_x, n), np.linspace(*command_z, n)
+    return np.array(list(itertools.product(xs, zs, xs, zs)), dtype=float).reshape(-1, 4)
+
+
+def grid(hands: str, scenario: Any, n: int) -> np.ndarray:
+    """Return the grid of ``hands`` ('right' or 'both') over a scenario config's command ranges."""
+    make = right_grid if hands == 'right' else both_grid
+    return make(scenario.command_x, scenario.command_z, n)
+
+
+def saves(fitness: float, cells: Optional[Tuple[int, ...]], f_max: float) -> bool:
+    """Return True when an outcome saves its task: f_max reached and every hand of the task on the wall."""
+    return bool(fitness >= f_max - 1e-9 and cells is not None)

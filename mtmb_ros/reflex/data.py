@@ -1,0 +1,167 @@
+"""Training rows of the reflex: (situation features, hand set, command) -> saved, from MTMB-MAP-Elites runs.
+
+Every evaluation of a run is a row (the whole log, failures included: the learner must see what does not
+save). A row's *group* is its situation (situation seed, id): validation and the learning curve split by
+group, so that a held-out situation is never seen in training. Rows of a lost worker (``worker_timeout``) say
+nothing about the robot and are left out.
+"""
+
+from dataclasses import dataclass, field
+import os
+import tempfile
+from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+from mtmb_ros.experiment import results as res
+from . import features as feat
+
+HANDS = ('right', 'both')
+Key = Tuple[int, int]        # (situation seed, situation id)
+
+
+@dataclass
+class TrainingSet:
+    """Rows for the reflex model; ``group[i]`` indexes ``groups`` (the situation of row ``i``)."""
+
+    feature_names: List[str]
+    features: np.ndarray          # (N, F) situation features of each row
+    hands: np.ndarray             # (N,) int8: 0 right hand, 1 both hands
+    command: np.ndarray           # (N, 4) m; NaN for the left hand of a right-hand row
+    saved: np.ndarray             # (N,) bool
+    group: np.ndarray             # (N,) int
+    groups: List[Key] = field(default_factory=list)
+    family: str = 'talos'
+
+    def __len__(self) -> int:
+        """Return the number of rows."""
+        return int(self.saved.shape[0])
+
+    def rows(self, hands: str) -> np.ndarray:
+        """Return the indices of the rows of ``hands``."""
+        return np.flatnonzero(self.hands == HANDS.index(hands))
+
+    def inputs(self, hands: str, idx: Optional[np.ndarray] = None) -> np.ndarray:
+        """Return the model inputs (features, then the command's 2 or 4 values) of rows ``idx`` of ``hands``."""
+        idx = self.rows(hands) if idx is None else idx
+        d = 2 if hands == 'right' else 4
+        return np.hstack([self.features[idx], self.command[idx, :d]])
+
+    def subset(self, groups: Iterable[int]) -> 'TrainingSet':
+        """Return the rows of the given group indices (group numbering kept)."""
+        keep = np.isin(self.group, np.fromiter(groups, dtype=int))
+        return TrainingSet(self.feature_names, self.features[keep], self.hands[keep], self.command[keep],
+                           self.saved[keep], self.group[keep], list(self.groups), self.family)
+
+    def situations(self) -> List[int]:
+        """Return the group indices present (sorted)."""
+        return sorted(int(g) for g in np.unique(self.group))
+
+
+def from_log_rows(rows: Iterable[Mapping[str, Any]], features_of: Callable[[Key], Optional[np.ndarray]],
+                  situation_seed: int, feature_names: Sequence[str], f_max: float,
+                  family: str = 'talos') -> TrainingSet:
+    """Build a set from evaluation log rows of one situation seed; ``features_of(key)`` None drops the rows."""
+    return merge([_from_rows(rows, features_of, situation_seed, feature_names, f_max, family)])
+
+
+def _from_rows(rows: Iterable[Mapping[str, Any]], features_of: Callable[[Key], Optional[np.ndarray]],
+               seed: int, names: Sequence[str], f_max: float, family: str) -> TrainingSet:
+    from .candidates import saves
+    cache: Dict[Key, Optional[np.ndarray]] = {}
+    keys: List[Key] = []
+    fx: List[np.ndarray] = []
+    hands, cmds, saved = [], [], []
+    for r in rows:
+        if r.get('status') == 'worker_timeout' or r['hands'] not in HANDS:
+            continue
+        key = (int(seed), int(r['situation']))
+        if key not in cache:
+            cache[key] = features_of(key)
+        x = cache[key]
+        if x is None:
+            continue
+        c = np.full(4, np.nan)
+        c[:len(r['command'])] = r['command']
+        keys.append(key)
+        fx.append(x)
+        hands.append(HANDS.index(r['hands']))
+        cmds.append(c)
+        cells = None if r.get('cells') is None else tuple(r['cells'])
+        saved.append(saves(float(r['fitness']), cells, f_max))
+    groups = sorted(set(keys))
+    index = {k: i for i, k in enumerate(groups)}
+    n_f = len(names)
+    return TrainingSet(list(names), np.array(fx, dtype=float).reshape(-1, n_f), np.array(hands, dtype=np.int8),
+                       np.array(cmds, dtype=float).reshape(-1, 4), np.array(saved, dtype=bool),
+                       np.array([index[k] for k in keys], dtype=int), groups, family)
+
+
+def merge(sets: Sequence[TrainingSet]) -> TrainingSet:
+    """Concatenate sets of the same features; a situation in several sets is one group."""
+    if not sets:
+        raise ValueError('no training rows')
+    names = sets[0].feature_names
+    if any(s.feature_names != names for s in sets):
+        raise ValueError('the training sets have different features')
+    groups = sorted({k for s in sets for k in s.groups})
+    index = {k: i for i, k in enumerate(groups)}
+    group = [np.array([index[s.groups[g]] for g in s.group], dtype=int) for s in sets]
+    return TrainingSet(list(names), np.vstack([s.features for s in sets]), np.concatenate([s.hands for s in sets]),
+                       np.vstack([s.command for s in sets]), np.concatenate([s.saved for s in sets]),
+                       np.concatenate(group), groups, sets[0].family)
+
+
+def from_folders(folders: Sequence[str], config: Any = None) -> TrainingSet:
+    """Build a set from MTMB-MAP-Elites results folders (Talos or analytic, as their summary says).
+
+    Talos postures at the fault are recomputed from each situation's parameters (a few seconds of simulation
+    per situation, :func:`mtmb_ros.experiment.dataset.export`).
+    """
+    from mtmb_ros.config import load_config
+    cfg = config or load_config()
+    families = {res.read_json(os.path.join(f, 'summary.json')).get('family', 'talos') for f in folders}
+    if len(families) != 1:
+        raise ValueError(f'the folders mix families: {sorted(families)}')
+    if families == {'analytic'}:
+        return merge([_analytic_folder(f, cfg) for f in folders])
+    from mtmb_ros.experiment import dataset
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, 'dataset.npz')
+        dataset.export(folders, path, posture=True, config=cfg)
+        arrays, meta = dataset.load(path)
+    return from_dataset(arrays, meta)
+
+
+def from_dataset(arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> TrainingSet:
+    """Build a set from an exported Talos dataset (:mod:`mtmb_ros.experiment.dataset`)."""
+    names = feat.talos_names(meta['joint_names'])
+    x = np.hstack([arrays['posture_q'], arrays['posture_base'], arrays['wall']])
+    seeds = np.array([e['situation_seed'] or 0 for e in meta['experiments']], dtype=int)[arrays['experiment']]
+    timeout = meta['statuses'].index('worker_timeout')
+    keep = np.isfinite(x).all(axis=1) & (arrays['status'] != timeout)
+    has_cell = arrays['cell'][:, 0] != np.iinfo(np.int32).min
+    saved = (arrays['fitness'] >= float(meta['f_max']) - 1e-9) & has_cell
+    keys = [(int(s), int(i)) for s, i in zip(seeds[keep], arrays['situation'][keep])]
+    groups = sorted(set(keys))
+    index = {k: i for i, k in enumerate(groups)}
+    return TrainingSet(names, x[keep], arrays['hands'][keep].astype(np.int8), arrays['command'][keep],
+                       saved[keep], np.array([index[k] for k in keys], dtype=int), groups, 'talos')
+
+
+def _analytic_folder(folder: str, cfg: Any) -> TrainingSet:
+    from mtmb_ros.experiment.runner import analytic_family
+    summary = res.read_json(os.path.join(folder, 'summary.json'))
+    seed = int(summary.get('situation_seed') or 0)
+    sits = res.read_json(os.path.join(folder, 'situations.json'))
+    fam_cfg = _with_experiment(cfg, situations=max(1, len(sits)), situation_seed=seed)
+    fam = analytic_family(fam_cfg)
+    return _from_rows(res.read_log(os.path.join(folder, res.LOG)), lambda k: feat.analytic_features(fam, k[1]),
+                      seed, feat.ANALYTIC_NAMES, fam_cfg.analytic.f_max, 'analytic')
+
+
+def _with_experiment(cfg: Any, **experiment: Any) -> Any:
+    from mtmb_ros.config import config_from_dict
+    raw = dict(cfg.raw)
+    raw['experiment'] = {**dict(raw.get('experiment') or {}), **experiment}
+    return config_from_dict(raw)

@@ -1,0 +1,198 @@
+"""The pieces of the reflex benchmark (bench/policy.py) that run episodes: training runs and held-out grids.
+
+Each function takes one picklable job and builds what it needs in its own process (a spawn pool runs them):
+
+- :func:`train_chunk`: one in-process MTMB-MAP-Elites experiment over a chunk of training situations (situation
+  seed ``seed``, situations ``0..n-1``, both hand sets), resumable from its log; writes the situation features
+  (``features.json``) beside its results;
+- :func:`test_grid`: every contact of the dense grids on one held-out situation (saved or not), cached;
+- :func:`extra_outcomes`: the contacts a policy or a baseline picks off the grid.
+
+A *family* is where episodes come from: Talos (the physics) or the analytic test family (microseconds, a check
+of the tooling, never a result about Talos).
+"""
+
+import json
+import os
+import time
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from mtmb_ros.experiment import results as res
+from . import candidates as cand
+from . import features as feat
+
+FEATURES_FILE = 'features.json'
+
+
+class Family:
+    """Episodes of one family under a configuration (the config file and overrides of the benchmark)."""
+
+    def __init__(self, name: str, config: Optional[str] = None, overrides: Optional[Dict[str, Any]] = None) -> None:
+        """Build the configuration of family ``name`` ('talos' or 'analytic')."""
+        from mtmb_ros.config import load_config
+        if name not in ('talos', 'analytic'):
+            raise ValueError(f"family must be 'talos' or 'analytic', got {name!r}")
+        self.name, self.config, self.overrides = name, config, dict(overrides or {})
+        self.cfg = load_config(config, self.overrides)
+        self.f_max = self.cfg.analytic.f_max if name == 'analytic' else self.cfg.scenario.max_time
+        self._ev: Any = None
+
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]:
+        """Pickle as its parameters: a worker process rebuilds it once (and its evaluator) for all its jobs."""
+        return _family, (self.name, self.config, json.dumps(self.overrides, sort_keys=True))
+
+    @property
+    def evaluator(self) -> Any:
+        """Return the in-process Talos evaluator (built on first use)."""
+        if self._ev is None:
+            from mtmb_ros.scenario.episode import Evaluator
+            self._ev = Evaluator(self.cfg)
+        return self._ev
+
+    def feature_names(self) -> List[str]:
+        """Return the names of the situation features of this family."""
+        if self.name == 'analytic':
+            return list(feat.ANALYTIC_NAMES)
+        from mtmb_ros.robot.model import load_description
+        return feat.talos_names(load_description().joint_names)
+
+    def experiment_config(self, seed: int, n: int, budget: int, algorithm_seed: int = 1) -> Any:
+        """Return the configuration of an MTMB-MAP-Elites experiment over situations ``0..n-1`` of ``seed``."""
+        from mtmb_ros.config import load_config
+        over = dict(self.overrides)
+        over['experiment'] = {**dict(over.get('experiment') or {}), 'algorithm': 'mtmb', 'family': self.name,
+                              'situations': int(n), 'situation_seed': int(seed), 'budget': int(budget),
+                              'seed': int(algorithm_seed), 'hands': ['right', 'both']}
+        return load_config(self.config, over)
+
+    def analytic(self, seed: int) -> Any:
+        """Return the analytic family of situation seed ``seed`` (its situations do not depend on its size)."""
+        from mtmb_ros.qd.analytic import AnalyticFamily
+        from mtmb_ros.qd.space import CommandSpace
+        sc = self.cfg.scenario
+        return AnalyticFamily(1, seed, self.cfg.analytic, CommandSpace(sc.command_x, sc.command_z), sc.cell_size)
+
+    def situation(self, seed: int, i: int, described: Optional[Dict[str, Any]] = None) -> Tuple[Any, np.ndarray]:
+        """Return (situation, features) of situation ``i`` of ``seed``; Talos ones are prepared (snapshot set).
+
+        ``described`` (a Talos ``Situation.describe()``) skips the draws of sampling.
+        """
+        if self.name == 'analytic':
+            fam = self.analytic(seed)
+            return (fam, int(i)), feat.analytic_features(fam, i)
+        from mtmb_ros.scenario.situation import sample_situation, situation_from_dict
+        if described is None:
+            s = sample_situation(i, seed, self.evaluator)
+        else:
+            s = situation_from_dict(described, self.cfg.scenario)
+            why = self.evaluator.prepare(s)
+            if why is not None:
+                raise ValueError(f'situation {i} of seed {seed} cannot be prepared: {why}')
+        return s, feat.situation_features(s)
+
+    def saves(self, situation: Any, hands: str, command: Sequence[float]) -> bool:
+        """Run one episode; return True when ``command`` saves the task (``situation``, ``hands``)."""
+        if self.name == 'analytic':
+            fam, i = situation
+            f, cell, _, _ = fam.evaluate(i, hands, fam.space.genome(np.asarray(command, dtype=float)))
+            return cand.saves(f, cell, self.f_max)
+        r = self.evaluator.evaluate(situation, hands, tuple(command))
+        return cand.saves(r.fitness, r.cells, self.f_max)
+
+
+_FAMILIES: Dict[Tuple[str, Optional[str], str], Family] = {}
+
+
+def _family(name: str, config: Optional[str], overrides: str) -> Family:
+    key = (name, config, overrides)
+    if key not in _FAMILIES:
+        _FAMILIES[key] = Family(name, config, json.loads(overrides))
+    return _FAMILIES[key]
+
+
+def train_chunk(job: Tuple[Family, str, int, int, int, str]) -> Dict[str, Any]:
+    """Run (or resume) one training experiment; return its folder, episodes and minutes.
+
+    ``job``: (family, folder, situation seed, situations, budget, situation cache folder).
+    """
+    from mtmb_ros.experiment import runner
+    from mtmb_ros.experiment import situations as sits
+    family, folder, seed, n, budget, cache_dir = job
+    t0 = time.perf_counter()
+    cfg = family.experiment_config(seed, n, budget)
+    if family.name == 'analytic':
+        meta = sits.analytic_meta(cfg)
+        evaluate = runner.analytic_evaluator(runner.analytic_family(cfg))
+        fam = family.analytic(seed)
+        feats = {i: feat.analytic_features(fam, i) for i in range(n)}
+    else:
+        ev = family.evaluator
+        core = sits.talos_situations(cfg, ev, cache_dir=cache_dir)
+        meta = [s.describe() for s in core]
+
+        def evaluate(task: Any, command: Sequence[float], genome: Any) -> Dict[str, Any]:
+            return ev.evaluate(core[task.situation], task.hands, command).to_dict()
+        feats = {}
+    exp = runner.Experiment(folder, cfg, meta)
+    ran = exp.evaluations
+    if not exp.done:
+        runner.run_serial(exp, evaluate)
+    exp.finish(plots=False)
+    path = os.path.join(folder, FEATURES_FILE)
+    if family.name == 'talos' and not os.path.exists(path):
+        for s in core:
+            if s.snapshot is None:       # from the cache and never evaluated in this process
+                why = ev.prepare(s)
+                if why is not None:
+                    raise ValueError(f'training situation {s.id} of seed {seed} cannot be prepared: {why}')
+            feats[s.id] = feat.situation_features(s)
+    if feats:
+        res.write_json(path, {'situation_seed': seed, 'feature_names': family.feature_names(),
+                              'features': {str(i): [float(v) for v in x] for i, x in feats.items()}})
+    return {'folder': folder, 'episodes': exp.evaluations, 'new_episodes': exp.evaluations - ran,
+            'minutes': (time.perf_counter() - t0) / 60}
+
+
+def read_features(folder: str) -> Tuple[int, List[str], Dict[int, np.ndarray]]:
+    """Return (situation seed, feature names, {situation id: features}) of a training folder."""
+    d = res.read_json(os.path.join(folder, FEATURES_FILE))
+    return int(d['situation_seed']), list(d['feature_names']), {int(k): np.asarray(v, dtype=float)
+                                                                for k, v in d['features'].items()}
+
+
+def test_grid(job: Tuple[Family, int, int, int, int, str]) -> Dict[str, Any]:
+    """Evaluate the dense grids on one held-out situation; cached in ``path`` (JSON), which a rerun reads.
+
+    ``job``: (family, situation seed, situation, right grid size G, both grid size B, path). Returns
+    ``{'situation', 'features', 'describe', 'right': [saved per G x G command], 'both': [... per B^4]}``.
+    """
+    family, seed, i, g, b, path = job
+    if os.path.exists(path):
+        d = res.read_json(path)
+        if d.get('grid') == g and d.get('both_grid') == b:
+            return dict(d)
+    t0 = time.perf_counter()
+    s, x = family.situation(seed, i)
+    sc = family.cfg.scenario
+    out: Dict[str, Any] = {'seed': seed, 'situation': i, 'grid': g, 'both_grid': b,
+                           'features': [float(v) for v in x],
+                           'describe': None if family.name == 'analytic' else s.describe()}
+    for hands, n in (('right', g), ('both', b)):
+        out[hands] = [family.saves(s, hands, c) for c in cand.grid(hands, sc, n)]
+    out['episodes'] = g * g + b ** 4
+    out['seconds'] = time.perf_counter() - t0
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    tmp = path + '.tmp'
+    with open(tmp, 'w') as f:
+        json.dump(out, f)
+    os.replace(tmp, path)
+    return out
+
+
+def extra_outcomes(job: Tuple[Family, Dict[str, Any], List[Tuple[str, Tuple[float, ...]]]]) -> List[bool]:
+    """Run the given (hands, command) episodes on one held-out situation (a :func:`test_grid` record)."""
+    family, rec, commands = job
+    s, _ = family.situation(rec['seed'], rec['situation'], rec.get('describe'))
+    return [family.saves(s, h, c) for h, c in commands]

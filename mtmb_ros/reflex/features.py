@@ -1,0 +1,87 @@
+"""The situation features of the reflex: what the robot knows online, at the fault.
+
+Talos: the joint positions and the base pose (x y z qw qx qy qz) at the fault time, and the wall's distance
+(m) and angle (rad) in the robot's start frame. The fault itself (which joint, which kind) is left out: the
+robot does not know it when it must react. The analytic test family has no posture; its stand-in is what a
+robot could observe there (its reach margins and hand offsets), never the hidden safe zones.
+"""
+
+from typing import Any, List, Optional, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+BASE_NAMES = ('base_x', 'base_y', 'base_z', 'base_qw', 'base_qx', 'base_qy', 'base_qz')
+WALL_NAMES = ('wall_distance', 'wall_angle')
+ANALYTIC_NAMES = ('margin_x', 'margin_z', 'offset_right_x', 'offset_right_z', 'offset_left_x', 'offset_left_z')
+
+
+def talos_names(joint_names: Sequence[str]) -> List[str]:
+    """Return the feature names of a Talos situation whose joints are ``joint_names`` (description order)."""
+    return [f'q:{j}' for j in joint_names] + list(BASE_NAMES) + list(WALL_NAMES)
+
+
+def talos_features(q: ArrayLike, base_pose: ArrayLike, wall_distance: float, wall_angle: float) -> np.ndarray:
+    """Return the feature vector of a Talos situation (the order of :func:`talos_names`)."""
+    q = np.asarray(q, dtype=float).ravel()
+    base = np.asarray(base_pose, dtype=float).ravel()
+    if base.size != len(BASE_NAMES):
+        raise ValueError(f'base pose has {len(BASE_NAMES)} values (x y z qw qx qy qz), got {base.size}')
+    return np.concatenate([q, base, [float(wall_distance), float(wall_angle)]])
+
+
+def situation_features(situation: Any) -> np.ndarray:
+    """Return the features of a prepared :class:`~mtmb_ros.scenario.situation.Situation` (snapshot set)."""
+    snap = situation.snapshot
+    if snap is None:
+        raise ValueError(f'situation {situation.id} is not prepared (no fault-time snapshot)')
+    st = snap.robot
+    return talos_features(st.q, st.base_qpos, situation.wall.distance, situation.wall.angle)
+
+
+def analytic_features(family: Any, situation: int) -> np.ndarray:
+    """Return the observable features of situation ``situation`` of an analytic family."""
+    p = family.situation(int(situation))
+    return np.concatenate([p['margin'], p['offset']['right'], p['offset']['left']]).astype(float)
+
+
+def check(features: ArrayLike, names: Sequence[str], given_names: Optional[Sequence[str]] = None) -> np.ndarray:
+    """Return ``features`` as a finite float vector of ``len(names)`` values, or raise ``ValueError`` saying why.
+
+    ``given_names``, when not empty, must be ``names`` (a request built for another model's features).
+    """
+    try:
+        x = np.asarray(features, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ValueError('features are not numeric') from None
+    if given_names and list(given_names) != list(names):
+        pairs = enumerate(zip(given_names, names))
+        diff = next((i for i, (a, b) in pairs if a != b), min(len(given_names), len(names)))
+        raise ValueError(f'feature names differ from the model\'s at index {diff} (the model has {len(names)}: '
+                         f'{", ".join(names[:3])}, ...)')
+    if x.size != len(names):
+        raise ValueError(f'the model expects {len(names)} features ({", ".join(names[:3])}, ...), got {x.size}')
+    if not np.isfinite(x).all():
+        bad = [names[i] for i in np.flatnonzero(~np.isfinite(x))[:3]]
+        raise ValueError(f'features have NaN or infinite values ({", ".join(bad)})')
+    return x
+
+
+def from_request(names: Sequence[str], posture_q: Sequence[float], base_pose: Sequence[float],
+                 wall_distance: float, wall_angle: float, features: Sequence[float] = (),
+                 feature_names: Sequence[str] = ()) -> np.ndarray:
+    """Return the checked feature vector of a request: ``features`` if given, else the Talos fields.
+
+    Raises ``ValueError`` naming the problem (empty request, wrong sizes, NaN, names of another model).
+    """
+    if len(features):
+        return check(features, names, feature_names)
+    if feature_names:
+        raise ValueError('feature_names given without features')
+    if not len(posture_q):
+        raise ValueError('empty situation: give posture_q, base_pose and the wall, or features')
+    try:
+        x = talos_features(posture_q, base_pose, wall_distance, wall_angle)
+    except (TypeError, ValueError) as e:
+        raise ValueError(str(e)) from None
+    return check(x, names)

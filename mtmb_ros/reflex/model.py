@@ -1,0 +1,286 @@
+"""The reflex model: P(saved | situation features, hand set, command), and the policy that uses it.
+
+One classifier per hand set (a right-hand command has 2 values, a both-hands one 4) over the inputs
+``[situation features..., command...]``. :func:`train` picks the classifier among gradient boosting, an MLP and
+logistic regression by grouped cross-validation (folds of whole situations, so the score is that of unseen
+situations; log loss, the lower the better) and refits the best on every row. A hand set whose rows are all
+of one class gets a constant model (its prior).
+
+The policy (:meth:`ReflexModel.select`) scores candidate commands (a dense grid over the command space and
+the commands that saved a training situation) and returns the best right-hand and the best both-hands
+contact with their predicted probabilities.
+
+The model file is a joblib pickle (load only files you trust: unpickling runs code) holding the estimators,
+the candidates and the training metadata, with the format, scikit-learn and numpy versions it was written
+with; :func:`load_model` refuses another format or scikit-learn release. The metadata is also written beside
+it as ``<file>.json``.
+"""
+
+from dataclasses import dataclass, field
+import json
+import os
+import platform
+import time
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from . import features as feat
+from .data import HANDS, TrainingSet
+
+FORMAT = 'mtmb_ros reflex model 1'
+ESTIMATORS = ('hgb', 'mlp', 'logistic')
+
+
+class ModelFileError(ValueError):
+    """A model file that cannot be used (missing, unreadable, another format or library version)."""
+
+
+@dataclass
+class Choice:
+    """A contact of one hand set and its predicted probability of saving the robot."""
+
+    hands: str
+    command: Tuple[float, ...]
+    probability: float
+
+
+@dataclass
+class Selection:
+    """What the policy answers: the best right-hand and both-hands contacts, and which of the two is better."""
+
+    right: Choice
+    both: Choice
+
+    @property
+    def best(self) -> Choice:
+        """Return the choice with the higher probability (the right hand on a tie: one hand is simpler)."""
+        return self.both if self.both.probability > self.right.probability else self.right
+
+
+class Constant:
+    """A classifier that always predicts its training prior (a hand set with a single class)."""
+
+    def __init__(self, p: float) -> None:
+        """Predict probability ``p`` of the positive class for every row."""
+        self.p = float(p)
+
+    def predict_proba(self, x: np.ndarray) -> np.ndarray:
+        """Return (n, 2) probabilities."""
+        n = np.asarray(x).shape[0]
+        return np.column_stack([np.full(n, 1.0 - self.p), np.full(n, self.p)])
+
+
+def make_estimator(name: str, seed: int = 0) -> Any:
+    """Return an unfitted scikit-learn classifier: 'hgb', 'mlp' or 'logistic'."""
+    from sklearn.ensemble import HistGradientBoostingClassifier
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.neural_network import MLPClassifier
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+    if name == 'hgb':
+        return HistGradientBoostingClassifier(max_iter=150, learning_rate=0.1, max_leaf_nodes=15,
+                                              l2_regularization=1.0, random_state=seed)
+    if name == 'mlp':
+        return make_pipeline(StandardScaler(), MLPClassifier(hidden_layer_sizes=(64, 64), alpha=1e-3,
+                                                             max_iter=200, random_state=seed))
+    if name == 'logistic':
+        return make_pipeline(StandardScaler(), LogisticRegression(C=1.0, max_iter=2000))
+    raise ValueError(f'unknown estimator {name!r}; known: {", ".join(ESTIMATORS)}')
+
+
+@dataclass
+class ReflexModel:
+    """A trained reflex: per hand set a classifier and its candidate commands, with the training metadata."""
+
+    feature_names: List[str]
+    estimators: Dict[str, Any]
+    candidates: Dict[str, np.ndarray]
+    meta: Dict[str, Any] = field(default_factory=dict)
+
+    def probabilities(self, features: ArrayLike, hands: str, commands: ArrayLike) -> np.ndarray:
+        """Return P(saved) of each command (rows of ``commands``) of ``hands`` in the situation ``features``."""
+        x = feat.check(features, self.feature_names)
+        d = 2 if hands == 'right' else 4
+        c = np.asarray(commands, dtype=float).reshape(-1, d)
+        inputs = np.hstack([np.broadcast_to(x, (c.shape[0], x.size)), c])
+        return np.asarray(self.estimators[hands].predict_proba(inputs)[:, 1], dtype=float)
+
+    def choose(self, features: ArrayLike, hands: str, candidates: Optional[ArrayLike] = None) -> Choice:
+        """Return the candidate of ``hands`` with the highest P(saved) (the model's candidates by default)."""
+        c = self.candidates[hands] if candidates is None else np.asarray(candidates, dtype=float)
+        p = self.probabilities(features, hands, c)
+        k = int(np.argmax(p))
+        return Choice(hands, tuple(float(v) for v in c[k]), float(p[k]))
+
+    def select(self, features: ArrayLike, candidates: Optional[Dict[str, ArrayLike]] = None) -> Selection:
+        """Return the best right-hand and both-hands contacts for the situation ``features``."""
+        candidates = candidates or {}
+        return Selection(*(self.choose(features, h, candidates.get(h)) for h in HANDS))
+
+    # -- file ------------------------------------------------------------------------------------------
+    def save(self, path: str) -> None:
+        """Write the model file ``path`` and its metadata ``path + '.json'``."""
+        import joblib
+        import sklearn
+        payload = {'format': FORMAT, 'versions': versions(sklearn.__version__),
+                   'feature_names': list(self.feature_names), 'estimators': self.estimators,
+                   'candidates': {h: np.asarray(c, dtype=float) for h, c in self.candidates.items()},
+                   'meta': self.meta}
+        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+        tmp = path + '.tmp'
+        joblib.dump(payload, tmp, compress=3)
+        os.replace(tmp, path)
+        with open(path + '.json', 'w') as f:
+            json.dump({'format': FORMAT, 'versions': payload['versions'], 'feature_names': self.feature_names,
+                       'candidates': {h: len(c) for h, c in self.candidates.items()}, 'meta': self.meta},
+                      f, indent=1, default=_jsonable)
+
+
+def versions(sklearn_version: str) -> Dict[str, str]:
+    """Return the library versions a model file records."""
+    return {'scikit-learn': sklearn_version, 'numpy': np.__version__, 'python': platform.python_version()}
+
+
+def load_model(path: str) -> ReflexModel:
+    """Load a model file; raise :class:`ModelFileError` saying why it cannot be used."""
+    import joblib
+    import sklearn
+    if not path:
+        raise ModelFileError('no model file given')
+    if not os.path.isfile(path):
+        raise ModelFileError(f'model file {path!r} does not exist')
+    try:
+        payload = joblib.load(path)
+    except Exception as e:     # noqa: B902 (a corrupt pickle can raise anything; the caller gets one error)
+        raise ModelFileError(f'model file {path!r} is unreadable ({type(e).__name__}: {e})') from None
+    if not isinstance(payload, dict) or payload.get('format') != FORMAT:
+        got = payload.get('format') if isinstance(payload, dict) else type(payload).__name__
+        raise ModelFileError(f'model file {path!r} has format {got!r}, expected {FORMAT!r}')
+    written = str((payload.get('versions') or {}).get('scikit-learn', '?'))
+    # Estimators pickled by another scikit-learn release may load and predict wrongly: same major.minor only.
+    if written.split('.')[:2] != sklearn.__version__.split('.')[:2]:
+        raise ModelFileError(f'model file {path!r} was written with scikit-learn {written}, this is '
+                             f'{sklearn.__version__}: retrain it')
+    est, cand = payload.get('estimators') or {}, payload.get('candidates') or {}
+    missing = [h for h in HANDS if h not in est or h not in cand]
+    if missing:
+        raise ModelFileError(f'model file {path!r} has no model for {", ".join(missing)}')
+    return ReflexModel(list(payload.get('feature_names') or ()), est,
+                       {h: np.asarray(c, dtype=float) for h, c in cand.items()},
+                       dict(payload.get('meta') or {}))
+
+
+def _jsonable(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    return str(o)
+
+
+# -- training ----------------------------------------------------------------------------------------------
+def validate(ts: TrainingSet, hands: str, names: Sequence[str] = ESTIMATORS, folds: int = 5,
+             seed: int = 0) -> Dict[str, Dict[str, float]]:
+    """Grouped cross-validation (folds of whole situations) of each estimator on the rows of ``hands``.
+
+    Returns ``{name: {'log_loss': .., 'auc': ..}}`` over the pooled out-of-fold predictions (AUC is None
+    when the rows have one class); empty when there are fewer than two situations or one class.
+    """
+    from sklearn.metrics import log_loss, roc_auc_score
+    from sklearn.model_selection import GroupKFold
+    idx = ts.rows(hands)
+    y, g = ts.saved[idx].astype(int), ts.group[idx]
+    n_groups = len(np.unique(g))
+    if n_groups < 2 or len(np.unique(y)) < 2:
+        return {}
+    x = ts.inputs(hands, idx)
+    out: Dict[str, Dict[str, float]] = {}
+    splits = list(GroupKFold(n_splits=min(folds, n_groups)).split(x, y, g))
+    for name in names:
+        p = np.zeros(len(y))
+        for tr, te in splits:
+            p[te] = _fit(name, x[tr], y[tr], seed).predict_proba(x[te])[:, 1]
+        p = np.clip(p, 1e-6, 1 - 1e-6)
+        out[name] = {'log_loss': float(log_loss(y, p, labels=[0, 1])), 'auc': float(roc_auc_score(y, p))}
+    return out
+
+
+def _fit(name: str, x: np.ndarray, y: np.ndarray, seed: int) -> Any:
+    import warnings
+    from sklearn.exceptions import ConvergenceWarning
+    if len(np.unique(y)) < 2:
+        return Constant(float(y.mean()) if len(y) else 0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', ConvergenceWarning)    # the MLP's iteration cap: validation judges it
+        return make_estimator(name, seed).fit(x, y)
+
+
+def solution_commands(ts: TrainingSet, hands: str) -> np.ndarray:
+    """Return the distinct commands of ``hands`` that saved a training situation."""
+    d = 2 if hands == 'right' else 4
+    idx = ts.rows(hands)
+    c = ts.command[idx[ts.saved[idx]], :d]
+    return np.unique(np.round(c, 9), axis=0) if len(c) else np.zeros((0, d))
+
+
+def most_frequent(ts: TrainingSet, hands: str, cell: float = 0.2) -> Optional[Tuple[Tuple[float, ...], int]]:
+    """Return the contact most often saving in training and the number of situations it saved, or None.
+
+    Commands are binned in ``cell`` (m) squares per hand; the bin that saved the most distinct situations wins
+    (ties: the lower bin), and its contact is the mean of its saving commands.
+    """
+    d = 2 if hands == 'right' else 4
+    idx = ts.rows(hands)
+    idx = idx[ts.saved[idx]]
+    if not len(idx):
+        return None
+    bins = np.floor(ts.command[idx, :d] / cell).astype(int)
+    per: Dict[Tuple[int, ...], set] = {}
+    for b, grp in zip(map(tuple, bins), ts.group[idx]):
+        per.setdefault(b, set()).add(int(grp))
+    best = min(per, key=lambda b: (-len(per[b]), b))
+    rows = idx[(bins == np.array(best)).all(axis=1)]
+    return tuple(float(v) for v in ts.command[rows, :d].mean(axis=0)), len(per[best])
+
+
+def train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str] = None, folds: int = 5,
+          seed: int = 0, extra_meta: Optional[Dict[str, Any]] = None) -> ReflexModel:
+    """Train a reflex on ``ts``; its candidates are ``grids[hands]`` plus the training solutions.
+
+    ``estimator`` None chooses per hand set by grouped cross-validation (see :func:`validate`); a name forces it.
+    Fitting uses one thread: on a machine whose cores are busy, OpenMP's spinning threads cost more than they
+    give on these small sets.
+    """
+    from threadpoolctl import threadpool_limits
+    with threadpool_limits(limits=1):
+        return _train(ts, grids, estimator, folds, seed, extra_meta)
+
+
+def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str], folds: int, seed: int,
+           extra_meta: Optional[Dict[str, Any]]) -> ReflexModel:
+    t0 = time.perf_counter()
+    estimators: Dict[str, Any] = {}
+    candidates: Dict[str, np.ndarray] = {}
+    per_hand: Dict[str, Any] = {}
+    for hands in HANDS:
+        idx = ts.rows(hands)
+        y = ts.saved[idx].astype(int)
+        scores = validate(ts, hands, folds=folds, seed=seed) if estimator is None else {}
+        name = estimator or (min(scores, key=lambda k: scores[k]['log_loss']) if scores else 'hgb')
+        estimators[hands] = _fit(name, ts.inputs(hands, idx), y, seed)
+        sols = solution_commands(ts, hands)
+        grid = np.asarray(grids[hands], dtype=float).reshape(-1, sols.shape[1])
+        candidates[hands] = np.vstack([grid, sols]) if len(sols) else grid
+        per_hand[hands] = {
+            'estimator': 'constant' if isinstance(estimators[hands], Constant) else name,
+            'rows': int(len(idx)), 'saved_rows': int(y.sum()),
+            'situations': int(len(np.unique(ts.group[idx]))),
+            'situations_saved': int(len(np.unique(ts.group[idx][y == 1]))),
+            'validation': scores, 'candidates': int(len(candidates[hands])), 'grid_candidates': int(len(grid))}
+    meta = {'family': ts.family, 'rows': len(ts), 'situations': len(ts.situations()),
+            'situation_keys': [list(ts.groups[g]) for g in ts.situations()], 'hands': per_hand,
+            'trained_at': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()),
+            'train_seconds': round(time.perf_counter() - t0, 2), **(extra_meta or {})}
+    return ReflexModel(list(ts.feature_names), estimators, candidates, meta)

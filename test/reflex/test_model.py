@@ -1,0 +1,147 @@
+"""The reflex core: features, grids, training rows, the model chosen by validation, the policy, the model file."""
+
+import json
+
+import numpy as np
+import pytest
+
+from mtmb_ros.reflex import candidates as cand
+from mtmb_ros.reflex import data, evaluation, features as feat, model
+from mtmb_ros.reflex.model import load_model, ModelFileError
+
+
+@pytest.fixture(scope='module')
+def analytic_runs(tmp_path_factory):
+    """Two MTMB-MAP-Elites runs of 4 analytic situations each (seeds 5 and 6), 40 evaluations per task."""
+    root = tmp_path_factory.mktemp('reflex-train')
+    fam = evaluation.Family('analytic')
+    folders = []
+    for seed in (5, 6):
+        r = evaluation.train_chunk((fam, str(root / f's{seed}'), seed, 4, 40 * 2 * 4, str(root / '.situations')))
+        assert r['episodes'] == 320 and r['new_episodes'] == 320
+        folders.append(r['folder'])
+    return fam, folders
+
+
+def training_set(fam, folders):
+    sets = []
+    for f in folders:
+        seed, names, feats = evaluation.read_features(f)
+        rows = data.from_log_rows(evaluation_rows(f), lambda k, feats=feats: feats.get(k[1]), seed, names, fam.f_max,
+                                  'analytic')
+        sets.append(rows)
+    return data.merge(sets)
+
+
+def evaluation_rows(folder):
+    from mtmb_ros.experiment import results as res
+    return res.read_log(f'{folder}/{res.LOG}')
+
+
+def test_grids_and_what_saves():
+    g = cand.right_grid((-0.75, 0.75), (0.25, 1.75), 3)
+    assert g.shape == (9, 2) and tuple(g[0]) == (-0.75, 0.25) and tuple(g[-1]) == (0.75, 1.75)
+    assert cand.both_grid((-0.75, 0.75), (0.25, 1.75), 2).shape == (16, 4)
+    assert cand.saves(10.0, (1, 2), 10.0) and not cand.saves(10.0, None, 10.0) and not cand.saves(9.0, (1, 2), 10.0)
+
+
+def test_training_rows_from_folders_and_features_files_agree(analytic_runs):
+    fam, folders = analytic_runs
+    ts = training_set(fam, folders)
+    assert len(ts) == 640 and len(ts.groups) == 8 and ts.groups[0] == (5, 0) and ts.groups[-1] == (6, 3)
+    assert ts.features.shape == (640, len(feat.ANALYTIC_NAMES)) and 0 < ts.saved.sum() < 640
+    assert np.isnan(ts.command[ts.hands == 0, 2:]).all() and not np.isnan(ts.command[ts.hands == 1]).any()
+    again = data.from_folders(folders)
+    assert again.groups == ts.groups and (again.saved == ts.saved).all() and np.allclose(again.features, ts.features)
+    sub = ts.subset([0, 1])
+    assert sub.situations() == [0, 1] and len(sub) == (ts.group < 2).sum() > 0
+    with pytest.raises(ValueError, match='different features'):
+        data.merge([ts, data.TrainingSet(['other'], np.zeros((0, 1)), np.zeros(0, np.int8), np.zeros((0, 4)),
+                                         np.zeros(0, bool), np.zeros(0, int))])
+
+
+def test_train_select_save_and_load(analytic_runs, tmp_path):
+    fam, folders = analytic_runs
+    ts = training_set(fam, folders)
+    sc = fam.cfg.scenario
+    grids = {'right': cand.grid('right', sc, 5), 'both': cand.grid('both', sc, 3)}
+    m = model.train(ts, grids, folds=3)
+    for h in ('right', 'both'):
+        meta = m.meta['hands'][h]
+        assert meta['estimator'] in model.ESTIMATORS + ('constant',) and meta['grid_candidates'] == len(grids[h])
+        assert meta['candidates'] == len(m.candidates[h]) >= len(grids[h])
+        if meta['estimator'] != 'constant':
+            chosen = min(meta['validation'], key=lambda k: meta['validation'][k]['log_loss'])
+            assert meta['estimator'] == chosen and set(meta['validation']) == set(model.ESTIMATORS)
+    x = ts.features[0]
+    sel = m.select(x)
+    assert len(sel.right.command) == 2 and len(sel.both.command) == 4
+    assert 0.0 <= sel.right.probability <= 1.0 and 0.0 <= sel.both.probability <= 1.0
+    assert sel.best.probability == max(sel.right.probability, sel.both.probability)
+    p = m.probabilities(x, 'right', m.candidates['right'])
+    assert sel.right.probability == pytest.approx(p.max())
+    path = str(tmp_path / 'reflex.joblib')
+    m.save(path)
+    meta = json.load(open(path + '.json'))
+    assert meta['feature_names'] == list(feat.ANALYTIC_NAMES) and meta['meta']['situations'] == 8
+    m2 = load_model(path)
+    assert m2.select(x) == sel and m2.feature_names == m.feature_names
+    with pytest.raises(ValueError, match='expects 6 features'):
+        m.select(x[:3])
+
+
+def test_a_hand_set_of_one_class_gets_its_prior():
+    names = ['a', 'b']
+    ts = data.TrainingSet(names, np.random.default_rng(0).random((6, 2)), np.array([0, 0, 0, 1, 1, 1], np.int8),
+                          np.zeros((6, 4)), np.array([False, False, False, True, False, True]),
+                          np.array([0, 1, 2, 0, 1, 2]), [(0, 0), (0, 1), (0, 2)], 'analytic')
+    m = model.train(ts, {'right': np.zeros((1, 2)), 'both': np.zeros((1, 4))}, folds=3)
+    assert m.meta['hands']['right']['estimator'] == 'constant' and m.select([0.5, 0.5]).right.probability == 0.0
+    assert m.meta['hands']['both']['situations_saved'] == 2
+
+
+def test_most_frequent_contact_counts_situations_not_rows():
+    cmd = np.array([[0.05, 1.05, 0, 0], [0.1, 1.1, 0, 0], [0.12, 1.12, 0, 0], [0.5, 0.5, 0, 0], [0.55, 0.5, 0, 0],
+                    [0.5, 0.55, 0, 0]])
+    # situation 0 saved three times in bin (0, 5), situations 1 and 2 once each in bin (2, 2)
+    ts = data.TrainingSet(['a'], np.zeros((6, 1)), np.zeros(6, np.int8), cmd, np.ones(6, bool),
+                          np.array([0, 0, 0, 1, 2, 2]), [(0, 0), (0, 1), (0, 2)])
+    contact, n = model.most_frequent(ts, 'right', 0.2)
+    assert n == 2 and np.allclose(contact, [0.5166667, 0.5166667])
+    assert model.most_frequent(ts, 'both') is None
+
+
+def test_feature_checks_name_the_problem():
+    names = feat.talos_names(['j1', 'j2'])
+    assert names[:2] == ['q:j1', 'q:j2'] and names[-2:] == ['wall_distance', 'wall_angle'] and len(names) == 11
+    x = feat.from_request(names, [0.1, 0.2], [0, 0, 1, 1, 0, 0, 0], 0.6, 0.1)
+    assert x.shape == (11,) and x[-2] == 0.6
+    bad = [
+        (([0.1], [0, 0, 1, 1, 0, 0, 0], 0.6, 0.1), 'expects 11 features'),
+        (([0.1, 0.2], [0, 0, 1], 0.6, 0.1), 'base pose has 7 values'),
+        (([0.1, 0.2], [0, 0, 1, 1, 0, 0, 0], float('nan'), 0.1), 'NaN or infinite values (wall_distance)'),
+        (([], [], 0.0, 0.0), 'empty situation'),
+        (([], [], 0.0, 0.0, [1.0] * 11, ['x'] * 11), 'feature names differ'),
+        (([], [], 0.0, 0.0, [1.0] * 10), 'expects 11 features'),
+        (([], [], 0.0, 0.0, [], ['a']), 'feature_names given without features'),
+    ]
+    for args, message in bad:
+        with pytest.raises(ValueError, match=message.replace('(', r'\(').replace(')', r'\)')):
+            feat.from_request(names, *args)
+
+
+def test_model_file_errors(tmp_path):
+    import joblib
+    with pytest.raises(ModelFileError, match='does not exist'):
+        load_model(str(tmp_path / 'none.joblib'))
+    with pytest.raises(ModelFileError, match='no model file given'):
+        load_model('')
+    (tmp_path / 'junk').write_text('not a pickle')
+    with pytest.raises(ModelFileError, match='unreadable'):
+        load_model(str(tmp_path / 'junk'))
+    joblib.dump({'format': 'something else'}, tmp_path / 'other')
+    with pytest.raises(ModelFileError, match="has format 'something else'"):
+        load_model(str(tmp_path / 'other'))
+    joblib.dump({'format': model.FORMAT, 'versions': {'scikit-learn': '0.1.0'}}, tmp_path / 'old')
+    with pytest.raises(ModelFileError, match='written with scikit-learn 0.1.0'):
+        load_model(str(tmp_path / 'old'))
