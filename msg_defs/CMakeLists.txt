@@ -23,6 +23,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/StartExperiment.srv"
   "srv/StopExperiment.srv"
   "srv/GetStatus.srv"
+  "srv/SelectContact.srv"
   DEPENDENCIES builtin_interfaces geometry_msgs std_msgs
 )
 

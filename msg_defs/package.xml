@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>mtmb_interfaces</name>
-  <version>0.2.0</version>
+  <version>0.3.0</version>
   <description>Messages and services of mtmb_ros: situations, faults, contact targets, episode results, experiments.</description>
   <maintainer email="maintainers@example.com">mtmb_ros maintainers</maintainer>
   <license>BSD-3-Clause</license>

@@ -9,7 +9,7 @@ from mtmb_ros.cli.interface import all_interfaces, show_lines
 
 MESSAGES = ['Fault', 'Wall', 'Situation', 'ContactTargets', 'EpisodeResult', 'ExperimentProgress', 'ExperimentStatus',
             'EpisodeStart', 'SimStep', 'ControllerCommand']
-SERVICES = ['ResetScenario', 'RunEpisode', 'StartExperiment', 'StopExperiment', 'GetStatus']
+SERVICES = ['ResetScenario', 'RunEpisode', 'StartExperiment', 'StopExperiment', 'GetStatus', 'SelectContact']
 
 
 def sample_situation():
@@ -62,6 +62,12 @@ def samples():
         'StopExperiment.Response': srv.StopExperiment.Response(success=False, message='idle'),
         'GetStatus.Request': srv.GetStatus.Request(),
         'GetStatus.Response': srv.GetStatus.Response(status=status),
+        'SelectContact.Request': srv.SelectContact.Request(posture_q=[0.1, -0.2], base_pose=[0, 0, 1, 1, 0, 0, 0],
+                                                           wall_distance=0.7, wall_angle=-0.3, features=[1.5],
+                                                           feature_names=['margin_x']),
+        'SelectContact.Response': srv.SelectContact.Response(success=True, right_command=[0.1, 1.2],
+                                                             right_probability=0.8, both_command=[0.1, 1.2, -0.3, 1.0],
+                                                             both_probability=0.6, best_hands=0, compute_time=0.002),
     }
 
 
