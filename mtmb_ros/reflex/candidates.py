@@ -13,14 +13,18 @@ import numpy as np
 
 def right_grid(command_x: Sequence[float], command_z: Sequence[float], n: int) -> np.ndarray:
     """Return the ``n`` x ``n`` right-hand commands (X, Z) over the ranges, X-major, shape (n^2, 2)."""
-    xs, zs = np.linspace(*command_x, n), np.linspace(*command_z, n)
+    xs, zs = _axis(command_x, n), _axis(command_z, n)
     return np.array([(x, z) for x in xs for z in zs], dtype=float).reshape(-1, 2)
 
 
 def both_grid(command_x: Sequence[float], command_z: Sequence[float], n: int) -> np.ndarray:
     """Return the ``n``^4 both-hands commands (X1, Z1, X2, Z2) over the ranges, shape (n^4, 4)."""
-    xs, zs = np.linspace(*command_x, n), np.linspace(*command_z, n)
+    xs, zs = _axis(command_x, n), _axis(command_z, n)
     return np.array(list(itertools.product(xs, zs, xs, zs)), dtype=float).reshape(-1, 4)
+
+
+def _axis(bounds: Sequence[float], n: int) -> np.ndarray:
+    return np.linspace(float(bounds[0]), float(bounds[1]), int(n))
 
 
 def grid(hands: str, scenario: Any, n: int) -> np.ndarray:

@@ -42,7 +42,7 @@ class TrainingSet:
         return np.flatnonzero(self.hands == HANDS.index(hands))
 
     def inputs(self, hands: str, idx: Optional[np.ndarray] = None) -> np.ndarray:
-        """Return the model inputs (features, then the command's 2 or 4 values) of rows ``idx`` of ``hands``."""
+        """Return the model inputs of rows ``idx`` of ``hands``: the features, then the command's 2 or 4 values."""
         idx = self.rows(hands) if idx is None else idx
         d = 2 if hands == 'right' else 4
         return np.hstack([self.features[idx], self.command[idx, :d]])

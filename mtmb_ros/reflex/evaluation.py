@@ -45,7 +45,7 @@ class Family:
 
     @property
     def evaluator(self) -> Any:
-        """Return the in-process Talos evaluator (built on first use)."""
+        """Return the in-process Talos episode runner, built on first use."""
         if self._ev is None:
             from mtmb_ros.scenario.episode import Evaluator
             self._ev = Evaluator(self.cfg)

@@ -183,7 +183,7 @@ def _jsonable(o: Any) -> Any:
 # -- training ----------------------------------------------------------------------------------------------
 def validate(ts: TrainingSet, hands: str, names: Sequence[str] = ESTIMATORS, folds: int = 5,
              seed: int = 0) -> Dict[str, Dict[str, float]]:
-    """Grouped cross-validation (folds of whole situations) of each estimator on the rows of ``hands``.
+    """Cross-validate each estimator on the rows of ``hands``, in folds of whole situations.
 
     Returns ``{name: {'log_loss': .., 'auc': ..}}`` over the pooled out-of-fold predictions (AUC is None
     when the rows have one class); empty when there are fewer than two situations or one class.

@@ -1,0 +1,294 @@
+#!/usr/bin/env python3
+"""Learned reflex: how many avoidable falls of unseen situations the policy's contact avoids (issue 17).
+
+    nice -n 19 .venv/bin/python bench/policy.py --out results/policy --jobs 2 \
+        --save-model results/policy/reflex.joblib                       # the full run (hours of CPU)
+    .venv/bin/python bench/policy.py --analytic --out /tmp/policy-analytic          # tooling check, seconds
+
+1. Training data: MTMB-MAP-Elites in-process on ``--train-situations`` Talos situations (both hand sets,
+   ``--evals-per-task`` evaluations per task), in experiments of ``--chunk`` situations each (chunk ``c`` uses
+   situation seed ``--train-seed + c``), run ``--jobs`` at a time; and/or the results folders ``--train-folders``
+   (``mtmb experiment`` or bench/reproduce.py). Every evaluation is a row (mtmb_ros/reflex/data.py).
+2. Held-out situations: ``--test-situations`` of ``--test-seed`` (never a training seed). On each, every contact
+   of a ``--grid`` x ``--grid`` right-hand grid and a ``--both-grid``^4 both-hands grid (bench/fidelity.py's) is
+   simulated; the situation is *avoidable* when one of them saves it (reaches f_max with the task's hands on the
+   wall). That also gives the oracle (100% of the avoidable) and the uniform random contact (the share of
+   saving grid contacts, its exact expectation over the grid; for ``best_of``, a hand set at random first).
+3. The model (mtmb_ros/reflex/model.py; estimator chosen by grouped validation) is trained on nested subsets of
+   the training situations (``--curve`` sizes: the learning curve) and picks, per held-out situation, the best
+   right-hand and both-hands contact among the grids and the training solutions. Contacts off the grid are
+   simulated. ``best_of`` is the more probable of the two. The frequent baseline is the contact (20 cm bins)
+   that saved the most training situations, simulated on every held-out one.
+
+Everything is kept under ``--out`` (training experiments resume from their logs, grid outcomes are cached per
+situation), so running it again resumes. It prints a table and one JSON line, and writes ``policy.json`` (and,
+with ``--publish DIR``, copies it, the model's metadata and the training summaries there). ``--save-model``
+writes the model trained on all training situations (the file ``reflex_node`` loads).
+"""
+
+import argparse
+import json
+import multiprocessing
+import os
+import shutil
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+
+import numpy as np  # noqa: E402
+import yaml  # noqa: E402
+
+from mtmb_ros.reflex import candidates as cand  # noqa: E402
+from mtmb_ros.reflex import data, evaluation, model  # noqa: E402
+
+
+def parse(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    p.add_argument('--out', default='results/policy', help='working folder (resumed if it exists)')
+    p.add_argument('--train-situations', type=int, default=50, help='generated training situations (0: none)')
+    p.add_argument('--train-seed', type=int, default=100, help='situation seed of the first training chunk')
+    p.add_argument('--chunk', type=int, default=5, help='training situations per MTMB-MAP-Elites experiment')
+    p.add_argument('--evals-per-task', type=int, default=125)
+    p.add_argument('--train-folders', nargs='*', default=[], help='results folders to train on as well')
+    p.add_argument('--test-situations', type=int, default=20)
+    p.add_argument('--test-seed', type=int, default=1000)
+    p.add_argument('--grid', type=int, default=11, help='right-hand grid per axis (>= 2)')
+    p.add_argument('--both-grid', type=int, default=4, help='both-hands grid per axis (>= 2)')
+    p.add_argument('--curve', type=int, default=4, help='learning-curve sizes (nested subsets of the training)')
+    p.add_argument('--estimator', default='auto', choices=('auto',) + model.ESTIMATORS)
+    p.add_argument('--jobs', type=int, default=2)
+    p.add_argument('--config', default=None)
+    p.add_argument('--set', default=None, help='YAML mapping of config sections overriding the config')
+    p.add_argument('--analytic', action='store_true', help='the analytic family (tooling check, not a result)')
+    p.add_argument('--save-model', default=None, metavar='FILE', help='write the model of all training situations')
+    p.add_argument('--publish', default=None, metavar='DIR', help='copy the small outputs into DIR')
+    args = p.parse_args(argv)
+    if args.grid < 2 or args.both_grid < 2 or args.curve < 1 or args.chunk < 1 or args.jobs < 1:
+        p.error('--grid, --both-grid >= 2 and --curve, --chunk, --jobs >= 1 are required')
+    n_chunks = -(-args.train_situations // args.chunk)
+    if args.train_seed <= args.test_seed < args.train_seed + n_chunks:
+        p.error(f'--test-seed {args.test_seed} is one of the training seeds')
+    if not args.train_situations and not args.train_folders:
+        p.error('no training data: --train-situations > 0 or --train-folders')
+    return args
+
+
+def _pool(args):
+    return multiprocessing.get_context('spawn').Pool(max(1, args.jobs))
+
+
+def training_set(args, family, pool):
+    """Run (or resume) the training experiments; return the training set and its episode count."""
+    out = os.path.abspath(args.out)
+    jobs = []
+    for c in range(-(-args.train_situations // args.chunk)):
+        n = min(args.chunk, args.train_situations - c * args.chunk)
+        seed = args.train_seed + c
+        folder = os.path.join(out, 'train', f'mtmb-ss{seed}-n{n}-e{args.evals_per_task}')
+        jobs.append((family, folder, seed, n, args.evals_per_task * 2 * n, os.path.join(out, '.situations')))
+    sets, episodes = [], 0
+    for r in pool.imap(evaluation.train_chunk, jobs):
+        seed, names, feats = evaluation.read_features(r['folder'])
+        rows = list(_log(r['folder']))
+        sets.append(data.from_log_rows(rows, lambda k, feats=feats: feats.get(k[1]), seed, names, family.f_max,
+                                       family.name))
+        episodes += r['episodes']
+        print(f"training {os.path.basename(r['folder'])}: {r['episodes']} episodes ({r['new_episodes']} run now, "
+              f"{r['minutes']:.1f} min)", flush=True)
+    if args.train_folders:
+        sets.append(data.from_folders(args.train_folders, family.cfg))
+        episodes += sum(len(list(_log(f))) for f in args.train_folders)
+    return data.merge(sets), episodes
+
+
+def _log(folder):
+    from mtmb_ros.experiment import results as res
+    return res.read_log(os.path.join(folder, res.LOG))
+
+
+def test_records(args, family, pool):
+    """Return the grid outcomes of every held-out situation (simulated, or read from the cache)."""
+    jobs = [(family, args.test_seed, i, args.grid, args.both_grid,
+             os.path.join(os.path.abspath(args.out), 'test', f's{args.test_seed}-{i}-g{args.grid}-b{args.both_grid}'
+                          '.json'))
+            for i in range(args.test_situations)]
+    recs = []
+    for r in pool.imap(evaluation.test_grid, jobs):
+        recs.append(r)
+        print(f"held-out situation {r['situation']}: saving contacts right {sum(r['right'])}/{len(r['right'])}, "
+              f"both {sum(r['both'])}/{len(r['both'])}", flush=True)
+    return recs
+
+
+class Outcomes:
+    """Whether a contact saves a held-out situation: the grid's answer, else an extra episode (cached)."""
+
+    def __init__(self, args, family, recs):
+        sc = family.cfg.scenario
+        self.grids = {'right': cand.grid('right', sc, args.grid), 'both': cand.grid('both', sc, args.both_grid)}
+        self.family, self.recs = family, recs
+        self.path = os.path.join(os.path.abspath(args.out), 'test', f'extra-s{args.test_seed}.jsonl')
+        self.known = {}
+        if os.path.exists(self.path):
+            with open(self.path) as f:
+                for line in f:
+                    d = json.loads(line)
+                    self.known[(d['situation'], d['hands'], tuple(d['command']))] = d['saved']
+        self.wanted = set()
+        self.extra_episodes = 0
+
+    def _grid_index(self, hands, command):
+        d = np.abs(self.grids[hands] - np.asarray(command)).max(axis=1)
+        k = int(np.argmin(d))
+        return k if d[k] < 1e-9 else None
+
+    def want(self, i, hands, command):
+        """Note a contact to know on held-out situation ``i`` (an episode unless it is on the grid or known)."""
+        key = (i, hands, tuple(round(float(c), 9) for c in command))
+        if self._grid_index(hands, command) is None and key not in self.known:
+            self.wanted.add(key)
+
+    def run(self, pool):
+        """Simulate the wanted contacts (one job per situation) and append them to the cache."""
+        per = {}
+        for i, h, c in sorted(self.wanted):
+            per.setdefault(i, []).append((h, c))
+        jobs = [(self.family, self.recs[i], cmds) for i, cmds in per.items()]
+        with open(self.path, 'a') as f:
+            for (i, cmds), saved in zip(per.items(), pool.imap(evaluation.extra_outcomes, jobs)):
+                for (h, c), s in zip(cmds, saved):
+                    self.known[(i, h, c)] = bool(s)
+                    f.write(json.dumps({'situation': i, 'hands': h, 'command': list(c), 'saved': bool(s)}) + '\n')
+                    self.extra_episodes += 1
+        self.wanted.clear()
+
+    def saves(self, i, hands, command):
+        k = self._grid_index(hands, command)
+        if k is not None:
+            return bool(self.recs[i][hands][k])
+        return self.known[(i, hands, tuple(round(float(c), 9) for c in command))]
+
+
+def pct(a, b):
+    return round(100.0 * a / b, 1) if b else None
+
+
+def main(argv=None):
+    args = parse(argv)
+    t0 = time.perf_counter()
+    overrides = yaml.safe_load(args.set) if args.set else {}
+    family = evaluation.Family('analytic' if args.analytic else 'talos', args.config, overrides or {})
+    os.makedirs(args.out, exist_ok=True)
+    with _pool(args) as pool:
+        ts, train_episodes = training_set(args, family, pool)
+        recs = test_records(args, family, pool)
+        sc = family.cfg.scenario
+        grids = {'right': cand.grid('right', sc, args.grid), 'both': cand.grid('both', sc, args.both_grid)}
+        groups = ts.situations()
+        sizes = sorted({max(1, round(len(groups) * k / args.curve)) for k in range(1, args.curve + 1)})
+        est = None if args.estimator == 'auto' else args.estimator
+        models = {}
+        for n in sizes:
+            models[n] = model.train(ts.subset(groups[:n]), grids, estimator=est,
+                                    extra_meta={'train_situations': n})
+            print(f"model on {n} training situations: " + ', '.join(
+                f"{h} {m['estimator']}" for h, m in models[n].meta['hands'].items()), flush=True)
+        outcomes = Outcomes(args, family, recs)
+        picks = {n: [m.select(r['features']) for r in recs] for n, m in models.items()}
+        frequent = {h: model.most_frequent(ts, h, sc.cell_size) for h in data.HANDS}
+        for i in range(len(recs)):
+            for sels in picks.values():
+                outcomes.want(i, 'right', sels[i].right.command)
+                outcomes.want(i, 'both', sels[i].both.command)
+            for h, fr in frequent.items():
+                if fr is not None:
+                    outcomes.want(i, h, fr[0])
+        outcomes.run(pool)
+    avoidable = [i for i, r in enumerate(recs) if any(r['right']) or any(r['both'])]
+    n_av = len(avoidable)
+
+    def policy_row(n):
+        sels = picks[n]
+        got = {k: sum(outcomes.saves(i, *_choice(sels[i], k)) for i in avoidable) for k in ('right', 'both', 'best_of')}
+        return {'train_situations': n, 'train_rows': int(models[n].meta['rows']),
+                **{k: pct(v, n_av) for k, v in got.items()}}
+    curve = [policy_row(n) for n in sizes]
+    full = curve[-1]
+    random_right = np.mean([np.mean(recs[i]['right']) for i in avoidable]) if n_av else 0.0
+    random_both = np.mean([np.mean(recs[i]['both']) for i in avoidable]) if n_av else 0.0
+    random_all = (random_right + random_both) / 2     # a hand set at random, then a contact of its grid
+    freq = {h: (pct(sum(outcomes.saves(i, h, fr[0]) for i in avoidable), n_av) if fr else None)
+            for h, fr in frequent.items()}
+    # The one most frequent contact overall: that of the hand set whose contact saved more training situations.
+    f_hand = max(data.HANDS, key=lambda h: (frequent[h][1] if frequent[h] else -1, h == 'right'))
+    test_episodes = sum(len(r['right']) + len(r['both']) for r in recs) + len(outcomes.known)
+    row = {'bench': 'policy', 'family': family.name, 'train_situations': len(groups),
+           'train_episodes': int(train_episodes), 'evals_per_task': args.evals_per_task,
+           'test_situations': len(recs), 'test_seed': args.test_seed, 'grid': args.grid, 'both_grid': args.both_grid,
+           'avoidable': n_av, 'avoidable_right': sum(any(recs[i]['right']) for i in avoidable),
+           'avoided_pct_of_avoidable': {k: full[k] for k in ('right', 'both', 'best_of')},
+           'random_pct': pct(random_all, 1.0), 'random_pct_by_hands': {'right': pct(random_right, 1.0),
+                                                                       'both': pct(random_both, 1.0)},
+           'frequent_pct': freq[f_hand], 'frequent_hands': f_hand, 'frequent_pct_by_hands': freq,
+           'frequent_contact': {h: (list(fr[0]) if fr else None) for h, fr in frequent.items()},
+           'oracle_pct': 100.0 if n_av else None, 'learning_curve': curve,
+           'estimators': {h: m['estimator'] for h, m in models[sizes[-1]].meta['hands'].items()},
+           'validation': {h: m['validation'] for h, m in models[sizes[-1]].meta['hands'].items()},
+           'test_episodes': int(test_episodes), 'minutes': round((time.perf_counter() - t0) / 60, 1)}
+    report(row)
+    with open(os.path.join(args.out, 'policy.json'), 'w') as f:
+        json.dump(row, f, indent=1)
+    if args.save_model:
+        keys = ('train_episodes', 'evals_per_task', 'avoided_pct_of_avoidable')
+        models[sizes[-1]].meta['bench_policy'] = {k: row[k] for k in keys}
+        models[sizes[-1]].save(args.save_model)
+        print(f'model written to {args.save_model} (metadata: {args.save_model}.json)')
+    if args.publish:
+        publish(args, row)
+    print(json.dumps({k: row[k] for k in ('bench', 'train_situations', 'train_episodes', 'test_situations',
+                                          'avoidable', 'avoided_pct_of_avoidable', 'random_pct', 'frequent_pct')}))
+
+
+def _choice(sel, which):
+    c = sel.best if which == 'best_of' else getattr(sel, which)
+    return c.hands, c.command
+
+
+def report(row):
+    def f(v):
+        return '-' if v is None else f'{v:.1f}'
+    a = row['avoided_pct_of_avoidable']
+    print(f"\n{row['test_situations']} held-out situations, {row['avoidable']} avoidable "
+          f"({row['avoidable_right']} with the right hand); {row['train_situations']} training situations, "
+          f"{row['train_episodes']} training episodes ({row['evals_per_task']} per task)")
+    print(f"{'contact':34s} {'right %':>8s} {'both %':>8s} {'best of %':>9s}   (of the avoidable falls avoided)")
+    print(f"{'learned reflex':34s} {f(a['right']):>8s} {f(a['both']):>8s} {f(a['best_of']):>9s}")
+    rb, fb = row['random_pct_by_hands'], row['frequent_pct_by_hands']
+    print(f"{'uniform random (grid expectation)':34s} {f(rb['right']):>8s} {f(rb['both']):>8s} "
+          f"{f(row['random_pct']):>9s}")
+    print(f"{'most often saving in training':34s} {f(fb['right']):>8s} {f(fb['both']):>8s} "
+          f"{f(row['frequent_pct']):>9s}")
+    print(f"{'oracle (best grid contact)':34s} {'':>8s} {'':>8s} {f(row['oracle_pct']):>9s}")
+    print('\nlearning curve (best of, % of the avoidable):  '
+          + ', '.join(f"{c['train_situations']} situations: {f(c['best_of'])}" for c in row['learning_curve']))
+    print(f"estimators: {row['estimators']}; {row['test_episodes']} held-out episodes; {row['minutes']} min")
+
+
+def publish(args, row):
+    os.makedirs(args.publish, exist_ok=True)
+    with open(os.path.join(args.publish, 'policy.json'), 'w') as f:
+        json.dump(row, f, indent=1)
+    if args.save_model and os.path.exists(args.save_model + '.json'):
+        shutil.copy(args.save_model + '.json', os.path.join(args.publish, 'model.json'))
+    train = os.path.join(args.out, 'train')
+    for name in sorted(os.listdir(train)) if os.path.isdir(train) else ():
+        src = os.path.join(train, name, 'summary.json')
+        if os.path.exists(src):
+            shutil.copy(src, os.path.join(args.publish, f'train-{name}.summary.json'))
+    print(f'published to {args.publish}')
+
+
+if __name__ == '__main__':
+    main()
