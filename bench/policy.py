@@ -21,7 +21,8 @@
    that saved the most training situations, simulated on every held-out one.
 
 Everything is kept under ``--out`` (training experiments resume from their logs, grid outcomes are cached per
-situation), so running it again resumes. It prints a table and one JSON line, and writes ``policy.json`` (and,
+situation; names carry a hash of the physics and task configuration, so another ``--config`` / ``--set`` never
+mixes with them), so running it again resumes. It prints a table and one JSON line, and writes ``policy.json`` (and,
 with ``--publish DIR``, copies it, the model's metadata and the training summaries there). ``--save-model``
 writes the model trained on all training situations (the file ``reflex_node`` loads).
 """
@@ -86,7 +87,7 @@ def training_set(args, family, pool):
     for c in range(-(-args.train_situations // args.chunk)):
         n = min(args.chunk, args.train_situations - c * args.chunk)
         seed = args.train_seed + c
-        folder = os.path.join(out, 'train', f'mtmb-ss{seed}-n{n}-e{args.evals_per_task}')
+        folder = os.path.join(out, 'train', f'mtmb-ss{seed}-n{n}-e{args.evals_per_task}-c{family.key()}')
         jobs.append((family, folder, seed, n, args.evals_per_task * 2 * n, os.path.join(out, '.situations')))
     sets, episodes = [], 0
     for r in pool.imap(evaluation.train_chunk, jobs):
@@ -111,8 +112,8 @@ def _log(folder):
 def test_records(args, family, pool):
     """Return the grid outcomes of every held-out situation (simulated, or read from the cache)."""
     jobs = [(family, args.test_seed, i, args.grid, args.both_grid,
-             os.path.join(os.path.abspath(args.out), 'test', f's{args.test_seed}-{i}-g{args.grid}-b{args.both_grid}'
-                          '.json'))
+             os.path.join(os.path.abspath(args.out), 'test', f'c{family.key()}',
+                          f's{args.test_seed}-{i}-g{args.grid}-b{args.both_grid}.json'))
             for i in range(args.test_situations)]
     recs = []
     for r in pool.imap(evaluation.test_grid, jobs):
@@ -129,7 +130,8 @@ class Outcomes:
         sc = family.cfg.scenario
         self.grids = {'right': cand.grid('right', sc, args.grid), 'both': cand.grid('both', sc, args.both_grid)}
         self.family, self.recs = family, recs
-        self.path = os.path.join(os.path.abspath(args.out), 'test', f'extra-s{args.test_seed}.jsonl')
+        self.path = os.path.join(os.path.abspath(args.out), 'test', f'c{family.key()}',
+                                 f'extra-s{args.test_seed}.jsonl')
         self.known = {}
         if os.path.exists(self.path):
             with open(self.path) as f:
@@ -156,6 +158,7 @@ class Outcomes:
         for i, h, c in sorted(self.wanted):
             per.setdefault(i, []).append((h, c))
         jobs = [(self.family, self.recs[i], cmds) for i, cmds in per.items()]
+        os.makedirs(os.path.dirname(self.path), exist_ok=True)
         with open(self.path, 'a') as f:
             for (i, cmds), saved in zip(per.items(), pool.imap(evaluation.extra_outcomes, jobs)):
                 for (h, c), s in zip(cmds, saved):

@@ -39,6 +39,13 @@ class Family:
         self.f_max = self.cfg.analytic.f_max if name == 'analytic' else self.cfg.scenario.max_time
         self._ev: Any = None
 
+    def key(self) -> str:
+        """Return 8 hex digits naming the physics and task configuration (folders of another one never mix)."""
+        import hashlib
+        raw = {k: v for k, v in self.cfg.raw.items() if k not in ('experiment', 'launch', 'compare')}
+        raw['family'] = self.name
+        return hashlib.sha256(json.dumps(raw, sort_keys=True, default=str).encode()).hexdigest()[:8]
+
     def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]:
         """Pickle as its parameters: a worker process rebuilds it once (and its evaluator) for all its jobs."""
         return _family, (self.name, self.config, json.dumps(self.overrides, sort_keys=True))
