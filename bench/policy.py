@@ -181,6 +181,7 @@ def pct(a, b):
 def main(argv=None):
     args = parse(argv)
     t0 = time.perf_counter()
+    threads = model.one_thread()     # noqa: F841 (kept for the run: scoring candidates, see its docstring)
     overrides = yaml.safe_load(args.set) if args.set else {}
     family = evaluation.Family('analytic' if args.analytic else 'talos', args.config, overrides or {})
     os.makedirs(args.out, exist_ok=True)

@@ -37,7 +37,7 @@ def small_model(folder):
     ts = data.from_log_rows(res.read_log(os.path.join(r['folder'], res.LOG)), lambda k: feats.get(k[1]), seed,
                             names, fam.f_max, 'analytic')
     sc = fam.cfg.scenario
-    m = model.train(ts, {'right': cand.grid('right', sc, 11), 'both': cand.grid('both', sc, 4)}, folds=3)
+    m = model.train(ts, {'right': cand.grid('right', sc, 11), 'both': cand.grid('both', sc, 4)}, estimator='hgb')
     path = os.path.join(folder, 'reflex.joblib')
     m.save(path)
     return path

@@ -21,7 +21,7 @@ from mtmb_interfaces.srv import SelectContact
 
 from mtmb_ros.nodes import guard, spinning
 from mtmb_ros.reflex import features as feat
-from mtmb_ros.reflex.model import load_model, ModelFileError
+from mtmb_ros.reflex.model import load_model, ModelFileError, one_thread
 
 
 class ReflexNode(Node):
@@ -29,9 +29,8 @@ class ReflexNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('reflex_node', **kwargs)
-        from threadpoolctl import threadpool_limits
         # One request scores a few hundred rows: one thread answers sooner than OpenMP's team (and spins less).
-        self._threads = threadpool_limits(limits=1)
+        self._threads = one_thread()
         self.declare_parameter('model', '')
         self.model, self.why = None, 'no model file given (parameter model)'
         self._load(self.get_parameter('model').value)

@@ -250,12 +250,23 @@ def train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str
     """Train a reflex on ``ts``; its candidates are ``grids[hands]`` plus the training solutions.
 
     ``estimator`` None chooses per hand set by grouped cross-validation (see :func:`validate`); a name forces it.
-    Fitting uses one thread: on a machine whose cores are busy, OpenMP's spinning threads cost more than they
-    give on these small sets.
+    Fitting uses one thread (:func:`one_thread`).
     """
-    from threadpoolctl import threadpool_limits
-    with threadpool_limits(limits=1):
+    with one_thread():
         return _train(ts, grids, estimator, folds, seed, extra_meta)
+
+
+def one_thread() -> Any:
+    """Limit scikit-learn's OpenMP and BLAS pools to one thread; return the limit (a context manager).
+
+    On these small sets a team of threads gives nothing, and on a machine whose cores are busy its threads
+    spin waiting for each other: one ``select`` of a gradient-boosting model cost about 1 s of CPU with the
+    default team there, 2 ms with one thread. threadpoolctl only sees the libraries loaded when it is called,
+    so scikit-learn's OpenMP runtime is loaded first.
+    """
+    import sklearn.ensemble  # noqa: F401 (loads the OpenMP runtime that the limit must see)
+    from threadpoolctl import threadpool_limits
+    return threadpool_limits(limits=1)
 
 
 def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str], folds: int, seed: int,

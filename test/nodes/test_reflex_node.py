@@ -28,7 +28,7 @@ def model_file(tmp_path_factory):
     ts = data.from_log_rows(res.read_log(str(root / 'train' / res.LOG)), lambda k: feats.get(k[1]), seed, names,
                             fam.f_max, 'analytic')
     sc = fam.cfg.scenario
-    m = model.train(ts, {'right': cand.grid('right', sc, 11), 'both': cand.grid('both', sc, 4)}, folds=3)
+    m = model.train(ts, {'right': cand.grid('right', sc, 11), 'both': cand.grid('both', sc, 4)}, estimator='hgb')
     path = str(root / 'reflex.joblib')
     m.save(path)
     return path, ts.features[0]
