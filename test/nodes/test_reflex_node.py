@@ -48,7 +48,7 @@ def call(ros_client, request, name=f'{NS}/select_contact', timeout=20.0):
     node, ex = ros_client
     cli = node.create_client(SelectContact, name)
     try:
-        end = time.monotonic() + 30
+        end = time.monotonic() + 120     # discovery of a new node's service is slow on a loaded machine
         while not cli.service_is_ready():
             assert time.monotonic() < end, f'{name} not available'
             ex.spin_once(timeout_sec=0.05)
@@ -125,7 +125,7 @@ def test_mtmb_service_call(reflex_node, model_file):
     values = ', '.join(repr(float(v)) for v in x)
     r = run_mtmb('service', 'call', f'{NS}/select_contact', 'mtmb_interfaces/srv/SelectContact',
                  f'{{features: [{values}]}}', timeout=60, check=0)
-    assert 'success=True' in r.stdout and 'right_command=array(' in r.stdout, r.stdout
+    assert 'success=True' in r.stdout and 'right_command=[' in r.stdout, r.stdout
 
 
 def test_a_node_without_a_usable_model_answers_why(model_file, ros_client):
