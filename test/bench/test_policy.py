@@ -5,7 +5,7 @@ import os
 import subprocess
 import sys
 
-from conftest import test_env as ros_test_env
+from ros_session import test_env as ros_test_env
 
 SCRIPT = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), 'bench',
                       'policy.py')

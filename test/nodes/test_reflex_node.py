@@ -3,9 +3,9 @@
 import math
 import time
 
-from conftest import run_mtmb, start_node_process, stop_process_group, wait_for_node
 import numpy as np
 import pytest
+from ros_session import run_mtmb, start_node_process, stop_process_group, wait_for_node
 
 from mtmb_interfaces.msg import ContactTargets
 from mtmb_interfaces.srv import SelectContact
