@@ -12,7 +12,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGE = os.path.join(ROOT, 'mtmb_ros')
 #: Packages and modules that must work without ROS (the functional core; the nodes and the CLI are the shell).
 CORE = ('mtmb_ros.robot', 'mtmb_ros.sim', 'mtmb_ros.control', 'mtmb_ros.scenario', 'mtmb_ros.qd',
-        'mtmb_ros.experiment', 'mtmb_ros.viz', 'mtmb_ros.config', 'mtmb_ros.params', 'mtmb_ros.ros_env')
+        'mtmb_ros.experiment', 'mtmb_ros.viz', 'mtmb_ros.reflex', 'mtmb_ros.config', 'mtmb_ros.params',
+        'mtmb_ros.ros_env')
 ROS = ('rclpy', 'rcl_interfaces', 'mtmb_interfaces', 'rosgraph_msgs', 'sensor_msgs', 'std_msgs')
 
 
@@ -133,3 +134,15 @@ def test_no_test_module_imports_a_conftest():
                 if any(base.split('.')[0] == 'conftest' for base, _ in imported_names('test', path)):
                     bad.append(os.path.relpath(path, ROOT))
     assert not bad, f'import the helpers from ros_session instead: {bad}'
+
+
+def test_test_modules_have_unique_names():
+    """The test folders are not packages: pytest imports each test file by its base name, so two must differ."""
+    seen = {}
+    for folder, dirs, files in os.walk(os.path.join(ROOT, 'test')):
+        dirs[:] = [d for d in dirs if d != '__pycache__']
+        for f in files:
+            if f.startswith('test_') and f.endswith('.py'):
+                seen.setdefault(f, []).append(os.path.relpath(os.path.join(folder, f), ROOT))
+    clashes = {f: paths for f, paths in seen.items() if len(paths) > 1}
+    assert not clashes, f'test modules of the same name (collection fails): {clashes}'

@@ -55,7 +55,7 @@ class _Ros:
         return self
 
     def __exit__(self, *exc):
-        self.executor.shutdown()
+        self.executor.shutdown(timeout_sec=2.0)
         self.node.destroy_node()
         self._rclpy.shutdown(context=self.ctx)
 
@@ -75,9 +75,11 @@ def cmd_record(args):
         raise CliError(f'{path} exists: choose another output')
     stop = {'now': False}
 
+    # Ctrl-C and SIGTERM set a flag the loop reads: a KeyboardInterrupt raised inside the executor's spin_once
+    # can leave its work count raised, and executor.shutdown() then waits for ever (the recorder hung on exit).
     def on_signal(signum, frame):
         stop['now'] = True
-    old = signal.signal(signal.SIGTERM, on_signal)
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     out = args.out
     try:
         with _Ros('mtmb_bag_recorder') as ros, BagWriter(path) as writer:
@@ -86,18 +88,16 @@ def cmd_record(args):
             print(f'Recording to {path}', file=out, flush=True)
             end = time.monotonic() + args.duration if args.duration else None
             last_poll = 0.0
-            try:
-                while not stop['now'] and (end is None or time.monotonic() < end):
-                    if time.monotonic() - last_poll > 0.1:
-                        rec.poll()
-                        last_poll = time.monotonic()
-                    ros.spin(0.05)
-            except KeyboardInterrupt:
-                pass
+            while not stop['now'] and (end is None or time.monotonic() < end):
+                if time.monotonic() - last_poll > 0.1:
+                    rec.poll()
+                    last_poll = time.monotonic()
+                ros.spin(0.05)
             rec.close()
             counts = dict(writer.counts)
     finally:
-        signal.signal(signal.SIGTERM, old)
+        for s, handler in old.items():
+            signal.signal(s, handler)
     total = sum(counts.values())
     print(f'Recorded {total} messages on {len(counts)} topics to {path}', file=out, flush=True)
     return 0

@@ -98,6 +98,8 @@ def plan_start(request, node_raw, root, allow_outside=False, cwd=None, clock=tim
         raise ValueError(f'experiment.results_root: {exp_root} exists and is not a folder')
     if folder is None:
         folder = runner.new_folder(exp_root, e.algorithm, e.seed, clock)
+    if resume:      # a folder of another experiment is refused now, not after its preparation
+        runner.check_identity(folder, cfg)
     return StartPlan(cfg=cfg, folder=folder, resume=resume, root=exp_root)
 
 

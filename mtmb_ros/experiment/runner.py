@@ -53,6 +53,22 @@ def folder_files(cfg):
     return {'config.yaml': snapshot, res.IDENTITY: ident}
 
 
+def check_identity(folder, cfg):
+    """Raise ValueError unless ``folder``'s identity.json is the experiment of ``cfg`` (the one to resume)."""
+    ident = experiment_identity(cfg)
+    path = os.path.join(folder, res.IDENTITY)
+    try:
+        old = res.read_json(path)
+    except (OSError, ValueError) as e:
+        raise ValueError(f'{path}: unreadable ({e})') from None
+    if not isinstance(old, dict):
+        raise ValueError(f'{path}: expected a JSON object, got {type(old).__name__}')
+    diff = sorted(k for k in set(old) | set(ident) if old.get(k) != ident.get(k))
+    if diff:
+        raise ValueError(f'{folder} holds another experiment (differs in {", ".join(diff)}); '
+                         f'use a new results_dir or the same settings to resume')
+
+
 class Experiment:
     """An experiment in ``folder`` (created, or resumed when it already has a log)."""
 
@@ -86,19 +102,8 @@ class Experiment:
     # -- folder ------------------------------------------------------------------------------------------
     def _check_or_write_config(self, situations_meta):
         """Check the identity of an existing folder, or write config.yaml and identity.json into a new one."""
-        ident = experiment_identity(self.cfg)
-        path = os.path.join(self.folder, res.IDENTITY)
-        if os.path.exists(path):
-            try:
-                old = res.read_json(path)
-            except (OSError, ValueError) as e:
-                raise ValueError(f'{path}: unreadable ({e})') from None
-            if not isinstance(old, dict):
-                raise ValueError(f'{path}: expected a JSON object, got {type(old).__name__}')
-            diff = sorted(k for k in set(old) | set(ident) if old.get(k) != ident.get(k))
-            if diff:
-                raise ValueError(f'{self.folder} holds another experiment (differs in {", ".join(diff)}); '
-                                 f'use a new results_dir or the same settings to resume')
+        if os.path.exists(os.path.join(self.folder, res.IDENTITY)):
+            check_identity(self.folder, self.cfg)
         else:
             os.makedirs(os.path.join(self.folder, 'plots'), exist_ok=True)
             for name, obj in folder_files(self.cfg).items():

@@ -97,6 +97,17 @@ def test_a_folder_written_before_preparation_resumes_that_experiment(root):
     assert r.resume and (e.algorithm, e.budget, e.seed, e.situations, e.situation_seed) == ('grid', 40, 7, 3, 5)
 
 
+def test_resuming_with_other_settings_is_refused_before_any_work(root):
+    # The folder's identity is checked by the boundary: a start that would fail after its preparation (the
+    # optimizer answered success, then failed) is a refusal that names what differs.
+    p = plan(root, algorithm='grid', budget=40, seed=7, situations=3, results_dir=os.path.join(root, 'k'),
+             config_yaml=analytic(results_root=root))
+    rq.create(p)
+    with pytest.raises(ValueError, match=r'holds another experiment \(differs in budget, situations\)'):
+        plan(root, results_dir=p.folder, budget=50, situations=4)
+    assert plan(root, results_dir=p.folder, budget=40, situations=3).resume
+
+
 def test_the_folder_appears_whole_or_not_at_all(root, monkeypatch):
     from mtmb_ros.experiment import results as res
     p = plan(root, algorithm='random', budget=5, results_dir=os.path.join(root, 'atomic'),

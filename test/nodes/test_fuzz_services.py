@@ -21,6 +21,7 @@ from mtmb_interfaces.msg import ContactTargets, ExperimentStatus, Fault, Situati
 from mtmb_interfaces.srv import GetStatus, ResetScenario, RunEpisode, StartExperiment, StopExperiment
 
 COUNT = {}
+HOUSEKEEPING = 'housekeeping'   # the test's own polls between requests: not counted among the requests tried
 CHARS = st.characters(codec='utf-8', exclude_characters='\x00')     # what a ROS string can carry
 
 
@@ -264,11 +265,19 @@ def analytic_request(draw):
 def wait_not_busy(caller):
     end = time.monotonic() + 60
     while True:
-        st_ = caller.call(GetStatus, '/fz/get_status', GetStatus.Request(), 'get_status').status
+        st_ = caller.call(GetStatus, '/fz/get_status', GetStatus.Request(), HOUSEKEEPING).status
         if st_.state not in (ExperimentStatus.STATE_RUNNING, ExperimentStatus.STATE_STOPPING):
             return st_
         assert time.monotonic() < end, f'the optimizer stays {st_.state}: {st_.message}'
         time.sleep(0.05)
+
+
+def settle(caller):
+    """Stop whatever experiment the optimizer still holds, and wait until it is free."""
+    st_ = caller.call(GetStatus, '/fz/get_status', GetStatus.Request(), HOUSEKEEPING).status
+    if st_.state in (ExperimentStatus.STATE_RUNNING, ExperimentStatus.STATE_STOPPING):
+        caller.call(StopExperiment, '/fz/stop_experiment', StopExperiment.Request(), HOUSEKEEPING)
+        wait_not_busy(caller)
 
 
 def test_start_experiment_requests(caller, nodes, places):
@@ -278,6 +287,9 @@ def test_start_experiment_requests(caller, nodes, places):
     @settings(max_examples=420, **SETTINGS)
     @given(start_request(places))
     def check(req):
+        # Examples are independent: one that failed midway (Hypothesis then replays it to shrink) may have left
+        # an experiment running, and every later start would be refused for that instead of its own reason.
+        settle(caller)
         r = caller.call(StartExperiment, '/fz/start_experiment', req, 'start_experiment')
         assert r.message, 'an answer without a message'
         assert not r.message.startswith('internal error'), r.message
@@ -403,7 +415,7 @@ def test_zz_the_talos_worker_still_runs_an_episode(caller, nodes, ros_client):
 
 
 def test_zz_at_least_a_thousand_requests(nodes):
-    counts = {k: v for k, v in COUNT.items() if k != 'base'}
+    counts = {k: v for k, v in COUNT.items() if k not in ('base', HOUSEKEEPING)}
     total = sum(counts.values())
     print(json.dumps({'fuzz': 'services', 'requests': total, 'per_service': counts}))
     assert total >= 1000, counts
