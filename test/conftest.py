@@ -11,7 +11,7 @@ import sys
 import time
 
 import pytest
-from ros_session import FIXTURE_NODE, session_processes, start_node_process, stop_process_group, \
+from ros_session import FIXTURE_NODE, popen, session_processes, start_node_process, stop_process_group, \
     test_env, wait_for_node
 
 
@@ -24,8 +24,8 @@ def start_fixture_node():
         argv = [sys.executable, FIXTURE_NODE, '--ros-args', '-r', f'__node:={name}', '-r', f'__ns:={namespace}']
         for key, value in params.items():
             argv += ['-p', f'{key}:={value}']
-        proc = subprocess.Popen(argv, env=test_env(), start_new_session=True, stdin=subprocess.DEVNULL,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        proc = popen(argv, env=test_env(), start_new_session=True, stdin=subprocess.DEVNULL,
+                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         started.append(proc)
         if wait:
             wait_for_node(namespace.rstrip('/') + '/' + name, proc=proc)
@@ -44,10 +44,10 @@ def start_fixture_node():
 def module_fixture_node():
     """One fixture node for a whole module: /<module ns>/fixture at 20 Hz; yields its namespace."""
     ns = f'/t{os.getpid()}'
-    proc = subprocess.Popen([sys.executable, FIXTURE_NODE, '--ros-args', '-r', '__node:=fixture',
-                             '-r', f'__ns:={ns}', '-p', 'rate:=20.0'],
-                            env=test_env(), start_new_session=True, stdin=subprocess.DEVNULL,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = popen([sys.executable, FIXTURE_NODE, '--ros-args', '-r', '__node:=fixture',
+                  '-r', f'__ns:={ns}', '-p', 'rate:=20.0'],
+                 env=test_env(), start_new_session=True, stdin=subprocess.DEVNULL,
+                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         wait_for_node(f'{ns}/fixture', proc=proc)
         yield ns

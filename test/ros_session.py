@@ -19,6 +19,7 @@ import tempfile
 import time
 
 from mtmb_ros import ros_env
+from mtmb_ros.cli.supervisor import die_with_parent
 
 TEST_DOMAIN = ros_env.test_domain_id()
 SESSION_MARK = str(os.getpid())
@@ -104,8 +105,18 @@ def mtmb_inproc(*args):
     return code, out.getvalue()
 
 
+def popen(argv, **kwargs):
+    """Start a process of the tests: its own process group, and SIGTERMed by the kernel if pytest dies.
+
+    The session's clean-up stops what the tests start; when pytest itself is killed that clean-up never runs,
+    and the parent-death signal is what stops the nodes instead of leaving them on the domain.
+    """
+    kwargs.setdefault('start_new_session', True)
+    return subprocess.Popen(argv, preexec_fn=die_with_parent, **kwargs)
+
+
 def start_node_process(module, namespace, *ros_args):
     """Start ``python -m module`` in ``namespace``; return the process (its own process group)."""
     argv = [sys.executable, '-m', module, '--ros-args', '-r', f'__ns:={namespace}', *ros_args]
-    return subprocess.Popen(argv, env=test_env(), start_new_session=True, stdin=subprocess.DEVNULL,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return popen(argv, env=test_env(), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                 stderr=subprocess.DEVNULL)

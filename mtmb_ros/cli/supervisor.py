@@ -29,7 +29,8 @@ DISCOVERY_WINDOW = 1.5      # s; LOCALHOST discovery of a running node takes 0.2
 STOP_TIMEOUTS = (('SIGINT', 5.0), ('SIGTERM', 3.0), ('SIGKILL', 2.0))
 
 
-def _pdeathsig():
+def die_with_parent():
+    """Ask the kernel to SIGTERM this process when its parent dies (a Popen ``preexec_fn``)."""
     # In the child, between fork and exec: die with the launcher even if it is SIGKILLed.
     try:
         ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
@@ -113,7 +114,7 @@ class Launcher:
             log.write(f"$ {' '.join(argv)}\n".encode())
             log.flush()
             proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                                    env=env, start_new_session=True, preexec_fn=_pdeathsig)
+                                    env=env, start_new_session=True, preexec_fn=die_with_parent)
         if child is None:
             child = Child(spec, proc, log_path)
             self.say(f'started {spec.label} (pid {proc.pid}), log: {log_path}')

@@ -15,7 +15,7 @@ import pytest
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
-from ros_session import run_mtmb, stop_process_group
+from ros_session import popen, run_mtmb, stop_process_group
 from ros_session import test_env as child_env
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -187,10 +187,10 @@ def test_a_bag_plays_back_to_a_subscriber_with_its_qos_and_clock(recorded, ros_c
     subs = [node.create_subscription(cls, t, got[t].append, qos) for cls, t, qos in (
         (JointState, TOPICS[0], 1000), (Clock, TOPICS[1], 1000), (EpisodeResult, TOPICS[2], LOCKSTEP_QOS))]
     subs.append(node.create_subscription(Clock, '/clock', clock.append, 1000))
-    proc = subprocess.Popen([sys.executable, '-m', 'mtmb_ros.cli.main', 'bag', 'play', path, '--rate', '4',
-                             '--clock', '--wait-for-subscribers', '30', '--topics', *TOPICS[:3]],
-                            env=child_env(), start_new_session=True, stdin=subprocess.DEVNULL,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = popen([sys.executable, '-m', 'mtmb_ros.cli.main', 'bag', 'play', path, '--rate', '4',
+                  '--clock', '--wait-for-subscribers', '30', '--topics', *TOPICS[:3]],
+                 env=child_env(), start_new_session=True, stdin=subprocess.DEVNULL,
+                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         _spin_until(ex, lambda: proc.poll() is not None, 120, 'the player did not finish')
         out, err = proc.communicate(timeout=10)
@@ -239,9 +239,9 @@ def test_mtmb_bag_record_and_info(module_fixture_node, ros_client, tmp_path):
     node, ex = ros_client
     path = tmp_path / 'chatter.mcap'
     exe = os.path.join(os.path.dirname(sys.executable), 'mtmb')
-    proc = subprocess.Popen([exe, 'bag', 'record', f'{ns}/chatter', '-o', str(path)], env=child_env(),
-                            start_new_session=True, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = popen([exe, 'bag', 'record', f'{ns}/chatter', '-o', str(path)], env=child_env(),
+                 start_new_session=True, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                 stderr=subprocess.PIPE, text=True)
     heard = []
     sub = node.create_subscription(String, f'{ns}/chatter', heard.append, 10)
     try:

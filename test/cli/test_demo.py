@@ -8,7 +8,7 @@ import subprocess
 import sys
 import time
 
-from ros_session import run_mtmb, session_processes, test_env as ros_test_env
+from ros_session import popen, run_mtmb, session_processes, test_env as ros_test_env
 
 
 def demo_config(tmp_path, budget, delay):
@@ -36,9 +36,9 @@ def test_demo_runs_an_experiment_and_prints_its_summary(tmp_path):
 
 def test_ctrl_c_stops_the_demo_mid_experiment_and_keeps_a_resumable_folder(tmp_path):
     exe = os.path.join(os.path.dirname(sys.executable), 'mtmb')
-    proc = subprocess.Popen([exe, 'demo', '--config', demo_config(tmp_path, 100000, 0.01), '--log-dir',
-                             str(tmp_path / 'log')], env=ros_test_env(), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    proc = popen([exe, 'demo', '--config', demo_config(tmp_path, 100000, 0.01), '--log-dir',
+                  str(tmp_path / 'log')], env=ros_test_env(), stdout=subprocess.PIPE,
+                 stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
         end = time.monotonic() + 90
         while not glob.glob(str(tmp_path / 'results' / 'mtmb-s0-*' / 'evaluations.jsonl')):

@@ -8,7 +8,7 @@ import sys
 import time
 
 import pytest
-from ros_session import FIXTURE_NODE, mtmb_inproc, stop_process_group, TEST_DOMAIN, wait_for_node
+from ros_session import FIXTURE_NODE, mtmb_inproc, popen, stop_process_group, TEST_DOMAIN, wait_for_node
 from ros_session import test_env as ros_test_env
 import yaml
 
@@ -85,8 +85,8 @@ def start_up(tmp_path, entries, extra_env=None, **launch):
     env = ros_test_env(**(extra_env or {}))
     env.pop('ROS_AUTOMATIC_DISCOVERY_RANGE')  # mtmb must default it for its children
     exe = os.path.join(os.path.dirname(sys.executable), 'mtmb')
-    return subprocess.Popen([exe, 'up', '--config', str(cfg), '--log-dir', str(tmp_path / 'logs')], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    return popen([exe, 'up', '--config', str(cfg), '--log-dir', str(tmp_path / 'logs')], env=env,
+                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
 
 
 def read_until(proc, pattern, timeout=30.0):

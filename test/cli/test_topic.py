@@ -5,7 +5,7 @@ import subprocess
 import sys
 import threading
 
-from ros_session import mtmb_inproc, run_mtmb, test_env as ros_test_env
+from ros_session import mtmb_inproc, popen, run_mtmb, test_env as ros_test_env
 import yaml
 
 from mtmb_ros.cli.ros_tools import Session
@@ -69,9 +69,9 @@ def test_hz_report_format():
 
 
 def _start_pub(*args):
-    return subprocess.Popen([sys.executable, '-m', 'mtmb_ros.cli.main', 'topic', 'pub', *args],
-                            env=ros_test_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            stdin=subprocess.DEVNULL)
+    return popen([sys.executable, '-m', 'mtmb_ros.cli.main', 'topic', 'pub', *args],
+                 env=ros_test_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                 stdin=subprocess.DEVNULL)
 
 
 def test_topic_pub_waits_for_a_subscriber_then_reaches_it():

@@ -8,7 +8,7 @@ import subprocess
 import sys
 import time
 
-from ros_session import run_mtmb, stop_process_group, test_env as ros_test_env
+from ros_session import popen, run_mtmb, stop_process_group, test_env as ros_test_env
 
 
 def read_until(proc, pattern, lines, timeout=60.0):
@@ -60,9 +60,9 @@ def test_killed_worker_and_optimizer_are_restarted_and_nothing_is_lost_or_repeat
     path = tmp_path / 'up.yaml'
     path.write_text(json.dumps(cfg))
     exe = os.path.join(os.path.dirname(sys.executable), 'mtmb')
-    proc = subprocess.Popen([exe, 'up', '--config', str(path), '--log-dir', str(tmp_path / 'logs')],
-                            env=ros_test_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
+    proc = popen([exe, 'up', '--config', str(path), '--log-dir', str(tmp_path / 'logs')],
+                 env=ros_test_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                 start_new_session=True)
     lines = []
     try:
         read_until(proc, r'all 3 node\(s\) are up', lines)
