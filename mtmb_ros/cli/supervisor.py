@@ -158,10 +158,10 @@ class Launcher:
         expected = {name for spec in self.specs for name in spec.expected()}
         taken = set()
 
-        def seen():
+        def all_seen():     # the whole window unless every name is taken: the message names them all
             taken.update(expected.intersection(session.node_names(include_hidden=True)))
-            return bool(taken)
-        session.spin_until(seen, window)
+            return taken == expected
+        session.spin_until(all_seen, window)
         if taken:
             raise CliError(
                 f"node(s) {', '.join(sorted(taken))} already run on ROS_DOMAIN_ID="
