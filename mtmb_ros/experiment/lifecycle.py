@@ -2,11 +2,14 @@
 
 The node (:mod:`mtmb_ros.nodes.optimizer_node`) holds one :class:`Phase`; it prepares an experiment with
 :func:`prepare_situations` off the executor's thread, then opens the :class:`~mtmb_ros.experiment.runner.Experiment`.
+While an experiment holds the node, a marker file in the results root names its folder (:class:`ActiveMarker`):
+a clean end removes it, a killed or crashed node leaves it, and the restarted node resumes that folder.
 """
 
 import enum
 import os
 
+from mtmb_ros.experiment import results as res
 from mtmb_ros.experiment import situations as sits
 
 
@@ -57,3 +60,37 @@ def finished_text(summary):
     return (f"{summary['state']}: {summary['evaluations']} evaluations, "
             f"{summary['tasks_solved_pct']:.1f}% tasks solved, "
             f"{summary['solutions_per_solved_task']:.2f} solutions per solved task")
+
+
+class ActiveMarker:
+    """The file naming the experiment a node holds: ``<root>/.active<node name with dots>.json``.
+
+    One per optimizer node name, so that two optimizers sharing a results root never resume each other's.
+    """
+
+    def __init__(self, root, node_name):
+        self.path = os.path.join(root, '.active' + node_name.replace('/', '.') + '.json')
+
+    def mark(self, folder, experiment_id):
+        """Name ``folder`` as the experiment to resume if the node dies before it ends (atomic write)."""
+        res.write_json(self.path, {'results_dir': folder, 'experiment_id': experiment_id})
+
+    def read(self):
+        """Return the folder of an interrupted experiment, or None; ValueError if the marker is unreadable."""
+        if not os.path.exists(self.path):
+            return None
+        try:
+            d = res.read_json(self.path)
+            folder = d['results_dir']
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise ValueError(f'{self.path}: unreadable ({type(e).__name__}: {e})') from None
+        if not isinstance(folder, str) or not folder:
+            raise ValueError(f'{self.path}: results_dir is not a folder name: {folder!r}')
+        return folder
+
+    def clear(self):
+        """Remove the marker (the experiment ended, was stopped or failed; idempotent)."""
+        try:
+            os.remove(self.path)
+        except FileNotFoundError:
+            pass

@@ -16,8 +16,10 @@ boundary and the results confinement), :mod:`mtmb_ros.experiment.pool` (the work
 :mod:`mtmb_ros.experiment.lifecycle` (its phases, the preparation) and
 :class:`mtmb_ros.experiment.runner.Experiment` (the experiment). Every callback is wrapped by
 :mod:`mtmb_ros.nodes.guard`. Parameters: ``config`` (YAML, empty: defaults), ``workers``, ``progress_period``,
-``results_root`` (empty: the config's ``experiment.results_root``, from the working directory) and
-``allow_results_outside_root`` (false: every results folder must resolve inside the results root).
+``results_root`` (empty: the config's ``experiment.results_root``, from the working directory),
+``allow_results_outside_root`` (false: every results folder must resolve inside the results root) and
+``resume_interrupted`` (true: a node that was killed or crashed during an experiment resumes it when it starts
+again, as under ``mtmb up``'s restarts; a stop, an end or a clean shutdown leaves nothing to resume).
 """
 
 import os
@@ -27,39 +29,25 @@ import time
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from mtmb_interfaces.msg import EpisodeResult, ExperimentProgress, ExperimentStatus
+from mtmb_interfaces.msg import ExperimentProgress, ExperimentStatus
 from mtmb_interfaces.srv import GetStatus, RunEpisode, StartExperiment, StopExperiment
 
 from mtmb_ros.config import config_from_dict, raw_config
 from mtmb_ros.experiment import request as start_request
 from mtmb_ros.experiment import runner
-from mtmb_ros.experiment.lifecycle import Cancelled, finished_text, Phase, prepare_situations, running_text
+from mtmb_ros.experiment.lifecycle import ActiveMarker, Cancelled, finished_text, Phase, prepare_situations, \
+    running_text
 from mtmb_ros.experiment.pool import WorkerPool
 from mtmb_ros.nodes import convert, guard, spinning
-from mtmb_ros.nodes.sim_node import LOCKSTEP_QOS
+from mtmb_ros.nodes.worker_link import RosWorker, RUN_EPISODE_TYPE
 
 STATUS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-RUN_EPISODE_TYPE = 'mtmb_interfaces/srv/RunEpisode'
 
 
 STATUS_OF = {Phase.IDLE: ExperimentStatus.STATE_IDLE, Phase.PREPARING: ExperimentStatus.STATE_RUNNING,
              Phase.RUNNING: ExperimentStatus.STATE_RUNNING, Phase.STOPPING: ExperimentStatus.STATE_STOPPING,
              Phase.DONE: ExperimentStatus.STATE_DONE, Phase.FAILED: ExperimentStatus.STATE_FAILED}
-
-
-class RosWorker:
-    """The ROS side of one worker namespace: its service client and its result subscription."""
-
-    def __init__(self, node, ns, name):
-        self.ns, self.name = ns, name
-        self.cli = node.create_client(RunEpisode, f'{ns}/run_episode')
-        self.sub = node.create_subscription(EpisodeResult, f'{ns}/episode_result',
-                                            guard.callback(node, lambda m: node.on_result(name, m), 'on_result'),
-                                            LOCKSTEP_QOS)
-
-    def ready(self):
-        return self.cli.service_is_ready() and self.sub.get_publisher_count() > 0
 
 
 class OptimizerNode(Node):
@@ -72,6 +60,7 @@ class OptimizerNode(Node):
         self.declare_parameter('progress_period', 1.0)
         self.declare_parameter('results_root', '')
         self.declare_parameter('allow_results_outside_root', False)
+        self.declare_parameter('resume_interrupted', True)
         self.config_path = self.get_parameter('config').value or None
         # A bad file fails here, at start-up, not at the first experiment.
         self.node_raw = raw_config(self.config_path)
@@ -99,6 +88,26 @@ class OptimizerNode(Node):
         self.publish_status()
         self.get_logger().info(f'ready; results root {self.root}'
                                + (' (folders outside it allowed)' if self.allow_outside else ''))
+        self.marker = ActiveMarker(self.root, self.get_fully_qualified_name())
+        if self.get_parameter('resume_interrupted').value:
+            self._resume_interrupted()
+
+    def _resume_interrupted(self):
+        """Resume the experiment this node held when it was killed (its marker is still there)."""
+        try:
+            folder = self.marker.read()
+        except ValueError as e:
+            self.get_logger().warn(f'{e}; removed, nothing resumed')
+            self.marker.clear()
+            return
+        if folder is None:
+            return
+        r = self.on_start(StartExperiment.Request(results_dir=folder), StartExperiment.Response())
+        if r.success:
+            self.get_logger().info(f'resuming the interrupted experiment in {folder}: {r.message}')
+        else:
+            self.get_logger().warn(f'could not resume the interrupted experiment in {folder}: {r.message}')
+            self.marker.clear()
 
     # -- workers ------------------------------------------------------------------------------------------
     def discover(self):
@@ -222,6 +231,10 @@ class OptimizerNode(Node):
         self.pool.episode_timeout = plan.cfg.experiment.episode_timeout
         self.prepared, self.cancel = None, threading.Event()
         self.set_phase(Phase.PREPARING, 'preparing the situations')
+        try:
+            self.marker.mark(plan.folder, self.exp_id)
+        except OSError as e:     # only the automatic resume after a crash is lost
+            self.get_logger().warn(f'cannot write {self.marker.path}: {e}')
         # Sampling Talos situations runs physics (seconds each): off the executor's thread.
         threading.Thread(target=self._prepare, args=(plan, self.cancel), daemon=True).start()
         verb = 'resuming' if plan.resume else 'starting'
@@ -332,6 +345,7 @@ class OptimizerNode(Node):
                 self.exp.finish(runner.STATE_STOPPED, plots=False)
             except Exception as e:     # the log itself is already complete
                 self.get_logger().error(f'could not write the final summary: {e}')
+        self.marker.clear()         # a clean shutdown (Ctrl-C, SIGTERM) is a stop: resumed by hand only
         super().destroy_node()
 
     # -- status -------------------------------------------------------------------------------------------
@@ -356,6 +370,8 @@ class OptimizerNode(Node):
 
     def set_phase(self, phase, message):
         self.phase, self.message = phase, message
+        if not phase.busy and hasattr(self, 'marker'):
+            self.marker.clear()     # ended, stopped or failed: nothing to resume after a restart
         self.publish_status()
 
     def publish_status(self):

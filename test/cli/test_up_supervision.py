@@ -80,14 +80,7 @@ def test_killed_worker_and_optimizer_are_restarted_and_nothing_is_lost_or_repeat
         read_until(proc, r'restarted /optimizer_node', lines)
         n = len(rows(folder))
         assert n < budget
-        # The restarted optimizer resumes the folder (the restart of a process does not restart its request).
-        end = time.monotonic() + 60
-        while True:
-            r = run_mtmb('experiment', 'start', '--results-dir', folder, '--timeout', '10', timeout=60)
-            if r.returncode == 0:
-                break
-            assert time.monotonic() < end, r.stderr
-            time.sleep(0.5)
+        # The restarted optimizer resumes the experiment it held, with no request.
         wait_done(folder)
         log = rows(folder)
         assert len(log) == budget and sorted(x['ask'] for x in log) == list(range(budget))

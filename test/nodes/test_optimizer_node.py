@@ -194,10 +194,14 @@ def test_killed_optimizer_resumes_without_losing_or_repeating(optimizer, ros_cli
     n = len(rows(folder))
     assert n < 1500
     optimizer.start()
-    wait_responsive(ros_client)
-    r = call(ros_client, StartExperiment, '/opt/start_experiment', results_dir=folder)
-    assert r.success, r.message
-    wait_state(ros_client, {ExperimentStatus.STATE_DONE}, timeout=120)
+    # The restarted node resumes the experiment it held, with no request (as under mtmb up's restarts).
+    st = wait_responsive(ros_client).status
+    assert st.results_dir == folder and st.state != ExperimentStatus.STATE_IDLE, st
+    busy = call(ros_client, StartExperiment, '/opt/start_experiment', results_dir=folder)
+    assert not busy.success and 'an experiment is' in busy.message, busy.message
+    st = wait_state(ros_client, {ExperimentStatus.STATE_DONE}, timeout=120)
+    assert st.results_dir == folder
+    assert json.load(open(os.path.join(folder, 'summary.json')))['resumed_from'] == n
     log = rows(folder)
     assert len(log) == 1500 and sorted(x['ask'] for x in log) == list(range(1500))
     assert [x['n'] for x in log] == list(range(1, 1501))
@@ -263,10 +267,8 @@ def test_kill_and_stop_during_preparation_then_resume_that_experiment(optimizer,
     os.killpg(optimizer.proc.pid, signal.SIGKILL)
     optimizer.proc.wait(timeout=5)
     optimizer.start()
-    wait_responsive(ros_client)
-    r = call(ros_client, StartExperiment, '/opt/start_experiment', results_dir=folder)
-    assert r.success and 'resuming' in r.message, r.message
-    st = call(ros_client, GetStatus, '/opt/get_status').status
+    # The restarted node resumes that experiment's preparation by itself.
+    st = wait_responsive(ros_client).status
     assert st.state == ExperimentStatus.STATE_RUNNING and 'situation' in st.message and st.results_dir == folder
     assert json.load(open(os.path.join(folder, 'identity.json'))) == ident
     s = call(ros_client, StopExperiment, '/opt/stop_experiment')
