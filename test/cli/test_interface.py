@@ -1,6 +1,13 @@
 """``mtmb interface list|package|show``: the installed types, read from the ament index."""
 
-from ros_session import mtmb_inproc, run_mtmb, test_env as ros_test_env
+import glob
+import os
+
+from ros_session import HERE, mtmb_inproc, run_mtmb, test_env as ros_test_env
+
+#: The package's interfaces as msg_defs/ defines them (msg/*.msg, srv/*.srv).
+DEFINED = sorted(f'mtmb_interfaces/{os.path.basename(os.path.dirname(p))}/{os.path.splitext(os.path.basename(p))[0]}'
+                 for p in glob.glob(os.path.join(os.path.dirname(HERE), 'msg_defs', '*', '*.*')))
 
 
 def test_interface_list_show_package(capsys):
@@ -10,7 +17,7 @@ def test_interface_list_show_package(capsys):
     assert '    mtmb_interfaces/msg/Situation' in lines and '    mtmb_interfaces/srv/RunEpisode' in lines
     assert '    std_srvs/srv/SetBool' in lines
     code, out = mtmb_inproc('interface', 'package', 'mtmb_interfaces')
-    assert code == 0 and len(out.split()) == 15
+    assert code == 0 and sorted(out.split()) == DEFINED and len(DEFINED) == 16
     code, out = mtmb_inproc('interface', 'show', 'mtmb_interfaces/msg/Fault')
     assert code == 0 and 'uint8 AMPUTATED=3' in out and 'string joint' in out
     code, _ = mtmb_inproc('interface', 'show', 'mtmb_interfaces/msg/Nope')
