@@ -33,8 +33,9 @@ from mtmb_ros.cli.ros_tools import CliError, full_name
 WORKER_NODES = ('worker', 'sim_node', 'wbc_node')
 #: Nodes the ``worker`` composition already contains.
 COMPOSED_IN_WORKER = ('sim_node', 'wbc_node')
-#: Nodes the default plan never starts (test and comparison helpers; start them with ``mtmb run``).
-NOT_BY_DEFAULT = ('analytic_worker',)
+#: Nodes the default plan never starts (start them with ``mtmb run`` or a ``launch.nodes`` entry): the
+#: analytic test worker, and reflex_node, which needs a trained model file (``-p model:=FILE``).
+NOT_BY_DEFAULT = ('analytic_worker', 'reflex_node')
 
 
 @dataclasses.dataclass

@@ -154,7 +154,7 @@ class Launcher:
                  f'see {child.log_path}')
 
     def check_free(self, session, window=DISCOVERY_WINDOW):
-        """Raise CliError if a node name of the plan is already on the graph (looked at for ``window`` s)."""
+        """Raise CliError if a node of the plan is already on the graph (those seen within ``window`` s)."""
         expected = {name for spec in self.specs for name in spec.expected()}
         taken = set()
 

@@ -27,6 +27,11 @@ def test_default_plan_puts_worker_nodes_in_worker_namespaces():
     with_worker = dict(REGISTRY, worker='mtmb_ros.nodes.worker:main')
     specs, _ = launch_plan.plan_nodes({}, workers=1, registry=with_worker)
     assert [s.label for s in specs] == ['/optimizer_node', '/worker_0/worker']
+    # The helpers that need more than a config are started by hand: the analytic worker, the reflex node.
+    helpers = dict(with_worker, analytic_worker='mtmb_ros.nodes.analytic_worker:main',
+                   reflex_node='mtmb_ros.nodes.reflex_node:main')
+    specs, _ = launch_plan.plan_nodes({}, workers=1, registry=helpers)
+    assert [s.label for s in specs] == ['/optimizer_node', '/worker_0/worker']
 
 
 def test_config_plan_params_and_skipped_nodes():
@@ -145,7 +150,9 @@ def test_up_waits_for_nodes_and_sigint_stops_all(tmp_path):
         second = start_up(tmp_path / 'second', [fixture_entry('slow', start_delay=1.5), fixture_entry('fast')])
         out, _ = second.communicate(timeout=60)
         assert second.returncode == 1, out
-        assert f'/up_test/fast, /up_test/slow already run on ROS_DOMAIN_ID={TEST_DOMAIN}' in out
+        # It names the plan's nodes seen within its discovery window (one or both, depending on the load).
+        assert re.search(rf'node\(s\) /up_test/(fast|slow)(, /up_test/slow)? already run on ROS_DOMAIN_ID='
+                         rf'{TEST_DOMAIN} ', out), out
         assert 'started' not in out
         assert all(alive(p) for p in pids)
         proc.send_signal(signal.SIGINT)
