@@ -105,6 +105,15 @@ def mtmb_inproc(*args):
     return code, out.getvalue()
 
 
+def alive(pid):
+    """Return True if process ``pid`` exists and is not a zombie."""
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            return f.read().split(')')[-1].split()[0] != 'Z'
+    except OSError:
+        return False
+
+
 def popen(argv, **kwargs):
     """Start a process of the tests: its own process group, and SIGTERMed by the kernel if pytest dies.
 

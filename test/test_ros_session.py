@@ -6,7 +6,7 @@ import subprocess
 import sys
 import time
 
-from ros_session import HERE
+from ros_session import alive, HERE
 
 PARENT = (
     'import sys, time\n'
@@ -16,14 +16,6 @@ PARENT = (
     'print(child.pid, flush=True)\n'
     'time.sleep(120)\n'
 )
-
-
-def alive(pid):
-    try:
-        with open(f'/proc/{pid}/stat') as f:
-            return f.read().split(')')[-1].split()[0] != 'Z'
-    except OSError:
-        return False
 
 
 def test_a_child_dies_with_its_killed_parent():

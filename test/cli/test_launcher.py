@@ -8,7 +8,7 @@ import sys
 import time
 
 import pytest
-from ros_session import FIXTURE_NODE, mtmb_inproc, popen, stop_process_group, TEST_DOMAIN, wait_for_node
+from ros_session import alive, FIXTURE_NODE, mtmb_inproc, popen, stop_process_group, TEST_DOMAIN, wait_for_node
 from ros_session import test_env as ros_test_env
 import yaml
 
@@ -109,14 +109,6 @@ def read_until(proc, pattern, timeout=30.0):
 
 def pids_of(lines):
     return [int(m.group(1)) for line in lines for m in [re.search(r'started \S+ \(pid (\d+)\)', line)] if m]
-
-
-def alive(pid):
-    try:
-        with open(f'/proc/{pid}/stat') as f:
-            return f.read().split(')')[-1].split()[0] != 'Z'
-    except OSError:
-        return False
 
 
 def test_up_waits_for_nodes_and_sigint_stops_all(tmp_path):
