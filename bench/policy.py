@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Learned reflex: how many avoidable falls of unseen situations the policy's contact avoids (issue 17).
+"""Learned reflex: how many avoidable falls of unseen situations the policy's contact avoids.
 
     nice -n 19 .venv/bin/python bench/policy.py --out results/policy --jobs 2 \
         --save-model results/policy/reflex.joblib                       # the full run (hours of CPU)

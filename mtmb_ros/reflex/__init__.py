@@ -1,6 +1,6 @@
 """A learned reflex: from what the robot knows at the fault, pick the wall contact most likely to save it.
 
-The core of issue 17 (no ``rclpy`` here; the ROS node is :mod:`mtmb_ros.nodes.reflex_node`):
+The learned reflex's core (no ``rclpy`` here; the ROS node is :mod:`mtmb_ros.nodes.reflex_node`):
 
 - :mod:`~mtmb_ros.reflex.features`: the situation features the robot knows online (its posture at the fault,
   the wall's distance and angle; never the fault itself), for Talos and for the analytic test family;
