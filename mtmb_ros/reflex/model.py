@@ -30,7 +30,7 @@ from . import features as feat
 from .data import HANDS, TrainingSet
 
 FORMAT = 'mtmb_ros reflex model 1'
-ESTIMATORS = ('hgb', 'mlp', 'logistic')
+ESTIMATORS = ('hgb', 'hgb_smooth', 'mlp', 'logistic')
 
 
 class ModelFileError(ValueError):
@@ -73,7 +73,12 @@ class Constant:
 
 
 def make_estimator(name: str, seed: int = 0) -> Any:
-    """Return an unfitted scikit-learn classifier: 'hgb', 'mlp' or 'logistic'."""
+    """Return an unfitted scikit-learn classifier: 'hgb', 'hgb_smooth', 'mlp' or 'logistic'.
+
+    'hgb_smooth' is gradient boosting held back (small trees, large leaves, strong L2, few slow steps): with tens
+    of training situations the situation features overfit, and grouped validation on unseen situations scored
+    the default 'hgb' worse than the constant prior in log loss.
+    """
     from sklearn.ensemble import HistGradientBoostingClassifier
     from sklearn.linear_model import LogisticRegression
     from sklearn.neural_network import MLPClassifier
@@ -82,6 +87,9 @@ def make_estimator(name: str, seed: int = 0) -> Any:
     if name == 'hgb':
         return HistGradientBoostingClassifier(max_iter=150, learning_rate=0.1, max_leaf_nodes=15,
                                               l2_regularization=1.0, random_state=seed)
+    if name == 'hgb_smooth':
+        return HistGradientBoostingClassifier(max_iter=60, learning_rate=0.05, max_leaf_nodes=7, min_samples_leaf=200,
+                                              l2_regularization=10.0, random_state=seed)
     if name == 'mlp':
         return make_pipeline(StandardScaler(), MLPClassifier(hidden_layer_sizes=(64, 64), alpha=1e-3,
                                                              max_iter=200, random_state=seed))
