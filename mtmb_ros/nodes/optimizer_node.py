@@ -66,6 +66,7 @@ class OptimizerNode(Node):
         self.node_raw = raw_config(self.config_path)
         node_cfg = config_from_dict(self.node_raw)
         self.root = os.path.abspath(self.get_parameter('results_root').value or node_cfg.experiment.results_root)
+        self.marker = ActiveMarker(self.root, self.get_fully_qualified_name())
         self.allow_outside = bool(self.get_parameter('allow_results_outside_root').value)
         self.workers = {}               # name -> RosWorker
         self.pool = WorkerPool(node_cfg.experiment.episode_timeout)
@@ -88,7 +89,6 @@ class OptimizerNode(Node):
         self.publish_status()
         self.get_logger().info(f'ready; results root {self.root}'
                                + (' (folders outside it allowed)' if self.allow_outside else ''))
-        self.marker = ActiveMarker(self.root, self.get_fully_qualified_name())
         if self.get_parameter('resume_interrupted').value:
             self._resume_interrupted()
 
@@ -370,7 +370,7 @@ class OptimizerNode(Node):
 
     def set_phase(self, phase, message):
         self.phase, self.message = phase, message
-        if not phase.busy and hasattr(self, 'marker'):
+        if not phase.busy:
             self.marker.clear()     # ended, stopped or failed: nothing to resume after a restart
         self.publish_status()
 
