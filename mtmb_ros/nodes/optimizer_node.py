@@ -350,7 +350,7 @@ class OptimizerNode(Node):
 
     # -- status -------------------------------------------------------------------------------------------
     def progress_msg(self):
-        m = ExperimentProgress(experiment_id=self.exp_id)
+        m = ExperimentProgress(experiment_id=self.exp_id, workers=len(self.pool.usable(time.monotonic())))
         if self.exp is not None:
             p = self.exp.progress()
             m.algorithm = self.exp.spec.algorithm

@@ -50,6 +50,9 @@ def optimizer(analytic_workers, results_root, ros_client):
             return self.proc
     h = Handle()
     h.start()
+    # An experiment of a few hundred analytic evaluations ends in about a second: a test starts it only once
+    # both workers are matched, or a slow discovery leaves one of them out.
+    wait_workers(ros_client, len(WORKERS))
     try:
         yield h
     finally:
@@ -86,6 +89,14 @@ def wait_responsive(ros_client, timeout=30.0):
             return call(ros_client, GetStatus, '/opt/get_status', timeout=3.0)
         except AssertionError:
             assert time.monotonic() < end, 'the optimizer never answered'
+
+
+def wait_workers(ros_client, n, timeout=30.0):
+    """Wait until the optimizer reports ``n`` usable workers."""
+    end = time.monotonic() + timeout
+    while (st := call(ros_client, GetStatus, '/opt/get_status').status).progress.workers != n:
+        assert time.monotonic() < end, f'{st.progress.workers} usable worker(s), not {n}, after {timeout} s'
+        time.sleep(0.1)
 
 
 def analytic_yaml(root, **exp):
@@ -214,6 +225,7 @@ def test_one_worker_and_a_seed_give_the_same_archive(analytic_workers, ros_clien
         try:
             wait_for_node('/opt/optimizer_node', proc=proc)
             wait_responsive(ros_client)
+            wait_workers(ros_client, 1)          # only the listed worker counts
             folder = str(tmp_path / f'r{k}')
             r = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='mtmb', budget=150,
                      situations=4, seed=9, results_dir=folder, config_yaml=analytic_yaml(tmp_path))
