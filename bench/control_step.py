@@ -3,7 +3,7 @@
 For each backend: median microseconds per control step over repeated blocks of an episode (a sampled
 faulted situation, right hand sent to the wall), split into Pinocchio (model update), QP build, QP solve and
 physics (MuJoCo), and the stop-rule checks of an episode (contacts, the controller model's spheres, the
-height gap; included in the step); the physics-only loop (same model, time step and substeps, no
+height gap; included in the step; the sphere check and the robot-mesh detection pass are also timed alone); the physics-only loop (same model, time step and substeps, no
 controller); their ratio; and the real-time factor (simulated time / wall time). One JSON line per backend.
 The physics-only loop replays the servo targets that the controller sent in the same block (so the robot
 makes the same motion and the same contacts: the ratio is the controller's cost on top of the same physics);
@@ -87,6 +87,22 @@ def spheres_cost(ev, targets):
     return (time.perf_counter() - t0) / len(targets)
 
 
+def meshes_cost(ev, situation, targets):
+    """Median microseconds of the robot-mesh detection pass on the recorded motion (the robot_meshes rule's cost
+    without physical self-contacts)."""
+    sim = simmod.Simulator(ev.cfg.sim, situation.faults, detect_self=True)
+    sim.set_wall(situation.wall)
+    sim.load(situation.snapshot.robot, ctrl=targets[0])
+    spent = 0.0
+    for u in targets:
+        sim.set_targets(u)
+        sim.step()
+        t0 = time.perf_counter()
+        sim.detected_self_contacts()
+        spent += time.perf_counter() - t0
+    return spent / len(targets)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--steps', type=int, default=1000)
@@ -99,7 +115,7 @@ def main(argv=None):
     target = sit.wall.to_world(0.0, 1.0, evs['osqp'].cfg.scenario.target_offset)
     dt = evs['osqp'].cfg.sim.control_dt
     rows = {b: [] for b in evs}
-    phys, held, sph = [], [], []
+    phys, held, sph, mesh = [], [], [], []
     targets = np.zeros((args.steps, evs['osqp'].desc.n_joints))
     for _ in range(args.repeats):     # interleaved, so that machine load hits every variant alike
         for b, ev in evs.items():
@@ -111,6 +127,7 @@ def main(argv=None):
         phys.append(physics_replay(sim, sit.snapshot.robot, targets))
         held.append(physics_only(sim, sit.snapshot.robot, sit.snapshot.robot.q, args.steps))
         sph.append(spheres_cost(evs['osqp'], targets))
+        mesh.append(meshes_cost(evs['osqp'], sit, targets))
     p_us = float(np.median(phys)) * 1e6
     h_us = float(np.median(held)) * 1e6
     print(f'situation {sit.id} (seed {args.seed}): {sit.faults}; {args.steps} steps x {args.repeats} repeats, '
@@ -124,6 +141,9 @@ def main(argv=None):
     s_us = float(np.median(sph)) * 1e6
     print(f'{"spheres":8s} {s_us:8.0f} {"":>9s} {"":>9s} {"":>8s} {"":>8s} {s_us:6.0f} {s_us / p_us:6.2f}'
           f'  (the model_spheres rule\'s check alone: add it under that rule set; rules = {sit_rules(evs)})')
+    m_us = float(np.median(mesh)) * 1e6
+    print(f'{"meshes":8s} {m_us:8.0f} {"":>9s} {"":>9s} {"":>8s} {"":>8s} {m_us:6.0f} {m_us / p_us:6.2f}'
+          f'  (the robot_meshes rule\'s detection pass alone, without self-contacts: add it under that rule set)')
     out = []
     for b, r in rows.items():
         med = np.median(np.array(r), axis=0) * 1e6
@@ -136,7 +156,7 @@ def main(argv=None):
                     'realtime_factor': round(dt * 1e6 / us, 2), 'pinocchio_us': round(float(med[1]), 1),
                     'qp_build_us': round(float(med[2]), 1), 'solve_us': round(float(med[3]), 1),
                     'sim_us': round(float(med[4]), 1), 'stop_rules_us': round(float(med[5]), 1),
-                    'spheres_us': round(s_us, 1), 'stop_rules': sit_rules(evs)})
+                    'spheres_us': round(s_us, 1), 'meshes_us': round(m_us, 1), 'stop_rules': sit_rules(evs)})
     for o in out:
         print(json.dumps(o))
 

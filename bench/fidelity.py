@@ -54,7 +54,7 @@ def _run_situation(job):
     """Evaluate the grids on one situation (in a worker process); return per-rule counts."""
     i, args = job
     cfg = load_config(args.config, _config(args))
-    ev = Evaluator(cfg)
+    ev = Evaluator(cfg, all_rules=True)
     sc = cfg.scenario
     t0 = time.perf_counter()
     s = sample_situation(i, args.seed, ev)
@@ -125,8 +125,7 @@ def main(argv=None):
     cfg = load_config(args.config, _config(args))
     default_rule = (yaml.safe_load(args.set or '{}') or {}).get('scenario', {}).get('stop_rules')
     default_rule = default_rule or load_config(args.config).scenario.stop_rules
-    # Without robot-robot contacts (simulation.self_contacts: false) the robot_meshes rule sees nothing.
-    rule_sets = [r for r in RULE_SETS if cfg.sim.self_contacts or r != 'robot_meshes']
+    rule_sets = list(RULE_SETS)     # robot_meshes too: without self-contacts they are detected, with no force
     jobs = [(i, args) for i in range(args.situations)]
     results = []
     t0 = time.perf_counter()

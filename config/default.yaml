@@ -15,7 +15,8 @@ simulation:
   lock_solref: [0.004, 1.0]        # locked-joint equality (stiff: 2 x timestep)
   height_gap: 0.4          # m: head or base height gap between robot and controller model that counts as a fall
   self_contacts: false     # robot bodies collide with each other (false: they pass through, as in DART for
-                           # D-Reflex, which never enables DART's self-collision check; true for robot_meshes)
+                           # D-Reflex, which never enables DART's self-collision check; robot_meshes still
+                           # detects them, with no force)
 
 controller:
   backend: osqp            # osqp (default) or proxqp

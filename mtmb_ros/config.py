@@ -268,9 +268,6 @@ def config_from_dict(raw):
             raise ValueError(f'controller.{k}: set by the simulation section, not here')
     wbc = WbcConfig.from_dict(dict(sec['controller'], dt=sim.control_dt, open_loop=(sim.actuation == 'position')))
     scen = ScenarioConfig.from_dict(sec['scenario'])
-    if scen.stop_rules == 'robot_meshes' and not sim.self_contacts:
-        raise ValueError('scenario.stop_rules robot_meshes needs simulation.self_contacts: true '
-                         '(without robot-robot contacts there is nothing to detect)')
     exp = ExperimentConfig.from_dict(sec['experiment'])
     algorithms = algorithm_params(sec['algorithms'])
     var = VariationConfig.from_dict(sec['variation'])

@@ -27,10 +27,18 @@ from mtmb_ros.sim.simulator import Simulator
 class Evaluator:
     """In-process evaluator; caches one controller and one simulator per fault configuration."""
 
-    def __init__(self, cfg):
+    def __init__(self, cfg, all_rules=False):
+        """Evaluate on ``cfg``; ``all_rules`` sees the events of every rule set (for ``evaluate(all_rules=True)``).
+
+        Robot-robot contacts are looked for under the ``robot_meshes`` rule or with ``all_rules``: without
+        ``simulation.self_contacts`` they are detected with no force (``Simulator(detect_self=True)``), at the
+        cost of one collision pass per control period.
+        """
         if not isinstance(cfg, Config):
             raise TypeError(f'Evaluator takes a Config (mtmb_ros.config.load_config), got {type(cfg).__name__}')
         self.cfg = cfg
+        self.all_rules = bool(all_rules)
+        self.detect_self = self.all_rules or cfg.scenario.stop_rules == 'robot_meshes'
         self.desc = load_description()
         self.ctl = WholeBodyController(self.desc, self.cfg.wbc)
         self._sims = {}
@@ -48,7 +56,7 @@ class Evaluator:
     def simulator(self, fault_set=None):
         key = fault_set
         if key not in self._sims:
-            self._sims[key] = Simulator(self.cfg.sim, fault_set)
+            self._sims[key] = Simulator(self.cfg.sim, fault_set, detect_self=self.detect_self)
         return self._sims[key]
 
     # ----------------------------------------------------------------------------------------------------
@@ -148,6 +156,9 @@ class Evaluator:
         ``on_step(sim_side)``, if given, is called at the fault and after every control period (the renderer's
         recorder: :mod:`mtmb_ros.viz.record`); None costs nothing.
         """
+        if all_rules and not self.all_rules:
+            raise ValueError('evaluate(all_rules=True) needs an Evaluator(cfg, all_rules=True): it alone sees '
+                             'the events of every rule set')
         t0 = time.perf_counter()
         cmd, why = check_command(command, hands, self.cfg.scenario)
         if cmd is None:

@@ -6,7 +6,8 @@ touched by anything but the grippers and arms), and also at a controller failure
 differ in what counts as the paper's "auto-collision":
 
 - ``robot_meshes``: two bodies of the *simulated* robot touch (MuJoCo contacts between collision meshes, SRDF
-  pairs excluded; needs ``simulation.self_contacts``);
+  pairs excluded). Without ``simulation.self_contacts`` the contacts are detected and exert no force; up to the
+  first one the motion is the same either way, so the rule gives the same outcome with or without them;
 - ``model_spheres``: two spheres of different members overlap on the *controller's* undamaged model (inria_wbc's
   model collision check, ``robot/spheres.py``): what the controller commands, not what the damaged leg does;
 - ``none``: no self-collision rule (D-Reflex's data generation).

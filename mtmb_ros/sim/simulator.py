@@ -7,14 +7,16 @@ Contact events (classified after every control period; which of them stop an epi
   simulated robot differs from the controller's model by more than ``height_gap`` (0.4 m).
 - ``forbidden_wall_contact``: the wall touches any body but the grippers (``gripper_*``) and arms (``arm_*``,
   ``wrist_*``); before the fault any wall contact at all rejects the situation.
-- ``self_collision``: two robot bodies touch (pairs disabled in the SRDF are excluded, as are parent-child);
-  only with ``self_contacts`` (robot bodies that collide with each other at all: DART, D-Reflex's simulator,
-  does not check self-collisions, so its links pass through each other).
+- ``self_collision``: two robot bodies touch (pairs disabled in the SRDF are excluded, as are parent-child).
+  With ``self_contacts`` they collide and push each other. Without (D-Reflex's DART, whose links pass through
+  each other) a simulator made with ``detect_self`` still sees them: after each control period it runs MuJoCo's
+  collision detection on a copy of the pose in the self-contact model, which exerts no force.
 - a gripper touching the wall is the "good contact" of that hand: its first one fixes the reached position.
 Contacts are classified with a lookup table over geom classes, without a Python loop over contacts.
 """
 
-from dataclasses import dataclass, fields
+import copy
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -115,6 +117,23 @@ def compiled_model(cfg, fault_set=None):
     return _MODEL_CACHE[key]
 
 
+def detection_model(cfg, fault_set=None):
+    """Return the model that detects robot-robot contacts for ``cfg`` without physical self-contacts.
+
+    The self-contact model of the same fault set (so the same joints, bodies and SRDF excludes), with the floor
+    and wall left out: only the robot's own pairs are detected, exactly those the physical model would collide.
+    """
+    fault_set = fault_set or faults_mod.FaultSet()
+    key = ('detect', cfg.key(), fault_set)
+    if key not in _MODEL_CACHE:
+        m = copy.copy(compiled_model(replace(cfg, self_contacts=True), fault_set))
+        for name in ('floor', 'wall'):
+            g = m.geom(name).id
+            m.geom_contype[g] = m.geom_conaffinity[g] = 0
+        _MODEL_CACHE[key] = m
+    return _MODEL_CACHE[key]
+
+
 @dataclass
 class RobotState:
     """Simulator state in description terms (free joint + joints by name order), model independent."""
@@ -132,7 +151,7 @@ class RobotState:
 class Simulator:
     """One MuJoCo Talos, optionally damaged; reused across episodes with :meth:`load`."""
 
-    def __init__(self, cfg=None, fault_set=None):
+    def __init__(self, cfg=None, fault_set=None, detect_self=False):
         import mujoco
         self._mj = mujoco
         self.cfg = cfg or SimConfig()
@@ -141,6 +160,11 @@ class Simulator:
         self.faults = fault_set or faults_mod.FaultSet()
         self.model = compiled_model(self.cfg, self.faults)
         self.data = mujoco.MjData(self.model)
+        # Robot-robot contacts without their forces (see the module docstring); None: not looked for.
+        self._detect = None
+        if detect_self and not self.cfg.self_contacts:
+            dm = detection_model(self.cfg, self.faults)
+            self._detect = (dm, mujoco.MjData(dm))
         m = self.model
         names = self.desc.joint_names
         jid = [m.joint(n).id if self._has('joint', n) else -1 for n in names]
@@ -206,6 +230,8 @@ class Simulator:
             self.model.eq_data[eq, 0] = state.q[i]
         self.set_targets(state.q if ctrl is None else ctrl)
         mj.mj_forward(self.model, d)
+        if self._detect is not None:
+            self._detect[1].qpos[:] = d.qpos        # d.contact is of this pose until the next step
 
     def state(self):
         """Return the current :class:`RobotState` (NaN for joints this model does not have)."""
@@ -223,22 +249,41 @@ class Simulator:
     def step(self):
         """Advance one control period."""
         mj, m, d = self._mj, self.model, self.data
-        for _ in range(self.cfg.substeps):
+        for k in range(self.cfg.substeps):
+            if self._detect is not None and k == self.cfg.substeps - 1:
+                # The contacts of d.contact are those of the pose before the last step: detect on that one.
+                self._detect[1].qpos[:] = d.qpos
             mj.mj_step(m, d)
+
+    @property
+    def sees_self_contacts(self):
+        """True when robot-robot contacts are seen: physical ones, or detected ones (``detect_self``)."""
+        return self.cfg.self_contacts or self._detect is not None
+
+    def detected_self_contacts(self):
+        """Run the detection pass (``detect_self``) on the pose of ``data.contact``; return its contact count."""
+        dm, dd = self._detect
+        self._mj.mj_kinematics(dm, dd)
+        self._mj.mj_collision(dm, dd)
+        return dd.ncon
 
     def contact_event(self):
         """Worst pair event of the current contacts, and which grippers touch the wall: (code, right, left)."""
         d = self.data
-        n = d.ncon
-        if n == 0:
-            return OK, False, False
+        code = OK
+        if self._detect is not None and self.detected_self_contacts():
+            code = SELF                     # the detection model has robot-robot pairs only
+        if d.ncon == 0:
+            return code, False, False
         geom = d.contact.geom
         codes = PAIR_TABLE[self._geom_class[geom[:, 0]], self._geom_class[geom[:, 1]]]
-        return int(codes.max()), bool((codes == GOOD_RIGHT).any()), bool((codes == GOOD_LEFT).any())
+        return max(code, int(codes.max())), bool((codes == GOOD_RIGHT).any()), bool((codes == GOOD_LEFT).any())
 
     def contact_names(self, code):
         """Body pairs of the current contacts with event ``code`` (for the episode's event details)."""
         m, d = self.model, self.data
+        if code == SELF and self._detect is not None:
+            m, d = self._detect[0], self._detect[1]
         out = []
         for k in range(d.ncon):
             g1, g2 = d.contact.geom1[k], d.contact.geom2[k]

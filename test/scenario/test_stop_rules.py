@@ -12,7 +12,7 @@ COMMANDS = [('right', (0.0, 1.0)), ('right', (-0.5, 0.5)), ('right', (0.75, 0.75
 
 
 def _config(rule):
-    # robot_meshes needs robot-robot contacts: every evaluator here simulates them, so the physics is the same.
+    # Every evaluator here simulates robot-robot contacts, so the physics is the same under every rule set.
     return load_config(overrides={'scenario': {'stop_rules': rule}, 'simulation': {'self_contacts': True}})
 
 
@@ -28,7 +28,7 @@ def situations(rule_evaluators):
 
 
 def test_derived_outcomes_equal_runs_under_each_rule_set(rule_evaluators, situations):
-    evaluator = Evaluator(_config('none'))
+    evaluator = Evaluator(_config('none'), all_rules=True)
     differ = 0
     for situation in situations:
         for hands, cmd in COMMANDS:
@@ -45,10 +45,36 @@ def test_derived_outcomes_equal_runs_under_each_rule_set(rule_evaluators, situat
     assert differ > 0      # the rule sets disagree on some of these episodes (else nothing was tested)
 
 
-def test_the_none_rule_is_the_all_rules_episode_itself(evaluator, hopeless_situation):
+def test_robot_meshes_without_self_contacts_is_the_same_rule(rule_evaluators, situations):
+    """On D-Reflex's physics (no robot-robot forces) the robot-mesh rule detects the contacts: up to the first
+    one the motion is the same as with them, so its outcomes equal those of the self-contact physics, and the
+    default physics' all-rules episode derives them too."""
+    detecting = Evaluator(load_config(overrides={'scenario': {'stop_rules': 'robot_meshes'}}))
+    default = Evaluator(load_config(), all_rules=True)
+    situation = situations[0]
+    stopped = 0
+    for hands, cmd in COMMANDS:
+        want = rule_evaluators['robot_meshes'].evaluate(situation, hands, cmd)
+        got = detecting.evaluate(situation, hands, cmd)
+        assert (got.fitness, got.status, got.reached, got.events) == (want.fitness, want.status, want.reached,
+                                                                      want.events), (hands, cmd)
+        o = default.evaluate(situation, hands, cmd, all_rules=True).outcomes['robot_meshes']
+        assert (o['fitness'], o['status']) == (want.fitness, want.status), (hands, cmd)
+        stopped += want.status == 'self_collision'
+    assert stopped > 0      # the rule stopped some of these episodes (else nothing was detected)
+
+
+def test_the_none_rule_is_the_all_rules_episode_itself(hopeless_situation):
+    evaluator = Evaluator(load_config(), all_rules=True)
     r = evaluator.evaluate(hopeless_situation, 'right', (0.0, 1.0), all_rules=True)
     assert set(r.outcomes) == set(stop_rules.RULE_SETS)
     assert (r.outcomes['none']['status'], r.outcomes['none']['fitness']) == (r.status, r.fitness)
+
+
+def test_all_rules_needs_an_evaluator_that_sees_every_rule(evaluator, hopeless_situation):
+    # The default evaluator does not look for robot-mesh contacts: its robot_meshes outcome would be made up.
+    with pytest.raises(ValueError, match='all_rules=True'):
+        evaluator.evaluate(hopeless_situation, 'right', (0.0, 1.0), all_rules=True)
 
 
 def test_a_tie_goes_to_the_event_checked_first():
@@ -66,5 +92,6 @@ def test_a_tie_goes_to_the_event_checked_first():
 def test_unknown_rule_set_is_refused():
     with pytest.raises(ValueError, match='stop_rules'):
         load_config(overrides={'scenario': {'stop_rules': 'spheres'}})
-    with pytest.raises(ValueError, match='self_contacts'):
-        load_config(overrides={'scenario': {'stop_rules': 'robot_meshes'}})      # needs robot-robot contacts
+    # robot_meshes no longer needs physical self-contacts: its evaluator detects them.
+    ev = Evaluator(load_config(overrides={'scenario': {'stop_rules': 'robot_meshes'}}))
+    assert ev.simulator(None).sees_self_contacts and not ev.cfg.sim.self_contacts

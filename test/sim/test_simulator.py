@@ -65,10 +65,54 @@ def test_legs_crossing_is_a_self_collision():
     assert code == simmod.SELF
     pairs = sim.contact_names(simmod.SELF)
     assert any('leg_left' in a + b and 'leg_right' in a + b for a, b in pairs)
-    # Without self-contacts (D-Reflex's DART) the same legs pass through each other.
+    # Without self-contacts (D-Reflex's DART) the same legs pass through each other...
     sim = _sim()
     sim.load(st)
-    assert sim.contact_event()[0] == simmod.OK
+    assert sim.contact_event()[0] == simmod.OK and not sim.sees_self_contacts
+    # ...and a simulator that detects them sees the same bodies touch.
+    sim = simmod.Simulator(simmod.SimConfig(), detect_self=True)
+    sim.set_wall(Wall(1.0, 0.0))
+    sim.load(st)
+    assert sim.sees_self_contacts and sim.contact_event()[0] == simmod.SELF
+    assert sorted(sim.contact_names(simmod.SELF)) == sorted(pairs)
+
+
+def test_detected_self_contacts_are_the_physical_models_pairs_and_push_nothing():
+    import numpy as np
+    phys = simmod.Simulator(simmod.SimConfig(self_contacts=True))
+    seen = simmod.Simulator(simmod.SimConfig(), detect_self=True)
+    for sim in (phys, seen):
+        sim.set_wall(Wall(5.0, 0.0))
+    rng = np.random.default_rng(0)
+    st = half_sitting_state(phys.desc)
+    st.base_qpos[2] = 3.0                                  # in the air: robot-robot pairs only
+    touching = 0
+    for _ in range(40):
+        st.q = rng.uniform(phys.desc.lower, phys.desc.upper)
+        phys.load(st)
+        seen.load(st)
+        assert seen.data.ncon == 0                         # the simulated model has no robot-robot contact
+        want = sorted(phys.contact_names(simmod.SELF))
+        assert (phys.contact_event()[0] == simmod.SELF) == bool(want)
+        assert (seen.contact_event()[0] == simmod.SELF) == bool(want)
+        assert sorted(seen.contact_names(simmod.SELF)) == want
+        touching += bool(want)
+    assert touching > 10                                   # random joint angles often cross the limbs
+    # Detection is a look, not a force: the same motion, bit for bit, with and without it.
+    runs = []
+    for detect in (False, True):
+        sim = simmod.Simulator(simmod.SimConfig(), detect_self=detect)
+        sim.set_wall(Wall(1.0, 0.0))
+        st = half_sitting_state(sim.desc)
+        st.q[sim.desc.joint_names.index('leg_left_2_joint')] = -0.5
+        sim.load(st)
+        codes = []
+        for _ in range(100):
+            sim.step()
+            codes.append(sim.contact_event()[0])
+        runs.append((sim.data.qpos.copy(), sim.data.qvel.copy(), codes))
+    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+    assert simmod.SELF in runs[1][2] and simmod.SELF not in runs[0][2]
 
 
 def test_height_gap_between_robot_and_model():
