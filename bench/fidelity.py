@@ -122,7 +122,7 @@ def main(argv=None):
     ap.add_argument('--set', default=None, help='YAML mapping of config sections overriding the config')
     ap.add_argument('--name', default='', help='a label for this set-up in the JSON lines')
     args = ap.parse_args(argv)
-    cfg = load_config(args.config, _config(args))
+    load_config(args.config, _config(args))      # a bad --set fails here, before any worker starts
     default_rule = (yaml.safe_load(args.set or '{}') or {}).get('scenario', {}).get('stop_rules')
     default_rule = default_rule or load_config(args.config).scenario.stop_rules
     rule_sets = list(RULE_SETS)     # robot_meshes too: without self-contacts they are detected, with no force
