@@ -4,7 +4,8 @@ For each backend: median microseconds per control step over repeated blocks of a
 faulted situation, right hand sent to the wall), split into Pinocchio (model update), QP build, QP solve and
 physics (MuJoCo), and the stop-rule checks of an episode (contacts, the controller model's spheres, the
 height gap; included in the step; the sphere check and the robot-mesh detection pass are also timed alone);
-the physics-only loop (same model, time step and substeps, no controller); their ratio; and the real-time factor (simulated time / wall time). One JSON line per backend.
+the physics-only loop (same model, time step and substeps, no controller); their ratio; and the real-time
+factor (simulated time / wall time). One JSON line per backend.
 The physics-only loop replays the servo targets that the controller sent in the same block (so the robot
 makes the same motion and the same contacts: the ratio is the controller's cost on top of the same physics);
 the table also shows the loop with the targets held at the fault-time pose (a robot standing still, cheaper

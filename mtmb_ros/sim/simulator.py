@@ -257,7 +257,7 @@ class Simulator:
 
     @property
     def sees_self_contacts(self):
-        """True when robot-robot contacts are seen: physical ones, or detected ones (``detect_self``)."""
+        """Say whether robot-robot contacts are seen: physical ones, or detected ones (``detect_self``)."""
         return self.cfg.self_contacts or self._detect is not None
 
     def detected_self_contacts(self):

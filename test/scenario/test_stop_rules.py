@@ -46,9 +46,11 @@ def test_derived_outcomes_equal_runs_under_each_rule_set(rule_evaluators, situat
 
 
 def test_robot_meshes_without_self_contacts_is_the_same_rule(rule_evaluators, situations):
-    """On D-Reflex's physics (no robot-robot forces) the robot-mesh rule detects the contacts: up to the first
-    one the motion is the same as with them, so its outcomes equal those of the self-contact physics, and the
-    default physics' all-rules episode derives them too."""
+    """On D-Reflex's physics (no robot-robot forces) the robot-mesh rule detects the contacts.
+
+    Up to the first one the motion is the same as with them, so its outcomes equal those of the self-contact
+    physics, and the default physics' all-rules episode derives them too.
+    """
     detecting = Evaluator(load_config(overrides={'scenario': {'stop_rules': 'robot_meshes'}}))
     default = Evaluator(load_config(), all_rules=True)
     situation = situations[0]
