@@ -30,6 +30,8 @@ controller:
   momentum_kp: 30.0
   hand_weight: 1000.0
   hand_kp: 30.0
+  hand_orientation_weight: 0.0  # > 0: the hands' orientation rows too (D-Reflex's SE3 hand tasks: 1000; held at
+                               # the start pose's while free, at the switch's in contact); 0: position only
   posture_weight: 0.3
   posture_kp: 10.0
   left_arm_posture_scale: 1.0      # x posture weight on the left arm (D-Reflex: 1, every joint alike)

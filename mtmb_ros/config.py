@@ -245,6 +245,23 @@ def raw_config(path=None, overrides=None):
     return merge(raw, _mapping(overrides, 'overrides'))
 
 
+#: Settings added after results were made, at the value that gives the behaviour from before they existed.
+#: Cache keys (the situation caches, the reflex bench's folders) leave them out at that value, so that earlier
+#: results are still found; at any other value they are part of the key.
+NEUTRAL = {('controller', 'hand_orientation_weight'): 0.0}
+
+
+def key_sections(raw, sections):
+    """Return ``{section: mapping}`` of ``raw`` for a cache key: the NEUTRAL settings at their value left out."""
+    out = {}
+    for sec in sections:
+        part = raw.get(sec)
+        if isinstance(part, dict):
+            part = {k: v for k, v in part.items() if NEUTRAL.get((sec, k), object()) != v}
+        out[sec] = part
+    return out
+
+
 def load_config(path=None, overrides=None):
     """Defaults, then the file at ``path`` (if any), then ``overrides`` (a dict of sections), validated."""
     return config_from_dict(raw_config(path, overrides))

@@ -121,3 +121,20 @@ def test_default_yaml_equals_the_dataclass_defaults():
     assert sorted(raw) == sorted(expected) == sorted(c.SECTIONS)
     for section, values in expected.items():
         assert {k: plain(v) for k, v in raw[section].items()} == values, section
+
+
+def test_a_setting_added_at_its_neutral_value_keeps_the_cache_keys():
+    # Settings added after results were made (config.NEUTRAL) leave the keys of those results unchanged at the
+    # value that gives the behaviour from before them; any other value makes another key.
+    from mtmb_ros import config as c
+    from mtmb_ros.experiment.situations import cache_key
+    from mtmb_ros.reflex.evaluation import Family
+    base = c.load_config()
+    for (section, key), neutral in c.NEUTRAL.items():
+        assert base.raw[section][key] == neutral               # the default is the neutral value
+        without = c.config_from_dict({k: ({kk: vv for kk, vv in v.items() if kk != key} if k == section else v)
+                                      for k, v in base.raw.items()})
+        assert cache_key(without) == cache_key(base)
+        other = c.load_config(overrides={section: {key: 1.0 + 2 * neutral}})
+        assert cache_key(other) != cache_key(base)
+        assert Family('talos', None, {section: {key: 1.0 + 2 * neutral}}).key() != Family('talos').key()

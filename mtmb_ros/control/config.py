@@ -23,6 +23,7 @@ class WbcConfig:
     momentum_kp: float = 30.0
     hand_weight: float = 1000.0
     hand_kp: float = 30.0
+    hand_orientation_weight: float = 0.0       # > 0: the hands' orientation rows too (D-Reflex's SE3 tasks: 1000)
     posture_weight: float = 0.3
     posture_kp: float = 10.0
     left_arm_posture_scale: float = 1.0        # > 1 keeps the balance task from swinging the left arm
@@ -67,6 +68,7 @@ class WbcConfig:
             raise ValueError("controller parameter hand_contact must be 'touch' or 'reflex', got "
                              f'{self.hand_contact!r}')
         for k in ('momentum_weight', 'momentum_kp', 'com_weight', 'torso_weight', 'hand_weight', 'posture_weight',
+                  'hand_orientation_weight',
                   'force_reg', 'com_kp', 'torso_kp', 'hand_kp', 'posture_kp', 'foot_kp', 'hand_contact_kp',
                   'hand_contact_weight', 'mu',
                   'hand_mu'):

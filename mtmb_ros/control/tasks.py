@@ -108,14 +108,24 @@ class Hand:
     kinematic loop that joint and torque limits can make infeasible. Its force (in the wall's contact frame:
     tangent, up, normal toward the robot) is zero while the hand is free, and in contact lies in a friction
     pyramid with a bounded normal push, regularised toward ``hand_push``.
+
+    With ``hand_orientation_weight`` > 0 the hand's orientation has rows too (D-Reflex's SE3 hand tasks): held
+    at the start pose's while free (D-Reflex's hand targets shift the position only), and at the orientation
+    of the switch to contact with the contact's weight and gain (its 6-D contact, reset to the touching pose).
     """
 
     def __init__(self, pin, model, data, qp, name, frame, cfg):
-        self._data, self.frame = data, frame
+        self._data, self.frame, self._log3 = data, frame, pin.log3
         self._jac, self._vel, self._acc = _getters(pin, model, data, frame)
         f, tr = qp.cols[f'hand_forces/{name}'], qp.task_rows[f'hands/{name}']
         self._JcT = qp.contact_columns(f)
         self._J, self._r = qp.task_J[tr], qp.task_r[tr]
+        self.oriented = qp.task_rows.count('hand_rot') > 0
+        if self.oriented:
+            rr = qp.task_rows[f'hand_rot/{name}']
+            self._J_rot, self._r_rot = qp.task_J[rr], qp.task_r[rr]
+            self._w_rot = math.sqrt(cfg.hand_orientation_weight)
+            self._a_rot = np.zeros(3)
         self.kp, self._kd, self._w = cfg.hand_kp, _kd(cfg.hand_kp), math.sqrt(cfg.hand_weight)
         self.contact_kp, self._contact_kd = cfg.hand_contact_kp, _kd(cfg.hand_contact_kp)
         self._w_contact = math.sqrt(cfg.hand_contact_weight)
@@ -129,12 +139,18 @@ class Hand:
         self._rows_set = None          # contact state the force rows were last set for
         self.reset(np.zeros(3))
 
-    def reset(self, pos):
-        """Free, tracking ``pos`` at rest."""
+    def reset(self, pos, rot=None):
+        """Free, tracking ``pos`` at rest (and the orientation ``rot``, a world rotation, when oriented)."""
         self.ref, self.vref, self.aref = pos.copy(), np.zeros(3), np.zeros(3)
         self.contact = False
         self.contact_ref = np.zeros(3)
+        self.set_orientation(np.eye(3) if rot is None else rot, np.eye(3) if rot is None else rot)
         self.set_normal(np.array([0.0, 1.0, 0.0]))
+
+    def set_orientation(self, rot_ref, contact_rot_ref):
+        """Set the orientation held while free and the one held in contact (world rotations)."""
+        self.rot_ref, self.contact_rot_ref = np.array(rot_ref, dtype=float), np.array(contact_rot_ref, dtype=float)
+        self._rot_refT, self._contact_rot_refT = self.rot_ref.T.copy(), self.contact_rot_ref.T.copy()
 
     def set_normal(self, normal):
         """Set the contact normal (unit, toward the robot) and the contact frame built on it."""
@@ -162,8 +178,25 @@ class Hand:
         a -= drift
         np.multiply(w, J, out=self._J)
         np.multiply(w, a, out=self._r)
+        if self.oriented:
+            self._update_orientation()
         if self.contact != self._rows_set:       # the force bounds change with the contact only
             self._set_force_rows()
+
+    def _update_orientation(self):
+        R = self._data.oMf[self.frame].rotation
+        a = self._a_rot
+        if self.contact:
+            ref, refT, kp, kd, w = (self.contact_rot_ref, self._contact_rot_refT, self.contact_kp,
+                                    self._contact_kd, self._w_contact)
+        else:
+            ref, refT, kp, kd, w = self.rot_ref, self._rot_refT, self.kp, self._kd, self._w_rot
+        np.matmul(ref, self._log3(refT @ R), out=a)      # world-frame rotation error, as the torso task's
+        a *= -kp
+        a -= kd * self._vel().angular
+        a -= self._acc().angular
+        np.multiply(w, self._jac()[3:], out=self._J_rot)
+        np.multiply(w, a, out=self._r_rot)
 
     def _set_force_rows(self):
         if self.contact:

@@ -120,6 +120,7 @@ class WholeBodyController:
         tasks.add('com', len(com_weights(self.cfg)[0]))
         tasks.add('torso', 3)
         tasks.add('hands', 6, HANDS)
+        tasks.add('hand_rot', 6 if self.cfg.hand_orientation_weight > 0 else 0, HANDS)   # D-Reflex's SE3 rows
         tasks.add('momentum', 2 if self.cfg.momentum_weight > 0 else 0)     # angular, x and y (TSID mask 000110)
         ne = len(tasks) if self.lifted else 0
         rows, cols = Blocks(), Blocks()
@@ -173,7 +174,8 @@ class WholeBodyController:
             foot.set_reference(self.data.oMf[foot.frame].copy())
         self.torso.set_reference(self.data.oMf[self.torso.frame].rotation.copy())
         for hand in self.hands:
-            hand.reset(self.data.oMf[hand.frame].translation)
+            pose = self.data.oMf[hand.frame]
+            hand.reset(pose.translation, pose.rotation)
         self.com.ref = pin.centerOfMass(self.model, self.data, self.q).copy()
         self.posture.ref = self.q[7:].copy()
         self.solver.reset() if hasattr(self, 'solver') else None
@@ -189,6 +191,7 @@ class WholeBodyController:
             'hand_aref': [h.aref.copy() for h in hs], 'posture_ref': self.posture.ref.copy(),
             'contacts': [h.contact for h in hs], 'hand_contact_ref': [h.contact_ref.copy() for h in hs],
             'hand_normal': [h.normal.copy() for h in hs],
+            'hand_rot_ref': [(h.rot_ref.copy(), h.contact_rot_ref.copy()) for h in hs],
         }
 
     def set_state(self, s):
@@ -203,6 +206,7 @@ class WholeBodyController:
             h.ref, h.vref, h.aref = s['hand_ref'][k].copy(), s['hand_vref'][k].copy(), s['hand_aref'][k].copy()
             h.contact, h.contact_ref = s['contacts'][k], s['hand_contact_ref'][k].copy()
             h.set_normal(s['hand_normal'][k].copy())
+            h.set_orientation(*s['hand_rot_ref'][k])
         self.posture.ref = s['posture_ref'].copy()
         self.solver.reset()
         self.relaxed_steps = 0
@@ -244,7 +248,9 @@ class WholeBodyController:
         h = self.hands[k]
         if h.contact:
             return
-        h.contact_ref = self._model_hand_position(k) if ref is None else np.array(ref, dtype=float)
+        pos, rot = self._model_hand_pose(k)
+        h.contact_ref = pos if ref is None else np.array(ref, dtype=float)
+        h.set_orientation(h.rot_ref, rot)        # held at its orientation at the switch (oriented hands)
         h.set_normal(np.asarray(normal, dtype=float) / np.linalg.norm(normal))
         h.contact = True
         # The QP changes a lot at a switch (a force appears, a task becomes a contact): restart it cold. This also
@@ -260,13 +266,16 @@ class WholeBodyController:
         k = HANDS.index(hand)
         if not self.hands[k].contact:
             raise ValueError(f'{hand} hand is not in contact')
-        self.hands[k].contact_ref = self._model_hand_position(k)
+        h = self.hands[k]
+        h.contact_ref, rot = self._model_hand_pose(k)
+        h.set_orientation(h.rot_ref, rot)        # D-Reflex: the contact reference becomes the touching pose
         self.solver.reset()
 
-    def _model_hand_position(self, h):
+    def _model_hand_pose(self, h):
         # Its own data: the step's kinematics (head height, hand positions) must stay as the QP saw them.
         self._pin.framesForwardKinematics(self.model, self._contact_data, self.q)
-        return self._contact_data.oMf[self._hf[h]].translation.copy()
+        pose = self._contact_data.oMf[self._hf[h]]
+        return pose.translation.copy(), pose.rotation.copy()
 
     def in_contact(self, hand):
         return self.hands[HANDS.index(hand)].contact

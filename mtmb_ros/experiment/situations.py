@@ -19,6 +19,7 @@ from typing import Any, Callable, Dict, List, Optional, TYPE_CHECKING
 
 import numpy as np
 
+from mtmb_ros.config import key_sections
 from mtmb_ros.scenario.situation import draw_situation, Situation, situation_from_dict
 from . import results as res
 
@@ -29,7 +30,7 @@ if TYPE_CHECKING:
 
 def cache_key(cfg: 'Config') -> str:
     """Return the cache key of the situations of ``cfg`` (16 hex digits)."""
-    raw = {k: cfg.raw.get(k) for k in ('simulation', 'controller', 'scenario')}
+    raw = key_sections(cfg.raw, ('simulation', 'controller', 'scenario'))
     raw['situation_seed'] = cfg.experiment.situation_seed
     return hashlib.sha256(json.dumps(raw, sort_keys=True, default=str).encode()).hexdigest()[:16]
 

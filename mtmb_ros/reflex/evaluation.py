@@ -19,6 +19,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from mtmb_ros.config import key_sections
 from mtmb_ros.experiment import results as res
 from . import candidates as cand
 from . import features as feat
@@ -42,7 +43,7 @@ class Family:
     def key(self) -> str:
         """Return 8 hex digits naming the physics and task configuration (folders of another one never mix)."""
         import hashlib
-        raw = {k: v for k, v in self.cfg.raw.items() if k not in ('experiment', 'launch', 'compare')}
+        raw = key_sections(self.cfg.raw, [k for k in self.cfg.raw if k not in ('experiment', 'launch', 'compare')])
         raw['family'] = self.name
         return hashlib.sha256(json.dumps(raw, sort_keys=True, default=str).encode()).hexdigest()[:8]
 

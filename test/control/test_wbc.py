@@ -167,3 +167,42 @@ def test_a_contact_switch_restarts_the_qp_cold_and_a_rollback_replays_exactly(ev
     ctl.set_hand_contact('right', [0.0, 1.0, 0.0])
     assert ctl.step()
     assert np.array_equal(ctl.q, ahead)
+
+
+def _rotation_error(ctl, hand, R_ref):
+    import pinocchio as pin
+    fid = ctl.hands[('right', 'left').index(hand)].frame
+    return float(np.linalg.norm(pin.log3(R_ref.T @ ctl.data.oMf[fid].rotation)))
+
+
+def test_oriented_hands_hold_the_start_orientation_then_the_contact_pose(ev):
+    oriented = Evaluator(load_config(overrides={'controller': {'hand_orientation_weight': 1000.0}}))
+    assert oriented.ctl.qp.task_rows.count('hand_rot') == 6 and ev.ctl.qp.task_rows.count('hand_rot') == 0
+    errors = {}
+    for name, e in (('position only', ev), ('oriented', oriented)):
+        ctl = e.ctl
+        ctl.reset(e.q_start)
+        R0 = ctl.data.oMf[ctl.hands[0].frame].rotation.copy()
+        p0 = ctl.hand_position('right')
+        target = p0 + np.array([0.2, -0.3, 0.3])                # D-Reflex's box: a large reach
+        dt = e.cfg.sim.control_dt
+        for k in range(int(2.0 / dt)):
+            ctl.set_hand_target('right', *min_jerk(p0, target, 1.5, k * dt))
+            assert ctl.step()
+        errors[name] = _rotation_error(ctl, 'right', R0)
+        assert np.linalg.norm(ctl.hand_position('right') - target) < 0.01      # the position task still holds
+    assert errors['oriented'] < 0.02 < errors['position only'], errors
+    # In contact, the orientation at the switch is held (D-Reflex's 6-D contact at the touching pose).
+    ctl = oriented.ctl
+    R1 = ctl.data.oMf[ctl.hands[0].frame].rotation.copy()
+    ctl.set_hand_contact('right', [0.0, 1.0, 0.0])
+    assert np.allclose(ctl.hands[0].contact_rot_ref, R1, atol=1e-9)
+    for k in range(200):
+        ctl.set_hand_target('left', ctl.hand_position('left') + np.array([0.0, 0.0, 0.001]))
+        assert ctl.step()
+    assert _rotation_error(ctl, 'right', R1) < 0.01
+    # A snapshot carries the orientation references.
+    snap = ctl.get_state()
+    ctl.reset(oriented.q_start)
+    ctl.set_state(snap)
+    assert np.array_equal(ctl.hands[0].contact_rot_ref, snap['hand_rot_ref'][0][1])
