@@ -197,7 +197,7 @@ def test_oriented_hands_hold_the_start_orientation_then_the_contact_pose(ev):
     R1 = ctl.data.oMf[ctl.hands[0].frame].rotation.copy()
     ctl.set_hand_contact('right', [0.0, 1.0, 0.0])
     assert np.allclose(ctl.hands[0].contact_rot_ref, R1, atol=1e-9)
-    for k in range(200):
+    for _ in range(200):
         ctl.set_hand_target('left', ctl.hand_position('left') + np.array([0.0, 0.0, 0.001]))
         assert ctl.step()
     assert _rotation_error(ctl, 'right', R1) < 0.01
