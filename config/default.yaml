@@ -42,6 +42,9 @@ controller:
                            # reflex (D-Reflex): at the reflex time the hand becomes a contact whose reference is the
                            # wall target, with hand_fmin of push, moved to where it touches at the first touch
                            # (measured: it blocks most both-hands tasks here, see doc/fidelity.md)
+  hand_contact_type: point # point (one force, its motion a high-weight cost) or rigid (D-Reflex's TSID Contact6d:
+                           # the hand's 6-D motion held by equalities, 4 corner forces of a hand_patch square)
+  hand_patch: 0.08         # m: side of the rigid hand contact's square patch (D-Reflex: 8 x 8 cm)
   mu: 0.3                  # foot friction coefficient in the QP
   foot_fmin: 5.0           # N per foot (split over its 4 corners)
   foot_fmax: 1500.0

@@ -248,7 +248,8 @@ def raw_config(path=None, overrides=None):
 #: Settings added after results were made, at the value that gives the behaviour from before they existed.
 #: Cache keys (the situation caches, the reflex bench's folders) leave them out at that value, so that earlier
 #: results are still found; at any other value they are part of the key.
-NEUTRAL = {('controller', 'hand_orientation_weight'): 0.0}
+NEUTRAL = {('controller', 'hand_orientation_weight'): 0.0, ('controller', 'hand_contact_type'): 'point',
+           ('controller', 'hand_patch'): 0.08}
 
 
 def key_sections(raw, sections):

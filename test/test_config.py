@@ -130,11 +130,14 @@ def test_a_setting_added_at_its_neutral_value_keeps_the_cache_keys():
     from mtmb_ros.experiment.situations import cache_key
     from mtmb_ros.reflex.evaluation import Family
     base = c.load_config()
+    others = {('controller', 'hand_orientation_weight'): 1000.0, ('controller', 'hand_contact_type'): 'rigid',
+              ('controller', 'hand_patch'): 0.1}
+    assert sorted(others) == sorted(c.NEUTRAL)
     for (section, key), neutral in c.NEUTRAL.items():
         assert base.raw[section][key] == neutral               # the default is the neutral value
         without = c.config_from_dict({k: ({kk: vv for kk, vv in v.items() if kk != key} if k == section else v)
                                       for k, v in base.raw.items()})
         assert cache_key(without) == cache_key(base)
-        other = c.load_config(overrides={section: {key: 1.0 + 2 * neutral}})
+        other = c.load_config(overrides={section: {key: others[section, key]}})
         assert cache_key(other) != cache_key(base)
-        assert Family('talos', None, {section: {key: 1.0 + 2 * neutral}}).key() != Family('talos').key()
+        assert Family('talos', None, {section: {key: others[section, key]}}).key() != Family('talos').key()

@@ -34,6 +34,11 @@ class WbcConfig:
     # (D-Reflex: at the reflex time, with the wall target as its reference and at least hand_fmin of push,
     # the reference moved to the touching pose at the first wall contact).
     hand_contact: str = 'touch'
+    # What a hand contact is: 'point' (one force in a friction pyramid, its motion a high-weight cost) or 'rigid'
+    # (D-Reflex's TSID Contact6d: the hand's 6-D motion held by equality rows, four corner forces of a square
+    # patch hand_patch wide, hand_fmin shared by the corners).
+    hand_contact_type: str = 'point'
+    hand_patch: float = 0.08
     mu: float = 0.3
     foot_fmin: float = 5.0
     foot_fmax: float = 1500.0
@@ -74,6 +79,11 @@ class WbcConfig:
                   'hand_mu'):
             if getattr(self, k) < 0:
                 raise ValueError(f'controller parameter {k} must be >= 0, got {getattr(self, k)}')
+        if self.hand_contact_type not in ('point', 'rigid'):
+            raise ValueError("controller parameter hand_contact_type must be 'point' or 'rigid', got "
+                             f'{self.hand_contact_type!r}')
+        if not 0 < self.hand_patch <= 0.3:
+            raise ValueError(f'controller parameter hand_patch must be in (0, 0.3] m, got {self.hand_patch}')
         if self.torque_limits not in (None, True, False):
             raise ValueError(f'controller parameter torque_limits must be true, false or null, got '
                              f'{self.torque_limits!r}')

@@ -109,6 +109,11 @@ class Hand:
     tangent, up, normal toward the robot) is zero while the hand is free, and in contact lies in a friction
     pyramid with a bounded normal push, regularised toward ``hand_push``.
 
+    With ``hand_contact_type: rigid`` a contact is D-Reflex's TSID Contact6d instead: 6 equality rows hold the
+    hand's pose (the contact reference and the orientation at the switch), its force is four corner forces of a
+    square patch in the wall's plane (a pyramid and a normal bound, ``hand_fmin / 4``, per corner), and its task
+    rows are zeroed. Free, its motion rows are unbounded and its forces zero.
+
     With ``hand_orientation_weight`` > 0 the hand's orientation has rows too (D-Reflex's SE3 hand tasks): held
     at the start pose's while free (D-Reflex's hand targets shift the position only), and at the orientation
     of the switch to contact with the contact's weight and gain (its 6-D contact, reset to the touching pose).
@@ -120,6 +125,7 @@ class Hand:
         f, tr = qp.cols[f'hand_forces/{name}'], qp.task_rows[f'hands/{name}']
         self._JcT = qp.contact_columns(f)
         self._J, self._r = qp.task_J[tr], qp.task_r[tr]
+        self.rigid = cfg.hand_contact_type == 'rigid'
         self.oriented = qp.task_rows.count('hand_rot') > 0
         if self.oriented:
             rr = qp.task_rows[f'hand_rot/{name}']
@@ -132,10 +138,23 @@ class Hand:
         self._a = np.zeros(3)
         friction_pyramid(qp, qp.rows[f'hand_friction/{name}'], f, cfg.hand_mu)
         box = qp.rows[f'hand_force/{name}']
-        qp.A[box, f] = np.eye(3)
         self._lb_f, self._ub_f, self._g = qp.lb[box], qp.ub[box], qp.g[f]
-        self._fmin, self._fmax = cfg.hand_fmin, cfg.hand_fmax
-        self._push_g = -cfg.force_reg * np.array([0.0, 0.0, cfg.hand_push])
+        if self.rigid:
+            # One normal bound per corner; the tangents follow (a pyramid with a zero normal is a zero force).
+            for j in range(4):
+                qp.A[box.start + j, f.start + 3 * j + 2] = 1.0
+            self._fmin, self._fmax = np.full(4, cfg.hand_fmin / 4), np.full(4, cfg.hand_fmax / 4)
+            self._push_g = -cfg.force_reg * np.tile([0.0, 0.0, cfg.hand_push / 4], 4)
+            cr = qp.rows[f'hand_contact/{name}']
+            self._Ac, self._lbc, self._ubc = qp.A[cr, qp.cols['dv']], qp.lb[cr], qp.ub[cr]
+            h = cfg.hand_patch / 2
+            self._corners = np.array([[h, h, 0.0], [h, -h, 0.0], [-h, h, 0.0], [-h, -h, 0.0]])
+            self._G = np.zeros((6, 12))     # corner forces (wall frame) -> wrench at the hand frame (world axes)
+            self._e6, self._a6 = np.zeros(6), np.zeros(6)
+        else:
+            qp.A[box, f] = np.eye(3)
+            self._fmin, self._fmax = (-np.inf, -np.inf, cfg.hand_fmin), (np.inf, np.inf, cfg.hand_fmax)
+            self._push_g = -cfg.force_reg * np.array([0.0, 0.0, cfg.hand_push])
         self._rows_set = None          # contact state the force rows were last set for
         self.reset(np.zeros(3))
 
@@ -156,34 +175,34 @@ class Hand:
         """Set the contact normal (unit, toward the robot) and the contact frame built on it."""
         self.normal = normal
         self._R = contact_frame(normal)
+        if self.rigid:
+            R, G = self._R, self._G
+            for j, c in enumerate(self._corners @ R.T):    # the patch lies in the wall's plane
+                G[:3, 3 * j:3 * j + 3] = R
+                G[3:, 3 * j:3 * j + 3] = np.array([[0.0, -c[2], c[1]], [c[2], 0.0, -c[0]], [-c[1], c[0], 0.0]]) @ R
 
     def update(self, q, v):
-        J = self._jac()[:3]
-        p = self._data.oMf[self.frame].translation
-        vel = self._vel().linear
-        drift = self._acc().linear
-        np.matmul(J.T, self._R, out=self._JcT)
-        a = self._a
+        if self.rigid:
+            self._update_rigid()
+            return
+        J6 = self._jac()
+        np.matmul(J6[:3].T, self._R, out=self._JcT)
         if self.contact:
-            w = self._w_contact
-            np.subtract(p, self.contact_ref, out=a)
+            a, w = self._a, self._w_contact
+            np.subtract(self._data.oMf[self.frame].translation, self.contact_ref, out=a)
             a *= -self.contact_kp
-            a -= self._contact_kd * vel
+            a -= self._contact_kd * self._vel().linear
+            a -= self._acc().linear
+            np.multiply(w, J6[:3], out=self._J)
+            np.multiply(w, a, out=self._r)
+            if self.oriented:
+                self._update_orientation(J6)
         else:
-            w = self._w
-            np.subtract(p, self.ref, out=a)
-            a *= -self.kp
-            a -= self._kd * (vel - self.vref)
-            a += self.aref
-        a -= drift
-        np.multiply(w, J, out=self._J)
-        np.multiply(w, a, out=self._r)
-        if self.oriented:
-            self._update_orientation()
+            self._update_free(J6)
         if self.contact != self._rows_set:       # the force bounds change with the contact only
             self._set_force_rows()
 
-    def _update_orientation(self):
+    def _update_orientation(self, J6):
         R = self._data.oMf[self.frame].rotation
         a = self._a_rot
         if self.contact:
@@ -195,13 +214,52 @@ class Hand:
         a *= -kp
         a -= kd * self._vel().angular
         a -= self._acc().angular
-        np.multiply(w, self._jac()[3:], out=self._J_rot)
+        np.multiply(w, J6[3:], out=self._J_rot)
         np.multiply(w, a, out=self._r_rot)
+
+    def _update_rigid(self):
+        """Rigid contact: its 6 motion rows are equalities toward the contact pose; free: a free hand's tasks."""
+        J6 = self._jac()
+        np.matmul(J6.T, self._G, out=self._JcT)
+        if not self.contact:
+            self._Ac[:] = 0.0
+            self._lbc[:], self._ubc[:] = -np.inf, np.inf
+            self._update_free(J6)
+        else:
+            pose = self._data.oMf[self.frame]
+            e, a = self._e6, self._a6
+            np.subtract(pose.translation, self.contact_ref, out=e[:3])
+            np.matmul(self.contact_rot_ref, self._log3(self._contact_rot_refT @ pose.rotation), out=e[3:])
+            np.multiply(-self._contact_kd, self._vel().vector, out=a)
+            a -= self._acc().vector
+            a -= self.contact_kp * e
+            self._Ac[:] = J6
+            self._lbc[:] = a
+            self._ubc[:] = a
+            self._J[:] = 0.0              # the contact's rows hold the hand (D-Reflex zeroes its SE3 task's gains)
+            self._r[:] = 0.0
+            if self.oriented:
+                self._J_rot[:] = 0.0
+                self._r_rot[:] = 0.0
+        if self.contact != self._rows_set:
+            self._set_force_rows()
+
+    def _update_free(self, J6):
+        a = self._a
+        np.subtract(self._data.oMf[self.frame].translation, self.ref, out=a)
+        a *= -self.kp
+        a -= self._kd * (self._vel().linear - self.vref)
+        a += self.aref
+        a -= self._acc().linear
+        np.multiply(self._w, J6[:3], out=self._J)
+        np.multiply(self._w, a, out=self._r)
+        if self.oriented:
+            self._update_orientation(J6)
 
     def _set_force_rows(self):
         if self.contact:
-            self._lb_f[:] = (-np.inf, -np.inf, self._fmin)
-            self._ub_f[:] = (np.inf, np.inf, self._fmax)
+            self._lb_f[:] = self._fmin
+            self._ub_f[:] = self._fmax
             self._g[:] = self._push_g
         else:
             self._lb_f[:] = self._ub_f[:] = 0.0

@@ -10,7 +10,8 @@ Constraints (rows of ``l <= A x <= u``; the first ``n_eq`` are always equalities
 rows ``J dv - e = r`` (one per task row), joint torque limits (n, only with ``torque_limits``), joint position /
 velocity limits on dv (n), foot friction pyramids (4 per corner) and normal-force bounds (one per corner, which
 also keeps the centre of pressure inside the foot), hand friction pyramids and force bounds (zero while the hand
-is free).
+is free), and with rigid hand contacts (``hand_contact_type: rigid``) the hands' 6-D motion rows (equalities in
+contact, unbounded while free).
 Costs: CoM (xy by default), torso orientation, angular momentum, hand positions (high weight) or, for a hand on
 the wall, its contact point (higher weight), posture, force regularisation. The task costs are
 ``1/2 |J dv - r|^2`` (weights folded into J and r): ProxQP (dense) gets them condensed into ``P = J'J + diag``;
@@ -131,11 +132,16 @@ class WholeBodyController:
         rows.add('limits', n)
         rows.add('foot_friction', 32, FEET)
         rows.add('foot_fz', 8, FEET)
-        rows.add('hand_friction', 8, HANDS)
-        rows.add('hand_force', 6, HANDS)
+        # A point hand contact has one force (3 variables, 4 pyramid rows, a 3-row box); a rigid one (D-Reflex's
+        # TSID Contact6d) four corner forces of its patch, a normal bound per corner and its 6 motion rows, which
+        # are equalities in contact and free rows otherwise (so they sit among the inequalities).
+        rigid = self.cfg.hand_contact_type == 'rigid'
+        rows.add('hand_friction', 2 * (16 if rigid else 4), HANDS)
+        rows.add('hand_force', 2 * (4 if rigid else 3), HANDS)
+        rows.add('hand_contact', 12 if rigid else 0, HANDS)
         cols.add('dv', nv)
         cols.add('foot_forces', 24, FEET)
-        cols.add('hand_forces', 6, HANDS)
+        cols.add('hand_forces', 2 * (12 if rigid else 3), HANDS)
         cols.add('residuals', ne)
         return rows, cols, tasks
 
@@ -151,6 +157,9 @@ class WholeBodyController:
             q[3:7] = pin.Quaternion(*rng.normal(size=4)).normalized().coeffs()
             self.reset(q)
             self.v[:] = rng.normal(size=self.nv)
+            self._build()                    # hands free: a rigid contact's hand writes its task rows only then
+            A_mask |= self.A != 0
+            P_mask |= self.P != 0
             for hand in self.hands:
                 hand.contact = True
                 hand.set_normal(np.array([0.3, 0.8, 0.1]) / np.linalg.norm([0.3, 0.8, 0.1]))

@@ -206,3 +206,27 @@ def test_oriented_hands_hold_the_start_orientation_then_the_contact_pose(ev):
     ctl.reset(oriented.q_start)
     ctl.set_state(snap)
     assert np.array_equal(ctl.hands[0].contact_rot_ref, snap['hand_rot_ref'][0][1])
+
+
+def test_a_rigid_hand_contact_holds_the_hand_in_6d_and_pushes_with_every_corner():
+    rigid = Evaluator(load_config(overrides={'controller': {'hand_contact_type': 'rigid'}}))
+    ctl = rigid.ctl
+    rows = ctl.qp.rows['hand_contact/right']
+    ctl.reset(rigid.q_start)
+    assert ctl.step()
+    assert np.isneginf(ctl.lb[rows]).all() and np.isposinf(ctl.ub[rows]).all()     # free: no motion rows
+    fid = ctl.hands[0].frame
+    p1, R1 = ctl.hand_position('right'), ctl.data.oMf[fid].rotation.copy()
+    ctl.set_hand_contact('right', [0.0, 1.0, 0.0])
+    f = ctl.qp.cols['hand_forces/right']
+    for _ in range(300):
+        ctl.set_hand_target('left', ctl.hand_position('left') + np.array([0.0, 0.0, 0.001]))
+        assert ctl.step()
+        assert np.array_equal(ctl.lb[rows], ctl.ub[rows])                            # equalities in contact
+        normals = ctl.solution[f][2::3]
+        # Every corner pushes its share of fmin, to OSQP's accuracy (ADMM, relative tolerance 1e-3 of |A x|).
+        assert (normals >= 0.98 * ctl.cfg.hand_fmin / 4).all()
+    assert np.linalg.norm(ctl.hand_position('right') - p1) < 1e-3
+    assert _rotation_error(ctl, 'right', R1) < 1e-3
+    with pytest.raises(ValueError, match='hand_contact_type'):
+        load_config(overrides={'controller': {'hand_contact_type': 'glue'}})
