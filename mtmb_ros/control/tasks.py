@@ -311,6 +311,8 @@ class TorsoTask:
         self._RT = R.T.copy()
 
     def update(self, q, v):
+        if not self._w:
+            return          # weight 0 (D-Reflex's): its rows stay zero, nothing to compute (30 us a step)
         R = self._data.oMf[self.frame].rotation
         a, w = self._a, self._w
         np.multiply(w, self._jac()[3:], out=self._J)
