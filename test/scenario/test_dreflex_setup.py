@@ -53,7 +53,7 @@ def test_reflex_contact_starts_at_the_target_and_moves_to_the_touch(dr, dr_situa
     # tolerance (relative 1e-3 of the largest constraint row: the dynamics rows, hundreds of N).
     nv = ctl.nv
     assert ctl.solution[nv + 24 + 2] > ctl.cfg.hand_fmin - 0.5
-    before = ctl._model_hand_position(0)
+    before, _ = ctl._model_hand_pose(0)
     side.compute_ahead(Observation(2, True, False))      # the first touch: the reference moves there
     assert np.allclose(ctl.hands[0].contact_ref, before)
     assert np.linalg.norm(before - side.targets['right']) > 0.05
