@@ -59,24 +59,40 @@ def optimizer(analytic_workers, results_root, ros_client):
         stop_process_group(h.proc)
 
 
-def call(ros_client, srv_type, name, timeout=20.0, **fields):
+def ready_client(ros_client, srv_type, name, timeout=20.0):
+    """Return a client of ``name`` whose server is matched and settled: its requests get their answers."""
     node, ex = ros_client
     cli = node.create_client(srv_type, name)
+    end = time.monotonic() + timeout
+    while not cli.service_is_ready():
+        if time.monotonic() >= end:
+            node.destroy_client(cli)
+            raise AssertionError(f'{name} not available')
+        ex.spin_once(timeout_sec=0.05)
+    # A request sent the instant the server is seen can lose its response (the response writer may not be
+    # matched yet): let discovery settle once.
+    settle = time.monotonic() + 0.3
+    while time.monotonic() < settle:
+        ex.spin_once(timeout_sec=0.05)
+    return cli
+
+
+def ask(ros_client, cli, request, timeout=20.0):
+    """Send ``request`` on a ready client; return the response."""
+    _, ex = ros_client
+    end = time.monotonic() + timeout
+    fut = cli.call_async(request)
+    while not fut.done():
+        assert time.monotonic() < end, f'{cli.srv_name} did not answer'
+        ex.spin_once(timeout_sec=0.05)
+    return fut.result()
+
+
+def call(ros_client, srv_type, name, timeout=20.0, **fields):
+    node, _ = ros_client
+    cli = ready_client(ros_client, srv_type, name, timeout)
     try:
-        end = time.monotonic() + timeout
-        while not cli.service_is_ready():
-            assert time.monotonic() < end, f'{name} not available'
-            ex.spin_once(timeout_sec=0.05)
-        # A request sent the instant the server is seen can lose its response (the response writer may not be
-        # matched yet): let discovery settle once.
-        settle = time.monotonic() + 0.3
-        while time.monotonic() < settle:
-            ex.spin_once(timeout_sec=0.05)
-        fut = cli.call_async(srv_type.Request(**fields))
-        while not fut.done():
-            assert time.monotonic() < end, f'{name} did not answer'
-            ex.spin_once(timeout_sec=0.05)
-        return fut.result()
+        return ask(ros_client, cli, srv_type.Request(**fields), timeout)
     finally:
         node.destroy_client(cli)
 
@@ -283,10 +299,16 @@ def test_kill_and_stop_during_preparation_then_resume_that_experiment(optimizer,
     st = wait_responsive(ros_client).status
     assert st.state == ExperimentStatus.STATE_RUNNING and 'situation' in st.message and st.results_dir == folder
     assert json.load(open(os.path.join(folder, 'identity.json'))) == ident
-    s = call(ros_client, StopExperiment, '/opt/stop_experiment')
-    assert s.success and 'preparation' in s.message, s.message
-    busy = call(ros_client, StartExperiment, '/opt/start_experiment', algorithm='random', budget=5)
-    assert not busy.success and 'stopping' in busy.message
+    # The stop ends with the situation being prepared (a second or so): the start right after it must find
+    # the experiment stopping, so its client is matched before the stop (no discovery delay in between).
+    starter = ready_client(ros_client, StartExperiment, '/opt/start_experiment')
+    try:
+        s = call(ros_client, StopExperiment, '/opt/stop_experiment')
+        assert s.success and 'preparation' in s.message, s.message
+        busy = ask(ros_client, starter, StartExperiment.Request(algorithm='random', budget=5))
+    finally:
+        ros_client[0].destroy_client(starter)
+    assert not busy.success and 'stopping' in busy.message, busy.message
     st = wait_state(ros_client, {ExperimentStatus.STATE_IDLE}, timeout=120)
     assert 'stopped while preparing' in st.message and folder in st.message
     assert optimizer.proc.poll() is None
