@@ -42,6 +42,20 @@ def contact_frame(normal):
     return _contact_frame_cached(tuple(normal))
 
 
+def se3_pd(log3, pose, p_ref, R_ref, R_refT, velocity, drift, kp, kd, e, a):
+    """Write into ``a`` the 6-D acceleration of a rigid contact toward its pose: ``-kp e - kd v - dJ v``.
+
+    ``e`` (out) is the pose error, position then rotation, in world axes; ``velocity`` and ``drift`` are the
+    frame's 6-D velocity and classical acceleration (local world-aligned).
+    """
+    np.subtract(pose.translation, p_ref, out=e[:3])
+    np.matmul(R_ref, log3(R_refT @ pose.rotation), out=e[3:])
+    np.multiply(-kd, velocity, out=a)
+    a -= drift
+    a -= kp * e
+    return a
+
+
 def com_weights(cfg):
     """Return the CoM task's axes (those of nonzero weight) and their square-root weights."""
     w = math.sqrt(cfg.com_weight) * np.asarray(cfg.com_axes, dtype=float)
@@ -90,13 +104,8 @@ class FootContact:
     def update(self, q, v):
         self._A[:] = self._jac()
         np.matmul(self._jac_local().T, self._G, out=self._JcT)
-        pose = self._data.oMf[self.frame]
-        e, a = self._e, self._a
-        np.subtract(pose.translation, self._p, out=e[:3])
-        np.matmul(self._R, self._log3(self._RT @ pose.rotation), out=e[3:])
-        np.multiply(-self._kd, self._vel().vector, out=a)
-        a -= self._acc().vector
-        a -= self.kp * e
+        a = se3_pd(self._log3, self._data.oMf[self.frame], self._p, self._R, self._RT, self._vel().vector,
+                   self._acc().vector, self.kp, self._kd, self._e, self._a)
         self._lb[:] = a
         self._ub[:] = a
 
@@ -226,13 +235,9 @@ class Hand:
             self._lbc[:], self._ubc[:] = -np.inf, np.inf
             self._update_free(J6)
         else:
-            pose = self._data.oMf[self.frame]
-            e, a = self._e6, self._a6
-            np.subtract(pose.translation, self.contact_ref, out=e[:3])
-            np.matmul(self.contact_rot_ref, self._log3(self._contact_rot_refT @ pose.rotation), out=e[3:])
-            np.multiply(-self._contact_kd, self._vel().vector, out=a)
-            a -= self._acc().vector
-            a -= self.contact_kp * e
+            a = se3_pd(self._log3, self._data.oMf[self.frame], self.contact_ref, self.contact_rot_ref,
+                       self._contact_rot_refT, self._vel().vector, self._acc().vector, self.contact_kp,
+                       self._contact_kd, self._e6, self._a6)
             self._Ac[:] = J6
             self._lbc[:] = a
             self._ubc[:] = a
