@@ -172,7 +172,8 @@ class Hand:
         self.ref, self.vref, self.aref = pos.copy(), np.zeros(3), np.zeros(3)
         self.contact = False
         self.contact_ref = np.zeros(3)
-        self.set_orientation(np.eye(3) if rot is None else rot, np.eye(3) if rot is None else rot)
+        rot = np.eye(3) if rot is None else rot
+        self.set_orientation(rot, rot)
         self.set_normal(np.array([0.0, 1.0, 0.0]))
 
     def set_orientation(self, rot_ref, contact_rot_ref):
@@ -231,9 +232,7 @@ class Hand:
         J6 = self._jac()
         np.matmul(J6.T, self._G, out=self._JcT)
         if not self.contact:
-            self._Ac[:] = 0.0
-            self._lbc[:], self._ubc[:] = -np.inf, np.inf
-            self._update_free(J6)
+            self._update_free(J6)          # its motion rows were freed at the switch (_set_force_rows)
         else:
             a = se3_pd(self._log3, self._data.oMf[self.frame], self.contact_ref, self.contact_rot_ref,
                        self._contact_rot_refT, self._vel().vector, self._acc().vector, self.contact_kp,
@@ -269,6 +268,9 @@ class Hand:
         else:
             self._lb_f[:] = self._ub_f[:] = 0.0
             self._g[:] = 0.0
+            if self.rigid:                 # no motion rows while free (contact steps rewrite all three)
+                self._Ac[:] = 0.0
+                self._lbc[:], self._ubc[:] = -np.inf, np.inf
         self._rows_set = self.contact
 
 

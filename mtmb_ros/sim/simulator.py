@@ -249,11 +249,12 @@ class Simulator:
     def step(self):
         """Advance one control period."""
         mj, m, d = self._mj, self.model, self.data
-        for k in range(self.cfg.substeps):
-            if self._detect is not None and k == self.cfg.substeps - 1:
-                # The contacts of d.contact are those of the pose before the last step: detect on that one.
-                self._detect[1].qpos[:] = d.qpos
+        for _ in range(self.cfg.substeps - 1):
             mj.mj_step(m, d)
+        if self._detect is not None:
+            # The contacts of d.contact are those of the pose before the last step: detect on that one.
+            self._detect[1].qpos[:] = d.qpos
+        mj.mj_step(m, d)
 
     @property
     def sees_self_contacts(self):
