@@ -11,15 +11,18 @@ pre-fault run would be rejected under a rule set (it would have been redrawn) is
 figures and counted in ``prefault_rejected``.
 
 Usage: python bench/fidelity.py [--situations 20] [--grid 21] [--both-situations 10] [--both-grid 4]
-[--seed 0] [--jobs 2] [--config FILE] [--set YAML] [--name LABEL]
+[--seed 0] [--jobs 2] [--config FILE] [--set YAML] [--name LABEL] [--out DIR]
 (--set overrides config sections, e.g. '{controller: {hand_contact: reflex}}'; --jobs runs situations in that
-many processes.) Prints a table per rule set and one JSON line per rule set.
+many processes; --out keeps each finished situation's counts in DIR, so that a stopped run resumes where it
+stopped with the same arguments.) Prints a table per rule set and one JSON line per rule set.
 """
 
 import argparse
 import collections
+import hashlib
 import json
 import multiprocessing
+import os
 import re
 import time
 
@@ -80,6 +83,34 @@ def _run_situation(job):
     return info, per_rule, t_sample, time.perf_counter() - t1, len(cmds)
 
 
+def _run_key(args):
+    """Return a short key of everything that decides a situation's counts (the arguments but jobs and name)."""
+    fields = {k: v for k, v in vars(args).items() if k not in ('jobs', 'name', 'out')}
+    if args.config:
+        with open(args.config) as f:
+            fields['config_text'] = f.read()
+    return hashlib.sha256(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:10]
+
+
+def _stored(path):
+    """Return a situation's stored result, counters restored, or None when it has not finished."""
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        info, per_rule, ts, te, n = json.load(f)
+    for d in per_rule.values():
+        d['status'] = collections.Counter(d['status'])
+        d['stops'] = collections.Counter(d['stops'])
+    return info, per_rule, ts, te, n
+
+
+def _store(path, result):
+    """Write a situation's result atomically (a stop mid-write leaves no half file)."""
+    with open(path + '.tmp', 'w') as f:
+        json.dump(result, f)
+    os.replace(path + '.tmp', path)
+
+
 def summarise(rule, results, args, minutes, default_rule):
     """Return the figures of one rule set over all situations (those its pre-fault check would reject left out)."""
     kept = [(info, pr[rule]) for info, pr, *_ in results if rule not in info['prefault']]
@@ -121,25 +152,39 @@ def main(argv=None):
     ap.add_argument('--config', default=None)
     ap.add_argument('--set', default=None, help='YAML mapping of config sections overriding the config')
     ap.add_argument('--name', default='', help='a label for this set-up in the JSON lines')
+    ap.add_argument('--out', default=None, help='folder keeping finished situations (a rerun resumes)')
     args = ap.parse_args(argv)
     load_config(args.config, _config(args))      # a bad --set fails here, before any worker starts
     default_rule = (yaml.safe_load(args.set or '{}') or {}).get('scenario', {}).get('stop_rules')
     default_rule = default_rule or load_config(args.config).scenario.stop_rules
     rule_sets = list(RULE_SETS)     # robot_meshes too: without self-contacts they are detected, with no force
-    jobs = [(i, args) for i in range(args.situations)]
-    results = []
+    paths = {}
+    if args.out:
+        os.makedirs(args.out, exist_ok=True)
+        key = _run_key(args)
+        paths = {i: os.path.join(args.out, f'situation-{i:03d}-{key}.json') for i in range(args.situations)}
+    done = {i: r for i, r in ((i, _stored(p)) for i, p in paths.items()) if r is not None}
+    jobs = [(i, args) for i in range(args.situations) if i not in done]
+    if done:
+        print(f'{len(done)} situations taken from {args.out}', flush=True)
+    results = [done[i] for i in sorted(done)]
     t0 = time.perf_counter()
     with multiprocessing.get_context('spawn').Pool(max(1, args.jobs)) as pool:
         for info, per_rule, ts, te, n in pool.imap(_run_situation, jobs):
             results.append((info, per_rule, ts, te, n))
+            if args.out:
+                _store(paths[info['id']], (info, per_rule, ts, te, n))
             saved = {r: (per_rule[r]['right'][1], per_rule[r]['both'][1]) for r in RULE_SETS}
             print(f"situation {info['id']:3d} ({info['faults']}; wall {info['wall'][0]:.2f} m "
                   f"{info['wall'][1]:+.2f} rad; draws {info['draws']}): saving right/both contacts "
                   + ', '.join(f'{r} {a}/{b}' + (' (pre-fault)' if r in info['prefault'] else '')
                               for r, (a, b) in saved.items())
                   + f'; {te / max(n, 1):.2f} s/episode', flush=True)
+    results.sort(key=lambda r: r[0]['id'])
     minutes = (time.perf_counter() - t0) / 60
     rows = [summarise(r, results, args, minutes, default_rule) for r in rule_sets]
+    for r in rows:
+        r['resumed_situations'] = len(done)     # taken from --out; minutes counts this run only
     print(f"\n{'rules':14s} {'pre-fault':>9s} {'right sit %':>11s} {'right cont %':>12s} {'both sit %':>10s} "
           f"{'both cont %':>11s} {'solvable %':>10s}  top stops")
     for r in rows:
