@@ -45,6 +45,9 @@ controller:
   hand_contact_type: point # point (one force, its motion a high-weight cost) or rigid (D-Reflex's TSID Contact6d:
                            # the hand's 6-D motion held by equalities, 4 corner forces of a hand_patch square)
   hand_patch: 0.08         # m: side of the rigid hand contact's square patch (D-Reflex: 8 x 8 cm)
+  hand_reflex_rpy: null    # hand_contact reflex, rigid or oriented hands: the world orientation [roll, pitch, yaw]
+                           # (R = Rx Ry Rz) the right hand's reflex contact holds until the first touch, the left
+                           # hand its mirror image (D-Reflex: [-1.57, 0, 0]); null: the orientation at the switch
   mu: 0.3                  # foot friction coefficient in the QP
   foot_fmin: 5.0           # N per foot (split over its 4 corners)
   foot_fmax: 1500.0

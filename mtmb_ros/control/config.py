@@ -39,6 +39,10 @@ class WbcConfig:
     # patch hand_patch wide, hand_fmin shared by the corners).
     hand_contact_type: str = 'point'
     hand_patch: float = 0.08
+    # With hand_contact 'reflex': the world orientation (roll, pitch, yaw; R = Rx Ry Rz) a reflex contact holds
+    # from the reflex to the first touch, for the right hand (the left hand holds its mirror image in y).
+    # D-Reflex: (-1.57, 0, 0). None: the hand's orientation at the switch. Acts on rigid or oriented hands.
+    hand_reflex_rpy: object = None
     mu: float = 0.3
     foot_fmin: float = 5.0
     foot_fmax: float = 1500.0
@@ -82,6 +86,18 @@ class WbcConfig:
         if self.hand_contact_type not in ('point', 'rigid'):
             raise ValueError("controller parameter hand_contact_type must be 'point' or 'rigid', got "
                              f'{self.hand_contact_type!r}')
+        if self.hand_reflex_rpy is not None:
+            rpy = self.hand_reflex_rpy
+            if (not isinstance(rpy, (list, tuple)) or len(rpy) != 3
+                    or not all(isinstance(a, (int, float)) and math.isfinite(a) for a in rpy)):
+                raise ValueError(f'controller parameter hand_reflex_rpy must be null or 3 finite angles (rad), '
+                                 f'got {rpy!r}')
+            if self.hand_contact != 'reflex':
+                raise ValueError("controller parameter hand_reflex_rpy needs hand_contact: reflex (it is the "
+                                 "reflex contact's orientation)")
+            if self.hand_contact_type != 'rigid' and self.hand_orientation_weight <= 0:
+                raise ValueError('controller parameter hand_reflex_rpy acts on rigid or oriented hands only: set '
+                                 'hand_contact_type: rigid or hand_orientation_weight > 0')
         if not 0 < self.hand_patch <= 0.3:
             raise ValueError(f'controller parameter hand_patch must be in (0, 0.3] m, got {self.hand_patch}')
         if self.torque_limits not in (None, True, False):

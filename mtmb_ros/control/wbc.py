@@ -40,6 +40,16 @@ HANDS = ('right', 'left')
 FEET = ('left_sole', 'right_sole')
 
 
+def reflex_rotation(rpy):
+    """Return Rx(roll) Ry(pitch) Rz(yaw), D-Reflex's (Eigen AngleAxis) order for its contact orientations."""
+    r, p, y = (float(a) for a in rpy)
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    Rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    Ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    Rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    return Rx @ Ry @ Rz
+
+
 class WholeBodyController:
     """One controller instance; reuse it across episodes with :meth:`reset` / :meth:`set_state`."""
 
@@ -248,24 +258,40 @@ class WholeBodyController:
         h.vref[:] = 0.0 if vel is None else vel
         h.aref[:] = 0.0 if acc is None else acc
 
-    def set_hand_contact(self, hand, normal, ref=None):
+    def set_hand_contact(self, hand, normal, ref=None, rot=None):
         """Switch ``hand`` to a unilateral contact; ``normal`` points to the robot.
 
-        The contact is held at ``ref`` (world), or at the hand's current model position when None.
+        The contact is held at ``ref`` (world), or at the hand's current model position when None, and (rigid or
+        oriented hands) with the world orientation ``rot``, or the hand's orientation at the switch when None.
         """
         k = HANDS.index(hand)
         h = self.hands[k]
         if h.contact:
             return
-        pos, rot = self._model_hand_pose(k)
+        pos, here = self._model_hand_pose(k)
         h.contact_ref = pos if ref is None else np.array(ref, dtype=float)
-        h.set_orientation(h.rot_ref, rot)        # held at its orientation at the switch (oriented hands)
+        h.set_orientation(h.rot_ref, here if rot is None else rot)
         h.set_normal(np.asarray(normal, dtype=float) / np.linalg.norm(normal))
         h.contact = True
         # The QP changes a lot at a switch (a force appears, a task becomes a contact): restart it cold. This also
         # makes the QP state after a switch independent of the steps before it, which lets a controller that
         # computed steps ahead (rollback) answer a touch exactly as a step-by-step one does.
         self.solver.reset()
+
+    def reflex_rotation(self, hand):
+        """Return the world orientation of ``hand``'s reflex contact (``hand_reflex_rpy``), or None when unset.
+
+        D-Reflex's convention, R = Rx(roll) Ry(pitch) Rz(yaw), for the right hand; the left hand gets the mirror
+        image in y (M R M with M = diag(1, -1, 1)), the same pose on its side.
+        """
+        rpy = self.cfg.hand_reflex_rpy
+        if rpy is None:
+            return None
+        R = reflex_rotation(rpy)
+        if hand == 'left':
+            M = np.diag([1.0, -1.0, 1.0])
+            R = M @ R @ M
+        return R
 
     def move_hand_contact(self, hand):
         """Move the reference of ``hand``'s contact to its current model position (its first wall touch).

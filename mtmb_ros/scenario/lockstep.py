@@ -254,7 +254,7 @@ class ControllerSide:
             if ctl.cfg.hand_contact == 'reflex':
                 for h in self.active:
                     if h not in self.touched:
-                        ctl.set_hand_contact(h, normal, ref=self.targets[h])
+                        ctl.set_hand_contact(h, normal, ref=self.targets[h], rot=ctl.reflex_rotation(h))
         if k >= 1:
             tk = (k - 1) * self.dt
             for h in self.active:

@@ -230,3 +230,47 @@ def test_a_rigid_hand_contact_holds_the_hand_in_6d_and_pushes_with_every_corner(
     assert _rotation_error(ctl, 'right', R1) < 1e-3
     with pytest.raises(ValueError, match='hand_contact_type'):
         load_config(overrides={'controller': {'hand_contact_type': 'glue'}})
+
+
+def test_a_reflex_contact_turns_the_hand_to_d_reflex_world_orientation():
+    # D-Reflex sets its reflex contact's orientation to roll -1.57 in the world (R = Rx Ry Rz); the left hand
+    # gets the mirror image in y.
+    from mtmb_ros.control.wbc import reflex_rotation
+    cfg = {'hand_contact': 'reflex', 'hand_contact_type': 'rigid', 'hand_reflex_rpy': [-1.57, 0.0, 0.0]}
+    e = Evaluator(load_config(overrides={'controller': cfg}))
+    ctl = e.ctl
+    R = ctl.reflex_rotation('right')
+    assert np.allclose(R, [[1, 0, 0], [0, np.cos(-1.57), np.sin(1.57)], [0, np.sin(-1.57), np.cos(-1.57)]])
+    assert np.allclose(ctl.reflex_rotation('left'), reflex_rotation([1.57, 0.0, 0.0]))
+    assert np.allclose(reflex_rotation([0.1, 0.2, 0.3]), reflex_rotation([0.1, 0, 0]) @ reflex_rotation([0, 0.2, 0])
+                       @ reflex_rotation([0, 0, 0.3]))
+    ctl.reset(e.q_start)
+    assert ctl.step()
+    # From D-Reflex's start posture that orientation is a 144 degree turn of the gripper (the same frame in
+    # D-Reflex's URDF); the controller turns the hand toward a given orientation (here a 0.4 rad one).
+    assert 2.4 < _rotation_error(ctl, 'right', R) < 2.6
+    p1 = ctl.hand_position('right')
+    goal = ctl.data.oMf[ctl.hands[0].frame].rotation @ reflex_rotation([0.4, 0.0, 0.0])
+    ctl.set_hand_contact('right', [0.0, 1.0, 0.0], ref=p1, rot=goal)
+    assert np.array_equal(ctl.hands[0].contact_rot_ref, goal)
+    assert abs(_rotation_error(ctl, 'right', goal) - 0.4) < 1e-6
+    for _ in range(750):
+        assert ctl.step()
+    assert _rotation_error(ctl, 'right', goal) < 0.02
+    assert np.linalg.norm(ctl.hand_position('right') - p1) < 0.01
+    # Unset, a reflex contact keeps the hand's orientation at the switch (as before the setting existed).
+    assert Evaluator(load_config(overrides={'controller': {'hand_contact': 'reflex'}})).ctl.reflex_rotation(
+        'right') is None
+
+
+@pytest.mark.parametrize('cfg, match', [
+    ({'hand_reflex_rpy': [-1.57, 0.0, 0.0]}, 'needs hand_contact: reflex'),
+    ({'hand_contact': 'reflex', 'hand_reflex_rpy': [-1.57, 0.0, 0.0]}, 'rigid or oriented'),
+    ({'hand_contact': 'reflex', 'hand_contact_type': 'rigid', 'hand_reflex_rpy': [1.0, 2.0]}, '3 finite'),
+    ({'hand_contact': 'reflex', 'hand_contact_type': 'rigid', 'hand_reflex_rpy': [1.0, 'x', 0.0]}, '3 finite'),
+    ({'hand_contact': 'reflex', 'hand_contact_type': 'rigid', 'hand_reflex_rpy': [1.0, float('nan'), 0.0]},
+     '3 finite'),
+])
+def test_a_bad_reflex_orientation_is_a_clear_error(cfg, match):
+    with pytest.raises(ValueError, match=match):
+        load_config(overrides={'controller': cfg})
