@@ -14,7 +14,7 @@
    simulated; the situation is *avoidable* when one of them saves it (reaches f_max with the task's hands on the
    wall). That also gives the oracle (100% of the avoidable) and the uniform random contact (the share of
    saving grid contacts, its exact expectation over the grid; for ``best_of``, a hand set at random first).
-3. The model (mtmb_ros/reflex/model.py; estimator chosen by grouped validation) is trained on nested subsets of
+3. The model (mtmb_ros/reflex/model.py; estimator and view chosen by grouped validation) is trained on nested subsets of
    the training situations (``--curve`` sizes: the learning curve) and picks, per held-out situation, the best
    right-hand and both-hands contact among the grids and the training solutions. Contacts off the grid are
    simulated. ``best_of`` is the more probable of the two. The frequent baseline is the contact (20 cm bins)
@@ -198,7 +198,7 @@ def main(argv=None):
             models[n] = model.train(ts.subset(groups[:n]), grids, estimator=est,
                                     extra_meta={'train_situations': n})
             print(f"model on {n} training situations: " + ', '.join(
-                f"{h} {m['estimator']}" for h, m in models[n].meta['hands'].items()), flush=True)
+                f"{h} {m['view']}/{m['estimator']}" for h, m in models[n].meta['hands'].items()), flush=True)
         outcomes = Outcomes(args, family, recs)
         picks = {n: [m.select(r['features']) for r in recs] for n, m in models.items()}
         frequent = {h: model.most_frequent(ts, h, sc.cell_size) for h in data.HANDS}
@@ -239,6 +239,7 @@ def main(argv=None):
            'frequent_contact': {h: (list(fr[0]) if fr else None) for h, fr in frequent.items()},
            'oracle_pct': 100.0 if n_av else None, 'learning_curve': curve,
            'estimators': {h: m['estimator'] for h, m in models[sizes[-1]].meta['hands'].items()},
+           'views': {h: m['view'] for h, m in models[sizes[-1]].meta['hands'].items()},
            'validation': {h: m['validation'] for h, m in models[sizes[-1]].meta['hands'].items()},
            'test_episodes': int(test_episodes), 'minutes': round((time.perf_counter() - t0) / 60, 1)}
     report(row)
@@ -277,7 +278,8 @@ def report(row):
     print(f"{'oracle (best grid contact)':34s} {'':>8s} {'':>8s} {f(row['oracle_pct']):>9s}")
     print('\nlearning curve (best of, % of the avoidable):  '
           + ', '.join(f"{c['train_situations']} situations: {f(c['best_of'])}" for c in row['learning_curve']))
-    print(f"estimators: {row['estimators']}; {row['test_episodes']} held-out episodes; {row['minutes']} min")
+    print(f"estimators: {row['estimators']}; views: {row['views']}; {row['test_episodes']} held-out episodes; "
+          f"{row['minutes']} min")
 
 
 def publish(args, row):

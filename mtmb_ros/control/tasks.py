@@ -42,6 +42,16 @@ def contact_frame(normal):
     return _contact_frame_cached(tuple(normal))
 
 
+def rotation_xyz(rpy):
+    """Return Rx(roll) Ry(pitch) Rz(yaw), D-Reflex's (Eigen AngleAxis) order for its contact orientations."""
+    r, p, y = (float(a) for a in rpy)
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    Rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    Ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    Rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    return Rx @ Ry @ Rz
+
+
 def se3_pd(log3, pose, p_ref, R_ref, R_refT, velocity, drift, kp, kd, e, a):
     """Write into ``a`` the 6-D acceleration of a rigid contact toward its pose: ``-kp e - kd v - dJ v``.
 

@@ -34,20 +34,10 @@ from .config import WbcConfig
 from .constraints import Dynamics, JointLimits
 from .layout import Blocks, QPArrays
 from .qp import BACKENDS, make_solver
-from .tasks import com_weights, ComTask, FootContact, Hand, MomentumTask, PostureTask, TorsoTask
+from .tasks import com_weights, ComTask, FootContact, Hand, MomentumTask, PostureTask, rotation_xyz, TorsoTask
 
 HANDS = ('right', 'left')
 FEET = ('left_sole', 'right_sole')
-
-
-def reflex_rotation(rpy):
-    """Return Rx(roll) Ry(pitch) Rz(yaw), D-Reflex's (Eigen AngleAxis) order for its contact orientations."""
-    r, p, y = (float(a) for a in rpy)
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    Rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    Ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    Rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    return Rx @ Ry @ Rz
 
 
 class WholeBodyController:
@@ -287,7 +277,7 @@ class WholeBodyController:
         rpy = self.cfg.hand_reflex_rpy
         if rpy is None:
             return None
-        R = reflex_rotation(rpy)
+        R = rotation_xyz(rpy)
         if hand == 'left':
             M = np.diag([1.0, -1.0, 1.0])
             R = M @ R @ M

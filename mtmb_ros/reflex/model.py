@@ -1,10 +1,12 @@
 """The reflex model: P(saved | situation features, hand set, command), and the policy that uses it.
 
-One classifier per hand set (a right-hand command has 2 values, a both-hands one 4) over the inputs
-``[situation features..., command...]``. :func:`train` picks the classifier among gradient boosting, an MLP and
-logistic regression by grouped cross-validation (folds of whole situations, so the score is that of unseen
-situations; log loss, the lower the better) and refits the best on every row. A hand set whose rows are all
-of one class gets a constant model (its prior).
+One classifier per hand set (a right-hand command has 2 values, a both-hands one 4) over the inputs of a
+*view* (:mod:`.views`: the situation features and the command, the command alone, or the command and how far
+it is from where the hands are on the wall). :func:`train` picks the classifier (gradient boosting, an MLP,
+logistic regression) and the view by grouped cross-validation (folds of whole situations, so the score is that
+of unseen situations) on what the policy does with it: the share of validation situations whose best-scored
+evaluated command saved them (``top1``; the log loss breaks ties), and refits the best on every row. A hand set
+whose rows are all of one class gets a constant model (its prior).
 
 The policy (:meth:`ReflexModel.select`) scores candidate commands (a dense grid over the command space and
 the commands that saved a training situation) and returns the best right-hand and the best both-hands
@@ -27,9 +29,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import features as feat
+from . import reach, views as vw
 from .data import HANDS, TrainingSet
 
-FORMAT = 'mtmb_ros reflex model 1'
+FORMAT = 'mtmb_ros reflex model 2'
 ESTIMATORS = ('hgb', 'hgb_smooth', 'mlp', 'logistic')
 
 
@@ -100,19 +103,22 @@ def make_estimator(name: str, seed: int = 0) -> Any:
 
 @dataclass
 class ReflexModel:
-    """A trained reflex: per hand set a classifier and its candidate commands, with the training metadata."""
+    """A trained reflex: per hand set a classifier, its view and its candidate commands, with the training metadata."""
 
     feature_names: List[str]
     estimators: Dict[str, Any]
     candidates: Dict[str, np.ndarray]
     meta: Dict[str, Any] = field(default_factory=dict)
+    views: Dict[str, str] = field(default_factory=lambda: {h: 'situation' for h in HANDS})
 
     def probabilities(self, features: ArrayLike, hands: str, commands: ArrayLike) -> np.ndarray:
         """Return P(saved) of each command (rows of ``commands``) of ``hands`` in the situation ``features``."""
         x = feat.check(features, self.feature_names)
         d = 2 if hands == 'right' else 4
         c = np.asarray(commands, dtype=float).reshape(-1, d)
-        inputs = np.hstack([np.broadcast_to(x, (c.shape[0], x.size)), c])
+        view = self.views[hands]
+        hw = reach.hands_on_wall(x, self.feature_names) if view.startswith('reach') else None
+        inputs = vw.inputs(view, x, c, self.feature_names, hw)
         return np.asarray(self.estimators[hands].predict_proba(inputs)[:, 1], dtype=float)
 
     def choose(self, features: ArrayLike, hands: str, candidates: Optional[ArrayLike] = None) -> Choice:
@@ -135,14 +141,15 @@ class ReflexModel:
         payload = {'format': FORMAT, 'versions': versions(sklearn.__version__),
                    'feature_names': list(self.feature_names), 'estimators': self.estimators,
                    'candidates': {h: np.asarray(c, dtype=float) for h, c in self.candidates.items()},
-                   'meta': self.meta}
+                   'views': dict(self.views), 'meta': self.meta}
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
         tmp = path + '.tmp'
         joblib.dump(payload, tmp, compress=3)
         os.replace(tmp, path)
         with open(path + '.json', 'w') as f:
             json.dump({'format': FORMAT, 'versions': payload['versions'], 'feature_names': self.feature_names,
-                       'candidates': {h: len(c) for h, c in self.candidates.items()}, 'meta': self.meta},
+                       'candidates': {h: len(c) for h, c in self.candidates.items()}, 'views': self.views,
+                       'meta': self.meta},
                       f, indent=1, default=_jsonable)
 
 
@@ -171,13 +178,13 @@ def load_model(path: str) -> ReflexModel:
     if written.split('.')[:2] != sklearn.__version__.split('.')[:2]:
         raise ModelFileError(f'model file {path!r} was written with scikit-learn {written}, this is '
                              f'{sklearn.__version__}: retrain it')
-    est, cand = payload.get('estimators') or {}, payload.get('candidates') or {}
-    missing = [h for h in HANDS if h not in est or h not in cand]
+    est, cand, views = payload.get('estimators') or {}, payload.get('candidates') or {}, payload.get('views') or {}
+    missing = [h for h in HANDS if h not in est or h not in cand or views.get(h) not in vw.VIEWS]
     if missing:
         raise ModelFileError(f'model file {path!r} has no model for {", ".join(missing)}')
     return ReflexModel(list(payload.get('feature_names') or ()), est,
                        {h: np.asarray(c, dtype=float) for h, c in cand.items()},
-                       dict(payload.get('meta') or {}))
+                       dict(payload.get('meta') or {}), {h: str(views[h]) for h in HANDS})
 
 
 def _jsonable(o: Any) -> Any:
@@ -189,12 +196,38 @@ def _jsonable(o: Any) -> Any:
 
 
 # -- training ----------------------------------------------------------------------------------------------
-def validate(ts: TrainingSet, hands: str, names: Sequence[str] = ESTIMATORS, folds: int = 5,
-             seed: int = 0) -> Dict[str, Dict[str, float]]:
-    """Cross-validate each estimator on the rows of ``hands``, in folds of whole situations.
+def view_inputs(ts: TrainingSet, hands: str, idx: np.ndarray, view: str) -> np.ndarray:
+    """Return the inputs of ``view`` for rows ``idx`` of ``hands`` (the hands' wall positions once per situation)."""
+    d = 2 if hands == 'right' else 4
+    hw = None
+    if view.startswith('reach'):
+        per = {int(g): reach.hands_on_wall(ts.features[i], ts.feature_names)
+               for g, i in zip(*np.unique(ts.group[idx], return_index=True)) for i in [idx[i]]}
+        hw = np.array([per[int(g)] for g in ts.group[idx]]).reshape(-1, 4)
+    return vw.inputs(view, ts.features[idx], ts.command[idx, :d], ts.feature_names, hw)
 
-    Returns ``{name: {'log_loss': .., 'auc': ..}}`` over the pooled out-of-fold predictions (AUC is None
-    when the rows have one class); empty when there are fewer than two situations or one class.
+
+def top1(y: np.ndarray, p: np.ndarray, groups: np.ndarray) -> Optional[float]:
+    """Return the share of the groups with a saved row whose highest-``p`` row is saved (None: no such group).
+
+    It is what the policy does with a model, on the commands a validation situation evaluated: pick the best.
+    """
+    hits = n = 0
+    for g in np.unique(groups):
+        m = groups == g
+        if y[m].any():
+            n += 1
+            hits += int(y[m][int(np.argmax(p[m]))])
+    return hits / n if n else None
+
+
+def validate(ts: TrainingSet, hands: str, names: Sequence[str] = ESTIMATORS, folds: int = 5,
+             seed: int = 0, views: Optional[Sequence[str]] = None) -> Dict[str, Dict[str, Optional[float]]]:
+    """Cross-validate each estimator on each view of the rows of ``hands``, in folds of whole situations.
+
+    Returns ``{'view/estimator': {'top1': .., 'log_loss': .., 'auc': ..}}`` over the pooled out-of-fold
+    predictions (``top1``: :func:`top1`); ``views`` None: every view the features allow. Empty when there
+    are fewer than two situations or one class.
     """
     from sklearn.metrics import log_loss, roc_auc_score
     from sklearn.model_selection import GroupKFold
@@ -203,16 +236,23 @@ def validate(ts: TrainingSet, hands: str, names: Sequence[str] = ESTIMATORS, fol
     n_groups = len(np.unique(g))
     if n_groups < 2 or len(np.unique(y)) < 2:
         return {}
-    x = ts.inputs(hands, idx)
-    out: Dict[str, Dict[str, float]] = {}
-    splits = list(GroupKFold(n_splits=min(folds, n_groups)).split(x, y, g))
-    for name in names:
-        p = np.zeros(len(y))
-        for tr, te in splits:
-            p[te] = _fit(name, x[tr], y[tr], seed).predict_proba(x[te])[:, 1]
-        p = np.clip(p, 1e-6, 1 - 1e-6)
-        out[name] = {'log_loss': float(log_loss(y, p, labels=[0, 1])), 'auc': float(roc_auc_score(y, p))}
+    out: Dict[str, Dict[str, Optional[float]]] = {}
+    splits = list(GroupKFold(n_splits=min(folds, n_groups)).split(idx, y, g))
+    for view in views or vw.available(ts.feature_names):
+        x = view_inputs(ts, hands, idx, view)
+        for name in names:
+            p = np.zeros(len(y))
+            for tr, te in splits:
+                p[te] = _fit(name, x[tr], y[tr], seed).predict_proba(x[te])[:, 1]
+            p = np.clip(p, 1e-6, 1 - 1e-6)
+            out[f'{view}/{name}'] = {'top1': top1(y, p, g), 'log_loss': float(log_loss(y, p, labels=[0, 1])),
+                                     'auc': float(roc_auc_score(y, p))}
     return out
+
+
+def best(scores: Dict[str, Dict[str, Optional[float]]]) -> str:
+    """Return the ``view/estimator`` key of the best validation score: the highest top1, then the lowest log loss."""
+    return min(scores, key=lambda k: (-(scores[k]['top1'] or 0.0), scores[k]['log_loss'] or 0.0, k))
 
 
 def _fit(name: str, x: np.ndarray, y: np.ndarray, seed: int) -> Any:
@@ -254,14 +294,17 @@ def most_frequent(ts: TrainingSet, hands: str, cell: float = 0.2) -> Optional[Tu
 
 
 def train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str] = None, folds: int = 5,
-          seed: int = 0, extra_meta: Optional[Dict[str, Any]] = None) -> ReflexModel:
+          seed: int = 0, extra_meta: Optional[Dict[str, Any]] = None, view: Optional[str] = None) -> ReflexModel:
     """Train a reflex on ``ts``; its candidates are ``grids[hands]`` plus the training solutions.
 
-    ``estimator`` None chooses per hand set by grouped cross-validation (see :func:`validate`); a name forces it.
-    Fitting uses one thread (:func:`one_thread`).
+    ``estimator`` and ``view`` None are chosen per hand set by grouped cross-validation (see :func:`validate`
+    and :func:`best`); a name forces it. Fitting uses one thread (:func:`one_thread`).
     """
+    if view is not None and view not in vw.available(ts.feature_names):
+        raise ValueError(f'view {view!r} is not available with these features; '
+                         f'available: {", ".join(vw.available(ts.feature_names))}')
     with one_thread():
-        return _train(ts, grids, estimator, folds, seed, extra_meta)
+        return _train(ts, grids, estimator, folds, seed, extra_meta, view)
 
 
 def one_thread() -> Any:
@@ -278,22 +321,28 @@ def one_thread() -> Any:
 
 
 def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str], folds: int, seed: int,
-           extra_meta: Optional[Dict[str, Any]]) -> ReflexModel:
+           extra_meta: Optional[Dict[str, Any]], view: Optional[str]) -> ReflexModel:
     t0 = time.perf_counter()
     estimators: Dict[str, Any] = {}
     candidates: Dict[str, np.ndarray] = {}
+    views: Dict[str, str] = {}
     per_hand: Dict[str, Any] = {}
     for hands in HANDS:
         idx = ts.rows(hands)
         y = ts.saved[idx].astype(int)
-        scores = validate(ts, hands, folds=folds, seed=seed) if estimator is None else {}
-        name = estimator or (min(scores, key=lambda k: scores[k]['log_loss']) if scores else 'hgb')
-        estimators[hands] = _fit(name, ts.inputs(hands, idx), y, seed)
+        scores = {}
+        if estimator is None or view is None:
+            scores = validate(ts, hands, names=[estimator] if estimator else ESTIMATORS, folds=folds, seed=seed,
+                              views=[view] if view else None)
+        chosen, name = best(scores).split('/') if scores else ('situation', 'hgb')
+        chosen, name = view or chosen, estimator or name
+        views[hands] = chosen
+        estimators[hands] = _fit(name, view_inputs(ts, hands, idx, chosen), y, seed)
         sols = solution_commands(ts, hands)
         grid = np.asarray(grids[hands], dtype=float).reshape(-1, sols.shape[1])
         candidates[hands] = np.vstack([grid, sols]) if len(sols) else grid
         per_hand[hands] = {
-            'estimator': 'constant' if isinstance(estimators[hands], Constant) else name,
+            'estimator': 'constant' if isinstance(estimators[hands], Constant) else name, 'view': chosen,
             'rows': int(len(idx)), 'saved_rows': int(y.sum()),
             'situations': int(len(np.unique(ts.group[idx]))),
             'situations_saved': int(len(np.unique(ts.group[idx][y == 1]))),
@@ -302,4 +351,4 @@ def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[st
             'situation_keys': [list(ts.groups[g]) for g in ts.situations()], 'hands': per_hand,
             'trained_at': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()),
             'train_seconds': round(time.perf_counter() - t0, 2), **(extra_meta or {})}
-    return ReflexModel(list(ts.feature_names), estimators, candidates, meta)
+    return ReflexModel(list(ts.feature_names), estimators, candidates, meta, views)

@@ -235,7 +235,7 @@ def test_a_rigid_hand_contact_holds_the_hand_in_6d_and_pushes_with_every_corner(
 def test_a_reflex_contact_turns_the_hand_to_d_reflex_world_orientation():
     # D-Reflex sets its reflex contact's orientation to roll -1.57 in the world (R = Rx Ry Rz); the left hand
     # gets the mirror image in y.
-    from mtmb_ros.control.wbc import reflex_rotation
+    from mtmb_ros.control.tasks import rotation_xyz as reflex_rotation
     cfg = {'hand_contact': 'reflex', 'hand_contact_type': 'rigid', 'hand_reflex_rpy': [-1.57, 0.0, 0.0]}
     e = Evaluator(load_config(overrides={'controller': cfg}))
     ctl = e.ctl

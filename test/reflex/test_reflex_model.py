@@ -71,8 +71,10 @@ def test_train_select_save_and_load(analytic_runs, tmp_path):
         assert meta['estimator'] in model.ESTIMATORS + ('constant',) and meta['grid_candidates'] == len(grids[h])
         assert meta['candidates'] == len(m.candidates[h]) >= len(grids[h])
         if meta['estimator'] != 'constant':
-            chosen = min(meta['validation'], key=lambda k: meta['validation'][k]['log_loss'])
-            assert meta['estimator'] == chosen and set(meta['validation']) == set(model.ESTIMATORS)
+            # Every estimator on every view the analytic features allow; the best top-1, then log loss, wins.
+            assert set(meta['validation']) == {f'{v}/{e}' for v in ('situation', 'command') for e in model.ESTIMATORS}
+            assert f"{meta['view']}/{meta['estimator']}" == model.best(meta['validation'])
+            assert m.views[h] == meta['view']
     x = ts.features[0]
     sel = m.select(x)
     assert len(sel.right.command) == 2 and len(sel.both.command) == 4
@@ -85,9 +87,26 @@ def test_train_select_save_and_load(analytic_runs, tmp_path):
     meta = json.load(open(path + '.json'))
     assert meta['feature_names'] == list(feat.ANALYTIC_NAMES) and meta['meta']['situations'] == 8
     m2 = load_model(path)
-    assert m2.select(x) == sel and m2.feature_names == m.feature_names
+    assert m2.select(x) == sel and m2.feature_names == m.feature_names and m2.views == m.views
+    # Forced choices: no validation for what is forced.
+    forced = model.train(ts, grids, estimator='logistic', view='command', folds=3)
+    assert forced.views == {'right': 'command', 'both': 'command'}
+    assert all(forced.meta['hands'][h]['validation'] == {} for h in ('right', 'both'))
+    with pytest.raises(ValueError, match="view 'reach' is not available"):
+        model.train(ts, grids, view='reach')
     with pytest.raises(ValueError, match='expects 6 features'):
         m.select(x[:3])
+
+
+def test_top1_is_the_share_of_savable_groups_whose_best_scored_row_saves():
+    y = np.array([1, 0, 0, 1, 0, 0, 0])
+    p = np.array([0.9, 0.2, 0.8, 0.1, 0.5, 0.3, 0.1])
+    g = np.array([0, 0, 1, 1, 2, 2, 2])
+    assert model.top1(y, p, g) == 0.5            # group 0 hit, group 1 missed, group 2 has no saved row
+    assert model.top1(np.zeros(3), p[:3], g[:3]) is None
+    scores = {'a/x': {'top1': 0.5, 'log_loss': 0.3}, 'b/x': {'top1': 0.6, 'log_loss': 0.9},
+              'c/x': {'top1': 0.6, 'log_loss': 0.4}}
+    assert model.best(scores) == 'c/x'
 
 
 def test_a_hand_set_of_one_class_gets_its_prior():
@@ -142,6 +161,15 @@ def test_model_file_errors(tmp_path):
     joblib.dump({'format': 'something else'}, tmp_path / 'other')
     with pytest.raises(ModelFileError, match="has format 'something else'"):
         load_model(str(tmp_path / 'other'))
+    joblib.dump({'format': 'mtmb_ros reflex model 1'}, tmp_path / 'format1')
+    with pytest.raises(ModelFileError, match="format 'mtmb_ros reflex model 1', expected 'mtmb_ros reflex model 2'"):
+        load_model(str(tmp_path / 'format1'))
+    import sklearn
+    joblib.dump({'format': model.FORMAT, 'versions': {'scikit-learn': sklearn.__version__},
+                 'estimators': {'right': None, 'both': None}, 'candidates': {'right': [], 'both': []},
+                 'views': {'right': 'situation'}}, tmp_path / 'noview')
+    with pytest.raises(ModelFileError, match='has no model for both'):
+        load_model(str(tmp_path / 'noview'))
     joblib.dump({'format': model.FORMAT, 'versions': {'scikit-learn': '0.1.0'}}, tmp_path / 'old')
     with pytest.raises(ModelFileError, match='written with scikit-learn 0.1.0'):
         load_model(str(tmp_path / 'old'))
