@@ -41,12 +41,6 @@ class TrainingSet:
         """Return the indices of the rows of ``hands``."""
         return np.flatnonzero(self.hands == HANDS.index(hands))
 
-    def inputs(self, hands: str, idx: Optional[np.ndarray] = None) -> np.ndarray:
-        """Return the model inputs of rows ``idx`` of ``hands``: the features, then the command's 2 or 4 values."""
-        idx = self.rows(hands) if idx is None else idx
-        d = 2 if hands == 'right' else 4
-        return np.hstack([self.features[idx], self.command[idx, :d]])
-
     def subset(self, groups: Iterable[int]) -> 'TrainingSet':
         """Return the rows of the given group indices (group numbering kept)."""
         keep = np.isin(self.group, np.fromiter(groups, dtype=int))

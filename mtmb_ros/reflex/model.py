@@ -201,8 +201,8 @@ def view_inputs(ts: TrainingSet, hands: str, idx: np.ndarray, view: str) -> np.n
     d = 2 if hands == 'right' else 4
     hw = None
     if view.startswith('reach'):
-        per = {int(g): reach.hands_on_wall(ts.features[i], ts.feature_names)
-               for g, i in zip(*np.unique(ts.group[idx], return_index=True)) for i in [idx[i]]}
+        groups, first = np.unique(ts.group[idx], return_index=True)
+        per = {int(g): reach.hands_on_wall(ts.features[idx[k]], ts.feature_names) for g, k in zip(groups, first)}
         hw = np.array([per[int(g)] for g in ts.group[idx]]).reshape(-1, 4)
     return vw.inputs(view, ts.features[idx], ts.command[idx, :d], ts.feature_names, hw)
 
