@@ -89,7 +89,8 @@ class WbcConfig:
         if self.hand_reflex_rpy is not None:
             rpy = self.hand_reflex_rpy
             if (not isinstance(rpy, (list, tuple)) or len(rpy) != 3
-                    or not all(isinstance(a, (int, float)) and math.isfinite(a) for a in rpy)):
+                    or not all(isinstance(a, (int, float)) and not isinstance(a, bool) and math.isfinite(a)
+                               for a in rpy)):
                 raise ValueError(f'controller parameter hand_reflex_rpy must be null or 3 finite angles (rad), '
                                  f'got {rpy!r}')
             if self.hand_contact != 'reflex':

@@ -268,6 +268,7 @@ def test_a_reflex_contact_turns_the_hand_to_d_reflex_world_orientation():
     ({'hand_contact': 'reflex', 'hand_reflex_rpy': [-1.57, 0.0, 0.0]}, 'rigid or oriented'),
     ({'hand_contact': 'reflex', 'hand_contact_type': 'rigid', 'hand_reflex_rpy': [1.0, 2.0]}, '3 finite'),
     ({'hand_contact': 'reflex', 'hand_contact_type': 'rigid', 'hand_reflex_rpy': [1.0, 'x', 0.0]}, '3 finite'),
+    ({'hand_contact': 'reflex', 'hand_contact_type': 'rigid', 'hand_reflex_rpy': [True, 0.0, 0.0]}, '3 finite'),
     ({'hand_contact': 'reflex', 'hand_contact_type': 'rigid', 'hand_reflex_rpy': [1.0, float('nan'), 0.0]},
      '3 finite'),
 ])
