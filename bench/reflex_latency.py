@@ -4,10 +4,10 @@
     .venv/bin/python bench/reflex_latency.py --model results/policy/reflex.joblib [--calls 200]
 
 Starts ``reflex_node`` with the model (without ``--model``: a small model trained here on the analytic
-family), waits for the service, sends ``--calls`` requests one after the other (random feature vectors of the
-model's size: scoring the candidates costs the same for any situation) and prints the median, 95th percentile
+family), waits for the service, sends ``--calls`` requests one after the other and prints the median, 95th percentile
 and maximum of the round trip and of the node's ``compute_time``, then one JSON line. The node is stopped at
-the end.
+the end. A Talos model gets Talos requests (D-Reflex's start posture, a wall drawn from the scenario's ranges:
+the reach views compute the hands' positions from them); another gets random feature vectors of its size.
 """
 
 import argparse
@@ -43,6 +43,26 @@ def small_model(folder):
     return path
 
 
+def requests(m, calls):
+    """Return ``calls`` requests for model ``m``: Talos situations if its features are Talos', else random vectors."""
+    from mtmb_interfaces.srv import SelectContact
+    from mtmb_ros.reflex import reach
+    rng = np.random.default_rng(0)
+    if not reach.has_posture(m.feature_names):
+        return [SelectContact.Request(features=list(rng.normal(0.0, 0.1, len(m.feature_names))))
+                for _ in range(calls)]
+    from mtmb_ros.config import load_config
+    from mtmb_ros.scenario.episode import Evaluator
+    from mtmb_ros.sim import simulator as simmod
+    ev = Evaluator(load_config())
+    ev.ctl.reset(ev.q_start)
+    st = simmod.pin_to_robot_state(ev.ctl, 0.0)
+    sc = ev.cfg.scenario
+    return [SelectContact.Request(posture_q=list(st.q), base_pose=list(st.base_qpos),
+                                  wall_distance=float(rng.uniform(*sc.wall_distance)),
+                                  wall_angle=float(rng.uniform(*sc.wall_angle))) for _ in range(calls)]
+
+
 def main():
     ros_env.apply()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -55,6 +75,7 @@ def main():
     tmp = tempfile.mkdtemp(prefix='reflex-latency-')
     path = args.model or small_model(tmp)
     m = load_model(path)
+    reqs = requests(m, args.calls)
     ns = f'/latency{os.getpid()}'
     proc = subprocess.Popen([sys.executable, '-m', 'mtmb_ros.nodes.reflex_node', '--ros-args', '-r', f'__ns:={ns}',
                              '-p', f'model:={path}'], env=ros_env.child_env(), start_new_session=True,
@@ -68,10 +89,8 @@ def main():
             if time.monotonic() > end or proc.poll() is not None:
                 raise SystemExit('select_contact did not come up')
             rclpy.spin_once(node, timeout_sec=0.05)
-        rng = np.random.default_rng(0)
         rtt, own = [], []
-        for _ in range(args.calls):
-            req = SelectContact.Request(features=list(rng.normal(0.0, 0.1, len(m.feature_names))))
+        for req in reqs:
             t0 = time.perf_counter()
             fut = cli.call_async(req)
             while not fut.done():

@@ -77,10 +77,10 @@ class ReflexNode(Node):
             x = feat.from_request(self.model.feature_names, request.posture_q, request.base_pose,
                                   request.wall_distance, request.wall_angle, request.features,
                                   request.feature_names)
+            sel = self.model.select(x)       # a view may find more wrong with a situation (reach.py)
         except ValueError as e:
             response.message = f'bad situation: {e}'
             return response
-        sel = self.model.select(x)
         response.right_command, response.right_probability = list(sel.right.command), sel.right.probability
         response.both_command, response.both_probability = list(sel.both.command), sel.both.probability
         response.best_hands = ContactTargets.HANDS_BOTH if sel.best.hands == 'both' else ContactTargets.HANDS_RIGHT

@@ -67,15 +67,35 @@ def check(features: ArrayLike, names: Sequence[str], given_names: Optional[Seque
     return x
 
 
+def check_talos(x: np.ndarray, names: Sequence[str]) -> np.ndarray:
+    """Return ``x`` if it is a situation a robot can be in, else raise ``ValueError`` saying why.
+
+    Only Talos features (names ending with the base pose and the wall) are checked: a base orientation that is
+    a rotation (a non-zero quaternion) and a wall the robot can face (:class:`~mtmb_ros.sim.scene.Wall`).
+    """
+    tail = list(BASE_NAMES[3:]) + list(WALL_NAMES)
+    if list(names[-len(tail):]) != tail:
+        return x
+    if np.linalg.norm(x[-6:-2]) < 1e-6:
+        raise ValueError('the base orientation (qw qx qy qz) is zero, not a rotation')
+    from mtmb_ros.sim.scene import Wall
+    try:
+        Wall(float(x[-2]), float(x[-1]))
+    except ValueError as e:
+        raise ValueError(f'wall_distance {x[-2]:g} m: not a wall the robot can face ({e})') from None
+    return x
+
+
 def from_request(names: Sequence[str], posture_q: Sequence[float], base_pose: Sequence[float],
                  wall_distance: float, wall_angle: float, features: Sequence[float] = (),
                  feature_names: Sequence[str] = ()) -> np.ndarray:
     """Return the checked feature vector of a request: ``features`` if given, else the Talos fields.
 
-    Raises ``ValueError`` naming the problem (empty request, wrong sizes, NaN, names of another model).
+    Raises ``ValueError`` naming the problem (empty request, wrong sizes, NaN, names of another model, a base
+    orientation or a wall no robot can have).
     """
     if len(features):
-        return check(features, names, feature_names)
+        return check_talos(check(features, names, feature_names), names)
     if feature_names:
         raise ValueError('feature_names given without features')
     if not len(posture_q):
@@ -84,4 +104,4 @@ def from_request(names: Sequence[str], posture_q: Sequence[float], base_pose: Se
         x = talos_features(posture_q, base_pose, wall_distance, wall_angle)
     except (TypeError, ValueError) as e:
         raise ValueError(str(e)) from None
-    return check(x, names)
+    return check_talos(check(x, names), names)

@@ -143,6 +143,9 @@ def test_feature_checks_name_the_problem():
         (([], [], 0.0, 0.0, [1.0] * 11, ['x'] * 11), 'feature names differ'),
         (([], [], 0.0, 0.0, [1.0] * 10), 'expects 11 features'),
         (([], [], 0.0, 0.0, [], ['a']), 'feature_names given without features'),
+        (([0.1, 0.2], [0, 0, 1, 0, 0, 0, 0], 0.6, 0.1), 'base orientation (qw qx qy qz) is zero'),
+        (([0.1, 0.2], [0, 0, 1, 1, 0, 0, 0], 0.01, 0.1), 'wall_distance 0.01 m: not a wall the robot can face'),
+        (([], [], 0.0, 0.0, [0.1, 0.2, 0, 0, 1, 1, 0, 0, 0, 0.02, 0.0]), 'not a wall the robot can face'),
     ]
     for args, message in bad:
         with pytest.raises(ValueError, match=message.replace('(', r'\(').replace(')', r'\)')):
