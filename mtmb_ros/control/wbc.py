@@ -38,6 +38,7 @@ from .tasks import com_weights, ComTask, FootContact, Hand, MomentumTask, Postur
 
 HANDS = ('right', 'left')
 FEET = ('left_sole', 'right_sole')
+MIRROR_Y = np.diag([1.0, -1.0, 1.0])      # the left side's image of a right-side orientation: M R M
 
 
 class WholeBodyController:
@@ -278,10 +279,7 @@ class WholeBodyController:
         if rpy is None:
             return None
         R = rotation_xyz(rpy)
-        if hand == 'left':
-            M = np.diag([1.0, -1.0, 1.0])
-            R = M @ R @ M
-        return R
+        return MIRROR_Y @ R @ MIRROR_Y if hand == 'left' else R
 
     def move_hand_contact(self, hand):
         """Move the reference of ``hand``'s contact to its current model position (its first wall touch).

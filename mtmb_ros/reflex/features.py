@@ -6,7 +6,7 @@ robot does not know it when it must react. The analytic test family has no postu
 robot could observe there (its reach margins and hand offsets), never the hidden safe zones.
 """
 
-from typing import Any, List, Optional, Sequence
+from typing import Any, List, Optional, Sequence, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -45,6 +45,15 @@ def analytic_features(family: Any, situation: int) -> np.ndarray:
     return np.concatenate([p['margin'], p['offset']['right'], p['offset']['left']]).astype(float)
 
 
+def talos_joints(names: Sequence[str]) -> Optional[Tuple[str, ...]]:
+    """Return the joints of Talos feature names (``q:<joint>``..., base pose, wall), or None if they are not Talos's."""
+    names = list(names)
+    tail = list(BASE_NAMES) + list(WALL_NAMES)
+    if len(names) <= len(tail) or names[-len(tail):] != tail or not all(n.startswith('q:') for n in names[:-len(tail)]):
+        return None
+    return tuple(n[2:] for n in names[:-len(tail)])
+
+
 def check(features: ArrayLike, names: Sequence[str], given_names: Optional[Sequence[str]] = None) -> np.ndarray:
     """Return ``features`` as a finite float vector of ``len(names)`` values, or raise ``ValueError`` saying why.
 
@@ -70,11 +79,10 @@ def check(features: ArrayLike, names: Sequence[str], given_names: Optional[Seque
 def check_talos(x: np.ndarray, names: Sequence[str]) -> np.ndarray:
     """Return ``x`` if it is a situation a robot can be in, else raise ``ValueError`` saying why.
 
-    Only Talos features (names ending with the base pose and the wall) are checked: a base orientation that is
-    a rotation (a non-zero quaternion) and a wall the robot can face (:class:`~mtmb_ros.sim.scene.Wall`).
+    Only Talos features (:func:`talos_joints`) are checked: a base orientation that is a rotation (a non-zero
+    quaternion) and a wall the robot can face (:class:`~mtmb_ros.sim.scene.Wall`).
     """
-    tail = list(BASE_NAMES[3:]) + list(WALL_NAMES)
-    if list(names[-len(tail):]) != tail:
+    if talos_joints(names) is None:
         return x
     if np.linalg.norm(x[-6:-2]) < 1e-6:
         raise ValueError('the base orientation (qw qx qy qz) is zero, not a rotation')

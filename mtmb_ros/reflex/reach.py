@@ -13,7 +13,7 @@ from typing import Any, Sequence, Tuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .features import BASE_NAMES, WALL_NAMES
+from .features import talos_joints
 
 HAND_ORDER = ('right', 'left')
 
@@ -34,11 +34,10 @@ def _kinematics(joint_names: Tuple[str, ...]) -> Tuple[Any, Any, np.ndarray, Tup
 
 def joint_names_of(feature_names: Sequence[str]) -> Tuple[str, ...]:
     """Return the joints of Talos feature names (``q:<joint>``, then the base and the wall); raise if not Talos."""
-    names = list(feature_names)
-    tail = list(BASE_NAMES) + list(WALL_NAMES)
-    if names[-len(tail):] != tail or not all(n.startswith('q:') for n in names[:-len(tail)]):
+    joints = talos_joints(feature_names)
+    if joints is None:
         raise ValueError('hand positions need Talos situation features (q:<joint>..., base pose, wall)')
-    return tuple(n[2:] for n in names[:-len(tail)])
+    return joints
 
 
 def has_posture(feature_names: Sequence[str]) -> bool:

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import reach
+from .features import WALL_NAMES
 
 VIEWS = ('situation', 'command', 'reach', 'reach_wall')
 
@@ -55,6 +56,6 @@ def inputs(view: str, features: ArrayLike, commands: ArrayLike, feature_names: S
         hw = np.broadcast_to(np.asarray(hands_on_wall, dtype=float), (n, 4))
     out = [c, c - hw[:, :d]]           # right hand (X, Z), then the left hand's for both-hands commands
     if view == 'reach_wall':
-        nw = len(reach.WALL_NAMES)
+        nw = len(WALL_NAMES)
         out.append(x[:, -nw:])
     return np.hstack(out)
