@@ -21,6 +21,7 @@ import numpy as np
 
 from mtmb_ros.config import load_config
 from mtmb_ros.experiment.situations import sample_situation
+from mtmb_ros.procs import die_with_parent
 from mtmb_ros.scenario.episode import Evaluator
 
 VARIANTS = {
@@ -63,7 +64,7 @@ def main(argv=None):
         ap.error(f'unknown variants {unknown}')
     jobs = [(v, i, args.seed, args.grid) for v in variants for i in range(args.situations)]
     res = {v: {} for v in variants}
-    with multiprocessing.get_context('spawn').Pool(max(1, args.jobs)) as pool:
+    with multiprocessing.get_context('spawn').Pool(max(1, args.jobs), initializer=die_with_parent) as pool:
         for v, i, out in pool.imap_unordered(_run, jobs):
             res[v][i] = out
     ref = [e for i in sorted(res[REFERENCE]) for e in res[REFERENCE][i]]

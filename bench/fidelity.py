@@ -30,6 +30,7 @@ import yaml
 
 from mtmb_ros.config import load_config
 from mtmb_ros.experiment.situations import sample_situation
+from mtmb_ros.procs import die_with_parent
 from mtmb_ros.reflex import candidates
 from mtmb_ros.scenario.episode import Evaluator
 from mtmb_ros.scenario.stop_rules import RULE_SETS
@@ -169,7 +170,7 @@ def main(argv=None):
         print(f'{len(done)} situations taken from {args.out}', flush=True)
     results = [done[i] for i in sorted(done)]
     t0 = time.perf_counter()
-    with multiprocessing.get_context('spawn').Pool(max(1, args.jobs)) as pool:
+    with multiprocessing.get_context('spawn').Pool(max(1, args.jobs), initializer=die_with_parent) as pool:
         for info, per_rule, ts, te, n in pool.imap(_run_situation, jobs):
             results.append((info, per_rule, ts, te, n))
             if args.out:

@@ -41,6 +41,7 @@ sys.path.insert(0, os.path.dirname(HERE))
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
+from mtmb_ros.procs import die_with_parent  # noqa: E402
 from mtmb_ros.reflex import candidates as cand  # noqa: E402
 from mtmb_ros.reflex import data, evaluation, model  # noqa: E402
 
@@ -77,7 +78,7 @@ def parse(argv=None):
 
 
 def _pool(args):
-    return multiprocessing.get_context('spawn').Pool(max(1, args.jobs))
+    return multiprocessing.get_context('spawn').Pool(max(1, args.jobs), initializer=die_with_parent)
 
 
 def training_set(args, family, pool):

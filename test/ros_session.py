@@ -19,7 +19,7 @@ import tempfile
 import time
 
 from mtmb_ros import ros_env
-from mtmb_ros.cli.supervisor import die_with_parent
+from mtmb_ros.procs import die_with_parent
 
 TEST_DOMAIN = ros_env.test_domain_id()
 SESSION_MARK = str(os.getpid())

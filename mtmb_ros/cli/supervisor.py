@@ -12,7 +12,6 @@ runs on this domain (another ``mtmb up``, a demo), nothing is started. Two launc
 each other's services: a CLI asking its optimizer for the status gets the other one's.
 """
 
-import ctypes
 import datetime
 import os
 import signal
@@ -23,19 +22,11 @@ import time
 
 from mtmb_ros import ros_env
 from mtmb_ros.cli.ros_tools import CliError, Session
+from mtmb_ros.procs import die_with_parent
 
 DEFAULT_TIMEOUT = 30.0
 DISCOVERY_WINDOW = 1.5      # s; LOCALHOST discovery of a running node takes 0.2-1 s here
 STOP_TIMEOUTS = (('SIGINT', 5.0), ('SIGTERM', 3.0), ('SIGKILL', 2.0))
-
-
-def die_with_parent():
-    """Ask the kernel to SIGTERM this process when its parent dies (a Popen ``preexec_fn``)."""
-    # In the child, between fork and exec: die with the launcher even if it is SIGKILLed.
-    try:
-        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
-    except (OSError, AttributeError):
-        pass
 
 
 class RestartPolicy:

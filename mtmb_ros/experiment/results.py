@@ -12,6 +12,7 @@ is flushed after every line; a kill in the middle of a line leaves a partial las
 drops (that evaluation is run again on resume).
 """
 
+import fcntl
 import json
 import os
 
@@ -63,12 +64,27 @@ def read_log(path):
     return rows
 
 
+class FolderBusy(ValueError):
+    """The experiment folder's log is held by another writer (another process, or an open experiment)."""
+
+
 class EvalLog:
-    """Append-only JSON-lines log, flushed after every line."""
+    """Append-only JSON-lines log, flushed after every line, with one writer at a time.
+
+    Two writers of one log interleave their lines and the folder no longer replays (an orphaned worker of a
+    killed benchmark and its restart did that). The log is opened under an exclusive ``flock``, which the
+    kernel drops when the holder dies, so a killed run never blocks its resume.
+    """
 
     def __init__(self, path):
         self.path = path
         self.f = open(path, 'a')
+        try:
+            fcntl.flock(self.f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self.f.close()
+            raise FolderBusy(f'{os.path.dirname(os.path.abspath(path))} is being written by another experiment '
+                             f'(its {os.path.basename(path)} is locked); stop that one first') from None
 
     def append(self, row):
         self.f.write(json.dumps(row, separators=(',', ':')) + '\n')

@@ -93,9 +93,13 @@ class Experiment:
         self.evaluations = 0
         self.wall_time_sum = 0.0
         self.reused = 0
-        self.resumed = self._replay(res.read_log(os.path.join(folder, res.LOG)))
-        self.known = sibling_episodes(folder) if e.reuse_episodes else {}
-        self.log = res.EvalLog(os.path.join(folder, res.LOG))
+        self.log = res.EvalLog(os.path.join(folder, res.LOG))     # the writer's lock first: then replay
+        try:
+            self.resumed = self._replay(res.read_log(os.path.join(folder, res.LOG)))
+            self.known = sibling_episodes(folder) if e.reuse_episodes else {}
+        except BaseException:
+            self.log.close()
+            raise
         self.t_start, self.n_start = self.clock(), self.evaluations
         self.since_checkpoint, self.last_checkpoint = 0, 0.0
 

@@ -55,7 +55,7 @@ def kill_after(folder, cfg, n, pending=0):
         exp.record(a, ev(exp.task_of(a), exp.command_of(a), a.genome), 'in-process')
     for _ in range(pending):
         exp.next_ask()
-    exp.log.f.flush()      # what a killed process leaves: the flushed lines, no final summary
+    exp.log.f.close()      # what a killed process leaves: the flushed lines, no final summary, no lock
 
 
 @pytest.mark.parametrize('algorithm', ['mtmb', 'taskwise'])
@@ -146,7 +146,7 @@ def test_asynchronous_resume_loses_and_repeats_nothing(tmp_path):
     exp = Experiment(str(tmp_path), cfg)
     lost = run_async(exp, ev, np.random.default_rng(0), stop_after=61)
     assert len(lost) == 3
-    exp.log.f.flush()
+    exp.log.f.close()      # killed: its flushed lines stay, the kernel drops its lock
     exp2 = Experiment(str(tmp_path), cfg)
     # What was running runs again: those asked before the last logged result from the retry queue, the
     # others by asking again (the replayed generator makes the same asks).
@@ -193,3 +193,41 @@ def test_reused_episodes_give_the_result_of_running_them(tmp_path):
     # MTMB's commands are continuous: reuse finds nothing to take, and the run is that of reuse off.
     _, s_mtmb = run_all(tmp_path / 'mtmb-r0', config(algorithm='mtmb', seed=1, reuse_episodes=True))
     assert s_mtmb['reused_episodes'] == 0
+
+
+def test_a_second_writer_of_an_open_folder_is_refused_and_the_log_is_untouched(tmp_path):
+    from mtmb_ros.experiment.results import FolderBusy
+    cfg = config()
+    first = Experiment(str(tmp_path), cfg)
+    ev = analytic_evaluator(analytic_family(cfg))
+    for _ in range(5):
+        a = first.next_ask()
+        first.record(a, ev(first.task_of(a), first.command_of(a), a.genome), 'in-process')
+    before = (tmp_path / 'evaluations.jsonl').read_bytes()
+    with pytest.raises(FolderBusy, match='being written by another experiment'):
+        Experiment(str(tmp_path), cfg)
+    assert (tmp_path / 'evaluations.jsonl').read_bytes() == before
+    run_serial(first, ev)                                      # the first writer goes on, alone
+    first.finish(plots=False)
+    exp, s = run_all(tmp_path, cfg)                            # closed: the folder resumes
+    assert exp.resumed == 120 and [r['n'] for r in log_rows(tmp_path)] == list(range(1, 121))
+
+
+def test_a_killed_writer_leaves_no_lock(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    holder = subprocess.Popen([sys.executable, '-c', (
+        'import sys, time; from mtmb_ros.experiment.results import EvalLog; '
+        'log = EvalLog(sys.argv[1]); print("held", flush=True); time.sleep(60)'),
+        str(tmp_path / 'evaluations.jsonl')], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == 'held'
+        from mtmb_ros.experiment.results import FolderBusy
+        with pytest.raises(FolderBusy):
+            Experiment(str(tmp_path), config())
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait(10)
+    exp, s = run_all(tmp_path, config())
+    assert s['evaluations'] == 120
