@@ -273,8 +273,10 @@ class Experiment:
         state = state or (STATE_DONE if self.done else STATE_STOPPED)
         if self.curve and self.curve[-1]['evaluations'] != self.evaluations:
             self.curve.append(progress_row(self.alg.archive, self.evaluations))
-        summary = self.checkpoint(state)
-        self.log.close()
+        try:
+            summary = self.checkpoint(state)
+        finally:
+            self.log.close()                  # even if the summary fails: the folder's lock goes with it
         if plots:
             from . import plots as pl
             pl.write_experiment_plots(self.folder, summary, self.archives(), self.space,

@@ -231,3 +231,17 @@ def test_a_killed_writer_leaves_no_lock(tmp_path):
         holder.wait(10)
     exp, s = run_all(tmp_path, config())
     assert s['evaluations'] == 120
+
+
+def test_a_failed_final_summary_still_releases_the_folder(tmp_path, monkeypatch):
+    cfg = config()
+    exp = Experiment(str(tmp_path), cfg)
+    run_serial(exp, analytic_evaluator(analytic_family(cfg)))
+
+    def disk_full(state):
+        raise OSError('No space left on device')
+    monkeypatch.setattr(exp, 'checkpoint', disk_full)
+    with pytest.raises(OSError):
+        exp.finish(plots=False)
+    again, s = run_all(tmp_path, cfg)                          # the same process resumes it
+    assert again.resumed == 120 and s['evaluations'] == 120
