@@ -229,6 +229,8 @@ def main(argv=None):
     # The one most frequent contact overall: that of the hand set whose contact saved more training situations.
     f_hand = max(data.HANDS, key=lambda h: (frequent[h][1] if frequent[h] else -1, h == 'right'))
     test_episodes = sum(len(r['right']) + len(r['both']) for r in recs) + len(outcomes.known)
+    learned = [outcomes.saves(i, *_choice(picks[sizes[-1]][i], 'best_of')) for i in avoidable]
+    frequented = [bool(frequent[f_hand]) and outcomes.saves(i, f_hand, frequent[f_hand][0]) for i in avoidable]
     row = {'bench': 'policy', 'family': family.name, 'train_situations': len(groups),
            'train_episodes': int(train_episodes), 'evals_per_task': args.evals_per_task,
            'test_situations': len(recs), 'test_seed': args.test_seed, 'grid': args.grid, 'both_grid': args.both_grid,
@@ -239,6 +241,7 @@ def main(argv=None):
            'frequent_pct': freq[f_hand], 'frequent_hands': f_hand, 'frequent_pct_by_hands': freq,
            'frequent_contact': {h: (list(fr[0]) if fr else None) for h, fr in frequent.items()},
            'oracle_pct': 100.0 if n_av else None, 'learning_curve': curve,
+           'uncertainty': uncertainty(learned, frequented),
            'estimators': {h: m['estimator'] for h, m in models[sizes[-1]].meta['hands'].items()},
            'views': {h: m['view'] for h, m in models[sizes[-1]].meta['hands'].items()},
            'validation': {h: m['validation'] for h, m in models[sizes[-1]].meta['hands'].items()},
@@ -255,6 +258,26 @@ def main(argv=None):
         publish(args, row)
     print(json.dumps({k: row[k] for k in ('bench', 'train_situations', 'train_episodes', 'test_situations',
                                           'avoidable', 'avoided_pct_of_avoidable', 'random_pct', 'frequent_pct')}))
+
+
+def uncertainty(learned, frequent):
+    """Return the 95% intervals of the learned (best of) and most frequent shares, and their paired test.
+
+    Each list holds, per avoidable held-out situation, whether that contact saved it. The comparison is paired
+    (the same situations): McNemar's exact test, a two-sided binomial test of the situations only one saves.
+    """
+    from scipy.stats import binomtest
+
+    def ci(hits):
+        if not hits:
+            return None
+        lo, hi = binomtest(sum(hits), len(hits)).proportion_ci(method='wilson')
+        return [round(100 * lo, 1), round(100 * hi, 1)]
+    only_l = sum(a and not b for a, b in zip(learned, frequent))
+    only_f = sum(b and not a for a, b in zip(learned, frequent))
+    p = binomtest(only_l, only_l + only_f).pvalue if only_l + only_f else 1.0
+    return {'best_of_ci95': ci(learned), 'frequent_ci95': ci(frequent), 'learned_only': only_l,
+            'frequent_only': only_f, 'paired_p': round(float(p), 3)}
 
 
 def _choice(sel, which):
@@ -277,6 +300,9 @@ def report(row):
     print(f"{'most often saving in training':34s} {f(fb['right']):>8s} {f(fb['both']):>8s} "
           f"{f(row['frequent_pct']):>9s}")
     print(f"{'oracle (best grid contact)':34s} {'':>8s} {'':>8s} {f(row['oracle_pct']):>9s}")
+    u = row['uncertainty']
+    print(f"95% intervals: learned (best of) {u['best_of_ci95']}, most frequent {u['frequent_ci95']}; saved by one "
+          f"only: learned {u['learned_only']}, most frequent {u['frequent_only']} (paired exact p {u['paired_p']})")
     print('\nlearning curve (best of, % of the avoidable):  '
           + ', '.join(f"{c['train_situations']} situations: {f(c['best_of'])}" for c in row['learning_curve']))
     print(f"estimators: {row['estimators']}; views: {row['views']}; {row['test_episodes']} held-out episodes; "

@@ -28,6 +28,12 @@ def test_policy_pipeline_on_the_analytic_family(tmp_path):
     full = json.load(open(out / 'policy.json'))
     assert [c['train_situations'] for c in full['learning_curve']] == [3, 6] and full['family'] == 'analytic'
     assert full['test_episodes'] >= 5 * (25 + 81) and 'learned reflex' in r.stdout
+    u = full['uncertainty']                   # paired over the avoidable situations: each saved by one only
+    assert u['learned_only'] + u['frequent_only'] <= line['avoidable'] and 0.0 <= u['paired_p'] <= 1.0
+    lo, hi = u['best_of_ci95']
+    assert lo <= line['avoided_pct_of_avoidable']['best_of'] <= hi
+    lo, hi = u['frequent_ci95']
+    assert lo <= line['frequent_pct'] <= hi and '95% intervals' in r.stdout
     assert json.load(open(out / 'reflex.joblib.json'))['meta']['situations'] == 6
     # A second run resumes: no new training episode, the held-out grids read from their cache.
     r2 = subprocess.run(cmd, env=ros_test_env(), capture_output=True, text=True, timeout=600,
@@ -71,3 +77,17 @@ def test_a_killed_run_leaves_no_worker_behind(tmp_path):
         for pid in [run.pid] + workers:
             if alive(pid):
                 os.kill(pid, signal.SIGKILL)
+
+
+def test_the_paired_comparison_counts_the_situations_one_contact_saves_alone():
+    sys.path.insert(0, os.path.dirname(SCRIPT))
+    try:
+        import policy
+    finally:
+        sys.path.pop(0)
+    u = policy.uncertainty([True, True, False, True, True], [False, True, False, False, False])
+    assert (u['learned_only'], u['frequent_only']) == (3, 0)
+    assert u['paired_p'] == 0.25                                  # 3 of 3 one way: 2 * 0.5^3
+    lo, hi = u['best_of_ci95']
+    assert lo < 80.0 < hi and hi <= 100.0
+    assert policy.uncertainty([], [])['best_of_ci95'] is None
