@@ -272,7 +272,7 @@ def uncertainty(learned, frequent):
         if not hits:
             return None
         lo, hi = binomtest(sum(hits), len(hits)).proportion_ci(method='wilson')
-        return [round(100 * lo, 1), round(100 * hi, 1)]
+        return [round(100 * float(lo), 1), round(100 * float(hi), 1)]
     only_l = sum(a and not b for a, b in zip(learned, frequent))
     only_f = sum(b and not a for a, b in zip(learned, frequent))
     p = binomtest(only_l, only_l + only_f).pvalue if only_l + only_f else 1.0
