@@ -310,11 +310,13 @@ def report(row):
 
 
 def publish(args, row):
+    """Copy the small outputs into ``args.publish``, named by their training size and held-out seed."""
     os.makedirs(args.publish, exist_ok=True)
-    with open(os.path.join(args.publish, 'policy.json'), 'w') as f:
+    n = row['train_situations']
+    with open(os.path.join(args.publish, f"policy-train{n}-test{row['test_seed']}.json"), 'w') as f:
         json.dump(row, f, indent=1)
     if args.save_model and os.path.exists(args.save_model + '.json'):
-        shutil.copy(args.save_model + '.json', os.path.join(args.publish, 'model.json'))
+        shutil.copy(args.save_model + '.json', os.path.join(args.publish, f'model-train{n}.json'))
     train = os.path.join(args.out, 'train')
     for name in sorted(os.listdir(train)) if os.path.isdir(train) else ():
         src = os.path.join(train, name, 'summary.json')

@@ -18,7 +18,7 @@ def test_policy_pipeline_on_the_analytic_family(tmp_path):
     out = tmp_path / 'policy'
     cmd = [sys.executable, SCRIPT, '--analytic', '--out', str(out), '--train-situations', '6', '--chunk', '3',
            '--evals-per-task', '30', '--test-situations', '5', '--grid', '5', '--both-grid', '3', '--curve', '2',
-           '--jobs', '1', '--estimator', 'hgb', '--save-model', str(out / 'reflex.joblib')]
+           '--jobs', '1', '--estimator', 'hgb', '--save-model', str(out / 'reflex.joblib'), '--publish', str(out / 'pub')]
     r = subprocess.run(cmd, env=ros_test_env(), capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     line = json.loads(r.stdout.strip().splitlines()[-1])
@@ -35,6 +35,8 @@ def test_policy_pipeline_on_the_analytic_family(tmp_path):
     lo, hi = u['frequent_ci95']
     assert lo <= line['frequent_pct'] <= hi and '95% intervals' in r.stdout
     assert json.load(open(out / 'reflex.joblib.json'))['meta']['situations'] == 6
+    assert json.load(open(out / 'pub' / 'policy-train6-test1000.json')) == full          # named by configuration
+    assert json.load(open(out / 'pub' / 'model-train6.json'))['meta']['situations'] == 6
     # A second run resumes: no new training episode, the held-out grids read from their cache.
     r2 = subprocess.run(cmd, env=ros_test_env(), capture_output=True, text=True, timeout=600,
                         stdin=subprocess.DEVNULL)
