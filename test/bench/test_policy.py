@@ -18,7 +18,8 @@ def test_policy_pipeline_on_the_analytic_family(tmp_path):
     out = tmp_path / 'policy'
     cmd = [sys.executable, SCRIPT, '--analytic', '--out', str(out), '--train-situations', '6', '--chunk', '3',
            '--evals-per-task', '30', '--test-situations', '5', '--grid', '5', '--both-grid', '3', '--curve', '2',
-           '--jobs', '1', '--estimator', 'hgb', '--save-model', str(out / 'reflex.joblib'), '--publish', str(out / 'pub')]
+           '--jobs', '1', '--estimator', 'hgb', '--save-model', str(out / 'reflex.joblib'),
+           '--publish', str(out / 'pub')]
     r = subprocess.run(cmd, env=ros_test_env(), capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     line = json.loads(r.stdout.strip().splitlines()[-1])
