@@ -85,6 +85,8 @@ class EvalLog:
             self.f.close()
             raise FolderBusy(f'{os.path.dirname(os.path.abspath(path))} is being written by another experiment '
                              f'(its {os.path.basename(path)} is locked); stop that one first') from None
+        except OSError:
+            pass            # a file system without locks (ENOLCK, some network mounts): writing goes on unguarded
 
     def append(self, row):
         self.f.write(json.dumps(row, separators=(',', ':')) + '\n')

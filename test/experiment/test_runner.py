@@ -245,3 +245,14 @@ def test_a_failed_final_summary_still_releases_the_folder(tmp_path, monkeypatch)
         exp.finish(plots=False)
     again, s = run_all(tmp_path, cfg)                          # the same process resumes it
     assert again.resumed == 120 and s['evaluations'] == 120
+
+
+def test_a_file_system_without_locks_still_writes(tmp_path, monkeypatch):
+    import errno
+    import fcntl
+
+    def no_locks(fd, op):
+        raise OSError(errno.ENOLCK, 'No locks available')
+    monkeypatch.setattr(fcntl, 'flock', no_locks)
+    exp, s = run_all(tmp_path, config())
+    assert s['evaluations'] == 120 and len(log_rows(tmp_path)) == 120
