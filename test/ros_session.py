@@ -30,6 +30,9 @@ os.environ['MTMB_TEST_SESSION'] = SESSION_MARK
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 FIXTURE_NODE = os.path.join(HERE, 'fixtures', 'fixture_node.py')
+#: ``--spin-time`` of list commands run against a node known to be up: they return once the graph is stable,
+#: but on a loaded CI machine discovering a participant has taken longer than the 3.5 s default.
+DISCOVERY = 20.0
 
 
 def test_env(**extra):

@@ -1,11 +1,11 @@
 """``mtmb service list|type|call`` against a real fixture node (in-process calls of ``mtmb``, and real runs)."""
 
-from ros_session import mtmb_inproc, run_mtmb
+from ros_session import DISCOVERY, mtmb_inproc, run_mtmb
 
 
 def test_service_list_and_call(module_fixture_node):
     ns = module_fixture_node
-    out = run_mtmb('service', 'list', '-t', check=0).stdout
+    out = run_mtmb('service', 'list', '-t', '--spin-time', DISCOVERY, check=0).stdout
     assert f'{ns}/set_flag [std_srvs/srv/SetBool]' in out.splitlines()
     assert not any('/_' in line for line in out.splitlines())  # hidden services are not listed
     code, out = mtmb_inproc('service', 'call', f'{ns}/set_flag', 'std_srvs/srv/SetBool', '{data: true}')

@@ -5,7 +5,7 @@ import subprocess
 import sys
 import threading
 
-from ros_session import mtmb_inproc, popen, run_mtmb, test_env as ros_test_env
+from ros_session import DISCOVERY, mtmb_inproc, popen, run_mtmb, test_env as ros_test_env
 import yaml
 
 from mtmb_ros.cli.ros_tools import Session
@@ -13,7 +13,7 @@ from mtmb_ros.cli.topic import hz_report
 
 
 def test_topic_list_and_info(module_fixture_node):
-    out = run_mtmb('topic', 'list', '-t', check=0).stdout
+    out = run_mtmb('topic', 'list', '-t', '--spin-time', DISCOVERY, check=0).stdout
     assert f'{module_fixture_node}/chatter [std_msgs/msg/String]' in out.splitlines()
     assert f'{module_fixture_node}/contact_targets [mtmb_interfaces/msg/ContactTargets]' in out.splitlines()
     code, out = mtmb_inproc('topic', 'info', f'{module_fixture_node}/chatter')
