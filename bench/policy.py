@@ -14,11 +14,14 @@
    simulated; the situation is *avoidable* when one of them saves it (reaches f_max with the task's hands on the
    wall). That also gives the oracle (100% of the avoidable) and the uniform random contact (the share of
    saving grid contacts, its exact expectation over the grid; for ``best_of``, a hand set at random first).
-3. The model (mtmb_ros/reflex/model.py; estimator and view chosen by grouped validation) is trained on nested subsets of
-   the training situations (``--curve`` sizes: the learning curve) and picks, per held-out situation, the best
-   right-hand and both-hands contact among the grids and the training solutions. Contacts off the grid are
-   simulated. ``best_of`` is the more probable of the two. The frequent baseline is the contact (20 cm bins)
-   that saved the most training situations, simulated on every held-out one.
+3. The model (mtmb_ros/reflex/model.py) is trained on nested subsets of the training situations (``--curve``
+   sizes: the learning curve) and picks, per held-out situation, the best right-hand and both-hands contact.
+   Its estimator and view are chosen on ``--validate SEED:N`` situations, simulated on the same grids as the
+   held-out ones (mtmb_ros/reflex/grid_validation.py; their episodes count as training cost), and it picks among
+   the grids; without ``--validate``, by grouped cross-validation on the training rows, and among the grids
+   and the training solutions (contacts off the grid are simulated). ``best_of`` is the more probable of the
+   two. The frequent baseline is the contact (20 cm bins) that saved the most training situations, simulated on
+   every held-out one.
 
 Everything is kept under ``--out`` (training experiments resume from their logs, grid outcomes are cached per
 situation; names carry a hash of the physics and task configuration, so another ``--config`` / ``--set`` never
@@ -44,6 +47,7 @@ import yaml  # noqa: E402
 from mtmb_ros.procs import die_with_parent  # noqa: E402
 from mtmb_ros.reflex import candidates as cand  # noqa: E402
 from mtmb_ros.reflex import data, evaluation, model  # noqa: E402
+from mtmb_ros.reflex.grid_validation import GridValidation  # noqa: E402
 
 
 def parse(argv=None):
@@ -58,6 +62,8 @@ def parse(argv=None):
     p.add_argument('--test-seed', type=int, default=1000)
     p.add_argument('--grid', type=int, default=11, help='right-hand grid per axis (>= 2)')
     p.add_argument('--both-grid', type=int, default=4, help='both-hands grid per axis (>= 2)')
+    p.add_argument('--validate', nargs='*', default=[], metavar='SEED:N',
+                   help='choose the model on the first N situations of seed SEED, simulated on the grids')
     p.add_argument('--curve', type=int, default=4, help='learning-curve sizes (nested subsets of the training)')
     p.add_argument('--estimator', default='auto', choices=('auto',) + model.ESTIMATORS)
     p.add_argument('--jobs', type=int, default=2)
@@ -74,6 +80,13 @@ def parse(argv=None):
         p.error(f'--test-seed {args.test_seed} is one of the training seeds')
     if not args.train_situations and not args.train_folders:
         p.error('no training data: --train-situations > 0 or --train-folders')
+    try:
+        args.validate = [(int(a), int(b)) for a, b in (v.split(':') for v in args.validate)]
+    except ValueError:
+        p.error(f'--validate takes SEED:N pairs of integers, got {" ".join(args.validate)}')
+    for seed, n in args.validate:
+        if n < 1 or seed == args.test_seed or args.train_seed <= seed < args.train_seed + n_chunks:
+            p.error(f'--validate {seed}:{n}: N >= 1, and the seed neither the held-out nor a training seed')
     return args
 
 
@@ -110,17 +123,18 @@ def _log(folder):
     return res.read_log(os.path.join(folder, res.LOG))
 
 
-def test_records(args, family, pool):
-    """Return the grid outcomes of every held-out situation (simulated, or read from the cache)."""
-    jobs = [(family, args.test_seed, i, args.grid, args.both_grid,
+def test_records(args, family, pool, seed=None, n=None, label='held-out'):
+    """Return the grid outcomes of ``n`` situations of ``seed`` (the held-out ones by default; cached)."""
+    seed, n = (args.test_seed, args.test_situations) if seed is None else (seed, n)
+    jobs = [(family, seed, i, args.grid, args.both_grid,
              os.path.join(os.path.abspath(args.out), 'test', f'c{family.key()}',
-                          f's{args.test_seed}-{i}-g{args.grid}-b{args.both_grid}.json'))
-            for i in range(args.test_situations)]
+                          f's{seed}-{i}-g{args.grid}-b{args.both_grid}.json'))
+            for i in range(n)]
     recs = []
     for r in pool.imap(evaluation.test_grid, jobs):
         recs.append(r)
-        print(f"held-out situation {r['situation']}: saving contacts right {sum(r['right'])}/{len(r['right'])}, "
-              f"both {sum(r['both'])}/{len(r['both'])}", flush=True)
+        print(f"{label} situation {seed}/{r['situation']}: saving contacts right {sum(r['right'])}/"
+              f"{len(r['right'])}, both {sum(r['both'])}/{len(r['both'])}", flush=True)
     return recs
 
 
@@ -191,12 +205,14 @@ def main(argv=None):
         recs = test_records(args, family, pool)
         sc = family.cfg.scenario
         grids = {'right': cand.grid('right', sc, args.grid), 'both': cand.grid('both', sc, args.both_grid)}
+        val = [r for seed, n in args.validate for r in test_records(args, family, pool, seed, n, 'validation')]
+        gv = GridValidation.from_records(val, grids) if val else None
         groups = ts.situations()
         sizes = sorted({max(1, round(len(groups) * k / args.curve)) for k in range(1, args.curve + 1)})
         est = None if args.estimator == 'auto' else args.estimator
         models = {}
         for n in sizes:
-            models[n] = model.train(ts.subset(groups[:n]), grids, estimator=est,
+            models[n] = model.train(ts.subset(groups[:n]), grids, estimator=est, grid_validation=gv,
                                     extra_meta={'train_situations': n})
             print(f"model on {n} training situations: " + ', '.join(
                 f"{h} {m['view']}/{m['estimator']}" for h, m in models[n].meta['hands'].items()), flush=True)
@@ -233,6 +249,9 @@ def main(argv=None):
     frequented = [bool(frequent[f_hand]) and outcomes.saves(i, f_hand, frequent[f_hand][0]) for i in avoidable]
     row = {'bench': 'policy', 'family': family.name, 'train_situations': len(groups),
            'train_episodes': int(train_episodes), 'evals_per_task': args.evals_per_task,
+           'grid_validation': {'sets': [list(v) for v in args.validate], 'situations': len(gv),
+                               'episodes': gv.episodes} if gv is not None else None,
+           'training_cost_episodes': int(train_episodes) + (gv.episodes if gv is not None else 0),
            'test_situations': len(recs), 'test_seed': args.test_seed, 'grid': args.grid, 'both_grid': args.both_grid,
            'avoidable': n_av, 'avoidable_right': sum(any(recs[i]['right']) for i in avoidable),
            'avoided_pct_of_avoidable': {k: full[k] for k in ('right', 'both', 'best_of')},
@@ -244,6 +263,7 @@ def main(argv=None):
            'uncertainty': uncertainty(learned, frequented),
            'estimators': {h: m['estimator'] for h, m in models[sizes[-1]].meta['hands'].items()},
            'views': {h: m['view'] for h, m in models[sizes[-1]].meta['hands'].items()},
+           'selected_by': {h: m['selected_by'] for h, m in models[sizes[-1]].meta['hands'].items()},
            'validation': {h: m['validation'] for h, m in models[sizes[-1]].meta['hands'].items()},
            'test_episodes': int(test_episodes), 'minutes': round((time.perf_counter() - t0) / 60, 1)}
     report(row)
@@ -292,6 +312,10 @@ def report(row):
     print(f"\n{row['test_situations']} held-out situations, {row['avoidable']} avoidable "
           f"({row['avoidable_right']} with the right hand); {row['train_situations']} training situations, "
           f"{row['train_episodes']} training episodes ({row['evals_per_task']} per task)")
+    if row['grid_validation']:
+        v = row['grid_validation']
+        print(f"model chosen on {v['situations']} validation situations (seed, count: {v['sets']}), "
+              f"{v['episodes']} grid episodes; {row['training_cost_episodes']} episodes in all")
     print(f"{'contact':34s} {'right %':>8s} {'both %':>8s} {'best of %':>9s}   (of the avoidable falls avoided)")
     print(f"{'learned reflex':34s} {f(a['right']):>8s} {f(a['both']):>8s} {f(a['best_of']):>9s}")
     rb, fb = row['random_pct_by_hands'], row['frequent_pct_by_hands']
@@ -310,13 +334,14 @@ def report(row):
 
 
 def publish(args, row):
-    """Copy the small outputs into ``args.publish``, named by their training size and held-out seed."""
+    """Copy the small outputs into ``args.publish``, named by training size, validation and held-out seeds."""
     os.makedirs(args.publish, exist_ok=True)
     n = row['train_situations']
-    with open(os.path.join(args.publish, f"policy-train{n}-test{row['test_seed']}.json"), 'w') as f:
+    val = '-val' + '+'.join(str(s) for s, _ in args.validate) if args.validate else ''
+    with open(os.path.join(args.publish, f"policy-train{n}{val}-test{row['test_seed']}.json"), 'w') as f:
         json.dump(row, f, indent=1)
     if args.save_model and os.path.exists(args.save_model + '.json'):
-        shutil.copy(args.save_model + '.json', os.path.join(args.publish, f'model-train{n}.json'))
+        shutil.copy(args.save_model + '.json', os.path.join(args.publish, f'model-train{n}{val}.json'))
     train = os.path.join(args.out, 'train')
     for name in sorted(os.listdir(train)) if os.path.isdir(train) else ():
         src = os.path.join(train, name, 'summary.json')

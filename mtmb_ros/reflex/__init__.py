@@ -8,7 +8,9 @@ The learned reflex's core (no ``rclpy`` here; the ROS node is :mod:`mtmb_ros.nod
 - :mod:`~mtmb_ros.reflex.data`: training rows (situation features, hand set, command, saved) from results
   folders of MTMB-MAP-Elites runs;
 - :mod:`~mtmb_ros.reflex.model`: the classifier (chosen by validation on held-out situations), the policy that
-  scores candidates and returns the best right-hand and both-hands contact, and its model file.
+  scores candidates and returns the best right-hand and both-hands contact, and its model file;
+- :mod:`~mtmb_ros.reflex.grid_validation`: validation situations simulated on the dense grids, and the score
+  of a policy on them (what the model is chosen by when the bench has them).
 """
 
 from .model import Choice, load_model, ModelFileError, ReflexModel, Selection, train

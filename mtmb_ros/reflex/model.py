@@ -3,10 +3,10 @@
 One classifier per hand set (a right-hand command has 2 values, a both-hands one 4) over the inputs of a
 *view* (:mod:`.views`: the situation features and the command, the command alone, or the command and how far
 it is from where the hands are on the wall). :func:`train` picks the classifier (gradient boosting, an MLP,
-logistic regression) and the view by grouped cross-validation (folds of whole situations, so the score is that
-of unseen situations) on what the policy does with it: the share of validation situations whose best-scored
-evaluated command saved them (``top1``; the log loss breaks ties), and refits the best on every row. A hand set
-whose rows are all of one class gets a constant model (its prior).
+logistic regression) and the view on what the policy does with it: on dense-grid validation situations when it
+has them (:mod:`.grid_validation`), else by grouped cross-validation (folds of whole situations): the share of
+validation situations whose best-scored evaluated command saved them (``top1``; the log loss breaks ties). A
+hand set whose rows are all of one class gets a constant model (its prior).
 
 The policy (:meth:`ReflexModel.select`) scores candidate commands (a dense grid over the command space and
 the commands that saved a training situation) and returns the best right-hand and the best both-hands
@@ -31,6 +31,7 @@ from numpy.typing import ArrayLike
 from . import features as feat
 from . import reach, views as vw
 from .data import HANDS, TrainingSet
+from .grid_validation import best as grid_best, GridValidation, policy_score
 
 FORMAT = 'mtmb_ros reflex model 2'
 ESTIMATORS = ('hgb', 'hgb_smooth', 'mlp', 'logistic')
@@ -294,17 +295,53 @@ def most_frequent(ts: TrainingSet, hands: str, cell: float = 0.2) -> Optional[Tu
 
 
 def train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str] = None, folds: int = 5,
-          seed: int = 0, extra_meta: Optional[Dict[str, Any]] = None, view: Optional[str] = None) -> ReflexModel:
+          seed: int = 0, extra_meta: Optional[Dict[str, Any]] = None, view: Optional[str] = None,
+          grid_validation: Optional[GridValidation] = None) -> ReflexModel:
     """Train a reflex on ``ts``; its candidates are ``grids[hands]`` plus the training solutions.
 
     ``estimator`` and ``view`` None are chosen per hand set by grouped cross-validation (see :func:`validate`
-    and :func:`best`); a name forces it. Fitting uses one thread (:func:`one_thread`).
+    and :func:`best`), or, given ``grid_validation``, by what the policy saves on its situations
+    (:mod:`.grid_validation`); the candidates are then the validation grids alone, so that the policy is the one
+    validated. A name forces either. Fitting uses one thread (:func:`one_thread`).
     """
     if view is not None and view not in vw.available(ts.feature_names):
         raise ValueError(f'view {view!r} is not available with these features; '
                          f'available: {", ".join(vw.available(ts.feature_names))}')
+    if grid_validation is not None:
+        if grid_validation.features.shape[1] != len(ts.feature_names):
+            raise ValueError(f'grid validation has {grid_validation.features.shape[1]} features, the training set '
+                             f'{len(ts.feature_names)}')
+        grids = grid_validation.grids
     with one_thread():
-        return _train(ts, grids, estimator, folds, seed, extra_meta, view)
+        return _train(ts, grids, estimator, folds, seed, extra_meta, view, grid_validation)
+
+
+def grid_scores(ts: TrainingSet, hands: str, gv: GridValidation, names: Sequence[str] = ESTIMATORS,
+                views: Optional[Sequence[str]] = None, seed: int = 0) -> Tuple[Dict[str, Any], Dict[str, Any]]:
+    """Fit each estimator on each view of every row of ``hands``; score its policy on ``gv``'s grids.
+
+    Returns ``({'view/estimator': policy score}, {'view/estimator': fitted classifier})``
+    (:func:`.grid_validation.policy_score`).
+    """
+    idx = ts.rows(hands)
+    y = ts.saved[idx].astype(int)
+    grid, n = gv.grids[hands], len(gv)
+    x = np.repeat(gv.features, len(grid), axis=0)
+    c = np.tile(grid, (n, 1))
+    hw = None
+    scores: Dict[str, Dict[str, Any]] = {}
+    fitted: Dict[str, Any] = {}
+    for view in views or vw.available(ts.feature_names):
+        if view.startswith('reach') and hw is None:     # the hands' wall positions, once per situation
+            hw = np.repeat([reach.hands_on_wall(f, ts.feature_names) for f in gv.features], len(grid), axis=0)
+        inputs = vw.inputs(view, x, c, ts.feature_names, hw if view.startswith('reach') else None)
+        train_x = view_inputs(ts, hands, idx, view)
+        for name in names:
+            key = f'{view}/{name}'
+            fitted[key] = _fit(name, train_x, y, seed)
+            p = np.asarray(fitted[key].predict_proba(inputs)[:, 1], dtype=float).reshape(n, len(grid))
+            scores[key] = policy_score(p, gv.saved[hands])
+    return scores, fitted
 
 
 def one_thread() -> Any:
@@ -321,7 +358,7 @@ def one_thread() -> Any:
 
 
 def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str], folds: int, seed: int,
-           extra_meta: Optional[Dict[str, Any]], view: Optional[str]) -> ReflexModel:
+           extra_meta: Optional[Dict[str, Any]], view: Optional[str], gv: Optional[GridValidation]) -> ReflexModel:
     t0 = time.perf_counter()
     estimators: Dict[str, Any] = {}
     candidates: Dict[str, np.ndarray] = {}
@@ -330,25 +367,34 @@ def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[st
     for hands in HANDS:
         idx = ts.rows(hands)
         y = ts.saved[idx].astype(int)
-        scores = {}
-        if estimator is None or view is None:
-            scores = validate(ts, hands, names=[estimator] if estimator else ESTIMATORS, folds=folds, seed=seed,
-                              views=[view] if view else None)
-        chosen, name = best(scores).split('/') if scores else ('situation', 'hgb')
-        chosen, name = view or chosen, estimator or name
+        scores: Dict[str, Dict[str, Any]] = {}
+        fitted: Dict[str, Any] = {}
+        names, only = [estimator] if estimator else ESTIMATORS, [view] if view else None
+        key, how = f'{view}/{estimator}', 'forced'      # a choice over a forced name keeps that name
+        if gv is not None and (estimator is None or view is None) and len(np.unique(y)) > 1:
+            scores, fitted = grid_scores(ts, hands, gv, names, only, seed)
+            key, how = grid_best(scores), 'grid validation'
+        elif estimator is None or view is None:
+            scores = validate(ts, hands, names=names, folds=folds, seed=seed, views=only)
+            key = best(scores) if scores else f"{view or 'situation'}/{estimator or 'hgb'}"
+            how = 'grouped cross-validation'
+        chosen, name = key.split('/')
         views[hands] = chosen
-        estimators[hands] = _fit(name, view_inputs(ts, hands, idx, chosen), y, seed)
+        estimators[hands] = fitted.get(key) or _fit(name, view_inputs(ts, hands, idx, chosen), y, seed)
         sols = solution_commands(ts, hands)
         grid = np.asarray(grids[hands], dtype=float).reshape(-1, sols.shape[1])
-        candidates[hands] = np.vstack([grid, sols]) if len(sols) else grid
+        candidates[hands] = np.vstack([grid, sols]) if len(sols) and gv is None else grid
         per_hand[hands] = {
             'estimator': 'constant' if isinstance(estimators[hands], Constant) else name, 'view': chosen,
             'rows': int(len(idx)), 'saved_rows': int(y.sum()),
             'situations': int(len(np.unique(ts.group[idx]))),
             'situations_saved': int(len(np.unique(ts.group[idx][y == 1]))),
-            'validation': scores, 'candidates': int(len(candidates[hands])), 'grid_candidates': int(len(grid))}
+            'validation': scores, 'selected_by': how,
+            'candidates': int(len(candidates[hands])), 'grid_candidates': int(len(grid))}
     meta = {'family': ts.family, 'rows': len(ts), 'situations': len(ts.situations()),
             'situation_keys': [list(ts.groups[g]) for g in ts.situations()], 'hands': per_hand,
             'trained_at': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()),
-            'train_seconds': round(time.perf_counter() - t0, 2), **(extra_meta or {})}
+            'train_seconds': round(time.perf_counter() - t0, 2),
+            **({'grid_validation': {'situations': len(gv), 'episodes': gv.episodes}} if gv is not None else {}),
+            **(extra_meta or {})}
     return ReflexModel(list(ts.feature_names), estimators, candidates, meta, views)

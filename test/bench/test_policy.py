@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 from proc_tools import alive, children
+import pytest
 from ros_session import test_env as ros_test_env
 
 SCRIPT = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), 'bench',
@@ -83,14 +84,46 @@ def test_a_killed_run_leaves_no_worker_behind(tmp_path):
 
 
 def test_the_paired_comparison_counts_the_situations_one_contact_saves_alone():
-    sys.path.insert(0, os.path.dirname(SCRIPT))
-    try:
-        import policy
-    finally:
-        sys.path.pop(0)
+    policy = _bench_module()
     u = policy.uncertainty([True, True, False, True, True], [False, True, False, False, False])
     assert (u['learned_only'], u['frequent_only']) == (3, 0)
     assert u['paired_p'] == 0.25                                  # 3 of 3 one way: 2 * 0.5^3
     lo, hi = u['best_of_ci95']
     assert lo < 80.0 < hi and hi <= 100.0
     assert policy.uncertainty([], [])['best_of_ci95'] is None
+
+
+def _bench_module():
+    sys.path.insert(0, os.path.dirname(SCRIPT))
+    try:
+        import policy
+    finally:
+        sys.path.pop(0)
+    return policy
+
+
+def test_a_model_chosen_on_validation_grids(tmp_path):
+    out = tmp_path / 'policy'
+    cmd = [sys.executable, SCRIPT, '--analytic', '--out', str(out), '--train-situations', '4', '--chunk', '4',
+           '--evals-per-task', '30', '--test-situations', '3', '--grid', '5', '--both-grid', '3', '--curve', '1',
+           '--jobs', '1', '--validate', '2000:2', '2001:1', '--publish', str(out / 'pub')]
+    r = subprocess.run(cmd, env=ros_test_env(), capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    full = json.load(open(out / 'pub' / 'policy-train4-val2000+2001-test1000.json'))
+    assert full['grid_validation'] == {'sets': [[2000, 2], [2001, 1]], 'situations': 3, 'episodes': 3 * (25 + 81)}
+    assert full['training_cost_episodes'] == full['train_episodes'] + 3 * (25 + 81) == 240 + 318
+    assert set(full['selected_by'].values()) <= {'grid validation', 'grouped cross-validation'}
+    assert 'model chosen on 3 validation situations' in r.stdout
+    assert 'validation situation 2001/0' in r.stdout and 'held-out situation 1000/2' in r.stdout
+    assert len(list(out.glob('test/*/s2000-1-g5-b3.json'))) == 1       # cached like the held-out grids
+
+
+def test_validation_seeds_are_checked(capsys):
+    policy = _bench_module()
+    assert policy.parse(['--validate', '1500:20', '1501:14']).validate == [(1500, 20), (1501, 14)]
+    for bad, says in ((['1500'], 'takes SEED:N pairs'), (['a:2'], 'takes SEED:N pairs'),
+                      (['1000:5'], '--validate 1000:5: N >= 1, and the seed neither'), (['101:5'], '--validate 101:5'),
+                      (['1500:0'], '--validate 1500:0')):
+        with pytest.raises(SystemExit):
+            policy.parse(['--validate'] + bad)
+        assert says in capsys.readouterr().err

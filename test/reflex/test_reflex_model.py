@@ -7,6 +7,7 @@ import pytest
 
 from mtmb_ros.reflex import candidates as cand
 from mtmb_ros.reflex import data, evaluation, features as feat, model
+from mtmb_ros.reflex.grid_validation import best as grid_best, GridValidation, policy_score
 from mtmb_ros.reflex.model import load_model, ModelFileError
 
 
@@ -96,6 +97,34 @@ def test_train_select_save_and_load(analytic_runs, tmp_path):
         model.train(ts, grids, view='reach')
     with pytest.raises(ValueError, match='expects 6 features'):
         m.select(x[:3])
+
+
+def test_grid_validation_chooses_what_saves_most_on_its_grids(analytic_runs, tmp_path):
+    # Validation situations of another seed, simulated on the grids: every view x estimator is fitted on all
+    # training rows and scored by its policy's saves there; the best is kept as fitted, and the policy picks
+    # among the grids alone (what was validated).
+    fam, folders = analytic_runs
+    ts = training_set(fam, folders)
+    sc = fam.cfg.scenario
+    grids = {'right': cand.grid('right', sc, 5), 'both': cand.grid('both', sc, 3)}
+    recs = [evaluation.test_grid((fam, 77, i, 5, 3, str(tmp_path / f'v{i}.json'))) for i in range(4)]
+    gv = GridValidation.from_records(recs, grids)
+    m = model.train(ts, grids, grid_validation=gv, estimator='hgb')
+    assert m.meta['grid_validation'] == {'situations': 4, 'episodes': 4 * (25 + 81)}
+    for h in ('right', 'both'):
+        meta = m.meta['hands'][h]
+        assert meta['selected_by'] == 'grid validation'
+        assert set(meta['validation']) == {'situation/hgb', 'command/hgb'}
+        assert f"{meta['view']}/hgb" == grid_best(meta['validation'])
+        assert meta['candidates'] == meta['grid_candidates'] == len(grids[h])
+        # The score is the policy's: recompute it with the kept estimator on the validation situations.
+        p = np.array([m.probabilities(r['features'], h, grids[h]) for r in recs])
+        assert policy_score(p, gv.saved[h]) == meta['validation'][f"{meta['view']}/hgb"]
+    forced = model.train(ts, grids, grid_validation=gv, estimator='logistic', view='command')
+    right = forced.meta['hands']['right']
+    assert right['selected_by'] == 'forced' and right['validation'] == {}
+    with pytest.raises(ValueError, match='grid validation has 3 features, the training set 6'):
+        model.train(ts, grids, grid_validation=GridValidation(gv.features[:, :3], grids, gv.saved))
 
 
 def test_top1_is_the_share_of_savable_groups_whose_best_scored_row_saves():
