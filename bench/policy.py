@@ -230,11 +230,13 @@ def main(argv=None):
     avoidable = [i for i, r in enumerate(recs) if any(r['right']) or any(r['both'])]
     n_av = len(avoidable)
 
+    def saved_by(n, which):
+        """Whether the policy of the model on ``n`` situations saves each avoidable held-out situation."""
+        return [outcomes.saves(i, *_choice(picks[n][i], which)) for i in avoidable]
+
     def policy_row(n):
-        sels = picks[n]
-        got = {k: sum(outcomes.saves(i, *_choice(sels[i], k)) for i in avoidable) for k in ('right', 'both', 'best_of')}
         return {'train_situations': n, 'train_rows': int(models[n].meta['rows']),
-                **{k: pct(v, n_av) for k, v in got.items()}}
+                **{k: pct(sum(saved_by(n, k)), n_av) for k in ('right', 'both', 'best_of')}}
     curve = [policy_row(n) for n in sizes]
     full = curve[-1]
     random_right = np.mean([np.mean(recs[i]['right']) for i in avoidable]) if n_av else 0.0
@@ -245,8 +247,11 @@ def main(argv=None):
     # The one most frequent contact overall: that of the hand set whose contact saved more training situations.
     f_hand = max(data.HANDS, key=lambda h: (frequent[h][1] if frequent[h] else -1, h == 'right'))
     test_episodes = sum(len(r['right']) + len(r['both']) for r in recs) + len(outcomes.known)
-    learned = [outcomes.saves(i, *_choice(picks[sizes[-1]][i], 'best_of')) for i in avoidable]
+    learned = saved_by(sizes[-1], 'best_of')
     frequented = [bool(frequent[f_hand]) and outcomes.saves(i, f_hand, frequent[f_hand][0]) for i in avoidable]
+    # Per avoidable situation, so that held-out sets can be pooled (and their paired test recomputed).
+    per_situation = [{'situation': i, 'learned': bool(a), 'frequent': bool(b)}
+                     for i, a, b in zip(avoidable, learned, frequented)]
     row = {'bench': 'policy', 'family': family.name, 'train_situations': len(groups),
            'train_episodes': int(train_episodes), 'evals_per_task': args.evals_per_task,
            'grid_validation': {'sets': [list(v) for v in args.validate], 'situations': len(gv),
@@ -260,7 +265,7 @@ def main(argv=None):
            'frequent_pct': freq[f_hand], 'frequent_hands': f_hand, 'frequent_pct_by_hands': freq,
            'frequent_contact': {h: (list(fr[0]) if fr else None) for h, fr in frequent.items()},
            'oracle_pct': 100.0 if n_av else None, 'learning_curve': curve,
-           'uncertainty': uncertainty(learned, frequented),
+           'uncertainty': uncertainty(learned, frequented), 'per_situation': per_situation,
            'estimators': {h: m['estimator'] for h, m in models[sizes[-1]].meta['hands'].items()},
            'views': {h: m['view'] for h, m in models[sizes[-1]].meta['hands'].items()},
            'selected_by': {h: m['selected_by'] for h, m in models[sizes[-1]].meta['hands'].items()},

@@ -42,11 +42,7 @@ def joint_names_of(feature_names: Sequence[str]) -> Tuple[str, ...]:
 
 def has_posture(feature_names: Sequence[str]) -> bool:
     """Whether ``feature_names`` are Talos situation features (a posture the hands can be computed from)."""
-    try:
-        joint_names_of(feature_names)
-    except ValueError:
-        return False
-    return True
+    return talos_joints(feature_names) is not None
 
 
 def hands_on_wall(features: ArrayLike, feature_names: Sequence[str]) -> np.ndarray:

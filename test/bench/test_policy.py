@@ -30,6 +30,10 @@ def test_policy_pipeline_on_the_analytic_family(tmp_path):
     full = json.load(open(out / 'policy.json'))
     assert [c['train_situations'] for c in full['learning_curve']] == [3, 6] and full['family'] == 'analytic'
     assert full['test_episodes'] >= 5 * (25 + 81) and 'learned reflex' in r.stdout
+    per = full['per_situation']              # the avoidable ones, in order, with what saved each
+    assert len(per) == line['avoidable'] and [p['situation'] for p in per] == sorted(p['situation'] for p in per)
+    assert round(100.0 * sum(p['learned'] for p in per) / len(per), 1) == line['avoided_pct_of_avoidable']['best_of']
+    assert round(100.0 * sum(p['frequent'] for p in per) / len(per), 1) == line['frequent_pct']
     u = full['uncertainty']                   # paired over the avoidable situations: each saved by one only
     assert u['learned_only'] + u['frequent_only'] <= line['avoidable'] and 0.0 <= u['paired_p'] <= 1.0
     lo, hi = u['best_of_ci95']
