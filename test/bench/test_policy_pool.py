@@ -1,0 +1,61 @@
+"""bench/policy_pool.py: held-out sets of one model pooled, with the paired test over all their situations."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+BENCH = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), 'bench')
+sys.path.insert(0, BENCH)
+import policy  # noqa: E402, I100 (bench modules, imported from their folder)
+import policy_pool  # noqa: E402
+sys.path.pop(0)
+
+
+def row(seed, saves, random_pct):
+    """Return a policy.json row of a held-out set whose avoidable situations had (learned, frequent) ``saves``."""
+    per = [{'situation': i, 'learned': a, 'frequent': b} for i, (a, b) in enumerate(saves)]
+    n = len(saves)
+    return {'test_seed': seed, 'test_situations': n + 1, 'avoidable': n, 'train_situations': 100,
+            'train_episodes': 25000, 'grid': 11, 'both_grid': 4, 'grid_validation': None,
+            'random_pct': random_pct, 'frequent_pct': policy.pct(sum(b for _, b in saves), n),
+            'avoided_pct_of_avoidable': {'best_of': policy.pct(sum(a for a, _ in saves), n)},
+            'uncertainty': policy.uncertainty([a for a, _ in saves], [b for _, b in saves]), 'per_situation': per}
+
+
+def test_pooling_counts_every_avoidable_situation_once():
+    a = row(1002, [(True, False), (True, True), (False, False)], 20.0)
+    b = row(1003, [(True, False), (True, False), (False, True), (True, True)], 13.0)
+    out = policy_pool.pool([a, b])
+    assert out['test_seeds'] == [1002, 1003] and out['avoidable'] == 7 and out['test_situations'] == 9
+    assert out['learned_pct'] == 71.4 and out['frequent_pct'] == 42.9       # 5 and 3 of 7
+    assert out['random_pct'] == round((20.0 * 3 + 13.0 * 4) / 7, 1)
+    assert (out['learned_only'], out['frequent_only']) == (3, 1) and out['paired_p'] == 0.625
+
+
+def test_what_cannot_be_pooled_is_refused():
+    a = row(1002, [(True, False)], 20.0)
+    with pytest.raises(ValueError, match='appears twice'):
+        policy_pool.pool([a, a])
+    other = dict(row(1003, [(True, False)], 20.0), train_situations=90)
+    with pytest.raises(ValueError, match='train_situations differs'):
+        policy_pool.pool([a, other])
+    old = {k: v for k, v in row(1003, [(True, False)], 20.0).items() if k != 'per_situation'}
+    with pytest.raises(ValueError, match='seed 1003 has no per_situation'):
+        policy_pool.pool([a, old])
+
+
+def test_the_script_prints_each_set_and_the_pool(tmp_path):
+    files = []
+    for seed, saves in ((1002, [(True, False), (False, False)]), (1003, [(True, True)])):
+        files.append(tmp_path / f'p{seed}.json')
+        files[-1].write_text(json.dumps(row(seed, saves, 10.0)))
+    r = subprocess.run([sys.executable, os.path.join(BENCH, 'policy_pool.py')] + [str(f) for f in files],
+                       capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.strip().splitlines()
+    assert lines[0].startswith('seed 1002: 2 avoidable') and lines[1].startswith('seed 1003: 1 avoidable')
+    assert lines[2].startswith('pooled: 3 avoidable of 5; learned 66.7')
+    assert json.loads(lines[-1])['bench'] == 'policy_pool'
