@@ -19,9 +19,10 @@
    Its estimator and view are chosen on ``--validate SEED:N`` situations, simulated on the same grids as the
    held-out ones (mtmb_ros/reflex/grid_validation.py; their episodes count as training cost), and it picks among
    the grids; without ``--validate``, by grouped cross-validation on the training rows, and among the grids
-   and the training solutions (contacts off the grid are simulated). ``best_of`` is the more probable of the
-   two. The frequent baseline is the contact (20 cm bins) that saved the most training situations, simulated on
-   every held-out one.
+   and the training solutions (contacts off the grid are simulated). ``best_of`` is the contact the policy
+   offers: its hand rule's (the more probable of the two, or one hand set always: chosen on the validation
+   grids; without them the more probable). The frequent baseline is the contact (20 cm bins) that saved the
+   most training situations, simulated on every held-out one.
 
 Everything is kept under ``--out`` (training experiments resume from their logs, grid outcomes are cached per
 situation; names carry a hash of the physics and task configuration, so another ``--config`` / ``--set`` never
@@ -218,7 +219,7 @@ def main(argv=None):
                 f"{h} {m['view']}/{m['estimator']}" for h, m in models[n].meta['hands'].items()), flush=True)
         outcomes = Outcomes(args, family, recs)
         picks = {n: [m.select(r['features']) for r in recs] for n, m in models.items()}
-        frequent = {h: model.most_frequent(ts, h, sc.cell_size) for h in data.HANDS}
+        frequent = {h: cand.most_frequent(ts, h, sc.cell_size) for h in data.HANDS}
         for i in range(len(recs)):
             for sels in picks.values():
                 outcomes.want(i, 'right', sels[i].right.command)
@@ -269,6 +270,7 @@ def main(argv=None):
            'estimators': {h: m['estimator'] for h, m in models[sizes[-1]].meta['hands'].items()},
            'views': {h: m['view'] for h, m in models[sizes[-1]].meta['hands'].items()},
            'selected_by': {h: m['selected_by'] for h, m in models[sizes[-1]].meta['hands'].items()},
+           'hand_rule': models[sizes[-1]].hand_rule, 'hand_rules': {n: m.hand_rule for n, m in models.items()},
            'validation': {h: m['validation'] for h, m in models[sizes[-1]].meta['hands'].items()},
            'test_episodes': int(test_episodes), 'minutes': round((time.perf_counter() - t0) / 60, 1)}
     report(row)
@@ -334,8 +336,8 @@ def report(row):
           f"only: learned {u['learned_only']}, most frequent {u['frequent_only']} (paired exact p {u['paired_p']})")
     print('\nlearning curve (best of, % of the avoidable):  '
           + ', '.join(f"{c['train_situations']} situations: {f(c['best_of'])}" for c in row['learning_curve']))
-    print(f"estimators: {row['estimators']}; views: {row['views']}; {row['test_episodes']} held-out episodes; "
-          f"{row['minutes']} min")
+    print(f"estimators: {row['estimators']}; views: {row['views']}; hand rule: {row['hand_rule']}; "
+          f"{row['test_episodes']} held-out episodes; {row['minutes']} min")
 
 
 def publish(args, row):

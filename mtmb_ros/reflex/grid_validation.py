@@ -10,6 +10,10 @@ held-out ones; :func:`policy_score` is what the policy achieves on them: the avo
 contact saves) whose best-scored grid contact saves. Its ties are broken by how well the model ranks the
 saving contacts of a situation above the others (the mean within-situation AUC), a smoother measure of the
 same thing. The grids' episodes are part of what the model cost.
+
+Which of its two contacts the policy offers first (:data:`HAND_RULES`) is chosen the same way: the two hand
+sets' classifiers are fitted apart, so "the more probable" compares two differently calibrated models, and
+on the validation grids it sometimes did worse than either hand set alone (:func:`hand_rule_scores`).
 """
 
 from dataclasses import dataclass
@@ -18,6 +22,9 @@ from typing import Dict, Mapping, Optional, Sequence
 import numpy as np
 
 from .data import HANDS
+
+#: How the policy's best contact is chosen: the more probable of the two, or always one hand set.
+HAND_RULES = ('probability', 'right', 'both')
 
 
 @dataclass
@@ -78,3 +85,21 @@ def policy_score(p: np.ndarray, saved: np.ndarray) -> Dict[str, Optional[float]]
 def best(scores: Mapping[str, Mapping[str, Optional[float]]]) -> str:
     """Return the ``view/estimator`` key that saves the most validation situations (then rank AUC, then name)."""
     return min(scores, key=lambda k: (-(scores[k]['saved'] or 0), -(scores[k]['rank_auc'] or 0.0), k))
+
+
+def hand_rule_scores(p: Mapping[str, np.ndarray], saved: Mapping[str, np.ndarray]) -> Dict[str, int]:
+    """Return, per hand rule, the situations whose best contact under it saves them.
+
+    ``p[hands]`` and ``saved[hands]`` are (situations, grid contacts) of each hand set's grid.
+    """
+    top = {h: np.argmax(p[h], axis=1) for h in HANDS}
+    rows = np.arange(len(top['right']))
+    hit = {h: saved[h][rows, top[h]] for h in HANDS}
+    by_p = np.asarray(p['both'], dtype=float).max(axis=1) > np.asarray(p['right'], dtype=float).max(axis=1)
+    return {'probability': int(np.where(by_p, hit['both'], hit['right']).sum()),
+            'right': int(hit['right'].sum()), 'both': int(hit['both'].sum())}
+
+
+def best_rule(scores: Mapping[str, int]) -> str:
+    """Return the hand rule that saves the most (ties: the order of :data:`HAND_RULES`)."""
+    return min(HAND_RULES, key=lambda r: (-scores[r], HAND_RULES.index(r)))

@@ -28,10 +28,10 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import features as feat
+from . import candidates as cand, features as feat
 from . import reach, views as vw
 from .data import HANDS, TrainingSet
-from .grid_validation import best as grid_best, GridValidation, policy_score
+from .grid_validation import best as grid_best, best_rule, GridValidation, hand_rule_scores, HAND_RULES, policy_score
 
 FORMAT = 'mtmb_ros reflex model 2'
 ESTIMATORS = ('hgb', 'hgb_smooth', 'mlp', 'logistic')
@@ -52,14 +52,20 @@ class Choice:
 
 @dataclass
 class Selection:
-    """What the policy answers: the best right-hand and both-hands contacts, and which of the two is better."""
+    """What the policy answers: the best right-hand and both-hands contacts, and which of the two to use."""
 
     right: Choice
     both: Choice
+    rule: str = 'probability'
 
     @property
     def best(self) -> Choice:
-        """Return the choice with the higher probability (the right hand on a tie: one hand is simpler)."""
+        """Return the contact of the model's hand rule (:data:`.grid_validation.HAND_RULES`).
+
+        'probability': the more probable one (the right hand on a tie: one hand is simpler); or one hand set.
+        """
+        if self.rule in HANDS:
+            return self.right if self.rule == 'right' else self.both
         return self.both if self.both.probability > self.right.probability else self.right
 
 
@@ -111,6 +117,7 @@ class ReflexModel:
     candidates: Dict[str, np.ndarray]
     meta: Dict[str, Any] = field(default_factory=dict)
     views: Dict[str, str] = field(default_factory=lambda: {h: 'situation' for h in HANDS})
+    hand_rule: str = 'probability'
 
     def probabilities(self, features: ArrayLike, hands: str, commands: ArrayLike) -> np.ndarray:
         """Return P(saved) of each command (rows of ``commands``) of ``hands`` in the situation ``features``."""
@@ -132,7 +139,8 @@ class ReflexModel:
     def select(self, features: ArrayLike, candidates: Optional[Dict[str, ArrayLike]] = None) -> Selection:
         """Return the best right-hand and both-hands contacts for the situation ``features``."""
         candidates = candidates or {}
-        return Selection(*(self.choose(features, h, candidates.get(h)) for h in HANDS))
+        right, both = (self.choose(features, h, candidates.get(h)) for h in HANDS)
+        return Selection(right, both, self.hand_rule)
 
     # -- file ------------------------------------------------------------------------------------------
     def save(self, path: str) -> None:
@@ -142,7 +150,7 @@ class ReflexModel:
         payload = {'format': FORMAT, 'versions': versions(sklearn.__version__),
                    'feature_names': list(self.feature_names), 'estimators': self.estimators,
                    'candidates': {h: np.asarray(c, dtype=float) for h, c in self.candidates.items()},
-                   'views': dict(self.views), 'meta': self.meta}
+                   'views': dict(self.views), 'hand_rule': self.hand_rule, 'meta': self.meta}
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
         tmp = path + '.tmp'
         joblib.dump(payload, tmp, compress=3)
@@ -150,7 +158,7 @@ class ReflexModel:
         with open(path + '.json', 'w') as f:
             json.dump({'format': FORMAT, 'versions': payload['versions'], 'feature_names': self.feature_names,
                        'candidates': {h: len(c) for h, c in self.candidates.items()}, 'views': self.views,
-                       'meta': self.meta},
+                       'hand_rule': self.hand_rule, 'meta': self.meta},
                       f, indent=1, default=_jsonable)
 
 
@@ -183,9 +191,12 @@ def load_model(path: str) -> ReflexModel:
     missing = [h for h in HANDS if h not in est or h not in cand or views.get(h) not in vw.VIEWS]
     if missing:
         raise ModelFileError(f'model file {path!r} has no model for {", ".join(missing)}')
+    rule = payload.get('hand_rule', 'probability')       # files written before the rule was chosen: the old one
+    if rule not in HAND_RULES:
+        raise ModelFileError(f'model file {path!r} has hand rule {rule!r}; known: {", ".join(HAND_RULES)}')
     return ReflexModel(list(payload.get('feature_names') or ()), est,
                        {h: np.asarray(c, dtype=float) for h, c in cand.items()},
-                       dict(payload.get('meta') or {}), {h: str(views[h]) for h in HANDS})
+                       dict(payload.get('meta') or {}), {h: str(views[h]) for h in HANDS}, rule)
 
 
 def _jsonable(o: Any) -> Any:
@@ -264,34 +275,6 @@ def _fit(name: str, x: np.ndarray, y: np.ndarray, seed: int) -> Any:
     with warnings.catch_warnings():
         warnings.simplefilter('ignore', ConvergenceWarning)    # the MLP's iteration cap: validation judges it
         return make_estimator(name, seed).fit(x, y)
-
-
-def solution_commands(ts: TrainingSet, hands: str) -> np.ndarray:
-    """Return the distinct commands of ``hands`` that saved a training situation."""
-    d = 2 if hands == 'right' else 4
-    idx = ts.rows(hands)
-    c = ts.command[idx[ts.saved[idx]], :d]
-    return np.unique(np.round(c, 9), axis=0) if len(c) else np.zeros((0, d))
-
-
-def most_frequent(ts: TrainingSet, hands: str, cell: float = 0.2) -> Optional[Tuple[Tuple[float, ...], int]]:
-    """Return the contact most often saving in training and the number of situations it saved, or None.
-
-    Commands are binned in ``cell`` (m) squares per hand; the bin that saved the most distinct situations wins
-    (ties: the lower bin), and its contact is the mean of its saving commands.
-    """
-    d = 2 if hands == 'right' else 4
-    idx = ts.rows(hands)
-    idx = idx[ts.saved[idx]]
-    if not len(idx):
-        return None
-    bins = np.floor(ts.command[idx, :d] / cell).astype(int)
-    per: Dict[Tuple[int, ...], set] = {}
-    for b, grp in zip(map(tuple, bins), ts.group[idx]):
-        per.setdefault(b, set()).add(int(grp))
-    best = min(per, key=lambda b: (-len(per[b]), b))
-    rows = idx[(bins == np.array(best)).all(axis=1)]
-    return tuple(float(v) for v in ts.command[rows, :d].mean(axis=0)), len(per[best])
 
 
 def train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str] = None, folds: int = 5,
@@ -381,7 +364,7 @@ def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[st
         chosen, name = key.split('/')
         views[hands] = chosen
         estimators[hands] = fitted.get(key) or _fit(name, view_inputs(ts, hands, idx, chosen), y, seed)
-        sols = solution_commands(ts, hands)
+        sols = cand.solution_commands(ts, hands)
         grid = np.asarray(grids[hands], dtype=float).reshape(-1, sols.shape[1])
         candidates[hands] = np.vstack([grid, sols]) if len(sols) and gv is None else grid
         per_hand[hands] = {
@@ -397,4 +380,10 @@ def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[st
             'train_seconds': round(time.perf_counter() - t0, 2),
             **({'grid_validation': {'situations': len(gv), 'episodes': gv.episodes}} if gv is not None else {}),
             **(extra_meta or {})}
-    return ReflexModel(list(ts.feature_names), estimators, candidates, meta, views)
+    m = ReflexModel(list(ts.feature_names), estimators, candidates, meta, views)
+    if gv is not None:        # which contact to offer first, chosen on the validation grids too
+        p = {h: np.array([m.probabilities(x, h, gv.grids[h]) for x in gv.features]) for h in HANDS}
+        rules = hand_rule_scores(p, gv.saved)
+        m.hand_rule = best_rule(rules)
+        meta['hand_rule'] = {'chosen': m.hand_rule, 'validation': rules}
+    return m

@@ -117,6 +117,7 @@ def test_a_model_chosen_on_validation_grids(tmp_path):
     assert full['grid_validation'] == {'sets': [[2000, 2], [2001, 1]], 'situations': 3, 'episodes': 3 * (25 + 81)}
     assert full['training_cost_episodes'] == full['train_episodes'] + 3 * (25 + 81) == 240 + 318
     assert set(full['selected_by'].values()) <= {'grid validation', 'grouped cross-validation'}
+    assert full['hand_rule'] in ('probability', 'right', 'both') and list(full['hand_rules']) == ['4']
     assert 'model chosen on 3 validation situations' in r.stdout
     assert 'validation situation 2001/0' in r.stdout and 'held-out situation 1000/2' in r.stdout
     assert len(list(out.glob('test/*/s2000-1-g5-b3.json'))) == 1       # cached like the held-out grids

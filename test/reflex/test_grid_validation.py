@@ -40,3 +40,21 @@ def test_a_validation_set_checks_its_shapes_and_counts_its_episodes():
         GridValidation(gv.features, grids, {'right': np.zeros((3, 3), bool), 'both': gv.saved['both']})
     with pytest.raises(ValueError, match='no both grid'):
         GridValidation(gv.features, {'right': grids['right']}, {'right': gv.saved['right']})
+
+
+def test_the_hand_rule_counts_the_situations_each_rule_saves():
+    # Two situations, two grid contacts per hand set. Situation 0: the right pick saves, the both pick does not,
+    # and both is the more probable; situation 1: both picks save.
+    p = {'right': np.array([[0.2, 0.1], [0.6, 0.1]]), 'both': np.array([[0.3, 0.9], [0.1, 0.5]])}
+    saved = {'right': np.array([[True, False], [True, False]]), 'both': np.array([[True, False], [False, True]])}
+    scores = gvm.hand_rule_scores(p, saved)
+    assert scores == {'probability': 1, 'right': 2, 'both': 1}
+    assert gvm.best_rule(scores) == 'right'
+    assert gvm.best_rule({'probability': 2, 'right': 2, 'both': 2}) == 'probability'      # ties: the listed order
+
+
+def test_a_selection_offers_the_contact_of_its_rule():
+    from mtmb_ros.reflex.model import Choice, Selection
+    r, b = Choice('right', (0.0, 1.0), 0.4), Choice('both', (0.0, 1.0, 0.2, 1.0), 0.6)
+    assert Selection(r, b).best is b and Selection(r, b, 'right').best is r and Selection(r, b, 'both').best is b
+    assert Selection(r, Choice('both', b.command, 0.4)).best is r             # a tie: one hand is simpler

@@ -7,7 +7,8 @@ import pytest
 
 from mtmb_ros.reflex import candidates as cand
 from mtmb_ros.reflex import data, evaluation, features as feat, model
-from mtmb_ros.reflex.grid_validation import best as grid_best, GridValidation, policy_score
+from mtmb_ros.reflex.grid_validation import best as grid_best, best_rule, GridValidation, hand_rule_scores
+from mtmb_ros.reflex.grid_validation import policy_score
 from mtmb_ros.reflex.model import load_model, ModelFileError
 
 
@@ -80,6 +81,7 @@ def test_train_select_save_and_load(analytic_runs, tmp_path):
     sel = m.select(x)
     assert len(sel.right.command) == 2 and len(sel.both.command) == 4
     assert 0.0 <= sel.right.probability <= 1.0 and 0.0 <= sel.both.probability <= 1.0
+    assert m.hand_rule == 'probability' and 'hand_rule' not in m.meta        # no validation grids: the more probable
     assert sel.best.probability == max(sel.right.probability, sel.both.probability)
     p = m.probabilities(x, 'right', m.candidates['right'])
     assert sel.right.probability == pytest.approx(p.max())
@@ -120,6 +122,13 @@ def test_grid_validation_chooses_what_saves_most_on_its_grids(analytic_runs, tmp
         # The score is the policy's: recompute it with the kept estimator on the validation situations.
         p = np.array([m.probabilities(r['features'], h, grids[h]) for r in recs])
         assert policy_score(p, gv.saved[h]) == meta['validation'][f"{meta['view']}/hgb"]
+    # The hand rule too is what saves most there, with the kept classifiers; the policy and its file follow it.
+    p = {h: np.array([m.probabilities(r['features'], h, grids[h]) for r in recs]) for h in ('right', 'both')}
+    assert m.meta['hand_rule']['validation'] == hand_rule_scores(p, gv.saved)
+    assert m.hand_rule == m.meta['hand_rule']['chosen'] == best_rule(m.meta['hand_rule']['validation'])
+    assert m.select(recs[0]['features']).rule == m.hand_rule
+    m.save(str(tmp_path / 'm.joblib'))
+    assert load_model(str(tmp_path / 'm.joblib')).hand_rule == m.hand_rule
     forced = model.train(ts, grids, grid_validation=gv, estimator='logistic', view='command')
     right = forced.meta['hands']['right']
     assert right['selected_by'] == 'forced' and right['validation'] == {}
@@ -154,9 +163,9 @@ def test_most_frequent_contact_counts_situations_not_rows():
     # situation 0 saved three times in bin (0, 5), situations 1 and 2 once each in bin (2, 2)
     ts = data.TrainingSet(['a'], np.zeros((6, 1)), np.zeros(6, np.int8), cmd, np.ones(6, bool),
                           np.array([0, 0, 0, 1, 2, 2]), [(0, 0), (0, 1), (0, 2)])
-    contact, n = model.most_frequent(ts, 'right', 0.2)
+    contact, n = cand.most_frequent(ts, 'right', 0.2)
     assert n == 2 and np.allclose(contact, [0.5166667, 0.5166667])
-    assert model.most_frequent(ts, 'both') is None
+    assert cand.most_frequent(ts, 'both') is None
 
 
 def test_feature_checks_name_the_problem():
@@ -202,6 +211,11 @@ def test_model_file_errors(tmp_path):
                  'views': {'right': 'situation'}}, tmp_path / 'noview')
     with pytest.raises(ModelFileError, match='has no model for both'):
         load_model(str(tmp_path / 'noview'))
+    joblib.dump({'format': model.FORMAT, 'versions': {'scikit-learn': sklearn.__version__},
+                 'estimators': {'right': None, 'both': None}, 'candidates': {'right': [], 'both': []},
+                 'views': {'right': 'situation', 'both': 'command'}, 'hand_rule': 'left'}, tmp_path / 'rule')
+    with pytest.raises(ModelFileError, match="has hand rule 'left'; known: probability, right, both"):
+        load_model(str(tmp_path / 'rule'))
     joblib.dump({'format': model.FORMAT, 'versions': {'scikit-learn': '0.1.0'}}, tmp_path / 'old')
     with pytest.raises(ModelFileError, match='written with scikit-learn 0.1.0'):
         load_model(str(tmp_path / 'old'))
