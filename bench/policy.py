@@ -219,7 +219,7 @@ def main(argv=None):
                 f"{h} {m['view']}/{m['estimator']}" for h, m in models[n].meta['hands'].items()), flush=True)
         outcomes = Outcomes(args, family, recs)
         picks = {n: [m.select(r['features']) for r in recs] for n, m in models.items()}
-        frequent = {h: cand.most_frequent(ts, h, sc.cell_size) for h in data.HANDS}
+        frequent = {h: data.most_frequent(ts, h, sc.cell_size) for h in data.HANDS}
         for i in range(len(recs)):
             for sels in picks.values():
                 outcomes.want(i, 'right', sels[i].right.command)

@@ -2,16 +2,13 @@
 
 A contact *saves* a task when the episode reaches f_max with every hand of the task on the wall (a solution in
 the paper's sense: it has a behaviour). The grids are those of ``bench/fidelity.py``: G x G right-hand targets
-over X x Z, and B^4 both-hands targets. The commands that saved a training situation are candidates too, and
-the one that saved the most of them is the "most frequent contact" baseline.
+over X x Z, and B^4 both-hands targets.
 """
 
 import itertools
-from typing import Any, Dict, Optional, Sequence, Tuple
+from typing import Any, Optional, Sequence, Tuple
 
 import numpy as np
-
-from .data import TrainingSet
 
 
 def right_grid(command_x: Sequence[float], command_z: Sequence[float], n: int) -> np.ndarray:
@@ -39,31 +36,3 @@ def grid(hands: str, scenario: Any, n: int) -> np.ndarray:
 def saves(fitness: float, cells: Optional[Tuple[int, ...]], f_max: float) -> bool:
     """Return True when an outcome saves its task: f_max reached and every hand of the task on the wall."""
     return bool(fitness >= f_max - 1e-9 and cells is not None)
-
-
-def solution_commands(ts: TrainingSet, hands: str) -> np.ndarray:
-    """Return the distinct commands of ``hands`` that saved a training situation."""
-    d = 2 if hands == 'right' else 4
-    idx = ts.rows(hands)
-    c = ts.command[idx[ts.saved[idx]], :d]
-    return np.unique(np.round(c, 9), axis=0) if len(c) else np.zeros((0, d))
-
-
-def most_frequent(ts: TrainingSet, hands: str, cell: float = 0.2) -> Optional[Tuple[Tuple[float, ...], int]]:
-    """Return the contact most often saving in training and the number of situations it saved, or None.
-
-    Commands are binned in ``cell`` (m) squares per hand; the bin that saved the most distinct situations wins
-    (ties: the lower bin), and its contact is the mean of its saving commands.
-    """
-    d = 2 if hands == 'right' else 4
-    idx = ts.rows(hands)
-    idx = idx[ts.saved[idx]]
-    if not len(idx):
-        return None
-    bins = np.floor(ts.command[idx, :d] / cell).astype(int)
-    per: Dict[Tuple[int, ...], set] = {}
-    for b, grp in zip(map(tuple, bins), ts.group[idx]):
-        per.setdefault(b, set()).add(int(grp))
-    best = min(per, key=lambda b: (-len(per[b]), b))
-    rows = idx[(bins == np.array(best)).all(axis=1)]
-    return tuple(float(v) for v in ts.command[rows, :d].mean(axis=0)), len(per[best])

@@ -3,7 +3,8 @@
 Every evaluation of a run is a row (the whole log, failures included: the learner must see what does not
 save). A row's *group* is its situation (situation seed, id): validation and the learning curve split by
 group, so that a held-out situation is never seen in training. Rows of a lost worker (``worker_timeout``) say
-nothing about the robot and are left out.
+nothing about the robot and are left out. The commands that saved a training situation are candidates of the
+policy, and the one that saved the most of them is the "most frequent contact" baseline.
 """
 
 from dataclasses import dataclass, field
@@ -159,3 +160,31 @@ def _with_experiment(cfg: Any, **experiment: Any) -> Any:
     raw = dict(cfg.raw)
     raw['experiment'] = {**dict(raw.get('experiment') or {}), **experiment}
     return config_from_dict(raw)
+
+
+def solution_commands(ts: TrainingSet, hands: str) -> np.ndarray:
+    """Return the distinct commands of ``hands`` that saved a training situation."""
+    d = 2 if hands == 'right' else 4
+    idx = ts.rows(hands)
+    c = ts.command[idx[ts.saved[idx]], :d]
+    return np.unique(np.round(c, 9), axis=0) if len(c) else np.zeros((0, d))
+
+
+def most_frequent(ts: TrainingSet, hands: str, cell: float = 0.2) -> Optional[Tuple[Tuple[float, ...], int]]:
+    """Return the contact most often saving in training and the number of situations it saved, or None.
+
+    Commands are binned in ``cell`` (m) squares per hand; the bin that saved the most distinct situations wins
+    (ties: the lower bin), and its contact is the mean of its saving commands.
+    """
+    d = 2 if hands == 'right' else 4
+    idx = ts.rows(hands)
+    idx = idx[ts.saved[idx]]
+    if not len(idx):
+        return None
+    bins = np.floor(ts.command[idx, :d] / cell).astype(int)
+    per: Dict[Tuple[int, ...], set] = {}
+    for b, grp in zip(map(tuple, bins), ts.group[idx]):
+        per.setdefault(b, set()).add(int(grp))
+    best = min(per, key=lambda b: (-len(per[b]), b))
+    rows = idx[(bins == np.array(best)).all(axis=1)]
+    return tuple(float(v) for v in ts.command[rows, :d].mean(axis=0)), len(per[best])

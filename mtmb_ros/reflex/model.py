@@ -28,9 +28,9 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import candidates as cand, features as feat
+from . import features as feat
 from . import reach, views as vw
-from .data import HANDS, TrainingSet
+from .data import HANDS, solution_commands, TrainingSet
 from .grid_validation import best as grid_best, best_rule, GridValidation, hand_rule_scores, HAND_RULES, policy_score
 
 FORMAT = 'mtmb_ros reflex model 2'
@@ -364,7 +364,7 @@ def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[st
         chosen, name = key.split('/')
         views[hands] = chosen
         estimators[hands] = fitted.get(key) or _fit(name, view_inputs(ts, hands, idx, chosen), y, seed)
-        sols = cand.solution_commands(ts, hands)
+        sols = solution_commands(ts, hands)
         grid = np.asarray(grids[hands], dtype=float).reshape(-1, sols.shape[1])
         candidates[hands] = np.vstack([grid, sols]) if len(sols) and gv is None else grid
         per_hand[hands] = {

@@ -163,9 +163,9 @@ def test_most_frequent_contact_counts_situations_not_rows():
     # situation 0 saved three times in bin (0, 5), situations 1 and 2 once each in bin (2, 2)
     ts = data.TrainingSet(['a'], np.zeros((6, 1)), np.zeros(6, np.int8), cmd, np.ones(6, bool),
                           np.array([0, 0, 0, 1, 2, 2]), [(0, 0), (0, 1), (0, 2)])
-    contact, n = cand.most_frequent(ts, 'right', 0.2)
+    contact, n = data.most_frequent(ts, 'right', 0.2)
     assert n == 2 and np.allclose(contact, [0.5166667, 0.5166667])
-    assert cand.most_frequent(ts, 'both') is None
+    assert data.most_frequent(ts, 'both') is None
 
 
 def test_feature_checks_name_the_problem():
