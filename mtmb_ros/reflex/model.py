@@ -363,7 +363,7 @@ def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[st
             how = 'grouped cross-validation'
         chosen, name = key.split('/')
         views[hands] = chosen
-        estimators[hands] = fitted.get(key) or _fit(name, view_inputs(ts, hands, idx, chosen), y, seed)
+        estimators[hands] = fitted[key] if key in fitted else _fit(name, view_inputs(ts, hands, idx, chosen), y, seed)
         sols = solution_commands(ts, hands)
         grid = np.asarray(grids[hands], dtype=float).reshape(-1, sols.shape[1])
         candidates[hands] = np.vstack([grid, sols]) if len(sols) and gv is None else grid
