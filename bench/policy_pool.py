@@ -7,13 +7,19 @@ Each file is a ``policy.json`` of bench/policy.py (with ``per_situation``: what 
 The files must be of one model configuration on different held-out seeds. It prints, per file and pooled, the
 learned (best of) and most frequent contact shares with 95% Wilson intervals, and McNemar's exact paired test
 over the pooled situations; the random contact's pooled share is the average of the sets' weighted by their
-avoidable situations. Then one JSON line ``{"bench": "policy_pool", ...}``.
+avoidable situations. It pools the learning curves too (the sizes every set has) and fits the pooled best-of
+share against log2 of the training situations: the points gained per doubling, and where that line reaches
+D-Reflex's 75% (an extrapolation for planning a larger dataset, not a prediction). Then one JSON line
+``{"bench": "policy_pool", ...}``.
 """
 
 import argparse
 import json
+import math
 import os
 import sys
+
+import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
@@ -21,6 +27,35 @@ sys.path.insert(0, HERE)
 from policy import pct, uncertainty  # noqa: E402
 
 SAME = ('train_situations', 'train_episodes', 'grid', 'both_grid', 'grid_validation')
+GOAL_PCT = 75.0     # D-Reflex's share of the avoidable falls avoided
+
+
+def _count(share_pct, n):
+    """Return the situations behind a share rounded to 0.1% of ``n`` (exact while ``n`` < 500)."""
+    return int(round(share_pct * n / 100.0))
+
+
+def pooled_curve(rows):
+    """Return the learning curve pooled over the sets (sizes all of them have) and its log-linear fit.
+
+    The fit is a least-squares line of the pooled best-of share against log2(training situations), with three
+    sizes or more; ``situations_at_goal`` is where it reaches ``GOAL_PCT`` (None when it does not rise).
+    """
+    sizes = sorted(set.intersection(*({c['train_situations'] for c in r.get('learning_curve', [])} for r in rows)))
+    curve = []
+    for n in sizes:
+        at = [next(c for c in r['learning_curve'] if c['train_situations'] == n) for r in rows]
+        total = sum(r['avoidable'] for r in rows)
+        saved = {k: sum(_count(c[k], r['avoidable']) for c, r in zip(at, rows)) for k in ('right', 'both', 'best_of')}
+        curve.append({'train_situations': n, **{k: pct(v, total) for k, v in saved.items()}})
+    fit = None
+    if len(curve) >= 3:
+        x = np.log2([c['train_situations'] for c in curve])
+        slope, intercept = np.polyfit(x, [c['best_of'] for c in curve], 1)
+        goal = 2.0 ** ((GOAL_PCT - intercept) / slope) if slope > 0 else None
+        fit = {'points_per_doubling': round(float(slope), 1), 'goal_pct': GOAL_PCT,
+               'situations_at_goal': int(math.ceil(goal)) if goal is not None else None}
+    return curve, fit
 
 
 def pool(rows):
@@ -41,9 +76,11 @@ def pool(rows):
     frequent = [p['frequent'] for r in rows for p in r['per_situation']]
     n = len(learned)
     random = sum(r['random_pct'] * r['avoidable'] for r in rows) / n if n else None
+    curve, fit = pooled_curve(rows)
     return {'bench': 'policy_pool', 'test_seeds': seeds, 'test_situations': sum(r['test_situations'] for r in rows),
             'avoidable': n, 'learned_pct': pct(sum(learned), n), 'frequent_pct': pct(sum(frequent), n),
-            'random_pct': round(random, 1) if random is not None else None, **uncertainty(learned, frequent)}
+            'random_pct': round(random, 1) if random is not None else None, **uncertainty(learned, frequent),
+            'learning_curve': curve, 'curve_fit': fit}
 
 
 def main(argv=None):
@@ -68,6 +105,12 @@ def main(argv=None):
           f"{out['best_of_ci95']}, most frequent {out['frequent_pct']} {out['frequent_ci95']}, random "
           f"{out['random_pct']}; saved by one only {out['learned_only']} / {out['frequent_only']}, paired exact p "
           f"{out['paired_p']}")
+    print('pooled learning curve (best of, % of the avoidable): ' + ', '.join(
+        f"{c['train_situations']} situations: {c['best_of']}" for c in out['learning_curve']))
+    fit = out['curve_fit']
+    if fit:
+        print(f"log-linear fit: {fit['points_per_doubling']} points per doubling of the training situations; "
+              f"{fit['goal_pct']}% at {fit['situations_at_goal']} situations (an extrapolation)")
     print(json.dumps(out))
 
 

@@ -14,12 +14,19 @@ import policy_pool  # noqa: E402
 sys.path.pop(0)
 
 
-def row(seed, saves, random_pct):
+def curve_point(situations, saved, n):
+    """Return a learning-curve entry whose model saves ``saved`` of ``n`` avoidable situations (both: none)."""
+    return {'train_situations': situations, 'right': policy.pct(saved, n), 'both': 0.0,
+            'best_of': policy.pct(saved, n)}
+
+
+def row(seed, saves, random_pct, curve=None):
     """Return a policy.json row of a held-out set whose avoidable situations had (learned, frequent) ``saves``."""
     per = [{'situation': i, 'learned': a, 'frequent': b} for i, (a, b) in enumerate(saves)]
     n = len(saves)
-    return {'test_seed': seed, 'test_situations': n + 1, 'avoidable': n, 'train_situations': 100,
-            'train_episodes': 25000, 'grid': 11, 'both_grid': 4, 'grid_validation': None,
+    curve = curve or [curve_point(100, sum(a for a, _ in saves), n)]
+    return {'learning_curve': curve, 'test_seed': seed, 'test_situations': n + 1, 'avoidable': n,
+            'train_situations': 100, 'train_episodes': 25000, 'grid': 11, 'both_grid': 4, 'grid_validation': None,
             'random_pct': random_pct, 'frequent_pct': policy.pct(sum(b for _, b in saves), n),
             'avoided_pct_of_avoidable': {'best_of': policy.pct(sum(a for a, _ in saves), n)},
             'uncertainty': policy.uncertainty([a for a, _ in saves], [b for _, b in saves]), 'per_situation': per}
@@ -33,6 +40,23 @@ def test_pooling_counts_every_avoidable_situation_once():
     assert out['learned_pct'] == 71.4 and out['frequent_pct'] == 42.9       # 5 and 3 of 7
     assert out['random_pct'] == round((20.0 * 3 + 13.0 * 4) / 7, 1)
     assert (out['learned_only'], out['frequent_only']) == (3, 1) and out['paired_p'] == 0.625
+
+
+def test_the_learning_curves_pool_by_counts_and_fit_a_line_in_log_situations():
+    # 10 avoidable situations in each set; pooled 4, 6 and 8 of 20 at 25, 50 and 100 situations: 10 points a
+    # doubling, so 75% is 3.5 doublings past 100 (1131.4 situations). Sizes one set lacks are left out.
+    saves = [(True, False)] * 4 + [(False, False)] * 6
+    a = row(1002, saves, 10.0, [curve_point(25, 1, 10), curve_point(50, 3, 10), curve_point(100, 4, 10)])
+    b = row(1003, saves, 10.0, [curve_point(25, 3, 10), curve_point(40, 5, 10), curve_point(50, 3, 10),
+                                curve_point(100, 4, 10)])
+    out = policy_pool.pool([a, b])
+    assert [(c['train_situations'], c['best_of'], c['both']) for c in out['learning_curve']] == [
+        (25, 20.0, 0.0), (50, 30.0, 0.0), (100, 40.0, 0.0)]
+    assert out['curve_fit'] == {'points_per_doubling': 10.0, 'goal_pct': 75.0, 'situations_at_goal': 1132}
+    flat = [curve_point(25, 4, 10), curve_point(50, 4, 10), curve_point(100, 3, 10)]
+    assert policy_pool.pool([row(1002, saves, 10.0, flat), row(1003, saves, 10.0, flat)])['curve_fit'][
+        'situations_at_goal'] is None                                   # a falling line never reaches it
+    assert policy_pool.pool([row(1002, saves, 10.0), row(1003, saves, 10.0)])['curve_fit'] is None  # one size
 
 
 def test_what_cannot_be_pooled_is_refused():
