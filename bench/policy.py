@@ -67,6 +67,8 @@ def parse(argv=None):
                    help='choose the model on the first N situations of seed SEED, simulated on the grids')
     p.add_argument('--curve', type=int, default=4, help='learning-curve sizes (nested subsets of the training)')
     p.add_argument('--estimator', default='auto', choices=('auto',) + model.ESTIMATORS)
+    p.add_argument('--seeds', type=int, default=1,
+                   help='train the full-size model with this many classifier seeds (0..K-1): the spread of the figure')
     p.add_argument('--jobs', type=int, default=2)
     p.add_argument('--config', default=None)
     p.add_argument('--set', default=None, help='YAML mapping of config sections overriding the config')
@@ -74,8 +76,8 @@ def parse(argv=None):
     p.add_argument('--save-model', default=None, metavar='FILE', help='write the model of all training situations')
     p.add_argument('--publish', default=None, metavar='DIR', help='copy the small outputs into DIR')
     args = p.parse_args(argv)
-    if args.grid < 2 or args.both_grid < 2 or args.curve < 1 or args.chunk < 1 or args.jobs < 1:
-        p.error('--grid, --both-grid >= 2 and --curve, --chunk, --jobs >= 1 are required')
+    if args.grid < 2 or args.both_grid < 2 or min(args.curve, args.chunk, args.jobs, args.seeds) < 1:
+        p.error('--grid, --both-grid >= 2 and --curve, --chunk, --jobs, --seeds >= 1 are required')
     n_chunks = -(-args.train_situations // args.chunk)
     if args.train_seed <= args.test_seed < args.train_seed + n_chunks:
         p.error(f'--test-seed {args.test_seed} is one of the training seeds')
@@ -217,11 +219,16 @@ def main(argv=None):
                                     extra_meta={'train_situations': n})
             print(f"model on {n} training situations: " + ', '.join(
                 f"{h} {m['view']}/{m['estimator']}" for h, m in models[n].meta['hands'].items()), flush=True)
+        # Other classifier seeds of the full-size model, each chosen the same way (the figure's spread over them).
+        seeded = [models[sizes[-1]]] + [model.train(ts, grids, estimator=est, grid_validation=gv, seed=s,
+                                                    extra_meta={'train_situations': sizes[-1]})
+                                        for s in range(1, args.seeds)]
         outcomes = Outcomes(args, family, recs)
         picks = {n: [m.select(r['features']) for r in recs] for n, m in models.items()}
+        seed_picks = [picks[sizes[-1]]] + [[m.select(r['features']) for r in recs] for m in seeded[1:]]
         frequent = {h: data.most_frequent(ts, h, sc.cell_size) for h in data.HANDS}
         for i in range(len(recs)):
-            for sels in picks.values():
+            for sels in list(picks.values()) + seed_picks[1:]:
                 outcomes.want(i, 'right', sels[i].right.command)
                 outcomes.want(i, 'both', sels[i].both.command)
             for h, fr in frequent.items():
@@ -231,9 +238,10 @@ def main(argv=None):
     avoidable = [i for i, r in enumerate(recs) if any(r['right']) or any(r['both'])]
     n_av = len(avoidable)
 
-    def saved_by(n, which):
-        """Whether the policy of the model on ``n`` situations saves each avoidable held-out situation."""
-        return [outcomes.saves(i, *_choice(picks[n][i], which)) for i in avoidable]
+    def saved_by(n, which, sels=None):
+        """Whether the policy of the model on ``n`` situations (or of ``sels``) saves each avoidable situation."""
+        sels = picks[n] if sels is None else sels
+        return [outcomes.saves(i, *_choice(sels[i], which)) for i in avoidable]
 
     def policy_row(n):
         return {'train_situations': n, 'train_rows': int(models[n].meta['rows']),
@@ -251,8 +259,10 @@ def main(argv=None):
     learned = saved_by(sizes[-1], 'best_of')
     frequented = [bool(frequent[f_hand]) and outcomes.saves(i, f_hand, frequent[f_hand][0]) for i in avoidable]
     # Per avoidable situation, so that held-out sets can be pooled (and their paired test recomputed).
-    per_situation = [{'situation': i, 'learned': bool(a), 'frequent': bool(b)}
-                     for i, a, b in zip(avoidable, learned, frequented)]
+    by_seed = [saved_by(None, 'best_of', sels) for sels in seed_picks]
+    per_situation = [{'situation': i, 'learned': bool(a), 'frequent': bool(b),
+                      'learned_by_seed': [bool(s[k]) for s in by_seed]}
+                     for k, (i, a, b) in enumerate(zip(avoidable, learned, frequented))]
     row = {'bench': 'policy', 'family': family.name, 'train_situations': len(groups),
            'train_episodes': int(train_episodes), 'evals_per_task': args.evals_per_task,
            'grid_validation': {'sets': [list(v) for v in args.validate], 'situations': len(gv),
@@ -267,6 +277,7 @@ def main(argv=None):
            'frequent_contact': {h: (list(fr[0]) if fr else None) for h, fr in frequent.items()},
            'oracle_pct': 100.0 if n_av else None, 'learning_curve': curve,
            'uncertainty': uncertainty(learned, frequented), 'per_situation': per_situation,
+           'seed_spread': seed_spread(by_seed, n_av, seeded),
            'estimators': {h: m['estimator'] for h, m in models[sizes[-1]].meta['hands'].items()},
            'views': {h: m['view'] for h, m in models[sizes[-1]].meta['hands'].items()},
            'selected_by': {h: m['selected_by'] for h, m in models[sizes[-1]].meta['hands'].items()},
@@ -285,6 +296,16 @@ def main(argv=None):
         publish(args, row)
     print(json.dumps({k: row[k] for k in ('bench', 'train_situations', 'train_episodes', 'test_situations',
                                           'avoidable', 'avoided_pct_of_avoidable', 'random_pct', 'frequent_pct')}))
+
+
+def seed_spread(by_seed, n_av, seeded):
+    """Return the full-size model's best-of share per classifier seed (seed 0 is the reported one), and its spread."""
+    shares = [pct(sum(s), n_av) for s in by_seed]
+    known = [v for v in shares if v is not None]
+    return {'seeds': len(shares), 'best_of': shares, 'median': float(np.median(known)) if known else None,
+            'min': min(known) if known else None, 'max': max(known) if known else None,
+            'choices': [{h: f"{m.meta['hands'][h]['view']}/{m.meta['hands'][h]['estimator']}" for h in m.views}
+                        | {'hand_rule': m.hand_rule} for m in seeded]}
 
 
 def uncertainty(learned, frequent):
@@ -336,6 +357,10 @@ def report(row):
           f"only: learned {u['learned_only']}, most frequent {u['frequent_only']} (paired exact p {u['paired_p']})")
     print('\nlearning curve (best of, % of the avoidable):  '
           + ', '.join(f"{c['train_situations']} situations: {f(c['best_of'])}" for c in row['learning_curve']))
+    sp = row['seed_spread']
+    if sp['seeds'] > 1:
+        print(f"over {sp['seeds']} classifier seeds (best of): {', '.join(f(v) for v in sp['best_of'])}; median "
+              f"{f(sp['median'])}, range {f(sp['min'])}-{f(sp['max'])}")
     print(f"estimators: {row['estimators']}; views: {row['views']}; hand rule: {row['hand_rule']}; "
           f"{row['test_episodes']} held-out episodes; {row['minutes']} min")
 

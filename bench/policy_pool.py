@@ -77,10 +77,18 @@ def pool(rows):
     n = len(learned)
     random = sum(r['random_pct'] * r['avoidable'] for r in rows) / n if n else None
     curve, fit = pooled_curve(rows)
+    # The full-size model's other classifier seeds, pooled the same way, when every set has them.
+    counts = {len(p.get('learned_by_seed', [])) for r in rows for p in r['per_situation']}
+    spread = None
+    if len(counts) == 1 and min(counts) > 1 and n:
+        shares = [pct(sum(p['learned_by_seed'][k] for r in rows for p in r['per_situation']), n)
+                  for k in range(min(counts))]
+        spread = {'seeds': len(shares), 'best_of': shares, 'median': float(np.median(shares)), 'min': min(shares),
+                  'max': max(shares)}
     return {'bench': 'policy_pool', 'test_seeds': seeds, 'test_situations': sum(r['test_situations'] for r in rows),
             'avoidable': n, 'learned_pct': pct(sum(learned), n), 'frequent_pct': pct(sum(frequent), n),
             'random_pct': round(random, 1) if random is not None else None, **uncertainty(learned, frequent),
-            'learning_curve': curve, 'curve_fit': fit}
+            'learning_curve': curve, 'curve_fit': fit, 'seed_spread': spread}
 
 
 def main(argv=None):
@@ -107,6 +115,10 @@ def main(argv=None):
           f"{out['paired_p']}")
     print('pooled learning curve (best of, % of the avoidable): ' + ', '.join(
         f"{c['train_situations']} situations: {c['best_of']}" for c in out['learning_curve']))
+    sp = out['seed_spread']
+    if sp:
+        print(f"pooled over {sp['seeds']} classifier seeds: {sp['best_of']}; median {sp['median']}, range "
+              f"{sp['min']}-{sp['max']}")
     fit = out['curve_fit']
     if fit:
         print(f"log-linear fit: {fit['points_per_doubling']} points per doubling of the training situations; "

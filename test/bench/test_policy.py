@@ -110,7 +110,7 @@ def test_a_model_chosen_on_validation_grids(tmp_path):
     out = tmp_path / 'policy'
     cmd = [sys.executable, SCRIPT, '--analytic', '--out', str(out), '--train-situations', '4', '--chunk', '4',
            '--evals-per-task', '30', '--test-situations', '3', '--grid', '5', '--both-grid', '3', '--curve', '1',
-           '--jobs', '1', '--validate', '2000:2', '2001:1', '--publish', str(out / 'pub')]
+           '--jobs', '1', '--validate', '2000:2', '2001:1', '--seeds', '3', '--publish', str(out / 'pub')]
     r = subprocess.run(cmd, env=ros_test_env(), capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     full = json.load(open(out / 'pub' / 'policy-train4-val2000+2001-test1000.json'))
@@ -121,6 +121,16 @@ def test_a_model_chosen_on_validation_grids(tmp_path):
     assert 'model chosen on 3 validation situations' in r.stdout
     assert 'validation situation 2001/0' in r.stdout and 'held-out situation 1000/2' in r.stdout
     assert len(list(out.glob('test/*/s2000-1-g5-b3.json'))) == 1       # cached like the held-out grids
+    # Classifier seeds 0-2 of the full-size model: seed 0 is the reported figure; each share recounts.
+    policy = _bench_module()
+    spread, per = full['seed_spread'], full['per_situation']
+    assert spread['seeds'] == 3 and len(spread['choices']) == 3 and all('hand_rule' in c for c in spread['choices'])
+    assert spread['best_of'][0] == full['avoided_pct_of_avoidable']['best_of']
+    assert all(len(p['learned_by_seed']) == 3 and p['learned_by_seed'][0] == p['learned'] for p in per)
+    for k in range(3):
+        assert spread['best_of'][k] == policy.pct(sum(p['learned_by_seed'][k] for p in per), full['avoidable'])
+    assert spread['min'] <= spread['median'] <= spread['max']
+    assert 'over 3 classifier seeds (best of)' in r.stdout
 
 
 def test_validation_seeds_are_checked(capsys):
@@ -132,3 +142,6 @@ def test_validation_seeds_are_checked(capsys):
         with pytest.raises(SystemExit):
             policy.parse(['--validate'] + bad)
         assert says in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        policy.parse(['--seeds', '0'])
+    assert '--seeds >= 1' in capsys.readouterr().err

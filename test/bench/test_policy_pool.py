@@ -59,6 +59,18 @@ def test_the_learning_curves_pool_by_counts_and_fit_a_line_in_log_situations():
     assert policy_pool.pool([row(1002, saves, 10.0), row(1003, saves, 10.0)])['curve_fit'] is None  # one size
 
 
+def test_the_classifier_seeds_pool_per_seed():
+    a, b = row(1002, [(True, False), (False, False)], 10.0), row(1003, [(True, True), (True, False)], 10.0)
+    assert policy_pool.pool([a, b])['seed_spread'] is None                  # one seed: nothing to spread
+    seeds = {1002: [[True, False, True], [False, False, True]], 1003: [[True, True, False], [True, False, False]]}
+    for r in (a, b):
+        by_seed = seeds[r['test_seed']]
+        for p, s in zip(r['per_situation'], by_seed):
+            p['learned_by_seed'] = s
+    assert policy_pool.pool([a, b])['seed_spread'] == {'seeds': 3, 'best_of': [75.0, 25.0, 50.0], 'median': 50.0,
+                                                       'min': 25.0, 'max': 75.0}
+
+
 def test_what_cannot_be_pooled_is_refused():
     a = row(1002, [(True, False)], 20.0)
     with pytest.raises(ValueError, match='appears twice'):
