@@ -271,17 +271,35 @@ class Experiment:
     def finish(self, state=None, plots=True):
         """Write the final archives, summary and plots; close the log. Return the summary."""
         state = state or (STATE_DONE if self.done else STATE_STOPPED)
-        if self.curve and self.curve[-1]['evaluations'] != self.evaluations:
-            self.curve.append(progress_row(self.alg.archive, self.evaluations))
-        try:
-            summary = self.checkpoint(state)
-        finally:
-            self.log.close()                  # even if the summary fails: the folder's lock goes with it
+        kept = self._finished_summary() if self.evaluations == self.n_start and state == STATE_DONE else None
+        if kept is not None:        # done when opened: its summary keeps the rates and timings of the run that ran
+            self.log.close()
+            summary = kept
+        else:
+            summary = self._final_summary(state)
         if plots:
             from . import plots as pl
             pl.write_experiment_plots(self.folder, summary, self.archives(), self.space,
                                       self.cfg.scenario.cell_size, self.f_max)
         return summary
+
+    def _finished_summary(self):
+        """Return the summary.json of a finished run of this experiment, or None."""
+        path = os.path.join(self.folder, 'summary.json')
+        try:
+            old = res.read_json(path)
+        except (OSError, ValueError):
+            return None
+        ok = isinstance(old, dict) and old.get('state') == STATE_DONE and old.get('evaluations') == self.evaluations
+        return old if ok else None
+
+    def _final_summary(self, state):
+        if self.curve and self.curve[-1]['evaluations'] != self.evaluations:
+            self.curve.append(progress_row(self.alg.archive, self.evaluations))
+        try:
+            return self.checkpoint(state)
+        finally:
+            self.log.close()                  # even if the summary fails: the folder's lock goes with it
 
 
 def _episode_key(task, command):

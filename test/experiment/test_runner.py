@@ -79,9 +79,12 @@ def test_resume_after_a_kill_gives_the_uninterrupted_result(tmp_path, algorithm)
 
 def test_resuming_a_finished_experiment_runs_nothing(tmp_path):
     cfg = config()
-    run_all(tmp_path, cfg)
+    _, first = run_all(tmp_path, cfg)
     exp, s = run_all(tmp_path, cfg)
     assert exp.resumed == 120 and s['evaluations'] == 120 and len(log_rows(tmp_path)) == 120
+    # The summary is the run's that ran: its rate and timings are not overwritten by a resume that ran nothing.
+    assert first['evaluations_per_second'] > 0 and first['resumed_from'] == 0
+    assert s == first == json.load(open(tmp_path / 'summary.json'))
 
 
 def test_a_folder_of_another_experiment_is_refused(tmp_path):
