@@ -238,10 +238,12 @@ def main(argv=None):
     avoidable = [i for i, r in enumerate(recs) if any(r['right']) or any(r['both'])]
     n_av = len(avoidable)
 
-    def saved_by(n, which, sels=None):
-        """Whether the policy of the model on ``n`` situations (or of ``sels``) saves each avoidable situation."""
-        sels = picks[n] if sels is None else sels
+    def saved(sels, which):
+        """Whether the policy whose selections are ``sels`` saves each avoidable held-out situation."""
         return [outcomes.saves(i, *_choice(sels[i], which)) for i in avoidable]
+
+    def saved_by(n, which):
+        return saved(picks[n], which)
 
     def policy_row(n):
         return {'train_situations': n, 'train_rows': int(models[n].meta['rows']),
@@ -256,10 +258,10 @@ def main(argv=None):
     # The one most frequent contact overall: that of the hand set whose contact saved more training situations.
     f_hand = max(data.HANDS, key=lambda h: (frequent[h][1] if frequent[h] else -1, h == 'right'))
     test_episodes = sum(len(r['right']) + len(r['both']) for r in recs) + len(outcomes.known)
-    learned = saved_by(sizes[-1], 'best_of')
+    by_seed = [saved(sels, 'best_of') for sels in seed_picks]      # seed 0 first: the reported model
+    learned = by_seed[0]
     frequented = [bool(frequent[f_hand]) and outcomes.saves(i, f_hand, frequent[f_hand][0]) for i in avoidable]
     # Per avoidable situation, so that held-out sets can be pooled (and their paired test recomputed).
-    by_seed = [saved_by(None, 'best_of', sels) for sels in seed_picks]
     per_situation = [{'situation': i, 'learned': bool(a), 'frequent': bool(b),
                       'learned_by_seed': [bool(s[k]) for s in by_seed]}
                      for k, (i, a, b) in enumerate(zip(avoidable, learned, frequented))]
@@ -300,12 +302,16 @@ def main(argv=None):
 
 def seed_spread(by_seed, n_av, seeded):
     """Return the full-size model's best-of share per classifier seed (seed 0 is the reported one), and its spread."""
-    shares = [pct(sum(s), n_av) for s in by_seed]
-    known = [v for v in shares if v is not None]
-    return {'seeds': len(shares), 'best_of': shares, 'median': float(np.median(known)) if known else None,
-            'min': min(known) if known else None, 'max': max(known) if known else None,
+    return {**spread([pct(sum(s), n_av) for s in by_seed]),
             'choices': [{h: f"{m.meta['hands'][h]['view']}/{m.meta['hands'][h]['estimator']}" for h in m.views}
                         | {'hand_rule': m.hand_rule} for m in seeded]}
+
+
+def spread(shares):
+    """Return per-seed ``shares`` (percent, None where nothing was avoidable) with their median, min and max."""
+    known = [v for v in shares if v is not None]
+    return {'seeds': len(shares), 'best_of': shares, 'median': float(np.median(known)) if known else None,
+            'min': min(known) if known else None, 'max': max(known) if known else None}
 
 
 def uncertainty(learned, frequent):

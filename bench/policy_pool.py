@@ -24,7 +24,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
-from policy import pct, uncertainty  # noqa: E402
+from policy import pct, spread, uncertainty  # noqa: E402
 
 SAME = ('train_situations', 'train_episodes', 'grid', 'both_grid', 'grid_validation')
 GOAL_PCT = 75.0     # D-Reflex's share of the avoidable falls avoided
@@ -42,10 +42,10 @@ def pooled_curve(rows):
     sizes or more; ``situations_at_goal`` is where it reaches ``GOAL_PCT`` (None when it does not rise).
     """
     sizes = sorted(set.intersection(*({c['train_situations'] for c in r.get('learning_curve', [])} for r in rows)))
+    total = sum(r['avoidable'] for r in rows)
     curve = []
     for n in sizes:
         at = [next(c for c in r['learning_curve'] if c['train_situations'] == n) for r in rows]
-        total = sum(r['avoidable'] for r in rows)
         saved = {k: sum(_count(c[k], r['avoidable']) for c, r in zip(at, rows)) for k in ('right', 'both', 'best_of')}
         curve.append({'train_situations': n, **{k: pct(v, total) for k, v in saved.items()}})
     fit = None
@@ -79,16 +79,14 @@ def pool(rows):
     curve, fit = pooled_curve(rows)
     # The full-size model's other classifier seeds, pooled the same way, when every set has them.
     counts = {len(p.get('learned_by_seed', [])) for r in rows for p in r['per_situation']}
-    spread = None
+    seeds_spread = None
     if len(counts) == 1 and min(counts) > 1 and n:
-        shares = [pct(sum(p['learned_by_seed'][k] for r in rows for p in r['per_situation']), n)
-                  for k in range(min(counts))]
-        spread = {'seeds': len(shares), 'best_of': shares, 'median': float(np.median(shares)), 'min': min(shares),
-                  'max': max(shares)}
+        seeds_spread = spread([pct(sum(p['learned_by_seed'][k] for r in rows for p in r['per_situation']), n)
+                               for k in range(min(counts))])
     return {'bench': 'policy_pool', 'test_seeds': seeds, 'test_situations': sum(r['test_situations'] for r in rows),
             'avoidable': n, 'learned_pct': pct(sum(learned), n), 'frequent_pct': pct(sum(frequent), n),
             'random_pct': round(random, 1) if random is not None else None, **uncertainty(learned, frequent),
-            'learning_curve': curve, 'curve_fit': fit, 'seed_spread': spread}
+            'learning_curve': curve, 'curve_fit': fit, 'seed_spread': seeds_spread}
 
 
 def main(argv=None):
