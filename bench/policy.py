@@ -47,7 +47,7 @@ import yaml  # noqa: E402
 
 from mtmb_ros.procs import die_with_parent  # noqa: E402
 from mtmb_ros.reflex import candidates as cand  # noqa: E402
-from mtmb_ros.reflex import data, evaluation, model  # noqa: E402
+from mtmb_ros.reflex import data, evaluation, model, views  # noqa: E402
 from mtmb_ros.reflex.grid_validation import GridValidation  # noqa: E402
 
 
@@ -65,8 +65,16 @@ def parse(argv=None):
     p.add_argument('--both-grid', type=int, default=4, help='both-hands grid per axis (>= 2)')
     p.add_argument('--validate', nargs='*', default=[], metavar='SEED:N',
                    help='choose the model on the first N situations of seed SEED, simulated on the grids')
+    p.add_argument('--train-grids', nargs='*', default=[], metavar='SEED:N',
+                   help='train on the first N situations of seed SEED as well, simulated on the grids (dense labels)')
     p.add_argument('--curve', type=int, default=4, help='learning-curve sizes (nested subsets of the training)')
     p.add_argument('--estimator', default='auto', choices=('auto',) + model.ESTIMATORS)
+    p.add_argument('--view', default=None, choices=views.VIEWS, help='force the view (default: chosen)')
+    p.add_argument('--ensemble', type=int, default=1, help='average this many classifier seeds per model')
+    p.add_argument('--smooth', type=float, nargs=2, default=[0.0, 0.0], metavar=('RIGHT', 'BOTH'),
+                   help='rank contacts by the mean P(saved) around them (mtmb_ros/reflex/robust.py), sigma in m')
+    p.add_argument('--candidates', default='grid+solutions', choices=('grid', 'grid+solutions'),
+                   help='what the policy chooses among without --validate (with it: the grids)')
     p.add_argument('--seeds', type=int, default=1,
                    help='train the full-size model with this many classifier seeds (0..K-1): the spread of the figure')
     p.add_argument('--jobs', type=int, default=2)
@@ -76,20 +84,26 @@ def parse(argv=None):
     p.add_argument('--save-model', default=None, metavar='FILE', help='write the model of all training situations')
     p.add_argument('--publish', default=None, metavar='DIR', help='copy the small outputs into DIR')
     args = p.parse_args(argv)
-    if args.grid < 2 or args.both_grid < 2 or min(args.curve, args.chunk, args.jobs, args.seeds) < 1:
-        p.error('--grid, --both-grid >= 2 and --curve, --chunk, --jobs, --seeds >= 1 are required')
+    if args.grid < 2 or args.both_grid < 2 or min(args.curve, args.chunk, args.jobs, args.seeds, args.ensemble) < 1:
+        p.error('--grid, --both-grid >= 2 and --curve, --chunk, --jobs, --seeds, --ensemble >= 1 are required')
+    if not all(0 <= v < 1 for v in args.smooth):
+        p.error(f'--smooth takes two sigmas in metres in [0, 1), got {args.smooth}')
     n_chunks = -(-args.train_situations // args.chunk)
     if args.train_seed <= args.test_seed < args.train_seed + n_chunks:
         p.error(f'--test-seed {args.test_seed} is one of the training seeds')
-    if not args.train_situations and not args.train_folders:
-        p.error('no training data: --train-situations > 0 or --train-folders')
-    try:
-        args.validate = [(int(a), int(b)) for a, b in (v.split(':') for v in args.validate)]
-    except ValueError:
-        p.error(f'--validate takes SEED:N pairs of integers, got {" ".join(args.validate)}')
-    for seed, n in args.validate:
-        if n < 1 or seed == args.test_seed or args.train_seed <= seed < args.train_seed + n_chunks:
-            p.error(f'--validate {seed}:{n}: N >= 1, and the seed neither the held-out nor a training seed')
+    if not args.train_situations and not args.train_folders and not args.train_grids:
+        p.error('no training data: --train-situations > 0, --train-folders or --train-grids')
+    for flag in ('validate', 'train_grids'):
+        try:
+            setattr(args, flag, [(int(a), int(b)) for a, b in (v.split(':') for v in getattr(args, flag))])
+        except ValueError:
+            p.error(f'--{flag.replace("_", "-")} takes SEED:N pairs of integers, got {" ".join(getattr(args, flag))}')
+    dense = {seed for seed, _ in args.train_grids}
+    for flag, seed, n in [('validate', *v) for v in args.validate] + [('train-grids', *v) for v in args.train_grids]:
+        if n < 1 or seed == args.test_seed or args.train_seed <= seed < args.train_seed + n_chunks or (
+                flag == 'validate' and seed in dense):
+            p.error(f'--{flag} {seed}:{n}: N >= 1, and the seed neither the held-out, a training nor a '
+                    'grid-training seed')
     return args
 
 
@@ -141,57 +155,6 @@ def test_records(args, family, pool, seed=None, n=None, label='held-out'):
     return recs
 
 
-class Outcomes:
-    """Whether a contact saves a held-out situation: the grid's answer, else an extra episode (cached)."""
-
-    def __init__(self, args, family, recs):
-        sc = family.cfg.scenario
-        self.grids = {'right': cand.grid('right', sc, args.grid), 'both': cand.grid('both', sc, args.both_grid)}
-        self.family, self.recs = family, recs
-        self.path = os.path.join(os.path.abspath(args.out), 'test', f'c{family.key()}',
-                                 f'extra-s{args.test_seed}.jsonl')
-        self.known = {}
-        if os.path.exists(self.path):
-            with open(self.path) as f:
-                for line in f:
-                    d = json.loads(line)
-                    self.known[(d['situation'], d['hands'], tuple(d['command']))] = d['saved']
-        self.wanted = set()
-        self.extra_episodes = 0
-
-    def _grid_index(self, hands, command):
-        d = np.abs(self.grids[hands] - np.asarray(command)).max(axis=1)
-        k = int(np.argmin(d))
-        return k if d[k] < 1e-9 else None
-
-    def want(self, i, hands, command):
-        """Note a contact to know on held-out situation ``i`` (an episode unless it is on the grid or known)."""
-        key = (i, hands, tuple(round(float(c), 9) for c in command))
-        if self._grid_index(hands, command) is None and key not in self.known:
-            self.wanted.add(key)
-
-    def run(self, pool):
-        """Simulate the wanted contacts (one job per situation) and append them to the cache."""
-        per = {}
-        for i, h, c in sorted(self.wanted):
-            per.setdefault(i, []).append((h, c))
-        jobs = [(self.family, self.recs[i], cmds) for i, cmds in per.items()]
-        os.makedirs(os.path.dirname(self.path), exist_ok=True)
-        with open(self.path, 'a') as f:
-            for (i, cmds), saved in zip(per.items(), pool.imap(evaluation.extra_outcomes, jobs)):
-                for (h, c), s in zip(cmds, saved):
-                    self.known[(i, h, c)] = bool(s)
-                    f.write(json.dumps({'situation': i, 'hands': h, 'command': list(c), 'saved': bool(s)}) + '\n')
-                    self.extra_episodes += 1
-        self.wanted.clear()
-
-    def saves(self, i, hands, command):
-        k = self._grid_index(hands, command)
-        if k is not None:
-            return bool(self.recs[i][hands][k])
-        return self.known[(i, hands, tuple(round(float(c), 9) for c in command))]
-
-
 def pct(a, b):
     return round(100.0 * a / b, 1) if b else None
 
@@ -204,26 +167,33 @@ def main(argv=None):
     family = evaluation.Family('analytic' if args.analytic else 'talos', args.config, overrides or {})
     os.makedirs(args.out, exist_ok=True)
     with _pool(args) as pool:
-        ts, train_episodes = training_set(args, family, pool)
+        ts, train_episodes = training_set(args, family, pool) if args.train_situations or args.train_folders else (
+            None, 0)
         recs = test_records(args, family, pool)
         sc = family.cfg.scenario
         grids = {'right': cand.grid('right', sc, args.grid), 'both': cand.grid('both', sc, args.both_grid)}
+        dense = [r for seed, n in args.train_grids for r in test_records(args, family, pool, seed, n, 'grid training')]
+        if dense:       # every grid contact of these situations is a row, and its episode a training cost
+            ds = data.from_grid_records(dense, grids, family.feature_names(), family.name)
+            ts = ds if ts is None else data.merge([ts, ds])
+            train_episodes += len(ds)
         val = [r for seed, n in args.validate for r in test_records(args, family, pool, seed, n, 'validation')]
         gv = GridValidation.from_records(val, grids) if val else None
         groups = ts.situations()
         sizes = sorted({max(1, round(len(groups) * k / args.curve)) for k in range(1, args.curve + 1)})
         est = None if args.estimator == 'auto' else args.estimator
+        how = {'estimator': est, 'view': args.view, 'grid_validation': gv, 'ensemble': args.ensemble,
+               'smoothing': dict(zip(data.HANDS, args.smooth)), 'solutions': args.candidates == 'grid+solutions'}
         models = {}
         for n in sizes:
-            models[n] = model.train(ts.subset(groups[:n]), grids, estimator=est, grid_validation=gv,
-                                    extra_meta={'train_situations': n})
+            models[n] = model.train(ts.subset(groups[:n]), grids, extra_meta={'train_situations': n}, **how)
             print(f"model on {n} training situations: " + ', '.join(
                 f"{h} {m['view']}/{m['estimator']}" for h, m in models[n].meta['hands'].items()), flush=True)
         # Other classifier seeds of the full-size model, each chosen the same way (the figure's spread over them).
-        seeded = [models[sizes[-1]]] + [model.train(ts, grids, estimator=est, grid_validation=gv, seed=s,
-                                                    extra_meta={'train_situations': sizes[-1]})
-                                        for s in range(1, args.seeds)]
-        outcomes = Outcomes(args, family, recs)
+        seeded = [models[sizes[-1]]] + [model.train(ts, grids, seed=s, extra_meta={'train_situations': sizes[-1]},
+                                                    **how) for s in range(1, args.seeds)]
+        outcomes = evaluation.Outcomes(os.path.join(os.path.abspath(args.out), 'test', f'c{family.key()}',
+                                                    f'extra-s{args.test_seed}.jsonl'), grids, family, recs)
         picks = {n: [m.select(r['features']) for r in recs] for n, m in models.items()}
         seed_picks = [picks[sizes[-1]]] + [[m.select(r['features']) for r in recs] for m in seeded[1:]]
         frequent = {h: data.most_frequent(ts, h, sc.cell_size) for h in data.HANDS}
@@ -245,8 +215,11 @@ def main(argv=None):
     def saved_by(n, which):
         return saved(picks[n], which)
 
+    dense_seeds = {seed for seed, _ in args.train_grids}
+
     def policy_row(n):
         return {'train_situations': n, 'train_rows': int(models[n].meta['rows']),
+                'grid_situations': sum(ts.groups[g][0] in dense_seeds for g in groups[:n]),
                 **{k: pct(sum(saved_by(n, k)), n_av) for k in ('right', 'both', 'best_of')}}
     curve = [policy_row(n) for n in sizes]
     full = curve[-1]
@@ -267,6 +240,10 @@ def main(argv=None):
                      for k, (i, a, b) in enumerate(zip(avoidable, learned, frequented))]
     row = {'bench': 'policy', 'family': family.name, 'train_situations': len(groups),
            'train_episodes': int(train_episodes), 'evals_per_task': args.evals_per_task,
+           'grid_training': {'sets': [list(v) for v in args.train_grids], 'situations': len(dense),
+                             'episodes': sum(len(r['right']) + len(r['both']) for r in dense)} if dense else None,
+           'recipe': {'view': args.view, 'estimator': est, 'ensemble': args.ensemble,
+                      'smoothing': dict(zip(data.HANDS, args.smooth)), 'candidates': args.candidates},
            'grid_validation': {'sets': [list(v) for v in args.validate], 'situations': len(gv),
                                'episodes': gv.episodes} if gv is not None else None,
            'training_cost_episodes': int(train_episodes) + (gv.episodes if gv is not None else 0),
@@ -346,6 +323,10 @@ def report(row):
     print(f"\n{row['test_situations']} held-out situations, {row['avoidable']} avoidable "
           f"({row['avoidable_right']} with the right hand); {row['train_situations']} training situations, "
           f"{row['train_episodes']} training episodes ({row['evals_per_task']} per task)")
+    if row['grid_training']:
+        g = row['grid_training']
+        print(f"of which {g['situations']} situations on the grids (seed, count: {g['sets']}), {g['episodes']} episodes"
+              f"; recipe {row['recipe']}")
     if row['grid_validation']:
         v = row['grid_validation']
         print(f"model chosen on {v['situations']} validation situations (seed, count: {v['sets']}), "
@@ -376,6 +357,9 @@ def publish(args, row):
     os.makedirs(args.publish, exist_ok=True)
     n = row['train_situations']
     val = '-val' + '+'.join(str(s) for s, _ in args.validate) if args.validate else ''
+    val = ('-grids' + '+'.join(str(s) for s, _ in args.train_grids) if args.train_grids else '') + val
+    if args.ensemble > 1 or any(args.smooth):
+        val += f"-ens{args.ensemble}-smooth{'+'.join(f'{v:g}' for v in args.smooth)}"
     with open(os.path.join(args.publish, f"policy-train{n}{val}-test{row['test_seed']}.json"), 'w') as f:
         json.dump(row, f, indent=1)
     if args.save_model and os.path.exists(args.save_model + '.json'):

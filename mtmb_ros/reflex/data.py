@@ -92,6 +92,37 @@ def _from_rows(rows: Iterable[Mapping[str, Any]], features_of: Callable[[Key], O
                        np.array([index[k] for k in keys], dtype=int), groups, family)
 
 
+def from_grid_records(records: Sequence[Mapping[str, Any]], grids: Mapping[str, np.ndarray],
+                      feature_names: Sequence[str], family: str = 'talos') -> TrainingSet:
+    """Build a set from dense-grid situations (``evaluation.test_grid`` records): a row per grid contact.
+
+    Such labels are what D-Reflex trained on: every contact of a situation, not those a search chose to try.
+    """
+    fx, hands, cmds, saved, keys = [], [], [], [], []
+    for r in records:
+        key = (int(r['seed']), int(r['situation']))
+        for h in HANDS:
+            g = np.asarray(grids[h], dtype=float)
+            ok = np.asarray(r[h], dtype=bool)
+            if ok.shape != (len(g),):
+                raise ValueError(f'situation {key} has {ok.size} {h} outcomes for a grid of {len(g)}')
+            c = np.full((len(g), 4), np.nan)
+            c[:, :g.shape[1]] = g
+            fx.append(np.broadcast_to(np.asarray(r['features'], dtype=float), (len(g), len(feature_names))))
+            hands.append(np.full(len(g), HANDS.index(h), dtype=np.int8))
+            cmds.append(c)
+            saved.append(ok)
+            keys.extend([key] * len(g))
+    groups = sorted(set(keys))
+    index = {k: i for i, k in enumerate(groups)}
+    n_f = len(feature_names)
+    return TrainingSet(list(feature_names), np.vstack(fx).reshape(-1, n_f) if fx else np.zeros((0, n_f)),
+                       np.concatenate(hands) if hands else np.zeros(0, np.int8),
+                       np.vstack(cmds) if cmds else np.zeros((0, 4)),
+                       np.concatenate(saved) if saved else np.zeros(0, bool),
+                       np.array([index[k] for k in keys], dtype=int), groups, family)
+
+
 def merge(sets: Sequence[TrainingSet]) -> TrainingSet:
     """Concatenate sets of the same features; a situation in several sets is one group."""
     if not sets:

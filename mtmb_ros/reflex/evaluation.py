@@ -6,7 +6,8 @@ Each function takes one picklable job and builds what it needs in its own proces
   seed ``seed``, situations ``0..n-1``, both hand sets), resumable from its log; writes the situation features
   (``features.json``) beside its results;
 - :func:`test_grid`: every contact of the dense grids on one held-out situation (saved or not), cached;
-- :func:`extra_outcomes`: the contacts a policy or a baseline picks off the grid.
+- :func:`extra_outcomes`: the contacts a policy or a baseline picks off the grid;
+- :class:`Outcomes`: whether a contact saves a held-out situation, from its grid or those extra episodes.
 
 A *family* is where episodes come from: Talos (the physics) or the analytic test family (microseconds, a check
 of the tooling, never a result about Talos).
@@ -205,3 +206,53 @@ def extra_outcomes(job: Tuple[Family, Dict[str, Any], List[Tuple[str, Tuple[floa
     family, rec, commands = job
     s, _ = family.situation(rec['seed'], rec['situation'], rec.get('describe'))
     return [family.saves(s, h, c) for h, c in commands]
+
+
+class Outcomes:
+    """Whether a contact saves a held-out situation: the grid's answer, else an extra episode (cached)."""
+
+    def __init__(self, path: str, grids: Dict[str, np.ndarray], family: Family,
+                 recs: Sequence[Dict[str, Any]]) -> None:
+        """Answer from ``recs`` (:func:`test_grid` records on ``grids``), and from the episode cache ``path``."""
+        self.grids, self.family, self.recs, self.path = grids, family, recs, path
+        self.known: Dict[Tuple[int, str, Tuple[float, ...]], bool] = {}
+        if os.path.exists(self.path):
+            with open(self.path) as f:
+                for line in f:
+                    d = json.loads(line)
+                    self.known[(d['situation'], d['hands'], tuple(d['command']))] = d['saved']
+        self.wanted: set = set()
+        self.extra_episodes = 0
+
+    def _grid_index(self, hands: str, command: Sequence[float]) -> Optional[int]:
+        d = np.abs(self.grids[hands] - np.asarray(command)).max(axis=1)
+        k = int(np.argmin(d))
+        return k if d[k] < 1e-9 else None
+
+    def want(self, i: int, hands: str, command: Sequence[float]) -> None:
+        """Note a contact to know on held-out situation ``i`` (an episode unless it is on the grid or known)."""
+        key = (i, hands, tuple(round(float(c), 9) for c in command))
+        if self._grid_index(hands, command) is None and key not in self.known:
+            self.wanted.add(key)
+
+    def run(self, pool: Any) -> None:
+        """Simulate the wanted contacts (one job per situation) and append them to the cache."""
+        per: Dict[int, List[Tuple[str, Tuple[float, ...]]]] = {}
+        for i, h, c in sorted(self.wanted):
+            per.setdefault(i, []).append((h, c))
+        jobs = [(self.family, self.recs[i], cmds) for i, cmds in per.items()]
+        os.makedirs(os.path.dirname(self.path), exist_ok=True)
+        with open(self.path, 'a') as f:
+            for (i, cmds), saved in zip(per.items(), pool.imap(extra_outcomes, jobs)):
+                for (h, c), s in zip(cmds, saved):
+                    self.known[(i, h, c)] = bool(s)
+                    f.write(json.dumps({'situation': i, 'hands': h, 'command': list(c), 'saved': bool(s)}) + '\n')
+                    self.extra_episodes += 1
+        self.wanted.clear()
+
+    def saves(self, i: int, hands: str, command: Sequence[float]) -> bool:
+        """Return whether ``command`` of ``hands`` saves held-out situation ``i`` (grid or simulated)."""
+        k = self._grid_index(hands, command)
+        if k is not None:
+            return bool(self.recs[i][hands][k])
+        return self.known[(i, hands, tuple(round(float(c), 9) for c in command))]

@@ -23,18 +23,18 @@ import json
 import os
 import platform
 import time
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from . import features as feat
-from . import reach, views as vw
+from . import reach, robust, views as vw
 from .data import HANDS, solution_commands, TrainingSet
+from .estimators import Constant, ESTIMATORS, fit as _fit, make_estimator  # noqa: F401 (the model's names)
 from .grid_validation import best as grid_best, best_rule, GridValidation, hand_rule_scores, HAND_RULES, policy_score
 
-FORMAT = 'mtmb_ros reflex model 2'
-ESTIMATORS = ('hgb', 'hgb_smooth', 'mlp', 'logistic')
+FORMAT = 'mtmb_ros reflex model 3'
 
 
 class ModelFileError(ValueError):
@@ -69,45 +69,6 @@ class Selection:
         return self.both if self.both.probability > self.right.probability else self.right
 
 
-class Constant:
-    """A classifier that always predicts its training prior (a hand set with a single class)."""
-
-    def __init__(self, p: float) -> None:
-        """Predict probability ``p`` of the positive class for every row."""
-        self.p = float(p)
-
-    def predict_proba(self, x: np.ndarray) -> np.ndarray:
-        """Return (n, 2) probabilities."""
-        n = np.asarray(x).shape[0]
-        return np.column_stack([np.full(n, 1.0 - self.p), np.full(n, self.p)])
-
-
-def make_estimator(name: str, seed: int = 0) -> Any:
-    """Return an unfitted scikit-learn classifier: 'hgb', 'hgb_smooth', 'mlp' or 'logistic'.
-
-    'hgb_smooth' is gradient boosting held back (small trees, large leaves, strong L2, few slow steps): with tens
-    of training situations the situation features overfit, and grouped validation on unseen situations scored
-    the default 'hgb' worse than the constant prior in log loss.
-    """
-    from sklearn.ensemble import HistGradientBoostingClassifier
-    from sklearn.linear_model import LogisticRegression
-    from sklearn.neural_network import MLPClassifier
-    from sklearn.pipeline import make_pipeline
-    from sklearn.preprocessing import StandardScaler
-    if name == 'hgb':
-        return HistGradientBoostingClassifier(max_iter=150, learning_rate=0.1, max_leaf_nodes=15,
-                                              l2_regularization=1.0, random_state=seed)
-    if name == 'hgb_smooth':
-        return HistGradientBoostingClassifier(max_iter=60, learning_rate=0.05, max_leaf_nodes=7, min_samples_leaf=200,
-                                              l2_regularization=10.0, random_state=seed)
-    if name == 'mlp':
-        return make_pipeline(StandardScaler(), MLPClassifier(hidden_layer_sizes=(64, 64), alpha=1e-3,
-                                                             max_iter=200, random_state=seed))
-    if name == 'logistic':
-        return make_pipeline(StandardScaler(), LogisticRegression(C=1.0, max_iter=2000))
-    raise ValueError(f'unknown estimator {name!r}; known: {", ".join(ESTIMATORS)}')
-
-
 @dataclass
 class ReflexModel:
     """A trained reflex: per hand set a classifier, its view and its candidate commands, with the training metadata."""
@@ -118,6 +79,7 @@ class ReflexModel:
     meta: Dict[str, Any] = field(default_factory=dict)
     views: Dict[str, str] = field(default_factory=lambda: {h: 'situation' for h in HANDS})
     hand_rule: str = 'probability'
+    smoothing: Dict[str, float] = field(default_factory=lambda: {h: 0.0 for h in HANDS})
 
     def probabilities(self, features: ArrayLike, hands: str, commands: ArrayLike) -> np.ndarray:
         """Return P(saved) of each command (rows of ``commands``) of ``hands`` in the situation ``features``."""
@@ -129,10 +91,28 @@ class ReflexModel:
         inputs = vw.inputs(view, x, c, self.feature_names, hw)
         return np.asarray(self.estimators[hands].predict_proba(inputs)[:, 1], dtype=float)
 
+    def scores(self, features: ArrayLike, hands: str, commands: ArrayLike) -> np.ndarray:
+        """Return what the policy ranks commands of ``hands`` by: P(saved), averaged over a neighbourhood.
+
+        The neighbourhood is :mod:`.robust`'s, of ``smoothing[hands]`` metres (0: the probability itself),
+        within the range of the model's candidates.
+        """
+        d = 2 if hands == 'right' else 4
+        c = np.asarray(commands, dtype=float).reshape(-1, d)
+        sigma = float(self.smoothing.get(hands, 0.0))
+        if sigma <= 0:
+            return self.probabilities(features, hands, c)
+        x = feat.check(features, self.feature_names)
+        box = self.candidates[hands]
+        return robust.scores(lambda pts: self.probabilities(x, hands, pts), c, sigma, box.min(axis=0), box.max(axis=0))
+
     def choose(self, features: ArrayLike, hands: str, candidates: Optional[ArrayLike] = None) -> Choice:
-        """Return the candidate of ``hands`` with the highest P(saved) (the model's candidates by default)."""
+        """Return the candidate of ``hands`` with the highest score (the model's candidates by default).
+
+        Its probability is that score: with smoothing, the mean P(saved) around the contact.
+        """
         c = self.candidates[hands] if candidates is None else np.asarray(candidates, dtype=float)
-        p = self.probabilities(features, hands, c)
+        p = self.scores(features, hands, c)
         k = int(np.argmax(p))
         return Choice(hands, tuple(float(v) for v in c[k]), float(p[k]))
 
@@ -150,7 +130,8 @@ class ReflexModel:
         payload = {'format': FORMAT, 'versions': versions(sklearn.__version__),
                    'feature_names': list(self.feature_names), 'estimators': self.estimators,
                    'candidates': {h: np.asarray(c, dtype=float) for h, c in self.candidates.items()},
-                   'views': dict(self.views), 'hand_rule': self.hand_rule, 'meta': self.meta}
+                   'views': dict(self.views), 'hand_rule': self.hand_rule, 'smoothing': dict(self.smoothing),
+                   'meta': self.meta}
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
         tmp = path + '.tmp'
         joblib.dump(payload, tmp, compress=3)
@@ -158,7 +139,7 @@ class ReflexModel:
         with open(path + '.json', 'w') as f:
             json.dump({'format': FORMAT, 'versions': payload['versions'], 'feature_names': self.feature_names,
                        'candidates': {h: len(c) for h, c in self.candidates.items()}, 'views': self.views,
-                       'hand_rule': self.hand_rule, 'meta': self.meta},
+                       'hand_rule': self.hand_rule, 'smoothing': self.smoothing, 'meta': self.meta},
                       f, indent=1, default=_jsonable)
 
 
@@ -194,9 +175,17 @@ def load_model(path: str) -> ReflexModel:
     rule = payload.get('hand_rule', 'probability')       # files written before the rule was chosen: the old one
     if rule not in HAND_RULES:
         raise ModelFileError(f'model file {path!r} has hand rule {rule!r}; known: {", ".join(HAND_RULES)}')
+    smoothing = payload.get('smoothing') or {}
+    try:
+        smoothing = {h: float(smoothing.get(h, 0.0)) for h in HANDS}
+    except (TypeError, ValueError, AttributeError):
+        smoothing = {}
+    if len(smoothing) != len(HANDS) or not all(np.isfinite(v) and v >= 0 for v in smoothing.values()):
+        raise ModelFileError(f'model file {path!r} has smoothing {payload.get("smoothing")!r}; expected metres >= 0 '
+                             'per hand set')
     return ReflexModel(list(payload.get('feature_names') or ()), est,
                        {h: np.asarray(c, dtype=float) for h, c in cand.items()},
-                       dict(payload.get('meta') or {}), {h: str(views[h]) for h in HANDS}, rule)
+                       dict(payload.get('meta') or {}), {h: str(views[h]) for h in HANDS}, rule, smoothing)
 
 
 def _jsonable(o: Any) -> Any:
@@ -267,26 +256,22 @@ def best(scores: Dict[str, Dict[str, Optional[float]]]) -> str:
     return min(scores, key=lambda k: (-(scores[k]['top1'] or 0.0), scores[k]['log_loss'] or 0.0, k))
 
 
-def _fit(name: str, x: np.ndarray, y: np.ndarray, seed: int) -> Any:
-    import warnings
-    from sklearn.exceptions import ConvergenceWarning
-    if len(np.unique(y)) < 2:
-        return Constant(float(y.mean()) if len(y) else 0.0)
-    with warnings.catch_warnings():
-        warnings.simplefilter('ignore', ConvergenceWarning)    # the MLP's iteration cap: validation judges it
-        return make_estimator(name, seed).fit(x, y)
-
-
 def train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str] = None, folds: int = 5,
           seed: int = 0, extra_meta: Optional[Dict[str, Any]] = None, view: Optional[str] = None,
-          grid_validation: Optional[GridValidation] = None) -> ReflexModel:
-    """Train a reflex on ``ts``; its candidates are ``grids[hands]`` plus the training solutions.
+          grid_validation: Optional[GridValidation] = None, ensemble: int = 1,
+          smoothing: Optional[Dict[str, float]] = None, solutions: bool = True) -> ReflexModel:
+    """Train a reflex on ``ts``; its candidates are ``grids[hands]`` plus the training solutions (``solutions``).
 
     ``estimator`` and ``view`` None are chosen per hand set by grouped cross-validation (see :func:`validate`
     and :func:`best`), or, given ``grid_validation``, by what the policy saves on its situations
     (:mod:`.grid_validation`); the candidates are then the validation grids alone, so that the policy is the one
-    validated. A name forces either. Fitting uses one thread (:func:`one_thread`).
+    validated. A name forces either. ``ensemble`` > 1 averages that many classifier seeds
+    (:class:`.estimators.Ensemble`); ``smoothing`` (metres per hand set) makes the policy rank contacts by
+    :mod:`.robust`'s neighbourhood score, in validation as in use. Fitting uses one thread (:func:`one_thread`).
     """
+    smoothing = {h: float((smoothing or {}).get(h, 0.0)) for h in HANDS}
+    if ensemble < 1 or not all(np.isfinite(v) and v >= 0 for v in smoothing.values()):
+        raise ValueError(f'ensemble must be >= 1 and smoothing metres >= 0, got {ensemble} and {smoothing}')
     if view is not None and view not in vw.available(ts.feature_names):
         raise ValueError(f'view {view!r} is not available with these features; '
                          f'available: {", ".join(vw.available(ts.feature_names))}')
@@ -296,35 +281,41 @@ def train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str
                              f'{len(ts.feature_names)}')
         grids = grid_validation.grids
     with one_thread():
-        return _train(ts, grids, estimator, folds, seed, extra_meta, view, grid_validation)
+        return _train(ts, grids, estimator, folds, seed, extra_meta, view, grid_validation,
+                      {'ensemble': ensemble, 'smoothing': smoothing, 'solutions': solutions})
 
 
 def grid_scores(ts: TrainingSet, hands: str, gv: GridValidation, names: Sequence[str] = ESTIMATORS,
-                views: Optional[Sequence[str]] = None, seed: int = 0) -> Tuple[Dict[str, Any], Dict[str, Any]]:
+                views: Optional[Sequence[str]] = None, seed: int = 0, ensemble: int = 1,
+                sigma: float = 0.0) -> Tuple[Dict[str, Any], Dict[str, Any]]:
     """Fit each estimator on each view of every row of ``hands``; score its policy on ``gv``'s grids.
 
     Returns ``({'view/estimator': policy score}, {'view/estimator': fitted classifier})``
-    (:func:`.grid_validation.policy_score`).
+    (:func:`.grid_validation.policy_score`); ``sigma`` > 0 ranks a grid by its :mod:`.robust` scores.
     """
     idx = ts.rows(hands)
     y = ts.saved[idx].astype(int)
     grid, n = gv.grids[hands], len(gv)
-    x = np.repeat(gv.features, len(grid), axis=0)
-    c = np.tile(grid, (n, 1))
-    hw = None
+    hw = [reach.hands_on_wall(f, ts.feature_names) for f in gv.features] if any(
+        v.startswith('reach') for v in views or vw.available(ts.feature_names)) else [None] * n
     scores: Dict[str, Dict[str, Any]] = {}
     fitted: Dict[str, Any] = {}
     for view in views or vw.available(ts.feature_names):
-        if view.startswith('reach') and hw is None:     # the hands' wall positions, once per situation
-            hw = np.repeat([reach.hands_on_wall(f, ts.feature_names) for f in gv.features], len(grid), axis=0)
-        inputs = vw.inputs(view, x, c, ts.feature_names, hw if view.startswith('reach') else None)
         train_x = view_inputs(ts, hands, idx, view)
         for name in names:
             key = f'{view}/{name}'
-            fitted[key] = _fit(name, train_x, y, seed)
-            p = np.asarray(fitted[key].predict_proba(inputs)[:, 1], dtype=float).reshape(n, len(grid))
+            fitted[key] = _fit(name, train_x, y, seed, ensemble)
+            p = np.array([robust.scores(_probability(fitted[key], view, f, h, ts.feature_names), grid, sigma,
+                                        grid.min(axis=0), grid.max(axis=0)) for f, h in zip(gv.features, hw)])
             scores[key] = policy_score(p, gv.saved[hands])
     return scores, fitted
+
+
+def _probability(est: Any, view: str, features: np.ndarray, hands_on_wall: Optional[np.ndarray],
+                 names: Sequence[str]) -> Callable[[np.ndarray], np.ndarray]:
+    """Return P(saved) of commands in one situation, for a classifier of ``view``."""
+    hw = hands_on_wall if view.startswith('reach') else None
+    return lambda c: np.asarray(est.predict_proba(vw.inputs(view, features, c, names, hw))[:, 1], dtype=float)
 
 
 def one_thread() -> Any:
@@ -341,7 +332,8 @@ def one_thread() -> Any:
 
 
 def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str], folds: int, seed: int,
-           extra_meta: Optional[Dict[str, Any]], view: Optional[str], gv: Optional[GridValidation]) -> ReflexModel:
+           extra_meta: Optional[Dict[str, Any]], view: Optional[str], gv: Optional[GridValidation],
+           opts: Dict[str, Any]) -> ReflexModel:
     t0 = time.perf_counter()
     estimators: Dict[str, Any] = {}
     candidates: Dict[str, np.ndarray] = {}
@@ -355,7 +347,7 @@ def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[st
         names, only = [estimator] if estimator else ESTIMATORS, [view] if view else None
         key, how = f'{view}/{estimator}', 'forced'      # a choice over a forced name keeps that name
         if gv is not None and (estimator is None or view is None) and len(np.unique(y)) > 1:
-            scores, fitted = grid_scores(ts, hands, gv, names, only, seed)
+            scores, fitted = grid_scores(ts, hands, gv, names, only, seed, opts['ensemble'], opts['smoothing'][hands])
             key, how = grid_best(scores), 'grid validation'
         elif estimator is None or view is None:
             scores = validate(ts, hands, names=names, folds=folds, seed=seed, views=only)
@@ -363,10 +355,11 @@ def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[st
             how = 'grouped cross-validation'
         chosen, name = key.split('/')
         views[hands] = chosen
-        estimators[hands] = fitted[key] if key in fitted else _fit(name, view_inputs(ts, hands, idx, chosen), y, seed)
+        estimators[hands] = fitted[key] if key in fitted else _fit(name, view_inputs(ts, hands, idx, chosen), y, seed,
+                                                                   opts['ensemble'])
         sols = solution_commands(ts, hands)
         grid = np.asarray(grids[hands], dtype=float).reshape(-1, sols.shape[1])
-        candidates[hands] = np.vstack([grid, sols]) if len(sols) and gv is None else grid
+        candidates[hands] = np.vstack([grid, sols]) if len(sols) and gv is None and opts['solutions'] else grid
         per_hand[hands] = {
             'estimator': 'constant' if isinstance(estimators[hands], Constant) else name, 'view': chosen,
             'rows': int(len(idx)), 'saved_rows': int(y.sum()),
@@ -380,9 +373,10 @@ def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[st
             'train_seconds': round(time.perf_counter() - t0, 2),
             **({'grid_validation': {'situations': len(gv), 'episodes': gv.episodes}} if gv is not None else {}),
             **(extra_meta or {})}
-    m = ReflexModel(list(ts.feature_names), estimators, candidates, meta, views)
+    meta['ensemble'], meta['smoothing'] = opts['ensemble'], opts['smoothing']
+    m = ReflexModel(list(ts.feature_names), estimators, candidates, meta, views, smoothing=opts['smoothing'])
     if gv is not None:        # which contact to offer first, chosen on the validation grids too
-        p = {h: np.array([m.probabilities(x, h, gv.grids[h]) for x in gv.features]) for h in HANDS}
+        p = {h: np.array([m.scores(x, h, gv.grids[h]) for x in gv.features]) for h in HANDS}
         rules = hand_rule_scores(p, gv.saved)
         m.hand_rule = best_rule(rules)
         meta['hand_rule'] = {'chosen': m.hand_rule, 'validation': rules}

@@ -133,6 +133,28 @@ def test_a_model_chosen_on_validation_grids(tmp_path):
     assert 'over 3 classifier seeds (best of)' in r.stdout
 
 
+def test_dense_grid_training_with_a_smoothed_seed_ensemble(tmp_path):
+    out = tmp_path / 'policy'
+    cmd = [sys.executable, SCRIPT, '--analytic', '--out', str(out), '--train-situations', '3', '--chunk', '3',
+           '--evals-per-task', '30', '--test-situations', '3', '--grid', '5', '--both-grid', '3', '--curve', '2',
+           '--jobs', '1', '--train-grids', '2100:2', '--estimator', 'hgb', '--view', 'command', '--ensemble', '2',
+           '--smooth', '0.1', '0.2', '--candidates', 'grid', '--seeds', '2', '--publish', str(out / 'pub')]
+    r = subprocess.run(cmd, env=ros_test_env(), capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    full = json.load(open(out / 'pub' / 'policy-train5-grids2100-ens2-smooth0.1+0.2-test1000.json'))
+    grid_episodes = 2 * (25 + 81)                   # every grid contact of the two dense situations is a row
+    assert full['grid_training'] == {'sets': [[2100, 2]], 'situations': 2, 'episodes': grid_episodes}
+    assert full['train_episodes'] == 180 + grid_episodes == full['training_cost_episodes']
+    assert full['recipe'] == {'view': 'command', 'estimator': 'hgb', 'ensemble': 2,
+                              'smoothing': {'right': 0.1, 'both': 0.2}, 'candidates': 'grid'}
+    # Groups are sorted by seed: the archive situations (seed 100) come first, the dense ones last.
+    assert [(c['train_situations'], c['grid_situations']) for c in full['learning_curve']] == [(2, 0), (5, 2)]
+    assert full['learning_curve'][-1]['train_rows'] == 180 + grid_episodes
+    assert 'grid training situation 2100/1' in r.stdout and 'of which 2 situations on the grids' in r.stdout
+    # The policy chooses on the grids: the only held-out episodes off them are the frequent contacts'.
+    assert full['test_episodes'] <= 3 * (25 + 81) + 2 * 3
+
+
 def test_validation_seeds_are_checked(capsys):
     policy = _bench_module()
     assert policy.parse(['--validate', '1500:20', '1501:14']).validate == [(1500, 20), (1501, 14)]
@@ -144,4 +166,14 @@ def test_validation_seeds_are_checked(capsys):
         assert says in capsys.readouterr().err
     with pytest.raises(SystemExit):
         policy.parse(['--seeds', '0'])
-    assert '--seeds >= 1' in capsys.readouterr().err
+    assert '--jobs, --seeds, --ensemble >= 1 are required' in capsys.readouterr().err
+    assert policy.parse(['--train-grids', '1500:3', '--validate', '1501:2']).train_grids == [(1500, 3)]
+    for argv, says in ((['--train-grids', '1000:5'], '--train-grids 1000:5: N >= 1'),
+                       (['--train-grids', '1500:2', '--validate', '1500:2'], '--validate 1500:2'),
+                       (['--train-grids', 'x'], '--train-grids takes SEED:N pairs'),
+                       (['--smooth', '0.1', '-1'], '--smooth takes two sigmas'),
+                       (['--ensemble', '0'], '--seeds, --ensemble >= 1 are required'),
+                       (['--train-situations', '0'], 'no training data')):
+        with pytest.raises(SystemExit):
+            policy.parse(argv)
+        assert says in capsys.readouterr().err

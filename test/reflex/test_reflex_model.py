@@ -101,6 +101,50 @@ def test_train_select_save_and_load(analytic_runs, tmp_path):
         m.select(x[:3])
 
 
+def test_an_ensemble_with_smoothing_ranks_by_the_robust_score_and_keeps_it_in_its_file(analytic_runs, tmp_path):
+    from mtmb_ros.reflex import estimators, robust
+    fam, folders = analytic_runs
+    ts = training_set(fam, folders)
+    sc = fam.cfg.scenario
+    grids = {'right': cand.grid('right', sc, 5), 'both': cand.grid('both', sc, 3)}
+    smooth = {'right': 0.1, 'both': 0.2}
+    m = model.train(ts, grids, estimator='hgb', view='command', ensemble=3, smoothing=smooth, solutions=False)
+    assert all(isinstance(m.estimators[h], estimators.Ensemble) for h in data.HANDS if ts.saved[ts.rows(h)].any())
+    assert m.smoothing == smooth and m.meta['ensemble'] == 3 and m.meta['smoothing'] == smooth
+    assert all(len(m.candidates[h]) == len(grids[h]) for h in data.HANDS)        # the grid alone
+    x = ts.features[0]
+    box = m.candidates['right']
+    expect = robust.scores(lambda c: m.probabilities(x, 'right', c), box, 0.1, box.min(axis=0), box.max(axis=0))
+    assert np.allclose(m.scores(x, 'right', box), expect)
+    sel = m.select(x)
+    assert sel.right.command == tuple(box[int(np.argmax(expect))]) and sel.right.probability == pytest.approx(
+        expect.max())
+    path = str(tmp_path / 'robust.joblib')
+    m.save(path)
+    again = load_model(path)
+    assert again.smoothing == smooth and again.select(x) == sel
+    assert json.load(open(path + '.json'))['smoothing'] == smooth
+    with pytest.raises(ValueError, match='ensemble must be >= 1 and smoothing metres >= 0'):
+        model.train(ts, grids, estimator='hgb', view='command', smoothing={'right': -1.0})
+
+
+def test_dense_grid_situations_are_a_row_per_grid_contact():
+    x, z = (-0.75, 0.75), (0.25, 1.75)
+    grids = {'right': cand.right_grid(x, z, 2), 'both': cand.both_grid(x, z, 2)}
+    recs = [{'seed': 9, 'situation': i, 'features': [float(i), 1.0], 'right': [True, False, False, i == 1],
+             'both': [k == 3 for k in range(16)]} for i in (1, 0)]
+    ts = data.from_grid_records(recs, grids, ['a', 'b'], 'analytic')
+    assert len(ts) == 2 * (4 + 16) and ts.groups == [(9, 0), (9, 1)] and ts.family == 'analytic'
+    right = ts.rows('right')
+    assert ts.saved[right].sum() == 3 and np.allclose(ts.command[right[:4], :2], grids['right'])
+    assert np.isnan(ts.command[right, 2:]).all() and ts.saved[ts.rows('both')].sum() == 2
+    assert (ts.features[ts.group == 1, 0] == 1.0).all() and data.most_frequent(ts, 'right')[1] == 2
+    merged = data.merge([ts, data.from_grid_records(recs[:1], grids, ['a', 'b'], 'analytic')])
+    assert len(merged.groups) == 2          # the same situation twice is one group
+    with pytest.raises(ValueError, match='has 3 right outcomes for a grid of 4'):
+        data.from_grid_records([dict(recs[0], right=[True] * 3)], grids, ['a', 'b'])
+
+
 def test_grid_validation_chooses_what_saves_most_on_its_grids(analytic_runs, tmp_path):
     # Validation situations of another seed, simulated on the grids: every view x estimator is fitted on all
     # training rows and scored by its policy's saves there; the best is kept as fitted, and the policy picks
@@ -202,9 +246,9 @@ def test_model_file_errors(tmp_path):
     joblib.dump({'format': 'something else'}, tmp_path / 'other')
     with pytest.raises(ModelFileError, match="has format 'something else'"):
         load_model(str(tmp_path / 'other'))
-    joblib.dump({'format': 'mtmb_ros reflex model 1'}, tmp_path / 'format1')
-    with pytest.raises(ModelFileError, match="format 'mtmb_ros reflex model 1', expected 'mtmb_ros reflex model 2'"):
-        load_model(str(tmp_path / 'format1'))
+    joblib.dump({'format': 'mtmb_ros reflex model 2'}, tmp_path / 'format2')
+    with pytest.raises(ModelFileError, match="format 'mtmb_ros reflex model 2', expected 'mtmb_ros reflex model 3'"):
+        load_model(str(tmp_path / 'format2'))
     import sklearn
     joblib.dump({'format': model.FORMAT, 'versions': {'scikit-learn': sklearn.__version__},
                  'estimators': {'right': None, 'both': None}, 'candidates': {'right': [], 'both': []},
@@ -216,6 +260,12 @@ def test_model_file_errors(tmp_path):
                  'views': {'right': 'situation', 'both': 'command'}, 'hand_rule': 'left'}, tmp_path / 'rule')
     with pytest.raises(ModelFileError, match="has hand rule 'left'; known: probability, right, both"):
         load_model(str(tmp_path / 'rule'))
+    for bad in ({'right': -0.1}, {'both': 'wide'}, ['right']):
+        joblib.dump({'format': model.FORMAT, 'versions': {'scikit-learn': sklearn.__version__},
+                     'estimators': {'right': None, 'both': None}, 'candidates': {'right': [], 'both': []},
+                     'views': {'right': 'situation', 'both': 'command'}, 'smoothing': bad}, tmp_path / 'smooth')
+        with pytest.raises(ModelFileError, match='has smoothing .*expected metres >= 0 per hand set'):
+            load_model(str(tmp_path / 'smooth'))
     joblib.dump({'format': model.FORMAT, 'versions': {'scikit-learn': '0.1.0'}}, tmp_path / 'old')
     with pytest.raises(ModelFileError, match='written with scikit-learn 0.1.0'):
         load_model(str(tmp_path / 'old'))

@@ -1,0 +1,116 @@
+#!/usr/bin/env python3
+"""Which training recipe of the reflex saves the most: leave one dense-grid seed out, on the grids' own situations.
+
+    .venv/bin/python bench/policy_cv.py --out results/policy --train-situations 150 \
+        --grids 1000:20 1001:14 1002:20 1003:20 1004:20
+
+The training archives of bench/policy.py (read from ``--out``, resumed or run like there) and the dense grids
+of situation sets ``--grids SEED:N`` (its cache; simulated when missing). For each grid seed in turn, every
+recipe is trained on the archives and the other seeds' grids (a row per grid contact) and picks, on each of
+the held-out seed's situations, its right-hand and both-hands grid contacts; the grid says whether they save.
+The recipes differ in what removes noise from the pick: one classifier seed or an ensemble of ``--ensemble``,
+and ranking by the probability or by its neighbourhood mean (``--smooth``: :mod:`mtmb_ros.reflex.robust`).
+It prints, per recipe, the avoidable situations of all the seeds that each contact saves, and one JSON line.
+This chooses a recipe; the figure of the chosen one belongs to a seed none of this has seen (bench/policy.py).
+"""
+
+import argparse
+import json
+import os
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.dirname(HERE))
+
+import numpy as np  # noqa: E402
+
+from mtmb_ros.reflex import candidates as cand  # noqa: E402
+from mtmb_ros.reflex import data, evaluation, model  # noqa: E402
+import policy  # noqa: E402, I100, I201 (the bench beside this one: its training set and grid cache)
+
+
+def parse(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    p.add_argument('--out', default='results/policy', help="bench/policy.py's working folder")
+    p.add_argument('--train-situations', type=int, default=150)
+    p.add_argument('--evals-per-task', type=int, default=125)
+    p.add_argument('--grids', nargs='+', required=True, metavar='SEED:N', help='dense-grid situation sets (>= 2)')
+    p.add_argument('--grid', type=int, default=11)
+    p.add_argument('--both-grid', type=int, default=4)
+    p.add_argument('--view', default='reach_wall')
+    p.add_argument('--estimator', default='hgb', choices=model.ESTIMATORS)
+    p.add_argument('--ensemble', type=int, default=5)
+    p.add_argument('--smooth', type=float, nargs=2, default=[0.1, 1 / 3], metavar=('RIGHT', 'BOTH'))
+    p.add_argument('--jobs', type=int, default=1)
+    p.add_argument('--analytic', action='store_true', help='the analytic family (tooling check, not a result)')
+    args = p.parse_args(argv)
+    try:
+        args.grids = [(int(a), int(b)) for a, b in (g.split(':') for g in args.grids)]
+    except ValueError:
+        p.error(f'--grids takes SEED:N pairs of integers, got {" ".join(args.grids)}')
+    if len({s for s, _ in args.grids}) < 2 or min(n for _, n in args.grids) < 1 or args.ensemble < 2:
+        p.error('--grids needs two seeds or more, each N >= 1, and --ensemble >= 2 (the recipes compare it with 1)')
+    return args
+
+
+def recipes(args):
+    """Return the recipes compared: (name, ensemble, smoothing)."""
+    smooth = dict(zip(data.HANDS, args.smooth))
+    off = {h: 0.0 for h in data.HANDS}
+    return [('one seed', 1, off), (f'{args.ensemble} seeds', args.ensemble, off), ('one seed, smoothed', 1, smooth),
+            (f'{args.ensemble} seeds, smoothed', args.ensemble, smooth)]
+
+
+def main(argv=None):
+    args = parse(argv)
+    t0 = time.perf_counter()
+    threads = model.one_thread()     # noqa: F841 (kept for the run, as in bench/policy.py)
+    bench = policy.parse(['--out', args.out, '--train-situations', str(args.train_situations), '--evals-per-task',
+                          str(args.evals_per_task), '--grid', str(args.grid), '--both-grid', str(args.both_grid),
+                          '--jobs', str(args.jobs), '--test-seed', str(args.grids[0][0])] +
+                         (['--analytic'] if args.analytic else []))
+    family = evaluation.Family('analytic' if args.analytic else 'talos')
+    sc = family.cfg.scenario
+    grids = {'right': cand.grid('right', sc, args.grid), 'both': cand.grid('both', sc, args.both_grid)}
+    with policy._pool(bench) as pool:
+        archives, _ = policy.training_set(bench, family, pool)
+        sets = {seed: policy.test_records(bench, family, pool, seed, n, 'grid') for seed, n in args.grids}
+    dense = {seed: data.from_grid_records(recs, grids, family.feature_names(), family.name)
+             for seed, recs in sets.items()}
+    counts = {name: {k: 0 for k in ('right', 'both', 'best_of')} for name, _, _ in recipes(args)}
+    avoidable = 0
+    for held in sets:
+        ts = data.merge([archives] + [d for s, d in dense.items() if s != held])
+        av = [r for r in sets[held] if any(r['right']) or any(r['both'])]
+        avoidable += len(av)
+        for name, k, smooth in recipes(args):
+            m = model.train(ts, grids, estimator=args.estimator, view=args.view, ensemble=k, smoothing=smooth,
+                            solutions=False)
+            for r in av:
+                sel = m.select(r['features'])
+                for which, c in (('right', sel.right), ('both', sel.both), ('best_of', sel.best)):
+                    k_grid = int(np.flatnonzero(np.abs(grids[c.hands] - np.asarray(c.command)).max(axis=1) < 1e-9)[0])
+                    counts[name][which] += bool(r[c.hands][k_grid])
+        print(f'seed {held} held out: {len(av)} avoidable; ' + ', '.join(
+            f"{n} {c['best_of']}" for n, c in counts.items()) + ' (best of, running totals)', flush=True)
+    row = {'bench': 'policy_cv', 'family': family.name, 'train_situations': args.train_situations,
+           'grids': [list(g) for g in args.grids], 'view': args.view, 'estimator': args.estimator,
+           'avoidable': avoidable, 'recipes': [
+               {'recipe': name, 'ensemble': k, 'smoothing': smooth, 'saved': counts[name],
+                'pct_of_avoidable': {w: policy.pct(v, avoidable) for w, v in counts[name].items()}}
+               for name, k, smooth in recipes(args)], 'minutes': round((time.perf_counter() - t0) / 60, 1)}
+    print(f"\n{avoidable} avoidable situations over {len(sets)} grid seeds, each held out once; "
+          f"{args.view} / {args.estimator}")
+    print(f"{'recipe':28s} {'right %':>8s} {'both %':>8s} {'best of %':>9s}")
+    for r in row['recipes']:
+        p = r['pct_of_avoidable']
+        print(f"{r['recipe']:28s} {p['right']:8.1f} {p['both']:8.1f} {p['best_of']:9.1f}")
+    with open(os.path.join(args.out, 'policy_cv.json'), 'w') as f:
+        json.dump(row, f, indent=1)
+    print(json.dumps(row))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,45 @@
+"""bench/policy_cv.py on the analytic family: recipes compared leaving one dense-grid seed out."""
+
+import glob
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from ros_session import test_env as ros_test_env
+
+SCRIPT = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), 'bench',
+                      'policy_cv.py')
+
+
+def test_recipes_compared_on_held_out_grid_seeds(tmp_path):
+    out = tmp_path / 'policy'
+    cmd = [sys.executable, SCRIPT, '--analytic', '--out', str(out), '--train-situations', '4', '--evals-per-task',
+           '30', '--grids', '1500:3', '1501:3', '--grid', '5', '--both-grid', '3', '--ensemble', '2', '--view',
+           'command']
+    r = subprocess.run(cmd, env=ros_test_env(), capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    row = json.loads(r.stdout.strip().splitlines()[-1])
+    assert row == json.load(open(out / 'policy_cv.json')) and row['bench'] == 'policy_cv'
+    recs = [json.load(open(f)) for f in sorted(glob.glob(str(out / 'test' / '*' / 's150[01]-*-g5-b3.json')))]
+    assert len(recs) == 6                           # both seeds' grids, cached like bench/policy.py's
+    assert row['avoidable'] == sum(any(x['right']) or any(x['both']) for x in recs)
+    names = ['one seed', '2 seeds', 'one seed, smoothed', '2 seeds, smoothed']
+    assert [x['recipe'] for x in row['recipes']] == names
+    for x in row['recipes']:
+        s = x['saved']
+        assert 0 <= s['best_of'] <= s['right'] + s['both'] and max(s.values()) <= row['avoidable']
+        assert x['pct_of_avoidable']['right'] == round(100.0 * s['right'] / row['avoidable'], 1)
+    assert 'seed 1500 held out' in r.stdout and 'seed 1501 held out' in r.stdout
+
+
+def test_it_needs_two_grid_seeds(capsys):
+    sys.path.insert(0, os.path.dirname(SCRIPT))
+    try:
+        import policy_cv
+    finally:
+        sys.path.pop(0)
+    with pytest.raises(SystemExit):
+        policy_cv.parse(['--grids', '1500:3'])
+    assert '--grids needs two seeds or more' in capsys.readouterr().err

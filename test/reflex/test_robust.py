@@ -1,0 +1,41 @@
+"""Robust contact scores: the stencil, and a saving neighbourhood preferred to an isolated peak."""
+
+import numpy as np
+import pytest
+
+from mtmb_ros.reflex import robust
+
+
+def test_the_stencil_is_3_to_the_d_points_weighted_by_a_normalised_gaussian():
+    for d in (2, 4):
+        off, w = robust.stencil(d, 0.1)
+        assert off.shape == (3 ** d, d) and w.shape == (3 ** d,) and w.sum() == pytest.approx(1.0)
+        centre = int(np.flatnonzero((off == 0).all(axis=1))[0])
+        assert w[centre] == w.max() and np.allclose(np.abs(off[off != 0]), robust.REACH * 0.1)
+        one = int(np.flatnonzero((np.abs(off) > 0).sum(axis=1) == 1)[0])      # one axis moved: exp(-1.125) of it
+        assert w[one] / w[centre] == pytest.approx(np.exp(-0.5 * robust.REACH ** 2))
+
+
+def test_a_contact_in_a_saving_neighbourhood_beats_an_isolated_peak():
+    peak, plateau = np.array([-0.5, 1.0]), np.array([0.4, 1.0])
+
+    def probability(pts):
+        p = np.where(np.abs(pts - plateau).max(axis=1) < 0.2, 0.8, 0.0)
+        return np.where(np.abs(pts - peak).max(axis=1) < 1e-9, 1.0, p)
+    cands = np.array([peak, plateau])
+    raw = robust.scores(probability, cands, 0.0, [-0.75, 0.25], [0.75, 1.75])
+    assert list(raw) == [1.0, 0.8] and int(np.argmax(raw)) == 0
+    smooth = robust.scores(probability, cands, 0.1, [-0.75, 0.25], [0.75, 1.75])
+    assert smooth[1] == pytest.approx(0.8) and smooth[0] < 0.5 and int(np.argmax(smooth)) == 1
+
+
+def test_the_neighbourhood_stays_in_the_command_range():
+    seen = []
+
+    def probability(pts):
+        seen.append(pts.copy())
+        return np.ones(len(pts))
+    s = robust.scores(probability, np.array([[-0.75, 1.75], [0.0, 1.0]]), 0.2, [-0.75, 0.25], [0.75, 1.75])
+    pts = np.vstack(seen)
+    assert len(seen) == 1 and pts.shape == (18, 2) and np.allclose(s, 1.0)      # one call for all the stencils
+    assert pts[:, 0].min() == -0.75 and pts[:, 1].max() == 1.75
