@@ -42,7 +42,7 @@ def parse(argv=None):
     p.add_argument('--view', default='reach_wall')
     p.add_argument('--estimator', default='hgb', choices=model.ESTIMATORS)
     p.add_argument('--ensemble', type=int, default=5)
-    p.add_argument('--smooth', type=float, nargs=2, default=[0.1, 0.3333], metavar=('RIGHT', 'BOTH'),
+    p.add_argument('--smooth', type=float, nargs=2, default=[0.1, 1 / 3], metavar=('RIGHT', 'BOTH'),
                    help='sigma in m of the smoothed recipes (1.5 sigma is a grid step: 0.15 m right, 0.5 m both)')
     p.add_argument('--jobs', type=int, default=1)
     p.add_argument('--analytic', action='store_true', help='the analytic family (tooling check, not a result)')

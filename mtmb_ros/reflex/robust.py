@@ -32,13 +32,17 @@ def scores(probability: Callable[[np.ndarray], np.ndarray], commands: ArrayLike,
     """Return the robust score of each command (rows of ``commands``); ``sigma`` <= 0: the probability itself.
 
     ``probability`` maps commands (n, d) to P(saved) (n,); ``lower`` and ``upper`` bound each value of a command.
-    The stencil's points of all commands are scored in one call.
+    The stencil's points of all commands are scored in one call, each distinct point once (points within 1e-9 m
+    are one): on a grid whose step is the stencil's reach (1.5 sigma), the neighbours of a candidate are other
+    candidates, and the grid's 3^d-fold stencil costs what the grid itself costs.
     """
     c = np.asarray(commands, dtype=float)
     if sigma <= 0:
         return np.asarray(probability(c), dtype=float)
     n, d = c.shape
     offsets, w = stencil(d, sigma)
-    pts = np.clip(c[:, None, :] + offsets[None, :, :], np.asarray(lower, dtype=float), np.asarray(upper, dtype=float))
-    p = np.asarray(probability(pts.reshape(-1, d)), dtype=float).reshape(n, len(w))
+    pts = np.clip(c[:, None, :] + offsets[None, :, :], np.asarray(lower, dtype=float),
+                  np.asarray(upper, dtype=float)).reshape(-1, d)
+    _, first, back = np.unique(np.round(pts, 9), axis=0, return_index=True, return_inverse=True)
+    p = np.asarray(probability(pts[first]), dtype=float)[np.ravel(back)].reshape(n, len(w))
     return p @ w

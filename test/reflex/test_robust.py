@@ -37,5 +37,24 @@ def test_the_neighbourhood_stays_in_the_command_range():
         return np.ones(len(pts))
     s = robust.scores(probability, np.array([[-0.75, 1.75], [0.0, 1.0]]), 0.2, [-0.75, 0.25], [0.75, 1.75])
     pts = np.vstack(seen)
-    assert len(seen) == 1 and pts.shape == (18, 2) and np.allclose(s, 1.0)      # one call for all the stencils
-    assert pts[:, 0].min() == -0.75 and pts[:, 1].max() == 1.75
+    assert len(seen) == 1 and np.allclose(s, 1.0)      # one call for all the stencils
+    assert pts[:, 0].min() == -0.75 and pts[:, 1].max() == 1.75 and pts[:, 0].max() <= 0.75
+    assert len(pts) == len(np.unique(pts, axis=0)) == 4 + 9      # the corner's clipped stencil has 4 points
+
+
+def test_on_a_grid_of_the_stencil_reach_each_grid_point_is_scored_once():
+    from mtmb_ros.reflex import candidates as cand
+    grid = cand.right_grid((-0.75, 0.75), (0.25, 1.75), 11)          # 0.15 m steps: 1.5 sigma for sigma 0.1
+    rng = np.random.default_rng(3)
+    table = {tuple(np.round(g, 9)): v for g, v in zip(grid, rng.uniform(size=len(grid)))}
+    calls = []
+
+    def probability(pts):
+        calls.append(len(pts))
+        return np.array([table[tuple(np.round(q, 9))] for q in pts])
+    s = robust.scores(probability, grid, 0.1, [-0.75, 0.25], [0.75, 1.75])
+    assert calls == [121]
+    off, w = robust.stencil(2, 0.1)             # the same sum, point by point
+    expect = [sum(wk * table[tuple(np.round(np.clip(g + o, [-0.75, 0.25], [0.75, 1.75]), 9))]
+                  for o, wk in zip(off, w)) for g in grid]
+    assert np.allclose(s, expect)
