@@ -33,7 +33,7 @@ def scores(probability: Callable[[np.ndarray], np.ndarray], commands: ArrayLike,
 
     ``probability`` maps commands (n, d) to P(saved) (n,); ``lower`` and ``upper`` bound each value of a command.
     The stencil's points of all commands are scored in one call, each distinct point once (points within 1e-9 m
-    are one): on a grid whose step is the stencil's reach (1.5 sigma), the neighbours of a candidate are other
+    are one, and one within 1e-9 m of a candidate is scored as that candidate): on a grid whose step is the stencil's reach (1.5 sigma), the neighbours of a candidate are other
     candidates, and the grid's 3^d-fold stencil costs what the grid itself costs.
     """
     c = np.asarray(commands, dtype=float)
@@ -43,6 +43,9 @@ def scores(probability: Callable[[np.ndarray], np.ndarray], commands: ArrayLike,
     offsets, w = stencil(d, sigma)
     pts = np.clip(c[:, None, :] + offsets[None, :, :], np.asarray(lower, dtype=float),
                   np.asarray(upper, dtype=float)).reshape(-1, d)
-    _, first, back = np.unique(np.round(pts, 9), axis=0, return_index=True, return_inverse=True)
-    p = np.asarray(probability(pts[first]), dtype=float)[np.ravel(back)].reshape(n, len(w))
+    # A point within 1e-9 m of a candidate is that candidate, value for value: gradient boosting's bin edges can
+    # sit on a grid coordinate, and a neighbour 1e-16 m off it would fall in the other bin than the candidate.
+    both = np.vstack([c, pts])
+    _, first, back = np.unique(np.round(both, 9), axis=0, return_index=True, return_inverse=True)
+    p = np.asarray(probability(both[first]), dtype=float)[np.ravel(back)[n:]].reshape(n, len(w))
     return p @ w

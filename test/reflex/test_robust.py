@@ -54,6 +54,15 @@ def test_on_a_grid_of_the_stencil_reach_each_grid_point_is_scored_once():
         return np.array([table[tuple(np.round(q, 9))] for q in pts])
     s = robust.scores(probability, grid, 0.1, [-0.75, 0.25], [0.75, 1.75])
     assert calls == [121]
+    # A neighbour is scored as the candidate it coincides with, value for value: 0.15 m from the second grid
+    # column is 6e-17 m past the third, and a classifier's bin edge can sit on that coordinate.
+    xs = np.unique(grid[:, 0])
+    assert xs[1] + 1.5 * 0.1 > xs[2]
+
+    def edge(pts):
+        return (pts[:, 0] <= xs[2]).astype(float)
+    second = np.isclose(grid[:, 0], xs[1])
+    assert np.allclose(robust.scores(edge, grid, 0.1, [-0.75, 0.25], [0.75, 1.75])[second], 1.0)
     off, w = robust.stencil(2, 0.1)             # the same sum, point by point
     expect = [sum(wk * table[tuple(np.round(np.clip(g + o, [-0.75, 0.25], [0.75, 1.75]), 9))]
                   for o, wk in zip(off, w)) for g in grid]
