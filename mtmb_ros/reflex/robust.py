@@ -33,8 +33,9 @@ def scores(probability: Callable[[np.ndarray], np.ndarray], commands: ArrayLike,
 
     ``probability`` maps commands (n, d) to P(saved) (n,); ``lower`` and ``upper`` bound each value of a command.
     The stencil's points of all commands are scored in one call, each distinct point once (points within 1e-9 m
-    are one, and one within 1e-9 m of a candidate is scored as that candidate): on a grid whose step is the stencil's reach (1.5 sigma), the neighbours of a candidate are other
-    candidates, and the grid's 3^d-fold stencil costs what the grid itself costs.
+    are one, and one within 1e-9 m of a candidate is scored as that candidate): on a grid whose step is the
+    stencil's reach (1.5 sigma), the neighbours of a candidate are other candidates, and the grid's 3^d-fold
+    stencil costs what the grid itself costs.
     """
     c = np.asarray(commands, dtype=float)
     if sigma <= 0:
