@@ -216,9 +216,16 @@ def _set_lookahead(node, ex, ns, value):
     cli = node.create_client(SetParameters, f'{ns}/wbc_node/set_parameters')
     assert cli.wait_for_service(timeout_sec=10)
     p = Parameter(name='lookahead', value=ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value))
-    fut = cli.call_async(SetParameters.Request(parameters=[p]))
-    ex.spin_until_future_complete(fut, timeout_sec=20)
+    # wait_for_service sees the request topic matched, not yet the response one: on a loaded machine the first
+    # answer can be lost in discovery. Setting a parameter is idempotent, so an unanswered call is sent again.
+    for _ in range(3):
+        fut = cli.call_async(SetParameters.Request(parameters=[p]))
+        ex.spin_until_future_complete(fut, timeout_sec=10)
+        if fut.done():
+            break
+        cli.remove_pending_request(fut)
     node.destroy_client(cli)
+    assert fut.done(), f'{ns}/wbc_node/set_parameters did not answer three calls of 10 s'
     return fut.result().results[0]
 
 
