@@ -97,14 +97,10 @@ class ReflexModel:
         The neighbourhood is :mod:`.robust`'s, of ``smoothing[hands]`` metres (0: the probability itself),
         within the range of the model's candidates.
         """
-        d = 2 if hands == 'right' else 4
-        c = np.asarray(commands, dtype=float).reshape(-1, d)
-        sigma = float(self.smoothing.get(hands, 0.0))
-        if sigma <= 0:
-            return self.probabilities(features, hands, c)
-        x = feat.check(features, self.feature_names)
+        c = np.asarray(commands, dtype=float).reshape(-1, 2 if hands == 'right' else 4)
         box = self.candidates[hands]
-        return robust.scores(lambda pts: self.probabilities(x, hands, pts), c, sigma, box.min(axis=0), box.max(axis=0))
+        return robust.scores(lambda pts: self.probabilities(features, hands, pts), c,
+                             float(self.smoothing.get(hands, 0.0)), box.min(axis=0), box.max(axis=0))
 
     def choose(self, features: ArrayLike, hands: str, candidates: Optional[ArrayLike] = None) -> Choice:
         """Return the candidate of ``hands`` with the highest score (the model's candidates by default).
@@ -175,17 +171,25 @@ def load_model(path: str) -> ReflexModel:
     rule = payload.get('hand_rule', 'probability')       # files written before the rule was chosen: the old one
     if rule not in HAND_RULES:
         raise ModelFileError(f'model file {path!r} has hand rule {rule!r}; known: {", ".join(HAND_RULES)}')
-    smoothing = payload.get('smoothing') or {}
     try:
-        smoothing = {h: float(smoothing.get(h, 0.0)) for h in HANDS}
-    except (TypeError, ValueError, AttributeError):
-        smoothing = {}
-    if len(smoothing) != len(HANDS) or not all(np.isfinite(v) and v >= 0 for v in smoothing.values()):
+        smoothing = checked_smoothing(payload.get('smoothing'))
+    except ValueError:
         raise ModelFileError(f'model file {path!r} has smoothing {payload.get("smoothing")!r}; expected metres >= 0 '
-                             'per hand set')
+                             'per hand set') from None
     return ReflexModel(list(payload.get('feature_names') or ()), est,
                        {h: np.asarray(c, dtype=float) for h, c in cand.items()},
                        dict(payload.get('meta') or {}), {h: str(views[h]) for h in HANDS}, rule, smoothing)
+
+
+def checked_smoothing(smoothing: Any) -> Dict[str, float]:
+    """Return the smoothing sigma (m) of each hand set (0 where missing); raise ValueError unless all are >= 0."""
+    try:
+        out = {h: float((smoothing or {}).get(h, 0.0)) for h in HANDS}
+    except (TypeError, ValueError, AttributeError):
+        raise ValueError(f'smoothing must map hand sets to metres, got {smoothing!r}') from None
+    if not all(np.isfinite(v) and v >= 0 for v in out.values()):
+        raise ValueError(f'smoothing must be metres >= 0, got {smoothing!r}')
+    return out
 
 
 def _jsonable(o: Any) -> Any:
@@ -269,8 +273,11 @@ def train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str
     (:class:`.estimators.Ensemble`); ``smoothing`` (metres per hand set) makes the policy rank contacts by
     :mod:`.robust`'s neighbourhood score, in validation as in use. Fitting uses one thread (:func:`one_thread`).
     """
-    smoothing = {h: float((smoothing or {}).get(h, 0.0)) for h in HANDS}
-    if ensemble < 1 or not all(np.isfinite(v) and v >= 0 for v in smoothing.values()):
+    try:
+        smoothing, ok = checked_smoothing(smoothing), ensemble >= 1
+    except ValueError:
+        ok = False
+    if not ok:
         raise ValueError(f'ensemble must be >= 1 and smoothing metres >= 0, got {ensemble} and {smoothing}')
     if view is not None and view not in vw.available(ts.feature_names):
         raise ValueError(f'view {view!r} is not available with these features; '
