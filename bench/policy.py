@@ -45,9 +45,10 @@ sys.path.insert(0, os.path.dirname(HERE))
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
+from mtmb_ros.experiment import results as res  # noqa: E402
 from mtmb_ros.procs import die_with_parent  # noqa: E402
 from mtmb_ros.reflex import candidates as cand  # noqa: E402
-from mtmb_ros.reflex import data, evaluation, model, views  # noqa: E402
+from mtmb_ros.reflex import data, evaluation, model, store, views  # noqa: E402
 from mtmb_ros.reflex.grid_validation import GridValidation  # noqa: E402
 
 
@@ -78,6 +79,9 @@ def parse(argv=None):
     p.add_argument('--seeds', type=int, default=1,
                    help='train the full-size model with this many classifier seeds (0..K-1): the spread of the figure')
     p.add_argument('--jobs', type=int, default=2)
+    p.add_argument('--store', default=None, metavar='DIR',
+                   help='outcome store (grid situations, training folders) read before simulating and added to '
+                        'after (mtmb_ros/reflex/store.py; e.g. results/published/policy/store)')
     p.add_argument('--config', default=None)
     p.add_argument('--set', default=None, help='YAML mapping of config sections overriding the config')
     p.add_argument('--analytic', action='store_true', help='the analytic family (tooling check, not a result)')
@@ -107,6 +111,10 @@ def parse(argv=None):
     return args
 
 
+# What a training folder resumes from (kept by --store): its evaluation log, situations and features.
+STORED_FILES = (res.LOG, 'situations.json', evaluation.FEATURES_FILE)
+
+
 def _pool(args):
     return multiprocessing.get_context('spawn').Pool(max(1, args.jobs), initializer=die_with_parent)
 
@@ -120,8 +128,12 @@ def training_set(args, family, pool):
         seed = args.train_seed + c
         folder = os.path.join(out, 'train', f'mtmb-ss{seed}-n{n}-e{args.evals_per_task}-c{family.key()}')
         jobs.append((family, folder, seed, n, args.evals_per_task * 2 * n, os.path.join(out, '.situations')))
+        if args.store and store.restore_folder(args.store, family.key(), folder, STORED_FILES):
+            print(f'training {os.path.basename(folder)}: restored from the store', flush=True)
     sets, episodes = [], 0
     for r in pool.imap(evaluation.train_chunk, jobs):
+        if args.store:
+            store.save_folder(args.store, family.key(), r['folder'], STORED_FILES)
         seed, names, feats = evaluation.read_features(r['folder'])
         rows = list(_log(r['folder']))
         sets.append(data.from_log_rows(rows, lambda k, feats=feats: feats.get(k[1]), seed, names, family.f_max,
@@ -136,20 +148,28 @@ def training_set(args, family, pool):
 
 
 def _log(folder):
-    from mtmb_ros.experiment import results as res
     return res.read_log(os.path.join(folder, res.LOG))
 
 
 def test_records(args, family, pool, seed=None, n=None, label='held-out'):
-    """Return the grid outcomes of ``n`` situations of ``seed`` (the held-out ones by default; cached)."""
+    """Return the grid outcomes of ``n`` situations of ``seed`` (the held-out ones by default; cached).
+
+    With ``--store``, situations held there are read instead of simulated, and each one simulated is added.
+    """
     seed, n = (args.test_seed, args.test_situations) if seed is None else (seed, n)
-    jobs = [(family, seed, i, args.grid, args.both_grid,
-             os.path.join(os.path.abspath(args.out), 'test', f'c{family.key()}',
-                          f's{seed}-{i}-g{args.grid}-b{args.both_grid}.json'))
-            for i in range(n)]
+    folder = os.path.join(os.path.abspath(args.out), 'test', f'c{family.key()}')
+    paths = [os.path.join(folder, f's{seed}-{i}-g{args.grid}-b{args.both_grid}.json') for i in range(n)]
+    stored = store.read(args.store, family.key(), seed, args.grid, args.both_grid) if args.store else {}
+    for i, path in enumerate(paths):
+        if i in stored and not os.path.exists(path):
+            os.makedirs(folder, exist_ok=True)
+            res.write_json(path, stored[i])
+    jobs = [(family, seed, i, args.grid, args.both_grid, path) for i, path in enumerate(paths)]
     recs = []
     for r in pool.imap(evaluation.test_grid, jobs):
         recs.append(r)
+        if args.store and r['situation'] not in stored:
+            store.write(args.store, family.key(), [r])
         print(f"{label} situation {seed}/{r['situation']}: saving contacts right {sum(r['right'])}/"
               f"{len(r['right'])}, both {sum(r['both'])}/{len(r['both'])}", flush=True)
     return recs

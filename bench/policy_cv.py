@@ -34,7 +34,7 @@ import policy  # noqa: E402, I100, I201 (the bench beside this one: its training
 def parse(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     p.add_argument('--out', default='results/policy', help="bench/policy.py's working folder")
-    p.add_argument('--train-situations', type=int, default=150)
+    p.add_argument('--train-situations', type=int, default=150, help='archive situations (0: the dense grids alone)')
     p.add_argument('--evals-per-task', type=int, default=125)
     p.add_argument('--grids', nargs='+', required=True, metavar='SEED:N', help='dense-grid situation sets (>= 2)')
     p.add_argument('--grid', type=int, default=11)
@@ -45,6 +45,7 @@ def parse(argv=None):
     p.add_argument('--smooth', type=float, nargs=2, default=[0.1, 1 / 3], metavar=('RIGHT', 'BOTH'),
                    help='sigma in m of the smoothed recipes (1.5 sigma is a grid step: 0.15 m right, 0.5 m both)')
     p.add_argument('--jobs', type=int, default=1)
+    p.add_argument('--store', default=None, metavar='DIR', help="bench/policy.py's outcome store, read and added to")
     p.add_argument('--analytic', action='store_true', help='the analytic family (tooling check, not a result)')
     args = p.parse_args(argv)
     try:
@@ -68,22 +69,24 @@ def main(argv=None):
     args = parse(argv)
     t0 = time.perf_counter()
     threads = model.one_thread()     # noqa: F841 (kept for the run, as in bench/policy.py)
+    # bench/policy.py's parse checks the grid seeds against the archive seeds; its held-out seed is unused here.
     bench = policy.parse(['--out', args.out, '--train-situations', str(args.train_situations), '--evals-per-task',
                           str(args.evals_per_task), '--grid', str(args.grid), '--both-grid', str(args.both_grid),
-                          '--jobs', str(args.jobs), '--test-seed', str(args.grids[0][0])] +
-                         (['--analytic'] if args.analytic else []))
+                          '--jobs', str(args.jobs), '--test-seed', str(max(s for s, _ in args.grids) + 1),
+                          '--train-grids'] + [f'{s}:{n}' for s, n in args.grids] +
+                         (['--analytic'] if args.analytic else []) + (['--store', args.store] if args.store else []))
     family = evaluation.Family('analytic' if args.analytic else 'talos')
     sc = family.cfg.scenario
     grids = {'right': cand.grid('right', sc, args.grid), 'both': cand.grid('both', sc, args.both_grid)}
     with policy._pool(bench) as pool:
-        archives, _ = policy.training_set(bench, family, pool)
+        archives = [policy.training_set(bench, family, pool)[0]] if args.train_situations else []
         sets = {seed: policy.test_records(bench, family, pool, seed, n, 'grid') for seed, n in args.grids}
     dense = {seed: data.from_grid_records(recs, grids, family.feature_names(), family.name)
              for seed, recs in sets.items()}
     counts = {name: {k: 0 for k in ('right', 'both', 'best_of')} for name, _, _ in recipes(args)}
     avoidable = 0
     for held in sets:
-        ts = data.merge([archives] + [d for s, d in dense.items() if s != held])
+        ts = data.merge(archives + [d for s, d in dense.items() if s != held])
         av = [r for r in sets[held] if any(r['right']) or any(r['both'])]
         avoidable += len(av)
         for name, k, smooth in recipes(args):

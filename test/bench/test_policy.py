@@ -50,6 +50,26 @@ def test_policy_pipeline_on_the_analytic_family(tmp_path):
     assert json.loads(r2.stdout.strip().splitlines()[-1]) == line
 
 
+def test_a_new_folder_restores_training_and_grids_from_the_store(tmp_path):
+    def run(out):
+        cmd = [sys.executable, SCRIPT, '--analytic', '--out', str(out), '--train-situations', '4', '--chunk', '2',
+               '--evals-per-task', '20', '--test-situations', '3', '--grid', '4', '--both-grid', '2', '--curve',
+               '1', '--jobs', '1', '--estimator', 'hgb', '--store', str(tmp_path / 'store')]
+        r = subprocess.run(cmd, env=ros_test_env(), capture_output=True, text=True, timeout=600,
+                           stdin=subprocess.DEVNULL)
+        assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+        return r.stdout, json.load(open(out / 'policy.json'))
+    first, row = run(tmp_path / 'a')
+    assert 'restored from the store' not in first and first.count('(0 run now') == 0
+    stored = sorted(os.listdir(next((tmp_path / 'store').glob('c*')) / 'train'))
+    assert len(stored) == 2 and sorted(os.listdir(tmp_path / 'a' / 'train')) == stored
+    again, row2 = run(tmp_path / 'b')            # another machine: nothing is simulated again
+    assert again.count('restored from the store') == 2 and again.count('(0 run now') == 2
+    for k in ('train_episodes', 'avoidable', 'avoided_pct_of_avoidable', 'random_pct', 'frequent_pct',
+              'per_situation'):
+        assert row2[k] == row[k]
+
+
 def test_a_killed_run_leaves_no_worker_behind(tmp_path):
     # An orphaned pool worker goes on with its training experiment (minutes here) and writes its log beside
     # the restarted run's: the workers must die with the benchmark, even SIGKILLed.

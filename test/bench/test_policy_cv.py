@@ -43,3 +43,14 @@ def test_it_needs_two_grid_seeds(capsys):
     with pytest.raises(SystemExit):
         policy_cv.parse(['--grids', '1500:3'])
     assert '--grids needs two seeds or more' in capsys.readouterr().err
+
+
+def test_the_dense_grids_alone(tmp_path):
+    out = tmp_path / 'policy'
+    cmd = [sys.executable, SCRIPT, '--analytic', '--out', str(out), '--train-situations', '0', '--grids', '1500:3',
+           '1501:3', '1502:3', '--grid', '5', '--both-grid', '3', '--ensemble', '2', '--view', 'command']
+    r = subprocess.run(cmd, env=ros_test_env(), capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    row = json.loads(r.stdout.strip().splitlines()[-1])
+    assert row['train_situations'] == 0 and not (out / 'train').exists()        # no archive was run
+    assert len(row['recipes']) == 4 and all(x['saved']['right'] <= row['avoidable'] for x in row['recipes'])
