@@ -1,0 +1,45 @@
+"""The published outcome store (results/published/policy/store/) recounts the published held-out figures.
+
+The store's grid situations were simulated again on another machine after the first ones were lost with their
+working folder: where a published bench/policy.py result's held-out set is in the store, the store must give the
+same avoidable situations and the same random-contact baseline (the share of saving grid contacts), to 0.1%.
+"""
+
+import glob
+import json
+import os
+
+import numpy as np
+import pytest
+
+from mtmb_ros.reflex import evaluation, store
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+PUBLISHED = os.path.join(ROOT, 'results', 'published', 'policy')
+STORE = os.path.join(PUBLISHED, 'store')
+
+
+def _covered():
+    key = evaluation.Family('talos').key()
+    out = []
+    for path in sorted(glob.glob(os.path.join(PUBLISHED, 'policy-*.json'))):
+        row = json.load(open(path))
+        if row.get('family') != 'talos':
+            continue
+        held = store.read(STORE, key, row['test_seed'], row['grid'], row['both_grid'])
+        if all(i in held for i in range(row['test_situations'])):
+            out.append((os.path.basename(path), row, [held[i] for i in range(row['test_situations'])]))
+    return out
+
+
+COVERED = _covered()
+
+
+@pytest.mark.skipif(not COVERED, reason='no published held-out set is in the store yet')
+@pytest.mark.parametrize('name,row,recs', COVERED, ids=[c[0] for c in COVERED])
+def test_the_store_recounts_a_published_held_out_set(name, row, recs):
+    avoidable = [r for r in recs if any(r['right']) or any(r['both'])]
+    assert len(avoidable) == row['avoidable']
+    assert sum(any(r['right']) for r in avoidable) == row['avoidable_right']
+    for h in ('right', 'both'):
+        assert round(100.0 * float(np.mean([np.mean(r[h]) for r in avoidable])), 1) == row['random_pct_by_hands'][h]
