@@ -11,6 +11,9 @@ the held-out seed's situations, its right-hand and both-hands grid contacts; the
 The recipes differ in what removes noise from the pick: one classifier seed or an ensemble of ``--ensemble``,
 and ranking by the probability or by its neighbourhood mean (``--smooth``: :mod:`mtmb_ros.reflex.robust`).
 It prints, per recipe, the avoidable situations of all the seeds that each contact saves, and one JSON line.
+``--train-situations 0`` trains on the dense grids alone. ``--curve K`` trains each fold on nested shares k/K of
+the other seeds' grid situations too (one fixed random order, so each share mixes the seeds): how the held-out
+share grows with the dense situations, to plan how many more to simulate.
 This chooses a recipe; the figure of the chosen one belongs to a seed none of this has seen (bench/policy.py).
 """
 
@@ -44,6 +47,8 @@ def parse(argv=None):
     p.add_argument('--ensemble', type=int, default=5)
     p.add_argument('--smooth', type=float, nargs=2, default=[0.1, 1 / 3], metavar=('RIGHT', 'BOTH'),
                    help='sigma in m of the smoothed recipes (1.5 sigma is a grid step: 0.15 m right, 0.5 m both)')
+    p.add_argument('--curve', type=int, default=1,
+                   help='learning-curve sizes: nested shares k/K of the training grid situations (1: all only)')
     p.add_argument('--jobs', type=int, default=1)
     p.add_argument('--store', default=None, metavar='DIR', help="bench/policy.py's outcome store, read and added to")
     p.add_argument('--analytic', action='store_true', help='the analytic family (tooling check, not a result)')
@@ -54,6 +59,8 @@ def parse(argv=None):
         p.error(f'--grids takes SEED:N pairs of integers, got {" ".join(args.grids)}')
     if len({s for s, _ in args.grids}) < 2 or min(n for _, n in args.grids) < 1 or args.ensemble < 2:
         p.error('--grids needs two seeds or more, each N >= 1, and --ensemble >= 2 (the recipes compare it with 1)')
+    if args.curve < 1:
+        p.error('--curve needs K >= 1')
     return args
 
 
@@ -83,34 +90,51 @@ def main(argv=None):
         sets = {seed: policy.test_records(bench, family, pool, seed, n, 'grid') for seed, n in args.grids}
     dense = {seed: data.from_grid_records(recs, grids, family.feature_names(), family.name)
              for seed, recs in sets.items()}
-    counts = {name: {k: 0 for k in ('right', 'both', 'best_of')} for name, _, _ in recipes(args)}
+    shares = [k / args.curve for k in range(1, args.curve + 1)]
+    counts = {(f, name): {k: 0 for k in ('right', 'both', 'best_of')} for f in shares for name, _, _ in recipes(args)}
+    used = {f: [] for f in shares}          # training grid situations per fold, per curve share
     avoidable = 0
     for held in sets:
-        ts = data.merge(archives + [d for s, d in dense.items() if s != held])
+        others = data.merge([d for s, d in dense.items() if s != held])
+        # One fixed order of the other seeds' situations: the curve's subsets are nested and mix the seeds.
+        order = np.random.default_rng(0).permutation(others.situations())
         av = [r for r in sets[held] if any(r['right']) or any(r['both'])]
         avoidable += len(av)
-        for name, k, smooth in recipes(args):
-            m = model.train(ts, grids, estimator=args.estimator, view=args.view, ensemble=k, smoothing=smooth,
-                            solutions=False)
-            for r in av:
-                sel = m.select(r['features'])
-                for which, c in (('right', sel.right), ('both', sel.both), ('best_of', sel.best)):
-                    k_grid = int(np.flatnonzero(np.abs(grids[c.hands] - np.asarray(c.command)).max(axis=1) < 1e-9)[0])
-                    counts[name][which] += bool(r[c.hands][k_grid])
+        for f in shares:
+            n = max(1, round(len(order) * f))
+            used[f].append(n)
+            ts = data.merge(archives + [others.subset(order[:n])])
+            for name, k, smooth in recipes(args):
+                m = model.train(ts, grids, estimator=args.estimator, view=args.view, ensemble=k, smoothing=smooth,
+                                solutions=False)
+                for r in av:
+                    sel = m.select(r['features'])
+                    for which, c in (('right', sel.right), ('both', sel.both), ('best_of', sel.best)):
+                        at = np.abs(grids[c.hands] - np.asarray(c.command)).max(axis=1) < 1e-9
+                        counts[f, name][which] += bool(r[c.hands][int(np.flatnonzero(at)[0])])
         print(f'seed {held} held out: {len(av)} avoidable; ' + ', '.join(
-            f"{n} {c['best_of']}" for n, c in counts.items()) + ' (best of, running totals)', flush=True)
+            f"{n} {counts[1.0, n]['best_of']}" for n, _, _ in recipes(args)) + ' (best of, running totals)',
+            flush=True)
+    curve = [{'share': f, 'grid_situations_per_fold': used[f], 'best_of_pct': {
+        name: policy.pct(counts[f, name]['best_of'], avoidable) for name, _, _ in recipes(args)}} for f in shares]
     row = {'bench': 'policy_cv', 'family': family.name, 'train_situations': args.train_situations,
            'grids': [list(g) for g in args.grids], 'view': args.view, 'estimator': args.estimator,
            'avoidable': avoidable, 'recipes': [
-               {'recipe': name, 'ensemble': k, 'smoothing': smooth, 'saved': counts[name],
-                'pct_of_avoidable': {w: policy.pct(v, avoidable) for w, v in counts[name].items()}}
-               for name, k, smooth in recipes(args)], 'minutes': round((time.perf_counter() - t0) / 60, 1)}
+               {'recipe': name, 'ensemble': k, 'smoothing': smooth, 'saved': counts[1.0, name],
+                'pct_of_avoidable': {w: policy.pct(v, avoidable) for w, v in counts[1.0, name].items()}}
+               for name, k, smooth in recipes(args)], 'curve': curve,
+           'minutes': round((time.perf_counter() - t0) / 60, 1)}
     print(f"\n{avoidable} avoidable situations over {len(sets)} grid seeds, each held out once; "
           f"{args.view} / {args.estimator}")
     print(f"{'recipe':28s} {'right %':>8s} {'both %':>8s} {'best of %':>9s}")
     for r in row['recipes']:
         p = r['pct_of_avoidable']
         print(f"{r['recipe']:28s} {p['right']:8.1f} {p['both']:8.1f} {p['best_of']:9.1f}")
+    if len(curve) > 1:
+        print('learning curve (best of %; training grid situations per fold):')
+        for c in curve:
+            print(f"  {c['share']:.2f} ({'/'.join(map(str, c['grid_situations_per_fold']))}): " + ', '.join(
+                f'{n} {v}' for n, v in c['best_of_pct'].items()))
     with open(os.path.join(args.out, 'policy_cv.json'), 'w') as f:
         json.dump(row, f, indent=1)
     print(json.dumps(row))

@@ -48,9 +48,15 @@ def test_it_needs_two_grid_seeds(capsys):
 def test_the_dense_grids_alone(tmp_path):
     out = tmp_path / 'policy'
     cmd = [sys.executable, SCRIPT, '--analytic', '--out', str(out), '--train-situations', '0', '--grids', '1500:3',
-           '1501:3', '1502:3', '--grid', '5', '--both-grid', '3', '--ensemble', '2', '--view', 'command']
+           '1501:3', '1502:3', '--grid', '5', '--both-grid', '3', '--ensemble', '2', '--view', 'command', '--curve',
+           '2']
     r = subprocess.run(cmd, env=ros_test_env(), capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     row = json.loads(r.stdout.strip().splitlines()[-1])
     assert row['train_situations'] == 0 and not (out / 'train').exists()        # no archive was run
     assert len(row['recipes']) == 4 and all(x['saved']['right'] <= row['avoidable'] for x in row['recipes'])
+    half, full = row['curve']                  # each fold trains on 3 of its 6 other situations, then on all 6
+    assert half['share'] == 0.5 and half['grid_situations_per_fold'] == [3, 3, 3]
+    assert full['grid_situations_per_fold'] == [6, 6, 6]
+    assert full['best_of_pct'] == {x['recipe']: x['pct_of_avoidable']['best_of'] for x in row['recipes']}
+    assert 'learning curve' in r.stdout
