@@ -72,6 +72,13 @@ def recipes(args):
             (f'{args.ensemble} seeds, smoothed', args.ensemble, smooth)]
 
 
+def frequent_grid_contacts(recs):
+    """Return {hands: grid index} of the contact saving the most of ``recs``, and the hand set saving more."""
+    best = {h: int(np.argmax(np.sum([r[h] for r in recs], axis=0))) for h in data.HANDS}
+    saves = {h: sum(r[h][best[h]] for r in recs) for h in data.HANDS}
+    return best, max(data.HANDS, key=lambda h: (saves[h], h == 'right'))
+
+
 def main(argv=None):
     args = parse(argv)
     t0 = time.perf_counter()
@@ -93,6 +100,7 @@ def main(argv=None):
     shares = [k / args.curve for k in range(1, args.curve + 1)]
     counts = {(f, name): {k: 0 for k in ('right', 'both', 'best_of')} for f in shares for name, _, _ in recipes(args)}
     used = {f: [] for f in shares}          # training grid situations per fold, per curve share
+    frequent = {k: 0 for k in ('right', 'both', 'best_of')}   # the baseline: the grid contact saving most
     avoidable = 0
     for held in sets:
         others = data.merge([d for s, d in dense.items() if s != held])
@@ -100,6 +108,10 @@ def main(argv=None):
         order = np.random.default_rng(0).permutation(others.situations())
         av = [r for r in sets[held] if any(r['right']) or any(r['both'])]
         avoidable += len(av)
+        best, hands = frequent_grid_contacts([r for s, recs in sets.items() if s != held for r in recs])
+        for r in av:
+            for which, h in (('right', 'right'), ('both', 'both'), ('best_of', hands)):
+                frequent[which] += bool(r[h][best[h]])
         for f in shares:
             n = max(1, round(len(order) * f))
             used[f].append(n)
@@ -123,6 +135,7 @@ def main(argv=None):
                {'recipe': name, 'ensemble': k, 'smoothing': smooth, 'saved': counts[1.0, name],
                 'pct_of_avoidable': {w: policy.pct(v, avoidable) for w, v in counts[1.0, name].items()}}
                for name, k, smooth in recipes(args)], 'curve': curve,
+           'frequent_grid_pct': {w: policy.pct(v, avoidable) for w, v in frequent.items()},
            'minutes': round((time.perf_counter() - t0) / 60, 1)}
     print(f"\n{avoidable} avoidable situations over {len(sets)} grid seeds, each held out once; "
           f"{args.view} / {args.estimator}")
@@ -130,6 +143,8 @@ def main(argv=None):
     for r in row['recipes']:
         p = r['pct_of_avoidable']
         print(f"{r['recipe']:28s} {p['right']:8.1f} {p['both']:8.1f} {p['best_of']:9.1f}")
+    p = row['frequent_grid_pct']
+    print(f"{'the grid contact saving most':28s} {p['right']:8.1f} {p['both']:8.1f} {p['best_of']:9.1f}")
     if len(curve) > 1:
         print('learning curve (best of %; training grid situations per fold):')
         for c in curve:

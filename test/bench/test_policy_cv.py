@@ -32,6 +32,7 @@ def test_recipes_compared_on_held_out_grid_seeds(tmp_path):
         assert 0 <= s['best_of'] <= s['right'] + s['both'] and max(s.values()) <= row['avoidable']
         assert x['pct_of_avoidable']['right'] == round(100.0 * s['right'] / row['avoidable'], 1)
     assert 'seed 1500 held out' in r.stdout and 'seed 1501 held out' in r.stdout
+    assert set(row['frequent_grid_pct']) == {'right', 'both', 'best_of'} and 'the grid contact saving most' in r.stdout
 
 
 def test_it_needs_two_grid_seeds(capsys):
@@ -60,3 +61,18 @@ def test_the_dense_grids_alone(tmp_path):
     assert full['grid_situations_per_fold'] == [6, 6, 6]
     assert full['best_of_pct'] == {x['recipe']: x['pct_of_avoidable']['best_of'] for x in row['recipes']}
     assert 'learning curve' in r.stdout
+
+
+def test_the_frequent_grid_contact_is_the_one_saving_most_training_situations():
+    sys.path.insert(0, os.path.dirname(SCRIPT))
+    try:
+        import policy_cv
+    finally:
+        sys.path.pop(0)
+    recs = [{'right': [True, False, True], 'both': [False, True]},
+            {'right': [True, False, False], 'both': [False, True]},
+            {'right': [False, False, True], 'both': [True, True]}]
+    best, hands = policy_cv.frequent_grid_contacts(recs)
+    assert best == {'right': 0, 'both': 1} and hands == 'both'          # 3 saves against 2
+    best, hands = policy_cv.frequent_grid_contacts(recs[:2])
+    assert best == {'right': 0, 'both': 1} and hands == 'right'         # a tie goes to the right hand
