@@ -12,7 +12,6 @@ import glob
 import json
 import os
 
-import numpy as np
 import pytest
 
 from mtmb_ros.reflex import evaluation, store
