@@ -102,6 +102,7 @@ def main(argv=None):
     used = {f: [] for f in shares}          # training grid situations per fold, per curve share
     frequent = {k: 0 for k in ('right', 'both', 'best_of')}   # the baseline: the grid contact saving most
     avoidable = 0
+    per_seed = {}           # the full-size recipes' saves on each held-out seed: folds a later check can read alone
     for held in sets:
         others = data.merge([d for s, d in dense.items() if s != held])
         # One fixed order of the other seeds' situations: the curve's subsets are nested and mix the seeds.
@@ -112,6 +113,7 @@ def main(argv=None):
         for r in av:
             for which, h in (('right', 'right'), ('both', 'both'), ('best_of', hands)):
                 frequent[which] += bool(r[h][best[h]])
+        per_seed[held] = {'avoidable': len(av), 'saved': {}}
         for f in shares:
             n = max(1, round(len(order) * f))
             used[f].append(n)
@@ -119,11 +121,14 @@ def main(argv=None):
             for name, k, smooth in recipes(args):
                 m = model.train(ts, grids, estimator=args.estimator, view=args.view, ensemble=k, smoothing=smooth,
                                 solutions=False)
+                before = dict(counts[f, name])
                 for r in av:
                     sel = m.select(r['features'])
                     for which, c in (('right', sel.right), ('both', sel.both), ('best_of', sel.best)):
                         at = np.abs(grids[c.hands] - np.asarray(c.command)).max(axis=1) < 1e-9
                         counts[f, name][which] += bool(r[c.hands][int(np.flatnonzero(at)[0])])
+                if f == 1.0:
+                    per_seed[held]['saved'][name] = {w: counts[f, name][w] - before[w] for w in before}
         print(f'seed {held} held out: {len(av)} avoidable; ' + ', '.join(
             f"{n} {counts[1.0, n]['best_of']}" for n, _, _ in recipes(args)) + ' (best of, running totals)',
             flush=True)
@@ -136,6 +141,7 @@ def main(argv=None):
                 'pct_of_avoidable': {w: policy.pct(v, avoidable) for w, v in counts[1.0, name].items()}}
                for name, k, smooth in recipes(args)], 'curve': curve,
            'frequent_grid_pct': {w: policy.pct(v, avoidable) for w, v in frequent.items()},
+           'per_seed': {str(s): v for s, v in per_seed.items()},
            'minutes': round((time.perf_counter() - t0) / 60, 1)}
     print(f"\n{avoidable} avoidable situations over {len(sets)} grid seeds, each held out once; "
           f"{args.view} / {args.estimator}")

@@ -32,6 +32,10 @@ def test_recipes_compared_on_held_out_grid_seeds(tmp_path):
         assert 0 <= s['best_of'] <= s['right'] + s['both'] and max(s.values()) <= row['avoidable']
         assert x['pct_of_avoidable']['right'] == round(100.0 * s['right'] / row['avoidable'], 1)
     assert 'seed 1500 held out' in r.stdout and 'seed 1501 held out' in r.stdout
+    folds = row['per_seed']                     # the folds add up to the totals, recipe by recipe
+    assert set(folds) == {'1500', '1501'} and sum(v['avoidable'] for v in folds.values()) == row['avoidable']
+    for x in row['recipes']:
+        assert {w: sum(v['saved'][x['recipe']][w] for v in folds.values()) for w in x['saved']} == x['saved']
     assert set(row['frequent_grid_pct']) == {'right', 'both', 'best_of'} and 'the grid contact saving most' in r.stdout
 
 
