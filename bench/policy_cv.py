@@ -10,7 +10,9 @@ recipe is trained on the archives and the other seeds' grids (a row per grid con
 the held-out seed's situations, its right-hand and both-hands grid contacts; the grid says whether they save.
 The recipes differ in what removes noise from the pick: one classifier seed or an ensemble of ``--ensemble``,
 and ranking by the probability or by its neighbourhood mean (``--smooth``: :mod:`mtmb_ros.reflex.robust`).
-It prints, per recipe, the avoidable situations of all the seeds that each contact saves, and one JSON line.
+It prints, per recipe, the avoidable situations of all the seeds that each contact saves, and one JSON line;
+``dreflex_right`` is the right hand's share of the situations avoidable by D-Reflex's rule (a contact whose 3 x 3
+grid neighbourhood all saves: :func:`mtmb_ros.reflex.candidates.robust_cells`), the denominator of its 75%.
 ``--train-situations 0`` trains on the dense grids alone. ``--curve K`` trains each fold on nested shares k/K of
 the other seeds' grid situations too (one fixed random order, so each share mixes the seeds): how the held-out
 share grows with the dense situations, to plan how many more to simulate.
@@ -98,10 +100,12 @@ def main(argv=None):
     dense = {seed: data.from_grid_records(recs, grids, family.feature_names(), family.name)
              for seed, recs in sets.items()}
     shares = [k / args.curve for k in range(1, args.curve + 1)]
-    counts = {(f, name): {k: 0 for k in ('right', 'both', 'best_of')} for f in shares for name, _, _ in recipes(args)}
+    # dreflex_right: right-hand saves among D-Reflex's avoidable situations (cand.robust_cells: its test set's rule)
+    counts = {(f, name): {k: 0 for k in ('right', 'both', 'best_of', 'dreflex_right')} for f in shares
+              for name, _, _ in recipes(args)}
     used = {f: [] for f in shares}          # training grid situations per fold, per curve share
-    frequent = {k: 0 for k in ('right', 'both', 'best_of')}   # the baseline: the grid contact saving most
-    avoidable = 0
+    frequent = {k: 0 for k in ('right', 'both', 'best_of', 'dreflex_right')}   # the grid contact saving most
+    avoidable = robust = 0
     per_seed = {}           # the full-size recipes' saves on each held-out seed: folds a later check can read alone
     for held in sets:
         others = data.merge([d for s, d in dense.items() if s != held])
@@ -109,11 +113,15 @@ def main(argv=None):
         order = np.random.default_rng(0).permutation(others.situations())
         av = [r for r in sets[held] if any(r['right']) or any(r['both'])]
         avoidable += len(av)
+        n_robust = sum(cand.robustly_avoidable(r['right'], args.grid) for r in av)
+        robust += n_robust
         best, hands = frequent_grid_contacts([r for s, recs in sets.items() if s != held for r in recs])
         for r in av:
             for which, h in (('right', 'right'), ('both', 'both'), ('best_of', hands)):
                 frequent[which] += bool(r[h][best[h]])
-        per_seed[held] = {'avoidable': len(av), 'saved': {}}
+            frequent['dreflex_right'] += bool(r['right'][best['right']]) and cand.robustly_avoidable(r['right'],
+                                                                                                     args.grid)
+        per_seed[held] = {'avoidable': len(av), 'dreflex_avoidable': n_robust, 'saved': {}}
         for f in shares:
             n = max(1, round(len(order) * f))
             used[f].append(n)
@@ -126,7 +134,10 @@ def main(argv=None):
                     sel = m.select(r['features'])
                     for which, c in (('right', sel.right), ('both', sel.both), ('best_of', sel.best)):
                         at = np.abs(grids[c.hands] - np.asarray(c.command)).max(axis=1) < 1e-9
-                        counts[f, name][which] += bool(r[c.hands][int(np.flatnonzero(at)[0])])
+                        ok = bool(r[c.hands][int(np.flatnonzero(at)[0])])
+                        counts[f, name][which] += ok
+                        if which == 'right' and cand.robustly_avoidable(r['right'], args.grid):
+                            counts[f, name]['dreflex_right'] += ok
                 if f == 1.0:
                     per_seed[held]['saved'][name] = {w: counts[f, name][w] - before[w] for w in before}
         print(f'seed {held} held out: {len(av)} avoidable; ' + ', '.join(
@@ -134,23 +145,24 @@ def main(argv=None):
             flush=True)
     curve = [{'share': f, 'grid_situations_per_fold': used[f], 'best_of_pct': {
         name: policy.pct(counts[f, name]['best_of'], avoidable) for name, _, _ in recipes(args)}} for f in shares]
+    of = {'right': avoidable, 'both': avoidable, 'best_of': avoidable, 'dreflex_right': robust}
     row = {'bench': 'policy_cv', 'family': family.name, 'train_situations': args.train_situations,
            'grids': [list(g) for g in args.grids], 'view': args.view, 'estimator': args.estimator,
-           'avoidable': avoidable, 'recipes': [
+           'avoidable': avoidable, 'dreflex_avoidable': robust, 'recipes': [
                {'recipe': name, 'ensemble': k, 'smoothing': smooth, 'saved': counts[1.0, name],
-                'pct_of_avoidable': {w: policy.pct(v, avoidable) for w, v in counts[1.0, name].items()}}
+                'pct_of_avoidable': {w: policy.pct(v, of[w]) for w, v in counts[1.0, name].items()}}
                for name, k, smooth in recipes(args)], 'curve': curve,
-           'frequent_grid_pct': {w: policy.pct(v, avoidable) for w, v in frequent.items()},
+           'frequent_grid_pct': {w: policy.pct(v, of[w]) for w, v in frequent.items()},
            'per_seed': {str(s): v for s, v in per_seed.items()},
            'minutes': round((time.perf_counter() - t0) / 60, 1)}
     print(f"\n{avoidable} avoidable situations over {len(sets)} grid seeds, each held out once; "
           f"{args.view} / {args.estimator}")
-    print(f"{'recipe':28s} {'right %':>8s} {'both %':>8s} {'best of %':>9s}")
-    for r in row['recipes']:
+    print(f"{'recipe':28s} {'right %':>8s} {'both %':>8s} {'best of %':>9s}   "
+          f"right % of D-Reflex's {robust} avoidable")
+    frequent_row = {'recipe': 'the grid contact saving most', 'pct_of_avoidable': row['frequent_grid_pct']}
+    for r in [*row['recipes'], frequent_row]:
         p = r['pct_of_avoidable']
-        print(f"{r['recipe']:28s} {p['right']:8.1f} {p['both']:8.1f} {p['best_of']:9.1f}")
-    p = row['frequent_grid_pct']
-    print(f"{'the grid contact saving most':28s} {p['right']:8.1f} {p['both']:8.1f} {p['best_of']:9.1f}")
+        print(f"{r['recipe']:28s} {p['right']:8.1f} {p['both']:8.1f} {p['best_of']:9.1f}   {p['dreflex_right']}")
     if len(curve) > 1:
         print('learning curve (best of %; training grid situations per fold):')
         for c in curve:

@@ -33,6 +33,23 @@ def grid(hands: str, scenario: Any, n: int) -> np.ndarray:
     return make(scenario.command_x, scenario.command_z, n)
 
 
+def robust_cells(saved: Sequence[bool], n: int) -> np.ndarray:
+    """Return the right-hand grid's cells whose 3 x 3 neighbourhood all saves (an (n, n) bool map, X-major).
+
+    D-Reflex's test set (resibots/d-reflex, ``prepare_test_set`` in ``python/scripts/22_04_20(NN_training).py``)
+    keeps a situation only when this min-pooled map, clipped at the grid's edges, has a saving cell: a situation
+    counts as avoidable there when some contact saves with all its neighbours, not when one isolated contact does.
+    """
+    m = np.asarray(saved, dtype=bool).reshape(n, n)
+    pad = np.pad(m, 1, mode='edge')          # the clipped window: an edge cell's missing neighbours are itself
+    return np.logical_and.reduce([pad[i:i + n, j:j + n] for i in range(3) for j in range(3)])
+
+
+def robustly_avoidable(saved: Sequence[bool], n: int) -> bool:
+    """Whether a right-hand grid outcome is avoidable in D-Reflex's sense (:func:`robust_cells`)."""
+    return bool(robust_cells(saved, n).any())
+
+
 def saves(fitness: float, cells: Optional[Tuple[int, ...]], f_max: float) -> bool:
     """Return True when an outcome saves its task: f_max reached and every hand of the task on the wall."""
     return bool(fitness >= f_max - 1e-9 and cells is not None)

@@ -9,6 +9,8 @@ import sys
 import pytest
 from ros_session import test_env as ros_test_env
 
+from mtmb_ros.reflex import candidates as cand
+
 SCRIPT = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), 'bench',
                       'policy_cv.py')
 
@@ -36,7 +38,16 @@ def test_recipes_compared_on_held_out_grid_seeds(tmp_path):
     assert set(folds) == {'1500', '1501'} and sum(v['avoidable'] for v in folds.values()) == row['avoidable']
     for x in row['recipes']:
         assert {w: sum(v['saved'][x['recipe']][w] for v in folds.values()) for w in x['saved']} == x['saved']
-    assert set(row['frequent_grid_pct']) == {'right', 'both', 'best_of'} and 'the grid contact saving most' in r.stdout
+    # D-Reflex's avoidable: a right-hand contact whose 3 x 3 neighbourhood saves; its share is of those alone
+    assert row['dreflex_avoidable'] == sum(cand.robustly_avoidable(x['right'], 5) for x in recs)
+    assert row['dreflex_avoidable'] == sum(v['dreflex_avoidable'] for v in folds.values())
+    for x in row['recipes']:
+        assert x['saved']['dreflex_right'] <= min(x['saved']['right'], row['dreflex_avoidable'])
+        assert x['pct_of_avoidable']['dreflex_right'] == (
+            round(100.0 * x['saved']['dreflex_right'] / row['dreflex_avoidable'], 1) if row['dreflex_avoidable']
+            else None)
+    assert set(row['frequent_grid_pct']) == {'right', 'both', 'best_of', 'dreflex_right'}
+    assert 'the grid contact saving most' in r.stdout
 
 
 def test_it_needs_two_grid_seeds(capsys):
