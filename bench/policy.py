@@ -22,7 +22,8 @@
    and the training solutions (contacts off the grid are simulated). ``best_of`` is the contact the policy
    offers: its hand rule's (the more probable of the two, or one hand set always: chosen on the validation
    grids; without them the more probable). The frequent baseline is the contact (20 cm bins) that saved the
-   most training situations, simulated on every held-out one.
+   most training situations, simulated on every held-out one. ``dreflex`` is the right hand's share of the
+   situations avoidable by D-Reflex's rule (a contact whose 3 x 3 grid neighbourhood all saves), its 75%'s base.
 
 Everything is kept under ``--out`` (training experiments resume from their logs, grid outcomes are cached per
 situation; names carry a hash of the physics and task configuration, so another ``--config`` / ``--set`` never
@@ -255,6 +256,12 @@ def main(argv=None):
     learned = by_seed[0]
     frequented = [bool(frequent[f_hand]) and outcomes.saves(i, f_hand, frequent[f_hand][0]) for i in avoidable]
     # Per avoidable situation, so that held-out sets can be pooled (and their paired test recomputed).
+    # D-Reflex's test set: the situations with a right-hand contact whose 3 x 3 neighbourhood saves, right hand only.
+    robust = [k for k, i in enumerate(avoidable) if cand.robustly_avoidable(recs[i]['right'], args.grid)]
+    right_saved, fr = saved_by(sizes[-1], 'right'), frequent['right']
+    dreflex = {'avoidable': len(robust), 'right_pct': pct(sum(right_saved[k] for k in robust), len(robust)),
+               'frequent_right_pct': pct(sum(bool(fr) and outcomes.saves(avoidable[k], 'right', fr[0])
+                                             for k in robust), len(robust))}
     per_situation = [{'situation': i, 'learned': bool(a), 'frequent': bool(b),
                       'learned_by_seed': [bool(s[k]) for s in by_seed]}
                      for k, (i, a, b) in enumerate(zip(avoidable, learned, frequented))]
@@ -274,7 +281,7 @@ def main(argv=None):
                                                                        'both': pct(random_both, 1.0)},
            'frequent_pct': freq[f_hand], 'frequent_hands': f_hand, 'frequent_pct_by_hands': freq,
            'frequent_contact': {h: (list(fr[0]) if fr else None) for h, fr in frequent.items()},
-           'oracle_pct': 100.0 if n_av else None, 'learning_curve': curve,
+           'oracle_pct': 100.0 if n_av else None, 'dreflex': dreflex, 'learning_curve': curve,
            'uncertainty': uncertainty(learned, frequented), 'per_situation': per_situation,
            'seed_spread': seed_spread(by_seed, n_av, seeded),
            'estimators': {h: m['estimator'] for h, m in models[sizes[-1]].meta['hands'].items()},
@@ -359,6 +366,9 @@ def report(row):
     print(f"{'most often saving in training':34s} {f(fb['right']):>8s} {f(fb['both']):>8s} "
           f"{f(row['frequent_pct']):>9s}")
     print(f"{'oracle (best grid contact)':34s} {'':>8s} {'':>8s} {f(row['oracle_pct']):>9s}")
+    d = row['dreflex']
+    print(f"D-Reflex's avoidable (a right-hand contact whose 3 x 3 grid neighbourhood saves): {d['avoidable']}; "
+          f"right hand: learned {f(d['right_pct'])}, most frequent {f(d['frequent_right_pct'])}")
     u = row['uncertainty']
     print(f"95% intervals: learned (best of) {u['best_of_ci95']}, most frequent {u['frequent_ci95']}; saved by one "
           f"only: learned {u['learned_only']}, most frequent {u['frequent_only']} (paired exact p {u['paired_p']})")

@@ -1,5 +1,6 @@
 """bench/policy.py end to end on the analytic family: training runs, held-out grids, the table, the JSON line."""
 
+import glob
 import json
 import os
 import subprocess
@@ -8,6 +9,8 @@ import sys
 from proc_tools import alive, children
 import pytest
 from ros_session import test_env as ros_test_env
+
+from mtmb_ros.reflex import candidates as cand
 
 SCRIPT = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), 'bench',
                       'policy.py')
@@ -40,6 +43,13 @@ def test_policy_pipeline_on_the_analytic_family(tmp_path):
     assert lo <= line['avoided_pct_of_avoidable']['best_of'] <= hi
     lo, hi = u['frequent_ci95']
     assert lo <= line['frequent_pct'] <= hi and '95% intervals' in r.stdout
+    held = [json.load(open(f)) for f in sorted(glob.glob(str(out / 'test' / '*' / 's1000-*-g5-b3.json')))]
+    d = full['dreflex']                       # D-Reflex's avoidable: a right contact whose 3 x 3 neighbours save
+    assert len(held) == 5 and d['avoidable'] == sum(cand.robustly_avoidable(x['right'], 5) for x in held)
+    for k in ('right_pct', 'frequent_right_pct'):
+        assert (d[k] is None) if not d['avoidable'] else any(
+            d[k] == round(100.0 * j / d['avoidable'], 1) for j in range(d['avoidable'] + 1))
+    assert "D-Reflex's avoidable" in r.stdout
     assert json.load(open(out / 'reflex.joblib.json'))['meta']['situations'] == 6
     assert json.load(open(out / 'pub' / 'policy-train6-test1000.json')) == full          # named by configuration
     assert json.load(open(out / 'pub' / 'model-train6.json'))['meta']['situations'] == 6
