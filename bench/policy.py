@@ -255,13 +255,13 @@ def main(argv=None):
     by_seed = [saved(sels, 'best_of') for sels in seed_picks]      # seed 0 first: the reported model
     learned = by_seed[0]
     frequented = [bool(frequent[f_hand]) and outcomes.saves(i, f_hand, frequent[f_hand][0]) for i in avoidable]
-    # Per avoidable situation, so that held-out sets can be pooled (and their paired test recomputed).
     # D-Reflex's test set: the situations with a right-hand contact whose 3 x 3 neighbourhood saves, right hand only.
     robust = [k for k, i in enumerate(avoidable) if cand.robustly_avoidable(recs[i]['right'], args.grid)]
     right_saved, fr = saved_by(sizes[-1], 'right'), frequent['right']
     dreflex = {'avoidable': len(robust), 'right_pct': pct(sum(right_saved[k] for k in robust), len(robust)),
                'frequent_right_pct': pct(sum(bool(fr) and outcomes.saves(avoidable[k], 'right', fr[0])
                                              for k in robust), len(robust))}
+    # Per avoidable situation, so that held-out sets can be pooled (and their paired test recomputed).
     per_situation = [{'situation': i, 'learned': bool(a), 'frequent': bool(b),
                       'learned_by_seed': [bool(s[k]) for s in by_seed]}
                      for k, (i, a, b) in enumerate(zip(avoidable, learned, frequented))]

@@ -113,15 +113,14 @@ def main(argv=None):
         order = np.random.default_rng(0).permutation(others.situations())
         av = [r for r in sets[held] if any(r['right']) or any(r['both'])]
         avoidable += len(av)
-        n_robust = sum(cand.robustly_avoidable(r['right'], args.grid) for r in av)
-        robust += n_robust
+        robust_av = [cand.robustly_avoidable(r['right'], args.grid) for r in av]    # D-Reflex's rule, once
+        robust += sum(robust_av)
         best, hands = frequent_grid_contacts([r for s, recs in sets.items() if s != held for r in recs])
-        for r in av:
+        for r, rob in zip(av, robust_av):
             for which, h in (('right', 'right'), ('both', 'both'), ('best_of', hands)):
                 frequent[which] += bool(r[h][best[h]])
-            frequent['dreflex_right'] += bool(r['right'][best['right']]) and cand.robustly_avoidable(r['right'],
-                                                                                                     args.grid)
-        per_seed[held] = {'avoidable': len(av), 'dreflex_avoidable': n_robust, 'saved': {}}
+            frequent['dreflex_right'] += rob and bool(r['right'][best['right']])
+        per_seed[held] = {'avoidable': len(av), 'dreflex_avoidable': sum(robust_av), 'saved': {}}
         for f in shares:
             n = max(1, round(len(order) * f))
             used[f].append(n)
@@ -130,14 +129,13 @@ def main(argv=None):
                 m = model.train(ts, grids, estimator=args.estimator, view=args.view, ensemble=k, smoothing=smooth,
                                 solutions=False)
                 before = dict(counts[f, name])
-                for r in av:
+                for r, rob in zip(av, robust_av):
                     sel = m.select(r['features'])
                     for which, c in (('right', sel.right), ('both', sel.both), ('best_of', sel.best)):
                         at = np.abs(grids[c.hands] - np.asarray(c.command)).max(axis=1) < 1e-9
                         ok = bool(r[c.hands][int(np.flatnonzero(at)[0])])
                         counts[f, name][which] += ok
-                        if which == 'right' and cand.robustly_avoidable(r['right'], args.grid):
-                            counts[f, name]['dreflex_right'] += ok
+                        counts[f, name]['dreflex_right'] += ok and rob and which == 'right'
                 if f == 1.0:
                     per_seed[held]['saved'][name] = {w: counts[f, name][w] - before[w] for w in before}
         print(f'seed {held} held out: {len(av)} avoidable; ' + ', '.join(
