@@ -20,10 +20,12 @@
    held-out ones (mtmb_ros/reflex/grid_validation.py; their episodes count as training cost), and it picks among
    the grids; without ``--validate``, by grouped cross-validation on the training rows, and among the grids
    and the training solutions (contacts off the grid are simulated). ``best_of`` is the contact the policy
-   offers: its hand rule's (the more probable of the two, or one hand set always: chosen on the validation
-   grids; without them the more probable). The frequent baseline is the contact (20 cm bins) that saved the
-   most training situations, simulated on every held-out one. ``dreflex`` is the right hand's share of the
-   situations avoidable by D-Reflex's rule (a contact whose 3 x 3 grid neighbourhood all saves), its 75%'s base.
+   offers: its hand rule's (the more probable of the two, or one hand set always: ``--hand-rule``, or chosen on
+   the validation grids; without either the more probable). The frequent baseline is the contact (20 cm bins)
+   that saved the most training situations, simulated on every held-out one. ``dreflex`` is the right hand's
+   (and the offered contact's) share of the situations avoidable by D-Reflex's rule (a contact whose 3 x 3 grid
+   neighbourhood all saves), its 75%'s base; ``dreflex.patch`` the same over the situations with a saving block
+   of D-Reflex's physical size (its 3 x 3 window spans 15 cm of its 21 x 21 grid: 2 x 2 cells of an 11 x 11).
 
 Everything is kept under ``--out`` (training experiments resume from their logs, grid outcomes are cached per
 situation; names carry a hash of the physics and task configuration, so another ``--config`` / ``--set`` never
@@ -50,7 +52,7 @@ from mtmb_ros.experiment import results as res  # noqa: E402
 from mtmb_ros.procs import die_with_parent  # noqa: E402
 from mtmb_ros.reflex import candidates as cand  # noqa: E402
 from mtmb_ros.reflex import data, evaluation, model, store, views  # noqa: E402
-from mtmb_ros.reflex.grid_validation import GridValidation  # noqa: E402
+from mtmb_ros.reflex.grid_validation import GridValidation, HAND_RULES  # noqa: E402
 
 
 def parse(argv=None):
@@ -75,6 +77,8 @@ def parse(argv=None):
     p.add_argument('--ensemble', type=int, default=1, help='average this many classifier seeds per model')
     p.add_argument('--smooth', type=float, nargs=2, default=[0.0, 0.0], metavar=('RIGHT', 'BOTH'),
                    help='rank contacts by the mean P(saved) around them (mtmb_ros/reflex/robust.py), sigma in m')
+    p.add_argument('--hand-rule', default=None, choices=HAND_RULES,
+                   help='force the contact offered first (default: chosen on --validate, else the more probable)')
     p.add_argument('--candidates', default='grid+solutions', choices=('grid', 'grid+solutions'),
                    help='what the policy chooses among without --validate (with it: the grids)')
     p.add_argument('--seeds', type=int, default=1,
@@ -204,7 +208,8 @@ def main(argv=None):
         sizes = sorted({max(1, round(len(groups) * k / args.curve)) for k in range(1, args.curve + 1)})
         est = None if args.estimator == 'auto' else args.estimator
         how = {'estimator': est, 'view': args.view, 'grid_validation': gv, 'ensemble': args.ensemble,
-               'smoothing': dict(zip(data.HANDS, args.smooth)), 'solutions': args.candidates == 'grid+solutions'}
+               'smoothing': dict(zip(data.HANDS, args.smooth)), 'solutions': args.candidates == 'grid+solutions',
+               'hand_rule': args.hand_rule}
         models = {}
         for n in sizes:
             models[n] = model.train(ts.subset(groups[:n]), grids, extra_meta={'train_situations': n}, **how)
@@ -257,20 +262,28 @@ def main(argv=None):
     frequented = [bool(frequent[f_hand]) and outcomes.saves(i, f_hand, frequent[f_hand][0]) for i in avoidable]
     # D-Reflex's test set: the situations with a right-hand contact whose 3 x 3 neighbourhood saves, right hand only.
     robust = [k for k, i in enumerate(avoidable) if cand.robustly_avoidable(recs[i]['right'], args.grid)]
+    # And those with a saving block of D-Reflex's physical size (its 3 x 3 window spans 15 cm of its finer grid).
+    cells = cand.dreflex_patch_cells(family.cfg.scenario, args.grid)
+    patch = [k for k, i in enumerate(avoidable) if cand.patch_avoidable(recs[i]['right'], args.grid, cells)]
     right_saved, fr = saved_by(sizes[-1], 'right'), frequent['right']
-    dreflex = {'avoidable': len(robust), 'right_pct': pct(sum(right_saved[k] for k in robust), len(robust)),
-               'frequent_right_pct': pct(sum(bool(fr) and outcomes.saves(avoidable[k], 'right', fr[0])
-                                             for k in robust), len(robust))}
+
+    def shares(ks):
+        return {'avoidable': len(ks), 'right_pct': pct(sum(right_saved[k] for k in ks), len(ks)),
+                'best_of_pct': pct(sum(learned[k] for k in ks), len(ks)),
+                'frequent_right_pct': pct(sum(bool(fr) and outcomes.saves(avoidable[k], 'right', fr[0])
+                                              for k in ks), len(ks))}
+    dreflex = {**shares(robust), 'patch': {'cells': cells, **shares(patch)}}
     # Per avoidable situation, so that held-out sets can be pooled (and their paired test recomputed).
-    per_situation = [{'situation': i, 'learned': bool(a), 'frequent': bool(b),
-                      'learned_by_seed': [bool(s[k]) for s in by_seed]}
+    per_situation = [{'situation': i, 'learned': bool(a), 'frequent': bool(b), 'right': bool(right_saved[k]),
+                      'dreflex': k in robust, 'patch': k in patch, 'learned_by_seed': [bool(s[k]) for s in by_seed]}
                      for k, (i, a, b) in enumerate(zip(avoidable, learned, frequented))]
     row = {'bench': 'policy', 'family': family.name, 'train_situations': len(groups),
            'train_episodes': int(train_episodes), 'evals_per_task': args.evals_per_task,
            'grid_training': {'sets': [list(v) for v in args.train_grids], 'situations': len(dense),
                              'episodes': sum(len(r['right']) + len(r['both']) for r in dense)} if dense else None,
            'recipe': {'view': args.view, 'estimator': est, 'ensemble': args.ensemble,
-                      'smoothing': dict(zip(data.HANDS, args.smooth)), 'candidates': args.candidates},
+                      'smoothing': dict(zip(data.HANDS, args.smooth)), 'candidates': args.candidates,
+                      'hand_rule': args.hand_rule},
            'grid_validation': {'sets': [list(v) for v in args.validate], 'situations': len(gv),
                                'episodes': gv.episodes} if gv is not None else None,
            'training_cost_episodes': int(train_episodes) + (gv.episodes if gv is not None else 0),
@@ -367,8 +380,10 @@ def report(row):
           f"{f(row['frequent_pct']):>9s}")
     print(f"{'oracle (best grid contact)':34s} {'':>8s} {'':>8s} {f(row['oracle_pct']):>9s}")
     d = row['dreflex']
-    print(f"D-Reflex's avoidable (a right-hand contact whose 3 x 3 grid neighbourhood saves): {d['avoidable']}; "
-          f"right hand: learned {f(d['right_pct'])}, most frequent {f(d['frequent_right_pct'])}")
+    for name, x in (("a right-hand contact whose 3 x 3 grid neighbourhood saves", d),
+                    (f"a saving {d['patch']['cells']} x {d['patch']['cells']} block, D-Reflex's 15 cm", d['patch'])):
+        print(f"D-Reflex's avoidable ({name}): {x['avoidable']}; learned right hand {f(x['right_pct'])}, "
+              f"best of {f(x['best_of_pct'])}; most frequent right {f(x['frequent_right_pct'])}")
     u = row['uncertainty']
     print(f"95% intervals: learned (best of) {u['best_of_ci95']}, most frequent {u['frequent_ci95']}; saved by one "
           f"only: learned {u['learned_only']}, most frequent {u['frequent_only']} (paired exact p {u['paired_p']})")
@@ -390,6 +405,7 @@ def publish(args, row):
     val = ('-grids' + '+'.join(str(s) for s, _ in args.train_grids) if args.train_grids else '') + val
     if args.ensemble > 1 or any(args.smooth):
         val += f"-ens{args.ensemble}-smooth{'+'.join(f'{v:g}' for v in args.smooth)}"
+    val += f'-{args.hand_rule}first' if args.hand_rule else ''
     with open(os.path.join(args.publish, f"policy-train{n}{val}-test{row['test_seed']}.json"), 'w') as f:
         json.dump(row, f, indent=1)
     if args.save_model and os.path.exists(args.save_model + '.json'):

@@ -12,7 +12,11 @@ The recipes differ in what removes noise from the pick: one classifier seed or a
 and ranking by the probability or by its neighbourhood mean (``--smooth``: :mod:`mtmb_ros.reflex.robust`).
 It prints, per recipe, the avoidable situations of all the seeds that each contact saves, and one JSON line;
 ``dreflex_right`` is the right hand's share of the situations avoidable by D-Reflex's rule (a contact whose 3 x 3
-grid neighbourhood all saves: :func:`mtmb_ros.reflex.candidates.robust_cells`), the denominator of its 75%.
+grid neighbourhood all saves: :func:`mtmb_ros.reflex.candidates.robust_cells`), the denominator of its 75%;
+``dreflex_best_of`` the offered contact's (either hand set) share of them; ``patch_*`` the same over the
+situations with a saving block of D-Reflex's physical size (its window spans 15 cm: 2 x 2 cells of 11 x 11).
+Each recipe's ``picks`` hold, per held-out situation, both hand sets' chosen probability and outcome, for
+judging hand rules after the run.
 ``--train-situations 0`` trains on the dense grids alone. ``--curve K`` trains each fold on nested shares k/K of
 the other seeds' grid situations too (one fixed random order, so each share mixes the seeds): how the held-out
 share grows with the dense situations, to plan how many more to simulate.
@@ -101,12 +105,14 @@ def main(argv=None):
              for seed, recs in sets.items()}
     shares = [k / args.curve for k in range(1, args.curve + 1)]
     # dreflex_right: right-hand saves among D-Reflex's avoidable situations (cand.robust_cells: its test set's rule)
-    counts = {(f, name): {k: 0 for k in ('right', 'both', 'best_of', 'dreflex_right')} for f in shares
-              for name, _, _ in recipes(args)}
+    kinds = ('right', 'both', 'best_of', 'dreflex_right', 'dreflex_best_of', 'patch_right', 'patch_best_of')
+    counts = {(f, name): {k: 0 for k in kinds} for f in shares for name, _, _ in recipes(args)}
     used = {f: [] for f in shares}          # training grid situations per fold, per curve share
-    frequent = {k: 0 for k in ('right', 'both', 'best_of', 'dreflex_right')}   # the grid contact saving most
-    avoidable = robust = 0
+    frequent = {k: 0 for k in kinds}   # the grid contact saving most
+    avoidable = robust = patched = 0
+    cells = cand.dreflex_patch_cells(sc, args.grid)     # D-Reflex's 15 cm patch in cells of this grid
     per_seed = {}           # the full-size recipes' saves on each held-out seed: folds a later check can read alone
+    picks = {name: [] for name, _, _ in recipes(args)}   # per held-out situation: each hand set's P and outcome
     for held in sets:
         others = data.merge([d for s, d in dense.items() if s != held])
         # One fixed order of the other seeds' situations: the curve's subsets are nested and mix the seeds.
@@ -115,12 +121,18 @@ def main(argv=None):
         avoidable += len(av)
         robust_av = [cand.robustly_avoidable(r['right'], args.grid) for r in av]    # D-Reflex's rule, once
         robust += sum(robust_av)
+        patch_av = [cand.patch_avoidable(r['right'], args.grid, cells) for r in av]
+        patched += sum(patch_av)
         best, hands = frequent_grid_contacts([r for s, recs in sets.items() if s != held for r in recs])
-        for r, rob in zip(av, robust_av):
+        for r, rob, pat in zip(av, robust_av, patch_av):
             for which, h in (('right', 'right'), ('both', 'both'), ('best_of', hands)):
-                frequent[which] += bool(r[h][best[h]])
-            frequent['dreflex_right'] += rob and bool(r['right'][best['right']])
-        per_seed[held] = {'avoidable': len(av), 'dreflex_avoidable': sum(robust_av), 'saved': {}}
+                hit = bool(r[h][best[h]])
+                frequent[which] += hit
+                if which != 'both':
+                    frequent[f'dreflex_{which}'] += rob and hit
+                    frequent[f'patch_{which}'] += pat and hit
+        per_seed[held] = {'avoidable': len(av), 'dreflex_avoidable': sum(robust_av), 'patch_avoidable': sum(patch_av),
+                          'saved': {}}
         for f in shares:
             n = max(1, round(len(order) * f))
             used[f].append(n)
@@ -129,13 +141,21 @@ def main(argv=None):
                 m = model.train(ts, grids, estimator=args.estimator, view=args.view, ensemble=k, smoothing=smooth,
                                 solutions=False)
                 before = dict(counts[f, name])
-                for r, rob in zip(av, robust_av):
+                for r, rob, pat in zip(av, robust_av, patch_av):
                     sel = m.select(r['features'])
+                    pick = {'seed': held, 'situation': r['situation'], 'dreflex_avoidable': rob, 'patch_avoidable': pat}
                     for which, c in (('right', sel.right), ('both', sel.both), ('best_of', sel.best)):
                         at = np.abs(grids[c.hands] - np.asarray(c.command)).max(axis=1) < 1e-9
                         ok = bool(r[c.hands][int(np.flatnonzero(at)[0])])
                         counts[f, name][which] += ok
                         counts[f, name]['dreflex_right'] += ok and rob and which == 'right'
+                        counts[f, name]['dreflex_best_of'] += ok and rob and which == 'best_of'
+                        counts[f, name]['patch_right'] += ok and pat and which == 'right'
+                        counts[f, name]['patch_best_of'] += ok and pat and which == 'best_of'
+                        if which != 'best_of':
+                            pick[which] = {'probability': round(float(c.probability), 4), 'saved': ok}
+                    if f == 1.0:
+                        picks[name].append(pick)
                 if f == 1.0:
                     per_seed[held]['saved'][name] = {w: counts[f, name][w] - before[w] for w in before}
         print(f'seed {held} held out: {len(av)} avoidable; ' + ', '.join(
@@ -143,24 +163,27 @@ def main(argv=None):
             flush=True)
     curve = [{'share': f, 'grid_situations_per_fold': used[f], 'best_of_pct': {
         name: policy.pct(counts[f, name]['best_of'], avoidable) for name, _, _ in recipes(args)}} for f in shares]
-    of = {'right': avoidable, 'both': avoidable, 'best_of': avoidable, 'dreflex_right': robust}
+    of = {'right': avoidable, 'both': avoidable, 'best_of': avoidable, 'dreflex_right': robust,
+          'dreflex_best_of': robust, 'patch_right': patched, 'patch_best_of': patched}
     row = {'bench': 'policy_cv', 'family': family.name, 'train_situations': args.train_situations,
            'grids': [list(g) for g in args.grids], 'view': args.view, 'estimator': args.estimator,
-           'avoidable': avoidable, 'dreflex_avoidable': robust, 'recipes': [
+           'avoidable': avoidable, 'dreflex_avoidable': robust, 'patch_avoidable': patched, 'patch_cells': cells,
+           'recipes': [
                {'recipe': name, 'ensemble': k, 'smoothing': smooth, 'saved': counts[1.0, name],
-                'pct_of_avoidable': {w: policy.pct(v, of[w]) for w, v in counts[1.0, name].items()}}
-               for name, k, smooth in recipes(args)], 'curve': curve,
-           'frequent_grid_pct': {w: policy.pct(v, of[w]) for w, v in frequent.items()},
+                'pct_of_avoidable': {w: policy.pct(v, of[w]) for w, v in counts[1.0, name].items()},
+                'picks': picks[name]} for name, k, smooth in recipes(args)], 'curve': curve,
+           'frequent_grid_pct': {w: policy.pct(frequent[w], of[w]) for w in kinds},
            'per_seed': {str(s): v for s, v in per_seed.items()},
            'minutes': round((time.perf_counter() - t0) / 60, 1)}
     print(f"\n{avoidable} avoidable situations over {len(sets)} grid seeds, each held out once; "
           f"{args.view} / {args.estimator}")
-    print(f"{'recipe':28s} {'right %':>8s} {'both %':>8s} {'best of %':>9s}   "
-          f"right % of D-Reflex's {robust} avoidable")
+    print(f"{'recipe':28s} {'right %':>8s} {'both %':>8s} {'best of %':>9s}   right %, best of % of D-Reflex's "
+          f"{robust} avoidable (3 x 3 window) and {patched} ({cells} x {cells} block: its 15 cm)")
     frequent_row = {'recipe': 'the grid contact saving most', 'pct_of_avoidable': row['frequent_grid_pct']}
     for r in [*row['recipes'], frequent_row]:
         p = r['pct_of_avoidable']
-        print(f"{r['recipe']:28s} {p['right']:8.1f} {p['both']:8.1f} {p['best_of']:9.1f}   {p['dreflex_right']}")
+        print(f"{r['recipe']:28s} {p['right']:8.1f} {p['both']:8.1f} {p['best_of']:9.1f}   "
+              f"{p['dreflex_right']}, {p['dreflex_best_of']}; {p['patch_right']}, {p['patch_best_of']}")
     if len(curve) > 1:
         print('learning curve (best of %; training grid situations per fold):')
         for c in curve:

@@ -9,7 +9,9 @@ learned (best of) and most frequent contact shares with 95% Wilson intervals, an
 over the pooled situations; the random contact's pooled share is the average of the sets' weighted by their
 avoidable situations. It pools the learning curves too (the sizes every set has) and fits the pooled best-of
 share against log2 of the training situations: the points gained per doubling, and where that line reaches
-D-Reflex's 75% (an extrapolation for planning a larger dataset, not a prediction). Then one JSON line
+D-Reflex's 75% (an extrapolation for planning a larger dataset, not a prediction). When the sets flag D-Reflex's
+test sets per situation, their pooled shares too (``dreflex``: its 3 x 3 window; ``patch``: its 15 cm). Then one
+JSON line
 ``{"bench": "policy_pool", ...}``.
 """
 
@@ -83,10 +85,27 @@ def pool(rows):
     if len(counts) == 1 and min(counts) > 1 and n:
         seeds_spread = spread([pct(sum(p['learned_by_seed'][k] for r in rows for p in r['per_situation']), n)
                                for k in range(min(counts))])
+    shares = {flag: pooled_subset(rows, flag) for flag in DREFLEX_FLAGS}
     return {'bench': 'policy_pool', 'test_seeds': seeds, 'test_situations': sum(r['test_situations'] for r in rows),
             'avoidable': n, 'learned_pct': pct(sum(learned), n), 'frequent_pct': pct(sum(frequent), n),
             'random_pct': round(random, 1) if random is not None else None, **uncertainty(learned, frequent),
-            'learning_curve': curve, 'curve_fit': fit, 'seed_spread': seeds_spread}
+            'learning_curve': curve, 'curve_fit': fit, 'seed_spread': seeds_spread,
+            **({'dreflex': shares} if any(shares.values()) else {})}     # files without the flags: as before
+
+
+DREFLEX_FLAGS = ('dreflex', 'patch')     # bench/policy.py's D-Reflex test sets: its 3 x 3 window, its 15 cm
+
+
+def pooled_subset(rows, flag):
+    """Return the pooled shares over the avoidable situations flagged ``flag`` (None if a set lacks the flag)."""
+    per = [p for r in rows for p in r['per_situation']]
+    if not per or any(flag not in p for p in per):
+        return None
+    ks = [p for p in per if p[flag]]
+    return {'avoidable': len(ks), 'right_pct': pct(sum(p['right'] for p in ks), len(ks)),
+            'best_of_pct': pct(sum(p['learned'] for p in ks), len(ks)),
+            'frequent_pct': pct(sum(p['frequent'] for p in ks), len(ks)),
+            'right_ci95': uncertainty([p['right'] for p in ks], [])['best_of_ci95']}
 
 
 def main(argv=None):
@@ -117,6 +136,11 @@ def main(argv=None):
     if sp:
         print(f"pooled over {sp['seeds']} classifier seeds: {sp['best_of']}; median {sp['median']}, range "
               f"{sp['min']}-{sp['max']}")
+    for flag, name in zip(DREFLEX_FLAGS, ("a 3 x 3 grid window", "D-Reflex's 15 cm patch")):
+        d = out.get('dreflex', {}).get(flag)
+        if d:
+            print(f"D-Reflex's avoidable ({name}): {d['avoidable']}; learned right hand {d['right_pct']} "
+                  f"{d['right_ci95']}, best of {d['best_of_pct']}; most frequent {d['frequent_pct']}")
     fit = out['curve_fit']
     if fit:
         print(f"log-linear fit: {fit['points_per_doubling']} points per doubling of the training situations; "

@@ -50,6 +50,28 @@ def robustly_avoidable(saved: Sequence[bool], n: int) -> bool:
     return bool(robust_cells(saved, n).any())
 
 
+DREFLEX_PATCH = 0.15        # m: the width of D-Reflex's 3 x 3 window on its grid (3 X steps of 7.5 cm)
+
+
+def dreflex_patch_cells(scenario: Any, n: int) -> int:
+    """Return the side in cells of a block of ``n`` x ``n`` right-hand grid that spans D-Reflex's 15 cm patch."""
+    step = (float(scenario.command_x[1]) - float(scenario.command_x[0])) / (int(n) - 1)
+    return max(1, int(round(DREFLEX_PATCH / step)) + 1)
+
+
+def patch_avoidable(saved: Sequence[bool], n: int, k: int) -> bool:
+    """Whether some ``k`` x ``k`` block of adjacent right-hand grid cells all saves (no clipping at the edges).
+
+    D-Reflex's 3 x 3 window is of its 21 x 21 grid (7.5 cm x 6.25 cm steps): a saving patch about 15 cm wide.
+    On an 11 x 11 grid over the same ranges (15 cm steps) its 3 x 3 window is a 45 cm patch, so the patch of
+    D-Reflex's physical size is a 2 x 2 block here (``k`` = 2), sampled at 4 points where D-Reflex had 9.
+    """
+    m = np.asarray(saved, dtype=bool).reshape(n, n)
+    if not 1 <= k <= n:
+        raise ValueError(f'a patch of {k} x {k} cells does not fit an {n} x {n} grid')
+    return bool(np.logical_and.reduce([m[i:n - k + 1 + i, j:n - k + 1 + j] for i in range(k) for j in range(k)]).any())
+
+
 def saves(fitness: float, cells: Optional[Tuple[int, ...]], f_max: float) -> bool:
     """Return True when an outcome saves its task: f_max reached and every hand of the task on the wall."""
     return bool(fitness >= f_max - 1e-9 and cells is not None)

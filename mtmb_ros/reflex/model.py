@@ -263,7 +263,8 @@ def best(scores: Dict[str, Dict[str, Optional[float]]]) -> str:
 def train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str] = None, folds: int = 5,
           seed: int = 0, extra_meta: Optional[Dict[str, Any]] = None, view: Optional[str] = None,
           grid_validation: Optional[GridValidation] = None, ensemble: int = 1,
-          smoothing: Optional[Dict[str, float]] = None, solutions: bool = True) -> ReflexModel:
+          smoothing: Optional[Dict[str, float]] = None, solutions: bool = True,
+          hand_rule: Optional[str] = None) -> ReflexModel:
     """Train a reflex on ``ts``; its candidates are ``grids[hands]`` plus the training solutions (``solutions``).
 
     ``estimator`` and ``view`` None are chosen per hand set by grouped cross-validation (see :func:`validate`
@@ -271,7 +272,9 @@ def train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str
     (:mod:`.grid_validation`); the candidates are then the validation grids alone, so that the policy is the one
     validated. A name forces either. ``ensemble`` > 1 averages that many classifier seeds
     (:class:`.estimators.Ensemble`); ``smoothing`` (metres per hand set) makes the policy rank contacts by
-    :mod:`.robust`'s neighbourhood score, in validation as in use. Fitting uses one thread (:func:`one_thread`).
+    :mod:`.robust`'s neighbourhood score, in validation as in use. ``hand_rule`` (:data:`HAND_RULES`) forces
+    the contact offered first; None chooses it on ``grid_validation``, or is 'probability' without it.
+    Fitting uses one thread (:func:`one_thread`).
     """
     try:
         smoothing, ok = checked_smoothing(smoothing), ensemble >= 1
@@ -279,6 +282,8 @@ def train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str
         ok = False
     if not ok:
         raise ValueError(f'ensemble must be >= 1 and smoothing metres >= 0, got {ensemble} and {smoothing}')
+    if hand_rule is not None and hand_rule not in HAND_RULES:
+        raise ValueError(f'hand rule {hand_rule!r} is not one of {", ".join(HAND_RULES)}')
     if view is not None and view not in vw.available(ts.feature_names):
         raise ValueError(f'view {view!r} is not available with these features; '
                          f'available: {", ".join(vw.available(ts.feature_names))}')
@@ -289,7 +294,7 @@ def train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str
         grids = grid_validation.grids
     with one_thread():
         return _train(ts, grids, estimator, folds, seed, extra_meta, view, grid_validation,
-                      {'ensemble': ensemble, 'smoothing': smoothing, 'solutions': solutions})
+                      {'ensemble': ensemble, 'smoothing': smoothing, 'solutions': solutions, 'hand_rule': hand_rule})
 
 
 def grid_scores(ts: TrainingSet, hands: str, gv: GridValidation, names: Sequence[str] = ESTIMATORS,
@@ -382,7 +387,10 @@ def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[st
             **(extra_meta or {})}
     meta['ensemble'], meta['smoothing'] = opts['ensemble'], opts['smoothing']
     m = ReflexModel(list(ts.feature_names), estimators, candidates, meta, views, smoothing=opts['smoothing'])
-    if gv is not None:        # which contact to offer first, chosen on the validation grids too
+    if opts['hand_rule'] is not None:
+        m.hand_rule = opts['hand_rule']
+        meta['hand_rule'] = {'chosen': m.hand_rule, 'validation': 'forced'}
+    elif gv is not None:        # which contact to offer first, chosen on the validation grids too
         p = {h: np.array([m.scores(x, h, gv.grids[h]) for x in gv.features]) for h in HANDS}
         rules = hand_rule_scores(p, gv.saved)
         m.hand_rule = best_rule(rules)

@@ -50,6 +50,16 @@ def test_policy_pipeline_on_the_analytic_family(tmp_path):
         assert (d[k] is None) if not d['avoidable'] else any(
             d[k] == round(100.0 * j / d['avoidable'], 1) for j in range(d['avoidable'] + 1))
     assert "D-Reflex's avoidable" in r.stdout
+    # The per-situation flags recount both of D-Reflex's shares: its 3 x 3 window, and a block of its 15 cm.
+    per, pc, patch = full['per_situation'], _bench_module().pct, d['patch']
+    assert patch['cells'] >= 1
+    assert patch['avoidable'] == sum(cand.patch_avoidable(x['right'], 5, patch['cells']) for x in held)
+    for flag, x in (('dreflex', d), ('patch', patch)):
+        ks = [p for p in per if p[flag]]
+        assert len(ks) == x['avoidable']
+        assert x['right_pct'] == pc(sum(p['right'] for p in ks), len(ks))
+        assert x['best_of_pct'] == pc(sum(p['learned'] for p in ks), len(ks))
+    assert patch['cells'] > 2 or all(p['patch'] for p in per if p['dreflex'])     # a 3 x 3 window holds a 2 x 2
     assert json.load(open(out / 'reflex.joblib.json'))['meta']['situations'] == 6
     assert json.load(open(out / 'pub' / 'policy-train6-test1000.json')) == full          # named by configuration
     assert json.load(open(out / 'pub' / 'model-train6.json'))['meta']['situations'] == 6
@@ -168,15 +178,19 @@ def test_dense_grid_training_with_a_smoothed_seed_ensemble(tmp_path):
     cmd = [sys.executable, SCRIPT, '--analytic', '--out', str(out), '--train-situations', '3', '--chunk', '3',
            '--evals-per-task', '30', '--test-situations', '3', '--grid', '5', '--both-grid', '3', '--curve', '2',
            '--jobs', '1', '--train-grids', '2100:2', '--estimator', 'hgb', '--view', 'command', '--ensemble', '2',
-           '--smooth', '0.1', '0.2', '--candidates', 'grid', '--seeds', '2', '--publish', str(out / 'pub')]
+           '--smooth', '0.1', '0.2', '--candidates', 'grid', '--seeds', '2', '--hand-rule', 'right',
+           '--publish', str(out / 'pub')]
     r = subprocess.run(cmd, env=ros_test_env(), capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
-    full = json.load(open(out / 'pub' / 'policy-train5-grids2100-ens2-smooth0.1+0.2-test1000.json'))
+    full = json.load(open(out / 'pub' / 'policy-train5-grids2100-ens2-smooth0.1+0.2-rightfirst-test1000.json'))
     grid_episodes = 2 * (25 + 81)                   # every grid contact of the two dense situations is a row
     assert full['grid_training'] == {'sets': [[2100, 2]], 'situations': 2, 'episodes': grid_episodes}
     assert full['train_episodes'] == 180 + grid_episodes == full['training_cost_episodes']
     assert full['recipe'] == {'view': 'command', 'estimator': 'hgb', 'ensemble': 2,
-                              'smoothing': {'right': 0.1, 'both': 0.2}, 'candidates': 'grid'}
+                              'smoothing': {'right': 0.1, 'both': 0.2}, 'candidates': 'grid', 'hand_rule': 'right'}
+    # The forced hand rule: every model offers the right hand's contact, so best_of is the right hand's figure.
+    assert full['hand_rule'] == 'right' and set(full['hand_rules'].values()) == {'right'}
+    assert full['avoided_pct_of_avoidable']['best_of'] == full['avoided_pct_of_avoidable']['right']
     # Groups are sorted by seed: the archive situations (seed 100) come first, the dense ones last.
     assert [(c['train_situations'], c['grid_situations']) for c in full['learning_curve']] == [(2, 0), (5, 2)]
     assert full['learning_curve'][-1]['train_rows'] == 180 + grid_episodes

@@ -46,7 +46,21 @@ def test_recipes_compared_on_held_out_grid_seeds(tmp_path):
         assert x['pct_of_avoidable']['dreflex_right'] == (
             round(100.0 * x['saved']['dreflex_right'] / row['dreflex_avoidable'], 1) if row['dreflex_avoidable']
             else None)
-    assert set(row['frequent_grid_pct']) == {'right', 'both', 'best_of', 'dreflex_right'}
+        assert x['saved']['dreflex_best_of'] <= min(x['saved']['best_of'], row['dreflex_avoidable'])
+        picks = x['picks']                      # one per avoidable situation; they recount the hand sets' saves
+        assert len(picks) == row['avoidable']
+        assert sum(p['dreflex_avoidable'] for p in picks) == row['dreflex_avoidable']
+        for h in ('right', 'both'):
+            assert sum(p[h]['saved'] for p in picks) == x['saved'][h]
+            assert all(0.0 <= p[h]['probability'] <= 1.0 for p in picks)
+        assert sum(p['right']['saved'] and p['dreflex_avoidable'] for p in picks) == x['saved']['dreflex_right']
+        assert sum(p['right']['saved'] and p['patch_avoidable'] for p in picks) == x['saved']['patch_right']
+        assert x['saved']['patch_best_of'] <= min(x['saved']['best_of'], row['patch_avoidable'])
+    assert set(row['frequent_grid_pct']) == {'right', 'both', 'best_of', 'dreflex_right', 'dreflex_best_of',
+                                             'patch_right', 'patch_best_of'}
+    # D-Reflex's 15 cm patch in cells of this grid, and the situations holding a saving block of that size
+    assert row['patch_avoidable'] == sum(cand.patch_avoidable(x['right'], 5, row['patch_cells']) for x in recs)
+    assert row['patch_avoidable'] == sum(v['patch_avoidable'] for v in folds.values())
     assert 'the grid contact saving most' in r.stdout
 
 

@@ -42,6 +42,22 @@ def test_pooling_counts_every_avoidable_situation_once():
     assert (out['learned_only'], out['frequent_only']) == (3, 1) and out['paired_p'] == 0.625
 
 
+def test_d_reflex_s_test_sets_pool_when_every_set_flags_them():
+    a = row(1002, [(True, False), (True, True), (False, False)], 20.0)
+    b = row(1003, [(True, False), (False, True)], 13.0)
+    assert 'dreflex' not in policy_pool.pool([a, b])      # files written before the flags: pooled as before
+    flags = [(True, True, True), (False, True, True), (True, False, True), (False, False, False), (True, True, True)]
+    for p, (right, dreflex, patch) in zip(a['per_situation'] + b['per_situation'], flags):
+        p.update(right=right, dreflex=dreflex, patch=patch)
+    d = policy_pool.pool([a, b])['dreflex']
+    # dreflex: situations 1002/0, 1002/1, 1003/1 (right saves 1002/0 and 1003/1; learned 1002/0, 1002/1)
+    assert d['dreflex'] == {'avoidable': 3, 'right_pct': 66.7, 'best_of_pct': 66.7, 'frequent_pct': 66.7,
+                            'right_ci95': policy.uncertainty([True, False, True], [])['best_of_ci95']}
+    assert d['patch']['avoidable'] == 4 and d['patch']['right_pct'] == 75.0 and d['patch']['best_of_pct'] == 50.0
+    del b['per_situation'][0]['patch']
+    assert policy_pool.pool([a, b])['dreflex']['patch'] is None
+
+
 def test_the_learning_curves_pool_by_counts_and_fit_a_line_in_log_situations():
     # 10 avoidable situations in each set; pooled 4, 6 and 8 of 20 at 25, 50 and 100 situations: 10 points a
     # doubling, so 75% is 3.5 doublings past 100 (1131.4 situations). Sizes one set lacks are left out.

@@ -97,6 +97,14 @@ def test_train_select_save_and_load(analytic_runs, tmp_path):
     assert all(forced.meta['hands'][h]['validation'] == {} for h in ('right', 'both'))
     with pytest.raises(ValueError, match="view 'reach' is not available"):
         model.train(ts, grids, view='reach')
+    # A forced hand rule: the policy offers that hand set's contact whatever the probabilities; the file keeps it.
+    right = model.train(ts, grids, estimator='logistic', view='command', folds=3, hand_rule='right')
+    assert right.hand_rule == 'right' and right.meta['hand_rule'] == {'chosen': 'right', 'validation': 'forced'}
+    assert all(right.select(x).best == right.select(x).right for x in ts.features[:5])
+    right.save(str(tmp_path / 'right.joblib'))
+    assert load_model(str(tmp_path / 'right.joblib')).hand_rule == 'right'
+    with pytest.raises(ValueError, match="hand rule 'left' is not one of"):
+        model.train(ts, grids, hand_rule='left')
     with pytest.raises(ValueError, match='expects 6 features'):
         m.select(x[:3])
 
