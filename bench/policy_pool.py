@@ -11,8 +11,8 @@ avoidable situations. It pools the learning curves too (the sizes every set has)
 share against log2 of the training situations: the points gained per doubling, and where that line reaches
 D-Reflex's 75% (an extrapolation for planning a larger dataset, not a prediction). When the sets flag D-Reflex's
 test sets per situation, their pooled shares too (``dreflex``: its 3 x 3 window; ``patch``: its 15 cm). Then one
-JSON line
-``{"bench": "policy_pool", ...}``.
+JSON line ``{"bench": "policy_pool", ...}``. ``--from SEED:K`` pools only those seeds' situations K and after
+(the earlier ones held out before): then without the random share and the curve, which are of whole sets.
 """
 
 import argparse
@@ -60,10 +60,19 @@ def pooled_curve(rows):
     return curve, fit
 
 
-def pool(rows):
-    """Return the pooled comparison of ``policy.json`` rows; raise ValueError if they cannot be pooled."""
+def pool(rows, start=None):
+    """Return the pooled comparison of ``policy.json`` rows; raise ValueError if they cannot be pooled.
+
+    ``start`` ({seed: K}) keeps only the situations K and after of those seeds (the earlier ones were held out
+    before, under another recipe). The random contact's share and the learning curves are of whole sets, so a
+    pool with ``start`` has neither.
+    """
     if not rows:
         raise ValueError('nothing to pool')
+    start = {int(k): int(v) for k, v in (start or {}).items()}
+    unknown = set(start) - {r.get('test_seed') for r in rows}
+    if unknown:
+        raise ValueError(f'--from names seeds that no set holds: {sorted(unknown)}')
     for r in rows:
         if 'per_situation' not in r:
             raise ValueError(f"the held-out set of seed {r.get('test_seed')} has no per_situation outcomes: rerun "
@@ -74,11 +83,15 @@ def pool(rows):
     seeds = [r['test_seed'] for r in rows]
     if len(set(seeds)) < len(seeds):
         raise ValueError(f'a held-out seed appears twice: {seeds}')
+    if start:
+        rows = [{**r, 'test_situations': r['test_situations'] - start.get(r['test_seed'], 0),
+                 'per_situation': [p for p in r['per_situation'] if p['situation'] >= start.get(r['test_seed'], 0)]}
+                for r in rows]
     learned = [p['learned'] for r in rows for p in r['per_situation']]
     frequent = [p['frequent'] for r in rows for p in r['per_situation']]
     n = len(learned)
-    random = sum(r['random_pct'] * r['avoidable'] for r in rows) / n if n else None
-    curve, fit = pooled_curve(rows)
+    random = sum(r['random_pct'] * r['avoidable'] for r in rows) / n if n and not start else None
+    curve, fit = pooled_curve(rows) if not start else ([], None)
     # The full-size model's other classifier seeds, pooled the same way, when every set has them.
     counts = {len(p.get('learned_by_seed', [])) for r in rows for p in r['per_situation']}
     seeds_spread = None
@@ -90,7 +103,8 @@ def pool(rows):
             'avoidable': n, 'learned_pct': pct(sum(learned), n), 'frequent_pct': pct(sum(frequent), n),
             'random_pct': round(random, 1) if random is not None else None, **uncertainty(learned, frequent),
             'learning_curve': curve, 'curve_fit': fit, 'seed_spread': seeds_spread,
-            **({'dreflex': shares} if any(shares.values()) else {})}     # files without the flags: as before
+            **({'dreflex': shares} if any(shares.values()) else {}),    # files without the flags: as before
+            **({'from': {str(k): v for k, v in sorted(start.items())}} if start else {})}
 
 
 DREFLEX_FLAGS = ('dreflex', 'patch')     # bench/policy.py's D-Reflex test sets: its 3 x 3 window, its 15 cm
@@ -108,16 +122,27 @@ def pooled_subset(rows, flag):
             'right_ci95': uncertainty([p['right'] for p in ks], [])['best_of_ci95']}
 
 
-def main(argv=None):
+def parse(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     p.add_argument('files', nargs='+', help='policy.json files of bench/policy.py')
+    p.add_argument('--from', dest='start', nargs='*', default=[], metavar='SEED:K',
+                   help="pool only seed SEED's situations K and after (the earlier ones seen before)")
     args = p.parse_args(argv)
+    try:
+        args.start = dict((int(a), int(b)) for a, b in (v.split(':') for v in args.start))
+    except ValueError:
+        p.error(f'--from takes SEED:K pairs of integers, got {" ".join(args.start)}')
+    return p, args
+
+
+def main(argv=None):
+    p, args = parse(argv)
     rows = []
     for f in args.files:
         with open(f) as fh:
             rows.append(json.load(fh))
     try:
-        out = pool(rows)
+        out = pool(rows, args.start)
     except ValueError as e:
         p.error(str(e))
     for f, r in zip(args.files, rows):
@@ -126,6 +151,9 @@ def main(argv=None):
               f"{u['best_of_ci95']}, most frequent {r['frequent_pct']} {u['frequent_ci95']}, random "
               f"{r['random_pct']}; saved by one only {u['learned_only']} / {u['frequent_only']} "
               f"({os.path.basename(f)})")
+    if args.start:
+        print('pooled over ' + ', '.join(f"seed {s}'s situations {k} and after" for s, k in args.start.items()) +
+              ' (whole sets only for the others; no random share nor learning curve)')
     print(f"pooled: {out['avoidable']} avoidable of {out['test_situations']}; learned {out['learned_pct']} "
           f"{out['best_of_ci95']}, most frequent {out['frequent_pct']} {out['frequent_ci95']}, random "
           f"{out['random_pct']}; saved by one only {out['learned_only']} / {out['frequent_only']}, paired exact p "

@@ -58,6 +58,20 @@ def test_d_reflex_s_test_sets_pool_when_every_set_flags_them():
     assert policy_pool.pool([a, b])['dreflex']['patch'] is None
 
 
+def test_a_pool_can_keep_a_set_s_later_situations_only():
+    a = row(1002, [(True, False), (True, True), (False, False)], 20.0)
+    b = row(1003, [(True, False), (False, True)], 13.0)
+    out = policy_pool.pool([a, b], {1002: 1})          # 1002's situation 0 was seen before: left out
+    assert out['from'] == {'1002': 1} and out['avoidable'] == 4 and out['test_situations'] == (4 - 1) + 3
+    assert out['learned_pct'] == 50.0 and out['frequent_pct'] == 50.0      # 1002/1, 1003/0; 1002/1, 1003/1
+    assert out['random_pct'] is None and out['learning_curve'] == [] and out['curve_fit'] is None
+    assert 'from' not in policy_pool.pool([a, b])
+    with pytest.raises(ValueError, match='no set holds'):
+        policy_pool.pool([a, b], {1009: 3})
+    with pytest.raises(SystemExit):
+        policy_pool.parse(['x.json', '--from', '1002'])
+
+
 def test_the_learning_curves_pool_by_counts_and_fit_a_line_in_log_situations():
     # 10 avoidable situations in each set; pooled 4, 6 and 8 of 20 at 25, 50 and 100 situations: 10 points a
     # doubling, so 75% is 3.5 doublings past 100 (1131.4 situations). Sizes one set lacks are left out.
@@ -121,7 +135,8 @@ def test_the_published_pools_recount_from_their_held_out_sets():
     assert pools, 'no published pool'
     for path in pools:
         published = json.load(open(path))
-        files = [os.path.join(os.path.dirname(BENCH), a) for a in published['command'].split()[2:]]
+        _, args = policy_pool.parse(published['command'].split()[2:])
+        files = [os.path.join(os.path.dirname(BENCH), a) for a in args.files]
         assert len(files) >= 2 and all(os.path.exists(f) for f in files)
-        again = policy_pool.pool([json.load(open(f)) for f in files])
+        again = policy_pool.pool([json.load(open(f)) for f in files], args.start)
         assert again == {k: v for k, v in published.items() if k != 'command'}
