@@ -158,8 +158,9 @@ def main(argv=None):
           f"{out['best_of_ci95']}, most frequent {out['frequent_pct']} {out['frequent_ci95']}, random "
           f"{out['random_pct']}; saved by one only {out['learned_only']} / {out['frequent_only']}, paired exact p "
           f"{out['paired_p']}")
-    print('pooled learning curve (best of, % of the avoidable): ' + ', '.join(
-        f"{c['train_situations']} situations: {c['best_of']}" for c in out['learning_curve']))
+    if out['learning_curve']:
+        print('pooled learning curve (best of, % of the avoidable): ' + ', '.join(
+            f"{c['train_situations']} situations: {c['best_of']}" for c in out['learning_curve']))
     sp = out['seed_spread']
     if sp:
         print(f"pooled over {sp['seeds']} classifier seeds: {sp['best_of']}; median {sp['median']}, range "
