@@ -9,6 +9,7 @@ and validation situations and the dense training rows all need them. This runs j
 exactly as bench/policy.py does (its ``test_records``: same cache, same store), so that a later bench/policy.py
 run finds them. Every situation simulated is added to ``--store`` at once (mtmb_ros/reflex/store.py), so a run
 that is stopped loses at most the situations in flight. It prints a line per situation and one JSON line.
+``--both-grid 0`` simulates the right-hand grid alone: ``--grid 21`` is D-Reflex's (bench/dreflex_grid.py).
 """
 
 import argparse
@@ -32,7 +33,7 @@ def parse(argv=None):
     p.add_argument('--out', default='results/policy', help="bench/policy.py's working folder")
     p.add_argument('--sets', nargs='+', required=True, metavar='SEED:N', help='situations 0..N-1 of seed SEED')
     p.add_argument('--grid', type=int, default=11)
-    p.add_argument('--both-grid', type=int, default=4)
+    p.add_argument('--both-grid', type=int, default=4, help='0: the right-hand grid alone (e.g. --grid 21)')
     p.add_argument('--store', default=None, metavar='DIR', help='outcome store read first and added to')
     p.add_argument('--jobs', type=int, default=2)
     p.add_argument('--config', default=None)
@@ -43,8 +44,8 @@ def parse(argv=None):
         args.sets = [(int(a), int(b)) for a, b in (s.split(':') for s in args.sets)]
     except ValueError:
         p.error(f'--sets takes SEED:N pairs of integers, got {" ".join(args.sets)}')
-    if min(n for _, n in args.sets) < 1 or min(args.grid, args.both_grid) < 2:
-        p.error('--sets needs N >= 1, and --grid and --both-grid >= 2')
+    if min(n for _, n in args.sets) < 1 or args.grid < 2 or args.both_grid in (1,) or args.both_grid < 0:
+        p.error('--sets needs N >= 1, --grid >= 2 and --both-grid 0 (the right-hand grid alone) or >= 2')
     return args
 
 
