@@ -18,7 +18,8 @@ right-hand grid (``--grid``, both hands none) and its coarse grids (``--coarse``
   saves, picked among the coarse grid (as in bench/policy.py) and among the fine grid (as D-Reflex did);
 - the issue's avoidable (a contact of the coarse grids saves) without a saving 2 x 2 block of the coarse grid:
   how many of them the fine grid shows a robust cell for (under-sampled, not isolated), and the share of the
-  fine neighbours (at one fine step) of their saving coarse contacts that save.
+  fine neighbours (at one fine step) of their saving coarse contacts that save; and the situations that only
+  contacts of the fine grid save (unavoidable on the coarse grids).
 
 It prints a summary and one JSON line ``{"bench": "dreflex_grid", ...}``.
 """
@@ -80,11 +81,12 @@ def compare(m, situations, fine_grid, coarse_grid, n_fine, n_coarse):
     step = (n_fine - 1) // (n_coarse - 1)
     out = {'situations': len(situations), 'mismatches': 0, 'dreflex_avoidable': 0, 'right_coarse_saved': 0,
            'right_fine_saved': 0, 'random_fine': [], 'issue_avoidable': 0, 'isolated': 0,
-           'isolated_robust_on_fine': 0, 'isolated_neighbours': [0, 0]}
+           'isolated_robust_on_fine': 0, 'isolated_neighbours': [0, 0], 'avoidable_on_fine_only': 0}
     for x, fine, coarse, both in situations:
         f = np.asarray(fine, dtype=bool).reshape(n_fine, n_fine)
         c = np.asarray(coarse, dtype=bool).reshape(n_coarse, n_coarse)
         out['mismatches'] += int((f[::step, ::step] != c).sum())
+        out['avoidable_on_fine_only'] += bool(f.any() and not (c.any() or any(both)))
         if c.any() or any(both):
             out['issue_avoidable'] += 1
             if not cand.patch_avoidable(c.ravel(), n_coarse, 2):
@@ -138,7 +140,8 @@ def main(argv=None):
           f"{row['right_fine_pct']}% among the {args.grid} x {args.grid}; random {row['random_fine_pct']}%")
     print(f"issue's avoidable {row['issue_avoidable']}, of which {row['isolated']} without a saving 2 x 2 block "
           f"of the {args.coarse} x {args.coarse} grid; {row['isolated_robust_on_fine']} of those robust on the fine "
-          f"grid; fine neighbours of their saving contacts that save: {row['isolated_neighbours_pct']}%")
+          f"grid; fine neighbours of their saving contacts that save: {row['isolated_neighbours_pct']}%; "
+          f"{row['avoidable_on_fine_only']} situations saved only by fine-grid contacts")
     print(json.dumps(row))
 
 

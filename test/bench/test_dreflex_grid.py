@@ -35,12 +35,15 @@ def test_it_scores_picks_on_d_reflex_s_fine_rule_and_finds_the_isolated_contacts
     isolated[0, 0] = True                                   # one saving contact, on a coarse point, no neighbour
     off = robust.copy()
     off[4, 4] = True                                        # the coarse map says otherwise at (2, 2): a mismatch
+    between = np.zeros((5, 5), bool)
+    between[1, 3] = True                                    # a saving fine contact between coarse ones
     sits = [(np.array([0.0, 0.0]), robust.ravel(), robust[::2, ::2].ravel(), [False]),
             (np.array([0.6, 0.6]), robust.ravel(), robust[::2, ::2].ravel(), [False]),   # see below
             (np.array([-1.0, -1.0]), isolated.ravel(), isolated[::2, ::2].ravel(), [False]),
-            (np.array([0.0, 0.0]), robust.ravel(), off[::2, ::2].ravel(), [True])]
+            (np.array([0.0, 0.0]), robust.ravel(), off[::2, ::2].ravel(), [True]),
+            (np.array([0.0, 0.0]), between.ravel(), between[::2, ::2].ravel(), [False])]
     out = dreflex_grid.compare(NearestTarget(), sits, fine_grid, coarse_grid, 5, 3)
-    assert out['situations'] == 4 and out['mismatches'] == 1
+    assert out['situations'] == 5 and out['mismatches'] == 1 and out['avoidable_on_fine_only'] == 1
     assert out['dreflex_avoidable'] == 3                    # the isolated one is not robust on the fine grid
     # Situation 1's target is nearest the fine point (0.5, 0.5), inside the block, and the coarse (1, 1), outside.
     assert out['right_fine_saved'] == 3 and out['right_coarse_saved'] == 2
