@@ -55,3 +55,29 @@ def _contacts_off(avoidable, h, published_pct):
         if any(round(100.0 * (saving + sign * k * step) / len(avoidable), 1) == published_pct for sign in (1, -1)):
             return k
     return 10
+
+
+def test_the_published_fine_grid_comparison_recounts_from_the_store_and_the_policy_file():
+    # bench/dreflex_grid.py's counts need the model file for its picks, but not its avoidable situations; and its
+    # pick among the 11 x 11 grid is the held-out policy file's right-hand contact (the same model, seed 0).
+    from mtmb_ros.reflex import candidates as cand
+    key = evaluation.Family('talos').key()
+    files = sorted(glob.glob(os.path.join(PUBLISHED, 'dreflex_grid-*-test*.json')))
+    assert files, 'no published fine-grid comparison'
+    for path in files:
+        row = json.load(open(path))
+        (seed, n), = row['sets']
+        fine = store.read(STORE, key, seed, row['grid'], 0)
+        coarse = store.read(STORE, key, seed, row['coarse'], row['both_grid'])
+        assert row['used'] == [[seed, i] for i in range(n)] and set(fine) >= set(range(n))
+        step = (row['grid'] - 1) // (row['coarse'] - 1)
+        maps = {i: [fine[i]['right'][k] for k in range(row['grid'] ** 2)
+                    if (k // row['grid']) % step == 0 and (k % row['grid']) % step == 0] for i in range(n)}
+        assert row['mismatches'] == sum(maps[i] != coarse[i]['right'] for i in range(n)) == 0
+        robust = [i for i in range(n) if cand.robustly_avoidable(fine[i]['right'], row['grid'])]
+        assert row['dreflex_avoidable'] == len(robust)
+        assert row['avoidable_on_fine_only'] == sum(any(fine[i]['right']) and not any(coarse[i]['right']) and
+                                                    not any(coarse[i]['both']) for i in range(n))
+        policy = json.load(open(path.replace('dreflex_grid-', 'policy-')))
+        right = {p['situation']: p['right'] for p in policy['per_situation']}
+        assert row['right_coarse_saved'] == sum(right.get(i, False) for i in robust)
