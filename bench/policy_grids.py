@@ -44,7 +44,7 @@ def parse(argv=None):
         args.sets = [(int(a), int(b)) for a, b in (s.split(':') for s in args.sets)]
     except ValueError:
         p.error(f'--sets takes SEED:N pairs of integers, got {" ".join(args.sets)}')
-    if min(n for _, n in args.sets) < 1 or args.grid < 2 or args.both_grid in (1,) or args.both_grid < 0:
+    if min(n for _, n in args.sets) < 1 or args.grid < 2 or args.both_grid == 1 or args.both_grid < 0:
         p.error('--sets needs N >= 1, --grid >= 2 and --both-grid 0 (the right-hand grid alone) or >= 2')
     return args
 
