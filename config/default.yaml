@@ -21,6 +21,8 @@ simulation:
 controller:
   backend: osqp            # osqp (default) or proxqp
   qp_settings: {}          # passed to the backend (osqp: eps_abs, eps_rel, max_iter, ...; proxqp: eps_abs, max_iter)
+  qp_scaling: every_step   # OSQP's Ruiz equilibration: every_step (OSQP's own, redone at every matrix update)
+                           # or cold_start (computed at each cold start and kept until the next one)
   com_weight: 1000.0
   com_kp: 30.0
   com_axes: [1.0, 1.0, 0.0]        # CoM task on x and y only

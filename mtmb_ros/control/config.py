@@ -14,6 +14,7 @@ class WbcConfig:
     open_loop: bool = True
     backend: str = 'osqp'
     qp_settings: dict = field(default_factory=dict)
+    qp_scaling: str = 'every_step'             # OSQP's equilibration: every_step (its own) or cold_start
     com_weight: float = 1000.0
     com_kp: float = 30.0
     com_axes: tuple = (1.0, 1.0, 0.0)          # xy only
@@ -83,6 +84,9 @@ class WbcConfig:
                   'hand_mu'):
             if getattr(self, k) < 0:
                 raise ValueError(f'controller parameter {k} must be >= 0, got {getattr(self, k)}')
+        if self.qp_scaling not in ('cold_start', 'every_step'):
+            raise ValueError("controller parameter qp_scaling must be 'cold_start' or 'every_step', got "
+                             f'{self.qp_scaling!r}')
         if self.hand_contact_type not in ('point', 'rigid'):
             raise ValueError("controller parameter hand_contact_type must be 'point' or 'rigid', got "
                              f'{self.hand_contact_type!r}')

@@ -2,6 +2,8 @@
 
 import numpy as np
 
+from . import kernels
+
 
 def friction_pyramid(qp, rows, cols, mu):
     """Linearised friction cones ``|f_t| <= mu f_n`` (two tangents) of consecutive contact points.
@@ -35,15 +37,11 @@ class Dynamics:
         self._tau_max = tau_max
         nv = dv.stop - dv.start
         self._tril = np.tril_indices(nv, -1)
-        self._tril6 = np.tril_indices(6, -1)
 
     def update(self, q, v):
         M, h = self._data.M, self._data.nle
-        # CRBA fills the upper triangle only; the base rows miss the lower part of their 6 x 6 block.
-        M[self._tril6] = M.T[self._tril6]
-        self._A[:] = M[:6]
-        np.negative(self._JcT[:6], out=self._Af)
-        np.negative(h[:6], out=self._lb)
+        # CRBA fills the upper triangle only: the kernel reads the base rows' 6 x 6 block from it.
+        kernels.dynamics_rows(M, h, self._JcT, self._A, self._Af, self._lb)
         self._ub[:] = self._lb
         if self.torque_rows:
             M[self._tril] = M.T[self._tril]
@@ -69,26 +67,12 @@ class JointLimits:
         self._qlo, self._qhi, self._vmax = qlo, qhi, vmax
         self._H, self._idt = cfg.limit_horizon, 1.0 / cfg.dt
         self._c = 2.0 / self._H ** 2
-        self.vlo, self.vhi, self._lo, self._hi = (np.zeros(n) for _ in range(4))
+        self.vlo, self.vhi = np.zeros(n), np.zeros(n)
 
     def update(self, q, v):
-        qa, va = q[7:], v[6:]
-        vlo, vhi, lo, hi = self.vlo, self.vhi, self._lo, self._hi
-        np.subtract(-self._vmax, va, out=vlo)
-        vlo *= self._idt
-        np.subtract(self._vmax, va, out=vhi)
-        vhi *= self._idt
         # 2 (q_lim - q - H v) / H^2, capped by the velocity limits
-        np.multiply(self._H, va, out=lo)
-        lo += qa
-        np.subtract(self._qhi, lo, out=hi)
-        np.subtract(self._qlo, lo, out=lo)
-        lo *= self._c
-        hi *= self._c
-        np.maximum(lo, vlo, out=lo)
-        np.minimum(hi, vhi, out=hi)
-        np.minimum(lo, hi, out=self._lb)
-        np.maximum(hi, lo, out=self._ub)
+        kernels.joint_limit_rows(q, v, self._qlo, self._qhi, self._vmax, self._H, self._c, self._idt, self.vlo,
+                                 self.vhi, self._lb, self._ub)
 
     def relax(self):
         """Keep the velocity limits only (a joint at its position limit at full speed can make the QP infeasible)."""

@@ -4,11 +4,51 @@ The first ``n_eq`` rows of A are always equalities (lb == ub); other rows may be
 sparsity patterns of P (upper triangle) and A are fixed at construction from boolean masks, so that OSQP can
 update its matrices in place step after step; ProxQP (dense) takes the matrices as they are.
 A solver never raises on a bad problem: ``solve`` returns ``(x, ok)`` with ``ok`` False when it failed.
+
+OSQP equilibrates the problem (Ruiz scaling) at its set-up and again at every matrix update, which costs more
+than the factorisation itself on this controller's QP (about 50 of the 70 microseconds of an update).
+``scaling='cold_start'`` computes the equilibration at each cold start only (the first step of an episode,
+a contact switch, a retry), scales the problem itself and gives OSQP the scaled problem with its own scaling
+off, so that a step's update is a refactorisation alone; ``scaling='every_step'`` is OSQP's own.
 """
 
 import math
 
 import numpy as np
+
+from . import kernels
+
+
+SCALINGS = ('cold_start', 'every_step')
+MIN_SCALING, MAX_SCALING = 1e-4, 1e4        # OSQP's bounds on a Ruiz factor
+
+
+def ruiz(P, A, g, iterations):
+    """Ruiz equilibration of ``[P A'; A 0]`` and the cost scale, as OSQP computes them (``scale_data``).
+
+    Returns ``(D, E, c)``: the scaled problem is ``c D P D``, ``c D g``, ``E A D``, ``E lb``, ``E ub``, its
+    solution ``x = D x_scaled``. Dense arrays, upper-and-lower ``P``.
+    """
+    n, m = A.shape[1], A.shape[0]
+    D, E, c = np.ones(n), np.ones(m), 1.0
+    Ps, As, gs = P.copy(), A.copy(), g.copy()
+    for _ in range(iterations):
+        col = np.maximum(np.abs(Ps).max(axis=0), np.abs(As).max(axis=0) if m else 0.0)
+        row = np.abs(As).max(axis=1) if m else np.zeros(0)
+        d = 1.0 / np.sqrt(np.clip(col, MIN_SCALING, MAX_SCALING))
+        e = 1.0 / np.sqrt(np.clip(row, MIN_SCALING, MAX_SCALING))
+        Ps *= d[:, None] * d[None, :]
+        As *= e[:, None] * d[None, :]
+        gs *= d
+        D *= d
+        E *= e
+        # The cost scale: 1 / max(mean of P's column norms, |g|_inf), clipped (OSQP's).
+        cost = max(float(np.abs(Ps).max(axis=0).mean()), float(np.abs(gs).max()) if n else 0.0)
+        gamma = 1.0 / min(max(cost, MIN_SCALING), MAX_SCALING)
+        Ps *= gamma
+        gs *= gamma
+        c *= gamma
+    return D, E, c
 
 
 class QPSolver:
@@ -18,9 +58,12 @@ class QPSolver:
     dense = False        # True: the backend takes dense matrices (the controller then condenses its cost)
     constant_P = False   # set by a caller whose P never changes after the first solve (skips its update)
 
-    def __init__(self, n, m, n_eq, P_mask, A_mask, settings=None):
+    def __init__(self, n, m, n_eq, P_mask, A_mask, settings=None, scaling='every_step'):
         self.n, self.m, self.n_eq = n, m, n_eq
         self.settings = dict(settings or {})
+        if scaling not in SCALINGS:
+            raise ValueError(f'QP scaling must be one of {SCALINGS}, got {scaling!r}')
+        self.scaling = scaling
 
     def reset(self):
         """Forget warm-start state (called at every episode start, for bit-for-bit reproducibility)."""
@@ -40,45 +83,74 @@ class OsqpSolver(QPSolver):
 
     name = 'osqp'
 
-    def __init__(self, n, m, n_eq, P_mask, A_mask, settings=None):
-        super().__init__(n, m, n_eq, P_mask, A_mask, settings)
+    def __init__(self, n, m, n_eq, P_mask, A_mask, settings=None, scaling='every_step'):
+        super().__init__(n, m, n_eq, P_mask, A_mask, settings, scaling)
+        import osqp
         import scipy.sparse as sp
         P_up = np.triu(P_mask)
-        # CSC order: column-major, so index the transposed C-ordered arrays.
+        # CSC order: column-major, so list the nonzeros of the transposed masks.
         pc, pr = np.nonzero(P_up.T)
         ac, ar = np.nonzero(A_mask.T)
-        self._p_idx = pr * n + pc
-        self._a_idx = ar * n + ac
+        self._pr, self._pc, self._ar, self._ac = pr, pc, ar, ac
         self._Pcsc = sp.csc_matrix((np.ones(len(pr)), (pr, pc)), shape=(n, n))
         self._Acsc = sp.csc_matrix((np.ones(len(ar)), (ar, ac)), shape=(m, n))
-        self._Px = np.empty(len(pr))
-        self._Ax = np.empty(len(ar))
         # Tolerances: absolute 1e-4, relative 1e-3 (OSQP's default over-relaxation alpha 1.6, a termination check
         # every 5 iterations). 21 ADMM iterations per step against 46 with a relative 1e-4, and 50 with 1e-5 and
-        # alpha 1.8 (the settings of session 2); the same status on 99.6% of 500 episodes and on saved / not
-        # saved on all (bench/control_rate.py --variants osqp_rel_1e-4, osqp_1e-5).
+        # alpha 1.8; the same status on 99.6% of 500 episodes and on saved / not saved on all
+        # (bench/control_rate.py --variants osqp_rel_1e-4, osqp_1e-5).
         self._defaults = dict(verbose=False, eps_abs=1e-4, eps_rel=1e-3, max_iter=4000, polishing=False,
                               warm_starting=True, adaptive_rho=True, check_termination=5, alpha=1.6)
         self._defaults.update(self.settings)
+        self._own_scaling = scaling == 'cold_start'
+        self._iterations = int(self._defaults.get('scaling', 10))
+        if self._own_scaling:
+            self._defaults['scaling'] = 0
+        self._inf = float(osqp.constant('OSQP_INFTY'))
+        # The values OSQP gets (scaled with cold_start), and the factors that scale them (ones otherwise).
+        self._Px, self._Ax = np.empty(len(pr)), np.empty(len(ar))
+        self._g, self._lb, self._ub, self._x = np.empty(n), np.empty(m), np.empty(m), np.empty(n)
+        self._p_scale, self._a_scale = np.ones(len(pr)), np.ones(len(ar))
+        self._D, self._E, self._cD = np.ones(n), np.ones(m), np.ones(n)
         self._prob = None
 
-    def _setup(self, g, lb, ub, **extra):
+    def _equilibrate(self, P, g, A):
+        """Compute this cold start's scaling (``cold_start``): OSQP's Ruiz factors of today's problem."""
+        P = np.triu(P)
+        D, E, c = ruiz(P + np.triu(P, 1).T, A, g, self._iterations)
+        self._D, self._E, self._cD = D, E, c * D
+        self._p_scale = c * D[self._pr] * D[self._pc]
+        self._a_scale = E[self._ar] * D[self._ac]
+
+    def _load(self, P, g, A, lb, ub, with_P):
+        """Gather and scale the problem into the buffers OSQP reads; False if it is not finite (or a bound NaN)."""
+        s = kernels.gather(A, self._ar, self._ac, self._a_scale, self._Ax)
+        if with_P:
+            s += kernels.gather(P, self._pr, self._pc, self._p_scale, self._Px)
+        s += kernels.scale_vector(g, self._cD, self._g)
+        nan = kernels.scale_bounds(lb, ub, self._E, self._inf, self._lb, self._ub)
+        if math.isfinite(s) and not nan:
+            return True
+        return _well_formed(P, g, A, lb, ub)     # an overflowing sum of finite values is still finite
+
+    def _setup(self, P, g, A, lb, ub, **extra):
         import osqp
+        if self._own_scaling:
+            self._equilibrate(P, g, A)
+        self._load(P, g, A, lb, ub, True)
         self._Pcsc.data[:] = self._Px
         self._Acsc.data[:] = self._Ax
         self._prob = osqp.OSQP()
-        self._prob.setup(self._Pcsc, g, self._Acsc, lb, ub, **dict(self._defaults, **extra))
+        self._prob.setup(self._Pcsc, self._g, self._Acsc, self._lb, self._ub, **dict(self._defaults, **extra))
         self._Px_set = self._Px.copy()
-        self._inf = float(self._prob.constant('OSQP_INFTY'))
 
-    def _update(self, g, lb, ub):
-        """Update the data in place: P only if it changed (a constant P saves its copy), bounds clipped to OSQP's inf.
+    def _update(self):
+        """Update the data in place: P only if it changed (a constant P saves its copy).
 
         Calls the extension object of ``osqp.OSQP`` directly: its Python ``update`` costs tens of microseconds
         per call in argument checks and derivative bookkeeping that this controller never uses.
         """
         s = self._prob._solver
-        s.update_data_vec(q=g, l=np.maximum(lb, -self._inf), u=np.minimum(ub, self._inf))
+        s.update_data_vec(q=self._g, l=self._lb, u=self._ub)
         if self.constant_P or np.array_equal(self._Px, self._Px_set):
             s.update_data_mat(P_x=None, P_i=None, A_x=self._Ax, A_i=None)
         else:
@@ -88,24 +160,27 @@ class OsqpSolver(QPSolver):
     def _run(self):
         s = self._prob._solver
         s.solve()
-        return s.info.status_val, s.solution.x
+        x = s.solution.x
+        if self._own_scaling:
+            np.multiply(x, self._D, out=self._x)
+            x = self._x
+        return s.info.status_val, x
 
     def solve(self, P, g, A, lb, ub):
-        if self._prob is None or not self.constant_P:
-            np.take(P.ravel(), self._p_idx, out=self._Px)
-        np.take(A.ravel(), self._a_idx, out=self._Ax)
-        if not _well_formed(self._Px, g, self._Ax, lb, ub):
-            return self._fail('non-finite problem data (NaN state?)')
         try:
             if self._prob is None:
-                self._setup(g, lb, ub)
+                if not _well_formed(P, g, A, lb, ub):
+                    return self._fail('non-finite problem data (NaN state?)')
+                self._setup(P, g, A, lb, ub)
             else:
-                self._update(g, lb, ub)
+                if not self._load(P, g, A, lb, ub, not self.constant_P):
+                    return self._fail('non-finite problem data (NaN state?)')
+                self._update()
             status, x = self._run()
             if status not in (1, 2):
                 # A warm start from a very different previous problem (a contact just switched) can stall
                 # ADMM: retry once from a cold start with a larger iteration budget before giving up.
-                self._setup(g, lb, ub, max_iter=5 * self._defaults['max_iter'])
+                self._setup(P, g, A, lb, ub, max_iter=5 * self._defaults['max_iter'])
                 status, x = self._run()
         except ValueError as e:          # OSQP raises on a KKT system it cannot factor
             return self._fail(f'OSQP error: {e}')
@@ -122,8 +197,8 @@ class ProxqpSolver(QPSolver):
     name = 'proxqp'
     dense = True
 
-    def __init__(self, n, m, n_eq, P_mask, A_mask, settings=None):
-        super().__init__(n, m, n_eq, P_mask, A_mask, settings)
+    def __init__(self, n, m, n_eq, P_mask, A_mask, settings=None, scaling='every_step'):
+        super().__init__(n, m, n_eq, P_mask, A_mask, settings, scaling)
         self._qp = None
         self._eps = float(self.settings.get('eps_abs', 1e-5))
         self._max_iter = int(self.settings.get('max_iter', 1000))

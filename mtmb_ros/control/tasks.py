@@ -5,8 +5,8 @@ columns of the contact Jacobian, its rows of the weighted task Jacobians and ref
 fills them at every control step from the model's data, which the controller has already brought to the
 step's state (all terms, frame placements, and a zero-acceleration pass whose classical accelerations are the
 drifts ``dJ v``). Task costs are ``1/2 |w (J dv - a)|^2`` with ``a = -kp e - kd de + a_ref - dJ v``; each task
-writes ``w J`` and ``w a``. Every update is numpy views and in-place operations: no per-step allocation beyond
-Pinocchio's returns and a few 3-vectors.
+writes ``w J`` and ``w a``. An update fetches Pinocchio's arrays (a frame's pose, Jacobian and drift; the frame's
+velocity is ``J v``) and hands them with its views to one compiled function of :mod:`.kernels`.
 """
 
 from functools import lru_cache, partial
@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from . import kernels
 from .constraints import friction_pyramid
 
 
@@ -22,11 +23,12 @@ def _kd(kp):
 
 
 def _getters(pin, model, data, frame):
-    """Bound getters of a frame's Jacobian, velocity and classical acceleration (local world-aligned)."""
+    """Bound getters of a frame's Jacobian and classical acceleration (local world-aligned), and of its pose."""
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    oMf = data.oMf
     return (partial(pin.getFrameJacobian, model, data, frame, lwa),
-            partial(pin.getFrameVelocity, model, data, frame, lwa),
-            partial(pin.getFrameClassicalAcceleration, model, data, frame, lwa))
+            partial(pin.getFrameClassicalAcceleration, model, data, frame, lwa),
+            lambda: oMf[frame].homogeneous)
 
 
 @lru_cache(maxsize=64)
@@ -52,20 +54,6 @@ def rotation_xyz(rpy):
     return Rx @ Ry @ Rz
 
 
-def se3_pd(log3, pose, p_ref, R_ref, R_refT, velocity, drift, kp, kd, e, a):
-    """Write into ``a`` the 6-D acceleration of a rigid contact toward its pose: ``-kp e - kd v - dJ v``.
-
-    ``e`` (out) is the pose error, position then rotation, in world axes; ``velocity`` and ``drift`` are the
-    frame's 6-D velocity and classical acceleration (local world-aligned).
-    """
-    np.subtract(pose.translation, p_ref, out=e[:3])
-    np.matmul(R_ref, log3(R_refT @ pose.rotation), out=e[3:])
-    np.multiply(-kd, velocity, out=a)
-    a -= drift
-    a -= kp * e
-    return a
-
-
 def com_weights(cfg):
     """Return the CoM task's axes (those of nonzero weight) and their square-root weights."""
     w = math.sqrt(cfg.com_weight) * np.asarray(cfg.com_axes, dtype=float)
@@ -82,9 +70,8 @@ class FootContact:
     """
 
     def __init__(self, pin, model, data, qp, name, frame, cfg):
-        self._data, self.frame, self._log3 = data, frame, pin.log3
-        self._jac, self._vel, self._acc = _getters(pin, model, data, frame)
-        self._jac_local = partial(pin.getFrameJacobian, model, data, frame, pin.ReferenceFrame.LOCAL)
+        self.frame = frame
+        self._jac, self._acc, self._pose = _getters(pin, model, data, frame)
         r, f = qp.rows[f'feet/{name}'], qp.cols[f'foot_forces/{name}']
         self._A, self._lb, self._ub = qp.A[r, qp.cols['dv']], qp.lb[r], qp.ub[r]
         self._JcT = qp.contact_columns(f)
@@ -109,15 +96,12 @@ class FootContact:
         self.ref = pose
         self._p = pose.translation.copy()
         self._R = pose.rotation.copy()
-        self._RT = self._R.T.copy()
 
     def update(self, q, v):
-        self._A[:] = self._jac()
-        np.matmul(self._jac_local().T, self._G, out=self._JcT)
-        a = se3_pd(self._log3, self._data.oMf[self.frame], self._p, self._R, self._RT, self._vel().vector,
-                   self._acc().vector, self.kp, self._kd, self._e, self._a)
-        self._lb[:] = a
-        self._ub[:] = a
+        J6, H = self._jac(), self._pose()
+        kernels.local_wrench_map(J6, H, self._G, self._JcT)
+        kernels.rigid_rows(J6, H, self._p, self._R, v, self._acc().vector, self.kp, self._kd, self._e, self._A,
+                           self._lb, self._ub)
 
 
 class Hand:
@@ -139,8 +123,9 @@ class Hand:
     """
 
     def __init__(self, pin, model, data, qp, name, frame, cfg):
-        self._data, self.frame, self._log3 = data, frame, pin.log3
-        self._jac, self._vel, self._acc = _getters(pin, model, data, frame)
+        self.frame = frame
+        self._jac, self._acc, self._pose = _getters(pin, model, data, frame)
+        self._zero3 = np.zeros(3)
         f, tr = qp.cols[f'hand_forces/{name}'], qp.task_rows[f'hands/{name}']
         self._JcT = qp.contact_columns(f)
         self._J, self._r = qp.task_J[tr], qp.task_r[tr]
@@ -150,11 +135,9 @@ class Hand:
             rr = qp.task_rows[f'hand_rot/{name}']
             self._J_rot, self._r_rot = qp.task_J[rr], qp.task_r[rr]
             self._w_rot = math.sqrt(cfg.hand_orientation_weight)
-            self._a_rot = np.zeros(3)
         self.kp, self._kd, self._w = cfg.hand_kp, _kd(cfg.hand_kp), math.sqrt(cfg.hand_weight)
         self.contact_kp, self._contact_kd = cfg.hand_contact_kp, _kd(cfg.hand_contact_kp)
         self._w_contact = math.sqrt(cfg.hand_contact_weight)
-        self._a = np.zeros(3)
         friction_pyramid(qp, qp.rows[f'hand_friction/{name}'], f, cfg.hand_mu)
         box = qp.rows[f'hand_force/{name}']
         self._lb_f, self._ub_f, self._g = qp.lb[box], qp.ub[box], qp.g[f]
@@ -169,7 +152,7 @@ class Hand:
             h = cfg.hand_patch / 2
             self._corners = np.array([[h, h, 0.0], [h, -h, 0.0], [-h, h, 0.0], [-h, -h, 0.0]])
             self._G = np.zeros((6, 12))     # corner forces (wall frame) -> wrench at the hand frame (world axes)
-            self._e6, self._a6 = np.zeros(6), np.zeros(6)
+            self._e6 = np.zeros(6)
         else:
             qp.A[box, f] = np.eye(3)
             self._fmin, self._fmax = (-np.inf, -np.inf, cfg.hand_fmin), (np.inf, np.inf, cfg.hand_fmax)
@@ -189,7 +172,6 @@ class Hand:
     def set_orientation(self, rot_ref, contact_rot_ref):
         """Set the orientation held while free and the one held in contact (world rotations)."""
         self.rot_ref, self.contact_rot_ref = np.array(rot_ref, dtype=float), np.array(contact_rot_ref, dtype=float)
-        self._rot_refT, self._contact_rot_refT = self.rot_ref.T.copy(), self.contact_rot_ref.T.copy()
 
     def set_normal(self, normal):
         """Set the contact normal (unit, toward the robot) and the contact frame built on it."""
@@ -202,73 +184,47 @@ class Hand:
                 G[3:, 3 * j:3 * j + 3] = np.array([[0.0, -c[2], c[1]], [c[2], 0.0, -c[0]], [-c[1], c[0], 0.0]]) @ R
 
     def update(self, q, v):
+        J6, H, drift = self._jac(), self._pose(), self._acc().vector
         if self.rigid:
-            self._update_rigid()
-            return
-        J6 = self._jac()
-        np.matmul(J6[:3].T, self._R, out=self._JcT)
-        if self.contact:
-            a, w = self._a, self._w_contact
-            np.subtract(self._data.oMf[self.frame].translation, self.contact_ref, out=a)
-            a *= -self.contact_kp
-            a -= self._contact_kd * self._vel().linear
-            a -= self._acc().linear
-            np.multiply(w, J6[:3], out=self._J)
-            np.multiply(w, a, out=self._r)
-            if self.oriented:
-                self._update_orientation(J6)
+            self._update_rigid(J6, H, v, drift)
         else:
-            self._update_free(J6)
+            kernels.point_force_map(J6, self._R, self._JcT)
+            if self.contact:
+                kernels.position_task(J6, H, self.contact_ref, v, self._zero3, self._zero3, drift, self.contact_kp,
+                                      self._contact_kd, self._w_contact, self._J, self._r)
+            else:
+                kernels.position_task(J6, H, self.ref, v, self.vref, self.aref, drift, self.kp, self._kd, self._w,
+                                      self._J, self._r)
+            if self.oriented:
+                self._update_orientation(J6, H, v, drift)
         if self.contact != self._rows_set:       # the force bounds change with the contact only
             self._set_force_rows()
 
-    def _update_orientation(self, J6):
-        R = self._data.oMf[self.frame].rotation
-        a = self._a_rot
+    def _update_orientation(self, J6, H, v, drift):
+        # World-frame rotation error, as the torso task's: the start pose's while free, the switch's in contact.
         if self.contact:
-            ref, refT, kp, kd, w = (self.contact_rot_ref, self._contact_rot_refT, self.contact_kp,
-                                    self._contact_kd, self._w_contact)
+            kernels.orientation_task(J6, self.contact_rot_ref, H, v, drift, self.contact_kp, self._contact_kd,
+                                     self._w_contact, self._J_rot, self._r_rot)
         else:
-            ref, refT, kp, kd, w = self.rot_ref, self._rot_refT, self.kp, self._kd, self._w_rot
-        np.matmul(ref, self._log3(refT @ R), out=a)      # world-frame rotation error, as the torso task's
-        a *= -kp
-        a -= kd * self._vel().angular
-        a -= self._acc().angular
-        np.multiply(w, J6[3:], out=self._J_rot)
-        np.multiply(w, a, out=self._r_rot)
+            kernels.orientation_task(J6, self.rot_ref, H, v, drift, self.kp, self._kd, self._w_rot, self._J_rot,
+                                     self._r_rot)
 
-    def _update_rigid(self):
+    def _update_rigid(self, J6, H, v, drift):
         """Rigid contact: its 6 motion rows are equalities toward the contact pose; free: a free hand's tasks."""
-        J6 = self._jac()
         np.matmul(J6.T, self._G, out=self._JcT)
-        if not self.contact:
-            self._update_free(J6)          # its motion rows were freed at the switch (_set_force_rows)
+        if not self.contact:               # its motion rows were freed at the switch (_set_force_rows)
+            kernels.position_task(J6, H, self.ref, v, self.vref, self.aref, drift, self.kp, self._kd, self._w,
+                                  self._J, self._r)
+            if self.oriented:
+                self._update_orientation(J6, H, v, drift)
         else:
-            a = se3_pd(self._log3, self._data.oMf[self.frame], self.contact_ref, self.contact_rot_ref,
-                       self._contact_rot_refT, self._vel().vector, self._acc().vector, self.contact_kp,
-                       self._contact_kd, self._e6, self._a6)
-            self._Ac[:] = J6
-            self._lbc[:] = a
-            self._ubc[:] = a
+            kernels.rigid_rows(J6, H, self.contact_ref, self.contact_rot_ref, v, drift, self.contact_kp,
+                               self._contact_kd, self._e6, self._Ac, self._lbc, self._ubc)
             self._J[:] = 0.0              # the contact's rows hold the hand (D-Reflex zeroes its SE3 task's gains)
             self._r[:] = 0.0
             if self.oriented:
                 self._J_rot[:] = 0.0
                 self._r_rot[:] = 0.0
-        if self.contact != self._rows_set:
-            self._set_force_rows()
-
-    def _update_free(self, J6):
-        a = self._a
-        np.subtract(self._data.oMf[self.frame].translation, self.ref, out=a)
-        a *= -self.kp
-        a -= self._kd * (self._vel().linear - self.vref)
-        a += self.aref
-        a -= self._acc().linear
-        np.multiply(self._w, J6[:3], out=self._J)
-        np.multiply(self._w, a, out=self._r)
-        if self.oriented:
-            self._update_orientation(J6)
 
     def _set_force_rows(self):
         if self.contact:
@@ -292,71 +248,57 @@ class ComTask:
         # Its velocity and drift from the zero-acceleration pass (no second kinematics pass).
         self._com = partial(pin.centerOfMass, model, data, pin.KinematicLevel.ACCELERATION, False)
         self.axes, self._w = com_weights(cfg)
-        self._w_col = self._w[:, None].copy()
         tr = qp.task_rows['com']
         self._J, self._r = qp.task_J[tr], qp.task_r[tr]
         self.kp, self._kd = cfg.com_kp, _kd(cfg.com_kp)
-        self._a = np.zeros(3)
         self.ref = np.zeros(3)
 
     def update(self, q, v):
         self._com()
-        d, a = self._data, self._a
-        np.subtract(d.com[0], self.ref, out=a)
-        a *= -self.kp
-        a -= self._kd * d.vcom[0]
-        a -= d.acom[0]
-        np.multiply(self._w_col, d.Jcom[self.axes], out=self._J)
-        np.multiply(self._w, a[self.axes], out=self._r)
+        d = self._data
+        kernels.com_task(d.com[0], d.vcom[0], d.acom[0], self.ref, d.Jcom, self.axes, self._w, self.kp, self._kd,
+                         self._J, self._r)
 
 
 class TorsoTask:
     """The torso's orientation held at its reference."""
 
     def __init__(self, pin, model, data, qp, frame, cfg):
-        self._data, self.frame, self._log3 = data, frame, pin.log3
-        self._jac, self._vel, self._acc = _getters(pin, model, data, frame)
+        self.frame = frame
+        self._jac, self._acc, self._pose = _getters(pin, model, data, frame)
         tr = qp.task_rows['torso']
         self._J, self._r = qp.task_J[tr], qp.task_r[tr]
         self.kp, self._kd, self._w = cfg.torso_kp, _kd(cfg.torso_kp), math.sqrt(cfg.torso_weight)
-        self._a = np.zeros(3)
         self.set_reference(np.eye(3))
 
     def set_reference(self, R):
         """Hold the torso at rotation ``R`` (world)."""
         self.ref = R
-        self._RT = R.T.copy()
 
     def update(self, q, v):
         if not self._w:
-            return          # weight 0 (D-Reflex's): its rows stay zero, nothing to compute (30 us a step)
-        R = self._data.oMf[self.frame].rotation
-        a, w = self._a, self._w
-        np.multiply(w, self._jac()[3:], out=self._J)
-        np.matmul(self.ref, self._log3(self._RT @ R), out=a)
-        a *= -self.kp
-        a -= self._kd * self._vel().angular
-        a -= self._acc().angular
-        np.multiply(w, a, out=self._r)
+            return          # weight 0 (D-Reflex's): the layout gives it no rows
+        kernels.orientation_task(self._jac(), self.ref, self._pose(), v, self._acc().vector, self.kp, self._kd,
+                                 self._w, self._J, self._r)
 
 
 class MomentumTask:
-    """Angular momentum about the CoM damped toward zero (TSID TaskMEquality: dL = -kp L), x and y only."""
+    """Angular momentum about the CoM damped toward zero (TSID TaskMEquality: dL = -kp L), x and y only.
 
-    def __init__(self, pin, model, qp, cfg):
-        self._data = model.createData()   # its own data: this pass redoes the kinematics the QP rows read
-        self._map = partial(pin.computeCentroidalMapTimeVariation, model, self._data)
+    It reads the model's data: the centroidal map ``Ag`` of the step's ``computeAllTerms``, and the momentum
+    ``h = Ag v`` and its drift ``dAg v`` of the zero-acceleration pass, which the controller makes with
+    ``computeCentroidalMomentumTimeVariation`` when this task is on.
+    """
+
+    def __init__(self, data, qp, cfg):
+        self._data = data
         tr = qp.task_rows['momentum']
         self._J, self._r = qp.task_J[tr], qp.task_r[tr]
         self.kp, self._w = cfg.momentum_kp, math.sqrt(cfg.momentum_weight)
 
     def update(self, q, v):
-        self._map(q, v)
-        Ag, dAg, r = self._data.Ag, self._data.dAg, self._r
-        np.multiply(self._w, Ag[3:5], out=self._J)
-        np.multiply(-self.kp, Ag[3:5] @ v, out=r)
-        r -= dAg[3:5] @ v
-        r *= self._w
+        d = self._data
+        kernels.momentum_task(d.Ag, d.hg.vector, d.dhg.vector, self.kp, self._w, self._J, self._r)
 
 
 class PostureTask:
@@ -369,8 +311,4 @@ class PostureTask:
         self.ref = np.zeros(len(weights))
 
     def update(self, q, v):
-        g = self._g
-        np.subtract(q[7:], self.ref, out=g)
-        g *= self.kp
-        g += self._kd * v[6:]
-        g *= self.weights
+        kernels.posture_gradient(q, v, self.ref, self.weights, self.kp, self._kd, self._g)

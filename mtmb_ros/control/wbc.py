@@ -89,7 +89,7 @@ class WholeBodyController:
         self.limits = JointLimits(qp, qlo, qhi, vmax, c)
         self.com = ComTask(*ctx, c)
         self.torso = TorsoTask(*ctx, m.getFrameId(TORSO_BODY), c)
-        self.momentum = MomentumTask(pin, m, qp, c) if self.n_mom else None
+        self.momentum = MomentumTask(self.data, qp, c) if self.n_mom else None
         self.posture = PostureTask(qp, posture_w, c)
         self.blocks = [*self.feet, *self.hands, self.dynamics, self.limits, self.com, self.torso,
                        *([self.momentum] if self.momentum else []), self.posture]
@@ -105,7 +105,8 @@ class WholeBodyController:
         self.profile = False             # accumulate seconds in self.timing: [pinocchio, QP build, solve]
         self.timing = np.zeros(3)
         P_mask, A_mask = self._sparsity()
-        self.solver = make_solver(c.backend, self.nx, self.m_rows, self.n_eq, P_mask, A_mask, c.qp_settings)
+        self.solver = make_solver(c.backend, self.nx, self.m_rows, self.n_eq, P_mask, A_mask, c.qp_settings,
+                                  c.qp_scaling)
         self.solver.constant_P = self.lifted      # lifted: P is the constant diagonal set above
         self.q = None
         self.v = np.zeros(self.nv)
@@ -120,7 +121,7 @@ class WholeBodyController:
         nv, n = self.model.nv, self.n
         tasks = Blocks()
         tasks.add('com', len(com_weights(self.cfg)[0]))
-        tasks.add('torso', 3)
+        tasks.add('torso', 3 if self.cfg.torso_weight > 0 else 0)     # weight 0 (D-Reflex's): no rows
         tasks.add('hands', 6, HANDS)
         tasks.add('hand_rot', 6 if self.cfg.hand_orientation_weight > 0 else 0, HANDS)   # D-Reflex's SE3 rows
         tasks.add('momentum', 2 if self.cfg.momentum_weight > 0 else 0)     # angular, x and y (TSID mask 000110)
@@ -331,8 +332,12 @@ class WholeBodyController:
             tp0 = perf_counter()
         pin.computeAllTerms(model, data, q, v)
         pin.updateFramePlacements(model, data)
-        # Drifts (dJ v) from a zero-acceleration pass.
-        pin.forwardKinematics(model, data, q, v, self._zero_a)
+        # Drifts (dJ v) from a zero-acceleration pass; with the momentum task, the pass that also gives its
+        # drift dAg v (the same kinematics, and the centroidal momentum's rate at zero acceleration).
+        if self.momentum is not None:
+            pin.computeCentroidalMomentumTimeVariation(model, data, q, v, self._zero_a)
+        else:
+            pin.forwardKinematics(model, data, q, v, self._zero_a)
         if prof:
             tp1 = perf_counter()
             self.timing[0] += tp1 - tp0
