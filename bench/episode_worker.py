@@ -31,9 +31,9 @@ def main():
         c0, t0 = time.process_time(), time.perf_counter()
         r = ev.evaluate(sits[job['situation']], job['hands'], job['command'])
         cpu, wall = time.process_time() - c0, time.perf_counter() - t0
+        steps = int(round((r.fitness - sits[job['situation']].fault_time) / ev.cfg.sim.control_dt))
         print(json.dumps({'status': r.status, 'fitness': r.fitness, 'cells': r.cells, 'cpu': cpu, 'wall': wall,
-                          'steps': int(round((r.fitness - sits[job['situation']].fault_time) / ev.cfg.sim.control_dt))}),
-              flush=True)
+                          'steps': steps}), flush=True)
 
 
 if __name__ == '__main__':

@@ -255,7 +255,8 @@ class ControllerSide:
                 for h in self.active:
                     if h not in self.touched:
                         ctl.set_hand_contact(h, normal, ref=self.targets[h], rot=ctl.reflex_rotation(h))
-        if k >= 1:
+        # A step target (reach_time 0, D-Reflex's) is set once; a minimum-jerk reach moves it every period.
+        if k == 1 or (k > 1 and self.sc.reach_time > 0):
             tk = (k - 1) * self.dt
             for h in self.active:
                 if not ctl.in_contact(h):

@@ -12,12 +12,14 @@ Contact events (classified after every control period; which of them stop an epi
   each other) a simulator made with ``detect_self`` still sees them: after each control period it runs MuJoCo's
   collision detection on a copy of the pose in the self-contact model, which exerts no force.
 - a gripper touching the wall is the "good contact" of that hand: its first one fixes the reached position.
-Contacts are classified with a lookup table over geom classes, without a Python loop over contacts.
+Contacts are classified with a lookup table over geom pairs, in one compiled pass over the contacts.
 """
 
 import copy
 from dataclasses import dataclass, fields, replace
+import math
 
+from numba import njit
 import numpy as np
 
 from mtmb_ros.params import from_mapping
@@ -49,6 +51,65 @@ def _pair_table():
 
 
 PAIR_TABLE = _pair_table()
+
+
+@njit(cache=True)
+def _contact_bits(geom, pair_bits):
+    """OR of ``pair_bits[g1, g2]`` (``1 << event``) over the contacts' geom pairs."""
+    b = 0
+    for k in range(geom.shape[0]):
+        b |= pair_bits[geom[k, 0], geom[k, 1]]
+    return b
+
+
+# Contact bits of the default model (no robot self-contacts): robot-floor and robot-wall pairs only, with the
+# wall on bits of its own so that a robot geom's wall pair can be switched off alone (see Simulator.step).
+FLOOR_BITS, WALL_BITS = (2, 1), (8, 4)                  # (contype, conaffinity)
+ROBOT_BITS, ROBOT_BITS_NO_WALL = (1 | 4, 2 | 8), (1, 2)
+REACH_ARM = 2.5         # m: bound on a robot point's distance from any of its joint axes (Talos: about 1.8 m)
+
+
+@njit(cache=True)
+def _wall_pairs(geom_xpos, geom_rbound, robot, wall_pos, wall_mat, wall_half, qvel, dt, arm, contype,
+                conaffinity):
+    """Switch off the wall pairs of the robot geoms that cannot touch the wall at the next step's pose.
+
+    ``geom_xpos`` is the pose the last step collided at; the next step collides at that pose advanced by
+    ``dt * qvel`` (MuJoCo's Euler and implicit integrators move qpos with the new velocity), which moves no
+    point of the robot by more than ``dt (|v_base| + arm (|w_base| + sum |dq_j|))``. A geom whose bounding
+    sphere stays farther than that from the wall's box has no wall contact at the next step: its pair is
+    skipped, and the contacts (and so the simulation) are exactly those of the full check.
+    """
+    lin = math.sqrt(qvel[0] ** 2 + qvel[1] ** 2 + qvel[2] ** 2)
+    turn = math.sqrt(qvel[3] ** 2 + qvel[4] ** 2 + qvel[5] ** 2)
+    for i in range(6, qvel.shape[0]):
+        turn += abs(qvel[i])
+    reach = dt * (lin + arm * turn) + 1e-6
+    for g in robot:
+        d0 = geom_xpos[g, 0] - wall_pos[0]
+        d1 = geom_xpos[g, 1] - wall_pos[1]
+        d2 = geom_xpos[g, 2] - wall_pos[2]
+        out = 0.0
+        for a in range(3):            # the point in the wall's frame (xmat row-major), past the box's faces
+            c = wall_mat[a] * d0 + wall_mat[3 + a] * d1 + wall_mat[6 + a] * d2
+            e = abs(c) - wall_half[a]
+            if e > 0.0:
+                out += e * e
+        if math.sqrt(out) > geom_rbound[g] + reach:
+            contype[g], conaffinity[g] = 1, 2           # ROBOT_BITS_NO_WALL
+        else:
+            contype[g], conaffinity[g] = 5, 10          # ROBOT_BITS
+
+
+@njit(cache=True)
+def _all_finite(a, b):
+    for x in a:
+        if not np.isfinite(x):
+            return False
+    for x in b:
+        if not np.isfinite(x):
+            return False
+    return True
 
 
 @dataclass
@@ -108,8 +169,7 @@ def compiled_model(cfg, fault_set=None):
         if not cfg.self_contacts:
             # Robot geoms collide with the scene only: (contype & conaffinity) is 0 between two robot geoms.
             for g in spec.geoms:
-                scene = g.name in ('floor', 'wall')
-                g.contype, g.conaffinity = (2, 1) if scene else (1, 2)
+                g.contype, g.conaffinity = {'floor': FLOOR_BITS, 'wall': WALL_BITS}.get(g.name, ROBOT_BITS)
         faults_mod.apply_to_spec(spec, fault_set, lock_solref=cfg.lock_solref)
         spec.option.timestep = cfg.timestep
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -176,6 +236,13 @@ class Simulator:
         self._lock_eq = [m.equality(f'lock_{j}').id for j in self.locked]
         self._lock_idx = [names.index(j) for j in self.locked]
         self._geom_class = self._classify_geoms()
+        cls = self._geom_class
+        self._pair_bits = (1 << PAIR_TABLE[cls[:, None], cls[None, :]]).astype(np.int64)   # geom x geom
+        self._all_present = bool(self.present.all())
+        # The robot geoms whose wall pairs step() switches off while they are far from the wall (default model).
+        self._robot_geoms = np.flatnonzero((m.geom_contype == ROBOT_BITS[0]) & (m.geom_conaffinity == ROBOT_BITS[1]))
+        self._wall_geom = m.geom('wall').id
+        self._filter_wall = not self.cfg.self_contacts and len(self._robot_geoms) > 0
         self._hand_body = {h: m.body(b).id for h, b in HAND_FRAMES.items()}
         self._head = m.body(HEAD_BODY).id
         self._base = m.body('base_link').id
@@ -229,6 +296,9 @@ class Simulator:
         for eq, i in zip(self._lock_eq, self._lock_idx):
             self.model.eq_data[eq, 0] = state.q[i]
         self.set_targets(state.q if ctrl is None else ctrl)
+        if len(self._robot_geoms):      # every wall pair on: this pose's contacts in full
+            self.model.geom_contype[self._robot_geoms] = ROBOT_BITS[0]
+            self.model.geom_conaffinity[self._robot_geoms] = ROBOT_BITS[1]
         mj.mj_forward(self.model, d)
         if self._detect is not None:
             self._detect[1].qpos[:] = d.qpos        # d.contact is of this pose until the next step
@@ -244,17 +314,28 @@ class Simulator:
 
     def set_targets(self, u):
         """Position targets (position mode) or torques (torque mode), description order."""
-        self.data.ctrl[:] = np.asarray(u)[self.present]
+        self.data.ctrl[:] = u if self._all_present else np.asarray(u)[self.present]
 
     def step(self):
         """Advance one control period."""
         mj, m, d = self._mj, self.model, self.data
-        for _ in range(self.cfg.substeps - 1):
+        for k in range(self.cfg.substeps):
+            if self._filter_wall:
+                self._skip_far_wall_pairs()
+            if k == self.cfg.substeps - 1 and self._detect is not None:
+                # The contacts of d.contact are those of the pose before the last step: detect on that one.
+                self._detect[1].qpos[:] = d.qpos
             mj.mj_step(m, d)
-        if self._detect is not None:
-            # The contacts of d.contact are those of the pose before the last step: detect on that one.
-            self._detect[1].qpos[:] = d.qpos
-        mj.mj_step(m, d)
+
+    def _skip_far_wall_pairs(self):
+        """Robot-wall pairs that cannot touch at the next step are left out of its collision pass (exact).
+
+        Testing a mesh against the wall's box costs MuJoCo about 20 us a step whether they touch or not; a
+        bounding-sphere bound (see ``_wall_pairs``) rules most of them out for well under a microsecond.
+        """
+        m, d, w = self.model, self.data, self._wall_geom
+        _wall_pairs(d.geom_xpos, m.geom_rbound, self._robot_geoms, d.geom_xpos[w], d.geom_xmat[w], m.geom_size[w],
+                    d.qvel, m.opt.timestep, REACH_ARM, m.geom_contype, m.geom_conaffinity)
 
     @property
     def sees_self_contacts(self):
@@ -276,9 +357,9 @@ class Simulator:
             code = SELF                     # the detection model has robot-robot pairs only
         if d.ncon == 0:
             return code, False, False
-        geom = d.contact.geom
-        codes = PAIR_TABLE[self._geom_class[geom[:, 0]], self._geom_class[geom[:, 1]]]
-        return max(code, int(codes.max())), bool((codes == GOOD_RIGHT).any()), bool((codes == GOOD_LEFT).any())
+        bits = _contact_bits(d.contact.geom, self._pair_bits)
+        return (max(code, bits.bit_length() - 1), bool(bits & (1 << GOOD_RIGHT)),
+                bool(bits & (1 << GOOD_LEFT)))
 
     def contact_names(self, code):
         """Body pairs of the current contacts with event ``code`` (for the episode's event details)."""
@@ -304,8 +385,7 @@ class Simulator:
         return float(self.data.xpos[self._base][2])
 
     def finite(self):
-        d = self.data
-        return bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
+        return bool(_all_finite(self.data.qpos, self.data.qvel))
 
 
 def measured_pin_state(state, ctl):
