@@ -1,9 +1,10 @@
 """Cost of one control step, per QP backend, against the physics alone, measured side by side in one run.
 
-For each backend: median microseconds per control step over repeated blocks of an episode (a sampled
-faulted situation, right hand sent to the wall), split into Pinocchio (model update), QP build, QP solve and
-physics (MuJoCo), and the stop-rule checks of an episode (contacts, the controller model's spheres, the
-height gap; included in the step; the sphere check and the robot-mesh detection pass are also timed alone);
+For each backend (OSQP with the default scaling, OSQP with its own scaling at every step, ProxQP): median
+microseconds per control step over repeated blocks of an episode (a sampled faulted situation, right hand sent
+to the wall), split into Pinocchio (model update), QP build, QP solve and physics (MuJoCo), the stop-rule checks
+of an episode (contacts, the controller model's spheres, the height gap; included in the step; the sphere check
+and the robot-mesh detection pass are also timed alone), and the loop around them (what is left of the step);
 the physics-only loop (same model, time step and substeps, no controller); their ratio; and the real-time
 factor (simulated time / wall time). One JSON line per backend.
 The physics-only loop replays the servo targets that the controller sent in the same block (so the robot
@@ -113,7 +114,8 @@ def main(argv=None):
     ap.add_argument('--situation', type=int, default=2)
     ap.add_argument('--seed', type=int, default=0)
     args = ap.parse_args(argv)
-    evs = {b: Evaluator(load_config(overrides={'controller': {'backend': b}})) for b in ('osqp', 'proxqp')}
+    variants = {'osqp': {}, 'osqp/es': {'qp_scaling': 'every_step'}, 'proxqp': {'backend': 'proxqp'}}
+    evs = {b: Evaluator(load_config(overrides={'controller': v})) for b, v in variants.items()}
     sit = sample_situation(args.situation, args.seed, evs['osqp'])
     target = sit.wall.to_world(0.0, 1.0, evs['osqp'].cfg.scenario.target_offset)
     dt = evs['osqp'].cfg.sim.control_dt
@@ -136,10 +138,11 @@ def main(argv=None):
     print(f'situation {sit.id} (seed {args.seed}): {sit.faults}; {args.steps} steps x {args.repeats} repeats, '
           f'control {dt * 1e3:g} ms, physics {evs["osqp"].cfg.sim.timestep * 1e3:g} ms')
     print(f'{"backend":8s} {"us/step":>8s} {"pinocchio":>9s} {"QP build":>9s} {"solve":>8s} {"physics":>8s} '
-          f'{"rules":>6s} {"ratio":>6s} {"RT x":>6s}')
-    print(f'{"physics":8s} {p_us:8.0f} {"":>9s} {"":>9s} {"":>8s} {p_us:8.0f} {1.0:6.2f} {dt * 1e6 / p_us:6.1f}'
+          f'{"rules":>6s} {"loop":>5s} {"ratio":>6s} {"RT x":>6s}')
+    pad = f'{"":>9s} {"":>9s} {"":>8s}'
+    print(f'{"physics":8s} {p_us:8.0f} {pad} {p_us:8.0f} {"":>6s} {"":>5s} {1.0:6.2f} {dt * 1e6 / p_us:6.1f}'
           f'  (replayed targets)')
-    print(f'{"held":8s} {h_us:8.0f} {"":>9s} {"":>9s} {"":>8s} {h_us:8.0f} {p_us / h_us:6.2f} {dt * 1e6 / h_us:6.1f}'
+    print(f'{"held":8s} {h_us:8.0f} {pad} {h_us:8.0f} {"":>6s} {"":>5s} {p_us / h_us:6.2f} {dt * 1e6 / h_us:6.1f}'
           f'  (targets held: the robot standing still)')
     s_us = float(np.median(sph)) * 1e6
     print(f'{"spheres":8s} {s_us:8.0f} {"":>9s} {"":>9s} {"":>8s} {"":>8s} {s_us:6.0f} {s_us / p_us:6.2f}'
@@ -151,9 +154,11 @@ def main(argv=None):
     for b, r in rows.items():
         med = np.median(np.array(r), axis=0) * 1e6
         us = float(med[0])
-        print(f'{b:8s} {us:8.0f} {med[1]:9.0f} {med[2]:9.0f} {med[3]:8.0f} {med[4]:8.0f} {med[5]:6.0f} '
+        loop = us - float(med[1:].sum())        # the step's own loop: outputs, targets, calls
+        print(f'{b:8s} {us:8.0f} {med[1]:9.0f} {med[2]:9.0f} {med[3]:8.0f} {med[4]:8.0f} {med[5]:6.0f} {loop:5.0f} '
               f'{us / p_us:6.2f} {dt * 1e6 / us:6.1f}  (x{us / h_us:.2f} the held loop)')
-        out.append({'bench': 'control_step', 'backend': b, 'us_per_step': round(us, 1),
+        out.append({'bench': 'control_step', 'backend': b, 'config': variants[b], 'us_per_step': round(us, 1),
+                    'loop_us': round(loop, 1),
                     'physics_us_per_step': round(p_us, 1), 'ratio': round(us / p_us, 2),
                     'physics_held_us_per_step': round(h_us, 1), 'ratio_held': round(us / h_us, 2),
                     'realtime_factor': round(dt * 1e6 / us, 2), 'pinocchio_us': round(float(med[1]), 1),

@@ -43,6 +43,8 @@ def parse(argv=None):
     p.add_argument('--model', required=True, help='a reflex model file (bench/policy.py --save-model)')
     p.add_argument('--sets', nargs='+', required=True, metavar='SEED:N', help='situations 0..N-1 of seed SEED')
     p.add_argument('--store', default='results/published/policy/store', metavar='DIR')
+    p.add_argument('--config', default='config/reference-c98cd11.yaml', metavar='YAML',
+                   help="the configuration the store's episodes were simulated with (its folders' key)")
     p.add_argument('--grid', type=int, default=21, help="the fine right-hand grid (D-Reflex's 21)")
     p.add_argument('--coarse', type=int, default=11, help="bench/policy.py's right-hand grid")
     p.add_argument('--both-grid', type=int, default=4, help="bench/policy.py's both-hands grid")
@@ -114,7 +116,7 @@ def compare(m, situations, fine_grid, coarse_grid, n_fine, n_coarse):
 
 def main(argv=None):
     args = parse(argv)
-    family = evaluation.Family('analytic' if args.analytic else 'talos')
+    family = evaluation.Family('analytic' if args.analytic else 'talos', args.config)
     sc = family.cfg.scenario
     m = model.load_model(args.model)
     fine_grid, coarse_grid = cand.grid('right', sc, args.grid), cand.grid('right', sc, args.coarse)

@@ -19,22 +19,10 @@ import tempfile
 
 import numpy as np
 
+from mtmb_ros.experiment.bench_episodes import seeded_episodes
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-COMMAND_X, COMMAND_Z = (-0.75, 0.75), (0.25, 1.75)      # scenario.command_x / command_z (default.yaml)
-
-
-def commands(n, situations, seed):
-    """``n`` seeded episodes: a situation, a hand set (right and both alternately) and a uniform command."""
-    rng = np.random.default_rng(seed)
-    lo = np.array([COMMAND_X[0], COMMAND_Z[0]] * 2)
-    hi = np.array([COMMAND_X[1], COMMAND_Z[1]] * 2)
-    out = []
-    for k in range(n):
-        hands = 'right' if k % 2 == 0 else 'both'
-        c = rng.uniform(lo, hi)[:2 if hands == 'right' else 4]
-        out.append({'situation': int(rng.integers(situations)), 'hands': hands, 'command': [float(x) for x in c]})
-    return out
 
 
 def export(commit, dest):
@@ -106,7 +94,7 @@ def main(argv=None):
     ap.add_argument('--reference-set', default='{}', help="the reference's config overrides (JSON sections)")
     ap.add_argument('--out', help='also write the JSON line (and the per-episode results) to this file')
     args = ap.parse_args(argv)
-    jobs = commands(args.episodes, args.situations, args.seed)
+    jobs = seeded_episodes(args.episodes, args.situations, args.seed)
     with tempfile.TemporaryDirectory(prefix='mtmb-ref-') as tree:
         ref_commit = export(args.reference, tree)
         sides = [Side('reference', tree, args.situations, args.situation_seed, args.reference_set),

@@ -57,6 +57,8 @@ def parse(argv=None):
                    help='learning-curve sizes: nested shares k/K of the training grid situations (1: all only)')
     p.add_argument('--jobs', type=int, default=1)
     p.add_argument('--store', default=None, metavar='DIR', help="bench/policy.py's outcome store, read and added to")
+    p.add_argument('--config', default=None, metavar='YAML',
+                   help="a config file (the published store's episodes: config/reference-c98cd11.yaml)")
     p.add_argument('--analytic', action='store_true', help='the analytic family (tooling check, not a result)')
     args = p.parse_args(argv)
     try:
@@ -95,7 +97,7 @@ def main(argv=None):
                           '--jobs', str(args.jobs), '--test-seed', str(max(s for s, _ in args.grids) + 1),
                           '--train-grids'] + [f'{s}:{n}' for s, n in args.grids] +
                          (['--analytic'] if args.analytic else []) + (['--store', args.store] if args.store else []))
-    family = evaluation.Family('analytic' if args.analytic else 'talos')
+    family = evaluation.Family('analytic' if args.analytic else 'talos', args.config)
     sc = family.cfg.scenario
     grids = {'right': cand.grid('right', sc, args.grid), 'both': cand.grid('both', sc, args.both_grid)}
     with policy._pool(bench) as pool:

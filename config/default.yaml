@@ -21,8 +21,9 @@ simulation:
 controller:
   backend: osqp            # osqp (default) or proxqp
   qp_settings: {}          # passed to the backend (osqp: eps_abs, eps_rel, max_iter, ...; proxqp: eps_abs, max_iter)
-  qp_scaling: every_step   # OSQP's Ruiz equilibration: every_step (OSQP's own, redone at every matrix update)
-                           # or cold_start (computed at each cold start and kept until the next one)
+  qp_scaling: cold_start   # OSQP's Ruiz equilibration: cold_start (computed at each cold start of the QP and
+                           # kept until the next one) or every_step (OSQP's own, redone at every matrix update:
+                           # the results published with config/reference-c98cd11.yaml); see doc/benchmarks.md
   com_weight: 1000.0
   com_kp: 30.0
   com_axes: [1.0, 1.0, 0.0]        # CoM task on x and y only

@@ -249,7 +249,8 @@ def raw_config(path=None, overrides=None):
 #: Cache keys (the situation caches, the reflex bench's folders) leave them out at that value, so that earlier
 #: results are still found; at any other value they are part of the key.
 NEUTRAL = {('controller', 'hand_orientation_weight'): 0.0, ('controller', 'hand_contact_type'): 'point',
-           ('controller', 'hand_patch'): 0.08, ('controller', 'hand_reflex_rpy'): None}
+           ('controller', 'hand_patch'): 0.08, ('controller', 'hand_reflex_rpy'): None,
+           ('controller', 'qp_scaling'): 'every_step'}
 
 
 def key_sections(raw, sections):

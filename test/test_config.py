@@ -129,16 +129,16 @@ def test_a_setting_added_at_its_neutral_value_keeps_the_cache_keys():
     from mtmb_ros import config as c
     from mtmb_ros.experiment.situations import cache_key
     from mtmb_ros.reflex.evaluation import Family
-    base = c.load_config()
     # Another value of each, with the settings it needs (compared with those settings alone).
     rigid_reflex = {'hand_contact': 'reflex', 'hand_contact_type': 'rigid'}
     others = {('controller', 'hand_orientation_weight'): ({}, 1000.0),
               ('controller', 'hand_contact_type'): ({}, 'rigid'),
               ('controller', 'hand_patch'): ({}, 0.1),
-              ('controller', 'hand_reflex_rpy'): (rigid_reflex, [-1.57, 0.0, 0.0])}
+              ('controller', 'hand_reflex_rpy'): (rigid_reflex, [-1.57, 0.0, 0.0]),
+              ('controller', 'qp_scaling'): ({'qp_scaling': 'every_step'}, 'cold_start')}
     assert sorted(others) == sorted(c.NEUTRAL)
     for (section, key), neutral in c.NEUTRAL.items():
-        assert base.raw[section][key] == neutral               # the default is the neutral value
+        base = c.load_config(overrides={section: {key: neutral}})     # the setting at its neutral value
         without = c.config_from_dict({k: ({kk: vv for kk, vv in v.items() if kk != key} if k == section else v)
                                       for k, v in base.raw.items()})
         assert cache_key(without) == cache_key(base)

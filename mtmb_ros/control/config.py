@@ -14,7 +14,7 @@ class WbcConfig:
     open_loop: bool = True
     backend: str = 'osqp'
     qp_settings: dict = field(default_factory=dict)
-    qp_scaling: str = 'every_step'             # OSQP's equilibration: every_step (its own) or cold_start
+    qp_scaling: str = 'cold_start'             # OSQP's equilibration: cold_start (ours) or every_step (its own)
     com_weight: float = 1000.0
     com_kp: float = 30.0
     com_axes: tuple = (1.0, 1.0, 0.0)          # xy only

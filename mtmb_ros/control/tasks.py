@@ -25,10 +25,10 @@ def _kd(kp):
 def _getters(pin, model, data, frame):
     """Bound getters of a frame's Jacobian and classical acceleration (local world-aligned), and of its pose."""
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-    oMf = data.oMf
+    pose = data.oMf[frame]          # a reference into the data: it follows every kinematics update
     return (partial(pin.getFrameJacobian, model, data, frame, lwa),
             partial(pin.getFrameClassicalAcceleration, model, data, frame, lwa),
-            lambda: oMf[frame].homogeneous)
+            lambda: pose.homogeneous)
 
 
 @lru_cache(maxsize=64)

@@ -60,6 +60,7 @@ class WholeBodyController:
         self.v_idx = np.array([m.joints[j].idx_v for j in jids])    # desc order -> pin v index
         self._hf = [m.getFrameId(HAND_FRAMES[h]) for h in HANDS]
         self._head = m.getFrameId(HEAD_BODY)
+        self._head_pose = self.data.oMf[self._head]     # a reference into the data (follows its updates)
         # Sparse backends (OSQP) get the task residuals as variables e = J dv - r with a unit cost and equality
         # rows: P stays diagonal and constant, A keeps the tree sparsity of the Jacobians, and the KKT factor
         # stays small. Dense backends (ProxQP) get the condensed cost J'J instead (fewer variables).
@@ -310,7 +311,7 @@ class WholeBodyController:
 
     @property
     def head_height(self):
-        return float(self.data.oMf[self._head].translation[2])
+        return float(self._head_pose.translation[2])
 
     @property
     def base_height(self):

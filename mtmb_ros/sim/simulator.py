@@ -240,9 +240,20 @@ class Simulator:
         self._pair_bits = (1 << PAIR_TABLE[cls[:, None], cls[None, :]]).astype(np.int64)   # geom x geom
         self._all_present = bool(self.present.all())
         # The robot geoms whose wall pairs step() switches off while they are far from the wall (default model).
-        self._robot_geoms = np.flatnonzero((m.geom_contype == ROBOT_BITS[0]) & (m.geom_conaffinity == ROBOT_BITS[1]))
-        self._wall_geom = m.geom('wall').id
+        # (Every geom but the floor and the wall: the bits themselves may be switched off by another simulator of
+        # the same cached model.)
+        scene = (m.geom('floor').id, m.geom('wall').id)
+        self._robot_geoms = (np.array([g for g in range(m.ngeom) if g not in scene], dtype=np.int64)
+                             if not self.cfg.self_contacts else np.zeros(0, dtype=np.int64))
+        self._wall_geom = w = m.geom('wall').id
         self._filter_wall = not self.cfg.self_contacts and len(self._robot_geoms) > 0
+        # Views of the arrays the per-step checks read (MuJoCo's arrays stay where they are for a model's life).
+        d = self.data
+        self._wall_args = (d.geom_xpos, m.geom_rbound, self._robot_geoms, d.geom_xpos[w], d.geom_xmat[w],
+                           m.geom_size[w], d.qvel, float(m.opt.timestep), REACH_ARM, m.geom_contype,
+                           m.geom_conaffinity)
+        self._qpos, self._qvel = d.qpos, d.qvel
+        self._substeps = self.cfg.substeps
         self._hand_body = {h: m.body(b).id for h, b in HAND_FRAMES.items()}
         self._head = m.body(HEAD_BODY).id
         self._base = m.body('base_link').id
@@ -319,10 +330,10 @@ class Simulator:
     def step(self):
         """Advance one control period."""
         mj, m, d = self._mj, self.model, self.data
-        for k in range(self.cfg.substeps):
+        for k in range(self._substeps):
             if self._filter_wall:
                 self._skip_far_wall_pairs()
-            if k == self.cfg.substeps - 1 and self._detect is not None:
+            if k == self._substeps - 1 and self._detect is not None:
                 # The contacts of d.contact are those of the pose before the last step: detect on that one.
                 self._detect[1].qpos[:] = d.qpos
             mj.mj_step(m, d)
@@ -333,9 +344,7 @@ class Simulator:
         Testing a mesh against the wall's box costs MuJoCo about 20 us a step whether they touch or not; a
         bounding-sphere bound (see ``_wall_pairs``) rules most of them out for well under a microsecond.
         """
-        m, d, w = self.model, self.data, self._wall_geom
-        _wall_pairs(d.geom_xpos, m.geom_rbound, self._robot_geoms, d.geom_xpos[w], d.geom_xmat[w], m.geom_size[w],
-                    d.qvel, m.opt.timestep, REACH_ARM, m.geom_contype, m.geom_conaffinity)
+        _wall_pairs(*self._wall_args)
 
     @property
     def sees_self_contacts(self):
@@ -385,7 +394,7 @@ class Simulator:
         return float(self.data.xpos[self._base][2])
 
     def finite(self):
-        return bool(_all_finite(self.data.qpos, self.data.qvel))
+        return bool(_all_finite(self._qpos, self._qvel))
 
 
 def measured_pin_state(state, ctl):

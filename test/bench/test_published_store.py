@@ -19,10 +19,12 @@ from mtmb_ros.reflex import evaluation, store
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PUBLISHED = os.path.join(ROOT, 'results', 'published', 'policy')
 STORE = os.path.join(PUBLISHED, 'store')
+#: The configuration the store's episodes were simulated with (its folders are keyed by it).
+REFERENCE = os.path.join(ROOT, 'config', 'reference-c98cd11.yaml')
 
 
 def _covered():
-    key = evaluation.Family('talos').key()
+    key = evaluation.Family('talos', REFERENCE).key()
     out = []
     for path in sorted(glob.glob(os.path.join(PUBLISHED, 'policy-*.json'))):
         row = json.load(open(path))
@@ -61,7 +63,7 @@ def test_the_published_fine_grid_comparison_recounts_from_the_store_and_the_poli
     # bench/dreflex_grid.py's counts need the model file for its picks, but not its avoidable situations; and its
     # pick among the 11 x 11 grid is the held-out policy file's right-hand contact (the same model, seed 0).
     from mtmb_ros.reflex import candidates as cand
-    key = evaluation.Family('talos').key()
+    key = evaluation.Family('talos', REFERENCE).key()
     files = sorted(glob.glob(os.path.join(PUBLISHED, 'dreflex_grid-*-test*.json')))
     assert files, 'no published fine-grid comparison'
     for path in files:

@@ -84,3 +84,39 @@ def test_a_constant_p_is_read_at_each_set_up_only():
     s.reset()
     x, ok = s.solve(2 * P, g, A, lb, ub)          # set up again: min |x|^2 - g'x with P = 2 I
     assert ok and np.allclose(x, [0.5, 1.0, 1.5], atol=1e-3)
+
+
+def test_cold_start_scaling_solves_like_osqp_scaling():
+    # A badly scaled problem (cost and rows over four decades): both scalings reach ProxQP's optimum.
+    rng = np.random.default_rng(3)
+    n, m = 12, 10
+    P = np.diag(10.0 ** rng.uniform(-2, 2, n))
+    g = rng.normal(size=n)
+    A = rng.normal(size=(m, n)) * 10.0 ** rng.uniform(-2, 2, (m, 1))
+    lb, ub = -np.abs(rng.normal(size=m)) - 0.1, np.abs(rng.normal(size=m)) + 0.1
+    lb[:2] = ub[:2] = A[:2] @ rng.normal(size=n) * 0.1         # two equality rows first
+    exact = make_solver('proxqp', n, m, 2, P != 0, A != 0, {'eps_abs': 1e-10})
+    refs = [exact.solve(P, g, A, lb, ub)[0].copy(), exact.solve(P, g, 1.01 * A, lb, ub)[0].copy()]
+    for scaling in ('every_step', 'cold_start'):
+        s = make_solver('osqp', n, m, 2, P != 0, A != 0, {'eps_abs': 1e-8, 'eps_rel': 1e-8}, scaling)
+        x, ok = s.solve(P, g, A, lb, ub)
+        assert ok and np.allclose(x, refs[0], atol=1e-4 * np.abs(refs[0]).max())
+        x2, ok2 = s.solve(P, g, 1.01 * A, lb, ub)          # a warm update keeps the cold start's scaling
+        assert ok2 and np.allclose(x2, refs[1], atol=1e-4 * np.abs(refs[1]).max())
+
+
+def test_ruiz_equilibrates_the_kkt_columns():
+    from mtmb_ros.control.qp import ruiz
+    rng = np.random.default_rng(4)
+    P = np.diag(10.0 ** rng.uniform(-4, 2, 6))
+    A = rng.normal(size=(5, 6)) * 10.0 ** rng.uniform(-3, 3, (5, 1))
+    D, E, c = ruiz(P, A, rng.normal(size=6), 25)
+    As = E[:, None] * A * D[None, :]
+    Ps = D[:, None] * P * D[None, :]
+    col = np.maximum(np.abs(Ps).max(axis=0), np.abs(As).max(axis=0))
+    assert np.all((col > 0.2) & (col < 5.0)) and np.all(np.abs(As).max(axis=1) > 0.2) and c > 0
+
+
+def test_unknown_scaling_is_refused():
+    with pytest.raises(ValueError, match='scaling'):
+        make_solver('osqp', 1, 1, 0, np.ones((1, 1), bool), np.ones((1, 1), bool), None, 'sometimes')

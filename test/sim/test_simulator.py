@@ -133,3 +133,29 @@ def test_nan_state_is_detected():
     assert sim.finite()
     sim.data.qvel[3] = np.nan
     assert not sim.finite()
+
+
+def test_skipping_far_wall_pairs_changes_nothing():
+    # The robot walks its right hand into a near wall and touches it: the trajectory, contacts and events are
+    # bit for bit those of MuJoCo's full check, with the far robot-wall pairs skipped or not.
+    from mtmb_ros.config import load_config
+    from mtmb_ros.scenario.episode import Evaluator
+    from mtmb_ros.scenario.situation import Situation
+    from mtmb_ros.robot.faults import FaultSet
+    ev = Evaluator(load_config())
+    s = Situation(0, 0, np.array([0.1, 0.0, 0.0]), np.zeros(3), Wall(0.6, 0.3), FaultSet())
+    runs = []
+    for skip in (True, False):
+        ev.simulator(None)._filter_wall = skip
+        r = ev.evaluate(s, 'right', (0.2, 1.1), max_time=5.0)
+        runs.append((r.status, r.fitness, r.reached, ev.simulator(None).data.qpos.copy()))
+    assert runs[0][2] and runs[0][:3] == runs[1][:3] and np.array_equal(runs[0][3], runs[1][3])
+    sim = ev.simulator(None)
+    assert len(sim._robot_geoms) > 20
+    sim._filter_wall = True
+    sim._skip_far_wall_pairs()           # the robot stands far from most of the wall: some pairs are off
+    assert (sim.model.geom_contype[sim._robot_geoms] == simmod.ROBOT_BITS_NO_WALL[0]).any()
+    # Another simulator of the same cached model still knows every robot geom (whatever the bits are now).
+    assert np.array_equal(Simulator(SimConfig())._robot_geoms, sim._robot_geoms)
+    sim.load(sim.state())                # a load checks every pair again
+    assert (sim.model.geom_contype[sim._robot_geoms] == simmod.ROBOT_BITS[0]).all()

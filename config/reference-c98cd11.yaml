@@ -1,0 +1,7 @@
+# The reference configuration: the default of commit c98cd11, under which every result published before the
+# speed-up of the controller (results/published/fidelity, policy, reproduce125, soak) was made.
+# bench/episode_cost.py runs c98cd11's own code against today's; with this file today's code runs that
+# configuration (its QP arithmetic is c98cd11's up to rounding: compiled tasks, the same contacts), and the
+# outcome store of results/published/policy is keyed by it.
+controller:
+  qp_scaling: every_step   # OSQP's own equilibration at every matrix update (today's default: cold_start)
