@@ -17,9 +17,7 @@ Contacts are classified with a lookup table over geom pairs, in one compiled pas
 
 import copy
 from dataclasses import dataclass, fields, replace
-import math
 
-from numba import njit
 import numpy as np
 
 from mtmb_ros.params import from_mapping
@@ -27,6 +25,8 @@ from mtmb_ros.robot import faults as faults_mod
 from mtmb_ros.robot.model import build_mj_spec, FOOT_BODIES, HAND_FRAMES, HEAD_BODY, load_description
 from mtmb_ros.scenario import result
 from mtmb_ros.sim.scene import add_floor_and_wall, place_wall
+from mtmb_ros.sim.step_checks import (all_finite, contact_bits, FLOOR_BITS, REACH_ARM, ROBOT_BITS, skip_far_wall_pairs,
+                                      WALL_BITS)
 
 # Geom classes.
 OTHER, FLOOR, WALL, FOOT, GRIPPER_R, GRIPPER_L, ARM, BODY = range(8)
@@ -51,65 +51,6 @@ def _pair_table():
 
 
 PAIR_TABLE = _pair_table()
-
-
-@njit(cache=True)
-def _contact_bits(geom, pair_bits):
-    """OR of ``pair_bits[g1, g2]`` (``1 << event``) over the contacts' geom pairs."""
-    b = 0
-    for k in range(geom.shape[0]):
-        b |= pair_bits[geom[k, 0], geom[k, 1]]
-    return b
-
-
-# Contact bits of the default model (no robot self-contacts): robot-floor and robot-wall pairs only, with the
-# wall on bits of its own so that a robot geom's wall pair can be switched off alone (see Simulator.step).
-FLOOR_BITS, WALL_BITS = (2, 1), (8, 4)                  # (contype, conaffinity)
-ROBOT_BITS, ROBOT_BITS_NO_WALL = (1 | 4, 2 | 8), (1, 2)
-REACH_ARM = 2.5         # m: bound on a robot point's distance from any of its joint axes (Talos: about 1.8 m)
-
-
-@njit(cache=True)
-def _wall_pairs(geom_xpos, geom_rbound, robot, wall_pos, wall_mat, wall_half, qvel, dt, arm, contype,
-                conaffinity):
-    """Switch off the wall pairs of the robot geoms that cannot touch the wall at the next step's pose.
-
-    ``geom_xpos`` is the pose the last step collided at; the next step collides at that pose advanced by
-    ``dt * qvel`` (MuJoCo's Euler and implicit integrators move qpos with the new velocity), which moves no
-    point of the robot by more than ``dt (|v_base| + arm (|w_base| + sum |dq_j|))``. A geom whose bounding
-    sphere stays farther than that from the wall's box has no wall contact at the next step: its pair is
-    skipped, and the contacts (and so the simulation) are exactly those of the full check.
-    """
-    lin = math.sqrt(qvel[0] ** 2 + qvel[1] ** 2 + qvel[2] ** 2)
-    turn = math.sqrt(qvel[3] ** 2 + qvel[4] ** 2 + qvel[5] ** 2)
-    for i in range(6, qvel.shape[0]):
-        turn += abs(qvel[i])
-    reach = dt * (lin + arm * turn) + 1e-6
-    for g in robot:
-        d0 = geom_xpos[g, 0] - wall_pos[0]
-        d1 = geom_xpos[g, 1] - wall_pos[1]
-        d2 = geom_xpos[g, 2] - wall_pos[2]
-        out = 0.0
-        for a in range(3):            # the point in the wall's frame (xmat row-major), past the box's faces
-            c = wall_mat[a] * d0 + wall_mat[3 + a] * d1 + wall_mat[6 + a] * d2
-            e = abs(c) - wall_half[a]
-            if e > 0.0:
-                out += e * e
-        if math.sqrt(out) > geom_rbound[g] + reach:
-            contype[g], conaffinity[g] = 1, 2           # ROBOT_BITS_NO_WALL
-        else:
-            contype[g], conaffinity[g] = 5, 10          # ROBOT_BITS
-
-
-@njit(cache=True)
-def _all_finite(a, b):
-    for x in a:
-        if not np.isfinite(x):
-            return False
-    for x in b:
-        if not np.isfinite(x):
-            return False
-    return True
 
 
 @dataclass
@@ -342,9 +283,9 @@ class Simulator:
         """Robot-wall pairs that cannot touch at the next step are left out of its collision pass (exact).
 
         Testing a mesh against the wall's box costs MuJoCo about 20 us a step whether they touch or not; a
-        bounding-sphere bound (see ``_wall_pairs``) rules most of them out for well under a microsecond.
+        bounding-sphere bound (``step_checks.skip_far_wall_pairs``) rules most of them out in under a microsecond.
         """
-        _wall_pairs(*self._wall_args)
+        skip_far_wall_pairs(*self._wall_args)
 
     @property
     def sees_self_contacts(self):
@@ -366,7 +307,7 @@ class Simulator:
             code = SELF                     # the detection model has robot-robot pairs only
         if d.ncon == 0:
             return code, False, False
-        bits = _contact_bits(d.contact.geom, self._pair_bits)
+        bits = contact_bits(d.contact.geom, self._pair_bits)
         return (max(code, bits.bit_length() - 1), bool(bits & (1 << GOOD_RIGHT)),
                 bool(bits & (1 << GOOD_LEFT)))
 
@@ -394,7 +335,7 @@ class Simulator:
         return float(self.data.xpos[self._base][2])
 
     def finite(self):
-        return bool(_all_finite(self._qpos, self._qvel))
+        return bool(all_finite(self._qpos, self._qvel))
 
 
 def measured_pin_state(state, ctl):

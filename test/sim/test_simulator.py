@@ -5,6 +5,7 @@ import math
 import numpy as np
 
 from mtmb_ros.sim import simulator as simmod
+from mtmb_ros.sim import step_checks
 from mtmb_ros.sim.scene import Wall
 from mtmb_ros.sim.simulator import half_sitting_state, SimConfig, Simulator
 
@@ -154,8 +155,8 @@ def test_skipping_far_wall_pairs_changes_nothing():
     assert len(sim._robot_geoms) > 20
     sim._filter_wall = True
     sim._skip_far_wall_pairs()           # the robot stands far from most of the wall: some pairs are off
-    assert (sim.model.geom_contype[sim._robot_geoms] == simmod.ROBOT_BITS_NO_WALL[0]).any()
+    assert (sim.model.geom_contype[sim._robot_geoms] == step_checks.ROBOT_BITS_NO_WALL[0]).any()
     # Another simulator of the same cached model still knows every robot geom (whatever the bits are now).
     assert np.array_equal(Simulator(SimConfig())._robot_geoms, sim._robot_geoms)
     sim.load(sim.state())                # a load checks every pair again
-    assert (sim.model.geom_contype[sim._robot_geoms] == simmod.ROBOT_BITS[0]).all()
+    assert (sim.model.geom_contype[sim._robot_geoms] == step_checks.ROBOT_BITS[0]).all()
