@@ -61,7 +61,7 @@ class Side:
 
 
 def compare(ref, new, f_max):
-    """The figures of the two sides' results on the same episodes."""
+    """Return the figures of the two sides' results on the same episodes."""
     saved = [(a['fitness'] >= f_max, b['fitness'] >= f_max) for a, b in zip(ref, new)]
     same = [sa == sb and a['status'] == b['status'] for (sa, sb), a, b in zip(saved, ref, new)]
     cpu_ref, cpu_new = sum(r['cpu'] for r in ref), sum(r['cpu'] for r in new)

@@ -63,7 +63,7 @@ def _row_dot(J, i, v):
 
 @njit(cache=True)
 def rigid_rows(J6, H, p_ref, R_ref, v, drift, kp, kd, e, A_out, lb_out, ub_out):
-    """A rigid 6-D contact's equality rows ``J dv = -kp e - kd J v - dJ v`` (``e`` out: the pose error).
+    """Write a rigid 6-D contact's equality rows ``J dv = -kp e - kd J v - dJ v`` (``e`` out: the pose error).
 
     ``H`` is the frame's pose (4 x 4), ``J6`` its Jacobian and ``drift`` its classical acceleration at zero
     joint acceleration, both in world-aligned axes.
@@ -131,7 +131,7 @@ def orientation_task(J6, R_ref, H, v, drift, kp, kd, w, J_out, r_out):
 
 @njit(cache=True)
 def com_task(com, vcom, acom, ref, Jcom, axes, w, kp, kd, J_out, r_out):
-    """The CoM rows on ``axes``: ``w Jcom`` and ``w (-kp (c - ref) - kd dc - dJ v)``."""
+    """Write the CoM rows on ``axes``: ``w Jcom`` and ``w (-kp (c - ref) - kd dc - dJ v)``."""
     for a in range(axes.shape[0]):
         i = axes[a]
         r_out[a] = w[a] * (-kp * (com[i] - ref[i]) - kd * vcom[i] - acom[i])
@@ -150,7 +150,7 @@ def momentum_task(Ag, hg, dhg, kp, w, J_out, r_out):
 
 @njit(cache=True)
 def dynamics_rows(M, h, JcT, A_dv, A_f, lb):
-    """Base rows of ``M dv - Jc' f = -h`` (CRBA filled M's upper triangle only)."""
+    """Write the base rows of ``M dv - Jc' f = -h`` (CRBA filled M's upper triangle only)."""
     n = M.shape[1]
     for i in range(6):
         for k in range(n):
@@ -176,7 +176,7 @@ def joint_limit_rows(q, v, qlo, qhi, vmax, H, c, idt, vlo, vhi, lb, ub):
 
 @njit(cache=True)
 def posture_gradient(q, v, ref, weights, kp, kd, g):
-    """The posture task's gradient ``w (kp (q - ref) + kd v)`` on the joints."""
+    """Write the posture task's gradient ``w (kp (q - ref) + kd v)`` on the joints."""
     for i in range(ref.shape[0]):
         g[i] = weights[i] * ((q[7 + i] - ref[i]) * kp + kd * v[6 + i])
 

@@ -196,6 +196,7 @@ class ControllerSide:
     def start(self, situation, hands, command):
         """Restore the fault-time controller state and compute the wall target(s) of ``command``."""
         self.situation = situation
+        self.normal = situation.wall.normal
         self.ctl.set_state(situation.snapshot.controller)
         self.active = HANDS_OF_TASK[hands]
         wall = situation.wall
@@ -241,7 +242,7 @@ class ControllerSide:
     def compute(self, obs):
         """Answer ``obs`` with the next servo targets (or torques)."""
         ctl, k = self.ctl, obs.step
-        normal = self.situation.wall.normal
+        normal = self.normal
         for h, touch in (('right', obs.touch_right), ('left', obs.touch_left)):
             if touch and h not in self.touched:
                 self.touched.add(h)

@@ -36,7 +36,8 @@ def run_mtmb(*args, timeout=60.0, check=None):
 
 
 SAVED = ('right', (0.0, 1.0))            # situation 3 of seed 0: the right hand touches at 4.482 s, 10 s (timeout)
-STOP = ('right', (0.75, 1.75))            # situation 3 of seed 0: touches at 4.442 s, torso on the wall at 5.920 s
+STOP = ('right', (0.75, 1.75))            # situation 3 of seed 0: touches at 4.442 s, torso on the wall at 5.922 s
+#   (5.920 s with config/reference-c98cd11.yaml, OSQP scaling at every step)
 SIZE = (64, 48)
 
 
@@ -171,7 +172,7 @@ def _results_folder(path, s):
     os.makedirs(path)
     (path / 'config.yaml').write_text('{}\n')
     (path / 'situations.json').write_text(json.dumps([s.describe()]))
-    rows = [{'n': 1, 'situation': s.id, 'hands': 'right', 'command': list(STOP[1]), 'fitness': 5.92,
+    rows = [{'n': 1, 'situation': s.id, 'hands': 'right', 'command': list(STOP[1]), 'fitness': 5.922,
              'status': 'forbidden_wall_contact'},
             {'n': 2, 'situation': s.id, 'hands': 'right', 'command': list(SAVED[1]), 'fitness': 10.0,
              'status': 'timeout'}]
@@ -189,16 +190,16 @@ def test_cli_render_and_render_from_a_results_folder(local, backend, tmp_path):
     out = tmp_path / 'cli'
     r = run_mtmb('render', '--situation-seed', 0, '--situation', 3, '--hands', 'right', '--command', *STOP[1],
                  '--out', out, '--size', '64x48', timeout=240, check=0)
-    assert 'forbidden_wall_contact at 5.920 s' in r.stdout
+    assert 'forbidden_wall_contact at 5.922 s' in r.stdout
     assert sorted(p.name for p in out.iterdir()) == ['episode.mp4', 'render.json', 'snapshot_4.000.png',
-                                                     'snapshot_4.442.png', 'snapshot_5.920.png']
+                                                     'snapshot_4.442.png', 'snapshot_5.922.png']
     summary = json.loads((out / 'render.json').read_text())
-    assert summary['frames'] == expected_frames(1.92, 25) == 49
+    assert summary['frames'] == expected_frames(1.922, 25) == 49
     folder = _results_folder(tmp_path / 'results', s)
     r = run_mtmb('render', '--from', folder, '--evaluation', 1, '--size', '64x48', '--no-video', timeout=240,
                  check=0)
-    assert 'logged: forbidden_wall_contact at 5.920 s' in r.stdout and 'differs' not in r.stdout
-    assert (folder / 'render' / 'evaluation_1' / 'snapshot_5.920.png').exists()
+    assert 'logged: forbidden_wall_contact at 5.922 s' in r.stdout and 'differs' not in r.stdout
+    assert (folder / 'render' / 'evaluation_1' / 'snapshot_5.922.png').exists()
     r = run_mtmb('render', '--from', folder, '--evaluation', 7, timeout=60)
     assert r.returncode == 1 and 'no evaluation 7' in r.stderr
     r = run_mtmb('render', '--situation-seed', 0, '--situation', 3, '--hands', 'right', '--command', 9, 9,
