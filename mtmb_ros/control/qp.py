@@ -158,13 +158,11 @@ class OsqpSolver(QPSolver):
             s.update_data_mat(P_x=self._Px, P_i=None, A_x=self._Ax, A_i=None)
 
     def _run(self):
+        """Solve; return the status and the (unscaled) solution, in a buffer of this solver's."""
         s = self._prob._solver
         s.solve()
-        x = s.solution.x
-        if self._own_scaling:
-            np.multiply(x, self._D, out=self._x)
-            x = self._x
-        return s.info.status_val, x
+        self._x_sum = kernels.scale_vector(s.solution.x, self._D, self._x)   # D is ones without cold_start
+        return s.info.status_val, self._x
 
     def solve(self, P, g, A, lb, ub):
         try:
@@ -185,7 +183,7 @@ class OsqpSolver(QPSolver):
         except ValueError as e:          # OSQP raises on a KKT system it cannot factor
             return self._fail(f'OSQP error: {e}')
         self.last_status = self._prob._solver.info.status
-        ok = status in (1, 2) and np.all(np.isfinite(x))
+        ok = status in (1, 2) and (math.isfinite(self._x_sum) or bool(np.isfinite(x).all()))
         if not ok:
             self._prob = None
         return x, bool(ok)
