@@ -90,7 +90,8 @@ scenario:
   start_posture: inria_start   # half_sitting (SRDF) or inria_start (D-Reflex's start posture); the posture task's
                            # reference and the pre-fault hand offsets start from it
   stop_rules: none         # self-collision rule: robot_meshes (simulated bodies touch), model_spheres (inria_wbc
-                           # spheres overlap on the controller's model) or none (README "Stop rules")
+                           # spheres overlap on the controller's model), arm_spheres (the same, left arm against
+                           # right arm only: the paper's two-arm self-collision) or none (README "Stop rules")
 
 experiment:
   algorithm: mtmb          # mtmb, random, grid or taskwise (see README "Algorithms")

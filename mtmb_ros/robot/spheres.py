@@ -97,6 +97,9 @@ class ModelSpheres:
         r2 = (radius[:, None] + radius[None, :]) ** 2
         r2[member[:, None] == member[None, :]] = -1.0
         self._r2 = r2
+        # The two arms (each with its gripper) against each other only: the arm_spheres rule.
+        arms = (member[:, None] == MEMBERS.index('arm_left')) & (member[None, :] == MEMBERS.index('arm_right'))
+        self._arms = arms | arms.T
         n = len(self.spheres)
         self.n_pairs = int((np.triu(r2, 1) > 0).sum())
         self._c = np.zeros((n, 3))
@@ -114,16 +117,25 @@ class ModelSpheres:
 
     def first_collision(self, q: ArrayLike) -> Optional[Tuple[Sphere, Sphere]]:
         """Return the first overlapping pair of spheres ``(a, b)`` for joint positions ``q``, or None."""
+        return self.collisions(q)[0]
+
+    def collisions(self, q: ArrayLike) -> Tuple[Optional[Tuple[Sphere, Sphere]], Optional[Tuple[Sphere, Sphere]]]:
+        """Return the first overlapping pair of any two members and the first of the two arms, each or None."""
         c = self.centres(q)
         sq = np.einsum('ki,ki->k', c, c)
         d2 = np.matmul(c, c.T, out=self._d2)
         d2 *= -2.0
         d2 += sq[:, None]
         d2 += sq[None, :]
-        hit = np.flatnonzero(d2 < self._r2)
+        hits = d2 < self._r2
+        hit = np.flatnonzero(hits)
         if hit.size == 0:
-            return None
-        i, j = divmod(int(hit[0]), len(self.spheres))
+            return None, None
+        arms = np.flatnonzero(hits & self._arms)
+        return self._pair(hit[0]), (self._pair(arms[0]) if arms.size else None)
+
+    def _pair(self, flat: int) -> Tuple[Sphere, Sphere]:
+        i, j = divmod(int(flat), len(self.spheres))
         return self.spheres[min(i, j)], self.spheres[max(i, j)]
 
     def describe(self, pair: Tuple[Sphere, Sphere]) -> str:

@@ -20,6 +20,7 @@ from mtmb_ros.scenario.lockstep import ControllerSide, pairs_text, SimulationSid
 from mtmb_ros.scenario.min_jerk import min_jerk
 from mtmb_ros.scenario.result import invalid_result
 from mtmb_ros.scenario.situation import Snapshot
+from mtmb_ros.scenario.stop_rules import SPHERE_RULES, SPHERE_WORDS
 from mtmb_ros.sim import simulator as simmod
 from mtmb_ros.sim.simulator import Simulator
 
@@ -113,11 +114,11 @@ class Evaluator:
                                                       f'{sim.data.time:.3f} s: ' + pairs_text(pairs))
             elif code not in (simmod.OK, simmod.SELF):
                 return f'{simmod.EVENT_STATUS[code]} before the fault at {sim.data.time:.3f} s'
-            if 'model_spheres' not in situation.prefault:
-                pair = spheres.first_collision(ctl.joint_positions())
-                if pair is not None:
-                    situation.prefault['model_spheres'] = (f'self_collision (model spheres) before the fault at '
-                                                           f'{sim.data.time:.3f} s: {spheres.describe(pair)}')
+            if 'arm_spheres' not in situation.prefault:       # (an arm pair is a pair of the model_spheres rule)
+                for rule, pair, what in zip(SPHERE_RULES, spheres.collisions(ctl.joint_positions()), SPHERE_WORDS):
+                    if pair is not None and rule not in situation.prefault:
+                        situation.prefault[rule] = (f'self_collision ({what}) before the fault at '
+                                                    f'{sim.data.time:.3f} s: {spheres.describe(pair)}')
             if rules in situation.prefault:
                 return situation.prefault[rules]
             if simmod.height_mismatch(sim, ctl) > self.cfg.sim.height_gap:

@@ -73,7 +73,7 @@ class SimulationSide:
         self.relaxed, self.new_touch = 0, False
         self.all_rules = all_rules
         self.rules = None if all_rules else self.sc.stop_rules
-        use_spheres = all_rules or self.rules == 'model_spheres'
+        use_spheres = all_rules or self.rules in stop_rules.SPHERE_RULES
         self.spheres = self.ev.model_spheres() if use_spheres else None
         self.first, self.touches = {}, {}
         self.end = stop_rules.Event(self.steps, 'timeout', TIMEOUT, self.max_time, 'timeout')
@@ -130,13 +130,14 @@ class SimulationSide:
             text = f'self_collision (robot meshes) at {t:.3f} s: ' + pairs_text(sim.contact_names(code))
             if self._self_collision('robot_meshes', t, text):
                 return self._stop(SELF_COLLISION, t, text, 'robot_meshes')
-        if self.spheres is not None and 'model_spheres' not in self.first:
+        if self.spheres is not None and not ('model_spheres' in self.first and 'arm_spheres' in self.first):
             q = out.command if self.ev.cfg.wbc.open_loop else self.sim.state().q
-            pair = self.spheres.first_collision(q)
-            if pair is not None:
-                text = f'self_collision (model spheres) at {t:.3f} s: {self.spheres.describe(pair)}'
-                if self._self_collision('model_spheres', t, text):
-                    return self._stop(SELF_COLLISION, t, text, 'model_spheres')
+            for rule, pair, what in zip(stop_rules.SPHERE_RULES, self.spheres.collisions(q),
+                                        stop_rules.SPHERE_WORDS):
+                if pair is not None and rule not in self.first:
+                    text = f'self_collision ({what}) at {t:.3f} s: {self.spheres.describe(pair)}'
+                    if self._self_collision(rule, t, text):
+                        return self._stop(SELF_COLLISION, t, text, rule)
         gap = max(abs(sim.head_height - out.head_height), abs(sim.base_height - out.base_height))
         if gap > self.ev.cfg.sim.height_gap:
             return self._stop(FALL, t, f'fall at {t:.3f} s: height gap {gap:.2f} m between robot and model',

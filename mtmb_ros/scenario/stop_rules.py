@@ -10,6 +10,8 @@ differ in what counts as the paper's "auto-collision":
   first one the motion is the same either way, so the rule gives the same outcome with or without them;
 - ``model_spheres``: two spheres of different members overlap on the *controller's* undamaged model (inria_wbc's
   model collision check, ``robot/spheres.py``): what the controller commands, not what the damaged leg does;
+- ``arm_spheres``: the same check between the left arm and the right arm (each with its gripper) only: the
+  paper's "self-collision between the two arms", which makes using both hands deceptive;
 - ``none``: no self-collision rule (D-Reflex's data generation).
 
 Stopping is the only effect of a rule: the simulation up to a stop is the same under every rule set. So one
@@ -21,9 +23,12 @@ with that rule set (tested).
 from dataclasses import dataclass
 import math
 
-RULE_SETS = ('model_spheres', 'none', 'robot_meshes')
+RULE_SETS = ('arm_spheres', 'model_spheres', 'none', 'robot_meshes')
+SPHERE_RULES = ('model_spheres', 'arm_spheres')     # the rules of the controller model's sphere check
+SPHERE_WORDS = ('model spheres', 'arm spheres')     # their events' words
 # Within one control period the events are checked in this order; the first one checked wins a tie.
-ORDER = ('diverged', 'contact', 'robot_meshes', 'model_spheres', 'height_gap', 'controller_failure', 'timeout')
+ORDER = ('diverged', 'contact', 'robot_meshes', 'model_spheres', 'arm_spheres', 'height_gap', 'controller_failure',
+         'timeout')
 
 
 def check_rule_set(name):

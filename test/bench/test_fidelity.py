@@ -21,10 +21,10 @@ def test_fidelity_reports_every_rule_set_and_resumes_from_its_folder(tmp_path):
     r = subprocess.run(cmd, env=ros_test_env(), capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     rows = _lines(r.stdout)
-    assert [row['rules'] for row in rows] == ['model_spheres', 'none', 'robot_meshes']
-    assert [row['default'] for row in rows] == [False, True, False]          # the configuration's rule set
+    assert [row['rules'] for row in rows] == ['arm_spheres', 'model_spheres', 'none', 'robot_meshes']
+    assert [row['default'] for row in rows] == [False, False, True, False]   # the configuration's rule set
     assert all(row['episodes'] == 4 + 16 and row['resumed_situations'] == 0 for row in rows)
-    assert sum(rows[1]['statuses'].values()) == 20                          # none: no situation left out
+    assert sum(rows[2]['statuses'].values()) == 20                          # none: no situation left out
     assert len(os.listdir(tmp_path / 'fid')) == 1
     # The same arguments again: the situation is read back, the figures are the same.
     r2 = subprocess.run(cmd, env=ros_test_env(), capture_output=True, text=True, timeout=600,

@@ -56,3 +56,30 @@ def test_spheres_ride_on_the_parent_joint_frame_as_in_inria_wbc(spheres):
     arm7 = m.body('arm_right_7_link').id
     expected = d.xpos[arm7] + d.xmat[arm7].reshape(3, 3) @ np.array([0, 0, -0.1])
     assert np.allclose(c[k], expected)
+
+
+def test_arm_check_is_the_brute_force_check_of_the_two_arms(spheres):
+    # The arm_spheres rule: the first overlapping pair between the left arm and the right arm (grippers included).
+    desc = load_description()
+    rng = np.random.default_rng(2)
+    folded = desc.half_sitting.copy()                         # both arms swung across the chest, elbows bent
+    for name, v in (('arm_left_1', -1.2), ('arm_right_1', 1.2), ('arm_left_2', 0.0), ('arm_right_2', 0.0),
+                    ('arm_left_4', -1.0), ('arm_right_4', -1.0)):
+        folded[desc.joint_names.index(f'{name}_joint')] = v
+    poses = [folded] + [folded + rng.normal(0.0, 0.2, len(folded)) for _ in range(40)]
+    poses += [rng.uniform(desc.lower, desc.upper) for _ in range(100)]
+    found = crossed = 0
+    for q in poses:
+        c = spheres.centres(q).copy()
+        arms = [(i, j) for i in range(len(c)) for j in range(i + 1, len(c))
+                if {spheres.spheres[i].member, spheres.spheres[j].member} == {'arm_left', 'arm_right'}
+                and np.linalg.norm(c[i] - c[j]) < spheres.spheres[i].radius + spheres.spheres[j].radius]
+        anything, pair = spheres.collisions(q)
+        assert (pair is None) == (not arms)
+        assert anything == spheres.first_collision(q)
+        found += anything is not None
+        if arms:
+            crossed += 1
+            i, j = arms[0]
+            assert pair == (spheres.spheres[i], spheres.spheres[j]) and anything is not None
+    assert crossed > 0 and found > crossed           # some poses collide with no arm pair
