@@ -100,6 +100,10 @@ class ModelSpheres:
         # The two arms (each with its gripper) against each other only: the arm_spheres rule.
         arms = (member[:, None] == MEMBERS.index('arm_left')) & (member[None, :] == MEMBERS.index('arm_right'))
         self._arms = arms | arms.T
+        # The arms' spheres alone (in sphere order), for the arm check once no other pair is looked for.
+        self._arm_idx = np.flatnonzero(np.isin(member, [MEMBERS.index('arm_left'), MEMBERS.index('arm_right')]))
+        sub = np.ix_(self._arm_idx, self._arm_idx)
+        self._arm_r2 = np.where(self._arms[sub], r2[sub], -1.0)
         n = len(self.spheres)
         self.n_pairs = int((np.triu(r2, 1) > 0).sum())
         self._c = np.zeros((n, 3))
@@ -133,6 +137,17 @@ class ModelSpheres:
             return None, None
         arms = np.flatnonzero(hits & self._arms)
         return self._pair(hit[0]), (self._pair(arms[0]) if arms.size else None)
+
+    def first_arm_collision(self, q: ArrayLike) -> Optional[Tuple[Sphere, Sphere]]:
+        """Return the first overlapping pair of the two arms, as :meth:`collisions` does, from the arms alone."""
+        c = self.centres(q)[self._arm_idx]
+        diff = c[:, None, :] - c[None, :, :]
+        hit = np.flatnonzero(np.einsum('ijk,ijk->ij', diff, diff) < self._arm_r2)
+        if hit.size == 0:
+            return None
+        i, j = divmod(int(hit[0]), len(self._arm_idx))
+        i, j = sorted((int(self._arm_idx[i]), int(self._arm_idx[j])))
+        return self.spheres[i], self.spheres[j]
 
     def _pair(self, flat: int) -> Tuple[Sphere, Sphere]:
         i, j = divmod(int(flat), len(self.spheres))

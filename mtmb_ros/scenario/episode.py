@@ -115,7 +115,10 @@ class Evaluator:
             elif code not in (simmod.OK, simmod.SELF):
                 return f'{simmod.EVENT_STATUS[code]} before the fault at {sim.data.time:.3f} s'
             if 'arm_spheres' not in situation.prefault:       # (an arm pair is a pair of the model_spheres rule)
-                for rule, pair, what in zip(SPHERE_RULES, spheres.collisions(ctl.joint_positions()), SPHERE_WORDS):
+                q = ctl.joint_positions()
+                pairs = (spheres.collisions(q) if 'model_spheres' not in situation.prefault
+                         else (None, spheres.first_arm_collision(q)))
+                for rule, pair, what in zip(SPHERE_RULES, pairs, SPHERE_WORDS):
                     if pair is not None and rule not in situation.prefault:
                         situation.prefault[rule] = (f'self_collision ({what}) before the fault at '
                                                     f'{sim.data.time:.3f} s: {spheres.describe(pair)}')

@@ -130,11 +130,14 @@ class SimulationSide:
             text = f'self_collision (robot meshes) at {t:.3f} s: ' + pairs_text(sim.contact_names(code))
             if self._self_collision('robot_meshes', t, text):
                 return self._stop(SELF_COLLISION, t, text, 'robot_meshes')
-        if self.spheres is not None and not ('model_spheres' in self.first and 'arm_spheres' in self.first):
+        looking = [r for r in stop_rules.SPHERE_RULES if r not in self.first and (self.all_rules or r == self.rules)]
+        if self.spheres is not None and looking:
             q = out.command if self.ev.cfg.wbc.open_loop else self.sim.state().q
-            for rule, pair, what in zip(stop_rules.SPHERE_RULES, self.spheres.collisions(q),
-                                        stop_rules.SPHERE_WORDS):
-                if pair is not None and rule not in self.first:
+            # Every pair while model_spheres is looked for; then the arms' pairs alone (a sixth of the cost).
+            pairs = (self.spheres.collisions(q) if 'model_spheres' in looking
+                     else (None, self.spheres.first_arm_collision(q)))
+            for rule, pair, what in zip(stop_rules.SPHERE_RULES, pairs, stop_rules.SPHERE_WORDS):
+                if pair is not None and rule in looking:
                     text = f'self_collision ({what}) at {t:.3f} s: {self.spheres.describe(pair)}'
                     if self._self_collision(rule, t, text):
                         return self._stop(SELF_COLLISION, t, text, rule)

@@ -75,7 +75,7 @@ def test_arm_check_is_the_brute_force_check_of_the_two_arms(spheres):
                 if {spheres.spheres[i].member, spheres.spheres[j].member} == {'arm_left', 'arm_right'}
                 and np.linalg.norm(c[i] - c[j]) < spheres.spheres[i].radius + spheres.spheres[j].radius]
         anything, pair = spheres.collisions(q)
-        assert (pair is None) == (not arms)
+        assert (pair is None) == (not arms) and spheres.first_arm_collision(q) == pair
         assert anything == spheres.first_collision(q)
         found += anything is not None
         if arms:
