@@ -130,8 +130,11 @@ class SimulationSide:
             text = f'self_collision (robot meshes) at {t:.3f} s: ' + pairs_text(sim.contact_names(code))
             if self._self_collision('robot_meshes', t, text):
                 return self._stop(SELF_COLLISION, t, text, 'robot_meshes')
-        looking = [r for r in stop_rules.SPHERE_RULES if r not in self.first and (self.all_rules or r == self.rules)]
-        if self.spheres is not None and looking:
+        looking = None
+        if self.spheres is not None:        # the sphere rules still to fire, of those this episode stops on
+            looking = [r for r in stop_rules.SPHERE_RULES
+                       if r not in self.first and (self.all_rules or r == self.rules)]
+        if looking:
             q = out.command if self.ev.cfg.wbc.open_loop else self.sim.state().q
             # Every pair while model_spheres is looked for; then the arms' pairs alone (a sixth of the cost).
             pairs = (self.spheres.collisions(q) if 'model_spheres' in looking
