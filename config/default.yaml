@@ -148,6 +148,7 @@ launch:                    # mtmb up (mtmb_ros/cli/launch_plan.py)
   nodes: null              # null: every registered node; or a list of entries (see launch_plan.py)
   restarts: 5              # a node that dies is restarted at most this many times in a row, then given up
   restart_delay: 1.0       # s before the first restart, doubled at each one (at most 30 s)
+  discovery_window: 3.0    # s to look for the plan's nodes already on the domain (then nothing is started)
 
 compare:                   # bench/reproduce.py
   algorithms: [mtmb, random, grid, taskwise]

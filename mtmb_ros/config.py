@@ -133,6 +133,7 @@ class LaunchConfig:
     nodes: object = None          # None: every registered node (see launch_plan.default_entries)
     restarts: int = 5             # a node that dies is restarted at most this many times, then given up
     restart_delay: float = 1.0    # s before the first restart; doubled at each one, at most 30 s
+    discovery_window: float = 3.0  # s to look for the plan's nodes already on the domain before starting any
 
     @classmethod
     def from_dict(cls, d):
@@ -154,6 +155,8 @@ class LaunchConfig:
             raise ValueError(f'launch.restarts: expected an integer in [0, 1000], got {self.restarts}')
         if not 0 < self.restart_delay <= 60:
             raise ValueError(f'launch.restart_delay: expected seconds in (0, 60], got {self.restart_delay}')
+        if not 0 < self.discovery_window <= 60:
+            raise ValueError(f'launch.discovery_window: expected seconds in (0, 60], got {self.discovery_window}')
 
 
 @dataclass

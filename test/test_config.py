@@ -74,6 +74,7 @@ def test_malformed_yaml_file(tmp_path):
     ({'algorithms': {'mtmb': [1]}}, 'algorithms.mtmb: expected a mapping'),
     ({'launch': {'workers': 'two'}}, 'launch.workers: expected an integer'),
     ({'launch': {'restart_delay': 0}}, 'launch.restart_delay'),
+    ({'launch': {'discovery_window': 0}}, 'launch.discovery_window'),
     ({'compare': {'algorithms': ['cmaes']}}, 'compare.algorithms'),
     ({'compare': {'replications': 0}}, 'compare.replications'),
 ])

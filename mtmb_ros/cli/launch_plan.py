@@ -9,6 +9,7 @@ node registry (:mod:`mtmb_ros.cli.nodes`)::
       timeout: 30                # s to wait for each node on the graph
       restarts: 5                # a node that dies is restarted at most this many times
       restart_delay: 1.0         # s before the first restart, doubled at each one (at most 30 s)
+      discovery_window: 3.0      # s to look for the plan's nodes already running on the domain
       nodes:
         - {executable: optimizer_node}
         - {executable: worker, per_worker: true}                   # /worker_0/worker, /worker_1/worker

@@ -11,7 +11,7 @@ from mtmb_ros import ros_env
 from mtmb_ros.cli import nodes as node_registry
 from mtmb_ros.cli.launch_plan import load_config, node_command, plan_nodes, unknown_node_message
 from mtmb_ros.cli.ros_tools import CliError
-from mtmb_ros.cli.supervisor import DEFAULT_TIMEOUT, Launcher, RestartPolicy
+from mtmb_ros.cli.supervisor import DEFAULT_TIMEOUT, DISCOVERY_WINDOW, Launcher, RestartPolicy
 
 
 def launcher_from_args(args):
@@ -23,7 +23,7 @@ def launcher_from_args(args):
     timeout = getattr(args, 'timeout', None) or launch.get('timeout', DEFAULT_TIMEOUT)
     policy = RestartPolicy(limit=launch.get('restarts', 5), delay=launch.get('restart_delay', 1.0))
     return Launcher(specs, log_dir=args.log_dir, timeout=timeout, out=getattr(args, 'out', None),
-                    policy=policy), skipped
+                    policy=policy, discovery_window=launch.get('discovery_window', DISCOVERY_WINDOW)), skipped
 
 
 def cmd_up(args):

@@ -7,7 +7,7 @@ a child that exits is reported by name and restarted after a back-off (:class:`R
 ``launch.restarts`` / ``launch.restart_delay``); the others go on. A worker (an entry with ``per_worker``)
 restarted too often is given up and the rest goes on; any other node given up stops everything (exit code 1).
 Ctrl-C or SIGTERM stops all children (SIGINT, then SIGTERM, then SIGKILL to each process group, with timeouts).
-Before starting anything it looks at the graph for :data:`DISCOVERY_WINDOW` s: if a node of the plan already
+Before starting anything it looks at the graph for ``launch.discovery_window`` s: if a node of the plan already
 runs on this domain (another ``mtmb up``, a demo), nothing is started. Two launches on one domain would answer
 each other's services: a CLI asking its optimizer for the status gets the other one's.
 """
@@ -25,7 +25,7 @@ from mtmb_ros.cli.ros_tools import CliError, Session
 from mtmb_ros.procs import die_with_parent
 
 DEFAULT_TIMEOUT = 30.0
-DISCOVERY_WINDOW = 1.5      # s; LOCALHOST discovery of a running node takes 0.2-1 s here
+DISCOVERY_WINDOW = 3.0      # s (launch.discovery_window); LOCALHOST discovery takes 0.2-1 s idle, over 1.5 s loaded
 STOP_TIMEOUTS = (('SIGINT', 5.0), ('SIGTERM', 3.0), ('SIGKILL', 2.0))
 
 
@@ -73,8 +73,9 @@ class Launcher:
     """Start, wait for, supervise and stop a list of NodeSpecs."""
 
     def __init__(self, specs, log_dir=None, timeout=DEFAULT_TIMEOUT, out=None, env=None, registry=None,
-                 policy=None):
+                 policy=None, discovery_window=None):
         self.specs = list(specs)
+        self.discovery_window = DISCOVERY_WINDOW if discovery_window is None else discovery_window
         self.policy = policy or RestartPolicy()
         stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
         self.log_dir = os.path.abspath(log_dir or os.path.join('log', f'up-{stamp}-{os.getpid()}'))
@@ -144,8 +145,9 @@ class Launcher:
         self.say(f'node {child.spec.label} (pid {child.proc.pid}) died with {child.describe_exit()}; '
                  f'see {child.log_path}')
 
-    def check_free(self, session, window=DISCOVERY_WINDOW):
+    def check_free(self, session, window=None):
         """Raise CliError if a node of the plan is already on the graph (those seen within ``window`` s)."""
+        window = self.discovery_window if window is None else window
         expected = {name for spec in self.specs for name in spec.expected()}
         taken = set()
 

@@ -139,11 +139,17 @@ def test_up_waits_for_nodes_and_sigint_stops_all(tmp_path):
                         assert device == 'lo', f'multicast 239.255.0.1 joined on {device}'
         # A second launch of the same plan on this domain starts nothing: its nodes would answer for ours.
         (tmp_path / 'second').mkdir()
-        second = start_up(tmp_path / 'second', [fixture_entry('slow', start_delay=1.5), fixture_entry('fast')])
-        out, _ = second.communicate(timeout=60)
+        # A long window: the check ends as soon as both names are seen, and a loaded machine may take seconds.
+        second = start_up(tmp_path / 'second', [fixture_entry('slow', start_delay=1.5), fixture_entry('fast')],
+                          discovery_window=30.0)
+        try:
+            out, _ = second.communicate(timeout=60)
+        finally:
+            if second.poll() is None:
+                stop_process_group(second)
         assert second.returncode == 1, out
-        # It names the plan's nodes seen within its discovery window (one or both, depending on the load).
-        assert re.search(rf'node\(s\) /up_test/(fast|slow)(, /up_test/slow)? already run on ROS_DOMAIN_ID='
+        # It names the plan's nodes: the window lets it see both.
+        assert re.search(rf'node\(s\) /up_test/fast, /up_test/slow already run on ROS_DOMAIN_ID='
                          rf'{TEST_DOMAIN} ', out), out
         assert 'started' not in out
         assert all(alive(p) for p in pids)
