@@ -155,3 +155,5 @@ compare:                   # bench/reproduce.py
   replications: 3
   stability_time: 15.0     # s: every solution is re-run with this timeout
   stability_sample: 0      # re-run a seeded uniform sample of this many distinct solutions (0: all of them)
+  runs: {}                 # bench/comparison.py: label -> replications instead of `replications`
+  rule_sets: []            # bench/comparison.py: the stop-rule sets compared ([]: scenario.stop_rules)

@@ -159,14 +159,20 @@ class LaunchConfig:
             raise ValueError(f'launch.discovery_window: expected seconds in (0, 60], got {self.discovery_window}')
 
 
+#: Comparison labels that are an algorithm with other parameters (``compare.algorithms``).
+COMPARE_VARIANTS = {'grid_paper': ('grid', {'mode': 'paper'})}
+
+
 @dataclass
 class CompareConfig:
-    """The ``compare`` section (bench/reproduce.py)."""
+    """The ``compare`` section (bench/reproduce.py, bench/comparison.py)."""
 
     algorithms: tuple = ('mtmb', 'random', 'grid', 'taskwise')
     replications: int = 3
     stability_time: float = 15.0
     stability_sample: int = 0
+    runs: dict = field(default_factory=dict)    # label -> replications, instead of ``replications`` (comparison)
+    rule_sets: tuple = ()                       # stop-rule sets compared (comparison); empty: the scenario's
 
     @classmethod
     def from_dict(cls, d):
@@ -175,10 +181,20 @@ class CompareConfig:
         return from_mapping(cls, d, 'compare')
 
     def validate(self):
-        unknown = [a for a in self.algorithms if a not in ALGORITHM_PARAMS]
+        known = sorted(ALGORITHM_PARAMS) + sorted(COMPARE_VARIANTS)
+        unknown = [a for a in self.algorithms if a not in known]
         if not self.algorithms or unknown:
-            raise ValueError(f'compare.algorithms: expected a non-empty list of {sorted(ALGORITHM_PARAMS)}, got '
+            raise ValueError(f'compare.algorithms: expected a non-empty list of {known}, got '
                              f'{list(self.algorithms)}')
+        if not isinstance(self.runs, dict) or any(
+                k not in self.algorithms or not isinstance(v, int) or isinstance(v, bool) or not 1 <= v <= 10000
+                for k, v in self.runs.items()):
+            raise ValueError(f'compare.runs: expected a mapping of labels of compare.algorithms to integers in '
+                             f'[1, 10000], got {show(self.runs)}')
+        from mtmb_ros.scenario.stop_rules import RULE_SETS
+        if any(r not in RULE_SETS for r in self.rule_sets) or len(set(self.rule_sets)) != len(self.rule_sets):
+            raise ValueError(f'compare.rule_sets: expected distinct names of {list(RULE_SETS)}, got '
+                             f'{list(self.rule_sets)}')
         if not 1 <= self.replications <= 10000:
             raise ValueError(f'compare.replications: expected an integer in [1, 10000], got {self.replications}')
         if not 0 < self.stability_time <= 1e4:

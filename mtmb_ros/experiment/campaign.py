@@ -1,0 +1,293 @@
+"""A comparison campaign: every (algorithm, rule set, replication) one experiment folder, run in-process.
+
+The paper's comparison at scale (``bench/comparison.py``, ``config/comparison.yaml``): per stop-rule set of
+``compare.rule_sets``, each algorithm label of ``compare.algorithms`` is run ``compare.runs[label]`` times
+(default ``compare.replications``), seeds 1..R. A label is an algorithm or a variant (:data:`VARIANTS`:
+``grid_paper`` is grid search with the paper's literal grids). The layout::
+
+    <out>/campaign.json            the configuration, the situations and the plan, fixed at creation
+    <out>/<rule set>/<label>-r<k>  one experiment folder (the optimizer's format: log, summary, archives)
+
+Each experiment runs the paper's sequential loop (:func:`runner.run_serial`) in one process of a pool; a pool
+runs several experiments at once. Random and grid search ask the same commands whatever the results
+(:data:`SHARED`): one job simulates each of their episodes once, past every self-collision event
+(``Evaluator.evaluate(all_rules=True)``), and records each rule set's outcome in that rule set's folder (the
+rows of every rule set but the first are marked ``reused``). The situations are drawn once for the campaign,
+rejected if a self-collision rule of the campaign would reject their pre-fault run, so that every rule set
+runs the same situations. Everything resumes: a folder replays its log (``runner.Experiment``), a finished one
+is skipped, the situations and the configuration are read back from ``campaign.json``.
+"""
+
+from dataclasses import dataclass
+import json
+import os
+import time
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from mtmb_ros.config import COMPARE_VARIANTS as VARIANTS, config_from_dict, merge, raw_config
+from . import results as res
+
+#: Algorithms whose commands do not depend on the results: one simulation serves every rule set.
+SHARED = ('random', 'grid')
+CAMPAIGN = 'campaign.json'
+PROVENANCE = 'provenance.json'
+SIMULATED = 'in-process'
+#: Epoch seconds after which a pool process stops its experiment at the next episode (bench --hours).
+STOP_AT: Optional[float] = None
+
+
+@dataclass(frozen=True)
+class Job:
+    """One replication of one label: one folder per rule set it records (several for a shared algorithm)."""
+
+    label: str
+    rules: Tuple[str, ...]
+    replication: int
+
+    @property
+    def algorithm(self) -> str:
+        return VARIANTS.get(self.label, (self.label, {}))[0]
+
+    def folders(self, out: str) -> List[str]:
+        return [folder(out, r, self.label, self.replication) for r in self.rules]
+
+    def name(self) -> str:
+        return f"{self.label}-r{self.replication} [{', '.join(self.rules)}]"
+
+
+def folder(out: str, rule: str, label: str, replication: int) -> str:
+    return os.path.join(out, rule, f'{label}-r{replication}')
+
+
+def runs_of(compare: Dict[str, Any], label: str) -> int:
+    """Replications of ``label``: ``compare.runs[label]``, else ``compare.replications``."""
+    return int((compare.get('runs') or {}).get(label, compare.get('replications', 3)))
+
+
+def rule_sets_of(raw: Dict[str, Any]) -> List[str]:
+    """``compare.rule_sets``, or the scenario's own stop rules when it is empty."""
+    return list((raw.get('compare') or {}).get('rule_sets') or [raw['scenario']['stop_rules']])
+
+
+def plan(raw: Dict[str, Any]) -> List[Job]:
+    """Every job of the campaign, replication by replication (the first replication of every label first)."""
+    compare = raw.get('compare') or {}
+    rules = tuple(rule_sets_of(raw))
+    labels = list(compare.get('algorithms') or ())
+    jobs = []
+    for k in range(max(runs_of(compare, a) for a in labels)):
+        for a in labels:
+            if k >= runs_of(compare, a):
+                continue
+            if VARIANTS.get(a, (a,))[0] in SHARED:
+                jobs.append(Job(a, rules, k))
+            else:
+                jobs.extend(Job(a, (r,), k) for r in rules)
+    return jobs
+
+
+def experiment_raw(raw: Dict[str, Any], job: Job, rule: str) -> Dict[str, Any]:
+    """The whole configuration of ``job``'s experiment under ``rule`` (seed: replication + 1)."""
+    alg, params = VARIANTS.get(job.label, (job.label, {}))
+    over = {'experiment': {'algorithm': alg, 'seed': job.replication + 1}, 'scenario': {'stop_rules': rule}}
+    if params:
+        over['algorithms'] = {alg: params}
+    return merge(raw, over)
+
+
+def is_done(path: str) -> bool:
+    summary = os.path.join(path, 'summary.json')
+    return os.path.exists(summary) and res.read_json(summary).get('state') == 'done'
+
+
+# -- the campaign's file -------------------------------------------------------------------------------------
+def create_or_load(out: str, config_path: Optional[str], overrides: Optional[Dict[str, Any]] = None
+                   ) -> Dict[str, Any]:
+    """Return ``campaign.json`` of ``out``: read back, or written from the configuration (situations empty).
+
+    A campaign keeps the configuration it was created with: a later change of the defaults does not change
+    the episodes of a resumed one. Another configuration for an existing folder is an error.
+    """
+    raw = raw_config(config_path, overrides)
+    config_from_dict(raw)       # validated
+    for rule in rule_sets_of(raw):
+        config_from_dict(merge(raw, {'scenario': {'stop_rules': rule}}))
+    path = os.path.join(out, CAMPAIGN)
+    if os.path.exists(path):
+        camp = res.read_json(path)
+        if camp['requested'] != json.loads(json.dumps(raw)):
+            raise ValueError(f'{out} holds a campaign of another configuration (compare {path}); use another '
+                             f'--out, or the configuration it was created with')
+        return camp
+    camp = {'requested': raw, 'config': raw, 'situations': [], 'created': _now()}
+    os.makedirs(out, exist_ok=True)
+    res.write_json(path, camp, indent=1)
+    return camp
+
+
+def save(out: str, camp: Dict[str, Any]) -> None:
+    res.write_json(os.path.join(out, CAMPAIGN), camp, indent=1)
+
+
+def ensure_situations(out: str, camp: Dict[str, Any], imap: Any = map) -> Dict[str, Any]:
+    """Draw the campaign's situations that ``campaign.json`` does not hold yet (``imap`` may be a pool's)."""
+    raw = camp['config']
+    n = int(raw['experiment']['situations'])
+    if len(camp['situations']) >= n:
+        return camp
+    if raw['experiment']['family'] == 'analytic':
+        from mtmb_ros.experiment.situations import analytic_meta
+        camp['situations'] = analytic_meta(config_from_dict(raw))
+    else:
+        start = len(camp['situations'])
+        camp['situations'] = camp['situations'] + list(imap(draw_situation, [(raw, i) for i in range(start, n)]))
+    save(out, camp)
+    return camp
+
+
+def record_run(out: str, jobs: int) -> Dict[str, Any]:
+    """Append this run (commit, start, processes) to ``provenance.json``; return the provenance."""
+    import subprocess
+    path = os.path.join(out, PROVENANCE)
+    prov = res.read_json(path) if os.path.exists(path) else {'runs': []}
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    try:
+        sha = subprocess.run(['git', '-C', root, 'rev-parse', 'HEAD'], capture_output=True, text=True,
+                             check=True).stdout.strip()
+        dirty = bool(subprocess.run(['git', '-C', root, 'status', '--porcelain', '--untracked-files=no'],
+                                    capture_output=True, text=True, check=True).stdout.strip())
+    except (OSError, subprocess.CalledProcessError):
+        sha, dirty = None, None
+    prov['runs'].append({'commit': sha, 'dirty': dirty, 'processes': jobs, 'started': _now(), 'elapsed_s': 0.0})
+    res.write_json(path, prov, indent=1)
+    return prov
+
+
+def record_elapsed(out: str, prov: Dict[str, Any], seconds: float) -> None:
+    """Set this run's wall time so far (kept when the run is killed later)."""
+    prov['runs'][-1]['elapsed_s'] = round(seconds, 1)
+    res.write_json(os.path.join(out, PROVENANCE), prov, indent=1)
+
+
+def _now() -> str:
+    return time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())
+
+
+# -- the work of one pool process ------------------------------------------------------------------------------
+_EVALUATORS: Dict[Any, Any] = {}
+
+
+def _evaluator(raw: Dict[str, Any], rule: Optional[str]) -> Any:
+    """This process's Evaluator of ``rule`` (None: the all-rules one), for the configuration ``raw``."""
+    from mtmb_ros.scenario.episode import Evaluator
+    key = (json.dumps(raw, sort_keys=True, default=str), rule)
+    if key not in _EVALUATORS:
+        base = rule or rule_sets_of(raw)[0]
+        cfg = config_from_dict(merge(raw, {'scenario': {'stop_rules': base}}))
+        _EVALUATORS[key] = Evaluator(cfg, all_rules=rule is None)
+    return _EVALUATORS[key]
+
+
+def draw_situation(args: Tuple[Dict[str, Any], int]) -> Dict[str, Any]:
+    """Situation ``i`` of the campaign's seed: the first draw no rule set of the campaign rejects before the fault."""
+    from mtmb_ros.scenario.situation import draw_situation as draw
+    raw, i = args
+    ev = _evaluator(raw, None)
+    sc, seed = ev.cfg.scenario, ev.cfg.experiment.situation_seed
+    rules = set(rule_sets_of(raw))
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(i)]))
+    for d in range(sc.max_draws):
+        s = draw(rng, sc, int(i), int(seed))
+        s.draws = d + 1
+        if ev.prepare(s) is None and not rules & set(s.prefault or {}):
+            return s.describe()
+    raise RuntimeError(f'situation {i}: {sc.max_draws} draws were all rejected')
+
+
+def run_job(args: Tuple[str, Dict[str, Any], Job]) -> Dict[str, Any]:
+    """Run (or resume) ``job`` to its end in this process; return its name, episodes simulated and minutes."""
+    from mtmb_ros.experiment import runner
+    out, camp, job = args
+    t0 = time.perf_counter()
+    raw = camp['config']
+    cfgs = {r: config_from_dict(experiment_raw(raw, job, r)) for r in job.rules}
+    exps = {r: runner.Experiment(f, cfgs[r], camp['situations']) for r, f in zip(job.rules, job.folders(out))}
+    ran = sum(e.evaluations for e in exps.values())
+    try:
+        simulated = _run(exps, job.rules, episode_function(raw, camp['situations'], job.rules))
+    finally:
+        for exp in exps.values():
+            exp.finish(plots=False)
+    state = 'done' if all(e.done for e in exps.values()) else 'stopped'
+    return {'job': job.name(), 'state': state, 'evaluations': sum(e.evaluations for e in exps.values()) - ran,
+            'simulated': simulated, 'minutes': (time.perf_counter() - t0) / 60}
+
+
+def episode_function(raw: Dict[str, Any], meta: List[Dict[str, Any]], rules: Sequence[str]) -> Any:
+    """Return ``evaluate(task, command, genome) -> {rule set: result dict}`` for the rule sets of a job.
+
+    Talos: one rule set's episode, or (several) the all-rules episode's outcome per rule set, on this process's
+    evaluator. The analytic family (tests) has no stop rules: the same result for every rule set.
+    """
+    rules = list(rules)
+    if raw['experiment']['family'] == 'analytic':
+        from mtmb_ros.experiment import runner
+        analytic = runner.analytic_evaluator(runner.analytic_family(config_from_dict(raw)))
+
+        def evaluate_analytic(task: Any, command: Sequence[float], genome: Any) -> Dict[str, Dict[str, Any]]:
+            r = analytic(task, command, genome)
+            return {rule: r for rule in rules}
+        return evaluate_analytic
+    from mtmb_ros.scenario.situation import situation_from_dict
+    all_rules = len(rules) > 1
+    ev = _evaluator(raw, None if all_rules else rules[0])
+    core = [situation_from_dict(d, ev.cfg.scenario) for d in meta]    # prepared at their first episode
+
+    def evaluate(task: Any, command: Sequence[float], genome: Any) -> Dict[str, Dict[str, Any]]:
+        r = ev.evaluate(core[task.situation], task.hands, command, all_rules=all_rules)
+        if not all_rules:
+            return {rules[0]: r.to_dict()}
+        return {rule: rule_result(r, rule) for rule in rules}
+    return evaluate
+
+
+def rule_result(result: Any, rule: str) -> Dict[str, Any]:
+    """The result dict of ``rule`` from an all-rules EpisodeResult."""
+    o = result.outcomes[rule]
+    return {'fitness': o['fitness'], 'status': o['status'], 'reached': o['reached'], 'cells': o['cells'],
+            'events': [o['event']], 'wall_time': result.wall_time}
+
+
+def _run(exps: Dict[str, Any], rules: Sequence[str], evaluate: Any) -> int:
+    """Drive the experiments of a job together; return the episodes simulated.
+
+    One experiment: the paper's sequential loop. Several (a shared job): they ask the same commands, and trail
+    each other by one ask at most (after a resume too), so the latest episode serves each of them; its first
+    use is the simulated row, the others are ``reused`` (wall time 0).
+    """
+    from .runner import REUSED
+    last: Dict[str, Any] = {'key': None, 'result': None, 'served': set()}
+    simulated = 0
+    while True:
+        todo = [r for r in rules if not exps[r].done]
+        if not todo or (STOP_AT is not None and time.time() >= STOP_AT):
+            return simulated
+        rule = min(todo, key=lambda r: (exps[r].evaluations, rules.index(r)))
+        exp = exps[rule]
+        a = exp.next_ask()
+        if a is None:
+            return simulated
+        task = exp.task_of(a)
+        key = (task.situation, task.hands, tuple(float(c) for c in exp.command_of(a)))
+        # Another rule set's folder may take the latest episode; a folder never takes one twice.
+        fresh = key != last['key'] or rule in last['served']
+        if fresh:
+            last = {'key': key, 'result': evaluate(task, key[2], a.genome), 'served': set()}
+            simulated += 1
+        last['served'].add(rule)
+        result = dict(last['result'][rule])
+        if not fresh:
+            result['wall_time'] = 0.0
+        exp.record(a, result, SIMULATED if fresh else REUSED)
