@@ -156,8 +156,11 @@ def conclusion(cmp: Mapping[str, Any], alpha: float = 0.05) -> str:
         return 'No test: one algorithm only.'
     best = min(t['smallest_p'] for _, _, t in tests)
     sig = [(m, o, t) for m, o, t in tests if t['p'] is not None and t['p'] < alpha]
-    text = [f'Two-sided Mann-Whitney U tests of {NAMES.get(ref, ref)} against each baseline, over '
-            f'{cmp["replications"]} replications per algorithm (exact permutation p-values).']
+    counts = {a: len(r['folders']) for a, r in (cmp.get('algorithms') or {}).items()}
+    over = (f'{cmp["replications"]} replications per algorithm' if len(set(counts.values())) <= 1 else
+            'replications ' + ', '.join(f'{NAMES.get(a, a)} {n}' for a, n in counts.items()))
+    text = [f'Two-sided Mann-Whitney U tests of {NAMES.get(ref, ref)} against each baseline, over {over} '
+            '(exact permutation p-values).']
     if best >= alpha:
         text.append(f'With this many replications the smallest p-value any outcome can give is {best:.3g}: no '
                     f'difference can be significant at {alpha:g}, however large it is. The table describes these '
@@ -169,6 +172,11 @@ def conclusion(cmp: Mapping[str, Any], alpha: float = 0.05) -> str:
             f'{METRIC_NAMES[m]} against {NAMES.get(o, o)} (p = {t["p"]:.3g})' for m, o, t in sig) + '.')
     else:
         text.append(f'No difference is significant at {alpha:g}.')
+    if best < alpha:
+        small = sorted({o for _, o, t in tests if t['smallest_p'] >= alpha})
+        if small:
+            text.append('Against ' + ', '.join(NAMES.get(o, o) for o in small) + ' no p below '
+                        f'{alpha:g} is attainable with these replications (a deterministic baseline runs once).')
     return ' '.join(text)
 
 

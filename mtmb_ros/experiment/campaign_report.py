@@ -1,0 +1,192 @@
+"""The report of a comparison campaign (:mod:`campaign`), one per stop-rule set.
+
+Per rule set, from the finished experiments (``summary.json`` state ``done``): both metrics per algorithm with
+mean +- std, median and quartiles, the exact two-sided Mann-Whitney p of MTMB-MAP-Elites against each baseline
+and Cliff's delta (:mod:`comparison`); a per-task table recounted from the logs: random search's solution
+density (the share of its evaluations of the task that are solutions), the solution cells each algorithm found
+(mean over its replications) and MTMB / random; the progress plot and MTMB / random against the density.
+Files: ``comparison-<rule>.json`` (reproduce125's ``comparison.json`` schema plus ``rule_set``, ``effect_sizes``
+and ``per_task``), ``comparison-<rule>.md``, ``comparison-<rule>.png``, ``density-<rule>.png``.
+"""
+
+import gzip
+import os
+import shutil
+from typing import Any, Dict, List, Mapping, Optional, Sequence
+
+import numpy as np
+
+from . import campaign, comparison
+from . import results as res
+
+comparison.NAMES.setdefault('grid_paper', "Grid search (the paper's grids)")
+
+
+def finished(out: str, camp: Mapping[str, Any]) -> Dict[str, Dict[str, List[str]]]:
+    """``{rule set: {label: [finished folders, by replication]}}`` (labels with none left out)."""
+    raw = camp['config']
+    compare = raw.get('compare') or {}
+    done: Dict[str, Dict[str, List[str]]] = {}
+    for rule in campaign.rule_sets_of(raw):
+        by = {}
+        for label in compare.get('algorithms') or ():
+            fs = [campaign.folder(out, rule, label, k) for k in range(campaign.runs_of(compare, label))]
+            fs = [f for f in fs if campaign.is_done(f)]
+            if fs:
+                by[label] = fs
+        done[rule] = by
+    return done
+
+
+def cliffs_delta(a: Sequence[Optional[float]], b: Sequence[Optional[float]]) -> Optional[float]:
+    """P(x > y) - P(x < y) over the pairs of defined values (None without any)."""
+    x = np.array([v for v in a if v is not None], dtype=float)
+    y = np.array([v for v in b if v is not None], dtype=float)
+    if not x.size or not y.size:
+        return None
+    return float(np.sign(x[:, None] - y[None, :]).mean())
+
+
+def solution_cells(folder: str, tasks: int, f_max: float) -> Dict[int, set]:
+    """Per task, the distinct solution cells the log of ``folder`` reached (:func:`comparison.recount`'s)."""
+    cells: Dict[int, set] = {t: set() for t in range(tasks)}
+    for r in res.read_log(os.path.join(folder, res.LOG)):
+        if r.get('cells') is not None and r['fitness'] >= f_max - 1e-9:
+            cells[int(r['task'])].add(tuple(r['cells']))
+    return cells
+
+
+def density(folders: Sequence[str], tasks: int, f_max: float) -> List[Optional[float]]:
+    """Per task, the share of the evaluations of ``folders`` (random search) that are solutions."""
+    n, hit = np.zeros(tasks), np.zeros(tasks)
+    for f in folders:
+        for r in res.read_log(os.path.join(f, res.LOG)):
+            t = int(r['task'])
+            n[t] += 1
+            hit[t] += r.get('cells') is not None and r['fitness'] >= f_max - 1e-9
+    return [float(h / k) if k else None for h, k in zip(hit, n)]
+
+
+def per_task(folders: Mapping[str, Sequence[str]], tasks: int, f_max: float) -> Dict[str, Any]:
+    """The per-task table: random search's density, mean solution cells per algorithm, MTMB / random."""
+    found = {a: np.mean([[len(c) for _, c in sorted(solution_cells(f, tasks, f_max).items())] for f in fs], axis=0)
+             for a, fs in folders.items()}
+    out: Dict[str, Any] = {'cells': {a: [float(v) for v in x] for a, x in found.items()}}
+    if 'random' in folders:
+        out['random_density'] = density(folders['random'], tasks, f_max)
+    if 'random' in found and 'mtmb' in found:
+        out['mtmb_over_random'] = [float(m / r) if r else None for m, r in zip(found['mtmb'], found['random'])]
+    return out
+
+
+def rule_report(out: str, rule: str, folders: Mapping[str, Sequence[str]], camp: Mapping[str, Any]
+                ) -> Dict[str, Any]:
+    """Write the report files of one rule set; return its comparison dict."""
+    from mtmb_ros.experiment import plots
+    f_max = float(camp['config']['scenario']['max_time'])
+    cmp = comparison.compare(dict(folders))
+    cmp['rule_set'] = rule
+    ref = cmp['reference']
+    cmp['effect_sizes'] = {m: {a: cliffs_delta(cmp['algorithms'][ref][m], row[m])
+                               for a, row in cmp['algorithms'].items() if a != ref}
+                           for m in comparison.METRICS} if ref in cmp['algorithms'] else {}
+    cmp['per_task'] = per_task(folders, cmp['tasks'], f_max)
+    sums = {a: [res.read_json(os.path.join(f, 'summary.json')) for f in fs] for a, fs in folders.items()}
+    cmp['evaluations'] = sum(s['evaluations'] for ss in sums.values() for s in ss)
+    cmp['episodes_simulated'] = sum(s['evaluations'] - s.get('reused_episodes', 0) for ss in sums.values()
+                                    for s in ss)
+    cmp['paper'] = comparison.PAPER
+    base = os.path.join(out, f'comparison-{rule}')
+    res.write_json(base + '.json', cmp, indent=1)
+    with open(base + '.md', 'w') as f:
+        f.write('\n'.join(markdown(cmp)) + '\n')
+    curves = {comparison.NAMES.get(a, a): [s['curve'] for s in ss] for a, ss in sums.items()}
+    plots.plot_progress(curves, base + '.png', f'stop rules {rule}: {cmp["tasks"]} tasks, '
+                        f'{cmp["evaluations_per_task"]} evaluations per task')
+    if 'mtmb_over_random' in cmp['per_task']:
+        plot_density(cmp['per_task'], os.path.join(out, f'density-{rule}.png'), rule)
+    return cmp
+
+
+def markdown(cmp: Mapping[str, Any]) -> List[str]:
+    """The report of one rule set: the table, effect sizes, the conclusion and the per-task table."""
+    ref = cmp['reference']
+    reps = {a: len(r['folders']) for a, r in cmp['algorithms'].items()}
+    lines = [f'# Comparison, stop rules `{cmp["rule_set"]}`: {cmp["tasks"]} tasks, {cmp["evaluations_per_task"]} '
+             f'evaluations per task', '', *comparison.table(cmp), '',
+             'Replications: ' + ', '.join(f'{comparison.NAMES.get(a, a)} {n}' for a, n in reps.items())
+             + f'. Episodes: {cmp["evaluations"]} evaluations, {cmp["episodes_simulated"]} simulated.', '']
+    if cmp['effect_sizes']:
+        lines += [f"Cliff's delta of {comparison.NAMES.get(ref, ref)} against each baseline (1: every run of it "
+                  'above every run of the baseline):', '']
+        for m, by in cmp['effect_sizes'].items():
+            lines.append(f'- {comparison.METRIC_NAMES[m]}: ' + ', '.join(
+                f'{comparison.NAMES.get(a, a)} {"-" if d is None else f"{d:+.2f}"}' for a, d in by.items()))
+        lines.append('')
+    lines += [comparison.conclusion(cmp), '']
+    pt = cmp['per_task']
+    labels = list(pt['cells'])
+    head = ['task', 'hands'] + (['random density'] if 'random_density' in pt else []) \
+        + [f'cells {a}' for a in labels] + (['mtmb / random'] if 'mtmb_over_random' in pt else [])
+    lines += ['Per task: solution cells found (mean over replications).', '', '| ' + ' | '.join(head) + ' |',
+              '|' + ' --- |' * len(head)]
+    for t in range(cmp['tasks']):
+        row = [str(t), 'right' if t % 2 == 0 else 'both']
+        if 'random_density' in pt:
+            d = pt['random_density'][t]
+            row.append('-' if d is None else f'{100 * d:.1f}%')
+        row += [f'{pt["cells"][a][t]:.1f}' for a in labels]
+        if 'mtmb_over_random' in pt:
+            q = pt['mtmb_over_random'][t]
+            row.append('-' if q is None else f'{q:.2f}')
+        lines.append('| ' + ' | '.join(row) + ' |')
+    return lines
+
+
+def plot_density(pt: Mapping[str, Any], path: str, rule: str) -> None:
+    """MTMB / random solution cells per task against random search's solution density."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for hands, parity, marker in (('right hand', 0, 'o'), ('both hands', 1, 's')):
+        pts = [(d, q) for t, (d, q) in enumerate(zip(pt['random_density'], pt['mtmb_over_random']))
+               if t % 2 == parity and d is not None and q is not None]
+        if pts:
+            ax.scatter([100 * d for d, _ in pts], [q for _, q in pts], marker=marker, label=hands)
+    ax.axhline(1.0, color='grey', lw=0.8)
+    ax.set_xlabel("random search's solution density (% of its evaluations)")
+    ax.set_ylabel('MTMB / random solution cells')
+    ax.set_title(f'per task, stop rules {rule} (tasks random search solved)')
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def report(out: str, camp: Mapping[str, Any], publish: Optional[str] = None) -> Dict[str, Any]:
+    """Report every rule set with finished experiments; copy the outputs into ``publish``; return the dicts."""
+    done = finished(out, camp)
+    cmps = {rule: rule_report(out, rule, by, camp) for rule, by in done.items() if by}
+    for cmp in cmps.values():
+        print('\n'.join(markdown(cmp)[:4 + len(cmp['algorithms'])]), flush=True)
+    if publish:
+        publish_to(out, done, os.path.abspath(publish))
+    return cmps
+
+
+def publish_to(out: str, done: Mapping[str, Mapping[str, Sequence[str]]], target: str) -> None:
+    """Copy the reports, campaign.json, provenance.json and per experiment its summary and gzipped log."""
+    os.makedirs(target, exist_ok=True)
+    for name in sorted(os.listdir(out)):
+        if name.startswith(('comparison-', 'density-')) or name in (campaign.CAMPAIGN, campaign.PROVENANCE):
+            shutil.copyfile(os.path.join(out, name), os.path.join(target, name))
+    for rule, by in done.items():
+        for fs in by.values():
+            for f in fs:
+                dst = os.path.join(target, rule, os.path.basename(f))
+                os.makedirs(dst, exist_ok=True)
+                shutil.copyfile(os.path.join(f, 'summary.json'), os.path.join(dst, 'summary.json'))
+                with open(os.path.join(f, res.LOG), 'rb') as src, gzip.GzipFile(
+                        os.path.join(dst, res.LOG + '.gz'), 'wb', compresslevel=9, mtime=0) as gz:
+                    shutil.copyfileobj(src, gz)

@@ -1,0 +1,127 @@
+"""The comparison campaign on the analytic family: its plan, shared jobs, resume, configuration and report."""
+
+import json
+import os
+
+import pytest
+
+from mtmb_ros.config import raw_config
+from mtmb_ros.experiment import campaign, campaign_report, comparison
+from mtmb_ros.experiment import results as res
+
+CONFIG = {'experiment': {'situations': 3, 'budget': 60, 'family': 'analytic', 'checkpoint_every': 10},
+          'compare': {'algorithms': ['mtmb', 'random', 'grid', 'grid_paper', 'taskwise'], 'replications': 2,
+                      'runs': {'grid': 1, 'grid_paper': 1}, 'rule_sets': ['none', 'arm_spheres']}}
+
+
+def new_campaign(out, config=CONFIG):
+    camp = campaign.create_or_load(str(out), None, config)
+    return campaign.ensure_situations(str(out), camp)
+
+
+def run_all(out, camp):
+    return [campaign.run_job((str(out), camp, j)) for j in campaign.plan(camp['config'])]
+
+
+@pytest.fixture(scope='module')
+def ran(tmp_path_factory):
+    out = tmp_path_factory.mktemp('campaign')
+    camp = new_campaign(out)
+    return out, camp, run_all(out, camp)
+
+
+def log(path):
+    return res.read_log(os.path.join(path, res.LOG))
+
+
+def test_the_plan_runs_shared_algorithms_once_for_every_rule_set():
+    jobs = campaign.plan(raw_config(None, CONFIG))
+    names = [j.name() for j in jobs]
+    assert names[:7] == ['mtmb-r0 [none]', 'mtmb-r0 [arm_spheres]', 'random-r0 [none, arm_spheres]',
+                         'grid-r0 [none, arm_spheres]', 'grid_paper-r0 [none, arm_spheres]', 'taskwise-r0 [none]',
+                         'taskwise-r0 [arm_spheres]']
+    assert len(jobs) == 2 * 2 + 2 + 1 + 1 + 2 * 2
+    assert [j.algorithm for j in jobs if j.label == 'grid_paper'] == ['grid']
+
+
+def test_shared_jobs_record_one_episode_in_every_rule_set(ran):
+    tmp_path, camp, out = ran
+    assert all(r['state'] == 'done' for r in out)
+    for label in ('random', 'grid'):
+        a, b = log(tmp_path / 'none' / f'{label}-r0'), log(tmp_path / 'arm_spheres' / f'{label}-r0')
+        assert [(r['task'], r['command'], r['fitness']) for r in a] == \
+            [(r['task'], r['command'], r['fitness']) for r in b]
+        assert {r['worker'] for r in a} == {campaign.SIMULATED} and {r['worker'] for r in b} == {'reused'}
+        job = next(r for r in out if r['job'].startswith(f'{label}-r0'))
+        assert job['simulated'] == len(a) and job['evaluations'] == 2 * len(a)
+    # The paper's grids: (5 x 2) x (5 x 2) points on a both-hands task.
+    rows = [r for r in log(tmp_path / 'none' / 'grid_paper-r0') if r['hands'] == 'both']
+    assert rows and [len({r['command'][i] for r in rows}) for i in (1, 3)] == [2, 2]
+    assert all(len({r['command'][i] for r in rows}) <= 5 for i in (0, 2))
+    summaries = [res.read_json(os.path.join(tmp_path, r, f, 'summary.json')) for r in ('none', 'arm_spheres')
+                 for f in ('mtmb-r0', 'taskwise-r1', 'random-r1')]
+    assert all(s['state'] == 'done' and s['evaluations'] == 60 for s in summaries)
+
+
+def test_a_stopped_campaign_resumes_to_the_same_logs(ran, tmp_path):
+    whole, cut = ran[0], tmp_path / 'cut'
+    camp = new_campaign(cut)
+    jobs = campaign.plan(camp['config'])
+    try:
+        campaign.STOP_AT = 0.0             # every experiment stops before its first episode
+        assert {campaign.run_job((str(cut), camp, j))['state'] for j in jobs[:3]} == {'stopped'}
+    finally:
+        campaign.STOP_AT = None
+    # A shared job cut between its two folders: the second trails the first by one episode.
+    rows = log(whole / 'none' / 'random-r0')
+    os.makedirs(cut / 'none' / 'random-r0', exist_ok=True)
+    with open(cut / 'none' / 'random-r0' / res.LOG, 'w') as f:
+        f.write(json.dumps(rows[0]) + '\n')
+    run_all(cut, new_campaign(cut))
+    for rule in ('none', 'arm_spheres'):
+        for name in sorted(os.listdir(whole / rule)):
+            def key(rows):
+                return [(r['ask'], r['task'], r['command'], r['fitness'], r['status'], r['cells']) for r in rows]
+            assert key(log(cut / rule / name)) == key(log(whole / rule / name)), (rule, name)
+
+
+def test_a_campaign_keeps_the_configuration_it_was_created_with(tmp_path):
+    new_campaign(tmp_path)
+    other = json.loads(json.dumps(CONFIG))
+    other['experiment']['budget'] = 80
+    with pytest.raises(ValueError, match='another configuration'):
+        campaign.create_or_load(str(tmp_path), None, other)
+    bad = json.loads(json.dumps(CONFIG))
+    bad['compare']['rule_sets'] = ['none', 'elbows']
+    with pytest.raises(ValueError, match='compare.rule_sets'):
+        campaign.create_or_load(str(tmp_path / 'bad'), None, bad)
+    bad['compare'].update(rule_sets=['none'], runs={'cmaes': 2})
+    with pytest.raises(ValueError, match='compare.runs'):
+        campaign.create_or_load(str(tmp_path / 'bad'), None, bad)
+
+
+def test_the_report_recounts_the_logs(ran, tmp_path_factory):
+    tmp_path, camp, _ = ran
+    pub = tmp_path_factory.mktemp('published')
+    cmps = campaign_report.report(str(tmp_path), camp, publish=str(pub))
+    assert set(cmps) == {'none', 'arm_spheres'}
+    for rule, cmp in cmps.items():
+        assert cmp['rule_set'] == rule and cmp['tasks'] == 6
+        for label, row in cmp['algorithms'].items():
+            for k, name in enumerate(row['folders']):
+                again = comparison.recount(log(tmp_path / rule / name), 6, 10.0)
+                assert again['tasks_solved_pct'] == pytest.approx(row['tasks_solved_pct'][k])
+            assert sum(cmp['per_task']['cells'][label]) == pytest.approx(
+                sum(comparison.recount(log(tmp_path / rule / f), 6, 10.0)['solutions'] for f in row['folders'])
+                / len(row['folders']))
+        assert set(cmp['effect_sizes']['tasks_solved_pct']) == {'random', 'grid', 'grid_paper', 'taskwise'}
+        for name in (f'comparison-{rule}.json', f'comparison-{rule}.md', f'comparison-{rule}.png',
+                     f'density-{rule}.png', f'{rule}/mtmb-r1/evaluations.jsonl.gz', campaign.CAMPAIGN):
+            assert os.path.isfile(pub / name), name
+
+
+def test_cliffs_delta():
+    assert campaign_report.cliffs_delta([3, 4], [1, 2]) == 1.0
+    assert campaign_report.cliffs_delta([1, 2], [1, 2]) == 0.0
+    assert campaign_report.cliffs_delta([1, None], [2]) == -1.0
+    assert campaign_report.cliffs_delta([None], [2]) is None
