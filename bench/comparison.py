@@ -47,8 +47,10 @@ def main():
     args = parse()
     from mtmb_ros.experiment import campaign
     out = os.path.abspath(args.out)
-    camp = campaign.create_or_load(out, None if args.report_only and os.path.exists(
-        os.path.join(out, campaign.CAMPAIGN)) else args.config)
+    if args.report_only and not os.path.exists(os.path.join(out, campaign.CAMPAIGN)):
+        print(f'comparison: {out} holds no campaign ({campaign.CAMPAIGN})', file=sys.stderr)
+        return 1
+    camp = campaign.create_or_load(out, None if args.report_only else args.config)
     if not args.report_only:
         t0 = time.time()
         stop_at = t0 + 3600 * args.hours if args.hours else None

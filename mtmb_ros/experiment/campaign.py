@@ -26,7 +26,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from mtmb_ros.config import COMPARE_VARIANTS as VARIANTS, config_from_dict, merge, raw_config
+from mtmb_ros.config import COMPARE_VARIANTS as VARIANTS, config_from_dict, merge, NEUTRAL, raw_config, read_mapping
 from . import results as res
 
 #: Algorithms whose commands do not depend on the results: one simulation serves every rule set.
@@ -107,21 +107,26 @@ def create_or_load(out: str, config_path: Optional[str], overrides: Optional[Dic
                    ) -> Dict[str, Any]:
     """Return ``campaign.json`` of ``out``: read back, or written from the configuration (situations empty).
 
-    A campaign keeps the configuration it was created with: a later change of the defaults does not change
-    the episodes of a resumed one. Another configuration for an existing folder is an error.
+    ``requested`` is what the file and ``overrides`` say; ``config`` the whole configuration at creation. A
+    campaign keeps it: a later change of the defaults does not change the episodes of a resumed one (a setting
+    added later takes its :data:`~mtmb_ros.config.NEUTRAL` value, the behaviour from before it). Another
+    request for an existing folder is an error; ``config_path`` None with no overrides reads it back as it is.
     """
+    requested = merge(read_mapping(config_path) if config_path else {}, overrides or {})
+    path = os.path.join(out, CAMPAIGN)
+    if os.path.exists(path):
+        camp = res.read_json(path)
+        if (config_path or overrides) and camp['requested'] != json.loads(json.dumps(requested)):
+            raise ValueError(f'{out} holds a campaign of another configuration (compare {path}); use another '
+                             f'--out, or the configuration it was created with')
+        for (sec, key), value in NEUTRAL.items():
+            camp['config'].setdefault(sec, {}).setdefault(key, value)
+        return camp
     raw = raw_config(config_path, overrides)
     config_from_dict(raw)       # validated
     for rule in rule_sets_of(raw):
         config_from_dict(merge(raw, {'scenario': {'stop_rules': rule}}))
-    path = os.path.join(out, CAMPAIGN)
-    if os.path.exists(path):
-        camp = res.read_json(path)
-        if camp['requested'] != json.loads(json.dumps(raw)):
-            raise ValueError(f'{out} holds a campaign of another configuration (compare {path}); use another '
-                             f'--out, or the configuration it was created with')
-        return camp
-    camp = {'requested': raw, 'config': raw, 'situations': [], 'created': _now()}
+    camp = {'requested': requested, 'config': raw, 'situations': [], 'created': _now()}
     os.makedirs(out, exist_ok=True)
     res.write_json(path, camp, indent=1)
     return camp
