@@ -54,7 +54,11 @@ def main():
     if not args.report_only:
         t0 = time.time()
         stop_at = t0 + 3600 * args.hours if args.hours else None
-        prov = campaign.record_run(out, args.jobs)
+        size = campaign.estimate(out, camp['config'], args.jobs)
+        print(f"comparison: {size['planned_episodes']} episodes planned, {size['episodes_left']} left"
+              + ('' if size['mean_episode_s'] is None else f", {size['mean_episode_s']:.2f} s each so far: about "
+                 f"{size['hours_left']:.1f} h on {args.jobs} processes"), flush=True)
+        prov = campaign.record_run(out, args.jobs, size)
         ctx = multiprocessing.get_context('spawn')      # fresh processes: no inherited MuJoCo or numba state
         with ctx.Pool(args.jobs, initializer=_initializer, initargs=(stop_at,)) as pool:
             camp = campaign.ensure_situations(out, camp, pool.imap)

@@ -72,19 +72,24 @@ def rule_sets_of(raw: Dict[str, Any]) -> List[str]:
 
 
 def plan(raw: Dict[str, Any]) -> List[Job]:
-    """Every job of the campaign, replication by replication (the first replication of every label first)."""
+    """Every job of the campaign: rule set by rule set, in each the first replication of every label first.
+
+    A shared job (random, grid) records every rule set and runs in the first one's pass; so the comparison of
+    the first rule set is complete before the others' experiments start.
+    """
     compare = raw.get('compare') or {}
     rules = tuple(rule_sets_of(raw))
     labels = list(compare.get('algorithms') or ())
     jobs = []
-    for k in range(max(runs_of(compare, a) for a in labels)):
-        for a in labels:
-            if k >= runs_of(compare, a):
-                continue
-            if VARIANTS.get(a, (a,))[0] in SHARED:
-                jobs.append(Job(a, rules, k))
-            else:
-                jobs.extend(Job(a, (r,), k) for r in rules)
+    for rule in rules:
+        for k in range(max(runs_of(compare, a) for a in labels)):
+            for a in labels:
+                if k >= runs_of(compare, a):
+                    continue
+                if VARIANTS.get(a, (a,))[0] not in SHARED:
+                    jobs.append(Job(a, (rule,), k))
+                elif rule == rules[0]:
+                    jobs.append(Job(a, rules, k))
     return jobs
 
 
@@ -152,8 +157,8 @@ def ensure_situations(out: str, camp: Dict[str, Any], imap: Any = map) -> Dict[s
     return camp
 
 
-def record_run(out: str, jobs: int) -> Dict[str, Any]:
-    """Append this run (commit, start, processes) to ``provenance.json``; return the provenance."""
+def record_run(out: str, jobs: int, size: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
+    """Append this run (commit, start, processes, the :func:`estimate` at its start) to ``provenance.json``."""
     import subprocess
     path = os.path.join(out, PROVENANCE)
     prov = res.read_json(path) if os.path.exists(path) else {'runs': []}
@@ -165,9 +170,36 @@ def record_run(out: str, jobs: int) -> Dict[str, Any]:
                                     capture_output=True, text=True, check=True).stdout.strip())
     except (OSError, subprocess.CalledProcessError):
         sha, dirty = None, None
-    prov['runs'].append({'commit': sha, 'dirty': dirty, 'processes': jobs, 'started': _now(), 'elapsed_s': 0.0})
+    prov['runs'].append({'commit': sha, 'dirty': dirty, 'processes': jobs, 'started': _now(), 'elapsed_s': 0.0,
+                         'estimate_at_start': size})
     res.write_json(path, prov, indent=1)
     return prov
+
+
+def planned_episodes(raw: Dict[str, Any], job: Job) -> int:
+    """The episodes ``job`` simulates: its algorithm's planned evaluations (a grid may plan fewer than B)."""
+    from mtmb_ros.qd import make_algorithm
+    from mtmb_ros.qd.space import make_tasks
+    cfg = config_from_dict(experiment_raw(raw, job, job.rules[0]))
+    e = cfg.experiment
+    alg = make_algorithm(e.algorithm, make_tasks(e.situations, e.hands), e.budget, e.seed, cfg.scenario.max_time,
+                         cfg.algorithm_params(), cfg.variation)
+    return int(alg.budget)
+
+
+def estimate(out: str, raw: Dict[str, Any], processes: int) -> Dict[str, Any]:
+    """The campaign's size and, from the episodes simulated so far, its cost: episodes, mean s, hours left."""
+    planned = {j.name(): planned_episodes(raw, j) for j in plan(raw)}
+    walls, left = [], 0
+    for j in plan(raw):
+        rows = res.read_log(os.path.join(j.folders(out)[0], res.LOG))
+        walls += [r['wall_time'] for f in j.folders(out) for r in res.read_log(os.path.join(f, res.LOG))
+                  if r.get('worker') == SIMULATED]
+        left += max(0, planned[j.name()] - len(rows))
+    mean = float(np.mean(walls)) if walls else None
+    return {'planned_episodes': sum(planned.values()), 'episodes_left': left, 'simulated': len(walls),
+            'mean_episode_s': mean, 'hours_left': None if mean is None else left * mean / processes / 3600,
+            'processes': processes}
 
 
 def record_elapsed(out: str, prov: Dict[str, Any], seconds: float) -> None:

@@ -37,9 +37,10 @@ def log(path):
 def test_the_plan_runs_shared_algorithms_once_for_every_rule_set():
     jobs = campaign.plan(raw_config(None, CONFIG))
     names = [j.name() for j in jobs]
-    assert names[:7] == ['mtmb-r0 [none]', 'mtmb-r0 [arm_spheres]', 'random-r0 [none, arm_spheres]',
-                         'grid-r0 [none, arm_spheres]', 'grid_paper-r0 [none, arm_spheres]', 'taskwise-r0 [none]',
-                         'taskwise-r0 [arm_spheres]']
+    assert names[:6] == ['mtmb-r0 [none]', 'random-r0 [none, arm_spheres]', 'grid-r0 [none, arm_spheres]',
+                         'grid_paper-r0 [none, arm_spheres]', 'taskwise-r0 [none]', 'mtmb-r1 [none]']
+    assert names[8:] == ['mtmb-r0 [arm_spheres]', 'taskwise-r0 [arm_spheres]', 'mtmb-r1 [arm_spheres]',
+                         'taskwise-r1 [arm_spheres]']
     assert len(jobs) == 2 * 2 + 2 + 1 + 1 + 2 * 2
     assert [j.algorithm for j in jobs if j.label == 'grid_paper'] == ['grid']
 
