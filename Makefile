@@ -48,8 +48,10 @@ $(IFACE_STAMP): $(REQS_STAMP) $(MSG_SOURCES) tools/fix_wheel_cmake.py
 	  || { tail -n 40 build/msg_defs.log; echo "mtmb_interfaces build failed: see build/msg_defs.log"; exit 1; }
 	@touch $@
 
+# The suite on TEST_JOBS processes (pytest-xdist), each on a ROS domain of its own; one module stays on one process.
+TEST_JOBS ?= 2
 test: $(PKG_STAMP) $(IFACE_STAMP)
-	$(PY) -m pytest -q test
+	$(PY) -m pytest -q -n $(TEST_JOBS) --dist loadfile test
 
 demo: $(PKG_STAMP) $(IFACE_STAMP)
 	$(VENV)/bin/mtmb demo --config config/demo.yaml

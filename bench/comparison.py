@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The paper's comparison in the paper's regime: every algorithm, replication and stop-rule set, resumable.
+r"""The paper's comparison in the paper's regime: every algorithm, replication and stop-rule set, resumable.
 
     .venv/bin/python bench/comparison.py --config config/comparison.yaml --out results/comparison --jobs 2
     .venv/bin/python bench/comparison.py --out results/comparison --report-only \\
@@ -38,7 +38,7 @@ def parse():
 
 
 def _initializer(stop_at):
-    """A pool process: its experiments stop (resumable) at the first episode after ``stop_at`` (epoch s)."""
+    """Make this pool process stop its experiments (resumable) at the first episode after ``stop_at`` (epoch s)."""
     from mtmb_ros.experiment import campaign
     campaign.STOP_AT = stop_at
 

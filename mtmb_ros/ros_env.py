@@ -59,12 +59,17 @@ def apply(domain_id=None, force_domain=False):
 
 
 def test_domain_id(pid=None):
-    """Return a domain id for one test session, derived from the pid: in 1..TEST_DOMAIN_SPAN, never 0 or 42."""
+    """Return a domain id for one test session, derived from the pid: in 1..TEST_DOMAIN_SPAN, never 0 or 42.
+
+    A pytest-xdist worker (``PYTEST_XDIST_WORKER=gw<k>``) is a session of its own: its domain comes from the
+    controller's pid plus k, so that two workers of one run never share a domain.
+    """
+    free = [d for d in range(1, TEST_DOMAIN_SPAN + 1) if d != PROJECT_DOMAIN_ID]
+    worker = os.environ.get('PYTEST_XDIST_WORKER', '')
+    if pid is None and worker.startswith('gw') and worker[2:].isdigit():
+        return free[(os.getppid() + int(worker[2:])) % len(free)]
     pid = os.getpid() if pid is None else pid
-    domain = 1 + pid % TEST_DOMAIN_SPAN
-    if domain == PROJECT_DOMAIN_ID:
-        domain = PROJECT_DOMAIN_ID + 1
-    return domain
+    return free[pid % len(free)]
 
 
 def describe(env=None):

@@ -21,7 +21,7 @@ import time
 from mtmb_ros import ros_env
 from mtmb_ros.procs import die_with_parent
 
-TEST_DOMAIN = ros_env.test_domain_id()
+TEST_DOMAIN = ros_env.test_domain_id()     # a pytest-xdist worker gets one of its own
 SESSION_MARK = str(os.getpid())
 LOG_DIR = tempfile.mkdtemp(prefix='mtmb-test-log-')
 ros_env.apply(domain_id=TEST_DOMAIN, force_domain=True)

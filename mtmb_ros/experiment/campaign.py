@@ -94,7 +94,7 @@ def plan(raw: Dict[str, Any]) -> List[Job]:
 
 
 def experiment_raw(raw: Dict[str, Any], job: Job, rule: str) -> Dict[str, Any]:
-    """The whole configuration of ``job``'s experiment under ``rule`` (seed: replication + 1)."""
+    """Return the whole configuration of ``job``'s experiment under ``rule`` (seed: replication + 1)."""
     alg, params = VARIANTS.get(job.label, (job.label, {}))
     over = {'experiment': {'algorithm': alg, 'seed': job.replication + 1}, 'scenario': {'stop_rules': rule}}
     if params:
@@ -177,7 +177,7 @@ def record_run(out: str, jobs: int, size: Optional[Dict[str, Any]] = None) -> Di
 
 
 def planned_episodes(raw: Dict[str, Any], job: Job) -> int:
-    """The episodes ``job`` simulates: its algorithm's planned evaluations (a grid may plan fewer than B)."""
+    """Return the episodes ``job`` simulates: its algorithm's planned evaluations (a grid may plan fewer)."""
     from mtmb_ros.qd import make_algorithm
     from mtmb_ros.qd.space import make_tasks
     cfg = config_from_dict(experiment_raw(raw, job, job.rules[0]))
@@ -188,7 +188,7 @@ def planned_episodes(raw: Dict[str, Any], job: Job) -> int:
 
 
 def estimate(out: str, raw: Dict[str, Any], processes: int) -> Dict[str, Any]:
-    """The campaign's size and, from the episodes simulated so far, its cost: episodes, mean s, hours left."""
+    """Return the campaign's size and, from the episodes simulated so far, its cost (mean s, hours left)."""
     planned = {j.name(): planned_episodes(raw, j) for j in plan(raw)}
     walls, left = [], 0
     for j in plan(raw):
@@ -217,7 +217,7 @@ _EVALUATORS: Dict[Any, Any] = {}
 
 
 def _evaluator(raw: Dict[str, Any], rule: Optional[str]) -> Any:
-    """This process's Evaluator of ``rule`` (None: the all-rules one), for the configuration ``raw``."""
+    """Return this process's Evaluator of ``rule`` (None: the all-rules one) for the configuration ``raw``."""
     from mtmb_ros.scenario.episode import Evaluator
     key = (json.dumps(raw, sort_keys=True, default=str), rule)
     if key not in _EVALUATORS:
@@ -291,7 +291,7 @@ def episode_function(raw: Dict[str, Any], meta: List[Dict[str, Any]], rules: Seq
 
 
 def rule_result(result: Any, rule: str) -> Dict[str, Any]:
-    """The result dict of ``rule`` from an all-rules EpisodeResult."""
+    """Return the result dict of ``rule`` from an all-rules EpisodeResult."""
     o = result.outcomes[rule]
     return {'fitness': o['fitness'], 'status': o['status'], 'reached': o['reached'], 'cells': o['cells'],
             'events': [o['event']], 'wall_time': result.wall_time}

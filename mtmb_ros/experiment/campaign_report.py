@@ -68,7 +68,7 @@ def density(folders: Sequence[str], tasks: int, f_max: float) -> List[Optional[f
 
 
 def per_task(folders: Mapping[str, Sequence[str]], tasks: int, f_max: float) -> Dict[str, Any]:
-    """The per-task table: random search's density, mean solution cells per algorithm, MTMB / random."""
+    """Return the per-task table: random search's density, mean solution cells per algorithm, MTMB / random."""
     found = {a: np.mean([[len(c) for _, c in sorted(solution_cells(f, tasks, f_max).items())] for f in fs], axis=0)
              for a, fs in folders.items()}
     out: Dict[str, Any] = {'cells': {a: [float(v) for v in x] for a, x in found.items()}}
@@ -109,7 +109,7 @@ def rule_report(out: str, rule: str, folders: Mapping[str, Sequence[str]], camp:
 
 
 def markdown(cmp: Mapping[str, Any]) -> List[str]:
-    """The report of one rule set: the table, effect sizes, the conclusion and the per-task table."""
+    """Return the report of one rule set: the table, effect sizes, the conclusion and the per-task table."""
     ref = cmp['reference']
     reps = {a: len(r['folders']) for a, r in cmp['algorithms'].items()}
     lines = [f'# Comparison, stop rules `{cmp["rule_set"]}`: {cmp["tasks"]} tasks, {cmp["evaluations_per_task"]} '
