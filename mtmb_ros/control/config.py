@@ -2,6 +2,7 @@
 
 from dataclasses import dataclass, field, fields
 import math
+from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 
 from mtmb_ros.params import from_mapping
 
@@ -13,11 +14,11 @@ class WbcConfig:
     dt: float = 0.002
     open_loop: bool = True
     backend: str = 'osqp'
-    qp_settings: dict = field(default_factory=dict)
+    qp_settings: Dict[str, Any] = field(default_factory=dict)
     qp_scaling: str = 'cold_start'             # OSQP's equilibration: cold_start (ours) or every_step (its own)
     com_weight: float = 1000.0
     com_kp: float = 30.0
-    com_axes: tuple = (1.0, 1.0, 0.0)          # xy only
+    com_axes: Tuple[float, float, float] = (1.0, 1.0, 0.0)     # xy only
     torso_weight: float = 0.0
     torso_kp: float = 30.0
     momentum_weight: float = 1000.0            # angular momentum (x, y) damping task (D-Reflex)
@@ -43,11 +44,11 @@ class WbcConfig:
     # With hand_contact 'reflex': the world orientation (roll, pitch, yaw; R = Rx Ry Rz) a reflex contact holds
     # from the reflex to the first touch, for the right hand (the left hand holds its mirror image in y).
     # D-Reflex: (-1.57, 0, 0). None: the hand's orientation at the switch. Acts on rigid or oriented hands.
-    hand_reflex_rpy: object = None
+    hand_reflex_rpy: Optional[Sequence[float]] = None
     mu: float = 0.3
     foot_fmin: float = 5.0
     foot_fmax: float = 1500.0
-    foot_corners: tuple = (0.1, -0.11, 0.069, -0.069)   # x+, x-, y+, y- of the sole (0.21 x 0.138 m)
+    foot_corners: Tuple[float, float, float, float] = (0.1, -0.11, 0.069, -0.069)  # x+ x- y+ y- (0.21 x 0.138 m sole)
     hand_mu: float = 0.3
     hand_fmin: float = 30.0
     hand_fmax: float = 1500.0
@@ -59,14 +60,15 @@ class WbcConfig:
     # Torque-limit rows: None = only in closed loop. Open loop never applies the QP's torques (the servos make
     # their own, clamped to the URDF efforts) and D-Reflex's TSID has no actuation bounds; these dense rows
     # were two thirds of A's nonzeros and about 40% of an OSQP step.
-    torque_limits: object = None
+    torque_limits: Optional[bool] = None
 
     @classmethod
-    def from_dict(cls, d):
+    def from_dict(cls, d: Optional[Mapping[str, Any]]) -> 'WbcConfig':
         """Build from a mapping (a config section); unknown keys and bad values raise ``ValueError``."""
-        return from_mapping(cls, d, 'controller')
+        cfg: WbcConfig = from_mapping(cls, d, 'controller')
+        return cfg
 
-    def validate(self):
+    def validate(self) -> None:
         """Raise ``ValueError`` on an out-of-range value."""
         for f in fields(self):
             v = getattr(self, f.name)

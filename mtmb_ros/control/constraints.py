@@ -1,11 +1,15 @@
 """The controller's hard constraints besides the contacts: dynamics, joint limits, and the friction pyramids."""
 
+from typing import Any
+
 import numpy as np
 
 from . import kernels
+from .config import WbcConfig
+from .layout import QPArrays
 
 
-def friction_pyramid(qp, rows, cols, mu):
+def friction_pyramid(qp: QPArrays, rows: slice, cols: slice, mu: float) -> None:
     """Linearised friction cones ``|f_t| <= mu f_n`` (two tangents) of consecutive contact points.
 
     ``cols``: the points' forces, 3 per point (two tangents, then the normal); ``rows``: 4 per point.
@@ -28,7 +32,7 @@ class Dynamics:
     The base rows are equalities; the actuated rows (with ``torque_rows``) bound the torques by the efforts.
     """
 
-    def __init__(self, data, qp, tau_max, torque_rows):
+    def __init__(self, data: Any, qp: QPArrays, tau_max: np.ndarray, torque_rows: bool) -> None:
         self._data, self._JcT, self.torque_rows = data, qp.JcT, torque_rows
         dv, f = qp.cols['dv'], qp.cols.span('foot_forces', 'hand_forces')
         r, t = qp.rows['dynamics'], qp.rows['torques']
@@ -38,7 +42,7 @@ class Dynamics:
         nv = dv.stop - dv.start
         self._tril = np.tril_indices(nv, -1)
 
-    def update(self, q, v):
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
         M, h = self._data.M, self._data.nle
         # CRBA fills the upper triangle only: the kernel reads the base rows' 6 x 6 block from it.
         kernels.dynamics_rows(M, h, self._JcT, self._A, self._Af, self._lb)
@@ -50,7 +54,7 @@ class Dynamics:
             np.subtract(-self._tau_max, h[6:], out=self._lbt)
             np.subtract(self._tau_max, h[6:], out=self._ubt)
 
-    def relax(self):
+    def relax(self) -> None:
         """Drop the torque bounds (the simulated servos clamp to the efforts anyway)."""
         if self.torque_rows:
             self._lbt[:], self._ubt[:] = -np.inf, np.inf
@@ -59,7 +63,7 @@ class Dynamics:
 class JointLimits:
     """Joint position limits, enforced ``limit_horizon`` ahead, and velocity limits, as bounds on dv."""
 
-    def __init__(self, qp, qlo, qhi, vmax, cfg):
+    def __init__(self, qp: QPArrays, qlo: np.ndarray, qhi: np.ndarray, vmax: np.ndarray, cfg: WbcConfig) -> None:
         r = qp.rows['limits']
         n = r.stop - r.start
         qp.A[r, qp.cols['dv']][:, 6:] = np.eye(n)
@@ -69,11 +73,11 @@ class JointLimits:
         self._c = 2.0 / self._H ** 2
         self.vlo, self.vhi = np.zeros(n), np.zeros(n)
 
-    def update(self, q, v):
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
         # 2 (q_lim - q - H v) / H^2, capped by the velocity limits
         kernels.joint_limit_rows(q, v, self._qlo, self._qhi, self._vmax, self._H, self._c, self._idt, self.vlo,
                                  self.vhi, self._lb, self._ub)
 
-    def relax(self):
+    def relax(self) -> None:
         """Keep the velocity limits only (a joint at its position limit at full speed can make the QP infeasible)."""
         self._lb[:], self._ub[:] = self.vlo, self.vhi

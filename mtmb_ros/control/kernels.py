@@ -16,7 +16,7 @@ _SMALL = 1e-8           # below this rotation angle, log3's Taylor series (pinoc
 
 
 @njit(cache=True)
-def log3_into(R, out):
+def log3_into(R: np.ndarray, out: np.ndarray) -> None:
     """Write into ``out`` the rotation vector of rotation matrix ``R`` (pinocchio's ``log3``)."""
     tr = R[0, 0] + R[1, 1] + R[2, 2]
     c = min(max(0.5 * (tr - 1.0), -1.0), 1.0)
@@ -41,7 +41,7 @@ def log3_into(R, out):
 
 
 @njit(cache=True)
-def rotation_error(R_ref, R, out):
+def rotation_error(R_ref: np.ndarray, R: np.ndarray, out: np.ndarray) -> None:
     """Write ``R_ref log3(R_ref' R)`` (the world-frame orientation error) into ``out``."""
     M = np.empty((3, 3))
     for i in range(3):
@@ -54,7 +54,7 @@ def rotation_error(R_ref, R, out):
 
 
 @njit(cache=True)
-def _row_dot(J, i, v):
+def _row_dot(J: np.ndarray, i: int, v: np.ndarray) -> float:
     s = 0.0
     for k in range(J.shape[1]):
         s += J[i, k] * v[k]
@@ -62,7 +62,8 @@ def _row_dot(J, i, v):
 
 
 @njit(cache=True)
-def rigid_rows(J6, H, p_ref, R_ref, v, drift, kp, kd, e, A_out, lb_out, ub_out):
+def rigid_rows(J6: np.ndarray, H: np.ndarray, p_ref: np.ndarray, R_ref: np.ndarray, v: np.ndarray, drift: np.ndarray,
+               kp: float, kd: float, e: np.ndarray, A_out: np.ndarray, lb_out: np.ndarray, ub_out: np.ndarray) -> None:
     """Write a rigid 6-D contact's equality rows ``J dv = -kp e - kd J v - dJ v`` (``e`` out: the pose error).
 
     ``H`` is the frame's pose (4 x 4), ``J6`` its Jacobian and ``drift`` its classical acceleration at zero
@@ -79,7 +80,7 @@ def rigid_rows(J6, H, p_ref, R_ref, v, drift, kp, kd, e, A_out, lb_out, ub_out):
 
 
 @njit(cache=True)
-def local_wrench_map(J6, H, G, JcT_out):
+def local_wrench_map(J6: np.ndarray, H: np.ndarray, G: np.ndarray, JcT_out: np.ndarray) -> None:
     """``JcT = J_local' G`` with ``J_local = diag(R', R') J6``, ``R`` the frame's rotation (forces in its axes)."""
     n = J6.shape[1]
     R = H[:3, :3]
@@ -100,7 +101,7 @@ def local_wrench_map(J6, H, G, JcT_out):
 
 
 @njit(cache=True)
-def point_force_map(J6, R, JcT_out):
+def point_force_map(J6: np.ndarray, R: np.ndarray, JcT_out: np.ndarray) -> None:
     """``JcT = J6[:3]' R``: a point force expressed in the contact frame ``R`` (columns tangent, up, normal)."""
     for k in range(J6.shape[1]):
         for c in range(3):
@@ -108,7 +109,8 @@ def point_force_map(J6, R, JcT_out):
 
 
 @njit(cache=True)
-def position_task(J6, H, ref, v, vref, aref, drift, kp, kd, w, J_out, r_out):
+def position_task(J6: np.ndarray, H: np.ndarray, ref: np.ndarray, v: np.ndarray, vref: np.ndarray, aref: np.ndarray,
+                  drift: np.ndarray, kp: float, kd: float, w: float, J_out: np.ndarray, r_out: np.ndarray) -> None:
     """Weighted position rows ``w J`` and ``w (-kp (p - ref) - kd (J v - vref) + aref - dJ v)`` (``p``: ``H``'s)."""
     for i in range(3):
         vel = _row_dot(J6, i, v)
@@ -118,7 +120,8 @@ def position_task(J6, H, ref, v, vref, aref, drift, kp, kd, w, J_out, r_out):
 
 
 @njit(cache=True)
-def orientation_task(J6, R_ref, H, v, drift, kp, kd, w, J_out, r_out):
+def orientation_task(J6: np.ndarray, R_ref: np.ndarray, H: np.ndarray, v: np.ndarray, drift: np.ndarray, kp: float,
+                     kd: float, w: float, J_out: np.ndarray, r_out: np.ndarray) -> None:
     """Weighted orientation rows ``w J_rot`` and ``w (-kp e - kd J_rot v - dJ v)`` (world-frame error)."""
     e = np.empty(3)
     rotation_error(R_ref, H[:3, :3], e)
@@ -130,7 +133,8 @@ def orientation_task(J6, R_ref, H, v, drift, kp, kd, w, J_out, r_out):
 
 
 @njit(cache=True)
-def com_task(com, vcom, acom, ref, Jcom, axes, w, kp, kd, J_out, r_out):
+def com_task(com: np.ndarray, vcom: np.ndarray, acom: np.ndarray, ref: np.ndarray, Jcom: np.ndarray, axes: np.ndarray,
+             w: np.ndarray, kp: float, kd: float, J_out: np.ndarray, r_out: np.ndarray) -> None:
     """Write the CoM rows on ``axes``: ``w Jcom`` and ``w (-kp (c - ref) - kd dc - dJ v)``."""
     for a in range(axes.shape[0]):
         i = axes[a]
@@ -140,7 +144,8 @@ def com_task(com, vcom, acom, ref, Jcom, axes, w, kp, kd, J_out, r_out):
 
 
 @njit(cache=True)
-def momentum_task(Ag, hg, dhg, kp, w, J_out, r_out):
+def momentum_task(Ag: np.ndarray, hg: np.ndarray, dhg: np.ndarray, kp: float, w: float, J_out: np.ndarray,
+                  r_out: np.ndarray) -> None:
     """Angular momentum (x, y) damped to zero: ``w Ag[3:5]`` and ``w (-kp h - dAg v)`` (h = Ag v, dAg v at a = 0)."""
     for i in range(2):
         r_out[i] = w * (-kp * hg[3 + i] - dhg[3 + i])
@@ -149,7 +154,8 @@ def momentum_task(Ag, hg, dhg, kp, w, J_out, r_out):
 
 
 @njit(cache=True)
-def dynamics_rows(M, h, JcT, A_dv, A_f, lb):
+def dynamics_rows(M: np.ndarray, h: np.ndarray, JcT: np.ndarray, A_dv: np.ndarray, A_f: np.ndarray,
+                  lb: np.ndarray) -> None:
     """Write the base rows of ``M dv - Jc' f = -h`` (CRBA filled M's upper triangle only)."""
     n = M.shape[1]
     for i in range(6):
@@ -161,7 +167,8 @@ def dynamics_rows(M, h, JcT, A_dv, A_f, lb):
 
 
 @njit(cache=True)
-def joint_limit_rows(q, v, qlo, qhi, vmax, H, c, idt, vlo, vhi, lb, ub):
+def joint_limit_rows(q: np.ndarray, v: np.ndarray, qlo: np.ndarray, qhi: np.ndarray, vmax: np.ndarray, H: float,
+                     c: float, idt: float, vlo: np.ndarray, vhi: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
     """Bounds on the joints' dv: position limits ``H`` ahead (``2 (q_lim - q - H v) / H^2``) within velocity limits."""
     for i in range(qlo.shape[0]):
         qi, vi = q[7 + i], v[6 + i]
@@ -175,14 +182,15 @@ def joint_limit_rows(q, v, qlo, qhi, vmax, H, c, idt, vlo, vhi, lb, ub):
 
 
 @njit(cache=True)
-def posture_gradient(q, v, ref, weights, kp, kd, g):
+def posture_gradient(q: np.ndarray, v: np.ndarray, ref: np.ndarray, weights: np.ndarray, kp: float, kd: float,
+                     g: np.ndarray) -> None:
     """Write the posture task's gradient ``w (kp (q - ref) + kd v)`` on the joints."""
     for i in range(ref.shape[0]):
         g[i] = weights[i] * ((q[7 + i] - ref[i]) * kp + kd * v[6 + i])
 
 
 @njit(cache=True)
-def gather(M, rows, cols, scale, out):
+def gather(M: np.ndarray, rows: np.ndarray, cols: np.ndarray, scale: np.ndarray, out: np.ndarray) -> float:
     """``out[k] = M[rows[k], cols[k]] * scale[k]`` (a sparse matrix's values from the dense one); their sum."""
     s = 0.0
     for k in range(rows.shape[0]):
@@ -192,7 +200,7 @@ def gather(M, rows, cols, scale, out):
 
 
 @njit(cache=True)
-def scale_vector(x, scale, out):
+def scale_vector(x: np.ndarray, scale: np.ndarray, out: np.ndarray) -> float:
     """``out = x * scale``; the sum of ``out`` (NaN or infinite when an entry is)."""
     s = 0.0
     for i in range(x.shape[0]):
@@ -202,7 +210,8 @@ def scale_vector(x, scale, out):
 
 
 @njit(cache=True)
-def scale_bounds(lb, ub, scale, inf, lb_out, ub_out):
+def scale_bounds(lb: np.ndarray, ub: np.ndarray, scale: np.ndarray, inf: float, lb_out: np.ndarray,
+                 ub_out: np.ndarray) -> bool:
     """``lb * scale`` and ``ub * scale`` clipped to ``[-inf, inf]`` (the solver's infinity); True if a bound is NaN."""
     nan = False
     for i in range(lb.shape[0]):

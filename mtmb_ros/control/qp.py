@@ -13,6 +13,7 @@ off, so that a step's update is a refactorisation alone; ``scaling='every_step'`
 """
 
 import math
+from typing import Any, Dict, Mapping, Optional, Tuple, Type
 
 import numpy as np
 
@@ -23,7 +24,7 @@ SCALINGS = ('cold_start', 'every_step')
 MIN_SCALING, MAX_SCALING = 1e-4, 1e4        # OSQP's bounds on a Ruiz factor
 
 
-def ruiz(P, A, g, iterations):
+def ruiz(P: np.ndarray, A: np.ndarray, g: np.ndarray, iterations: int) -> Tuple[np.ndarray, np.ndarray, float]:
     """Ruiz equilibration of ``[P A'; A 0]`` and the cost scale, as OSQP computes them (``scale_data``).
 
     Returns ``(D, E, c)``: the scaled problem is ``c D P D``, ``c D g``, ``E A D``, ``E lb``, ``E ub``, its
@@ -57,24 +58,29 @@ class QPSolver:
     name = 'base'
     dense = False        # True: the backend takes dense matrices (the controller then condenses its cost)
     constant_P = False   # set by a caller whose P never changes after the first solve (skips its update)
+    _prob: Any           # OSQP's problem object (an untyped library): None before its set-up and after a failure
+    _qp: Any             # ProxQP's, likewise
+    last_status: str
 
-    def __init__(self, n, m, n_eq, P_mask, A_mask, settings=None, scaling='every_step'):
+    def __init__(self, n: int, m: int, n_eq: int, P_mask: np.ndarray, A_mask: np.ndarray,
+                 settings: Optional[Mapping[str, Any]] = None, scaling: str = 'every_step') -> None:
         self.n, self.m, self.n_eq = n, m, n_eq
         self.settings = dict(settings or {})
         if scaling not in SCALINGS:
             raise ValueError(f'QP scaling must be one of {SCALINGS}, got {scaling!r}')
         self.scaling = scaling
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget warm-start state (called at every episode start, for bit-for-bit reproducibility)."""
         self._prob = self._qp = None
 
-    def _fail(self, why):
+    def _fail(self, why: str) -> Tuple[np.ndarray, bool]:
         self.last_status = why
         self.reset()
         return np.full(self.n, np.nan), False
 
-    def solve(self, P, g, A, lb, ub):
+    def solve(self, P: np.ndarray, g: np.ndarray, A: np.ndarray, lb: np.ndarray,
+              ub: np.ndarray) -> Tuple[np.ndarray, bool]:
         raise NotImplementedError
 
 
@@ -83,7 +89,8 @@ class OsqpSolver(QPSolver):
 
     name = 'osqp'
 
-    def __init__(self, n, m, n_eq, P_mask, A_mask, settings=None, scaling='every_step'):
+    def __init__(self, n: int, m: int, n_eq: int, P_mask: np.ndarray, A_mask: np.ndarray,
+                 settings: Optional[Mapping[str, Any]] = None, scaling: str = 'every_step') -> None:
         super().__init__(n, m, n_eq, P_mask, A_mask, settings, scaling)
         import osqp
         import scipy.sparse as sp
@@ -113,7 +120,7 @@ class OsqpSolver(QPSolver):
         self._D, self._E, self._cD = np.ones(n), np.ones(m), np.ones(n)
         self._prob = None
 
-    def _equilibrate(self, P, g, A):
+    def _equilibrate(self, P: np.ndarray, g: np.ndarray, A: np.ndarray) -> None:
         """Compute this cold start's scaling (``cold_start``): OSQP's Ruiz factors of today's problem."""
         P = np.triu(P)
         D, E, c = ruiz(P + np.triu(P, 1).T, A, g, self._iterations)
@@ -121,7 +128,8 @@ class OsqpSolver(QPSolver):
         self._p_scale = c * D[self._pr] * D[self._pc]
         self._a_scale = E[self._ar] * D[self._ac]
 
-    def _load(self, P, g, A, lb, ub, with_P):
+    def _load(self, P: np.ndarray, g: np.ndarray, A: np.ndarray, lb: np.ndarray, ub: np.ndarray,
+              with_P: bool) -> bool:
         """Gather and scale the problem into the buffers OSQP reads; False if it is not finite (or a bound NaN)."""
         s = kernels.gather(A, self._ar, self._ac, self._a_scale, self._Ax)
         if with_P:
@@ -132,7 +140,8 @@ class OsqpSolver(QPSolver):
             return True
         return _well_formed(P, g, A, lb, ub)     # an overflowing sum of finite values is still finite
 
-    def _setup(self, P, g, A, lb, ub, **extra):
+    def _setup(self, P: np.ndarray, g: np.ndarray, A: np.ndarray, lb: np.ndarray, ub: np.ndarray,
+               **extra: Any) -> None:
         import osqp
         if self._own_scaling:
             self._equilibrate(P, g, A)
@@ -143,7 +152,7 @@ class OsqpSolver(QPSolver):
         self._prob.setup(self._Pcsc, self._g, self._Acsc, self._lb, self._ub, **dict(self._defaults, **extra))
         self._Px_set = self._Px.copy()
 
-    def _update(self):
+    def _update(self) -> None:
         """Update the data in place: P only if it changed (a constant P saves its copy).
 
         Calls the extension object of ``osqp.OSQP`` directly: its Python ``update`` costs tens of microseconds
@@ -157,14 +166,15 @@ class OsqpSolver(QPSolver):
             self._Px_set[:] = self._Px
             s.update_data_mat(P_x=self._Px, P_i=None, A_x=self._Ax, A_i=None)
 
-    def _run(self):
+    def _run(self) -> Tuple[int, np.ndarray]:
         """Solve; return the status and the (unscaled) solution, in a buffer of this solver's."""
         s = self._prob._solver
         s.solve()
         self._x_sum = kernels.scale_vector(s.solution.x, self._D, self._x)   # D is ones without cold_start
         return s.info.status_val, self._x
 
-    def solve(self, P, g, A, lb, ub):
+    def solve(self, P: np.ndarray, g: np.ndarray, A: np.ndarray, lb: np.ndarray,
+              ub: np.ndarray) -> Tuple[np.ndarray, bool]:
         try:
             if self._prob is None:
                 if not _well_formed(P, g, A, lb, ub):
@@ -195,13 +205,15 @@ class ProxqpSolver(QPSolver):
     name = 'proxqp'
     dense = True
 
-    def __init__(self, n, m, n_eq, P_mask, A_mask, settings=None, scaling='every_step'):
+    def __init__(self, n: int, m: int, n_eq: int, P_mask: np.ndarray, A_mask: np.ndarray,
+                 settings: Optional[Mapping[str, Any]] = None, scaling: str = 'every_step') -> None:
         super().__init__(n, m, n_eq, P_mask, A_mask, settings, scaling)
         self._qp = None
         self._eps = float(self.settings.get('eps_abs', 1e-5))
         self._max_iter = int(self.settings.get('max_iter', 1000))
 
-    def _init(self, P, g, Aeq, beq, C, cl, cu, max_iter):
+    def _init(self, P: np.ndarray, g: np.ndarray, Aeq: np.ndarray, beq: np.ndarray, C: np.ndarray, cl: np.ndarray,
+              cu: np.ndarray, max_iter: int) -> None:
         from proxsuite import proxqp
         self._qp = proxqp.dense.QP(self.n, self.n_eq, self.m - self.n_eq)
         self._qp.settings.eps_abs = self._eps
@@ -213,7 +225,8 @@ class ProxqpSolver(QPSolver):
         self._qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         self._qp.init(P, g, Aeq, beq, C, cl, cu)
 
-    def solve(self, P, g, A, lb, ub):
+    def solve(self, P: np.ndarray, g: np.ndarray, A: np.ndarray, lb: np.ndarray,
+              ub: np.ndarray) -> Tuple[np.ndarray, bool]:
         from proxsuite import proxqp
         e = self.n_eq
         if not _well_formed(P, g, A, lb, ub):
@@ -236,7 +249,7 @@ class ProxqpSolver(QPSolver):
         return x, bool(ok)
 
 
-def _well_formed(P, g, A, lb, ub):
+def _well_formed(P: np.ndarray, g: np.ndarray, A: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> bool:
     """Whether the matrices and the cost are finite and the bounds free of NaN (infinite bounds are fine).
 
     Fast path: a sum is finite only if every term is, and a sum of bounds is NaN only if a bound is NaN or
@@ -249,10 +262,10 @@ def _well_formed(P, g, A, lb, ub):
                 and not np.isnan(lb).any() and not np.isnan(ub).any())
 
 
-BACKENDS = {'osqp': OsqpSolver, 'proxqp': ProxqpSolver}
+BACKENDS: Dict[str, Type[QPSolver]] = {'osqp': OsqpSolver, 'proxqp': ProxqpSolver}
 
 
-def make_solver(name, *args, **kwargs):
+def make_solver(name: str, *args: Any, **kwargs: Any) -> QPSolver:
     """Build the backend called ``name`` ('osqp' or 'proxqp')."""
     try:
         cls = BACKENDS[name]

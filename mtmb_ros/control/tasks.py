@@ -11,18 +11,25 @@ velocity is ``J v``) and hands them with its views to one compiled function of :
 
 from functools import lru_cache, partial
 import math
+from typing import Any, Callable, Iterable, Optional, Tuple, Union
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import kernels
+from .config import WbcConfig
 from .constraints import friction_pyramid
+from .layout import QPArrays
+
+#: A frame's getters: its Jacobian, its classical acceleration (a ``pin.Motion``) and its pose (4 x 4).
+Getters = Tuple[Callable[[], np.ndarray], Callable[[], Any], Callable[[], np.ndarray]]
 
 
-def _kd(kp):
+def _kd(kp: float) -> float:
     return 2.0 * math.sqrt(kp)
 
 
-def _getters(pin, model, data, frame):
+def _getters(pin: Any, model: Any, data: Any, frame: int) -> Getters:
     """Bound getters of a frame's Jacobian and classical acceleration (local world-aligned), and of its pose."""
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     pose = data.oMf[frame]          # a reference into the data: it follows every kinematics update
@@ -32,19 +39,19 @@ def _getters(pin, model, data, frame):
 
 
 @lru_cache(maxsize=64)
-def _contact_frame_cached(n):
+def _contact_frame_cached(n: Tuple[float, ...]) -> np.ndarray:
     nrm = np.array(n)
     t1 = np.cross([0.0, 0.0, 1.0], nrm)
     t1 /= max(np.linalg.norm(t1), 1e-9)
     return np.column_stack([t1, np.cross(nrm, t1), nrm])
 
 
-def contact_frame(normal):
+def contact_frame(normal: Iterable[float]) -> np.ndarray:
     """Rotation whose columns are (wall tangent, up, normal): hand forces are expressed in it."""
     return _contact_frame_cached(tuple(normal))
 
 
-def rotation_xyz(rpy):
+def rotation_xyz(rpy: Iterable[float]) -> np.ndarray:
     """Return Rx(roll) Ry(pitch) Rz(yaw), D-Reflex's (Eigen AngleAxis) order for its contact orientations."""
     r, p, y = (float(a) for a in rpy)
     cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
@@ -54,7 +61,7 @@ def rotation_xyz(rpy):
     return Rx @ Ry @ Rz
 
 
-def com_weights(cfg):
+def com_weights(cfg: WbcConfig) -> Tuple[np.ndarray, np.ndarray]:
     """Return the CoM task's axes (those of nonzero weight) and their square-root weights."""
     w = math.sqrt(cfg.com_weight) * np.asarray(cfg.com_axes, dtype=float)
     axes = np.flatnonzero(w)
@@ -69,7 +76,7 @@ class FootContact:
     corner (which also keeps the centre of pressure inside the sole).
     """
 
-    def __init__(self, pin, model, data, qp, name, frame, cfg):
+    def __init__(self, pin: Any, model: Any, data: Any, qp: QPArrays, name: str, frame: int, cfg: WbcConfig) -> None:
         self.frame = frame
         self._jac, self._acc, self._pose = _getters(pin, model, data, frame)
         r, f = qp.rows[f'feet/{name}'], qp.cols[f'foot_forces/{name}']
@@ -91,13 +98,13 @@ class FootContact:
         qp.lb[fz] = cfg.foot_fmin / 4
         qp.ub[fz] = cfg.foot_fmax / 4
 
-    def set_reference(self, pose):
+    def set_reference(self, pose: Any) -> None:
         """Hold the sole at ``pose`` (SE3), cached as plain arrays (an SE3 attribute read costs about 0.5 us)."""
         self.ref = pose
         self._p = pose.translation.copy()
         self._R = pose.rotation.copy()
 
-    def update(self, q, v):
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
         J6, H = self._jac(), self._pose()
         kernels.local_wrench_map(J6, H, self._G, self._JcT)
         kernels.rigid_rows(J6, H, self._p, self._R, v, self._acc().vector, self.kp, self._kd, self._e, self._A,
@@ -122,7 +129,7 @@ class Hand:
     of the switch to contact with the contact's weight and gain (its 6-D contact, reset to the touching pose).
     """
 
-    def __init__(self, pin, model, data, qp, name, frame, cfg):
+    def __init__(self, pin: Any, model: Any, data: Any, qp: QPArrays, name: str, frame: int, cfg: WbcConfig) -> None:
         self.frame = frame
         self._jac, self._acc, self._pose = _getters(pin, model, data, frame)
         self._zero3 = np.zeros(3)
@@ -141,6 +148,8 @@ class Hand:
         friction_pyramid(qp, qp.rows[f'hand_friction/{name}'], f, cfg.hand_mu)
         box = qp.rows[f'hand_force/{name}']
         self._lb_f, self._ub_f, self._g = qp.lb[box], qp.ub[box], qp.g[f]
+        self._fmin: Union[np.ndarray, Tuple[float, float, float]]     # per corner (rigid) or per axis (point)
+        self._fmax: Union[np.ndarray, Tuple[float, float, float]]
         if self.rigid:
             # One normal bound per corner; the tangents follow (a pyramid with a zero normal is a zero force).
             for j in range(4):
@@ -157,10 +166,10 @@ class Hand:
             qp.A[box, f] = np.eye(3)
             self._fmin, self._fmax = (-np.inf, -np.inf, cfg.hand_fmin), (np.inf, np.inf, cfg.hand_fmax)
             self._push_g = -cfg.force_reg * np.array([0.0, 0.0, cfg.hand_push])
-        self._rows_set = None          # contact state the force rows were last set for
+        self._rows_set: Optional[bool] = None    # contact state the force rows were last set for
         self.reset(np.zeros(3))
 
-    def reset(self, pos, rot=None):
+    def reset(self, pos: np.ndarray, rot: Optional[np.ndarray] = None) -> None:
         """Free, tracking ``pos`` at rest (and the orientation ``rot``, a world rotation, when oriented)."""
         self.ref, self.vref, self.aref = pos.copy(), np.zeros(3), np.zeros(3)
         self.contact = False
@@ -169,11 +178,11 @@ class Hand:
         self.set_orientation(rot, rot)
         self.set_normal(np.array([0.0, 1.0, 0.0]))
 
-    def set_orientation(self, rot_ref, contact_rot_ref):
+    def set_orientation(self, rot_ref: ArrayLike, contact_rot_ref: ArrayLike) -> None:
         """Set the orientation held while free and the one held in contact (world rotations)."""
         self.rot_ref, self.contact_rot_ref = np.array(rot_ref, dtype=float), np.array(contact_rot_ref, dtype=float)
 
-    def set_normal(self, normal):
+    def set_normal(self, normal: np.ndarray) -> None:
         """Set the contact normal (unit, toward the robot) and the contact frame built on it."""
         self.normal = normal
         self._R = contact_frame(normal)
@@ -183,7 +192,7 @@ class Hand:
                 G[:3, 3 * j:3 * j + 3] = R
                 G[3:, 3 * j:3 * j + 3] = np.array([[0.0, -c[2], c[1]], [c[2], 0.0, -c[0]], [-c[1], c[0], 0.0]]) @ R
 
-    def update(self, q, v):
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
         J6, H, drift = self._jac(), self._pose(), self._acc().vector
         if self.rigid:
             self._update_rigid(J6, H, v, drift)
@@ -200,7 +209,7 @@ class Hand:
         if self.contact != self._rows_set:       # the force bounds change with the contact only
             self._set_force_rows()
 
-    def _update_orientation(self, J6, H, v, drift):
+    def _update_orientation(self, J6: np.ndarray, H: np.ndarray, v: np.ndarray, drift: np.ndarray) -> None:
         # World-frame rotation error, as the torso task's: the start pose's while free, the switch's in contact.
         if self.contact:
             kernels.orientation_task(J6, self.contact_rot_ref, H, v, drift, self.contact_kp, self._contact_kd,
@@ -209,7 +218,7 @@ class Hand:
             kernels.orientation_task(J6, self.rot_ref, H, v, drift, self.kp, self._kd, self._w_rot, self._J_rot,
                                      self._r_rot)
 
-    def _update_rigid(self, J6, H, v, drift):
+    def _update_rigid(self, J6: np.ndarray, H: np.ndarray, v: np.ndarray, drift: np.ndarray) -> None:
         """Rigid contact: its 6 motion rows are equalities toward the contact pose; free: a free hand's tasks."""
         np.matmul(J6.T, self._G, out=self._JcT)
         if not self.contact:               # its motion rows were freed at the switch (_set_force_rows)
@@ -226,7 +235,7 @@ class Hand:
                 self._J_rot[:] = 0.0
                 self._r_rot[:] = 0.0
 
-    def _set_force_rows(self):
+    def _set_force_rows(self) -> None:
         if self.contact:
             self._lb_f[:] = self._fmin
             self._ub_f[:] = self._fmax
@@ -243,7 +252,7 @@ class Hand:
 class ComTask:
     """The centre of mass held at its reference on the weighted axes (xy by default)."""
 
-    def __init__(self, pin, model, data, qp, cfg):
+    def __init__(self, pin: Any, model: Any, data: Any, qp: QPArrays, cfg: WbcConfig) -> None:
         self._data = data
         # Its velocity and drift from the zero-acceleration pass (no second kinematics pass).
         self._com = partial(pin.centerOfMass, model, data, pin.KinematicLevel.ACCELERATION, False)
@@ -253,7 +262,7 @@ class ComTask:
         self.kp, self._kd = cfg.com_kp, _kd(cfg.com_kp)
         self.ref = np.zeros(3)
 
-    def update(self, q, v):
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
         self._com()
         d = self._data
         kernels.com_task(d.com[0], d.vcom[0], d.acom[0], self.ref, d.Jcom, self.axes, self._w, self.kp, self._kd,
@@ -263,7 +272,7 @@ class ComTask:
 class TorsoTask:
     """The torso's orientation held at its reference."""
 
-    def __init__(self, pin, model, data, qp, frame, cfg):
+    def __init__(self, pin: Any, model: Any, data: Any, qp: QPArrays, frame: int, cfg: WbcConfig) -> None:
         self.frame = frame
         self._jac, self._acc, self._pose = _getters(pin, model, data, frame)
         tr = qp.task_rows['torso']
@@ -271,11 +280,11 @@ class TorsoTask:
         self.kp, self._kd, self._w = cfg.torso_kp, _kd(cfg.torso_kp), math.sqrt(cfg.torso_weight)
         self.set_reference(np.eye(3))
 
-    def set_reference(self, R):
+    def set_reference(self, R: np.ndarray) -> None:
         """Hold the torso at rotation ``R`` (world)."""
         self.ref = R
 
-    def update(self, q, v):
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
         if not self._w:
             return          # weight 0 (D-Reflex's): the layout gives it no rows
         kernels.orientation_task(self._jac(), self.ref, self._pose(), v, self._acc().vector, self.kp, self._kd,
@@ -290,13 +299,13 @@ class MomentumTask:
     ``computeCentroidalMomentumTimeVariation`` when this task is on.
     """
 
-    def __init__(self, data, qp, cfg):
+    def __init__(self, data: Any, qp: QPArrays, cfg: WbcConfig) -> None:
         self._data = data
         tr = qp.task_rows['momentum']
         self._J, self._r = qp.task_J[tr], qp.task_r[tr]
         self.kp, self._w = cfg.momentum_kp, math.sqrt(cfg.momentum_weight)
 
-    def update(self, q, v):
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
         d = self._data
         kernels.momentum_task(d.Ag, d.hg.vector, d.dhg.vector, self.kp, self._w, self._J, self._r)
 
@@ -304,11 +313,11 @@ class MomentumTask:
 class PostureTask:
     """Joints toward the reference posture: the diagonal of P (constant, ``weights``) and the gradient g."""
 
-    def __init__(self, qp, weights, cfg):
+    def __init__(self, qp: QPArrays, weights: np.ndarray, cfg: WbcConfig) -> None:
         self.weights = weights
         self._g = qp.g[qp.cols['dv']][6:]
         self.kp, self._kd = cfg.posture_kp, _kd(cfg.posture_kp)
         self.ref = np.zeros(len(weights))
 
-    def update(self, q, v):
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
         kernels.posture_gradient(q, v, self.ref, self.weights, self.kp, self._kd, self._g)

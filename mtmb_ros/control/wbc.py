@@ -27,12 +27,15 @@ Every public method works on plain numpy arrays; nothing here imports ROS.
 """
 
 from time import perf_counter
+from typing import Any, Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from mtmb_ros.robot.model import build_pin_model, HAND_FRAMES, HEAD_BODY, RobotDescription, TORSO_BODY
 from .config import WbcConfig
 from .constraints import Dynamics, JointLimits
-from .layout import Blocks, QPArrays
+from .layout import Block, Blocks, QPArrays
 from .qp import BACKENDS, make_solver
 from .tasks import com_weights, ComTask, FootContact, Hand, MomentumTask, PostureTask, rotation_xyz, TorsoTask
 
@@ -44,9 +47,8 @@ MIRROR_Y = np.diag([1.0, -1.0, 1.0])      # the left side's image of a right-sid
 class WholeBodyController:
     """One controller instance; reuse it across episodes with :meth:`reset` / :meth:`set_state`."""
 
-    def __init__(self, desc, config=None):
+    def __init__(self, desc: RobotDescription, config: Optional[WbcConfig] = None) -> None:
         import pinocchio as pin
-        from mtmb_ros.robot.model import build_pin_model, HAND_FRAMES, HEAD_BODY, TORSO_BODY
         self._pin = pin
         self.cfg = c = config or WbcConfig()
         self.cfg.validate()
@@ -92,8 +94,8 @@ class WholeBodyController:
         self.torso = TorsoTask(*ctx, m.getFrameId(TORSO_BODY), c)
         self.momentum = MomentumTask(self.data, qp, c) if self.n_mom else None
         self.posture = PostureTask(qp, posture_w, c)
-        self.blocks = [*self.feet, *self.hands, self.dynamics, self.limits, self.com, self.torso,
-                       *([self.momentum] if self.momentum else []), self.posture]
+        self.blocks: List[Block] = [*self.feet, *self.hands, self.dynamics, self.limits, self.com, self.torso,
+                                    *([self.momentum] if self.momentum else []), self.posture]
         self._zero_a = np.zeros(self.nv)
         # Constant part of the cost: posture and dv regularisation, force regularisation (diagonal).
         self._P_diag = np.concatenate([np.zeros(6), posture_w, np.full(self.nf, c.force_reg),
@@ -109,15 +111,14 @@ class WholeBodyController:
         self.solver = make_solver(c.backend, self.nx, self.m_rows, self.n_eq, P_mask, A_mask, c.qp_settings,
                                   c.qp_scaling)
         self.solver.constant_P = self.lifted      # lifted: P is the constant diagonal set above
-        self.q = None
+        self.q: np.ndarray = None  # type: ignore[assignment]  # None until reset(), which every use follows
         self.v = np.zeros(self.nv)
         self.dv = np.zeros(self.nv)
         self.tau = np.zeros(self.n)
         self.solution = np.zeros(self.nx)     # the last step's QP solution (dv, contact forces, residuals)
 
-    # ----------------------------------------------------------------------------------------------------
-    # Set-up
-    def _layout(self):
+    # ---- Set-up ----------------------------------------------------------------------------------------
+    def _layout(self) -> Tuple[Blocks, Blocks, Blocks]:
         """Named blocks of A's rows, of x, and of the task rows (the order is the QP's)."""
         nv, n = self.model.nv, self.n
         tasks = Blocks()
@@ -148,7 +149,7 @@ class WholeBodyController:
         cols.add('residuals', ne)
         return rows, cols, tasks
 
-    def _sparsity(self):
+    def _sparsity(self) -> Tuple[np.ndarray, np.ndarray]:
         """Structural patterns of P and A: the union of nonzeros over a few random states (generic)."""
         pin = self._pin
         rng = np.random.default_rng(0)
@@ -174,9 +175,8 @@ class WholeBodyController:
         P_mask |= np.eye(self.nx, dtype=bool)
         return P_mask, A_mask
 
-    # ----------------------------------------------------------------------------------------------------
-    # State
-    def reset(self, q, v=None):
+    # ---- State -----------------------------------------------------------------------------------------
+    def reset(self, q: ArrayLike, v: Optional[ArrayLike] = None) -> None:
         """Start from pin configuration ``q``: every reference is set to the current pose, hands free."""
         pin = self._pin
         self.q = np.array(q, dtype=float)
@@ -192,7 +192,7 @@ class WholeBodyController:
         self.posture.ref = self.q[7:].copy()
         self.solver.reset() if hasattr(self, 'solver') else None
 
-    def get_state(self):
+    def get_state(self) -> Dict[str, Any]:
         """Everything that determines the future of the controller (copies), for fault-time snapshots."""
         hs = self.hands
         return {
@@ -206,7 +206,7 @@ class WholeBodyController:
             'hand_rot_ref': [(h.rot_ref.copy(), h.contact_rot_ref.copy()) for h in hs],
         }
 
-    def set_state(self, s):
+    def set_state(self, s: Mapping[str, Any]) -> None:
         """Restore a :meth:`get_state` snapshot; the QP solver starts cold (reproducible episodes)."""
         pin = self._pin
         self.q, self.v = s['q'].copy(), s['v'].copy()
@@ -223,13 +223,13 @@ class WholeBodyController:
         self.solver.reset()
         self.relaxed_steps = 0
 
-    def checkpoint(self):
+    def checkpoint(self) -> Tuple[Any, ...]:
         """Copy what a control step changes (open loop, no contact switch in between), for :meth:`rollback`."""
         hs = self.hands
         return (self.q.copy(), self.v.copy(), [h.ref.copy() for h in hs], [h.vref.copy() for h in hs],
                 [h.aref.copy() for h in hs], self.relaxed_steps, [h.contact for h in hs])
 
-    def rollback(self, cp):
+    def rollback(self, cp: Tuple[Any, ...]) -> None:
         """Go back to a :meth:`checkpoint` taken in the same episode; the QP restarts cold.
 
         Exact only when the next step switches a hand to contact (which restarts the QP cold as well): that is
@@ -244,14 +244,16 @@ class WholeBodyController:
         self.relaxed_steps = relaxed
         self.solver.reset()
 
-    def set_hand_target(self, hand, pos, vel=None, acc=None):
+    def set_hand_target(self, hand: str, pos: ArrayLike, vel: Optional[ArrayLike] = None,
+                        acc: Optional[ArrayLike] = None) -> None:
         """Track world position ``pos`` (with optional reference velocity and acceleration) with ``hand``."""
         h = self.hands[HANDS.index(hand)]
         h.ref[:] = pos
         h.vref[:] = 0.0 if vel is None else vel
         h.aref[:] = 0.0 if acc is None else acc
 
-    def set_hand_contact(self, hand, normal, ref=None, rot=None):
+    def set_hand_contact(self, hand: str, normal: ArrayLike, ref: Optional[ArrayLike] = None,
+                         rot: Optional[ArrayLike] = None) -> None:
         """Switch ``hand`` to a unilateral contact; ``normal`` points to the robot.
 
         The contact is held at ``ref`` (world), or at the hand's current model position when None, and (rigid or
@@ -271,7 +273,7 @@ class WholeBodyController:
         # computed steps ahead (rollback) answer a touch exactly as a step-by-step one does.
         self.solver.reset()
 
-    def reflex_rotation(self, hand):
+    def reflex_rotation(self, hand: str) -> Optional[np.ndarray]:
         """Return the world orientation of ``hand``'s reflex contact (``hand_reflex_rpy``), or None when unset.
 
         D-Reflex's convention, R = Rx(roll) Ry(pitch) Rz(yaw), for the right hand; the left hand gets the mirror
@@ -283,7 +285,7 @@ class WholeBodyController:
         R = rotation_xyz(rpy)
         return MIRROR_Y @ R @ MIRROR_Y if hand == 'left' else R
 
-    def move_hand_contact(self, hand):
+    def move_hand_contact(self, hand: str) -> None:
         """Move the reference of ``hand``'s contact to its current model position (its first wall touch).
 
         The QP restarts cold, as at a contact switch (same reason: exact rollbacks, see :meth:`set_hand_contact`).
@@ -296,37 +298,35 @@ class WholeBodyController:
         h.set_orientation(h.rot_ref, rot)        # D-Reflex: the contact reference becomes the touching pose
         self.solver.reset()
 
-    def _model_hand_pose(self, h):
+    def _model_hand_pose(self, h: int) -> Tuple[np.ndarray, np.ndarray]:
         # Its own data: the step's kinematics (head height, hand positions) must stay as the QP saw them.
         self._pin.framesForwardKinematics(self.model, self._contact_data, self.q)
         pose = self._contact_data.oMf[self._hf[h]]
         return pose.translation.copy(), pose.rotation.copy()
 
-    def in_contact(self, hand):
+    def in_contact(self, hand: str) -> bool:
         return self.hands[HANDS.index(hand)].contact
 
-    def hand_position(self, hand):
+    def hand_position(self, hand: str) -> np.ndarray:
         """World position of ``hand`` in the controller's own model."""
         return self.data.oMf[self._hf[HANDS.index(hand)]].translation.copy()
 
     @property
-    def head_height(self):
+    def head_height(self) -> float:
         return float(self._head_pose.translation[2])
 
     @property
-    def base_height(self):
+    def base_height(self) -> float:
         return float(self.q[2])
 
-    def joint_positions(self):
+    def joint_positions(self) -> np.ndarray:
         """Joint positions in description order (the position-servo targets)."""
         return self.q[self.q_idx]
 
-    # ----------------------------------------------------------------------------------------------------
-    # Control step
-    def _build(self):
-        # Called at every control period: the model's data brought to the step's state, then every task and
-        # constraint fills its blocks in place (no per-step allocation beyond Pinocchio's own returns, see
-        # bench/control_step.py).
+    # ---- Control step ----------------------------------------------------------------------------------
+    def _build(self) -> None:
+        # Called at every control period: the model's data brought to the step's state, then every task and constraint
+        # fills its blocks in place (no per-step allocation beyond Pinocchio's own returns, see bench/control_step.py).
         pin, model, data, q, v = self._pin, self.model, self.data, self.q, self.v
         prof = self.profile
         if prof:
@@ -357,7 +357,7 @@ class WholeBodyController:
         if prof:
             self.timing[1] += perf_counter() - tp1
 
-    def step(self, q_meas=None, v_meas=None):
+    def step(self, q_meas: Optional[ArrayLike] = None, v_meas: Optional[ArrayLike] = None) -> bool:
         """One control period. Returns True on success; False if the QP failed (the state is then unchanged).
 
         In closed loop, ``q_meas`` / ``v_meas`` are the robot's state in Pinocchio convention.
@@ -392,7 +392,7 @@ class WholeBodyController:
         self.q = pin.integrate(self.model, self.q, c.dt * self.v)
         return True
 
-    def torques(self):
+    def torques(self) -> np.ndarray:
         """Joint torques of the last step, in description order: tau = M_a dv + h_a - J_a' f (actuated rows)."""
         M, nv, nc, x = self.data.M, self.nv, self.nv + self.nf, self.solution
         M[self._tril] = M.T[self._tril]       # _build completes only the rows it needs

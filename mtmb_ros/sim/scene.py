@@ -9,8 +9,10 @@ in these coordinates; the controller's target lies ``target_offset`` in front of
 
 from dataclasses import dataclass
 import math
+from typing import Any, Sequence, Tuple, Union
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True)
@@ -19,10 +21,10 @@ class Wall:
 
     distance: float
     angle: float
-    size: tuple = (5.0, 0.05, 2.0)       # length (along t), thickness (along n), height
+    size: Tuple[float, float, float] = (5.0, 0.05, 2.0)       # length (along t), thickness (along n), height
     center_z: float = 1.1
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         vals = (self.distance, self.angle, self.center_z) + tuple(self.size)
         if not all(math.isfinite(v) for v in vals):
             raise ValueError(f'wall parameters must be finite, got {self}')
@@ -32,44 +34,45 @@ class Wall:
             raise ValueError(f'impossible wall: it goes below the floor ({self.center_z} m, height {self.size[2]})')
 
     @property
-    def center(self):
+    def center(self) -> np.ndarray:
         return np.array([self.distance * math.sin(self.angle), -self.distance * math.cos(self.angle),
                          self.center_z])
 
     @property
-    def tangent(self):
+    def tangent(self) -> np.ndarray:
         """Return the unit vector along the wall (its X axis)."""
         return np.array([math.cos(self.angle), math.sin(self.angle), 0.0])
 
     @property
-    def normal(self):
+    def normal(self) -> np.ndarray:
         """Return the unit normal of the wall's face that looks at the robot."""
         return np.array([-math.sin(self.angle), math.cos(self.angle), 0.0])
 
     @property
-    def quat_wxyz(self):
+    def quat_wxyz(self) -> np.ndarray:
         return np.array([math.cos(self.angle / 2), 0.0, 0.0, math.sin(self.angle / 2)])
 
-    def to_world(self, x, z, offset=0.0):
+    def to_world(self, x: float, z: float, offset: float = 0.0) -> np.ndarray:
         """World point at wall coordinates (x, z), ``offset`` m in front of the mid-plane toward the robot."""
         c = self.center
         p = c + x * self.tangent + offset * self.normal
         p[2] = z
         return p
 
-    def to_wall(self, p):
+    def to_wall(self, p: ArrayLike) -> np.ndarray:
         """Wall coordinates (X, Z) of world point(s) ``p`` (..., 3)."""
         p = np.asarray(p, dtype=float)
         x = (p[..., :2] - self.center[:2]) @ self.tangent[:2]
         return np.stack([x, p[..., 2]], axis=-1)
 
-    def distance_to_face(self, p):
+    def distance_to_face(self, p: ArrayLike) -> Union[float, np.ndarray]:
         """Signed distance of world point(s) to the wall's robot-side face (> 0 on the robot's side)."""
         p = np.asarray(p, dtype=float)
         return (p[..., :2] - self.center[:2]) @ self.normal[:2] - self.size[1] / 2
 
 
-def add_floor_and_wall(spec, friction=(1.0, 0.005, 0.0001), solref=(0.02, 1.0)):
+def add_floor_and_wall(spec: Any, friction: Sequence[float] = (1.0, 0.005, 0.0001),
+                       solref: Sequence[float] = (0.02, 1.0)) -> Any:
     """Add the floor plane and a wall box (placed later with :func:`place_wall`) to a Talos ``MjSpec``."""
     import mujoco
     world = spec.worldbody
@@ -84,7 +87,7 @@ def add_floor_and_wall(spec, friction=(1.0, 0.005, 0.0001), solref=(0.02, 1.0)):
     return spec
 
 
-def place_wall(model, data, wall):
+def place_wall(model: Any, data: Any, wall: Wall) -> None:
     """Move the wall of a compiled model to ``wall`` (its size too); takes effect at the next ``mj_forward``."""
     gid = model.geom('wall').id
     model.geom_size[gid] = np.asarray(wall.size) / 2

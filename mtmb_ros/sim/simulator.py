@@ -17,16 +17,21 @@ Contacts are classified with a lookup table over geom pairs, in one compiled pas
 
 import copy
 from dataclasses import dataclass, fields, replace
+from typing import Any, Dict, List, Mapping, Optional, Tuple, TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from mtmb_ros.params import from_mapping
 from mtmb_ros.robot import faults as faults_mod
-from mtmb_ros.robot.model import build_mj_spec, FOOT_BODIES, HAND_FRAMES, HEAD_BODY, load_description
+from mtmb_ros.robot.model import build_mj_spec, FOOT_BODIES, HAND_FRAMES, HEAD_BODY, load_description, RobotDescription
 from mtmb_ros.scenario import result
-from mtmb_ros.sim.scene import add_floor_and_wall, place_wall
+from mtmb_ros.sim.scene import add_floor_and_wall, place_wall, Wall
 from mtmb_ros.sim.step_checks import (all_finite, contact_bits, FLOOR_BITS, REACH_ARM, ROBOT_BITS, skip_far_wall_pairs,
                                       WALL_BITS)
+
+if TYPE_CHECKING:
+    from mtmb_ros.control.wbc import WholeBodyController
 
 # Geom classes.
 OTHER, FLOOR, WALL, FOOT, GRIPPER_R, GRIPPER_L, ARM, BODY = range(8)
@@ -35,7 +40,7 @@ OK, GOOD_RIGHT, GOOD_LEFT, SELF, WALL_BAD, FALL = 0, 1, 2, 3, 4, 5
 EVENT_STATUS = {SELF: result.SELF_COLLISION, WALL_BAD: result.FORBIDDEN_WALL_CONTACT, FALL: result.FALL}
 
 
-def _pair_table():
+def _pair_table() -> np.ndarray:
     t = np.zeros((8, 8), dtype=np.int8)
     robot = (FOOT, GRIPPER_R, GRIPPER_L, ARM, BODY)
     for a in robot:
@@ -63,18 +68,19 @@ class SimConfig:
     kp: float = 5000.0
     kv: float = 50.0
     joint_damping: float = 0.0
-    friction: tuple = (1.0, 0.005, 0.0001)
-    solref: tuple = (0.02, 1.0)
-    lock_solref: tuple = (0.004, 1.0)
+    friction: Tuple[float, float, float] = (1.0, 0.005, 0.0001)
+    solref: Tuple[float, float] = (0.02, 1.0)
+    lock_solref: Tuple[float, float] = (0.004, 1.0)
     height_gap: float = 0.4
     self_contacts: bool = False            # robot bodies collide with each other (False: D-Reflex's DART)
 
     @classmethod
-    def from_dict(cls, d):
+    def from_dict(cls, d: Optional[Mapping[str, Any]]) -> 'SimConfig':
         """Build from a mapping (a config section); unknown keys and bad values raise ``ValueError``."""
-        return from_mapping(cls, d, 'simulation')
+        cfg: SimConfig = from_mapping(cls, d, 'simulation')
+        return cfg
 
-    def validate(self):
+    def validate(self) -> None:
         if not 0 < self.timestep <= 0.01:
             raise ValueError(f'physics timestep must be in (0, 0.01] s, got {self.timestep}')
         ratio = self.control_dt / self.timestep
@@ -88,17 +94,17 @@ class SimConfig:
             raise ValueError(f'simulation.self_contacts must be true or false, got {self.self_contacts!r}')
 
     @property
-    def substeps(self):
+    def substeps(self) -> int:
         return int(round(self.control_dt / self.timestep))
 
-    def key(self):
+    def key(self) -> Tuple[Any, ...]:
         return tuple(getattr(self, f.name) for f in fields(self))
 
 
-_MODEL_CACHE = {}
+_MODEL_CACHE: Dict[Tuple[Any, ...], Any] = {}
 
 
-def compiled_model(cfg, fault_set=None):
+def compiled_model(cfg: SimConfig, fault_set: Optional[faults_mod.FaultSet] = None) -> Any:
     """Return the compiled MuJoCo model for a fault configuration (compiled once per process, then cached)."""
     import mujoco
     fault_set = fault_set or faults_mod.FaultSet()
@@ -118,7 +124,7 @@ def compiled_model(cfg, fault_set=None):
     return _MODEL_CACHE[key]
 
 
-def detection_model(cfg, fault_set=None):
+def detection_model(cfg: SimConfig, fault_set: Optional[faults_mod.FaultSet] = None) -> Any:
     """Return the model that detects robot-robot contacts for ``cfg`` without physical self-contacts.
 
     The self-contact model of the same fault set (so the same joints, bodies and SRDF excludes), with the floor
@@ -145,14 +151,15 @@ class RobotState:
     q: np.ndarray              # joint positions, description order
     v: np.ndarray              # joint velocities, description order
 
-    def copy(self):
+    def copy(self) -> 'RobotState':
         return RobotState(self.time, self.base_qpos.copy(), self.base_qvel.copy(), self.q.copy(), self.v.copy())
 
 
 class Simulator:
     """One MuJoCo Talos, optionally damaged; reused across episodes with :meth:`load`."""
 
-    def __init__(self, cfg=None, fault_set=None, detect_self=False):
+    def __init__(self, cfg: Optional[SimConfig] = None, fault_set: Optional[faults_mod.FaultSet] = None,
+                 detect_self: bool = False) -> None:
         import mujoco
         self._mj = mujoco
         self.cfg = cfg or SimConfig()
@@ -162,7 +169,7 @@ class Simulator:
         self.model = compiled_model(self.cfg, self.faults)
         self.data = mujoco.MjData(self.model)
         # Robot-robot contacts without their forces (see the module docstring); None: not looked for.
-        self._detect = None
+        self._detect: Optional[Tuple[Any, Any]] = None
         if detect_self and not self.cfg.self_contacts:
             dm = detection_model(self.cfg, self.faults)
             self._detect = (dm, mujoco.MjData(dm))
@@ -198,16 +205,16 @@ class Simulator:
         self._hand_body = {h: m.body(b).id for h, b in HAND_FRAMES.items()}
         self._head = m.body(HEAD_BODY).id
         self._base = m.body('base_link').id
-        self.wall = None
+        self.wall: Optional[Wall] = None
 
-    def _has(self, kind, name):
+    def _has(self, kind: str, name: str) -> bool:
         try:
             getattr(self.model, kind)(name)
             return True
         except KeyError:
             return False
 
-    def _classify_geoms(self):
+    def _classify_geoms(self) -> np.ndarray:
         m = self.model
         cls = np.full(m.ngeom, BODY, dtype=np.int8)
         for g in range(m.ngeom):
@@ -230,11 +237,11 @@ class Simulator:
         return cls
 
     # ----------------------------------------------------------------------------------------------------
-    def set_wall(self, wall):
+    def set_wall(self, wall: Wall) -> None:
         self.wall = wall
         place_wall(self.model, self.data, wall)
 
-    def load(self, state, ctrl=None):
+    def load(self, state: RobotState, ctrl: Optional[ArrayLike] = None) -> None:
         """Reset the simulation to ``state`` (joints missing from this model are skipped)."""
         mj, d = self._mj, self.data
         mj.mj_resetData(self.model, d)
@@ -255,7 +262,7 @@ class Simulator:
         if self._detect is not None:
             self._detect[1].qpos[:] = d.qpos        # d.contact is of this pose until the next step
 
-    def state(self):
+    def state(self) -> RobotState:
         """Return the current :class:`RobotState` (NaN for joints this model does not have)."""
         d = self.data
         q = np.full(self.desc.n_joints, np.nan)
@@ -264,11 +271,11 @@ class Simulator:
         v[self.present] = d.qvel[self._vadr]
         return RobotState(float(d.time), d.qpos[:7].copy(), d.qvel[:6].copy(), q, v)
 
-    def set_targets(self, u):
+    def set_targets(self, u: ArrayLike) -> None:
         """Position targets (position mode) or torques (torque mode), description order."""
         self.data.ctrl[:] = u if self._all_present else np.asarray(u)[self.present]
 
-    def step(self):
+    def step(self) -> None:
         """Advance one control period."""
         mj, m, d = self._mj, self.model, self.data
         for k in range(self._substeps):
@@ -279,7 +286,7 @@ class Simulator:
                 self._detect[1].qpos[:] = d.qpos
             mj.mj_step(m, d)
 
-    def _skip_far_wall_pairs(self):
+    def _skip_far_wall_pairs(self) -> None:
         """Robot-wall pairs that cannot touch at the next step are left out of its collision pass (exact).
 
         Testing a mesh against the wall's box costs MuJoCo about 20 us a step whether they touch or not; a
@@ -288,18 +295,19 @@ class Simulator:
         skip_far_wall_pairs(*self._wall_args)
 
     @property
-    def sees_self_contacts(self):
+    def sees_self_contacts(self) -> bool:
         """Say whether robot-robot contacts are seen: physical ones, or detected ones (``detect_self``)."""
         return self.cfg.self_contacts or self._detect is not None
 
-    def detected_self_contacts(self):
+    def detected_self_contacts(self) -> int:
         """Run the detection pass (``detect_self``) on the pose of ``data.contact``; return its contact count."""
+        assert self._detect is not None, 'a simulator made without detect_self has no detection pass'
         dm, dd = self._detect
         self._mj.mj_kinematics(dm, dd)
         self._mj.mj_collision(dm, dd)
         return dd.ncon
 
-    def contact_event(self):
+    def contact_event(self) -> Tuple[int, bool, bool]:
         """Worst pair event of the current contacts, and which grippers touch the wall: (code, right, left)."""
         d = self.data
         code = OK
@@ -311,7 +319,7 @@ class Simulator:
         return (max(code, bits.bit_length() - 1), bool(bits & (1 << GOOD_RIGHT)),
                 bool(bits & (1 << GOOD_LEFT)))
 
-    def contact_names(self, code):
+    def contact_names(self, code: int) -> List[Tuple[str, str]]:
         """Body pairs of the current contacts with event ``code`` (for the episode's event details)."""
         m, d = self.model, self.data
         if code == SELF and self._detect is not None:
@@ -323,22 +331,22 @@ class Simulator:
                 out.append((m.body(m.geom_bodyid[g1]).name, m.body(m.geom_bodyid[g2]).name))
         return out
 
-    def hand_position(self, hand):
+    def hand_position(self, hand: str) -> np.ndarray:
         return self.data.xpos[self._hand_body[hand]].copy()
 
     @property
-    def head_height(self):
+    def head_height(self) -> float:
         return float(self.data.xpos[self._head][2])
 
     @property
-    def base_height(self):
+    def base_height(self) -> float:
         return float(self.data.xpos[self._base][2])
 
-    def finite(self):
+    def finite(self) -> bool:
         return bool(all_finite(self._qpos, self._qvel))
 
 
-def measured_pin_state(state, ctl):
+def measured_pin_state(state: RobotState, ctl: 'WholeBodyController') -> Tuple[np.ndarray, np.ndarray]:
     """Return a :class:`RobotState` in the controller's (Pinocchio) convention, for closed-loop control.
 
     A pure function of the state's arrays, so that the same state gives the same (q, v) in-process and on
@@ -360,7 +368,7 @@ def measured_pin_state(state, ctl):
     return q, v
 
 
-def pin_to_robot_state(ctl, t):
+def pin_to_robot_state(ctl: 'WholeBodyController', t: float) -> RobotState:
     """Return a :class:`RobotState` with the controller's own configuration (used to start from its pose)."""
     q = ctl.q
     x, y, z, w = q[3:7]
@@ -368,12 +376,12 @@ def pin_to_robot_state(ctl, t):
                       np.zeros(ctl.n))
 
 
-def height_mismatch(sim, ctl):
+def height_mismatch(sim: Simulator, ctl: 'WholeBodyController') -> float:
     """Largest gap between the simulated and the model head / base heights (m)."""
     return max(abs(sim.head_height - ctl.head_height), abs(sim.base_height - ctl.base_height))
 
 
-def half_sitting_state(desc, t=0.0):
+def half_sitting_state(desc: RobotDescription, t: float = 0.0) -> RobotState:
     """Return the SRDF half-sitting pose at rest, feet on the floor."""
     return RobotState(t, np.array([0, 0, desc.base_height, 1, 0, 0, 0.0]), np.zeros(6),
                       desc.half_sitting.copy(), np.zeros(desc.n_joints))

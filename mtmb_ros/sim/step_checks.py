@@ -11,7 +11,7 @@ import numpy as np
 
 
 @njit(cache=True)
-def contact_bits(geom, pair_bits):
+def contact_bits(geom: np.ndarray, pair_bits: np.ndarray) -> int:
     """OR of ``pair_bits[g1, g2]`` (``1 << event``) over the contacts' geom pairs."""
     b = 0
     for k in range(geom.shape[0]):
@@ -27,8 +27,9 @@ REACH_ARM = 2.5         # m: bound on a robot point's distance from any of its j
 
 
 @njit(cache=True)
-def skip_far_wall_pairs(geom_xpos, geom_rbound, robot, wall_pos, wall_mat, wall_half, qvel, dt, arm, contype,
-                        conaffinity):
+def skip_far_wall_pairs(geom_xpos: np.ndarray, geom_rbound: np.ndarray, robot: np.ndarray, wall_pos: np.ndarray,
+                        wall_mat: np.ndarray, wall_half: np.ndarray, qvel: np.ndarray, dt: float, arm: float,
+                        contype: np.ndarray, conaffinity: np.ndarray) -> None:
     """Switch off the wall pairs of the robot geoms that cannot touch the wall at the next step's pose.
 
     ``geom_xpos`` is the pose the last step collided at; the next step collides at that pose advanced by
@@ -59,7 +60,7 @@ def skip_far_wall_pairs(geom_xpos, geom_rbound, robot, wall_pos, wall_mat, wall_
 
 
 @njit(cache=True)
-def all_finite(a, b):
+def all_finite(a: np.ndarray, b: np.ndarray) -> bool:
     """Whether every entry of ``a`` and ``b`` is finite."""
     for x in a:
         if not np.isfinite(x):

@@ -9,6 +9,7 @@ re-simulated from the folder's configuration and situations (the episodes are de
 """
 
 import os
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Tuple, TYPE_CHECKING
 
 import matplotlib
 matplotlib.use('Agg')
@@ -16,12 +17,19 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from mtmb_ros.experiment.plots import draw_archive  # noqa: E402
-from mtmb_ros.scenario.result import TIMEOUT  # noqa: E402
+from mtmb_ros.scenario.result import EpisodeResult, TIMEOUT  # noqa: E402
+
+if TYPE_CHECKING:
+    from mtmb_ros.scenario.episode import Evaluator
+    from mtmb_ros.scenario.situation import Situation
+
+#: A task of an archives file and one of its elites (JSON objects).
+TaskElite = Tuple[Dict[str, Any], Dict[str, Any]]
 
 
-def pick_diverse(tasks, k, f_max):
+def pick_diverse(tasks: Iterable[Dict[str, Any]], k: int, f_max: float) -> List[TaskElite]:
     """Up to ``k`` (task, elite) pairs: solutions first, far apart in cell space, then the best other elites."""
-    def key(task, e):
+    def key(task: Mapping[str, Any], e: Mapping[str, Any]) -> np.ndarray:
         c = list(e['cell'])
         return np.array(c + c[:2] if len(c) == 2 else c, dtype=float) + (0 if task['hands'] == 'right' else 100)
 
@@ -29,7 +37,7 @@ def pick_diverse(tasks, k, f_max):
     cands.sort(key=lambda te: (-te[1]['fitness'], te[1].get('evaluation', 0)))
     sols = [c for c in cands if c[1]['fitness'] >= f_max - 1e-9]
     rest = [c for c in cands if c[1]['fitness'] < f_max - 1e-9]
-    chosen = []
+    chosen: List[TaskElite] = []
     for pool in (sols, rest):
         while len(chosen) < k and pool:
             if not chosen:
@@ -41,7 +49,8 @@ def pick_diverse(tasks, k, f_max):
     return chosen
 
 
-def _posture(ev, situation, task, elite, size, backend):
+def _posture(ev: 'Evaluator', situation: 'Situation', task: Mapping[str, Any], elite: Mapping[str, Any],
+             size: Tuple[int, int], backend: Optional[str]) -> Tuple[np.ndarray, EpisodeResult]:
     """Image of the final posture of ``elite`` (re-simulated) and its episode result."""
     from mtmb_ros.viz.record import record_episode
     from mtmb_ros.viz.render import EpisodeScene
@@ -54,7 +63,8 @@ def _posture(ev, situation, task, elite, size, backend):
     return img, rec.result
 
 
-def archive_figure(results_dir, out, situations=None, snapshots=3, size=(320, 320), backend=None):
+def archive_figure(results_dir: str, out: str, situations: Optional[Iterable[int]] = None, snapshots: int = 3,
+                   size: Tuple[int, int] = (320, 320), backend: Optional[str] = None) -> Dict[str, Any]:
     """Write the figure of ``results_dir`` to ``out`` (PNG); return what it shows."""
     from mtmb_ros.config import load_config
     from mtmb_ros.experiment.results import read_json
@@ -67,7 +77,7 @@ def archive_figure(results_dir, out, situations=None, snapshots=3, size=(320, 32
     sc = ev.cfg.scenario
     archives = read_json(os.path.join(results_dir, 'archives.json'))
     sits = {s['id']: s for s in read_json(os.path.join(results_dir, 'situations.json'))}
-    by_sit = {}
+    by_sit: Dict[int, List[Dict[str, Any]]] = {}
     for t in archives:
         by_sit.setdefault(t['situation'], []).append(t)
     ids = sorted(by_sit)[:3] if situations is None else list(situations)
@@ -81,7 +91,8 @@ def archive_figure(results_dir, out, situations=None, snapshots=3, size=(320, 32
     f_max, cs = sc.max_time, sc.cell_size
     ncols = 2 + snapshots
     fig, axes = plt.subplots(len(ids), ncols, figsize=(2.9 * ncols, 3.0 * len(ids)), squeeze=False)
-    shown, postures = [], 0
+    shown: List[Dict[str, Any]] = []
+    postures = 0
     for row, sid in zip(axes, ids):
         tasks = sorted(by_sit[sid], key=lambda t: t['hands'] != 'right')
         picks = pick_diverse(tasks, snapshots, f_max) if snapshots else []
@@ -98,7 +109,7 @@ def archive_figure(results_dir, out, situations=None, snapshots=3, size=(320, 32
         situation = situation_from_dict(sits[sid], sc) if picks else None
         for j, ax in enumerate(row[2:]):
             ax.set_axis_off()
-            if j >= len(picks):
+            if j >= len(picks) or situation is None:     # (None when there are no picks)
                 continue
             task, elite = picks[j]
             img, res = _posture(ev, situation, task, elite, size, backend)

@@ -10,8 +10,10 @@ leave PyOpenGL unusable for another one in the same process), and says what to i
 import os
 import subprocess
 import sys
+from typing import Any, Callable, Dict, Iterable, Optional, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 BACKENDS = ('egl', 'osmesa')
 INSTALL_HINT = ('no headless OpenGL backend works here: MuJoCo needs EGL (Mesa: `apt-get install libegl1 '
@@ -20,14 +22,16 @@ INSTALL_HINT = ('no headless OpenGL backend works here: MuJoCo needs EGL (Mesa: 
 _PROBE = ('import sys; from mujoco.{0} import GLContext; c = GLContext(16, 16); c.make_current(); '
           'import mujoco; m = mujoco.MjModel.from_xml_string("<mujoco/>"); '
           'x = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_100); x.free(); c.free()')
-_CHOSEN = {}
+_CHOSEN: Dict[str, str] = {}
+#: An overlay: (``mjtGridPos`` grid position, left text, right text).
+Overlay = Tuple[Any, str, str]
 
 
 class RenderUnavailable(RuntimeError):
     """No OpenGL backend can render here (the message says what to install)."""
 
 
-def probe(backend, timeout=60.0):
+def probe(backend: str, timeout: float = 60.0) -> Optional[str]:
     """Return None if ``backend`` renders in a child process, else the reason it does not."""
     env = dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend)
     try:
@@ -41,7 +45,7 @@ def probe(backend, timeout=60.0):
     return f'{backend}: {lines[-1] if lines else f"exit code {done.returncode}"}'
 
 
-def select_backend():
+def select_backend() -> str:
     """Return the OpenGL backend to render with (and set ``MUJOCO_GL`` to it); :class:`RenderUnavailable` if none.
 
     A ``MUJOCO_GL`` set by the user is used as it is (``egl`` or ``osmesa``); the choice is made once per process.
@@ -65,7 +69,7 @@ def select_backend():
     raise RenderUnavailable(f'{INSTALL_HINT} ({"; ".join(reasons)})')
 
 
-def context_class(backend):
+def context_class(backend: str) -> Any:
     """Return the ``GLContext`` class of ``backend`` ('egl' or 'osmesa')."""
     plat = os.environ.get('PYOPENGL_PLATFORM')
     if plat and plat.lower() != backend:
@@ -88,7 +92,7 @@ class OffscreenRenderer:
     ``model`` is changed (its offscreen buffer size): pass a copy, not a simulator's model.
     """
 
-    def __init__(self, model, width, height, backend=None):
+    def __init__(self, model: Any, width: int, height: int, backend: Optional[str] = None) -> None:
         import mujoco
         self._mj = mujoco
         self.model, self.width, self.height = model, int(width), int(height)
@@ -107,7 +111,8 @@ class OffscreenRenderer:
         self.rect = mujoco.MjrRect(0, 0, self.width, self.height)
         self._rgb = np.zeros((self.height, self.width, 3), dtype=np.uint8)
 
-    def render(self, data, decorate=None, overlays=()):
+    def render(self, data: Any, decorate: Optional[Callable[[Any], None]] = None,
+               overlays: Iterable[Overlay] = ()) -> np.ndarray:
         """Return the image (height, width, 3) of ``data``; ``decorate(scene)`` adds geoms before drawing.
 
         ``overlays``: (grid position, left text, right text) tuples drawn with ``mjr_overlay``.
@@ -123,7 +128,7 @@ class OffscreenRenderer:
         mj.mjr_readPixels(self._rgb, None, self.rect, self.con)
         return np.flipud(self._rgb).copy()
 
-    def close(self):
+    def close(self) -> None:
         """Free the OpenGL resources (idempotent)."""
         if self.con is not None:
             self.gl.make_current()
@@ -131,14 +136,15 @@ class OffscreenRenderer:
             self.con = None
             self.gl.free()
 
-    def __enter__(self):
+    def __enter__(self) -> 'OffscreenRenderer':
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: Any) -> None:
         self.close()
 
 
-def add_geom(scene, kind, size, pos, rgba, mat=None):
+def add_geom(scene: Any, kind: Any, size: ArrayLike, pos: ArrayLike, rgba: ArrayLike,
+             mat: Optional[ArrayLike] = None) -> None:
     """Append a decoration geom to ``scene`` (ignored when the scene is full)."""
     import mujoco
     if scene.ngeom >= scene.maxgeom:

@@ -16,10 +16,16 @@ import copy
 from dataclasses import dataclass, field
 import math
 import re
+from typing import Any, Dict, List, Optional, Sequence, Set, Tuple, TYPE_CHECKING
 
 import numpy as np
 
-from mtmb_ros.scenario.result import TIMEOUT
+from mtmb_ros.scenario.result import EpisodeResult, TIMEOUT
+
+if TYPE_CHECKING:
+    from mtmb_ros.scenario.episode import Evaluator
+    from mtmb_ros.scenario.lockstep import SimulationSide
+    from mtmb_ros.scenario.situation import Situation
 
 FAULT, CONTACT, END = 'fault', 'first wall contact', 'end'
 _WORD = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
@@ -38,26 +44,26 @@ class Instant:
 class Recording:
     """An episode as rendering needs it (see :func:`record_episode`)."""
 
-    result: object                          # the EpisodeResult
-    situation: object                       # the Situation (its wall gives the scene)
-    model: object                           # a copy of the episode's MuJoCo model (damaged robot, its wall)
+    result: EpisodeResult
+    situation: 'Situation'                  # its wall gives the scene
+    model: Any                              # a copy of the episode's MuJoCo model (damaged robot, its wall)
     mocap_pos: np.ndarray
     mocap_quat: np.ndarray
     fps: float
-    frames: list = field(default_factory=list)       # Instant every 1/fps s of simulated time from the fault
-    snapshots: list = field(default_factory=list)    # Instant at the fault, first wall contact, end
-    targets: dict = field(default_factory=dict)      # hand -> world point the controller aimed at
-    reached: dict = field(default_factory=dict)      # hand -> world point on the wall face of the first contact
-    touch_times: dict = field(default_factory=dict)  # hand -> time of its first wall contact (s)
+    frames: List[Instant] = field(default_factory=list)      # every 1/fps s of simulated time from the fault
+    snapshots: List[Instant] = field(default_factory=list)   # at the fault, first wall contact, end
+    targets: Dict[str, np.ndarray] = field(default_factory=dict)   # hand -> world point the controller aimed at
+    reached: Dict[str, np.ndarray] = field(default_factory=dict)   # hand -> wall-face point of its first contact
+    touch_times: Dict[str, float] = field(default_factory=dict)    # hand -> time of its first wall contact (s)
     cell_size: float = 0.2
 
     @property
-    def duration(self):
+    def duration(self) -> float:
         """Return the simulated time from the fault to the end of the episode (s)."""
         return self.result.fitness - self.situation.fault_time
 
 
-def expected_frames(duration, fps):
+def expected_frames(duration: float, fps: float) -> int:
     """Return the number of frames of an episode of ``duration`` s at ``fps``: one every 1/fps s from the fault."""
     return int(math.floor(duration * fps + 1e-6)) + 1
 
@@ -65,17 +71,18 @@ def expected_frames(duration, fps):
 class EpisodeRecorder:
     """The ``on_step`` observer of :meth:`Evaluator.evaluate`: keeps positions at the frame times."""
 
-    def __init__(self, fps, dt):
+    def __init__(self, fps: float, dt: float) -> None:
         if not fps > 0:
             raise ValueError(f'fps must be > 0, got {fps}')
         self.fps, self.dt = float(fps), float(dt)
-        self.frames, self.snapshots = [], []
+        self.frames: List[Instant] = []
+        self.snapshots: List[Instant] = []
         self._next = 0          # index of the next frame
         self._touched = 0
-        self.touch_times = {}   # hand -> time of its first wall contact
-        self.side = None
+        self.touch_times: Dict[str, float] = {}   # hand -> time of its first wall contact
+        self.side: Optional['SimulationSide'] = None
 
-    def __call__(self, side):
+    def __call__(self, side: 'SimulationSide') -> None:
         self.side = side
         d = side.sim.data
         t_rel = side.k * self.dt
@@ -92,7 +99,8 @@ class EpisodeRecorder:
             self._touched = len(side.reached)
 
 
-def record_episode(evaluator, situation, hands, command, fps=25.0, max_time=None):
+def record_episode(evaluator: 'Evaluator', situation: 'Situation', hands: str, command: Sequence[float],
+                   fps: float = 25.0, max_time: Optional[float] = None) -> Recording:
     """Run one episode with ``evaluator`` and return its :class:`Recording` (raises on an invalid command)."""
     rec = EpisodeRecorder(fps, evaluator.cfg.sim.control_dt)
     result = evaluator.evaluate(situation, hands, command, max_time=max_time, on_step=rec)
@@ -109,7 +117,7 @@ def record_episode(evaluator, situation, hands, command, fps=25.0, max_time=None
                      float(fps), rec.frames, rec.snapshots + [end], targets, reached, rec.touch_times, sc.cell_size)
 
 
-def stop_event(result):
+def stop_event(result: EpisodeResult) -> Optional[str]:
     """Return the event text of the stop (None for a timeout or when there is none)."""
     if result.status == TIMEOUT:
         return None
@@ -121,12 +129,13 @@ def stop_event(result):
     return others[0] if others else None
 
 
-def stop_names(result, model):
+def stop_names(result: EpisodeResult, model: Any) -> Tuple[List[int], List[int]]:
     """Bodies and geoms of ``model`` named by the stop event: (body ids, geom ids), both sorted."""
     text = stop_event(result)
     if not text:
         return [], []
-    bodies, geoms = set(), set()
+    bodies: Set[int] = set()
+    geoms: Set[int] = set()
     for word in _WORD.findall(text):
         for kind, out in (('body', bodies), ('geom', geoms)):
             try:

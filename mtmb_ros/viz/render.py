@@ -15,12 +15,13 @@ import json
 import math
 import os
 import time
+from typing import Any, Callable, Container, Dict, List, Optional, Tuple
 
 import numpy as np
 
 from mtmb_ros.scenario.result import TIMEOUT
 from mtmb_ros.viz import gl
-from mtmb_ros.viz.record import END, expected_frames, stop_event, stop_names
+from mtmb_ros.viz.record import END, expected_frames, Instant, Recording, stop_event, stop_names
 
 ROBOT_RGBA = (0.78, 0.78, 0.80, 1.0)
 WALL_RGBA = (0.45, 0.62, 0.92, 0.45)
@@ -31,7 +32,7 @@ HAND_RGBA = {'right': (0.12, 0.35, 0.95, 1.0), 'left': (1.0, 0.55, 0.05, 1.0)}
 HIGHLIGHT_WINDOW = 0.4      # s before the end during which the stop bodies are highlighted
 
 
-def parse_size(text):
+def parse_size(text: str) -> Tuple[int, int]:
     """'640x480' -> (640, 480); both even (H.264) and at least 16."""
     try:
         w, h = (int(v) for v in str(text).lower().split('x'))
@@ -42,7 +43,7 @@ def parse_size(text):
     return w, h
 
 
-def _rotation_z(angle):
+def _rotation_z(angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
@@ -50,7 +51,7 @@ def _rotation_z(angle):
 class EpisodeScene:
     """A recording's model prepared for drawing (colours, camera) and its per-frame decorations."""
 
-    def __init__(self, rec, width, height, backend=None):
+    def __init__(self, rec: Recording, width: int, height: int, backend: Optional[str] = None) -> None:
         import mujoco
         self._mj = mujoco
         self.rec = rec
@@ -74,7 +75,7 @@ class EpisodeScene:
         self.renderer = gl.OffscreenRenderer(m, width, height, backend)
         self._place_camera()
 
-    def _place_camera(self):
+    def _place_camera(self) -> None:
         """Look at the robot and the wall obliquely from the robot's side of the wall, a little from above."""
         wall = self.rec.situation.wall
         n, t = wall.normal, wall.tangent
@@ -89,13 +90,13 @@ class EpisodeScene:
         cam.elevation = -24.0
         cam.distance = 3.0
 
-    def set_state(self, qpos):
+    def set_state(self, qpos: np.ndarray) -> None:
         mj, d = self._mj, self.data
         d.qpos[:] = qpos
         d.qvel[:] = 0
         mj.mj_forward(self.model, d)
 
-    def stop_contacts(self):
+    def stop_contacts(self) -> List[np.ndarray]:
         """World positions of the current contacts that involve a stop body or geom."""
         d = self.data
         out = []
@@ -105,7 +106,7 @@ class EpisodeScene:
                 out.append(d.contact.pos[k].copy())
         return out
 
-    def decorate(self, t, highlight):
+    def decorate(self, t: float, highlight: bool) -> Callable[[Any], None]:
         """Return the scene decoration (a function of the scene) of the frame at time ``t``."""
         mj, rec = self._mj, self.rec
         wall = rec.situation.wall
@@ -113,7 +114,7 @@ class EpisodeScene:
         cs = rec.cell_size
         contacts = self.stop_contacts() if highlight else []
 
-        def add(scene):
+        def add(scene: Any) -> None:
             for p in rec.targets.values():
                 gl.add_geom(scene, mj.mjtGeom.mjGEOM_SPHERE, [0.035, 0, 0], p, TARGET_RGBA)
             for h, p in rec.reached.items():
@@ -129,7 +130,7 @@ class EpisodeScene:
                 gl.add_geom(scene, mj.mjtGeom.mjGEOM_SPHERE, [0.045, 0, 0], p, STOP_RGBA[:3] + (0.7,))
         return add
 
-    def overlays(self, t, end):
+    def overlays(self, t: float, end: bool) -> List[gl.Overlay]:
         mj, r = self._mj, self.rec.result
         cmd = ' '.join(f'{h[0].upper()}: X={r.command[2 * i]:.2f} Z={r.command[2 * i + 1]:.2f}'
                        for i, h in enumerate(('right', 'left')[:len(r.command) // 2]))
@@ -144,7 +145,7 @@ class EpisodeScene:
             out.append((mj.mjtGridPos.mjGRID_BOTTOMLEFT, 'stop', note[:110]))
         return out
 
-    def image(self, instant, end=None, text=True):
+    def image(self, instant: Instant, end: Optional[bool] = None, text: bool = True) -> np.ndarray:
         """Render the robot at ``instant``; ``end`` (default: whether it is the end) writes the final status.
 
         ``text=False`` leaves the time, status and command off the image.
@@ -161,18 +162,19 @@ class EpisodeScene:
         overlays = self.overlays(instant.time, end) if text else ()
         return self.renderer.render(self.data, self.decorate(instant.time, highlight), overlays)
 
-    def close(self):
+    def close(self) -> None:
         self.renderer.close()
 
 
-def snapshot_name(instant, taken):
+def snapshot_name(instant: Instant, taken: Container[str]) -> str:
     name = f'snapshot_{instant.time:.3f}.png'
     if name in taken:
         name = f'snapshot_{instant.time:.3f}_{instant.label.replace(" ", "_")}.png'
     return name
 
 
-def render_recording(rec, out_dir, size=(640, 480), video=True, backend=None):
+def render_recording(rec: Recording, out_dir: str, size: Tuple[int, int] = (640, 480), video: bool = True,
+                     backend: Optional[str] = None) -> Dict[str, Any]:
     """Write the snapshots, ``episode.mp4`` (if ``video``) and ``render.json`` into ``out_dir``; return the summary."""
     import imageio.v2 as imageio
     os.makedirs(out_dir, exist_ok=True)
@@ -180,7 +182,7 @@ def render_recording(rec, out_dir, size=(640, 480), video=True, backend=None):
     scene = EpisodeScene(rec, *size, backend=backend)
     setup = time.perf_counter() - t0
     try:
-        snaps = []
+        snaps: List[Dict[str, Any]] = []
         for inst in rec.snapshots:
             name = snapshot_name(inst, {s['file'] for s in snaps})
             imageio.imwrite(os.path.join(out_dir, name), scene.image(inst))
@@ -189,8 +191,9 @@ def render_recording(rec, out_dir, size=(640, 480), video=True, backend=None):
         frames = 0
         if video:
             path = os.path.join(out_dir, 'episode.mp4')
-            with imageio.get_writer(path, fps=rec.fps, codec='libx264', quality=7, macro_block_size=2,
-                                    ffmpeg_log_level='error') as w:
+            w = imageio.get_writer(path, fps=rec.fps, codec='libx264', quality=7, macro_block_size=2,
+                                   ffmpeg_log_level='error')
+            with w:     # (not ``as w``: imageio's stub types that as the writers' base class, without append_data)
                 last = len(rec.frames) - 1
                 for i, inst in enumerate(rec.frames):
                     w.append_data(scene.image(inst, end=(i == last and inst.time >= rec.result.fitness - 1e-9)))
