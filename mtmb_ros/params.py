@@ -7,22 +7,35 @@ default a string, a tuple of numbers a list of that many finite numbers, a tuple
 dict default a mapping. Fields whose default is ``None`` are left to the dataclass's ``validate()``.
 """
 
-from dataclasses import fields, MISSING
+from dataclasses import Field, fields, MISSING
 import math
+from typing import Any, ClassVar, Dict, Protocol, Type, TypeVar
 
 
-def show(value, limit=80):
+class Params(Protocol):
+    """A parameter dataclass: its fields, and a ``validate()`` that raises on a bad combination of values."""
+
+    __dataclass_fields__: ClassVar[Dict[str, 'Field[Any]']]
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` if the parameters are not valid together."""
+
+
+P = TypeVar('P', bound=Params)
+
+
+def show(value: object, limit: int = 80) -> str:
     """Return ``repr(value)``, cut to ``limit`` characters (messages stay one readable line)."""
     text = repr(value)
     return text if len(text) <= limit else text[:limit - 3] + '...'
 
 
-def is_number(v):
+def is_number(v: object) -> bool:
     """Return True for an int or float that is not a bool."""
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _default(f):
+def _default(f: 'Field[Any]') -> Any:
     if f.default is not MISSING:
         return f.default
     if f.default_factory is not MISSING:
@@ -30,11 +43,11 @@ def _default(f):
     return None
 
 
-def check_value(section, name, default, value):
+def check_value(section: str, name: str, default: Any, value: Any) -> Any:
     """Return ``value`` converted to the type of ``default``; ``ValueError`` naming the key if it cannot be."""
     where = f'{section}.{name}'
 
-    def bad(expected):
+    def bad(expected: str) -> ValueError:
         return ValueError(f'{where}: expected {expected}, got {show(value)}')
     if default is None:
         return value
@@ -72,7 +85,7 @@ def check_value(section, name, default, value):
     return value
 
 
-def from_mapping(cls, mapping, section):
+def from_mapping(cls: Type[P], mapping: object, section: str) -> P:
     """Build ``cls`` from ``mapping``, rejecting unknown keys and mistyped values, then call its ``validate()``."""
     if mapping is None:
         mapping = {}

@@ -12,7 +12,7 @@ import signal
 PR_SET_PDEATHSIG = 1
 
 
-def die_with_parent():
+def die_with_parent() -> None:
     """Ask the kernel to SIGTERM this process when its parent dies.
 
     A Popen ``preexec_fn`` (in the child, between fork and exec) or a multiprocessing pool's ``initializer``.

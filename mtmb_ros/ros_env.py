@@ -8,6 +8,7 @@ Network policy: DDS discovery stays on this machine unless the user widens it on
 
 import os
 import sys
+from typing import Dict, Mapping, Optional
 
 #: Domain id of the ``mtmb`` script and the nodes it starts, unless ``ROS_DOMAIN_ID`` is set.
 PROJECT_DOMAIN_ID = 42
@@ -19,12 +20,12 @@ DEFAULT_DISCOVERY_RANGE = 'LOCALHOST'
 TEST_DOMAIN_SPAN = 101
 
 
-def venv_prefix():
+def venv_prefix() -> str:
     """Return the prefix the ROS wheels and mtmb_interfaces are installed into (this interpreter's)."""
     return sys.prefix
 
 
-def defaults(domain_id=None):
+def defaults(domain_id: Optional[int] = None) -> Dict[str, str]:
     """Return the variables the project sets when they are unset (domain_id overrides the project default)."""
     return {
         'ROS_AUTOMATIC_DISCOVERY_RANGE': DEFAULT_DISCOVERY_RANGE,
@@ -33,7 +34,8 @@ def defaults(domain_id=None):
     }
 
 
-def child_env(base=None, domain_id=None, force_domain=False, **extra):
+def child_env(base: Optional[Mapping[str, str]] = None, domain_id: Optional[int] = None,
+              force_domain: bool = False, **extra: object) -> Dict[str, str]:
     """Return a copy of base (default: os.environ) with the project's ROS defaults filled in.
 
     Variables the user set are kept, except ``ROS_DOMAIN_ID`` when force_domain is true (tests use their own
@@ -50,7 +52,7 @@ def child_env(base=None, domain_id=None, force_domain=False, **extra):
     return env
 
 
-def apply(domain_id=None, force_domain=False):
+def apply(domain_id: Optional[int] = None, force_domain: bool = False) -> Dict[str, str]:
     """Set the project's ROS defaults in os.environ (call before importing rclpy); return what was set."""
     env = child_env(domain_id=domain_id, force_domain=force_domain)
     changed = {k: v for k, v in env.items() if os.environ.get(k) != v}
@@ -58,7 +60,7 @@ def apply(domain_id=None, force_domain=False):
     return changed
 
 
-def test_domain_id(pid=None):
+def test_domain_id(pid: Optional[int] = None) -> int:
     """Return a domain id for one test session, derived from the pid: in 1..TEST_DOMAIN_SPAN, never 0 or 42."""
     pid = os.getpid() if pid is None else pid
     domain = 1 + pid % TEST_DOMAIN_SPAN
@@ -67,7 +69,7 @@ def test_domain_id(pid=None):
     return domain
 
 
-def describe(env=None):
+def describe(env: Optional[Mapping[str, str]] = None) -> str:
     """Return a one-line summary of the ROS network settings in env (default: os.environ)."""
     env = os.environ if env is None else env
     parts = [f"ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '')}",

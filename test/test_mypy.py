@@ -8,10 +8,10 @@ import pytest
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 #: The packages and modules whose public API is typed and checked.
-PACKAGES = ('mtmb_ros.qd', 'mtmb_ros.robot', 'mtmb_ros.reflex')
+PACKAGES = ('mtmb_ros.qd', 'mtmb_ros.robot', 'mtmb_ros.reflex', 'mtmb_ros.nodes', 'mtmb_ros.experiment')
 MODULES = ('mtmb_ros.cli.main', 'mtmb_ros.cli.ros_tools', 'mtmb_ros.cli.node', 'mtmb_ros.cli.topic',
            'mtmb_ros.cli.service', 'mtmb_ros.cli.param', 'mtmb_ros.cli.interface', 'mtmb_ros.cli.nodes',
-           'mtmb_ros.experiment.plots', 'mtmb_ros.experiment.dataset', 'mtmb_ros.experiment.situations')
+           'mtmb_ros.params', 'mtmb_ros.ros_env', 'mtmb_ros.procs')
 
 
 @pytest.mark.linter

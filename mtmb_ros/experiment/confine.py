@@ -8,13 +8,14 @@ No ROS here: plain path arithmetic, unit-tested.
 """
 
 import os
+from typing import Optional, Tuple
 
 from mtmb_ros.params import show
 
 IDENTITY_FILE = 'identity.json'
 
 
-def _as_path(value, what):
+def _as_path(value: object, what: str) -> str:
     if not isinstance(value, str) or not value.strip():
         raise ValueError(f'{what}: expected a folder path, got {show(value)}')
     if '\0' in value:
@@ -22,17 +23,17 @@ def _as_path(value, what):
     return value
 
 
-def resolve(path, cwd=None):
+def resolve(path: str, cwd: Optional[str] = None) -> str:
     """Return the absolute path with every symlink of its existing part resolved."""
     return os.path.realpath(os.path.join(cwd or os.getcwd(), os.path.expanduser(path)))
 
 
-def inside(path, root):
+def inside(path: str, root: str) -> bool:
     """Return True if the resolved ``path`` is ``root`` or below it (both resolved)."""
     return os.path.commonpath([path, root]) == root
 
 
-def confine(path, root, what, allow_outside=False, cwd=None):
+def confine(path: str, root: str, what: str, allow_outside: bool = False, cwd: Optional[str] = None) -> str:
     """Return ``path`` resolved (relative to ``cwd``); ``ValueError`` if it leads outside ``root``."""
     path = resolve(_as_path(path, what), cwd)
     root = resolve(_as_path(root, 'results root'), cwd)
@@ -42,7 +43,8 @@ def confine(path, root, what, allow_outside=False, cwd=None):
     return path
 
 
-def results_folder(path, root, allow_outside=False, cwd=None):
+def results_folder(path: str, root: str, allow_outside: bool = False,
+                   cwd: Optional[str] = None) -> Tuple[str, bool]:
     """Check a requested experiment folder; return (resolved path, True if it is an experiment to resume).
 
     It must not be the root itself, nor a file; an existing folder is resumed only if this project wrote it

@@ -8,9 +8,14 @@ a clean end removes it, a killed or crashed node leaves it, and the restarted no
 
 import enum
 import os
+from typing import Any, Callable, Dict, List, Mapping, Optional, Tuple, TYPE_CHECKING
 
 from mtmb_ros.experiment import results as res
 from mtmb_ros.experiment import situations as sits
+
+if TYPE_CHECKING:
+    from mtmb_ros.experiment.request import StartPlan
+    from mtmb_ros.scenario.situation import Situation
 
 
 class Phase(enum.Enum):
@@ -24,7 +29,7 @@ class Phase(enum.Enum):
     FAILED = 'failed'
 
     @property
-    def busy(self):
+    def busy(self) -> bool:
         """Return True while an experiment holds the node (a start is refused)."""
         return self in (Phase.PREPARING, Phase.RUNNING, Phase.STOPPING)
 
@@ -33,7 +38,8 @@ class Cancelled(Exception):
     """The preparation was stopped."""
 
 
-def prepare_situations(plan, progress):
+def prepare_situations(plan: 'StartPlan', progress: Callable[[int, int], None]
+                       ) -> Tuple[Optional[List['Situation']], List[Dict[str, Any]]]:
     """Return (situations, meta) of a planned start (:func:`mtmb_ros.experiment.request.plan_start`).
 
     ``situations`` are the Talos situations (core objects, read back from the cache under the results root or
@@ -49,13 +55,13 @@ def prepare_situations(plan, progress):
     return None, sits.analytic_meta(cfg)
 
 
-def running_text(workers, resumed=0):
+def running_text(workers: int, resumed: int = 0) -> str:
     """Return the status message of a running experiment on ``workers`` workers, resumed after ``resumed``."""
     after = f' (resumed after {resumed} evaluations)' if resumed else ''
     return f'running on {workers} worker(s){after}' if workers else f'waiting for a worker{after}'
 
 
-def finished_text(summary):
+def finished_text(summary: Mapping[str, Any]) -> str:
     """Return the status message of an experiment whose results are written (``summary.json``'s content)."""
     return (f"{summary['state']}: {summary['evaluations']} evaluations, "
             f"{summary['tasks_solved_pct']:.1f}% tasks solved, "
@@ -68,14 +74,14 @@ class ActiveMarker:
     One per optimizer node name, so that two optimizers sharing a results root never resume each other's.
     """
 
-    def __init__(self, root, node_name):
+    def __init__(self, root: str, node_name: str) -> None:
         self.path = os.path.join(root, '.active' + node_name.replace('/', '.') + '.json')
 
-    def mark(self, folder, experiment_id):
+    def mark(self, folder: str, experiment_id: str) -> None:
         """Name ``folder`` as the experiment to resume if the node dies before it ends (atomic write)."""
         res.write_json(self.path, {'results_dir': folder, 'experiment_id': experiment_id})
 
-    def read(self):
+    def read(self) -> Optional[str]:
         """Return the folder of an interrupted experiment, or None; ValueError if the marker is unreadable."""
         if not os.path.exists(self.path):
             return None
@@ -88,7 +94,7 @@ class ActiveMarker:
             raise ValueError(f'{self.path}: results_dir is not a folder name: {folder!r}')
         return folder
 
-    def clear(self):
+    def clear(self) -> None:
         """Remove the marker (the experiment ended, was stopped or failed; idempotent)."""
         try:
             os.remove(self.path)

@@ -11,10 +11,14 @@ goes to another worker at once instead of back to the same one.
 """
 
 from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Tuple
 
+from mtmb_ros.qd.base import Ask
 from mtmb_ros.scenario.result import WORKER_TIMEOUT
 
 BENCH_FIRST, BENCH_MAX = 2.0, 30.0       # s: a worker that failed waits 2, 4, 8 ... s, at most 30 s
+#: What an answer or a result calls for: ``('result', ask, result dict)`` or ``('take_back', ask, why)``.
+Action = Tuple[str, Ask, Any]
 
 
 @dataclass
@@ -23,24 +27,24 @@ class Slot:
 
     name: str
     present: bool = True          # its service and result topic are on the graph
-    ask: object = None            # the evaluation it runs
-    episode: int = None           # its episode id, once the worker accepted it
+    ask: Optional[Ask] = None     # the evaluation it runs
+    episode: Optional[int] = None     # its episode id, once the worker accepted it
     since: float = 0.0            # when the evaluation was assigned
     failures: int = 0             # refusals, timeouts and lost evaluations in a row
     benched_until: float = 0.0    # not given an evaluation before this time
     why: str = ''                 # the last failure
-    early: dict = field(default_factory=dict)   # results that came before the service's answer
+    early: Dict[int, Dict[str, Any]] = field(default_factory=dict)   # results that came before the service's answer
 
 
 class WorkerPool:
     """Workers, their evaluations and their health."""
 
-    def __init__(self, episode_timeout):
+    def __init__(self, episode_timeout: float) -> None:
         self.episode_timeout = float(episode_timeout)
-        self.slots = {}
+        self.slots: Dict[str, Slot] = {}
 
     # -- the graph ------------------------------------------------------------------------------------
-    def seen(self, name, present):
+    def seen(self, name: str, present: bool) -> bool:
         """Record whether worker ``name`` is on the graph (adds it the first time); return True if new."""
         new = name not in self.slots
         if new:
@@ -49,27 +53,27 @@ class WorkerPool:
             self.slots[name].present = present
         return new
 
-    def usable(self, now):
+    def usable(self, now: float) -> List[str]:
         """Names of the workers that can take an evaluation now or are running one (what the status counts)."""
         return [s.name for s in self.slots.values() if s.present and (s.ask is not None or now >= s.benched_until)]
 
-    def idle(self, now):
+    def idle(self, now: float) -> List[str]:
         """Names of the workers to give an evaluation to, in the order they were found."""
         return [s.name for s in self.slots.values() if s.present and s.ask is None and now >= s.benched_until]
 
-    def running(self):
+    def running(self) -> Dict[str, Ask]:
         """Return the evaluations currently out: {name: ask}."""
         return {s.name: s.ask for s in self.slots.values() if s.ask is not None}
 
     # -- one evaluation -------------------------------------------------------------------------------
-    def assign(self, name, ask, now):
+    def assign(self, name: str, ask: Ask, now: float) -> None:
         """Give ``ask`` to idle worker ``name``."""
         s = self.slots[name]
         if s.ask is not None:
             raise ValueError(f'{name} already runs evaluation {s.ask.id}')
         s.ask, s.episode, s.since, s.early = ask, None, now, {}
 
-    def accepted(self, name, ask, ok, episode, message, now):
+    def accepted(self, name: str, ask: Ask, ok: bool, episode: int, message: str, now: float) -> Optional[Action]:
         """Take the worker's answer to ``assign``.
 
         Return ``('result', ask, result)`` if its result had already arrived, ``('take_back', ask, why)`` if it
@@ -90,7 +94,7 @@ class WorkerPool:
             return self._done(s, early, now)
         return None
 
-    def result(self, name, episode, result, now):
+    def result(self, name: str, episode: int, result: Dict[str, Any], now: float) -> Optional[Action]:
         """Take a result of worker ``name``; return ``('result', ask, result)`` if it is the one awaited, else None."""
         s = self.slots.get(name)
         if s is None or s.ask is None:
@@ -103,20 +107,21 @@ class WorkerPool:
             return None
         return self._done(s, result, now)
 
-    def _done(self, s, result, now):
+    def _done(self, s: Slot, result: Dict[str, Any], now: float) -> Action:
         ask, s.ask, s.episode = s.ask, None, None
+        assert ask is not None, f'{s.name} has no evaluation running'
         if result.get('status') == WORKER_TIMEOUT:
             self._bench(s, 'its controller did not answer (worker_timeout)', now)
         else:
             s.failures, s.why = 0, ''
         return ('result', ask, result)
 
-    def _bench(self, s, why, now):
+    def _bench(self, s: Slot, why: str, now: float) -> None:
         s.failures += 1
         s.why = why
         s.benched_until = now + min(BENCH_MAX, BENCH_FIRST * 2 ** (s.failures - 1))
 
-    def tick(self, now):
+    def tick(self, now: float) -> List[Tuple[str, Ask, str]]:
         """Return ``[(name, ask, why)]``: the evaluations to take back (worker gone or silent too long)."""
         out = []
         for s in self.slots.values():
@@ -133,7 +138,7 @@ class WorkerPool:
             s.ask, s.episode = None, None
         return out
 
-    def release_all(self):
+    def release_all(self) -> List[Tuple[str, Ask]]:
         """Forget every running evaluation (the experiment stopped); return them as ``[(name, ask)]``."""
         out = [(s.name, s.ask) for s in self.slots.values() if s.ask is not None]
         for s in self.slots.values():

@@ -13,6 +13,7 @@ override.
 from dataclasses import dataclass
 import os
 import time
+from typing import Any, Callable, Dict, Mapping, Optional
 
 from mtmb_ros.config import Config, config_from_dict, merge, parse_mapping, read_mapping
 from mtmb_ros.params import show
@@ -33,18 +34,18 @@ class StartPlan:
     root: str
 
     @property
-    def experiment_id(self):
+    def experiment_id(self) -> str:
         return os.path.basename(self.folder)
 
 
-def _field(request, name, kind):
+def _field(request: Mapping[str, Any], name: str, kind: type) -> Any:
     value = request.get(name, kind())
     if not isinstance(value, kind) or isinstance(value, bool):
         raise ValueError(f'{name}: expected {"a string" if kind is str else "an integer"}, got {show(value)}')
     return value
 
 
-def _snapshot(folder):
+def _snapshot(folder: str) -> Dict[str, Any]:
     """Return the configuration of a folder to resume (its config.yaml), checked."""
     path = os.path.join(folder, 'config.yaml')
     if not os.path.isfile(path):
@@ -59,7 +60,8 @@ def _snapshot(folder):
     return raw
 
 
-def plan_start(request, node_raw, root, allow_outside=False, cwd=None, clock=time.time):
+def plan_start(request: Mapping[str, Any], node_raw: Dict[str, Any], root: str, allow_outside: bool = False,
+               cwd: Optional[str] = None, clock: Callable[[], float] = time.time) -> StartPlan:
     """Return the :class:`StartPlan` of a request (a mapping of the StartExperiment fields); ``ValueError``.
 
     ``node_raw``: the node's merged configuration mapping; ``root``: the results root (a path, resolved from
@@ -70,11 +72,12 @@ def plan_start(request, node_raw, root, allow_outside=False, cwd=None, clock=tim
     results_dir = _field(request, 'results_dir', str)
     fields = {key: _field(request, name, str if name == 'algorithm' else int) for name, key in FIELDS}
     root = confine.resolve(confine._as_path(root, 'results root'), cwd)
-    folder, resume = None, False
+    folder: Optional[str] = None
+    resume = False
     if results_dir.strip():
         folder, resume = confine.results_folder(results_dir, root, allow_outside, cwd)
     over = parse_mapping(config_yaml, 'config_yaml')
-    raw = _snapshot(folder) if resume else node_raw
+    raw = _snapshot(folder) if resume and folder is not None else node_raw
     raw = merge(raw, over)
     section = raw.get('experiment')
     if section is not None and not isinstance(section, dict):
@@ -103,7 +106,7 @@ def plan_start(request, node_raw, root, allow_outside=False, cwd=None, clock=tim
     return StartPlan(cfg=cfg, folder=folder, resume=resume, root=exp_root)
 
 
-def _dry_run(cfg):
+def _dry_run(cfg: Config) -> None:
     """Build the algorithm once (cheap, no evaluation) so that a bad parameter fails before any work starts."""
     from mtmb_ros.qd import make_algorithm
     from mtmb_ros.qd.space import make_tasks
@@ -115,7 +118,7 @@ def _dry_run(cfg):
         raise ValueError(f'algorithms.{e.algorithm}: {err}') from None
 
 
-def create(plan):
+def create(plan: StartPlan) -> None:
     """Write the folder of a new plan (config.yaml, identity.json), whole or not at all; nothing to resume."""
     if plan.resume:
         return

@@ -15,6 +15,7 @@ drops (that evaluation is run again on resume).
 import fcntl
 import json
 import os
+from typing import Any, Dict, List, Mapping, Optional
 
 import yaml
 
@@ -22,7 +23,7 @@ LOG = 'evaluations.jsonl'
 IDENTITY = 'identity.json'
 
 
-def write_json(path, obj, indent=None):
+def write_json(path: str, obj: Any, indent: Optional[int] = None) -> None:
     """Write ``obj`` as JSON to ``path`` atomically (compact unless ``indent``: the C encoder is much faster)."""
     tmp = f'{path}.tmp'
     with open(tmp, 'w') as f:
@@ -31,19 +32,19 @@ def write_json(path, obj, indent=None):
     os.replace(tmp, path)
 
 
-def read_json(path):
+def read_json(path: str) -> Any:
     with open(path) as f:
         return json.load(f)
 
 
-def write_yaml(path, obj):
+def write_yaml(path: str, obj: Any) -> None:
     tmp = f'{path}.tmp'
     with open(tmp, 'w') as f:
         yaml.safe_dump(obj, f, sort_keys=False)
     os.replace(tmp, path)
 
 
-def read_log(path):
+def read_log(path: str) -> List[Dict[str, Any]]:
     """Return the complete lines of an evaluation log as dicts; cut a torn last line off the file."""
     if not os.path.exists(path):
         return []
@@ -76,7 +77,7 @@ class EvalLog:
     kernel drops when the holder dies, so a killed run never blocks its resume.
     """
 
-    def __init__(self, path):
+    def __init__(self, path: str) -> None:
         self.path = path
         self.f = open(path, 'a')
         try:
@@ -88,17 +89,17 @@ class EvalLog:
         except OSError:
             pass            # a file system without locks (ENOLCK, some network mounts): writing goes on unguarded
 
-    def append(self, row):
+    def append(self, row: Mapping[str, Any]) -> None:
         self.f.write(json.dumps(row, separators=(',', ':')) + '\n')
         self.f.flush()
 
-    def close(self):
+    def close(self) -> None:
         if not self.f.closed:
             os.fsync(self.f.fileno())
             self.f.close()
 
 
-def create_folder(folder, files):
+def create_folder(folder: str, files: Mapping[str, Any]) -> None:
     """Create the experiment folder ``folder`` with ``files`` (name -> JSON object, or YAML for ``.yaml``).
 
     The files are written into a temporary folder beside it, which is then renamed: the folder appears whole

@@ -16,15 +16,20 @@ counted once, and nothing else was.
 import collections
 import os
 import time
+from typing import Any, Callable, Counter, Deque, Dict, List, Mapping, Optional, Sequence, Tuple, TYPE_CHECKING
 
 import numpy as np
 
 from mtmb_ros.qd import make_algorithm
-from mtmb_ros.qd.base import Outcome
+from mtmb_ros.qd.base import Ask, Outcome
 from mtmb_ros.qd.metrics import cells_per_hand, progress_row, summarize
-from mtmb_ros.qd.space import CommandSpace, make_tasks
+from mtmb_ros.qd.space import CommandSpace, make_tasks, Task
 from mtmb_ros.scenario.result import WORKER_TIMEOUT
 from . import results as res
+
+if TYPE_CHECKING:
+    from mtmb_ros.config import Config
+    from mtmb_ros.qd.analytic import AnalyticFamily
 
 REUSED = 'reused'     # the worker of a log row taken from a sibling experiment's log (reuse_episodes)
 # Config sections that do not change an episode's result (the algorithm, its budget, the launcher, the report).
@@ -32,9 +37,11 @@ NOT_EPISODE = ('experiment', 'algorithms', 'variation', 'launch', 'compare')
 STATE_RUNNING, STATE_DONE, STATE_STOPPED = 'running', 'done', 'stopped'
 # The keys of the experiment that a resumed folder must share with the new request.
 IDENTITY = ('algorithm', 'budget', 'situations', 'situation_seed', 'seed', 'hands', 'family')
+EpisodeKey = Tuple[int, str, Tuple[float, ...]]      # (situation, hands, command), see sibling_episodes
+Evaluate = Callable[[Task, Sequence[float], np.ndarray], Dict[str, Any]]     # evaluate(task, command, genome)
 
 
-def experiment_identity(cfg):
+def experiment_identity(cfg: 'Config') -> Dict[str, Any]:
     """Return what must match to resume a folder: experiment keys, algorithm parameters, variation."""
     e = cfg.experiment
     ident = {k: (list(v) if isinstance(v, tuple) else v) for k, v in ((k, getattr(e, k)) for k in IDENTITY)}
@@ -43,7 +50,7 @@ def experiment_identity(cfg):
     return ident
 
 
-def folder_files(cfg):
+def folder_files(cfg: 'Config') -> Dict[str, Any]:
     """Return the files that make a folder this experiment's: config.yaml (as run) and identity.json."""
     ident = experiment_identity(cfg)
     snapshot = dict(cfg.raw)
@@ -53,7 +60,7 @@ def folder_files(cfg):
     return {'config.yaml': snapshot, res.IDENTITY: ident}
 
 
-def check_identity(folder, cfg):
+def check_identity(folder: str, cfg: 'Config') -> None:
     """Raise ValueError unless ``folder``'s identity.json is the experiment of ``cfg`` (the one to resume)."""
     ident = experiment_identity(cfg)
     path = os.path.join(folder, res.IDENTITY)
@@ -72,7 +79,8 @@ def check_identity(folder, cfg):
 class Experiment:
     """An experiment in ``folder`` (created, or resumed when it already has a log)."""
 
-    def __init__(self, folder, cfg, situations_meta=(), clock=time.time):
+    def __init__(self, folder: str, cfg: 'Config', situations_meta: Sequence[Mapping[str, Any]] = (),
+                 clock: Callable[[], float] = time.time) -> None:
         self.folder, self.cfg, self.clock = folder, cfg, clock
         e = self.spec = cfg.experiment
         sc = cfg.scenario
@@ -84,11 +92,11 @@ class Experiment:
         self.alg = make_algorithm(e.algorithm, self.tasks, e.budget, e.seed, self.f_max, cfg.algorithm_params(),
                                   cfg.variation)
         self._check_or_write_config(situations_meta)
-        self.pending = {}                     # ask id -> Ask, asked and not yet told
-        self.retry = collections.deque()      # asks to run (again) before asking anew
-        self.attempts = collections.Counter()
-        self.statuses = collections.Counter()
-        self.curve = []
+        self.pending: Dict[int, Ask] = {}     # ask id -> Ask, asked and not yet told
+        self.retry: Deque[Ask] = collections.deque()      # asks to run (again) before asking anew
+        self.attempts: Counter[int] = collections.Counter()
+        self.statuses: Counter[str] = collections.Counter()
+        self.curve: List[Dict[str, Any]] = []
         self.curve_every = max(1, self.alg.budget // e.curve_points)
         self.evaluations = 0
         self.wall_time_sum = 0.0
@@ -96,7 +104,7 @@ class Experiment:
         self.log = res.EvalLog(os.path.join(folder, res.LOG))     # the writer's lock first: then replay
         try:
             self.resumed = self._replay(res.read_log(os.path.join(folder, res.LOG)))
-            self.known = sibling_episodes(folder) if e.reuse_episodes else {}
+            self.known: Dict[EpisodeKey, Dict[str, Any]] = sibling_episodes(folder) if e.reuse_episodes else {}
         except BaseException:
             self.log.close()
             raise
@@ -104,7 +112,7 @@ class Experiment:
         self.since_checkpoint, self.last_checkpoint = 0, 0.0
 
     # -- folder ------------------------------------------------------------------------------------------
-    def _check_or_write_config(self, situations_meta):
+    def _check_or_write_config(self, situations_meta: Sequence[Mapping[str, Any]]) -> None:
         """Check the identity of an existing folder, or write config.yaml and identity.json into a new one."""
         if os.path.exists(os.path.join(self.folder, res.IDENTITY)):
             check_identity(self.folder, self.cfg)
@@ -117,7 +125,7 @@ class Experiment:
         if not os.path.exists(sits):
             res.write_json(sits, list(situations_meta))
 
-    def _replay(self, rows):
+    def _replay(self, rows: Sequence[Mapping[str, Any]]) -> int:
         alg = self.alg
         for row in rows:
             while alg.asked < row['asked']:
@@ -134,7 +142,7 @@ class Experiment:
         return len(rows)
 
     # -- the loop ---------------------------------------------------------------------------------------
-    def next_ask(self):
+    def next_ask(self) -> Optional[Ask]:
         """Return the next ask to run: a re-run first, then a new one; None when there is nothing to run now.
 
         With ``reuse_episodes``, an ask whose episode a sibling experiment already ran is recorded from that
@@ -151,7 +159,8 @@ class Experiment:
             if self.done:
                 return None
 
-    def _next_ask(self):
+    def _next_ask(self) -> Optional[Ask]:
+        a: Optional[Ask]
         if self.retry:
             a = self.retry.popleft()
         else:
@@ -161,28 +170,28 @@ class Experiment:
         self.pending[a.id] = a
         return a
 
-    def release(self, ask):
+    def release(self, ask: Ask) -> None:
         """Take back a running ask that was not evaluated (its worker left): it is the next to run."""
         if self.pending.pop(ask.id, None) is not None:
             self.retry.appendleft(ask)
 
-    def task_of(self, ask):
+    def task_of(self, ask: Ask) -> Task:
         return self.tasks[ask.task]
 
-    def command_of(self, ask):
+    def command_of(self, ask: Ask) -> Tuple[float, ...]:
         """Return the command of ``ask`` on its task, in wall units."""
         return self.space.command(ask.genome, self.tasks[ask.task])
 
     @property
-    def done(self):
+    def done(self) -> bool:
         """All of the algorithm's evaluations are told."""
         return self.alg.told >= self.alg.budget
 
     @property
-    def running(self):
+    def running(self) -> int:
         return len(self.pending)
 
-    def record(self, ask, result, worker=''):
+    def record(self, ask: Ask, result: Mapping[str, Any], worker: str = '') -> Optional[Dict[str, Any]]:
         """Tell the result of ``ask`` (a dict, see EpisodeResult.to_dict); return the log row or None.
 
         A ``worker_timeout`` (the worker was lost, not the robot) puts the ask back to be run again, up to
@@ -214,7 +223,7 @@ class Experiment:
             self.checkpoint(STATE_RUNNING)
         return row
 
-    def _tell(self, ask, row):
+    def _tell(self, ask: Ask, row: Mapping[str, Any]) -> str:
         cell = None if row['cells'] is None else tuple(row['cells'])
         outcome = Outcome(row['fitness'], cell, {h: tuple(p) for h, p in row['reached'].items()}, row['status'])
         self.evaluations += 1
@@ -227,7 +236,7 @@ class Experiment:
         return status
 
     # -- reporting --------------------------------------------------------------------------------------
-    def progress(self):
+    def progress(self) -> Dict[str, Any]:
         """Return evaluations, budget, tasks solved, solutions per solved task, evaluations/s (this run)."""
         m = progress_row(self.alg.archive, self.evaluations)
         sols = self.alg.archive.solutions_per_task()
@@ -237,7 +246,7 @@ class Experiment:
                  running=self.running)
         return m
 
-    def summary(self, state):
+    def summary(self, state: str) -> Dict[str, Any]:
         e = self.spec
         m = summarize(self.alg.archive, self.tasks, self.n_cells)
         prog = self.progress()
@@ -256,11 +265,11 @@ class Experiment:
             'resumed_from': self.resumed, 'curve': list(self.curve), 'per_task': m['per_task'],
         }
 
-    def archives(self):
+    def archives(self) -> List[Dict[str, Any]]:
         return [{'task': t.index, 'situation': t.situation, 'hands': t.hands, 'elites': a.to_list()}
                 for t, a in zip(self.tasks, self.alg.archive.archives)]
 
-    def checkpoint(self, state):
+    def checkpoint(self, state: str) -> Dict[str, Any]:
         """Rewrite archives.json and summary.json."""
         self.since_checkpoint, self.last_checkpoint = 0, self.clock()
         res.write_json(os.path.join(self.folder, 'archives.json'), self.archives())
@@ -268,7 +277,7 @@ class Experiment:
         res.write_json(os.path.join(self.folder, 'summary.json'), summary, indent=1)
         return summary
 
-    def finish(self, state=None, plots=True):
+    def finish(self, state: Optional[str] = None, plots: bool = True) -> Dict[str, Any]:
         """Write the final archives, summary and plots; close the log. Return the summary."""
         state = state or (STATE_DONE if self.done else STATE_STOPPED)
         kept = self._finished_summary() if self.evaluations == self.n_start and state == STATE_DONE else None
@@ -283,7 +292,7 @@ class Experiment:
                                       self.cfg.scenario.cell_size, self.f_max)
         return summary
 
-    def _finished_summary(self):
+    def _finished_summary(self) -> Optional[Dict[str, Any]]:
         """Return the summary.json of a finished run of this experiment, or None."""
         path = os.path.join(self.folder, 'summary.json')
         try:
@@ -293,7 +302,7 @@ class Experiment:
         ok = isinstance(old, dict) and old.get('state') == STATE_DONE and old.get('evaluations') == self.evaluations
         return old if ok else None
 
-    def _final_summary(self, state):
+    def _final_summary(self, state: str) -> Dict[str, Any]:
         if self.curve and self.curve[-1]['evaluations'] != self.evaluations:
             self.curve.append(progress_row(self.alg.archive, self.evaluations))
         try:
@@ -302,11 +311,11 @@ class Experiment:
             self.log.close()                  # even if the summary fails: the folder's lock goes with it
 
 
-def _episode_key(task, command):
+def _episode_key(task: Task, command: Sequence[float]) -> EpisodeKey:
     return task.situation, task.hands, tuple(float(c) for c in command)
 
 
-def sibling_episodes(folder):
+def sibling_episodes(folder: str) -> Dict[EpisodeKey, Dict[str, Any]]:
     """Episodes already run by the experiments beside ``folder`` on the same config and situations.
 
     Returns ``{(situation, hands, command): result}`` from their logs; an episode is a deterministic function
@@ -315,7 +324,7 @@ def sibling_episodes(folder):
     """
     import yaml
 
-    def sections(path):
+    def sections(path: str) -> Dict[str, Any]:
         with open(path) as f:
             raw = yaml.safe_load(f) or {}
         for key in NOT_EPISODE:         # what is run and how may differ; the physics, controller and task may not
@@ -324,7 +333,7 @@ def sibling_episodes(folder):
     mine = sections(os.path.join(folder, 'config.yaml'))
     situations = res.read_json(os.path.join(folder, 'situations.json'))
     parent, name = os.path.split(os.path.abspath(folder))
-    known = {}
+    known: Dict[EpisodeKey, Dict[str, Any]] = {}
     for other in sorted(os.listdir(parent)):
         path = os.path.join(parent, other)
         if other == name or not os.path.exists(os.path.join(path, res.LOG)):
@@ -344,7 +353,8 @@ def sibling_episodes(folder):
     return known
 
 
-def run_serial(exp, evaluate, on_result=None, should_stop=None):
+def run_serial(exp: 'Experiment', evaluate: Evaluate, on_result: Optional[Callable[[Dict[str, Any]], Any]] = None,
+               should_stop: Optional[Callable[[], bool]] = None) -> 'Experiment':
     """Run ``exp`` to the end with one in-process evaluator ``evaluate(task, command, genome) -> result dict``."""
     while not exp.done:
         if should_stop and should_stop():
@@ -359,9 +369,9 @@ def run_serial(exp, evaluate, on_result=None, should_stop=None):
     return exp
 
 
-def analytic_evaluator(family):
+def analytic_evaluator(family: 'AnalyticFamily') -> Evaluate:
     """Return an ``evaluate`` for :func:`run_serial` over an :class:`~mtmb_ros.qd.analytic.AnalyticFamily`."""
-    def evaluate(task, command, genome):
+    def evaluate(task: Task, command: Sequence[float], genome: np.ndarray) -> Dict[str, Any]:
         t0 = time.perf_counter()
         f, cell, reached, status = family.evaluate(task.situation, task.hands, genome)
         return {'fitness': f, 'cells': cell, 'reached': reached, 'status': status,
@@ -369,7 +379,7 @@ def analytic_evaluator(family):
     return evaluate
 
 
-def new_folder(root, algorithm, seed, clock=time.time):
+def new_folder(root: str, algorithm: str, seed: int, clock: Callable[[], float] = time.time) -> str:
     """Return a new experiment folder name under ``root``: ``<algorithm>-s<seed>-<UTC time>``."""
     stamp = time.strftime('%Y%m%d-%H%M%S', time.gmtime(clock()))
     base = os.path.join(root, f'{algorithm}-s{seed}-{stamp}')
@@ -380,7 +390,7 @@ def new_folder(root, algorithm, seed, clock=time.time):
     return path
 
 
-def analytic_family(cfg):
+def analytic_family(cfg: 'Config') -> 'AnalyticFamily':
     """Return the analytic family of a configuration (its situations, the scenario's command space, cells)."""
     from mtmb_ros.qd.analytic import AnalyticFamily
     e, sc = cfg.experiment, cfg.scenario

@@ -2,6 +2,7 @@
 
 from dataclasses import dataclass
 import math
+from typing import Any, Mapping, Optional
 
 from mtmb_ros.params import from_mapping
 from mtmb_ros.qd import ALGORITHMS
@@ -34,11 +35,11 @@ class ExperimentConfig:
     reuse_episodes: bool = False
 
     @classmethod
-    def from_dict(cls, d):
+    def from_dict(cls, d: Optional[Mapping[str, Any]]) -> 'ExperimentConfig':
         """Build from a mapping; unknown keys and bad values raise ``ValueError`` naming the key."""
         return from_mapping(cls, d, 'experiment')
 
-    def validate(self):
+    def validate(self) -> None:
         if self.algorithm not in ALGORITHMS:
             raise ValueError(f'experiment.algorithm: unknown algorithm {self.algorithm!r}; '
                              f'known: {", ".join(sorted(ALGORITHMS))}')
@@ -66,5 +67,5 @@ class ExperimentConfig:
                              f'got {self.episode_timeout}')
 
     @property
-    def n_tasks(self):
+    def n_tasks(self) -> int:
         return self.situations * len(self.hands)

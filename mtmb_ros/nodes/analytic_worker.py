@@ -12,6 +12,7 @@ wall time before the result is published, to imitate an episode).
 import collections
 import itertools
 import time
+from typing import Any, Deque, Dict, List, Optional, Tuple
 
 from rclpy.node import Node
 
@@ -30,28 +31,28 @@ from mtmb_ros.scenario.result import EpisodeResult as CoreResult, invalid_result
 class AnalyticWorker(Node):
     """Serve episodes of the analytic family."""
 
-    def __init__(self, **kwargs):
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__('analytic_worker', **kwargs)
         self.declare_parameter('config', '')
         self.declare_parameter('delay', 0.0)
         self.cfg = load_config(self.get_parameter('config').value or None)
         sc = self.cfg.scenario
         self.space = CommandSpace(sc.command_x, sc.command_z)
-        self.families = {}
+        self.families: Dict[int, AnalyticFamily] = {}
         self.ids = itertools.count(int(time.time() * 1000))
-        self.queue = collections.deque()
+        self.queue: Deque[Tuple[float, EpisodeResult]] = collections.deque()
         self.pub = self.create_publisher(EpisodeResult, 'episode_result', LOCKSTEP_QOS)
         self.create_service(RunEpisode, 'run_episode', guard.service(self, self.on_run_episode))
         self.create_timer(0.002, guard.callback(self, self.flush))
         self.get_logger().info('ready')
 
-    def family(self, seed):
+    def family(self, seed: int) -> AnalyticFamily:
         if seed not in self.families:
             sc = self.cfg.scenario
             self.families[seed] = AnalyticFamily(0, seed, self.cfg.analytic, self.space, sc.cell_size)
         return self.families[seed]
 
-    def on_run_episode(self, request, response):
+    def on_run_episode(self, request: RunEpisode.Request, response: RunEpisode.Response) -> RunEpisode.Response:
         try:
             hands = convert.hands_from_msg(request.hands)
         except ValueError as e:
@@ -72,14 +73,14 @@ class AnalyticWorker(Node):
         self.queue.append((due, convert.result_to_msg(result, response.episode)))
         return response
 
-    def flush(self):
+    def flush(self) -> None:
         """Publish the results whose time has come (after the service answered)."""
         now = time.monotonic()
         while self.queue and self.queue[0][0] <= now:
             self.pub.publish(self.queue.popleft()[1])
 
 
-def main(args=None):
+def main(args: Optional[List[str]] = None) -> None:
     """Run the analytic worker."""
     spinning.run([AnalyticWorker], args)
 

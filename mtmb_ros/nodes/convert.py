@@ -1,14 +1,20 @@
 """The one place where mtmb_interfaces messages become core objects and back."""
 
 import array
+from typing import Any, Dict, List, Optional, Sequence, TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from mtmb_interfaces.msg import ContactTargets, ControllerCommand, EpisodeResult, Fault, SimStep, Situation
 from mtmb_ros.robot import faults as core_faults
 from mtmb_ros.scenario.lockstep import Observation, Output
 from mtmb_ros.scenario.situation import situation_from_dict
 from mtmb_ros.sim.simulator import RobotState
+
+if TYPE_CHECKING:
+    from mtmb_ros.scenario.result import EpisodeResult as CoreResult
+    from mtmb_ros.scenario.situation import ScenarioConfig, Situation as CoreSituation
 
 KIND_TO_CORE = {Fault.PASSIVE: core_faults.PASSIVE, Fault.LOCKED: core_faults.LOCKED,
                 Fault.AMPUTATED: core_faults.AMPUTATED}
@@ -17,14 +23,14 @@ HANDS_TO_CORE = {ContactTargets.HANDS_RIGHT: 'right', ContactTargets.HANDS_BOTH:
 HANDS_TO_MSG = {v: k for k, v in HANDS_TO_CORE.items()}
 
 
-def set_time(stamp, t):
+def set_time(stamp: Any, t: float) -> Any:
     """Fill a builtin_interfaces/Time from seconds (rounded to the nanosecond, nanosec < 1e9)."""
     ns = int(round(float(t) * 1e9))
     stamp.sec, stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
     return stamp
 
 
-def hands_from_msg(value):
+def hands_from_msg(value: int) -> str:
     """Return 'right' or 'both'; ``ValueError`` on another value."""
     try:
         return HANDS_TO_CORE[int(value)]
@@ -33,7 +39,7 @@ def hands_from_msg(value):
                          f'{ContactTargets.HANDS_BOTH} (both), got {value}') from None
 
 
-def situation_from_msg(m, scenario_cfg):
+def situation_from_msg(m: Situation, scenario_cfg: 'ScenarioConfig') -> 'CoreSituation':
     """Return a core Situation (no snapshot yet); ``ValueError`` names what is wrong."""
     faults = []
     for f in m.faults:
@@ -48,7 +54,7 @@ def situation_from_msg(m, scenario_cfg):
         'fault_time': m.fault_time if m.fault_time > 0 else scenario_cfg.fault_time}, scenario_cfg)
 
 
-def situation_to_msg(s):
+def situation_to_msg(s: 'CoreSituation') -> Situation:
     """Return the Situation message of a core situation."""
     m = Situation(id=int(s.id), seed=int(s.seed), fault_time=float(s.fault_time))
     m.right_hand_offset.x, m.right_hand_offset.y, m.right_hand_offset.z = (float(v) for v in s.right_offset)
@@ -63,12 +69,12 @@ def situation_to_msg(s):
     return m
 
 
-def analytic_situation_msg(i, seed):
+def analytic_situation_msg(i: int, seed: int) -> Situation:
     """Return the Situation message of situation ``i`` of the analytic family drawn from ``seed``."""
     return Situation(id=int(i), seed=int(seed))
 
 
-def result_to_msg(r, episode):
+def result_to_msg(r: 'CoreResult', episode: int) -> EpisodeResult:
     """Return the EpisodeResult message of a core result."""
     m = EpisodeResult(episode=int(episode), situation_id=int(r.situation_id), hands=HANDS_TO_MSG.get(r.hands, 0),
                       command=[float(c) for c in r.command], fitness=float(r.fitness), status=r.status,
@@ -81,7 +87,7 @@ def result_to_msg(r, episode):
     return m
 
 
-def result_dict_from_msg(m):
+def result_dict_from_msg(m: EpisodeResult) -> Dict[str, Any]:
     """Return the result dict of an EpisodeResult message (what ``Experiment.record`` takes)."""
     reached = {}
     if m.right_reached:
@@ -92,12 +98,12 @@ def result_dict_from_msg(m):
             'reached': reached, 'events': list(m.events), 'wall_time': m.wall_time, 'episode': m.episode}
 
 
-def _f64(values):
+def _f64(values: ArrayLike) -> 'array.array[float]':
     """Return float64 values as the array.array a float64[] field stores (one bytes copy, same bits)."""
     return array.array('d', np.ascontiguousarray(values, dtype=np.float64).tobytes())
 
 
-def observation_to_msg(obs, episode, t):
+def observation_to_msg(obs: Observation, episode: int, t: float) -> SimStep:
     """Return the SimStep message of an observation at simulated time ``t``."""
     m = SimStep(episode=int(episode), step=int(obs.step), touch_right=bool(obs.touch_right),
                 touch_left=bool(obs.touch_left))
@@ -108,16 +114,16 @@ def observation_to_msg(obs, episode, t):
     return m
 
 
-def observation_from_msg(m):
+def observation_from_msg(m: SimStep) -> Observation:
     """Return the core Observation of a SimStep message."""
-    st = None
+    st: Optional[RobotState] = None
     if len(m.q):
         st = RobotState(m.stamp.sec + m.stamp.nanosec * 1e-9, np.asarray(m.base_qpos), np.asarray(m.base_qvel),
                         np.asarray(m.q), np.asarray(m.v))
     return Observation(int(m.step), bool(m.touch_right), bool(m.touch_left), st)
 
 
-def outputs_to_msg(outs, episode):
+def outputs_to_msg(outs: Sequence[Output], episode: int) -> ControllerCommand:
     """Return the ControllerCommand message of consecutive controller outputs (see ControllerSide.compute_ahead)."""
     n = len(outs)
     last = outs[-1]
@@ -132,7 +138,7 @@ def outputs_to_msg(outs, episode):
                              relaxed_steps=array.array('I', [int(o.relaxed_steps) for o in outs]))
 
 
-def outputs_from_msg(m):
+def outputs_from_msg(m: ControllerCommand) -> List[Output]:
     """Return the core Outputs of a ControllerCommand message (an empty list for the ready answer)."""
     n = int(m.periods)
     if n == 0:

@@ -8,18 +8,27 @@ false`` and the error, when the response has those fields) and a timer or subscr
 
 import functools
 import traceback
+from typing import Any, Callable, Optional, TYPE_CHECKING, TypeVar
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
+
+Request = TypeVar('Request')
+Response = TypeVar('Response')
+T = TypeVar('T')
 
 
-def _log(node, what, exc):
+def _log(node: 'Node', what: Optional[str], exc: BaseException) -> None:
     node.get_logger().error(f'{what}: unexpected {type(exc).__name__}: {exc}\n{traceback.format_exc(limit=8)}')
 
 
-def service(node, callback, what=None):
+def service(node: 'Node', callback: Callable[[Request, Response], Response],
+            what: Optional[str] = None) -> Callable[[Request, Response], Response]:
     """Return ``callback(request, response)`` that always answers."""
     what = what or getattr(callback, '__name__', 'service')
 
     @functools.wraps(callback)
-    def guarded(request, response):
+    def guarded(request: Request, response: Response) -> Response:
         try:
             return callback(request, response)
         except Exception as e:     # the last resort: answer instead of dying
@@ -32,12 +41,12 @@ def service(node, callback, what=None):
     return guarded
 
 
-def callback(node, fn, what=None):
+def callback(node: 'Node', fn: Callable[..., T], what: Optional[str] = None) -> Callable[..., Optional[T]]:
     """Return ``fn(*args)`` that logs an exception instead of raising it (timers, subscriptions, futures)."""
     what = what or getattr(fn, '__name__', 'callback')
 
     @functools.wraps(fn)
-    def guarded(*args):
+    def guarded(*args: Any) -> Optional[T]:
         try:
             return fn(*args)
         except Exception as e:     # the last resort

@@ -16,35 +16,42 @@ the queue and gives the executor a round (services, timers, parameters) every ``
 """
 
 from collections import deque
+from typing import Any, Callable, Deque, Dict, Optional, Tuple, TYPE_CHECKING
 
 from mtmb_ros.nodes import guard
 from mtmb_ros.nodes.listeners import Listeners
+
+if TYPE_CHECKING:
+    from rclpy.publisher import Publisher
+
+#: A queued delivery: the peer's callback and its arguments.
+Delivery = Tuple[Callable[..., Any], Tuple[Any, ...]]
 
 
 class Link:
     """The in-process route of the lockstep topics between two nodes."""
 
-    def __init__(self, listeners=None):
-        self.queue = deque()
-        self.routes = {}
+    def __init__(self, listeners: Optional[Listeners] = None) -> None:
+        self.queue: Deque[Delivery] = deque()
+        self.routes: Dict['Publisher', Callable[..., Any]] = {}
         self.listeners = listeners if listeners is not None else Listeners()
 
-    def route(self, publisher, callback):
+    def route(self, publisher: 'Publisher', callback: Callable[..., Any]) -> None:
         """Deliver what is sent on ``publisher`` to ``callback`` (the peer node's in-process callback)."""
         self.routes[publisher] = callback
 
-    def monitored(self, publisher):
+    def monitored(self, publisher: 'Publisher') -> bool:
         """Whether a subscriber other than the peer node listens to ``publisher`` (cached, see Listeners)."""
         return self.listeners.count(publisher) > 1      # the peer's own subscription is one
 
-    def send(self, publisher, args, make_msg):
+    def send(self, publisher: 'Publisher', args: Tuple[Any, ...], make_msg: Callable[[], Any]) -> None:
         """Queue ``callback(*args)`` for the peer; publish ``make_msg()`` over DDS too if anyone else listens."""
         self.queue.append((self.routes[publisher], args))
         if self.monitored(publisher):
             publisher.publish(make_msg())
 
 
-def connect(sim, wbc):
+def connect(sim: Any, wbc: Any) -> 'Link':      # Any: sim_node and wbc_node import this module
     """Route the lockstep topics of ``sim`` (SimNode) and ``wbc`` (WbcNode) in-process; return the Link."""
     link = Link(sim.listeners)      # one cache of subscriber counts, cleared by the sim node at each episode start
     # Guarded as the DDS callbacks are: an exception is logged, the process lives on, and the sim node's

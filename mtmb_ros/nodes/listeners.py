@@ -6,16 +6,20 @@ subscriber that appears mid-episode is noticed within ``refresh`` seconds.
 """
 
 import time
+from typing import Dict, Tuple, TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from rclpy.publisher import Publisher
 
 
 class Listeners:
     """Cached subscriber counts of publishers."""
 
-    def __init__(self, refresh=0.05):
+    def __init__(self, refresh: float = 0.05) -> None:
         self.refresh = refresh
-        self._seen = {}           # publisher -> (subscriber count, when it was read)
+        self._seen: Dict['Publisher', Tuple[int, float]] = {}   # publisher -> (subscriber count, when it was read)
 
-    def count(self, publisher):
+    def count(self, publisher: 'Publisher') -> int:
         """Return the subscriber count of ``publisher`` (at most ``refresh`` s old)."""
         now = time.monotonic()
         seen = self._seen.get(publisher)
@@ -24,6 +28,6 @@ class Listeners:
             self._seen[publisher] = seen
         return seen[0]
 
-    def clear(self):
+    def clear(self) -> None:
         """Read every count again at its next use."""
         self._seen.clear()

@@ -25,11 +25,13 @@ again, as under ``mtmb up``'s restarts; a stop, an end or a clean shutdown leave
 import os
 import threading
 import time
+from typing import Any, Dict, List, Optional, Tuple, Union
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 
-from mtmb_interfaces.msg import ExperimentProgress, ExperimentStatus
+from mtmb_interfaces.msg import EpisodeResult, ExperimentProgress, ExperimentStatus, Situation
 from mtmb_interfaces.srv import GetStatus, RunEpisode, StartExperiment, StopExperiment
 
 from mtmb_ros.config import config_from_dict, raw_config
@@ -37,9 +39,10 @@ from mtmb_ros.experiment import request as start_request
 from mtmb_ros.experiment import runner
 from mtmb_ros.experiment.lifecycle import ActiveMarker, Cancelled, finished_text, Phase, prepare_situations, \
     running_text
-from mtmb_ros.experiment.pool import WorkerPool
+from mtmb_ros.experiment.pool import Action, WorkerPool
 from mtmb_ros.nodes import convert, guard, spinning
 from mtmb_ros.nodes.worker_link import RosWorker, RUN_EPISODE_TYPE
+from mtmb_ros.qd.base import Ask
 
 STATUS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -53,7 +56,7 @@ STATUS_OF = {Phase.IDLE: ExperimentStatus.STATE_IDLE, Phase.PREPARING: Experimen
 class OptimizerNode(Node):
     """ROS shell over the request boundary, the worker pool and :class:`~mtmb_ros.experiment.runner.Experiment`."""
 
-    def __init__(self, **kwargs):
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__('optimizer_node', **kwargs)
         self.declare_parameter('config', '')
         self.declare_parameter('workers', [''])
@@ -68,14 +71,15 @@ class OptimizerNode(Node):
         self.root = os.path.abspath(self.get_parameter('results_root').value or node_cfg.experiment.results_root)
         self.marker = ActiveMarker(self.root, self.get_fully_qualified_name())
         self.allow_outside = bool(self.get_parameter('allow_results_outside_root').value)
-        self.workers = {}               # name -> RosWorker
+        self.workers: Dict[str, RosWorker] = {}
         self.pool = WorkerPool(node_cfg.experiment.episode_timeout)
-        self.exp = None
+        self.exp: Optional[runner.Experiment] = None
         self.phase, self.message, self.results_dir, self.exp_id = Phase.IDLE, '', '', ''
-        self.prepared = self.final = None
+        self.prepared: Union[None, Tuple[runner.Experiment, List[Situation]], Exception] = None
+        self.final: Optional[Tuple[Phase, str]] = None
         self.cancel = threading.Event()
-        self.situation_msgs = []
-        self.using = None               # workers counted in the status message
+        self.situation_msgs: List[Situation] = []
+        self.using: Optional[int] = None    # workers counted in the status message
         self.pub_progress = self.create_publisher(ExperimentProgress, 'experiment_progress', 10)
         self.pub_status = self.create_publisher(ExperimentStatus, 'experiment_status', STATUS_QOS)
         self.create_service(StartExperiment, 'start_experiment', guard.service(self, self.on_start))
@@ -92,7 +96,7 @@ class OptimizerNode(Node):
         if self.get_parameter('resume_interrupted').value:
             self._resume_interrupted()
 
-    def _resume_interrupted(self):
+    def _resume_interrupted(self) -> None:
         """Resume the experiment this node held when it was killed (its marker is still there)."""
         try:
             folder = self.marker.read()
@@ -110,7 +114,7 @@ class OptimizerNode(Node):
             self.marker.clear()
 
     # -- workers ------------------------------------------------------------------------------------------
-    def discover(self):
+    def discover(self) -> None:
         """Add the worker namespaces that appeared on the graph."""
         only = [w for w in self.get_parameter('workers').value if w]
         for srv, types in self.get_service_names_and_types():
@@ -125,17 +129,17 @@ class OptimizerNode(Node):
                 self.pool.seen(name, False)       # present once its client and subscription are matched
                 self.get_logger().info(f'worker {name} found')
 
-    def _refresh_workers(self):
+    def _refresh_workers(self) -> None:
         for name, w in self.workers.items():
             self.pool.seen(name, w.ready())
 
-    def _release(self, name, ask, why):
+    def _release(self, name: str, ask: Ask, why: str) -> None:
         """Return an evaluation to the experiment: it is the next to run, on another worker."""
         if self.exp is not None and ask.id in self.exp.pending:
             self.exp.release(ask)
             self.get_logger().warn(f'{name}: {why}; its evaluation runs again elsewhere')
 
-    def _apply(self, name, outcome):
+    def _apply(self, name: str, outcome: Optional[Action]) -> None:
         if outcome is None:
             return
         kind, ask, what = outcome
@@ -145,9 +149,9 @@ class OptimizerNode(Node):
         else:
             self._record(name, ask, what)
 
-    def dispatch(self):
+    def dispatch(self) -> None:
         """Give one evaluation to every idle, usable worker."""
-        if self.phase is not Phase.RUNNING:
+        if self.phase is not Phase.RUNNING or self.exp is None:
             return
         now = time.monotonic()
         for name in self.pool.idle(now):
@@ -165,7 +169,7 @@ class OptimizerNode(Node):
             fut.add_done_callback(guard.callback(
                 self, lambda f, name=name, ask=ask: self.on_accepted(name, ask, f), 'on_accepted'))
 
-    def on_accepted(self, name, ask, fut):
+    def on_accepted(self, name: str, ask: Ask, fut: Future) -> None:
         try:
             resp = fut.result()
         except Exception as e:     # a failed call is a refusal, not a dead node
@@ -173,11 +177,11 @@ class OptimizerNode(Node):
         self._apply(name, self.pool.accepted(name, ask, resp.success, resp.episode, resp.message,
                                              time.monotonic()))
 
-    def on_result(self, name, msg):
+    def on_result(self, name: str, msg: EpisodeResult) -> None:
         """Record an EpisodeResult of a worker if it is the one we wait for."""
         self._apply(name, self.pool.result(name, msg.episode, convert.result_dict_from_msg(msg), time.monotonic()))
 
-    def _record(self, name, ask, result):
+    def _record(self, name: str, ask: Ask, result: Dict[str, Any]) -> None:
         if self.exp is None or self.phase is not Phase.RUNNING or ask.id not in self.exp.pending:
             return
         try:
@@ -188,14 +192,14 @@ class OptimizerNode(Node):
         self.dispatch()
 
     # -- the experiment loop --------------------------------------------------------------------------------
-    def tick(self):
+    def tick(self) -> None:
         """Start dispatching once prepared; watch workers; finish when done."""
         if self.prepared is not None:
             self._prepared()
         if self.phase is Phase.STOPPING and self.final is not None:
             self._finished()
         self._refresh_workers()
-        if self.phase is not Phase.RUNNING:
+        if self.phase is not Phase.RUNNING or self.exp is None:
             return
         for name, ask, why in self.pool.tick(time.monotonic()):
             self._release(name, ask, why)
@@ -205,15 +209,17 @@ class OptimizerNode(Node):
         self.dispatch()
         self._say_workers()
 
-    def _say_workers(self, force=False):
+    def _say_workers(self, force: bool = False) -> None:
         """Keep the status message's worker count current (workers come and go)."""
         using = len(self.pool.usable(time.monotonic()))
         if using == self.using and not force:
             return
         self.using = using
+        assert self.exp is not None, 'workers are counted while an experiment runs'
         self.set_phase(Phase.RUNNING, running_text(using, self.exp.resumed))
 
-    def on_start(self, request, response):
+    def on_start(self, request: StartExperiment.Request,
+                 response: StartExperiment.Response) -> StartExperiment.Response:
         if self.phase.busy:
             response.success, response.message = False, f'an experiment is {self.phase.value}: {self.exp_id}'
             return response
@@ -242,11 +248,11 @@ class OptimizerNode(Node):
         response.experiment_id, response.results_dir = self.exp_id, plan.folder
         return response
 
-    def _prepare(self, plan, cancel):
+    def _prepare(self, plan: start_request.StartPlan, cancel: threading.Event) -> None:
         """Sample (or read back) the situations, then open the experiment (worker thread)."""
         cfg = plan.cfg
 
-        def progress(i, n):
+        def progress(i: int, n: int) -> None:
             if cancel.is_set():
                 raise Cancelled()
             self.message = f'situation {i}/{n} prepared'
@@ -262,7 +268,7 @@ class OptimizerNode(Node):
         except Exception as e:     # any failure becomes the experiment's status, not a dead node
             self.prepared = e
 
-    def _prepared(self):
+    def _prepared(self) -> None:
         """Start running once the preparation ended, or report why not (from tick, on the executor's thread)."""
         p, self.prepared = self.prepared, None
         if self.phase is Phase.STOPPING or isinstance(p, Cancelled):
@@ -275,6 +281,7 @@ class OptimizerNode(Node):
             self.set_phase(Phase.FAILED, f'could not start: {p}')
             self.get_logger().error(f'experiment {self.exp_id}: {self.message}')
             return
+        assert p is not None, 'called once the preparation ended'
         self.exp, self.situation_msgs = p
         self.phase, self.using = Phase.RUNNING, None
         self._say_workers(force=True)
@@ -283,14 +290,15 @@ class OptimizerNode(Node):
                                f'{self.exp.alg.budget}, {len(self.exp.tasks)} tasks{resumed}')
         self.dispatch()
 
-    def finish(self, state=None):
+    def finish(self, state: Optional[str] = None) -> None:
         """Write the final results (in a thread: plots take seconds); then DONE, or IDLE if stopped."""
         exp = self.exp
         self.pool.release_all()
         self.set_phase(Phase.STOPPING, 'writing results')
 
-        def write():
+        def write() -> None:
             try:
+                assert exp is not None, 'finish() ends a running experiment'
                 summary = exp.finish(state, plots=exp.evaluations > 0)   # nothing to plot yet: no empty plots
                 phase = Phase.DONE if summary['state'] == runner.STATE_DONE else Phase.IDLE
                 msg = finished_text(summary)
@@ -300,15 +308,16 @@ class OptimizerNode(Node):
         self.final = None
         threading.Thread(target=write, daemon=True).start()
 
-    def _finished(self):
+    def _finished(self) -> None:
         """Go idle once the results are written (from tick, on the executor's thread)."""
+        assert self.final is not None, 'called once the results are written'
         phase, msg = self.final
         self.final = None
         self.publish_progress(force=True)
         self.set_phase(phase, msg)
         self.get_logger().info(f'experiment {self.exp_id}: {msg}')
 
-    def fail(self, why):
+    def fail(self, why: str) -> None:
         self.get_logger().error(why)
         if self.exp is not None:
             for name, ask in self.pool.release_all():
@@ -319,7 +328,7 @@ class OptimizerNode(Node):
                 self.get_logger().error(f'could not write the final summary: {e}')
         self.set_phase(Phase.FAILED, why)
 
-    def on_stop(self, request, response):
+    def on_stop(self, request: StopExperiment.Request, response: StopExperiment.Response) -> StopExperiment.Response:
         if self.phase is Phase.RUNNING:
             for name, ask in self.pool.release_all():
                 self._release(name, ask, 'experiment stopped')
@@ -337,7 +346,7 @@ class OptimizerNode(Node):
             response.success, response.message = False, f'no experiment is running ({self.phase.value})'
         return response
 
-    def destroy_node(self):
+    def destroy_node(self) -> None:
         """On shutdown (Ctrl-C, SIGTERM), leave a running experiment's folder complete and resumable."""
         self.cancel.set()
         if self.phase is Phase.RUNNING and self.exp is not None:
@@ -349,7 +358,7 @@ class OptimizerNode(Node):
         super().destroy_node()
 
     # -- status -------------------------------------------------------------------------------------------
-    def progress_msg(self):
+    def progress_msg(self) -> ExperimentProgress:
         m = ExperimentProgress(experiment_id=self.exp_id, workers=len(self.pool.usable(time.monotonic())))
         if self.exp is not None:
             p = self.exp.progress()
@@ -360,29 +369,29 @@ class OptimizerNode(Node):
             m.evaluations_per_second = p['evaluations_per_second']
         return m
 
-    def publish_progress(self, force=False):
+    def publish_progress(self, force: bool = False) -> None:
         if self.phase is Phase.RUNNING or force:
             self.pub_progress.publish(self.progress_msg())
 
-    def status_msg(self):
+    def status_msg(self) -> ExperimentStatus:
         return ExperimentStatus(state=STATUS_OF[self.phase], message=self.message, results_dir=self.results_dir,
                                 progress=self.progress_msg())
 
-    def set_phase(self, phase, message):
+    def set_phase(self, phase: Phase, message: str) -> None:
         self.phase, self.message = phase, message
         if not phase.busy:
             self.marker.clear()     # ended, stopped or failed: nothing to resume after a restart
         self.publish_status()
 
-    def publish_status(self):
+    def publish_status(self) -> None:
         self.pub_status.publish(self.status_msg())
 
-    def on_status(self, request, response):
+    def on_status(self, request: GetStatus.Request, response: GetStatus.Response) -> GetStatus.Response:
         response.status = self.status_msg()
         return response
 
 
-def main(args=None):
+def main(args: Optional[List[str]] = None) -> None:
     """Run the optimizer node."""
     spinning.run([OptimizerNode], args)
 

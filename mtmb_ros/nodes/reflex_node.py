@@ -12,6 +12,7 @@ This node only turns messages into calls of :mod:`mtmb_ros.reflex` (the validati
 """
 
 import time
+from typing import Any, List, Optional, TYPE_CHECKING
 
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -21,18 +22,22 @@ from mtmb_interfaces.srv import SelectContact
 
 from mtmb_ros.nodes import guard, spinning
 from mtmb_ros.reflex import features as feat
-from mtmb_ros.reflex.model import load_model, ModelFileError, one_thread
+from mtmb_ros.reflex.model import load_model, ModelFileError, one_thread, ReflexModel
+
+if TYPE_CHECKING:
+    from rclpy.parameter import Parameter
 
 
 class ReflexNode(Node):
     """ROS shell over :class:`mtmb_ros.reflex.model.ReflexModel`."""
 
-    def __init__(self, **kwargs):
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__('reflex_node', **kwargs)
         # One request scores a few hundred rows: one thread answers sooner than OpenMP's team (and spins less).
         self._threads = one_thread()
         self.declare_parameter('model', '')
-        self.model, self.why = None, 'no model file given (parameter model)'
+        self.model: Optional[ReflexModel] = None
+        self.why = 'no model file given (parameter model)'
         self._load(self.get_parameter('model').value)
         self.add_on_set_parameters_callback(self.on_parameters)
         self.create_service(SelectContact, 'select_contact', guard.service(self, self.on_select))
@@ -43,7 +48,7 @@ class ReflexNode(Node):
         else:
             self.get_logger().error(f'no usable model: {self.why}; select_contact refuses until one is set')
 
-    def _load(self, path):
+    def _load(self, path: str) -> Optional[str]:
         """Load ``path``; return None, or the reason it cannot be used (a model in use is kept)."""
         try:
             model = load_model(path)
@@ -54,7 +59,7 @@ class ReflexNode(Node):
         self.model, self.why = model, ''
         return None
 
-    def on_parameters(self, params):
+    def on_parameters(self, params: List['Parameter']) -> SetParametersResult:
         """Load a new model file when ``model`` is set; refuse the change when it cannot be used."""
         for p in params:
             if p.name == 'model':
@@ -67,7 +72,7 @@ class ReflexNode(Node):
                 self.get_logger().info(f'loaded model {p.value}')
         return SetParametersResult(successful=True)
 
-    def on_select(self, request, response):
+    def on_select(self, request: SelectContact.Request, response: SelectContact.Response) -> SelectContact.Response:
         t0 = time.perf_counter()
         response.success = False
         if self.model is None:
@@ -89,7 +94,7 @@ class ReflexNode(Node):
         return response
 
 
-def main(args=None):
+def main(args: Optional[List[str]] = None) -> None:
     """Run the reflex node."""
     spinning.run([ReflexNode], args)
 

@@ -23,6 +23,7 @@ in-process (:mod:`mtmb_ros.nodes.intra_process`); they go out over DDS as well o
 
 import os
 import time
+from typing import Any, List, Optional, Sequence, Set, TYPE_CHECKING
 
 import numpy as np
 from rclpy.node import Node
@@ -39,8 +40,17 @@ from mtmb_ros.nodes import convert, guard, spinning
 from mtmb_ros.nodes.listeners import Listeners
 from mtmb_ros.scenario.command import check_command
 from mtmb_ros.scenario.episode import Evaluator
-from mtmb_ros.scenario.lockstep import SimulationSide
+from mtmb_ros.scenario.lockstep import Observation, Output, SimulationSide
 from mtmb_ros.scenario.result import invalid_result, WORKER_TIMEOUT
+
+if TYPE_CHECKING:
+    from rcl_interfaces.msg import SetParametersResult
+    from rclpy.parameter import Parameter
+
+    from mtmb_interfaces.msg import Situation as SituationMsg
+
+    from mtmb_ros.nodes.intra_process import Link
+    from mtmb_ros.scenario.situation import Situation
 
 LOCKSTEP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -51,7 +61,7 @@ IDLE, WAITING, RUNNING = 'idle', 'waiting for the controller', 'running'
 class SimNode(Node):
     """ROS shell over :class:`SimulationSide`."""
 
-    def __init__(self, **kwargs):
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__('sim_node', **kwargs)
         self.declare_parameter('config', '')
         self.declare_parameter('step_timeout', 2.0)
@@ -72,10 +82,10 @@ class SimNode(Node):
         # The URDF for viewers (latched, as robot_state_publisher does), with its package:// mesh URIs.
         self.pub_description = self.create_publisher(String, 'robot_description', DESCRIPTION_QOS)
         self.pub_description.publish(String(data=robot_description()))
-        self.link = None        # an intra_process.Link when the wbc node runs in this process
+        self.link: Optional['Link'] = None  # an intra_process.Link when the wbc node runs in this process
         self.cmd_sub = self.create_subscription(ControllerCommand, 'controller_command',
                                                 guard.callback(self, self._on_command_dds), LOCKSTEP_QOS)
-        self.silent = set()     # endpoint ids of controllers that stopped answering (see controller_present)
+        self.silent: Set[bytes] = set()  # endpoint ids of controllers that stopped answering (see controller_present)
         self.create_service(RunEpisode, 'run_episode', guard.service(self, self.on_run_episode))
         self.create_service(ResetScenario, 'reset_scenario', guard.service(self, self.on_reset))
         self.create_timer(0.05, guard.callback(self, self.watchdog))
@@ -89,7 +99,7 @@ class SimNode(Node):
         self.add_on_set_parameters_callback(self._on_params)
         self.get_logger().info('ready')
 
-    def _on_params(self, params):
+    def _on_params(self, params: List['Parameter']) -> 'SetParametersResult':
         from rcl_interfaces.msg import SetParametersResult
         for p in params:
             why = _check_param(p.name, p.value)
@@ -100,7 +110,7 @@ class SimNode(Node):
                 self.monitor_every = p.value
         return SetParametersResult(successful=True)
 
-    def controller_present(self):
+    def controller_present(self) -> bool:
         """Return True if a controller that has not gone silent publishes on controller_command (or one is linked)."""
         if self.link is not None:
             return True
@@ -108,12 +118,12 @@ class SimNode(Node):
         return bool(gids - self.silent)
 
     # -- situations -------------------------------------------------------------------------------------
-    def situation(self, msg):
+    def situation(self, msg: 'SituationMsg') -> 'Situation':
         """Return the prepared core situation of a message (cached); ``ValueError`` if unusable."""
         return self.ev.prepared(convert.situation_from_msg(msg, self.sc))
 
     # -- services ---------------------------------------------------------------------------------------
-    def on_run_episode(self, request, response):
+    def on_run_episode(self, request: RunEpisode.Request, response: RunEpisode.Response) -> RunEpisode.Response:
         """Start an episode (answer at once); its result comes on episode_result."""
         if self.state != IDLE:
             response.success, response.message = False, f'busy: episode {self.episode} is {self.state}'
@@ -151,7 +161,7 @@ class SimNode(Node):
         response.message = f'episode {self.episode} started'
         return response
 
-    def on_reset(self, request, response):
+    def on_reset(self, request: ResetScenario.Request, response: ResetScenario.Response) -> ResetScenario.Response:
         """Put the robot at the situation's fault time (no controller needed)."""
         try:
             s = self.situation(request.situation)
@@ -170,7 +180,7 @@ class SimNode(Node):
         return response
 
     # -- lockstep ---------------------------------------------------------------------------------------
-    def _send_start(self):
+    def _send_start(self) -> None:
         """Send the episode start: in-process to a linked wbc node (and DDS if monitored), else over DDS."""
         msg = self.start_msg
         if self.link is None:
@@ -178,7 +188,7 @@ class SimNode(Node):
         else:
             self.link.send(self.pub_start, (msg,), lambda: msg)
 
-    def _send_step(self, obs):
+    def _send_step(self, obs: Observation) -> None:
         """Send the observation of a step: the core object in-process when linked, a message over DDS else."""
         t = self.current[0].fault_time + obs.step * self.side.dt
         episode = self.episode
@@ -187,12 +197,12 @@ class SimNode(Node):
         else:
             self.link.send(self.pub_step, (episode, obs), lambda: convert.observation_to_msg(obs, episode, t))
 
-    def _on_command_dds(self, msg):
+    def _on_command_dds(self, msg: ControllerCommand) -> None:
         if self.link is None:       # linked: the peer's commands arrive in-process, this is a monitoring copy
             self.silent.clear()     # a controller answers: it is not dead
             self.on_command(msg)
 
-    def on_command(self, msg):
+    def on_command(self, msg: ControllerCommand) -> None:
         """Take a ``controller_command`` message from DDS (separate processes)."""
         if self.state == IDLE or msg.episode != self.episode:
             return
@@ -204,7 +214,7 @@ class SimNode(Node):
             return          # the watchdog ends the episode if no good command follows
         self.on_output(msg.episode, msg.step, outs)
 
-    def on_output(self, episode, step, outs):
+    def on_output(self, episode: int, step: int, outs: Optional[Sequence[Output]]) -> None:
         """Advance by the controller's answer (``outs``: core Outputs of consecutive periods; None: ready)."""
         if self.state == IDLE or episode != self.episode:
             return
@@ -227,7 +237,7 @@ class SimNode(Node):
                 return
         self._send_step(obs)
 
-    def finish(self, status=None, why=None):
+    def finish(self, status: Optional[str] = None, why: Optional[str] = None) -> None:
         """Publish the result of the current episode and go idle."""
         if status is not None:
             if self.state == WAITING:
@@ -244,7 +254,7 @@ class SimNode(Node):
         self.state = IDLE
         self.pub_result.publish(convert.result_to_msg(result, self.episode))
 
-    def watchdog(self):
+    def watchdog(self) -> None:
         """End an episode whose controller stopped answering."""
         if self.state == IDLE:
             return
@@ -264,7 +274,7 @@ class SimNode(Node):
                                for i in self.get_publishers_info_by_topic(self.cmd_sub.topic_name)}
             self.finish(WORKER_TIMEOUT, why)
 
-    def monitor(self, force=False):
+    def monitor(self, force: bool = False) -> None:
         """Publish clock and joint states every monitor_every steps, to whoever subscribes to them."""
         every = self.monitor_every
         if not force and (every <= 0 or self.side.k % every):
@@ -284,7 +294,7 @@ class SimNode(Node):
             js.effort = self._efforts()
             self.pub_joints.publish(js)
 
-    def _efforts(self):
+    def _efforts(self) -> List[float]:
         """Actuator forces in description order (0 for amputated joints)."""
         sim = self.side.sim
         e = np.zeros(len(sim.desc.joint_names))
@@ -292,14 +302,14 @@ class SimNode(Node):
         return e.tolist()
 
 
-def robot_description():
+def robot_description() -> str:
     """Return the Talos URDF the robot is built from (example-robot-data's talos_reduced.urdf), as it ships."""
     from mtmb_ros.robot.model import talos_data_dir
     with open(os.path.join(talos_data_dir(), 'robots', 'talos_reduced.urdf')) as f:
         return f.read()
 
 
-def _check_param(name, value):
+def _check_param(name: str, value: Any) -> Optional[str]:
     """Return why ``value`` is not valid for parameter ``name`` (None if it is, or not one of ours)."""
     if name in ('step_timeout', 'ready_timeout'):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= 3600:
@@ -309,7 +319,7 @@ def _check_param(name, value):
     return None
 
 
-def main(args=None):
+def main(args: Optional[List[str]] = None) -> None:
     """Run the simulation node."""
     spinning.run([SimNode], args)
 

@@ -7,16 +7,23 @@ but its ``spin()`` never served a callback with rclpy 7.1.6 (services and parame
 A composed worker also serves the in-process lockstep deliveries of an :class:`intra_process.Link` here.
 """
 
+from collections import deque
 import os
 import time
+from typing import Callable, List, Optional, Sequence, TYPE_CHECKING
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException
 
 from mtmb_ros import ros_env
 
+if TYPE_CHECKING:
+    from rclpy.node import Node
 
-def make_executor():
+    from mtmb_ros.nodes.intra_process import Link
+
+
+def make_executor() -> Executor:
     """Return the EventsExecutor (default, when this rclpy has it) or the single-threaded executor."""
     if os.environ.get('MTMB_EXECUTOR', 'events') == 'events':
         try:
@@ -33,7 +40,7 @@ def make_executor():
 SERVE_EXECUTOR_EVERY = 0.01
 
 
-def spin(nodes, link=None):
+def spin(nodes: Sequence['Node'], link: Optional['Link'] = None) -> None:
     """Spin ``nodes`` on one executor until shutdown (Ctrl-C raises KeyboardInterrupt as usual).
 
     With ``link`` (an :class:`intra_process.Link`), its queued deliveries are served first, in order.
@@ -41,7 +48,7 @@ def spin(nodes, link=None):
     ex = make_executor()
     for n in nodes:
         ex.add_node(n)
-    queue = link.queue if link is not None else ()
+    queue = link.queue if link is not None else deque()
     try:
         served = time.monotonic()
         while rclpy.ok():
@@ -58,7 +65,8 @@ def spin(nodes, link=None):
         ex.shutdown()
 
 
-def run(factories, args=None, compose=None):
+def run(factories: Sequence[Callable[[], 'Node']], args: Optional[List[str]] = None,
+        compose: Optional[Callable[..., Optional['Link']]] = None) -> None:
     """Run the nodes made by ``factories`` in this process: the ``main()`` of every node of the project.
 
     Sets the project's ROS environment, ``rclpy.init()``, spins, and on Ctrl-C, SIGTERM-driven shutdown or an
@@ -67,7 +75,7 @@ def run(factories, args=None, compose=None):
     """
     ros_env.apply()
     rclpy.init(args=args)
-    nodes = []
+    nodes: List['Node'] = []
     try:
         nodes = [f() for f in factories]
         spin(nodes, compose(*nodes) if compose is not None else None)

@@ -16,6 +16,7 @@ in-process (:mod:`mtmb_ros.nodes.intra_process`; DDS copies, sent only for monit
 """
 
 import json
+from typing import Any, Callable, List, Optional, Sequence, TYPE_CHECKING
 
 from rclpy.node import Node
 
@@ -25,7 +26,13 @@ from mtmb_ros.config import load_config
 from mtmb_ros.nodes import convert, guard, spinning
 from mtmb_ros.nodes.sim_node import LOCKSTEP_QOS
 from mtmb_ros.scenario.episode import Evaluator
-from mtmb_ros.scenario.lockstep import ControllerSide
+from mtmb_ros.scenario.lockstep import ControllerSide, Observation, Output
+
+if TYPE_CHECKING:
+    from rcl_interfaces.msg import SetParametersResult
+    from rclpy.parameter import Parameter
+
+    from mtmb_ros.nodes.intra_process import Link
 
 DDS_LOOKAHEAD = 16      # a round trip across processes is ~250 us here, half a control step (bench/ros_overhead.py)
 
@@ -33,7 +40,7 @@ DDS_LOOKAHEAD = 16      # a round trip across processes is ~250 us here, half a 
 class WbcNode(Node):
     """ROS shell over :class:`ControllerSide`."""
 
-    def __init__(self, **kwargs):
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__('wbc_node', **kwargs)
         self.declare_parameter('config', '')
         self.declare_parameter('lookahead', 0)
@@ -53,14 +60,14 @@ class WbcNode(Node):
         self.side = ControllerSide(self.ev)
         self.sc = cfg.scenario
         self.episode, self.stepping = None, False
-        self.link = None        # an intra_process.Link when the sim node runs in this process
+        self.link: Optional['Link'] = None  # an intra_process.Link when the sim node runs in this process
         self.pub = self.create_publisher(ControllerCommand, 'controller_command', LOCKSTEP_QOS)
         self.create_subscription(EpisodeStart, 'episode_start', self._dds(self.on_start), LOCKSTEP_QOS)
         self.create_subscription(SimStep, 'sim_step', self._dds(self.on_step), LOCKSTEP_QOS)
         self.get_logger().info(f'ready (backend {cfg.wbc.backend}, '
                                f'{"open loop" if cfg.wbc.open_loop else "closed loop"})')
 
-    def _read_only(self, params):
+    def _read_only(self, params: List['Parameter']) -> 'SetParametersResult':
         from rcl_interfaces.msg import SetParametersResult
         for p in params:
             if p.name == 'lookahead' and (not isinstance(p.value, int) or p.value < 0):
@@ -71,32 +78,32 @@ class WbcNode(Node):
                                        'shared with the simulation node; restart both with another config')
         return SetParametersResult(successful=True)
 
-    def _dds(self, callback):
+    def _dds(self, callback: Callable[[Any], None]) -> Callable[..., None]:
         """Return the DDS callback: ``callback``, unless linked (then the sim node's messages come in-process)."""
-        def on_dds(msg):
+        def on_dds(msg: Any) -> None:
             if self.link is None:
                 callback(msg)
         return guard.callback(self, on_dds, callback.__name__)   # a malformed message is logged, never fatal
 
-    def _send_ready(self, episode):
+    def _send_ready(self, episode: int) -> None:
         msg = ControllerCommand(episode=episode, step=ControllerCommand.STEP_READY, ok=True)
         if self.link is None:
             self.pub.publish(msg)
         else:
             self.link.send(self.pub, (episode, ControllerCommand.STEP_READY, None), lambda: msg)
 
-    def _send_outputs(self, episode, outs):
+    def _send_outputs(self, episode: int, outs: Sequence[Output]) -> None:
         if self.link is None:
             self.pub.publish(convert.outputs_to_msg(outs, episode))
         else:
             self.link.send(self.pub, (episode, outs[0].step, outs), lambda: convert.outputs_to_msg(outs, episode))
 
-    def lookahead(self):
+    def lookahead(self) -> int:
         """Control periods to answer per observation (the parameter, 0 resolved by the route)."""
         n = self.get_parameter('lookahead').value
         return n if n > 0 else (1 if self.link is not None else DDS_LOOKAHEAD)
 
-    def on_start(self, msg):
+    def on_start(self, msg: EpisodeStart) -> None:
         """Restore the fault-time state of the episode's situation and answer ready."""
         if msg.episode == self.episode:
             if not self.stepping:     # a repeated start: our ready answer may have been lost
@@ -113,11 +120,11 @@ class WbcNode(Node):
         self.periods = self.lookahead()     # read once per episode: a step is too short for a parameter lookup
         self._send_ready(msg.episode)
 
-    def on_step(self, msg):
+    def on_step(self, msg: SimStep) -> None:
         """Take a ``sim_step`` message from DDS (separate processes)."""
         self.on_observation(msg.episode, convert.observation_from_msg(msg))
 
-    def on_observation(self, episode, obs):
+    def on_observation(self, episode: int, obs: Observation) -> None:
         """Answer one control period (``obs``: a core Observation, from DDS or in-process)."""
         if episode != self.episode:
             return
@@ -130,7 +137,7 @@ class WbcNode(Node):
         self._send_outputs(episode, outs)
 
 
-def main(args=None):
+def main(args: Optional[List[str]] = None) -> None:
     """Run the controller node."""
     spinning.run([WbcNode], args)
 

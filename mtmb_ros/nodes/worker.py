@@ -7,10 +7,12 @@ executor is :mod:`spinning`'s. Run two separate processes (``sim_node`` and ``wb
 protocol over DDS, across processes or machines.
 """
 
+from typing import List, Optional
+
 from mtmb_ros.nodes import spinning
 
 
-def main(args=None):
+def main(args: Optional[List[str]] = None) -> None:
     """Run sim_node and wbc_node in one process."""
     from mtmb_ros.nodes.intra_process import connect
     from mtmb_ros.nodes.sim_node import SimNode

@@ -8,6 +8,7 @@ messages (or in-process in a composed worker), so an episode over ROS gives the 
 
 from dataclasses import dataclass
 import math
+from typing import Optional
 
 import numpy as np
 
@@ -30,7 +31,7 @@ class Observation:
     step: int
     touch_right: bool
     touch_left: bool
-    state: object = None        # RobotState, for closed-loop control
+    state: Optional['simmod.RobotState'] = None     # for closed-loop control
 
 
 @dataclass
@@ -39,7 +40,7 @@ class Output:
 
     step: int
     ok: bool
-    command: np.ndarray         # position targets (position actuation) or torques, description order
+    command: Optional[np.ndarray]   # position targets (position actuation) or torques, description order; None: failed
     head_height: float
     base_height: float
     relaxed_steps: int = 0      # steps of the episode so far solved only after relaxing the QP's limits

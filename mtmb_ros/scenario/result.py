@@ -5,6 +5,7 @@ strings as its ``STATUS_*`` constants (``test/test_interfaces.py`` checks that t
 """
 
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
@@ -31,7 +32,7 @@ class EpisodeResult:
     fitness: float
     status: str
     reached: dict = field(default_factory=dict)     # hand -> (X, Z) wall coordinates of the first contact
-    cells: tuple = None                             # (i, j) per hand of the task, or None (no behaviour)
+    cells: Optional[tuple] = None                   # (i, j) per hand of the task, or None (no behaviour)
     events: list = field(default_factory=list)
     wall_time: float = 0.0
     outcomes: dict = None       # rule set -> outcome (fitness, status, reached, cells, event); all_rules only
