@@ -13,7 +13,8 @@ experiments are skipped, a stopped one replays its log. ``--hours`` stops taking
 many hours (a running one is stopped at its next episode and resumes next time). Then, or with
 ``--report-only`` (no simulation), the report of what is finished: ``comparison-<rule set>.json`` / ``.md`` /
 ``.png`` and the per-task table (mtmb_ros/experiment/campaign_report.py); ``--publish DIR`` copies them with
-each experiment's summary and gzipped log.
+each started experiment's summary and gzipped log, and ``--restore DIR`` recreates a campaign from such a
+folder (on a fresh clone: ``--restore results/published/comparison``) before it resumes.
 """
 
 import argparse
@@ -34,6 +35,8 @@ def parse():
     p.add_argument('--hours', type=float, default=None, help='stop taking new experiments after this long')
     p.add_argument('--report-only', action='store_true', help='simulate nothing: report what is finished')
     p.add_argument('--publish', default=None, metavar='DIR', help='also copy the report and the logs into DIR')
+    p.add_argument('--restore', default=None, metavar='DIR',
+                   help='first recreate what --out lacks from a published folder (campaign.json and the logs)')
     return p.parse_args()
 
 
@@ -47,6 +50,10 @@ def main():
     args = parse()
     from mtmb_ros.experiment import campaign
     out = os.path.abspath(args.out)
+    if args.restore:
+        from mtmb_ros.experiment import campaign_report
+        restored = campaign_report.restore(os.path.abspath(args.restore), out)
+        print(f'comparison: {len(restored)} experiment log(s) restored from {args.restore}', flush=True)
     if args.report_only and not os.path.exists(os.path.join(out, campaign.CAMPAIGN)):
         print(f'comparison: {out} holds no campaign ({campaign.CAMPAIGN})', file=sys.stderr)
         return 1

@@ -171,22 +171,55 @@ def report(out: str, camp: Mapping[str, Any], publish: Optional[str] = None) -> 
     for cmp in cmps.values():
         print('\n'.join(markdown(cmp)[:4 + len(cmp['algorithms'])]), flush=True)
     if publish:
-        publish_to(out, done, os.path.abspath(publish))
+        publish_to(out, camp, os.path.abspath(publish))
     return cmps
 
 
-def publish_to(out: str, done: Mapping[str, Mapping[str, Sequence[str]]], target: str) -> None:
-    """Copy the reports, campaign.json, provenance.json and per experiment its summary and gzipped log."""
+def started(out: str, camp: Mapping[str, Any]) -> List[str]:
+    """The experiment folders of the campaign that have a log (finished or not)."""
+    return [f for j in campaign.plan(camp['config']) for f in j.folders(out)
+            if os.path.exists(os.path.join(f, res.LOG))]
+
+
+def publish_to(out: str, camp: Mapping[str, Any], target: str) -> None:
+    """Copy the reports, campaign.json, provenance.json and per started experiment its summary and gzipped log.
+
+    An unfinished experiment is published too (its ``summary.json`` says its state): the published folder is
+    enough to resume the campaign elsewhere (:func:`restore`).
+    """
     os.makedirs(target, exist_ok=True)
     for name in sorted(os.listdir(out)):
         if name.startswith(('comparison-', 'density-')) or name in (campaign.CAMPAIGN, campaign.PROVENANCE):
             shutil.copyfile(os.path.join(out, name), os.path.join(target, name))
-    for rule, by in done.items():
-        for fs in by.values():
-            for f in fs:
-                dst = os.path.join(target, rule, os.path.basename(f))
-                os.makedirs(dst, exist_ok=True)
-                shutil.copyfile(os.path.join(f, 'summary.json'), os.path.join(dst, 'summary.json'))
-                with open(os.path.join(f, res.LOG), 'rb') as src, gzip.GzipFile(
-                        os.path.join(dst, res.LOG + '.gz'), 'wb', compresslevel=9, mtime=0) as gz:
-                    shutil.copyfileobj(src, gz)
+    for f in started(out, camp):
+        dst = os.path.join(target, os.path.relpath(f, out))
+        os.makedirs(dst, exist_ok=True)
+        if os.path.exists(os.path.join(f, 'summary.json')):
+            shutil.copyfile(os.path.join(f, 'summary.json'), os.path.join(dst, 'summary.json'))
+        with open(os.path.join(f, res.LOG), 'rb') as src, gzip.GzipFile(
+                os.path.join(dst, res.LOG + '.gz'), 'wb', compresslevel=9, mtime=0) as gz:
+            shutil.copyfileobj(src, gz)
+
+
+def restore(source: str, out: str) -> List[str]:
+    """Recreate a campaign in ``out`` from a published folder: campaign.json, provenance and the logs.
+
+    Only what ``out`` does not hold is written (a local log is never replaced); each experiment then replays
+    its log when the campaign runs. Returns the experiment folders restored.
+    """
+    os.makedirs(out, exist_ok=True)
+    for name in (campaign.CAMPAIGN, campaign.PROVENANCE):
+        if os.path.exists(os.path.join(source, name)) and not os.path.exists(os.path.join(out, name)):
+            shutil.copyfile(os.path.join(source, name), os.path.join(out, name))
+    restored = []
+    for d, _, files in sorted(os.walk(source)):
+        if res.LOG + '.gz' not in files:
+            continue
+        dst = os.path.join(out, os.path.relpath(d, source))
+        if os.path.exists(os.path.join(dst, res.LOG)):
+            continue
+        os.makedirs(dst, exist_ok=True)
+        with gzip.open(os.path.join(d, res.LOG + '.gz'), 'rb') as src, open(os.path.join(dst, res.LOG), 'wb') as f:
+            shutil.copyfileobj(src, f)
+        restored.append(dst)
+    return restored

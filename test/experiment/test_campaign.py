@@ -126,3 +126,16 @@ def test_cliffs_delta():
     assert campaign_report.cliffs_delta([1, 2], [1, 2]) == 0.0
     assert campaign_report.cliffs_delta([1, None], [2]) == -1.0
     assert campaign_report.cliffs_delta([None], [2]) is None
+
+
+def test_a_published_campaign_restores_and_resumes_without_running_anything_again(ran, tmp_path):
+    whole, camp, _ = ran
+    campaign_report.publish_to(str(whole), camp, str(tmp_path / 'pub'))
+    restored = campaign_report.restore(str(tmp_path / 'pub'), str(tmp_path / 'again'))
+    assert len(restored) == len(campaign_report.started(str(whole), camp))
+    again = campaign.create_or_load(str(tmp_path / 'again'), None)
+    out = run_all(tmp_path / 'again', again)
+    assert {r['state'] for r in out} == {'done'} and sum(r['simulated'] for r in out) == 0
+    for f in campaign_report.started(str(whole), camp):
+        rel = os.path.relpath(f, whole)
+        assert log(tmp_path / 'again' / rel) == log(f), rel
