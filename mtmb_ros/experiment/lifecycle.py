@@ -69,17 +69,23 @@ def finished_text(summary: Mapping[str, Any]) -> str:
 
 
 class ActiveMarker:
-    """The file naming the experiment a node holds: ``<root>/.active<node name with dots>.json``.
+    """The file naming the experiment a node holds: ``<root>/.active<node name with dots>[.d<domain>].json``.
 
-    One per optimizer node name, so that two optimizers sharing a results root never resume each other's.
+    One per optimizer node name and ROS domain, so that optimizers sharing a results root (two launches on two
+    domains, or two namespaces) never resume each other's experiment; a restarted node (same name, same
+    domain) finds its own. A node removes the marker only when it names the experiment this node marked
+    (:meth:`clear`): a node that holds nothing leaves any marker alone.
     """
 
-    def __init__(self, root: str, node_name: str) -> None:
-        self.path = os.path.join(root, '.active' + node_name.replace('/', '.') + '.json')
+    def __init__(self, root: str, node_name: str, domain_id: Optional[int] = None) -> None:
+        tag = '' if domain_id is None else f'.d{int(domain_id)}'
+        self.path = os.path.join(root, '.active' + node_name.replace('/', '.') + tag + '.json')
+        self.held: Optional[Dict[str, str]] = None
 
     def mark(self, folder: str, experiment_id: str) -> None:
         """Name ``folder`` as the experiment to resume if the node dies before it ends (atomic write)."""
-        res.write_json(self.path, {'results_dir': folder, 'experiment_id': experiment_id})
+        self.held = {'results_dir': folder, 'experiment_id': experiment_id}
+        res.write_json(self.path, self.held)
 
     def read(self) -> Optional[str]:
         """Return the folder of an interrupted experiment, or None; ValueError if the marker is unreadable."""
@@ -94,8 +100,18 @@ class ActiveMarker:
             raise ValueError(f'{self.path}: results_dir is not a folder name: {folder!r}')
         return folder
 
-    def clear(self) -> None:
-        """Remove the marker (the experiment ended, was stopped or failed; idempotent)."""
+    def clear(self, force: bool = False) -> None:
+        """Remove the marker if it names the experiment this node marked (``force``: whatever it names).
+
+        Called when the experiment ended, was stopped or failed, and at a clean shutdown; idempotent.
+        """
+        held, self.held = self.held, None
+        if not force:
+            try:
+                if held is None or res.read_json(self.path) != held:
+                    return
+            except (OSError, ValueError):
+                return
         try:
             os.remove(self.path)
         except FileNotFoundError:

@@ -69,7 +69,7 @@ class OptimizerNode(Node):
         self.node_raw = raw_config(self.config_path)
         node_cfg = config_from_dict(self.node_raw)
         self.root = os.path.abspath(self.get_parameter('results_root').value or node_cfg.experiment.results_root)
-        self.marker = ActiveMarker(self.root, self.get_fully_qualified_name())
+        self.marker = ActiveMarker(self.root, self.get_fully_qualified_name(), self.context.get_domain_id())
         self.allow_outside = bool(self.get_parameter('allow_results_outside_root').value)
         self.workers: Dict[str, RosWorker] = {}
         self.pool = WorkerPool(node_cfg.experiment.episode_timeout)
@@ -102,7 +102,7 @@ class OptimizerNode(Node):
             folder = self.marker.read()
         except ValueError as e:
             self.get_logger().warn(f'{e}; removed, nothing resumed')
-            self.marker.clear()
+            self.marker.clear(force=True)
             return
         if folder is None:
             return
@@ -111,7 +111,7 @@ class OptimizerNode(Node):
             self.get_logger().info(f'resuming the interrupted experiment in {folder}: {r.message}')
         else:
             self.get_logger().warn(f'could not resume the interrupted experiment in {folder}: {r.message}')
-            self.marker.clear()
+            self.marker.clear(force=True)
 
     # -- workers ------------------------------------------------------------------------------------------
     def discover(self) -> None:

@@ -8,7 +8,9 @@ import subprocess
 import sys
 import time
 
-from ros_session import popen, run_mtmb, stop_process_group, test_env as ros_test_env
+from ros_session import popen, run_mtmb, stop_process_group, TEST_DOMAIN, test_env as ros_test_env
+
+from mtmb_ros import ros_env
 
 
 def read_until(proc, pattern, lines, timeout=60.0):
@@ -52,6 +54,12 @@ def wait_done(folder, timeout=120.0):
         time.sleep(0.2)
 
 
+def other_domain():
+    """A domain of no test session of this run: half the range away from this one's."""
+    free = [d for d in range(1, ros_env.TEST_DOMAIN_SPAN + 1) if d != ros_env.PROJECT_DOMAIN_ID]
+    return free[(free.index(TEST_DOMAIN) + len(free) // 2) % len(free)]
+
+
 def test_killed_worker_and_optimizer_are_restarted_and_nothing_is_lost_or_repeated(tmp_path):
     cfg = {'launch': {'workers': 2, 'timeout': 60, 'restarts': 3, 'restart_delay': 0.2, 'nodes': [
         {'executable': 'optimizer_node', 'parameters': {'workers': ['/worker_0', '/worker_1']}},
@@ -69,13 +77,28 @@ def test_killed_worker_and_optimizer_are_restarted_and_nothing_is_lost_or_repeat
         pids = {m.group(1): int(m.group(2)) for line in lines
                 for m in [re.search(r'started (\S+) \(pid (\d+)\)', line)] if m}
         folder = str(tmp_path / 'results' / 'run')
-        budget = 1200
+        budget = 2400
         run_mtmb('experiment', 'start', '--algorithm', 'mtmb', '--budget', budget, '--seed', 4,
                  '--results-dir', folder, timeout=60, check=0)
-        wait_rows(folder, 150)
-        os.killpg(pids['/worker_0/analytic_worker'], signal.SIGKILL)
-        read_until(proc, r'restarted /worker_0/analytic_worker', lines)
-        wait_rows(folder, 500)
+        # Another launch on another domain shares the results root and shuts down cleanly: it must not remove
+        # the marker of the first launch's experiment (nor resume it).
+        other = tmp_path / 'other.yaml'
+        other.write_text(json.dumps({'launch': {'timeout': 60, 'nodes': [{'executable': 'optimizer_node'}]},
+                                     'experiment': {'family': 'analytic', 'results_root': str(tmp_path / 'results')}}))
+        env = dict(ros_test_env(), ROS_DOMAIN_ID=str(other_domain()))
+        second = popen([exe, 'up', '--config', str(other), '--log-dir', str(tmp_path / 'logs2'), '--duration', '2'],
+                       env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            wait_rows(folder, 150)
+            os.killpg(pids['/worker_0/analytic_worker'], signal.SIGKILL)
+            read_until(proc, r'restarted /worker_0/analytic_worker', lines)
+            out, _ = second.communicate(timeout=90)
+        finally:
+            if second.poll() is None:
+                stop_process_group(second)
+        assert second.returncode == 0 and 'stopped 1 node(s)' in out, out
+        assert f'ROS_DOMAIN_ID={other_domain()} ' in out
+        assert len(rows(folder)) < budget - 500
         os.killpg(pids['/optimizer_node'], signal.SIGKILL)
         read_until(proc, r'restarted /optimizer_node', lines)
         n = len(rows(folder))

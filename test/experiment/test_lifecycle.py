@@ -22,6 +22,33 @@ def test_two_nodes_sharing_a_root_have_their_own_markers(tmp_path):
     assert b.read() is None and a.read() == '/x'
 
 
+def test_launches_on_two_domains_never_clear_or_resume_each_others_experiment(tmp_path):
+    first, second = (ActiveMarker(str(tmp_path), '/optimizer_node', d) for d in (7, 8))
+    assert first.path.endswith('.active.optimizer_node.d7.json')
+    first.mark('/x', 'x')
+    second.clear()                       # the second launch shuts down cleanly
+    assert second.read() is None and first.read() == '/x'
+    # The first one's node restarted after a kill (same name, same domain) finds its experiment.
+    restarted = ActiveMarker(str(tmp_path), '/optimizer_node', 7)
+    assert restarted.read() == '/x'
+
+
+def test_a_node_clears_only_the_experiment_it_marked(tmp_path):
+    m = ActiveMarker(str(tmp_path), '/optimizer_node', 7)
+    m.mark('/x', 'x')
+    other = ActiveMarker(str(tmp_path), '/optimizer_node', 7)
+    other.clear()                        # holds nothing: leaves the marker
+    assert m.read() == '/x'
+    other.mark('/y', 'y')                # the same node, restarted, resumed another folder
+    m.clear()                            # the old holder's experiment is no longer the one named
+    assert m.read() == '/y'
+    other.clear()
+    assert other.read() is None
+    m.mark('/z', 'z')
+    ActiveMarker(str(tmp_path), '/optimizer_node', 7).clear(force=True)     # an unusable marker is removed
+    assert m.read() is None
+
+
 @pytest.mark.parametrize('text', ['{', '[]', '{"results_dir": 5}', '{"results_dir": ""}', '{}'])
 def test_an_unreadable_marker_is_an_error_naming_the_file(tmp_path, text):
     m = ActiveMarker(str(tmp_path), '/optimizer_node')
