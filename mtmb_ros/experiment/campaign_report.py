@@ -176,7 +176,7 @@ def report(out: str, camp: Mapping[str, Any], publish: Optional[str] = None) -> 
 
 
 def started(out: str, camp: Mapping[str, Any]) -> List[str]:
-    """The experiment folders of the campaign that have a log (finished or not)."""
+    """Return the experiment folders of the campaign that have a log (finished or not)."""
     return [f for j in campaign.plan(camp['config']) for f in j.folders(out)
             if os.path.exists(os.path.join(f, res.LOG))]
 

@@ -55,7 +55,7 @@ def wait_done(folder, timeout=120.0):
 
 
 def other_domain():
-    """A domain of no test session of this run: half the range away from this one's."""
+    """Return a domain of no test session of this run: half the range away from this one's."""
     free = [d for d in range(1, ros_env.TEST_DOMAIN_SPAN + 1) if d != ros_env.PROJECT_DOMAIN_ID]
     return free[(free.index(TEST_DOMAIN) + len(free) // 2) % len(free)]
 
