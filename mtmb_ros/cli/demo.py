@@ -34,10 +34,12 @@ def cmd_demo(args):
 
     def show(_launcher):
         out = launcher.out
-        for argv in (['node', 'list'], ['topic', 'list', '-t'], ['service', 'list']):
+        expect = [f for spec in launcher.specs for n in spec.expected() for f in ('--wait-for', n)]
+        for argv in (['node', 'list'], ['topic', 'list', '-t'], ['service', 'list', '-t', '--no-parameter-services']):
             # In a process of its own, as a user would type it (a fresh participant discovers the whole graph).
             print(f'\n$ mtmb {" ".join(argv)}', file=out, flush=True)
-            done = subprocess.run([sys.executable, '-m', 'mtmb_ros.cli.main'] + argv, env=ros_env.child_env(),
+            done = subprocess.run([sys.executable, '-m', 'mtmb_ros.cli.main'] + argv + expect
+                                  + ['--spin-time', '20'], env=ros_env.child_env(),
                                   capture_output=True, text=True, timeout=60)
             print((done.stdout + done.stderr).rstrip(), file=out, flush=True)
         optimizers = [spec for spec in launcher.specs if spec.executable == 'optimizer_node']

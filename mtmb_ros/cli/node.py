@@ -18,7 +18,7 @@ def add_parser(sub: Any) -> None:
 def cmd_list(args: argparse.Namespace) -> int:
     """mtmb node list [-a] [-c] [--spin-time S]."""
     with Session() as s:
-        names = s.settled(lambda: s.node_names(args.all), args.spin_time)
+        names = s.settled(lambda: s.node_names(args.all), args.spin_time, args.wait_for)
     for name in names:
         emit(args, name)
     if args.count_nodes:

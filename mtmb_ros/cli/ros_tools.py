@@ -11,7 +11,7 @@ import argparse
 import os
 import sys
 import time
-from typing import Any, Callable, Dict, List, Optional, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import rclpy
 from rclpy.context import Context
@@ -115,8 +115,8 @@ class Session:
         """Return the whole graph as comparable data (nodes, topics, services)."""
         return (self.node_names(include_hidden=True), self.topics(), self.services())
 
-    def settled(self, fetch: Callable[[], Any], timeout: float) -> Any:
-        """Return fetch() once discovery has settled, or at timeout.
+    def settled(self, fetch: Callable[[], Any], timeout: float, expect: Sequence[str] = ()) -> Any:
+        """Return fetch() once discovery has settled (and every node of ``expect`` is on the graph), or at timeout.
 
         Settled: after at least MIN_DISCOVERY s, other nodes and their endpoints have been seen and the graph has
         not changed for SETTLE s (participants arrive one by one, up to about a second apart here: with a 0.25 s
@@ -128,7 +128,8 @@ class Session:
         while True:
             now = time.monotonic()
             if now - start >= timeout or (now - start >= MIN_DISCOVERY and now - since >= SETTLE
-                                          and self.others_discovered()):
+                                          and self.others_discovered()
+                                          and set(expect) <= set(self.node_names(include_hidden=True))):
                 return fetch()
             self.executor.spin_once(timeout_sec=0.05)
             value = self.snapshot()
@@ -182,9 +183,11 @@ def call_service(s: Session, service: str, srv_cls: Any, request: Any, timeout: 
 
 # Helpers of the command modules -------------------------------------------------------------------------------
 def add_spin_time(p: argparse.ArgumentParser, default: float = 3.5) -> None:
-    """Add ``--spin-time``: how long a list command lets discovery run at most."""
+    """Add ``--spin-time`` (how long a list command lets discovery run at most) and ``--wait-for NODE``."""
     p.add_argument('--spin-time', type=float, default=default,
                    help='max seconds to let discovery run (stops earlier once the graph is stable)')
+    p.add_argument('--wait-for', action='append', default=[], metavar='NODE',
+                   help='also wait (within --spin-time) until this node is on the graph; repeatable')
 
 
 def emit(args: argparse.Namespace, *parts: Any, **kw: Any) -> None:
@@ -200,7 +203,7 @@ def notice(text: str) -> None:
 def print_names(args: argparse.Namespace, fetch: Callable[[Session], Names], count: bool) -> int:
     """Print the settled graph names of ``fetch`` (name -> types, with ``args.show_types``) or their number."""
     with Session() as s:
-        named = s.settled(lambda: fetch(s), args.spin_time)
+        named = s.settled(lambda: fetch(s), args.spin_time, getattr(args, 'wait_for', ()))
     if count:
         emit(args, len(named))
         return 0

@@ -14,6 +14,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument('-t', '--show-types', action='store_true')
     p.add_argument('-c', '--count-services', action='store_true')
     p.add_argument('--include-hidden-services', dest='include_hidden', action='store_true')
+    p.add_argument('--no-parameter-services', dest='no_params', action='store_true',
+                   help="leave out every node's parameter and type-description services")
     add_spin_time(p)
     p = verbs.add_parser('type', help='type of a service')
     p.add_argument('service')
@@ -25,9 +27,18 @@ def add_parser(sub: Any) -> None:
     p.add_argument('--timeout', type=float, default=10.0, help='seconds to wait for the service and reply')
 
 
+#: The services rclpy gives every node (parameters, type descriptions): ``--no-parameter-services`` hides them.
+NODE_SERVICE_TYPES = ('rcl_interfaces/srv/', 'type_description_interfaces/srv/')
+
+
 def cmd_list(args: argparse.Namespace) -> int:
-    """mtmb service list [-t] [-c]."""
-    return print_names(args, lambda s: s.services(args.include_hidden), args.count_services)
+    """mtmb service list [-t] [-c] [--no-parameter-services]."""
+    def fetch(s: Session) -> Any:
+        named = s.services(args.include_hidden)
+        if args.no_params:
+            named = {n: t for n, t in named.items() if not all(x.startswith(NODE_SERVICE_TYPES) for x in t)}
+        return named
+    return print_names(args, fetch, args.count_services)
 
 
 def cmd_type(args: argparse.Namespace) -> int:

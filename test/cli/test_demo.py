@@ -28,6 +28,12 @@ def test_demo_runs_an_experiment_and_prints_its_summary(tmp_path):
     r = run_mtmb('demo', '--config', demo_config(tmp_path, 200, 0.001), '--log-dir', tmp_path / 'log',
                  timeout=180, check=0)
     assert '$ mtmb node list' in r.stdout and '/worker_1/analytic_worker' in r.stdout
+    # Every node of the plan is listed (the listing waits for them), and the services are the project's own.
+    nodes = r.stdout.split('$ mtmb node list')[1].split('$ mtmb topic list')[0].split()
+    assert {'/optimizer_node', '/worker_0/analytic_worker', '/worker_1/analytic_worker'} <= set(nodes)
+    services = r.stdout.split('$ mtmb service list')[1].split('$ mtmb experiment start')[0]
+    assert '/start_experiment [mtmb_interfaces/srv/StartExperiment]' in services
+    assert 'parameters' not in services and 'type_description' not in services
     assert 'done: 200 evaluations' in r.stdout and 'sol/solved' in r.stdout
     (folder,) = glob.glob(str(tmp_path / 'results' / 'mtmb-s0-*'))
     assert json.load(open(os.path.join(folder, 'summary.json')))['evaluations'] == 200

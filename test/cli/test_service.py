@@ -8,6 +8,11 @@ def test_service_list_and_call(module_fixture_node):
     out = run_mtmb('service', 'list', '-t', '--spin-time', DISCOVERY, check=0).stdout
     assert f'{ns}/set_flag [std_srvs/srv/SetBool]' in out.splitlines()
     assert not any('/_' in line for line in out.splitlines())  # hidden services are not listed
+    assert f'{ns}/fixture/list_parameters [rcl_interfaces/srv/ListParameters]' in out.splitlines()
+    own = run_mtmb('service', 'list', '-t', '--no-parameter-services', '--wait-for', f'{ns}/fixture',
+                   '--spin-time', DISCOVERY, check=0).stdout.splitlines()
+    assert f'{ns}/set_flag [std_srvs/srv/SetBool]' in own
+    assert not any('rcl_interfaces' in line or 'type_description' in line for line in own), own
     code, out = mtmb_inproc('service', 'call', f'{ns}/set_flag', 'std_srvs/srv/SetBool', '{data: true}')
     assert code == 0
     assert 'requester: making request: std_srvs.srv.SetBool_Request(data=True)' in out
