@@ -116,7 +116,7 @@ class Session:
         return (self.node_names(include_hidden=True), self.topics(), self.services())
 
     def settled(self, fetch: Callable[[], Any], timeout: float, expect: Sequence[str] = ()) -> Any:
-        """Return the fetched names once discovery has settled (and the nodes of ``expect`` are up), or at timeout.
+        """Return the fetched names once discovery has settled and the nodes of ``expect`` are up, or at timeout.
 
         Settled: after at least MIN_DISCOVERY s, other nodes and their endpoints have been seen and the graph has
         not changed for SETTLE s (participants arrive one by one, up to about a second apart here: with a 0.25 s
