@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -15,7 +16,7 @@ import pytest
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
-from ros_session import popen, run_mtmb, stop_process_group
+from ros_session import mtmb_inproc, popen, run_mtmb, stop_process_group
 from ros_session import test_env as child_env
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -269,3 +270,26 @@ def test_mtmb_bag_record_and_info(module_fixture_node, ros_client, tmp_path):
     assert r.returncode == 1 and 'no such file' in r.stderr
     r = run_mtmb('bag', 'record', '-o', tmp_path / 'x.mcap')
     assert r.returncode == 1 and 'name the topics' in r.stderr
+
+
+def test_the_recorder_stops_on_sigint_20_times_in_a_row(module_fixture_node, tmp_path):
+    # SIGINT at moments spread over its start-up, its subscription and its recording: every time it stops,
+    # closes a readable bag and returns 0 (a signal inside the executor's spin once hung its shutdown).
+    for i in range(20):
+        path = tmp_path / f'stop{i}.mcap'
+        default = signal.getsignal(signal.SIGINT)
+
+        def interrupt(delay=0.05 * i, default=default):
+            end = time.monotonic() + 30
+            while signal.getsignal(signal.SIGINT) is default:      # the recorder's handler is installed
+                assert time.monotonic() < end
+                time.sleep(0.002)
+            time.sleep(delay)
+            os.kill(os.getpid(), signal.SIGINT)
+        t = threading.Thread(target=interrupt)
+        t.start()
+        code, out = mtmb_inproc('bag', 'record', f'{module_fixture_node}/chatter', '-o', path, '--duration', 30)
+        t.join()
+        assert code == 0 and 'Recorded' in out, (i, out)
+        assert signal.getsignal(signal.SIGINT) is default
+        list(mcap_bag.read_raw(str(path)))
