@@ -8,7 +8,7 @@ Network policy: DDS discovery stays on this machine unless the user widens it on
 
 import os
 import sys
-from typing import Dict, Mapping, Optional
+from typing import Callable, Dict, Mapping, Optional
 
 #: Domain id of the ``mtmb`` script and the nodes it starts, unless ``ROS_DOMAIN_ID`` is set.
 PROJECT_DOMAIN_ID = 42
@@ -61,17 +61,30 @@ def apply(domain_id: Optional[int] = None, force_domain: bool = False) -> Dict[s
 
 
 def test_domain_id(pid: Optional[int] = None) -> int:
-    """Return a domain id for one test session, derived from the pid: in 1..TEST_DOMAIN_SPAN, never 0 or 42.
+    """Return the pid-derived domain id of a test session: in 1..TEST_DOMAIN_SPAN, never 0 or 42.
 
-    A pytest-xdist worker (``PYTEST_XDIST_WORKER=gw<k>``) is a session of its own: its domain comes from the
-    controller's pid plus k, so that two workers of one run never share a domain.
+    The start of :func:`test_domain_ids`' search, and the fallback without the domain coordinator.
     """
     free = [d for d in range(1, TEST_DOMAIN_SPAN + 1) if d != PROJECT_DOMAIN_ID]
-    worker = os.environ.get('PYTEST_XDIST_WORKER', '')
-    if pid is None and worker.startswith('gw') and worker[2:].isdigit():
-        return free[(os.getppid() + int(worker[2:])) % len(free)]
     pid = os.getpid() if pid is None else pid
     return free[pid % len(free)]
+
+
+def test_domain_ids(pid: Optional[int] = None) -> Callable[[], int]:
+    """Return a selector for ``domain_coordinator.domain_id``: the domains from the pid's on, never 42.
+
+    The coordinator reserves a domain for a process by binding a local port of its own per domain (nothing is
+    sent), so test sessions on one machine (pytest-xdist workers, two checkouts) never share a domain.
+    """
+    free = [d for d in range(1, TEST_DOMAIN_SPAN + 1) if d != PROJECT_DOMAIN_ID]
+    start = free.index(test_domain_id(pid))
+    state = {'k': 0}
+
+    def select() -> int:
+        d = free[(start + state['k']) % len(free)]
+        state['k'] += 1
+        return d
+    return select
 
 
 def describe(env: Optional[Mapping[str, str]] = None) -> str:

@@ -21,7 +21,12 @@ import time
 from mtmb_ros import ros_env
 from mtmb_ros.procs import die_with_parent
 
-TEST_DOMAIN = ros_env.test_domain_id()     # a pytest-xdist worker gets one of its own
+try:        # a domain no other test session on this machine holds (pytest-xdist workers, other checkouts)
+    import domain_coordinator
+    _DOMAIN = domain_coordinator.domain_id(selector=ros_env.test_domain_ids())
+    TEST_DOMAIN = _DOMAIN.__enter__()       # held until this process ends
+except ImportError:
+    TEST_DOMAIN = ros_env.test_domain_id()
 SESSION_MARK = str(os.getpid())
 LOG_DIR = tempfile.mkdtemp(prefix='mtmb-test-log-')
 ros_env.apply(domain_id=TEST_DOMAIN, force_domain=True)

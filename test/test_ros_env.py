@@ -38,9 +38,9 @@ def test_test_domain_ids_are_in_range_and_never_0_or_the_project_domain():
 
 def test_this_session_runs_on_its_own_domain():
     # The domain rclpy really joins, in this process and in a process started with the tests' environment:
-    # the session's own (from its pid), never 0 or the project's, with localhost discovery.
+    # the session's own (reserved through the domain coordinator), never 0 or the project's, localhost discovery.
     import rclpy
-    domain = ros_env.test_domain_id()
+    from ros_session import TEST_DOMAIN as domain
     assert domain not in (0, ros_env.PROJECT_DOMAIN_ID)
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
@@ -53,6 +53,16 @@ def test_this_session_runs_on_its_own_domain():
     assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
     out = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True, check=True)
     assert out.stdout.split() == [str(domain)]
+
+
+def test_a_second_session_never_gets_this_sessions_domain():
+    # The coordinator holds this session's domain: another session starting its search there gets another one.
+    import domain_coordinator
+    from ros_session import TEST_DOMAIN
+    free = [d for d in range(1, ros_env.TEST_DOMAIN_SPAN + 1) if d != ros_env.PROJECT_DOMAIN_ID]
+    pid = next(p for p in range(1, 10 ** 6) if ros_env.test_domain_id(p) == TEST_DOMAIN)
+    with domain_coordinator.domain_id(selector=ros_env.test_domain_ids(pid)) as other:
+        assert other != TEST_DOMAIN and other in free
 
 
 def test_ros_env_does_not_import_rclpy():
