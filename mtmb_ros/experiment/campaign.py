@@ -223,7 +223,8 @@ def _evaluator(raw: Dict[str, Any], rule: Optional[str]) -> Any:
     if key not in _EVALUATORS:
         base = rule or rule_sets_of(raw)[0]
         cfg = config_from_dict(merge(raw, {'scenario': {'stop_rules': base}}))
-        _EVALUATORS[key] = Evaluator(cfg, all_rules=rule is None)
+        # The all-rules one watches the campaign's rule sets only (a robot-mesh pass only if it is one of them).
+        _EVALUATORS[key] = Evaluator(cfg, all_rules=tuple(rule_sets_of(raw)) if rule is None else False)
     return _EVALUATORS[key]
 
 

@@ -20,7 +20,7 @@ from mtmb_ros.scenario.lockstep import ControllerSide, pairs_text, SimulationSid
 from mtmb_ros.scenario.min_jerk import min_jerk
 from mtmb_ros.scenario.result import invalid_result
 from mtmb_ros.scenario.situation import Snapshot
-from mtmb_ros.scenario.stop_rules import SPHERE_RULES, SPHERE_WORDS
+from mtmb_ros.scenario.stop_rules import SPHERE_RULES, SPHERE_WORDS, watched
 from mtmb_ros.sim import simulator as simmod
 from mtmb_ros.sim.simulator import Simulator
 
@@ -29,7 +29,9 @@ class Evaluator:
     """In-process evaluator; caches one controller and one simulator per fault configuration."""
 
     def __init__(self, cfg, all_rules=False):
-        """Evaluate on ``cfg``; ``all_rules`` sees the events of every rule set (for ``evaluate(all_rules=True)``).
+        """Evaluate on ``cfg``; ``all_rules`` sees the events of every rule set (True) or of the rule sets named.
+
+        Those are the outcomes ``evaluate(all_rules=True)`` adds (fewer rule sets cost fewer checks).
 
         Robot-robot contacts are looked for under the ``robot_meshes`` rule or with ``all_rules``: without
         ``simulation.self_contacts`` they are detected with no force (``Simulator(detect_self=True)``), at the
@@ -38,8 +40,8 @@ class Evaluator:
         if not isinstance(cfg, Config):
             raise TypeError(f'Evaluator takes a Config (mtmb_ros.config.load_config), got {type(cfg).__name__}')
         self.cfg = cfg
-        self.all_rules = bool(all_rules)
-        self.detect_self = self.all_rules or cfg.scenario.stop_rules == 'robot_meshes'
+        self.all_rules = watched(all_rules)
+        self.detect_self = 'robot_meshes' in self.all_rules or cfg.scenario.stop_rules == 'robot_meshes'
         self.desc = load_description()
         self.ctl = WholeBodyController(self.desc, self.cfg.wbc)
         self._sims = {}
@@ -173,7 +175,7 @@ class Evaluator:
                 raise ValueError(f'situation {situation.id} cannot be used: {why}')
         sim_side = SimulationSide(self)
         ctl_side = ControllerSide(self)
-        obs = sim_side.start(situation, hands, cmd, max_time, all_rules=all_rules)
+        obs = sim_side.start(situation, hands, cmd, max_time, all_rules=self.all_rules if all_rules else False)
         ctl_side.start(situation, hands, cmd)
         step = None if on_step is None else (lambda: on_step(sim_side))
         if step is not None:

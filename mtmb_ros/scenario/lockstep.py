@@ -58,7 +58,8 @@ class SimulationSide:
         """Load the fault-time snapshot on the damaged robot; return the first observation (step 0).
 
         ``max_time`` (s, total) overrides f_max for this episode, e.g. for a longer stability check.
-        ``all_rules``: stop on no self-collision rule, record the first event of each (see :meth:`result`).
+        ``all_rules``: stop on no self-collision rule, record the first event of each rule set watched (True:
+        every one, or the names of some; see :meth:`result`).
         """
         self.situation, self.hands, self.command = situation, hands, command
         self.max_time = self.sc.max_time if max_time is None else float(max_time)
@@ -72,9 +73,10 @@ class SimulationSide:
         self.reached, self.events = {}, []
         self.status, self.t_stop = TIMEOUT, self.max_time
         self.relaxed, self.new_touch = 0, False
-        self.all_rules = all_rules
-        self.rules = None if all_rules else self.sc.stop_rules
-        use_spheres = all_rules or self.rules in stop_rules.SPHERE_RULES
+        self.watch = stop_rules.watched(all_rules)      # the rule sets whose outcomes the result records
+        self.all_rules = bool(self.watch)
+        self.rules = None if self.all_rules else self.sc.stop_rules
+        use_spheres = self.rules in stop_rules.SPHERE_RULES or any(r in stop_rules.SPHERE_RULES for r in self.watch)
         self.spheres = self.ev.model_spheres() if use_spheres else None
         self.first, self.touches = {}, {}
         self.end = stop_rules.Event(self.steps, 'timeout', TIMEOUT, self.max_time, 'timeout')
@@ -134,7 +136,7 @@ class SimulationSide:
         looking = None
         if self.spheres is not None:        # the sphere rules still to fire, of those this episode stops on
             looking = [r for r in stop_rules.SPHERE_RULES
-                       if r not in self.first and (self.all_rules or r == self.rules)]
+                       if r not in self.first and (r in self.watch or r == self.rules)]
         if looking:
             q = out.command if self.ev.cfg.wbc.open_loop else self.sim.state().q
             # Every pair while model_spheres is looked for; then the arms' pairs alone (a sixth of the cost).
@@ -186,7 +188,7 @@ class SimulationSide:
         if self.all_rules:
             events += [e.text for e in self.first.values()]
             outcomes = {rule: stop_rules.derive(self.end, self.first, self.touches, active, self.sc.cell_size, rule)
-                        for rule in stop_rules.RULE_SETS}
+                        for rule in self.watch}
         return EpisodeResult(self.situation.id, self.hands, self.command, float(round(self.t_stop, 9)),
                              self.status, {h: self.reached[h] for h in active if h in self.reached}, cells,
                              events, outcomes=outcomes)

@@ -31,6 +31,18 @@ ORDER = ('diverged', 'contact', 'robot_meshes', 'model_spheres', 'arm_spheres', 
          'timeout')
 
 
+def watched(all_rules):
+    """Return the rule sets an all-rules episode records: every one (True), none (False), or those named."""
+    if all_rules is True:
+        return RULE_SETS
+    if not all_rules:
+        return ()
+    names = tuple(all_rules)
+    for n in names:
+        check_rule_set(n)
+    return tuple(r for r in RULE_SETS if r in names)
+
+
 def check_rule_set(name):
     """Return ``name`` if it is a rule set, else raise ``ValueError``."""
     if name not in RULE_SETS:

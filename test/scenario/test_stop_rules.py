@@ -97,3 +97,17 @@ def test_unknown_rule_set_is_refused():
     # robot_meshes no longer needs physical self-contacts: its evaluator detects them.
     ev = Evaluator(load_config(overrides={'scenario': {'stop_rules': 'robot_meshes'}}))
     assert ev.simulator(None).sees_self_contacts and not ev.cfg.sim.self_contacts
+
+
+def test_an_episode_watching_some_rule_sets_gives_their_outcomes_of_the_full_one(situations):
+    # The campaign's shared episodes watch its rule sets only: the same outcomes, without the robot-mesh pass.
+    full = Evaluator(load_config(), all_rules=True)
+    some = Evaluator(load_config(), all_rules=('none', 'arm_spheres'))
+    assert not some.detect_self and full.detect_self
+    for hands, cmd in COMMANDS[::2]:
+        a = full.evaluate(situations[0], hands, cmd, all_rules=True)
+        b = some.evaluate(situations[0], hands, cmd, all_rules=True)
+        assert set(b.outcomes) == {'none', 'arm_spheres'}
+        assert {r: b.outcomes[r] for r in b.outcomes} == {r: a.outcomes[r] for r in b.outcomes}
+    with pytest.raises(ValueError, match='stop_rules'):
+        Evaluator(load_config(), all_rules=('none', 'elbows'))
