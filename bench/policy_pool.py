@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Pool held-out sets of the learned reflex: the share of all their avoidable falls avoided, with its test.
 
-    .venv/bin/python bench/policy_pool.py results/published/policy/policy-train100-val1000+1001-test100[23].json
+    .venv/bin/python bench/policy_pool.py \
+        results/published/policy/variants/policy-train100-val1000+1001-test100[23].json
 
 Each file is a ``policy.json`` of bench/policy.py (with ``per_situation``: what saved each avoidable situation).
 The files must be of one model configuration on different held-out seeds. It prints, per file and pooled, the

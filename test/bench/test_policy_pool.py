@@ -128,10 +128,11 @@ def test_the_script_prints_each_set_and_the_pool(tmp_path):
 
 
 def test_the_published_pools_recount_from_their_held_out_sets():
-    # Each pool-*.json names its policy files in its command; pooling them again gives the same figures.
+    # Each pool-*.json (in recipe/ and variants/) names its policy files in its command; pooling them again gives
+    # the same figures.
     import glob
     root = os.path.join(os.path.dirname(BENCH), 'results', 'published', 'policy')
-    pools = sorted(glob.glob(os.path.join(root, 'pool-*.json')))
+    pools = sorted(glob.glob(os.path.join(root, '*', 'pool-*.json')))
     assert pools, 'no published pool'
     for path in pools:
         published = json.load(open(path))

@@ -19,6 +19,8 @@ from mtmb_ros.reflex import evaluation, store
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PUBLISHED = os.path.join(ROOT, 'results', 'published', 'policy')
 STORE = os.path.join(PUBLISHED, 'store')
+#: The headline model's held-out evaluations (the policy files of the fine-grid comparisons).
+RECIPE = os.path.join(PUBLISHED, 'recipe')
 #: The configuration the store's episodes were simulated with (its folders are keyed by it).
 REFERENCE = os.path.join(ROOT, 'config', 'reference-c98cd11.yaml')
 
@@ -26,7 +28,7 @@ REFERENCE = os.path.join(ROOT, 'config', 'reference-c98cd11.yaml')
 def _covered():
     key = evaluation.Family('talos', REFERENCE).key()
     out = []
-    for path in sorted(glob.glob(os.path.join(PUBLISHED, 'policy-*.json'))):
+    for path in sorted(glob.glob(os.path.join(PUBLISHED, '*', 'policy-*.json'))):
         row = json.load(open(path))
         if row.get('family') != 'talos':
             continue
@@ -80,6 +82,6 @@ def test_the_published_fine_grid_comparison_recounts_from_the_store_and_the_poli
         assert row['dreflex_avoidable'] == len(robust)
         assert row['avoidable_on_fine_only'] == sum(any(fine[i]['right']) and not any(coarse[i]['right']) and
                                                     not any(coarse[i]['both']) for i in range(n))
-        policy = json.load(open(path.replace('dreflex_grid-', 'policy-')))
+        policy = json.load(open(os.path.join(RECIPE, os.path.basename(path).replace('dreflex_grid-', 'policy-'))))
         right = {p['situation']: p['right'] for p in policy['per_situation']}
         assert row['right_coarse_saved'] == sum(right.get(i, False) for i in robust)
