@@ -16,7 +16,7 @@ import os
 import yaml
 
 from mtmb_ros.control.wbc import WbcConfig
-from mtmb_ros.experiment.spec import ExperimentConfig
+from mtmb_ros.experiment_config import ExperimentConfig
 from mtmb_ros.params import show
 from mtmb_ros.qd.analytic import AnalyticConfig
 from mtmb_ros.qd.variation import VariationConfig

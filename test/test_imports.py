@@ -1,4 +1,4 @@
-"""The import graph of ``mtmb_ros``: no cycle, and no ROS in the core (and no test importing a conftest).
+"""The import graph of ``mtmb_ros``: no cycle, no upward import, no ROS in the core (and no test importing a conftest).
 
 Every import statement counts, wherever it is (module level, inside a function, under ``TYPE_CHECKING``): a
 deferred import hides a cycle from Python, not from the reader. The graph is read from the source with
@@ -14,6 +14,20 @@ PACKAGE = os.path.join(ROOT, 'mtmb_ros')
 CORE = ('mtmb_ros.robot', 'mtmb_ros.sim', 'mtmb_ros.control', 'mtmb_ros.scenario', 'mtmb_ros.qd',
         'mtmb_ros.experiment', 'mtmb_ros.viz', 'mtmb_ros.reflex', 'mtmb_ros.config', 'mtmb_ros.params',
         'mtmb_ros.ros_env')
+#: The layers of the package, from the bottom up: a module imports from its own layer or the ones below, never
+#: from a layer above (a package stands for all its modules). Every module of the package is in one of them.
+LAYERS = (
+    ('mtmb_ros', 'mtmb_ros.params', 'mtmb_ros.procs', 'mtmb_ros.ros_env', 'mtmb_ros.statuses', 'mtmb_ros.msg_yaml'),
+    ('mtmb_ros.robot',),
+    ('mtmb_ros.control', 'mtmb_ros.sim'),
+    ('mtmb_ros.scenario',),
+    ('mtmb_ros.qd',),
+    ('mtmb_ros.config', 'mtmb_ros.experiment_config'),
+    ('mtmb_ros.experiment',),
+    ('mtmb_ros.reflex', 'mtmb_ros.viz'),
+    ('mtmb_ros.bag', 'mtmb_ros.nodes'),
+    ('mtmb_ros.cli',),
+)
 ROS = ('rclpy', 'rcl_interfaces', 'mtmb_interfaces', 'rosgraph_msgs', 'sensor_msgs', 'std_msgs')
 
 
@@ -96,6 +110,28 @@ def find_cycle(edges):
     return None
 
 
+def unit_of(name, layers=LAYERS):
+    """Return (layer index, entry) of module ``name`` in ``layers``: its longest listed prefix, or (None, None)."""
+    found = (None, None)
+    for i, layer in enumerate(layers):
+        for unit in layer:
+            if (name == unit or name.startswith(unit + '.')) and len(unit) > len(found[1] or ''):
+                found = (i, unit)
+    return found
+
+
+def layer_of(name, layers=LAYERS):
+    """Return the index in ``layers`` of the layer of module ``name``, or None."""
+    return unit_of(name, layers)[0]
+
+
+def upward_imports(edges, layers=LAYERS):
+    """Return the sorted (importer, imported) pairs where the imported module is in a higher layer."""
+    return sorted((m, t) for m, targets in edges.items() for t in targets
+                  if layer_of(t, layers) is not None and layer_of(m, layers) is not None
+                  and layer_of(t, layers) > layer_of(m, layers))
+
+
 def test_the_cycle_finder_finds_one():
     assert find_cycle({'a': {'b'}, 'b': {'c'}, 'c': {'a'}, 'd': set()}) == ['a', 'b', 'c', 'a']
     assert find_cycle({'a': {'b'}, 'b': set(), 'c': {'a', 'b'}}) is None
@@ -110,6 +146,25 @@ def test_the_graph_sees_deferred_and_relative_imports():
 def test_no_import_cycle_in_mtmb_ros():
     cycle = find_cycle(graph())
     assert cycle is None, 'import cycle: ' + ' -> '.join(cycle)
+
+
+def test_the_layer_check_finds_an_upward_import():
+    layers = (('p.low',), ('p.mid', 'p.side'), ('p',))
+    assert layer_of('p.low.x', layers) == 0 and layer_of('p.other', layers) == 2 and layer_of('q', layers) is None
+    edges = {'p.low.a': {'p.mid.b'}, 'p.mid.b': {'p.low.a', 'p.side'}, 'p.side': set(), 'p.c': {'p.mid.b'}}
+    assert upward_imports(edges, layers) == [('p.low.a', 'p.mid.b')]
+
+
+def test_every_module_is_in_a_layer():
+    """A new package or top-level module is placed in LAYERS (else it would pass as the root package's layer)."""
+    loose = sorted(m for m in modules() if m != 'mtmb_ros' and unit_of(m)[1] in (None, 'mtmb_ros'))
+    assert not loose, f'modules in no layer (add them or their package to LAYERS): {loose}'
+
+
+def test_no_upward_import_between_layers():
+    up = upward_imports(graph())
+    assert not up, 'imports of a higher layer:\n' + '\n'.join(
+        f'{m} (layer {layer_of(m)}) -> {t} (layer {layer_of(t)})' for m, t in up)
 
 
 def test_the_core_imports_no_ros():

@@ -4,7 +4,7 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
 from mtmb_interfaces import msg, srv
-from mtmb_ros.cli import msg_yaml
+from mtmb_ros import msg_yaml
 from mtmb_ros.cli.interface import all_interfaces, show_lines
 from mtmb_ros.scenario import result
 

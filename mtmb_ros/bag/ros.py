@@ -15,7 +15,7 @@ from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from mtmb_ros.bag import mcap_bag
-from mtmb_ros.cli.msg_yaml import get_interface
+from mtmb_ros.msg_yaml import get_interface
 
 
 def _name(policy):

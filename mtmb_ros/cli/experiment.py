@@ -139,7 +139,7 @@ def _srv(args, name):
 def cmd_status(args):
     """mtmb experiment status."""
     from mtmb_interfaces.srv import GetStatus
-    from mtmb_ros.cli import msg_yaml
+    from mtmb_ros import msg_yaml
     with Session() as s:
         st = call_service(s, _srv(args, 'get_status'), GetStatus, GetStatus.Request(), args.timeout).status
     print(msg_yaml.msg_to_yaml(st), file=args.out, flush=True)

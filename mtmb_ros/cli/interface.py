@@ -10,7 +10,7 @@ from typing import Any, Dict, List, Optional
 from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
 from ament_index_python.resources import get_resource, get_resources
 
-from mtmb_ros.cli import msg_yaml
+from mtmb_ros import msg_yaml
 from mtmb_ros.cli.ros_tools import CliError, emit
 
 _PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16', 'int32',

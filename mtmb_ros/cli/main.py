@@ -95,7 +95,8 @@ def main(argv: Optional[List[str]] = None, out: Optional[TextIO] = None) -> int:
     if problem:
         print(f'mtmb: {problem}', file=sys.stderr)
         return 2
-    from mtmb_ros.cli import msg_yaml, ros_tools
+    from mtmb_ros import msg_yaml
+    from mtmb_ros.cli import ros_tools
     try:
         return _dispatch(args)
     except (ros_tools.CliError, msg_yaml.ConversionError) as exc:

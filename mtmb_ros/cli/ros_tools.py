@@ -18,7 +18,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
-from mtmb_ros.cli import msg_yaml
+from mtmb_ros import msg_yaml
 
 #: The graph as names -> types (topics or services).
 Names = Dict[str, List[str]]

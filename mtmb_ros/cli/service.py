@@ -3,7 +3,7 @@
 import argparse
 from typing import Any
 
-from mtmb_ros.cli import msg_yaml
+from mtmb_ros import msg_yaml
 from mtmb_ros.cli.ros_tools import absolute, add_spin_time, call_service, CliError, emit, print_names, Session
 
 

@@ -12,7 +12,7 @@ from typing import Any, Dict, List, Optional
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from mtmb_ros.cli import msg_yaml
+from mtmb_ros import msg_yaml
 from mtmb_ros.cli.ros_tools import absolute, add_spin_time, CliError, emit, notice, print_names, Session, SETTLE
 
 #: Seconds ``echo`` / ``hz`` wait for an unknown topic's type when no ``--timeout`` is given.

@@ -11,18 +11,30 @@ The loop is the two halves of :mod:`mtmb_ros.scenario.lockstep` in one process.
 
 import json
 import time
+from typing import Protocol
 
-from mtmb_ros.config import Config
+from mtmb_ros.control.config import WbcConfig
 from mtmb_ros.control.wbc import WholeBodyController
 from mtmb_ros.robot.model import load_description, start_pin
 from mtmb_ros.scenario.command import check_command
 from mtmb_ros.scenario.lockstep import ControllerSide, pairs_text, SimulationSide
 from mtmb_ros.scenario.min_jerk import min_jerk
 from mtmb_ros.scenario.result import invalid_result
-from mtmb_ros.scenario.situation import Snapshot
+from mtmb_ros.scenario.situation import ScenarioConfig, Snapshot
 from mtmb_ros.scenario.stop_rules import SPHERE_RULES, SPHERE_WORDS
 from mtmb_ros.sim import simulator as simmod
-from mtmb_ros.sim.simulator import Simulator
+from mtmb_ros.sim.simulator import SimConfig, Simulator
+
+
+class EpisodeConfig(Protocol):
+    """The sections of the configuration an :class:`Evaluator` reads (a :class:`mtmb_ros.config.Config` has them).
+
+    The scenario sits below the configuration: it takes the sections, not the root config module.
+    """
+
+    sim: SimConfig
+    wbc: WbcConfig
+    scenario: ScenarioConfig
 
 
 class Evaluator:
@@ -35,7 +47,8 @@ class Evaluator:
         ``simulation.self_contacts`` they are detected with no force (``Simulator(detect_self=True)``), at the
         cost of one collision pass per control period.
         """
-        if not isinstance(cfg, Config):
+        if not (isinstance(getattr(cfg, 'sim', None), SimConfig) and isinstance(getattr(cfg, 'wbc', None), WbcConfig)
+                and isinstance(getattr(cfg, 'scenario', None), ScenarioConfig)):
             raise TypeError(f'Evaluator takes a Config (mtmb_ros.config.load_config), got {type(cfg).__name__}')
         self.cfg = cfg
         self.all_rules = bool(all_rules)

@@ -1,24 +1,15 @@
 """The outcome of an episode: :class:`EpisodeResult` and the statuses it ends with.
 
-The statuses are defined here and nowhere else in Python; ``msg_defs/msg/EpisodeResult.msg`` carries the same
-strings as its ``STATUS_*`` constants (``test/test_interfaces.py`` checks that they agree).
+The statuses are defined in :mod:`mtmb_ros.statuses` (below the simulator, which names them too) and
+re-exported here.
 """
 
 from dataclasses import dataclass, field
 
 import numpy as np
 
-TIMEOUT = 'timeout'
-FALL = 'fall'
-SELF_COLLISION = 'self_collision'
-FORBIDDEN_WALL_CONTACT = 'forbidden_wall_contact'
-CONTROLLER_FAILURE = 'controller_failure'
-INVALID_COMMAND = 'invalid_command'
-WORKER_TIMEOUT = 'worker_timeout'   # the worker was lost, not the robot: set by the nodes, never simulated
-#: What an episode run by the :class:`~mtmb_ros.scenario.episode.Evaluator` ends with.
-EPISODE_STATUSES = (TIMEOUT, FALL, SELF_COLLISION, FORBIDDEN_WALL_CONTACT, CONTROLLER_FAILURE, INVALID_COMMAND)
-#: Every status a result can carry, in a fixed order (the status codes of the dataset index it).
-STATUSES = EPISODE_STATUSES + (WORKER_TIMEOUT,)
+from mtmb_ros.statuses import (CONTROLLER_FAILURE, EPISODE_STATUSES, FALL, FORBIDDEN_WALL_CONTACT,  # noqa: F401
+                               INVALID_COMMAND, SELF_COLLISION, STATUSES, TIMEOUT, WORKER_TIMEOUT)
 
 
 @dataclass

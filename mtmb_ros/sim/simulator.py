@@ -20,10 +20,10 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from mtmb_ros import statuses as result
 from mtmb_ros.params import from_mapping
 from mtmb_ros.robot import faults as faults_mod
 from mtmb_ros.robot.model import build_mj_spec, FOOT_BODIES, HAND_FRAMES, HEAD_BODY, load_description
-from mtmb_ros.scenario import result
 from mtmb_ros.sim.scene import add_floor_and_wall, place_wall
 from mtmb_ros.sim.step_checks import (all_finite, contact_bits, FLOOR_BITS, REACH_ARM, ROBOT_BITS, skip_far_wall_pairs,
                                       WALL_BITS)

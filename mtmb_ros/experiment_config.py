@@ -1,4 +1,8 @@
-"""The ``experiment`` section of the configuration: what to run, on how many tasks, with which budget."""
+"""The ``experiment`` section of the configuration: what to run, on how many tasks, with which budget.
+
+It lives beside :mod:`mtmb_ros.config`, which reads it, not in :mod:`mtmb_ros.experiment`, which reads the
+whole configuration (the section would import upwards from there).
+"""
 
 from dataclasses import dataclass
 import math

@@ -5,6 +5,8 @@ Built on the generated classes' own introspection: ``get_fields_and_field_types(
 nested messages, bounded/unbounded sequences and fixed arrays (Python lists, ``array.array`` and numpy arrays
 as the generated code stores them), ``byte``/``octet`` values (as ints), strings, bools and numbers.
 Errors are :class:`ConversionError` with a message naming the field path, for one-line CLI reports.
+Used by the CLI (``mtmb topic``, ``service``, ``interface``) and the bag player (:mod:`mtmb_ros.bag.ros`),
+hence below both.
 """
 
 import array

@@ -1,4 +1,4 @@
-"""Message <-> dict / YAML conversion of the CLI (mtmb_ros.cli.msg_yaml)."""
+"""Message <-> dict / YAML conversion (mtmb_ros.msg_yaml: the CLI's and the bags')."""
 
 from geometry_msgs.msg import PoseWithCovariance
 import numpy as np
@@ -8,8 +8,8 @@ from std_msgs.msg import ByteMultiArray, String
 from std_srvs.srv import SetBool
 
 from mtmb_interfaces.msg import Fault, Situation
-from mtmb_ros.cli import msg_yaml
-from mtmb_ros.cli.msg_yaml import ConversionError
+from mtmb_ros import msg_yaml
+from mtmb_ros.msg_yaml import ConversionError
 
 
 def test_nested_messages_and_sequences_of_messages():
