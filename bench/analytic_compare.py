@@ -10,18 +10,14 @@ check the algorithms, they say nothing about Talos.
 
 import argparse
 import json
-import os
-import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from mtmb_ros.qd import make_algorithm  # noqa: E402
-from mtmb_ros.qd.analytic import AnalyticFamily, run_on_family  # noqa: E402
-from mtmb_ros.qd.metrics import summarize  # noqa: E402
-from mtmb_ros.qd.space import make_tasks  # noqa: E402
+from mtmb_ros.qd import make_algorithm
+from mtmb_ros.qd.analytic import AnalyticFamily, run_on_family
+from mtmb_ros.qd.metrics import summarize
+from mtmb_ros.qd.space import make_tasks
 
 
 def run(name, seed, situations, per_task, family_seed):

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
-"""The paper's comparison in the paper's regime: every algorithm, replication and stop-rule set, resumable.
+r"""The paper's comparison in the paper's regime: every algorithm, replication and stop-rule set, resumable.
 
     .venv/bin/python bench/comparison.py --config config/comparison.yaml --out results/comparison --jobs 2
-    .venv/bin/python bench/comparison.py --out results/comparison --report-only \\
+    .venv/bin/python bench/comparison.py --out results/comparison --report-only \
         --publish results/published/comparison
 
 The campaign (mtmb_ros/experiment/campaign.py): the situations are drawn once (valid under every rule set of
@@ -23,7 +23,6 @@ import sys
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
 
 
 def parse():
@@ -38,7 +37,7 @@ def parse():
 
 
 def _initializer(stop_at):
-    """A pool process: its experiments stop (resumable) at the first episode after ``stop_at`` (epoch s)."""
+    """Make this pool process stop its experiments (resumable) at the first episode after ``stop_at`` (epoch s)."""
     from mtmb_ros.experiment import campaign
     campaign.STOP_AT = stop_at
 

@@ -27,15 +27,12 @@ It prints a summary and one JSON line ``{"bench": "dreflex_grid", ...}``.
 import argparse
 import json
 import os
-import sys
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from mtmb_ros.reflex import candidates as cand  # noqa: E402
-from mtmb_ros.reflex import evaluation, model, store  # noqa: E402
+from mtmb_ros.reflex import candidates as cand
+from mtmb_ros.reflex import evaluation, model, store
+from mtmb_ros.reflex.bench_args import seed_pairs
 
 
 def parse(argv=None):
@@ -50,10 +47,7 @@ def parse(argv=None):
     p.add_argument('--both-grid', type=int, default=4, help="bench/policy.py's both-hands grid")
     p.add_argument('--analytic', action='store_true', help='the analytic family (tooling check, not a result)')
     args = p.parse_args(argv)
-    try:
-        args.sets = [(int(a), int(b)) for a, b in (s.split(':') for s in args.sets)]
-    except ValueError:
-        p.error(f'--sets takes SEED:N pairs of integers, got {" ".join(args.sets)}')
+    args.sets = seed_pairs(p, '--sets', args.sets)
     if args.coarse < 2 or (args.grid - 1) % (args.coarse - 1):
         p.error(f'the {args.coarse} x {args.coarse} grid is not within the {args.grid} x {args.grid} one '
                 '(grid - 1 must be a multiple of coarse - 1)')

@@ -34,154 +34,24 @@ with ``--publish DIR``, copies it, the model's metadata and the training summari
 writes the model trained on all training situations (the file ``reflex_node`` loads).
 """
 
-import argparse
 import json
-import multiprocessing
 import os
-import shutil
-import sys
 import time
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
+import numpy as np
+import yaml
 
-import numpy as np  # noqa: E402
-import yaml  # noqa: E402
-
-from mtmb_ros.experiment import results as res  # noqa: E402
-from mtmb_ros.procs import die_with_parent  # noqa: E402
-from mtmb_ros.reflex import candidates as cand  # noqa: E402
-from mtmb_ros.reflex import data, evaluation, model, store, views  # noqa: E402
-from mtmb_ros.reflex.grid_validation import GridValidation, HAND_RULES  # noqa: E402
+from mtmb_ros.reflex import candidates as cand
+from mtmb_ros.reflex import data, evaluation, model
+from mtmb_ros.reflex.bench_args import parse_policy
+from mtmb_ros.reflex.bench_data import grid_records, training_set, worker_pool
+from mtmb_ros.reflex.grid_validation import GridValidation
+from mtmb_ros.reflex.policy_report import pct, publish, report, seed_spread, uncertainty
 
 
 def parse(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    p.add_argument('--out', default='results/policy', help='working folder (resumed if it exists)')
-    p.add_argument('--train-situations', type=int, default=50, help='generated training situations (0: none)')
-    p.add_argument('--train-seed', type=int, default=100, help='situation seed of the first training chunk')
-    p.add_argument('--chunk', type=int, default=5, help='training situations per MTMB-MAP-Elites experiment')
-    p.add_argument('--evals-per-task', type=int, default=125)
-    p.add_argument('--train-folders', nargs='*', default=[], help='results folders to train on as well')
-    p.add_argument('--test-situations', type=int, default=20)
-    p.add_argument('--test-seed', type=int, default=1000)
-    p.add_argument('--grid', type=int, default=11, help='right-hand grid per axis (>= 2)')
-    p.add_argument('--both-grid', type=int, default=4, help='both-hands grid per axis (>= 2)')
-    p.add_argument('--validate', nargs='*', default=[], metavar='SEED:N',
-                   help='choose the model on the first N situations of seed SEED, simulated on the grids')
-    p.add_argument('--train-grids', nargs='*', default=[], metavar='SEED:N',
-                   help='train on the first N situations of seed SEED as well, simulated on the grids (dense labels)')
-    p.add_argument('--curve', type=int, default=4, help='learning-curve sizes (nested subsets of the training)')
-    p.add_argument('--estimator', default='auto', choices=('auto',) + model.ESTIMATORS)
-    p.add_argument('--view', default=None, choices=views.VIEWS, help='force the view (default: chosen)')
-    p.add_argument('--ensemble', type=int, default=1, help='average this many classifier seeds per model')
-    p.add_argument('--smooth', type=float, nargs=2, default=[0.0, 0.0], metavar=('RIGHT', 'BOTH'),
-                   help='rank contacts by the mean P(saved) around them (mtmb_ros/reflex/robust.py), sigma in m')
-    p.add_argument('--hand-rule', default=None, choices=HAND_RULES,
-                   help='force the contact offered first (default: chosen on --validate, else the more probable)')
-    p.add_argument('--candidates', default='grid+solutions', choices=('grid', 'grid+solutions'),
-                   help='what the policy chooses among without --validate (with it: the grids)')
-    p.add_argument('--seeds', type=int, default=1,
-                   help='train the full-size model with this many classifier seeds (0..K-1): the spread of the figure')
-    p.add_argument('--jobs', type=int, default=2)
-    p.add_argument('--store', default=None, metavar='DIR',
-                   help='outcome store (grid situations, training folders) read before simulating and added to '
-                        'after (mtmb_ros/reflex/store.py; e.g. results/published/policy/store)')
-    p.add_argument('--config', default=None)
-    p.add_argument('--set', default=None, help='YAML mapping of config sections overriding the config')
-    p.add_argument('--analytic', action='store_true', help='the analytic family (tooling check, not a result)')
-    p.add_argument('--save-model', default=None, metavar='FILE', help='write the model of all training situations')
-    p.add_argument('--publish', default=None, metavar='DIR', help='copy the small outputs into DIR')
-    args = p.parse_args(argv)
-    if args.grid < 2 or args.both_grid < 2 or min(args.curve, args.chunk, args.jobs, args.seeds, args.ensemble) < 1:
-        p.error('--grid, --both-grid >= 2 and --curve, --chunk, --jobs, --seeds, --ensemble >= 1 are required')
-    if not all(0 <= v < 1 for v in args.smooth):
-        p.error(f'--smooth takes two sigmas in metres in [0, 1), got {args.smooth}')
-    n_chunks = -(-args.train_situations // args.chunk)
-    if args.train_seed <= args.test_seed < args.train_seed + n_chunks:
-        p.error(f'--test-seed {args.test_seed} is one of the training seeds')
-    if not args.train_situations and not args.train_folders and not args.train_grids:
-        p.error('no training data: --train-situations > 0, --train-folders or --train-grids')
-    for flag in ('validate', 'train_grids'):
-        try:
-            setattr(args, flag, [(int(a), int(b)) for a, b in (v.split(':') for v in getattr(args, flag))])
-        except ValueError:
-            p.error(f'--{flag.replace("_", "-")} takes SEED:N pairs of integers, got {" ".join(getattr(args, flag))}')
-    dense = {seed for seed, _ in args.train_grids}
-    for flag, seed, n in [('validate', *v) for v in args.validate] + [('train-grids', *v) for v in args.train_grids]:
-        if n < 1 or seed == args.test_seed or args.train_seed <= seed < args.train_seed + n_chunks or (
-                flag == 'validate' and seed in dense):
-            p.error(f'--{flag} {seed}:{n}: N >= 1, and the seed neither the held-out, a training nor a '
-                    'grid-training seed')
-    return args
-
-
-# What a training folder resumes from (kept by --store): its evaluation log, situations and features.
-STORED_FILES = (res.LOG, 'situations.json', evaluation.FEATURES_FILE)
-
-
-def _pool(args):
-    return multiprocessing.get_context('spawn').Pool(max(1, args.jobs), initializer=die_with_parent)
-
-
-def training_set(args, family, pool):
-    """Run (or resume) the training experiments; return the training set and its episode count."""
-    out = os.path.abspath(args.out)
-    jobs = []
-    for c in range(-(-args.train_situations // args.chunk)):
-        n = min(args.chunk, args.train_situations - c * args.chunk)
-        seed = args.train_seed + c
-        folder = os.path.join(out, 'train', f'mtmb-ss{seed}-n{n}-e{args.evals_per_task}-c{family.key()}')
-        jobs.append((family, folder, seed, n, args.evals_per_task * 2 * n, os.path.join(out, '.situations')))
-        if args.store and store.restore_folder(args.store, family.key(), folder, STORED_FILES):
-            print(f'training {os.path.basename(folder)}: restored from the store', flush=True)
-    sets, episodes = [], 0
-    for r in pool.imap(evaluation.train_chunk, jobs):
-        if args.store:
-            store.save_folder(args.store, family.key(), r['folder'], STORED_FILES)
-        seed, names, feats = evaluation.read_features(r['folder'])
-        rows = list(_log(r['folder']))
-        sets.append(data.from_log_rows(rows, lambda k, feats=feats: feats.get(k[1]), seed, names, family.f_max,
-                                       family.name))
-        episodes += r['episodes']
-        print(f"training {os.path.basename(r['folder'])}: {r['episodes']} episodes ({r['new_episodes']} run now, "
-              f"{r['minutes']:.1f} min)", flush=True)
-    if args.train_folders:
-        sets.append(data.from_folders(args.train_folders, family.cfg))
-        episodes += sum(len(list(_log(f))) for f in args.train_folders)
-    return data.merge(sets), episodes
-
-
-def _log(folder):
-    return res.read_log(os.path.join(folder, res.LOG))
-
-
-def test_records(args, family, pool, seed=None, n=None, label='held-out'):
-    """Return the grid outcomes of ``n`` situations of ``seed`` (the held-out ones by default; cached).
-
-    With ``--store``, situations held there are read instead of simulated, and each one simulated is added.
-    """
-    seed, n = (args.test_seed, args.test_situations) if seed is None else (seed, n)
-    folder = os.path.join(os.path.abspath(args.out), 'test', f'c{family.key()}')
-    paths = [os.path.join(folder, f's{seed}-{i}-g{args.grid}-b{args.both_grid}.json') for i in range(n)]
-    stored = store.read(args.store, family.key(), seed, args.grid, args.both_grid) if args.store else {}
-    for i, path in enumerate(paths):
-        if i in stored and not os.path.exists(path):
-            os.makedirs(folder, exist_ok=True)
-            res.write_json(path, stored[i])
-    jobs = [(family, seed, i, args.grid, args.both_grid, path) for i, path in enumerate(paths)]
-    recs = []
-    for r in pool.imap(evaluation.test_grid, jobs):
-        recs.append(r)
-        if args.store and r['situation'] not in stored:
-            store.write(args.store, family.key(), [r])
-        print(f"{label} situation {seed}/{r['situation']}: saving contacts right {sum(r['right'])}/"
-              f"{len(r['right'])}, both {sum(r['both'])}/{len(r['both'])}", flush=True)
-    return recs
-
-
-def pct(a, b):
-    return round(100.0 * a / b, 1) if b else None
+    """Return the checked arguments (mtmb_ros/reflex/bench_args.py)."""
+    return parse_policy(argv, __doc__.split('\n')[0])
 
 
 def main(argv=None):
@@ -191,18 +61,18 @@ def main(argv=None):
     overrides = yaml.safe_load(args.set) if args.set else {}
     family = evaluation.Family('analytic' if args.analytic else 'talos', args.config, overrides or {})
     os.makedirs(args.out, exist_ok=True)
-    with _pool(args) as pool:
+    with worker_pool(args.jobs) as pool:
         ts, train_episodes = training_set(args, family, pool) if args.train_situations or args.train_folders else (
             None, 0)
-        recs = test_records(args, family, pool)
+        recs = grid_records(args, family, pool)
         sc = family.cfg.scenario
         grids = {'right': cand.grid('right', sc, args.grid), 'both': cand.grid('both', sc, args.both_grid)}
-        dense = [r for seed, n in args.train_grids for r in test_records(args, family, pool, seed, n, 'grid training')]
+        dense = [r for seed, n in args.train_grids for r in grid_records(args, family, pool, seed, n, 'grid training')]
         if dense:       # every grid contact of these situations is a row, and its episode a training cost
             ds = data.from_grid_records(dense, grids, family.feature_names(), family.name)
             ts = ds if ts is None else data.merge([ts, ds])
             train_episodes += len(ds)
-        val = [r for seed, n in args.validate for r in test_records(args, family, pool, seed, n, 'validation')]
+        val = [r for seed, n in args.validate for r in grid_records(args, family, pool, seed, n, 'validation')]
         gv = GridValidation.from_records(val, grids) if val else None
         groups = ts.situations()
         sizes = sorted({max(1, round(len(groups) * k / args.curve)) for k in range(1, args.curve + 1)})
@@ -317,105 +187,9 @@ def main(argv=None):
                                           'avoidable', 'avoided_pct_of_avoidable', 'random_pct', 'frequent_pct')}))
 
 
-def seed_spread(by_seed, n_av, seeded):
-    """Return the full-size model's best-of share per classifier seed (seed 0 is the reported one), and its spread."""
-    return {**spread([pct(sum(s), n_av) for s in by_seed]),
-            'choices': [{h: f"{m.meta['hands'][h]['view']}/{m.meta['hands'][h]['estimator']}" for h in m.views}
-                        | {'hand_rule': m.hand_rule} for m in seeded]}
-
-
-def spread(shares):
-    """Return per-seed ``shares`` (percent, None where nothing was avoidable) with their median, min and max."""
-    known = [v for v in shares if v is not None]
-    return {'seeds': len(shares), 'best_of': shares, 'median': float(np.median(known)) if known else None,
-            'min': min(known) if known else None, 'max': max(known) if known else None}
-
-
-def uncertainty(learned, frequent):
-    """Return the 95% intervals of the learned (best of) and most frequent shares, and their paired test.
-
-    Each list holds, per avoidable held-out situation, whether that contact saved it. The comparison is paired
-    (the same situations): McNemar's exact test, a two-sided binomial test of the situations only one saves.
-    """
-    from scipy.stats import binomtest
-
-    def ci(hits):
-        if not hits:
-            return None
-        lo, hi = binomtest(sum(hits), len(hits)).proportion_ci(method='wilson')
-        return [round(100 * float(lo), 1), round(100 * float(hi), 1)]
-    only_l = sum(a and not b for a, b in zip(learned, frequent))
-    only_f = sum(b and not a for a, b in zip(learned, frequent))
-    p = binomtest(only_l, only_l + only_f).pvalue if only_l + only_f else 1.0
-    return {'best_of_ci95': ci(learned), 'frequent_ci95': ci(frequent), 'learned_only': only_l,
-            'frequent_only': only_f, 'paired_p': round(float(p), 3)}
-
-
 def _choice(sel, which):
     c = sel.best if which == 'best_of' else getattr(sel, which)
     return c.hands, c.command
-
-
-def report(row):
-    def f(v):
-        return '-' if v is None else f'{v:.1f}'
-    a = row['avoided_pct_of_avoidable']
-    print(f"\n{row['test_situations']} held-out situations, {row['avoidable']} avoidable "
-          f"({row['avoidable_right']} with the right hand); {row['train_situations']} training situations, "
-          f"{row['train_episodes']} training episodes ({row['evals_per_task']} per task)")
-    if row['grid_training']:
-        g = row['grid_training']
-        print(f"of which {g['situations']} situations on the grids (seed, count: {g['sets']}), {g['episodes']} episodes"
-              f"; recipe {row['recipe']}")
-    if row['grid_validation']:
-        v = row['grid_validation']
-        print(f"model chosen on {v['situations']} validation situations (seed, count: {v['sets']}), "
-              f"{v['episodes']} grid episodes; {row['training_cost_episodes']} episodes in all")
-    print(f"{'contact':34s} {'right %':>8s} {'both %':>8s} {'best of %':>9s}   (of the avoidable falls avoided)")
-    print(f"{'learned reflex':34s} {f(a['right']):>8s} {f(a['both']):>8s} {f(a['best_of']):>9s}")
-    rb, fb = row['random_pct_by_hands'], row['frequent_pct_by_hands']
-    print(f"{'uniform random (grid expectation)':34s} {f(rb['right']):>8s} {f(rb['both']):>8s} "
-          f"{f(row['random_pct']):>9s}")
-    print(f"{'most often saving in training':34s} {f(fb['right']):>8s} {f(fb['both']):>8s} "
-          f"{f(row['frequent_pct']):>9s}")
-    print(f"{'oracle (best grid contact)':34s} {'':>8s} {'':>8s} {f(row['oracle_pct']):>9s}")
-    d = row['dreflex']
-    for name, x in (("a right-hand contact whose 3 x 3 grid neighbourhood saves", d),
-                    (f"a saving {d['patch']['cells']} x {d['patch']['cells']} block, D-Reflex's 15 cm", d['patch'])):
-        print(f"D-Reflex's avoidable ({name}): {x['avoidable']}; learned right hand {f(x['right_pct'])}, "
-              f"best of {f(x['best_of_pct'])}; most frequent right {f(x['frequent_right_pct'])}")
-    u = row['uncertainty']
-    print(f"95% intervals: learned (best of) {u['best_of_ci95']}, most frequent {u['frequent_ci95']}; saved by one "
-          f"only: learned {u['learned_only']}, most frequent {u['frequent_only']} (paired exact p {u['paired_p']})")
-    print('\nlearning curve (best of, % of the avoidable):  '
-          + ', '.join(f"{c['train_situations']} situations: {f(c['best_of'])}" for c in row['learning_curve']))
-    sp = row['seed_spread']
-    if sp['seeds'] > 1:
-        print(f"over {sp['seeds']} classifier seeds (best of): {', '.join(f(v) for v in sp['best_of'])}; median "
-              f"{f(sp['median'])}, range {f(sp['min'])}-{f(sp['max'])}")
-    print(f"estimators: {row['estimators']}; views: {row['views']}; hand rule: {row['hand_rule']}; "
-          f"{row['test_episodes']} held-out episodes; {row['minutes']} min")
-
-
-def publish(args, row):
-    """Copy the small outputs into ``args.publish``, named by training size, validation and held-out seeds."""
-    os.makedirs(args.publish, exist_ok=True)
-    n = row['train_situations']
-    val = '-val' + '+'.join(str(s) for s, _ in args.validate) if args.validate else ''
-    val = ('-grids' + '+'.join(str(s) for s, _ in args.train_grids) if args.train_grids else '') + val
-    if args.ensemble > 1 or any(args.smooth):
-        val += f"-ens{args.ensemble}-smooth{'+'.join(f'{v:g}' for v in args.smooth)}"
-    val += f'-{args.hand_rule}first' if args.hand_rule else ''
-    with open(os.path.join(args.publish, f"policy-train{n}{val}-test{row['test_seed']}.json"), 'w') as f:
-        json.dump(row, f, indent=1)
-    if args.save_model and os.path.exists(args.save_model + '.json'):
-        shutil.copy(args.save_model + '.json', os.path.join(args.publish, f'model-train{n}{val}.json'))
-    train = os.path.join(args.out, 'train')
-    for name in sorted(os.listdir(train)) if os.path.isdir(train) else ():
-        src = os.path.join(train, name, 'summary.json')
-        if os.path.exists(src):
-            shutil.copy(src, os.path.join(args.publish, f'train-{name}.summary.json'))
-    print(f'published to {args.publish}')
 
 
 if __name__ == '__main__':

@@ -26,18 +26,15 @@ This chooses a recipe; the figure of the chosen one belongs to a seed none of th
 import argparse
 import json
 import os
-import sys
 import time
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-sys.path.insert(0, os.path.dirname(HERE))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from mtmb_ros.reflex import candidates as cand  # noqa: E402
-from mtmb_ros.reflex import data, evaluation, model  # noqa: E402
-import policy  # noqa: E402, I100, I201 (the bench beside this one: its training set and grid cache)
+from mtmb_ros.reflex import candidates as cand
+from mtmb_ros.reflex import data, evaluation, model
+from mtmb_ros.reflex.bench_args import parse_policy, seed_pairs
+from mtmb_ros.reflex.bench_data import grid_records, training_set, worker_pool
+from mtmb_ros.reflex.policy_report import pct
 
 
 def parse(argv=None):
@@ -61,10 +58,7 @@ def parse(argv=None):
                    help="a config file (the published store's episodes: config/reference-c98cd11.yaml)")
     p.add_argument('--analytic', action='store_true', help='the analytic family (tooling check, not a result)')
     args = p.parse_args(argv)
-    try:
-        args.grids = [(int(a), int(b)) for a, b in (g.split(':') for g in args.grids)]
-    except ValueError:
-        p.error(f'--grids takes SEED:N pairs of integers, got {" ".join(args.grids)}')
+    args.grids = seed_pairs(p, '--grids', args.grids)
     if len({s for s, _ in args.grids}) < 2 or min(n for _, n in args.grids) < 1 or args.ensemble < 2:
         p.error('--grids needs two seeds or more, each N >= 1, and --ensemble >= 2 (the recipes compare it with 1)')
     if args.curve < 1:
@@ -92,7 +86,7 @@ def main(argv=None):
     t0 = time.perf_counter()
     threads = model.one_thread()     # noqa: F841 (kept for the run, as in bench/policy.py)
     # bench/policy.py's parse checks the grid seeds against the archive seeds; its held-out seed is unused here.
-    bench = policy.parse(['--out', args.out, '--train-situations', str(args.train_situations), '--evals-per-task',
+    bench = parse_policy(['--out', args.out, '--train-situations', str(args.train_situations), '--evals-per-task',
                           str(args.evals_per_task), '--grid', str(args.grid), '--both-grid', str(args.both_grid),
                           '--jobs', str(args.jobs), '--test-seed', str(max(s for s, _ in args.grids) + 1),
                           '--train-grids'] + [f'{s}:{n}' for s, n in args.grids] +
@@ -100,9 +94,9 @@ def main(argv=None):
     family = evaluation.Family('analytic' if args.analytic else 'talos', args.config)
     sc = family.cfg.scenario
     grids = {'right': cand.grid('right', sc, args.grid), 'both': cand.grid('both', sc, args.both_grid)}
-    with policy._pool(bench) as pool:
-        archives = [policy.training_set(bench, family, pool)[0]] if args.train_situations else []
-        sets = {seed: policy.test_records(bench, family, pool, seed, n, 'grid') for seed, n in args.grids}
+    with worker_pool(bench.jobs) as pool:
+        archives = [training_set(bench, family, pool)[0]] if args.train_situations else []
+        sets = {seed: grid_records(bench, family, pool, seed, n, 'grid') for seed, n in args.grids}
     dense = {seed: data.from_grid_records(recs, grids, family.feature_names(), family.name)
              for seed, recs in sets.items()}
     shares = [k / args.curve for k in range(1, args.curve + 1)]
@@ -164,7 +158,7 @@ def main(argv=None):
             f"{n} {counts[1.0, n]['best_of']}" for n, _, _ in recipes(args)) + ' (best of, running totals)',
             flush=True)
     curve = [{'share': f, 'grid_situations_per_fold': used[f], 'best_of_pct': {
-        name: policy.pct(counts[f, name]['best_of'], avoidable) for name, _, _ in recipes(args)}} for f in shares]
+        name: pct(counts[f, name]['best_of'], avoidable) for name, _, _ in recipes(args)}} for f in shares]
     of = {'right': avoidable, 'both': avoidable, 'best_of': avoidable, 'dreflex_right': robust,
           'dreflex_best_of': robust, 'patch_right': patched, 'patch_best_of': patched}
     row = {'bench': 'policy_cv', 'family': family.name, 'train_situations': args.train_situations,
@@ -172,9 +166,9 @@ def main(argv=None):
            'avoidable': avoidable, 'dreflex_avoidable': robust, 'patch_avoidable': patched, 'patch_cells': cells,
            'recipes': [
                {'recipe': name, 'ensemble': k, 'smoothing': smooth, 'saved': counts[1.0, name],
-                'pct_of_avoidable': {w: policy.pct(v, of[w]) for w, v in counts[1.0, name].items()},
+                'pct_of_avoidable': {w: pct(v, of[w]) for w, v in counts[1.0, name].items()},
                 'picks': picks[name]} for name, k, smooth in recipes(args)], 'curve': curve,
-           'frequent_grid_pct': {w: policy.pct(frequent[w], of[w]) for w in kinds},
+           'frequent_grid_pct': {w: pct(frequent[w], of[w]) for w in kinds},
            'per_seed': {str(s): v for s, v in per_seed.items()},
            'minutes': round((time.perf_counter() - t0) / 60, 1)}
     print(f"\n{avoidable} avoidable situations over {len(sets)} grid seeds, each held out once; "

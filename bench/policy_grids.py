@@ -6,26 +6,22 @@
 
 The grids are the costly part of the reflex benchmark (about five core-minutes a Talos situation): the held-out
 and validation situations and the dense training rows all need them. This runs just them, ``--jobs`` at a time,
-exactly as bench/policy.py does (its ``test_records``: same cache, same store), so that a later bench/policy.py
-run finds them. Every situation simulated is added to ``--store`` at once (mtmb_ros/reflex/store.py), so a run
-that is stopped loses at most the situations in flight. It prints a line per situation and one JSON line.
-``--both-grid 0`` simulates the right-hand grid alone: ``--grid 21`` is D-Reflex's (bench/dreflex_grid.py).
+exactly as bench/policy.py does (mtmb_ros/reflex/bench_data.py's ``grid_records``: same cache, same store), so
+that a later bench/policy.py run finds them. Every situation simulated is added to ``--store`` at once
+(mtmb_ros/reflex/store.py), so a run that is stopped loses at most the situations in flight. It prints a line
+per situation and one JSON line. ``--both-grid 0`` simulates the right-hand grid alone: ``--grid 21`` is
+D-Reflex's (bench/dreflex_grid.py).
 """
 
 import argparse
 import json
-import os
-import sys
 import time
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-sys.path.insert(0, os.path.dirname(HERE))
+import yaml
 
-import yaml  # noqa: E402
-
-from mtmb_ros.reflex import evaluation  # noqa: E402
-import policy  # noqa: E402, I100, I201 (the bench beside this one: its grid cache and store)
+from mtmb_ros.reflex import evaluation
+from mtmb_ros.reflex.bench_args import seed_pairs
+from mtmb_ros.reflex.bench_data import grid_records, worker_pool
 
 
 def parse(argv=None):
@@ -40,10 +36,7 @@ def parse(argv=None):
     p.add_argument('--set', default=None, help='YAML mapping of config sections overriding the config')
     p.add_argument('--analytic', action='store_true', help='the analytic family (tooling check, not a result)')
     args = p.parse_args(argv)
-    try:
-        args.sets = [(int(a), int(b)) for a, b in (s.split(':') for s in args.sets)]
-    except ValueError:
-        p.error(f'--sets takes SEED:N pairs of integers, got {" ".join(args.sets)}')
+    args.sets = seed_pairs(p, '--sets', args.sets)
     if min(n for _, n in args.sets) < 1 or args.grid < 2 or args.both_grid == 1 or args.both_grid < 0:
         p.error('--sets needs N >= 1, --grid >= 2 and --both-grid 0 (the right-hand grid alone) or >= 2')
     return args
@@ -56,9 +49,9 @@ def main(argv=None):
     family = evaluation.Family('analytic' if args.analytic else 'talos', args.config, overrides or {})
     row = {'bench': 'policy_grids', 'family': family.name, 'key': family.key(), 'grid': args.grid,
            'both_grid': args.both_grid, 'sets': []}
-    with policy._pool(args) as pool:
+    with worker_pool(args.jobs) as pool:
         for seed, n in args.sets:
-            recs = policy.test_records(args, family, pool, seed, n, 'grid')
+            recs = grid_records(args, family, pool, seed, n, 'grid')
             row['sets'].append({'seed': seed, 'situations': n, 'episodes': sum(r['episodes'] for r in recs),
                                 'avoidable': sum(any(r['right']) or any(r['both']) for r in recs),
                                 'core_minutes': round(sum(r['seconds'] for r in recs) / 60, 1)})

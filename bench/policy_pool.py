@@ -19,14 +19,11 @@ import argparse
 import json
 import math
 import os
-import sys
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-
-from policy import pct, spread, uncertainty  # noqa: E402
+from mtmb_ros.reflex.bench_args import seed_map
+from mtmb_ros.reflex.policy_report import pct, spread, uncertainty
 
 SAME = ('train_situations', 'train_episodes', 'grid', 'both_grid', 'grid_validation')
 GOAL_PCT = 75.0     # D-Reflex's share of the avoidable falls avoided
@@ -128,10 +125,7 @@ def parse(argv=None):
     p.add_argument('--from', dest='start', nargs='*', default=[], metavar='SEED:K',
                    help="pool only seed SEED's situations K and after (the earlier ones seen before)")
     args = p.parse_args(argv)
-    try:
-        args.start = dict((int(a), int(b)) for a, b in (v.split(':') for v in args.start))
-    except ValueError:
-        p.error(f'--from takes SEED:K pairs of integers, got {" ".join(args.start)}')
+    args.start = seed_map(p, '--from', args.start)
     return p, args
 
 

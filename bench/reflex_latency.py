@@ -19,12 +19,9 @@ import sys
 import tempfile
 import time
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from mtmb_ros import ros_env  # noqa: E402
+from mtmb_ros import ros_env
 
 
 def small_model(folder):

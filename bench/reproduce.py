@@ -34,14 +34,12 @@ import os
 import sys
 import time
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-
-from mtmb_ros import ros_env  # noqa: E402
+from mtmb_ros import ros_env
+from mtmb_ros.experiment.reproduction import choose_solutions, publish, record_elapsed, record_provenance, report
 
 ros_env.apply()
 
-PAPER_PROTOCOL = {'algorithms': 4, 'replications': 25, 'budget': 25000}
+HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 def parse():
@@ -172,20 +170,6 @@ def run_all(out, algorithms, reps, overrides, t_start):
     return folders
 
 
-def choose_solutions(keys, sample, seed=0):
-    """Return the solutions the stability check re-runs: all (``sample`` 0), or a seeded uniform sample.
-
-    The paper re-ran 310 solutions; a sample keeps the check's cost bounded, and the same seed gives the same
-    sample on every resume.
-    """
-    population = sorted(keys)
-    if 0 < sample < len(population):
-        import numpy as np
-        keep = np.random.default_rng(seed).choice(len(population), size=sample, replace=False)
-        population = [population[i] for i in sorted(keep)]
-    return population
-
-
 def stability_check(out, folders, namespaces, cfg, compare):
     """Re-run every distinct solution with the longer timeout on the workers; return the stability dict."""
     from mtmb_interfaces.msg import ContactTargets
@@ -243,146 +227,6 @@ def stability_check(out, folders, namespaces, cfg, compare):
         json.dump(result, f, indent=1)
     print(f'stability: {len(fell)} of {len(done)} solutions fall between {f_max:g} and {t_long:g} s', flush=True)
     return result
-
-
-def _duration(seconds):
-    """Hours, or minutes below an hour (a 0 h figure said nothing)."""
-    return f'{seconds / 3600:,.0f} h' if seconds >= 3600 else f'{seconds / 60:.0f} min'
-
-
-def git_commit():
-    """Return the code's commit and whether the tree has uncommitted changes (None, None outside git)."""
-    import subprocess
-    root = os.path.dirname(HERE)
-    try:
-        sha = subprocess.run(['git', '-C', root, 'rev-parse', 'HEAD'], capture_output=True, text=True,
-                             check=True).stdout.strip()
-        dirty = bool(subprocess.run(['git', '-C', root, 'status', '--porcelain', '--untracked-files=no'],
-                                    capture_output=True, text=True, check=True).stdout.strip())
-    except (OSError, subprocess.CalledProcessError):
-        return None, None
-    return sha, dirty
-
-
-def record_provenance(out, workers):
-    """Append this run (commit, start time) to ``out/provenance.json``: a resumed comparison lists every run."""
-    from mtmb_ros.experiment import results as res
-    path = os.path.join(out, 'provenance.json')
-    prov = res.read_json(path) if os.path.exists(path) else {'runs': []}
-    sha, dirty = git_commit()
-    prov['runs'].append({'commit': sha, 'dirty': dirty, 'workers': workers,
-                         'started': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())})
-    res.write_json(path, prov, indent=1)
-    return prov
-
-
-def record_elapsed(out, seconds):
-    """Set this run's wall time so far in ``out/provenance.json`` (kept if the run is killed later)."""
-    from mtmb_ros.experiment import results as res
-    path = os.path.join(out, 'provenance.json')
-    prov = res.read_json(path)
-    prov['runs'][-1]['elapsed_s'] = round(seconds, 1)
-    res.write_json(path, prov, indent=1)
-
-
-def report(out, folders, algorithms, cfg, stability, workers, posture):
-    """Write comparison.md / .json / .png and the dataset of ``folders``; return the comparison."""
-    from mtmb_ros.experiment import comparison, dataset, plots
-    from mtmb_ros.experiment import results as res
-    cmp = comparison.compare({a: folders[a] for a in algorithms})
-    sums = {a: [res.read_json(os.path.join(f, 'summary.json')) for f in folders[a]] for a in algorithms}
-    n_eval = sum(s['evaluations'] for ss in sums.values() for s in ss)
-    # Episodes simulated: evaluations less those taken from a sibling's log (reuse_episodes), which cost none.
-    n_run = sum(s['evaluations'] - s.get('reused_episodes', 0) for ss in sums.values() for s in ss)
-    wall = sum((s['evaluations'] - s.get('reused_episodes', 0)) * s['mean_episode_wall_time']
-               for ss in sums.values() for s in ss)
-    episode = wall / n_run if n_run else 0.0
-    prov_path = os.path.join(out, 'provenance.json')
-    runs = res.read_json(prov_path)['runs'] if os.path.exists(prov_path) else []
-    commits = list(dict.fromkeys(r['commit'] for r in runs if r.get('commit')))
-    elapsed = sum(r.get('elapsed_s', 0.0) for r in runs)
-    workers = workers or (runs[-1].get('workers') if runs else None)
-    statuses = {}
-    for ss in sums.values():
-        for s in ss:
-            for k, v in s['statuses'].items():
-                statuses[k] = statuses.get(k, 0) + v
-    cmp.update({'default_rules': cfg.scenario.stop_rules, 'commit': commits[0] if commits else None,
-                'commits': commits, 'stability': None if not stability else
-                {k: v for k, v in stability.items() if k != 'episodes'},
-                'episode_cost_s': episode, 'minutes': elapsed / 60, 'evaluations': n_eval,
-                'episodes_simulated': n_run, 'workers': workers,
-                'statuses': dict(sorted(statuses.items(), key=lambda kv: -kv[1])), 'paper': comparison.PAPER})
-    full = PAPER_PROTOCOL['algorithms'] * PAPER_PROTOCOL['replications'] * PAPER_PROTOCOL['budget'] * episode
-    solved_any = sorted({t for r in cmp['algorithms'].values() for t in r['solved_tasks']})
-    reps = cmp['replications']
-    lines = [
-        f'# Comparison ({reps} replications, {cmp["tasks"]} tasks, budget {cmp["budget"]} = '
-        f'{cmp["evaluations_per_task"]} per task; family {cmp["family"]}; stop rules {cmp["default_rules"]})', '',
-        *comparison.table(cmp), '',
-        f'Mean +- standard deviation; median [25%, 75%] over replications (seeds 1..R), same situations (situation '
-        f'seed {cmp["situation_seed"]}). Solutions per solved task: over the runs that solved a task. p: two-sided '
-        f'Mann-Whitney U test against {comparison.NAMES["mtmb"]}. Tasks solved by at least one run of any '
-        f'algorithm: {solved_any} (task 2 s: situation s, right hand; 2 s + 1: both hands). Paper: 200 tasks, '
-        f'25,000 evaluations, 25 replications.', '',
-        comparison.conclusion(cmp), '',
-        f'Evaluations: {n_eval} ({n_run} episodes simulated, the rest reused from a sibling experiment\'s log); '
-        f'wall time of the whole comparison: {elapsed / 60:.1f} min with {workers} '
-        f'worker(s); mean episode wall time on a worker: {episode:.2f} s. Statuses: '
-        + ', '.join(f'{k} {v}' for k, v in cmp['statuses'].items()) + '.',
-        f'Code: {", ".join(c[:7] for c in commits) or "unknown"}.',
-        f'Extrapolated full protocol (4 algorithms x 25 replications x 25,000 episodes = 2.5 M episodes at '
-        f'{episode:.2f} s): ' + ', '.join(f'{_duration(full / n)} on {n} cores' for n in (2, 32, 128, 512))
-        + ' (one worker per core, episodes only).',
-    ]
-    if stability:
-        of = stability.get('distinct_solutions', stability['solutions'])
-        sampled = f' (a uniform sample of the {of} distinct solutions)' if of > stability['solutions'] else \
-            ' distinct solutions'
-        lines += ['', f'Stability: {stability["fell_after_f_max"]} of {stability["solutions"]}{sampled} '
-                      f'({100 * stability["share_fell"]:.1f}%) fall between {cfg.scenario.max_time:g} s and '
-                      f'{stability["stability_time"]:g} s (paper: 1 of 310).']
-    text = '\n'.join(lines) + '\n'
-    with open(os.path.join(out, 'comparison.md'), 'w') as f:
-        f.write(text)
-    res.write_json(os.path.join(out, 'comparison.json'), cmp, indent=1)
-    curves = {comparison.NAMES[a]: [s['curve'] for s in sums[a]] for a in algorithms}
-    plots.plot_progress(curves, os.path.join(out, 'comparison.png'),
-                        f'{cmp["tasks"]} tasks, {cmp["evaluations_per_task"]} evaluations per task, {reps} '
-                        f'replications')
-    all_folders = [f for a in algorithms for f in folders[a]]
-    n = dataset.export(all_folders, os.path.join(out, 'dataset.npz'), posture=posture and cmp['family'] == 'talos',
-                       config=cfg)
-    print(text + f'\ndataset: {n} rows in {os.path.join(out, "dataset.npz")}\nresults: {out}', flush=True)
-    return cmp
-
-
-PUBLISHED = ('comparison.json', 'comparison.md', 'comparison.png', 'stability.json', 'provenance.json')
-
-
-def publish(out, folders, algorithms, target):
-    """Copy the small outputs into ``target``; return their total size in bytes.
-
-    The report, the plot, the stability check, the provenance, and per experiment its summary.json and its
-    log gzipped (evaluations.jsonl.gz).
-    """
-    import gzip
-    import shutil
-    os.makedirs(target, exist_ok=True)
-    for name in PUBLISHED:
-        if os.path.exists(os.path.join(out, name)):
-            shutil.copyfile(os.path.join(out, name), os.path.join(target, name))
-    for a in algorithms:
-        for folder in folders[a]:
-            dst = os.path.join(target, os.path.basename(folder))
-            os.makedirs(dst, exist_ok=True)
-            shutil.copyfile(os.path.join(folder, 'summary.json'), os.path.join(dst, 'summary.json'))
-            with open(os.path.join(folder, 'evaluations.jsonl'), 'rb') as src, \
-                    gzip.GzipFile(os.path.join(dst, 'evaluations.jsonl.gz'), 'wb', compresslevel=9, mtime=0) as gz:
-                shutil.copyfileobj(src, gz)
-    total = sum(os.path.getsize(os.path.join(d, f)) for d, _, fs in os.walk(target) for f in fs)
-    print(f'published: {target} ({total / 1e6:.2f} MB)', flush=True)
-    return total
 
 
 if __name__ == '__main__':

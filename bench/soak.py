@@ -22,9 +22,6 @@ import sys
 import tempfile
 import time
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-
 
 def parse():
     p = argparse.ArgumentParser(description=__doc__.split('\n')[0])

@@ -11,7 +11,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGES = ('mtmb_ros.qd', 'mtmb_ros.robot', 'mtmb_ros.reflex')
 MODULES = ('mtmb_ros.cli.main', 'mtmb_ros.cli.ros_tools', 'mtmb_ros.cli.node', 'mtmb_ros.cli.topic',
            'mtmb_ros.cli.service', 'mtmb_ros.cli.param', 'mtmb_ros.cli.interface', 'mtmb_ros.cli.nodes',
-           'mtmb_ros.experiment.plots', 'mtmb_ros.experiment.dataset', 'mtmb_ros.experiment.situations')
+           'mtmb_ros.experiment.plots', 'mtmb_ros.experiment.dataset', 'mtmb_ros.experiment.situations',
+           'mtmb_ros.experiment.reproduction')
 
 
 @pytest.mark.linter

@@ -11,6 +11,8 @@ import pytest
 from ros_session import test_env as ros_test_env
 
 from mtmb_ros.reflex import candidates as cand
+from mtmb_ros.reflex import policy_report
+from mtmb_ros.reflex.bench_args import parse_policy
 
 SCRIPT = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), 'bench',
                       'policy.py')
@@ -51,7 +53,7 @@ def test_policy_pipeline_on_the_analytic_family(tmp_path):
             d[k] == round(100.0 * j / d['avoidable'], 1) for j in range(d['avoidable'] + 1))
     assert "D-Reflex's avoidable" in r.stdout
     # The per-situation flags recount both of D-Reflex's shares: its 3 x 3 window, and a block of its 15 cm.
-    per, pc, patch = full['per_situation'], _bench_module().pct, d['patch']
+    per, pc, patch = full['per_situation'], policy_report.pct, d['patch']
     assert patch['cells'] >= 1
     assert patch['avoidable'] == sum(cand.patch_avoidable(x['right'], 5, patch['cells']) for x in held)
     for flag, x in (('dreflex', d), ('patch', patch)):
@@ -128,22 +130,12 @@ def test_a_killed_run_leaves_no_worker_behind(tmp_path):
 
 
 def test_the_paired_comparison_counts_the_situations_one_contact_saves_alone():
-    policy = _bench_module()
-    u = policy.uncertainty([True, True, False, True, True], [False, True, False, False, False])
+    u = policy_report.uncertainty([True, True, False, True, True], [False, True, False, False, False])
     assert (u['learned_only'], u['frequent_only']) == (3, 0)
     assert u['paired_p'] == 0.25                                  # 3 of 3 one way: 2 * 0.5^3
     lo, hi = u['best_of_ci95']
     assert lo < 80.0 < hi and hi <= 100.0
-    assert policy.uncertainty([], [])['best_of_ci95'] is None
-
-
-def _bench_module():
-    sys.path.insert(0, os.path.dirname(SCRIPT))
-    try:
-        import policy
-    finally:
-        sys.path.pop(0)
-    return policy
+    assert policy_report.uncertainty([], [])['best_of_ci95'] is None
 
 
 def test_a_model_chosen_on_validation_grids(tmp_path):
@@ -162,13 +154,12 @@ def test_a_model_chosen_on_validation_grids(tmp_path):
     assert 'validation situation 2001/0' in r.stdout and 'held-out situation 1000/2' in r.stdout
     assert len(list(out.glob('test/*/s2000-1-g5-b3.json'))) == 1       # cached like the held-out grids
     # Classifier seeds 0-2 of the full-size model: seed 0 is the reported figure; each share recounts.
-    policy = _bench_module()
     spread, per = full['seed_spread'], full['per_situation']
     assert spread['seeds'] == 3 and len(spread['choices']) == 3 and all('hand_rule' in c for c in spread['choices'])
     assert spread['best_of'][0] == full['avoided_pct_of_avoidable']['best_of']
     assert all(len(p['learned_by_seed']) == 3 and p['learned_by_seed'][0] == p['learned'] for p in per)
     for k in range(3):
-        assert spread['best_of'][k] == policy.pct(sum(p['learned_by_seed'][k] for p in per), full['avoidable'])
+        assert spread['best_of'][k] == policy_report.pct(sum(p['learned_by_seed'][k] for p in per), full['avoidable'])
     assert spread['min'] <= spread['median'] <= spread['max']
     assert 'over 3 classifier seeds (best of)' in r.stdout
 
@@ -200,18 +191,17 @@ def test_dense_grid_training_with_a_smoothed_seed_ensemble(tmp_path):
 
 
 def test_validation_seeds_are_checked(capsys):
-    policy = _bench_module()
-    assert policy.parse(['--validate', '1500:20', '1501:14']).validate == [(1500, 20), (1501, 14)]
+    assert parse_policy(['--validate', '1500:20', '1501:14']).validate == [(1500, 20), (1501, 14)]
     for bad, says in ((['1500'], 'takes SEED:N pairs'), (['a:2'], 'takes SEED:N pairs'),
                       (['1000:5'], '--validate 1000:5: N >= 1, and the seed neither'), (['101:5'], '--validate 101:5'),
                       (['1500:0'], '--validate 1500:0')):
         with pytest.raises(SystemExit):
-            policy.parse(['--validate'] + bad)
+            parse_policy(['--validate'] + bad)
         assert says in capsys.readouterr().err
     with pytest.raises(SystemExit):
-        policy.parse(['--seeds', '0'])
+        parse_policy(['--seeds', '0'])
     assert '--jobs, --seeds, --ensemble >= 1 are required' in capsys.readouterr().err
-    assert policy.parse(['--train-grids', '1500:3', '--validate', '1501:2']).train_grids == [(1500, 3)]
+    assert parse_policy(['--train-grids', '1500:3', '--validate', '1501:2']).train_grids == [(1500, 3)]
     for argv, says in ((['--train-grids', '1000:5'], '--train-grids 1000:5: N >= 1'),
                        (['--train-grids', '1500:2', '--validate', '1500:2'], '--validate 1500:2'),
                        (['--train-grids', 'x'], '--train-grids takes SEED:N pairs'),
@@ -219,5 +209,5 @@ def test_validation_seeds_are_checked(capsys):
                        (['--ensemble', '0'], '--seeds, --ensemble >= 1 are required'),
                        (['--train-situations', '0'], 'no training data')):
         with pytest.raises(SystemExit):
-            policy.parse(argv)
+            parse_policy(argv)
         assert says in capsys.readouterr().err

@@ -7,17 +7,18 @@ import sys
 
 import pytest
 
+from mtmb_ros.reflex.policy_report import pct, uncertainty
+
 BENCH = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), 'bench')
 sys.path.insert(0, BENCH)
-import policy  # noqa: E402, I100 (bench modules, imported from their folder)
-import policy_pool  # noqa: E402
+import policy_pool  # noqa: E402, I100 (a bench module, imported from its folder)
 sys.path.pop(0)
 
 
 def curve_point(situations, saved, n):
     """Return a learning-curve entry whose model saves ``saved`` of ``n`` avoidable situations (both: none)."""
-    return {'train_situations': situations, 'right': policy.pct(saved, n), 'both': 0.0,
-            'best_of': policy.pct(saved, n)}
+    return {'train_situations': situations, 'right': pct(saved, n), 'both': 0.0,
+            'best_of': pct(saved, n)}
 
 
 def row(seed, saves, random_pct, curve=None):
@@ -27,9 +28,9 @@ def row(seed, saves, random_pct, curve=None):
     curve = curve or [curve_point(100, sum(a for a, _ in saves), n)]
     return {'learning_curve': curve, 'test_seed': seed, 'test_situations': n + 1, 'avoidable': n,
             'train_situations': 100, 'train_episodes': 25000, 'grid': 11, 'both_grid': 4, 'grid_validation': None,
-            'random_pct': random_pct, 'frequent_pct': policy.pct(sum(b for _, b in saves), n),
-            'avoided_pct_of_avoidable': {'best_of': policy.pct(sum(a for a, _ in saves), n)},
-            'uncertainty': policy.uncertainty([a for a, _ in saves], [b for _, b in saves]), 'per_situation': per}
+            'random_pct': random_pct, 'frequent_pct': pct(sum(b for _, b in saves), n),
+            'avoided_pct_of_avoidable': {'best_of': pct(sum(a for a, _ in saves), n)},
+            'uncertainty': uncertainty([a for a, _ in saves], [b for _, b in saves]), 'per_situation': per}
 
 
 def test_pooling_counts_every_avoidable_situation_once():
@@ -52,7 +53,7 @@ def test_d_reflex_s_test_sets_pool_when_every_set_flags_them():
     d = policy_pool.pool([a, b])['dreflex']
     # dreflex: situations 1002/0, 1002/1, 1003/1 (right saves 1002/0 and 1003/1; learned 1002/0, 1002/1)
     assert d['dreflex'] == {'avoidable': 3, 'right_pct': 66.7, 'best_of_pct': 66.7, 'frequent_pct': 66.7,
-                            'right_ci95': policy.uncertainty([True, False, True], [])['best_of_ci95']}
+                            'right_ci95': uncertainty([True, False, True], [])['best_of_ci95']}
     assert d['patch']['avoidable'] == 4 and d['patch']['right_pct'] == 75.0 and d['patch']['best_of_pct'] == 50.0
     del b['per_situation'][0]['patch']
     assert policy_pool.pool([a, b])['dreflex']['patch'] is None
