@@ -12,6 +12,7 @@ set of limits (size, nesting depth) and one error format with the line and colum
 import copy
 from dataclasses import dataclass, field
 import os
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import yaml
 
@@ -31,11 +32,11 @@ MAX_YAML_BYTES = 1 << 20        # a config is a few kB; a request of megabytes i
 MAX_DEPTH = 32                  # nesting levels of a config (default.yaml has 4)
 
 
-def _positive_int(v):
+def _positive_int(v: Any) -> bool:
     return isinstance(v, int) and not isinstance(v, bool) and v >= 0
 
 
-def _grid_counts(v):
+def _grid_counts(v: Any) -> bool:
     if not isinstance(v, dict) or set(v) - {'right', 'both'}:
         return False
     return all(isinstance(c, list) and len(c) == {'right': 2, 'both': 4}[h]
@@ -45,7 +46,7 @@ def _grid_counts(v):
 
 #: The parameters of each algorithm (section ``algorithms.<name>``): name -> {parameter: (default, check,
 #: what is expected)}.
-ALGORITHM_PARAMS = {
+ALGORITHM_PARAMS: Dict[str, Dict[str, Tuple[Any, Callable[[Any], bool], str]]] = {
     'mtmb': {'init_elites': (0, _positive_int, 'an integer >= 0 (0: the number of tasks)')},
     'random': {},
     'grid': {'mode': ('balanced', lambda v: v in ('balanced', 'paper'), "'balanced' or 'paper'"),
@@ -58,7 +59,7 @@ class YamlError(ValueError):
     """A YAML source that cannot be read: the message names the source, the line and the column."""
 
 
-def parse_yaml(text, source='YAML'):
+def parse_yaml(text: Any, source: str = 'YAML') -> Any:
     """Return the data of a YAML text; ``YamlError`` (a ``ValueError``) names the source, line and column."""
     if not isinstance(text, str):
         raise YamlError(f'{source}: expected YAML text, got {show(text)}')
@@ -79,7 +80,7 @@ def parse_yaml(text, source='YAML'):
     return data
 
 
-def _check_depth(data, source):
+def _check_depth(data: Any, source: str) -> None:
     """``YamlError`` if ``data`` nests more than MAX_DEPTH levels (checked without recursion)."""
     stack = [(data, 1)]
     while stack:
@@ -91,7 +92,7 @@ def _check_depth(data, source):
             stack.extend((v, depth + 1) for v in values)
 
 
-def read_yaml(path, source=None):
+def read_yaml(path: str, source: Optional[str] = None) -> Any:
     """Return the data of a YAML file; ``YamlError`` if it cannot be read or parsed."""
     source = source or path
     try:
@@ -102,18 +103,18 @@ def read_yaml(path, source=None):
     return parse_yaml(text, source)
 
 
-def parse_mapping(text, source='YAML'):
+def parse_mapping(text: str, source: str = 'YAML') -> Dict[str, Any]:
     """Return a YAML text that must be a mapping of config sections (empty text: ``{}``)."""
     data = parse_yaml(text, source) if text.strip() else None
     return _mapping(data, source)
 
 
-def read_mapping(path, source=None):
+def read_mapping(path: str, source: Optional[str] = None) -> Dict[str, Any]:
     """Return a YAML file that must be a mapping of config sections (an empty file: ``{}``)."""
     return _mapping(read_yaml(path, source), source or path)
 
 
-def _mapping(data, source):
+def _mapping(data: Any, source: str) -> Dict[str, Any]:
     if data is None:
         return {}
     if not isinstance(data, dict):
@@ -130,19 +131,20 @@ class LaunchConfig:
 
     workers: int = 1
     timeout: float = 30.0
-    nodes: object = None          # None: every registered node (see launch_plan.default_entries)
+    nodes: Optional[List[Dict[str, Any]]] = None   # None: every registered node (see launch_plan.default_entries)
     restarts: int = 5             # a node that dies is restarted at most this many times, then given up
     restart_delay: float = 1.0    # s before the first restart; doubled at each one, at most 30 s
     discovery_window: float = 3.0  # s to look for the plan's nodes already on the domain before starting any
 
     @classmethod
-    def from_dict(cls, d):
+    def from_dict(cls, d: Any) -> 'LaunchConfig':
         """Build from a mapping; ``ValueError`` names the key."""
         from mtmb_ros.params import from_mapping
         d = dict(d) if isinstance(d, dict) else d
-        return from_mapping(cls, d, 'launch')
+        cfg: LaunchConfig = from_mapping(cls, d, 'launch')
+        return cfg
 
-    def validate(self):
+    def validate(self) -> None:
         if not 1 <= self.workers <= 256:
             raise ValueError(f'launch.workers: expected an integer in [1, 256], got {self.workers}')
         if not 0 < self.timeout <= 3600:
@@ -160,27 +162,29 @@ class LaunchConfig:
 
 
 #: Comparison labels that are an algorithm with other parameters (``compare.algorithms``).
-COMPARE_VARIANTS = {'grid_paper': ('grid', {'mode': 'paper'})}
+COMPARE_VARIANTS: Dict[str, Tuple[str, Dict[str, Any]]] = {'grid_paper': ('grid', {'mode': 'paper'})}
 
 
 @dataclass
 class CompareConfig:
     """The ``compare`` section (bench/reproduce.py, bench/comparison.py)."""
 
-    algorithms: tuple = ('mtmb', 'random', 'grid', 'taskwise')
+    algorithms: Tuple[str, ...] = ('mtmb', 'random', 'grid', 'taskwise')
     replications: int = 3
     stability_time: float = 15.0
     stability_sample: int = 0
-    runs: dict = field(default_factory=dict)    # label -> replications, instead of ``replications`` (comparison)
-    rule_sets: tuple = ()                       # stop-rule sets compared (comparison); empty: the scenario's
+    # label -> replications, instead of ``replications`` (comparison)
+    runs: Dict[str, int] = field(default_factory=dict)
+    rule_sets: Tuple[str, ...] = ()             # stop-rule sets compared (comparison); empty: the scenario's
 
     @classmethod
-    def from_dict(cls, d):
+    def from_dict(cls, d: Any) -> 'CompareConfig':
         """Build from a mapping; ``ValueError`` names the key."""
         from mtmb_ros.params import from_mapping
-        return from_mapping(cls, d, 'compare')
+        cfg: CompareConfig = from_mapping(cls, d, 'compare')
+        return cfg
 
-    def validate(self):
+    def validate(self) -> None:
         known = sorted(ALGORITHM_PARAMS) + sorted(COMPARE_VARIANTS)
         unknown = [a for a in self.algorithms if a not in known]
         if not self.algorithms or unknown:
@@ -204,7 +208,7 @@ class CompareConfig:
                              f'{self.stability_sample}')
 
 
-def default_config_path():
+def default_config_path() -> str:
     """``config/default.yaml`` of the source tree (or of the installed share/mtmb_ros)."""
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     path = os.path.join(here, 'config', 'default.yaml')
@@ -222,19 +226,19 @@ class Config:
     wbc: WbcConfig = field(default_factory=WbcConfig)
     scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
-    algorithms: dict = field(default_factory=dict)     # algorithm name -> its parameters
+    algorithms: Dict[str, Dict[str, Any]] = field(default_factory=dict)     # algorithm name -> its parameters
     variation: VariationConfig = field(default_factory=VariationConfig)
     analytic: AnalyticConfig = field(default_factory=AnalyticConfig)
     launch: LaunchConfig = field(default_factory=LaunchConfig)
     compare: CompareConfig = field(default_factory=CompareConfig)
-    raw: dict = field(default_factory=dict)
+    raw: Dict[str, Any] = field(default_factory=dict)
 
-    def algorithm_params(self, name=None):
+    def algorithm_params(self, name: Optional[str] = None) -> Dict[str, Any]:
         """Parameters of algorithm ``name`` (default: the experiment's)."""
         return dict(self.algorithms.get(name or self.experiment.algorithm) or {})
 
 
-def merge(base, over):
+def merge(base: Dict[str, Any], over: Optional[Mapping[str, Any]]) -> Dict[str, Any]:
     """``over`` merged into a copy of ``base``, mapping by mapping."""
     out = copy.deepcopy(base)
     for k, v in (over or {}).items():
@@ -245,10 +249,10 @@ def merge(base, over):
     return out
 
 
-_DEFAULTS = {}
+_DEFAULTS: Dict[str, Dict[str, Any]] = {}
 
 
-def default_raw():
+def default_raw() -> Dict[str, Any]:
     """Return the mapping of config/default.yaml (read once per process; a copy)."""
     path = default_config_path()
     if path not in _DEFAULTS:
@@ -256,7 +260,7 @@ def default_raw():
     return copy.deepcopy(_DEFAULTS[path])
 
 
-def raw_config(path=None, overrides=None):
+def raw_config(path: Optional[str] = None, overrides: Any = None) -> Dict[str, Any]:
     """Return the merged, unvalidated mapping: defaults, then the file at ``path`` (if any), then ``overrides``."""
     raw = default_raw()
     if path:
@@ -267,12 +271,13 @@ def raw_config(path=None, overrides=None):
 #: Settings added after results were made, at the value that gives the behaviour from before they existed.
 #: Cache keys (the situation caches, the reflex bench's folders) leave them out at that value, so that earlier
 #: results are still found; at any other value they are part of the key.
-NEUTRAL = {('controller', 'hand_orientation_weight'): 0.0, ('controller', 'hand_contact_type'): 'point',
-           ('controller', 'hand_patch'): 0.08, ('controller', 'hand_reflex_rpy'): None,
-           ('controller', 'qp_scaling'): 'every_step'}
+NEUTRAL: Dict[Tuple[str, str], Any] = {
+    ('controller', 'hand_orientation_weight'): 0.0, ('controller', 'hand_contact_type'): 'point',
+    ('controller', 'hand_patch'): 0.08, ('controller', 'hand_reflex_rpy'): None,
+    ('controller', 'qp_scaling'): 'every_step'}
 
 
-def key_sections(raw, sections):
+def key_sections(raw: Mapping[str, Any], sections: Sequence[str]) -> Dict[str, Any]:
     """Return ``{section: mapping}`` of ``raw`` for a cache key: the NEUTRAL settings at their value left out."""
     out = {}
     for sec in sections:
@@ -283,12 +288,12 @@ def key_sections(raw, sections):
     return out
 
 
-def load_config(path=None, overrides=None):
+def load_config(path: Optional[str] = None, overrides: Any = None) -> Config:
     """Defaults, then the file at ``path`` (if any), then ``overrides`` (a dict of sections), validated."""
     return config_from_dict(raw_config(path, overrides))
 
 
-def config_from_dict(raw):
+def config_from_dict(raw: Any) -> Config:
     """Validate a merged mapping into a :class:`Config`; ``ValueError`` names the key."""
     raw = _mapping(raw, 'config')
     _check_depth(raw, 'config')
@@ -320,7 +325,7 @@ def config_from_dict(raw):
                   analytic=ana, launch=launch, compare=compare, raw=raw)
 
 
-def algorithm_params(section):
+def algorithm_params(section: Mapping[Any, Any]) -> Dict[str, Dict[str, Any]]:
     """Validate the ``algorithms`` section: every algorithm's parameters against its declaration."""
     out = {}
     for name, params in section.items():
@@ -342,6 +347,6 @@ def algorithm_params(section):
     return out
 
 
-def algorithm_defaults():
+def algorithm_defaults() -> Dict[str, Dict[str, Any]]:
     """Return the declared default parameters of every algorithm (what config/default.yaml must say)."""
     return {name: {k: copy.deepcopy(d) for k, (d, _, _) in params.items()} for name, params in ALGORITHM_PARAMS.items()}

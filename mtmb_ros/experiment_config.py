@@ -6,6 +6,7 @@ whole configuration (the section would import upwards from there).
 
 from dataclasses import dataclass
 import math
+from typing import Any, Mapping, Optional, Tuple
 
 from mtmb_ros.params import from_mapping
 from mtmb_ros.qd import ALGORITHMS
@@ -28,7 +29,7 @@ class ExperimentConfig:
     situations: int = 2
     situation_seed: int = 0
     seed: int = 0
-    hands: tuple = ('right', 'both')
+    hands: Tuple[str, ...] = ('right', 'both')
     family: str = 'talos'
     results_root: str = 'results'
     checkpoint_every: int = 25
@@ -38,11 +39,12 @@ class ExperimentConfig:
     reuse_episodes: bool = False
 
     @classmethod
-    def from_dict(cls, d):
+    def from_dict(cls, d: Optional[Mapping[str, Any]]) -> 'ExperimentConfig':
         """Build from a mapping; unknown keys and bad values raise ``ValueError`` naming the key."""
-        return from_mapping(cls, d, 'experiment')
+        cfg: ExperimentConfig = from_mapping(cls, d, 'experiment')
+        return cfg
 
-    def validate(self):
+    def validate(self) -> None:
         if self.algorithm not in ALGORITHMS:
             raise ValueError(f'experiment.algorithm: unknown algorithm {self.algorithm!r}; '
                              f'known: {", ".join(sorted(ALGORITHMS))}')
@@ -70,5 +72,5 @@ class ExperimentConfig:
                              f'got {self.episode_timeout}')
 
     @property
-    def n_tasks(self):
+    def n_tasks(self) -> int:
         return self.situations * len(self.hands)

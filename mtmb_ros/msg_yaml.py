@@ -11,6 +11,7 @@ hence below both.
 
 import array
 import importlib
+from typing import Any, Dict, Optional, Tuple
 
 from rosidl_parser import definition as rdef
 import yaml
@@ -28,17 +29,17 @@ _FLOAT_TYPES = {'float', 'double', 'long double'}
 _KINDS = ('msg', 'srv', 'action')
 
 
-def split_type(type_name):
+def split_type(type_name: str) -> Tuple[str, str, str]:
     """Split 'pkg/msg/Name' (or 'pkg/Name', meaning msg) into (pkg, kind, Name); raise ConversionError."""
     parts = type_name.strip().split('/')
     if len(parts) == 2:
         parts = [parts[0], 'msg', parts[1]]
     if len(parts) != 3 or parts[1] not in _KINDS or not all(p.isidentifier() for p in (parts[0], parts[2])):
         raise ConversionError(f"invalid type name '{type_name}' (expected pkg/msg/Name or pkg/srv/Name)")
-    return tuple(parts)
+    return parts[0], parts[1], parts[2]
 
 
-def get_interface(type_name):
+def get_interface(type_name: str) -> Any:
     """Return the generated class of 'pkg/msg/Name' or 'pkg/srv/Name'; raise ConversionError if unknown."""
     pkg, kind, name = split_type(type_name)
     try:
@@ -51,23 +52,23 @@ def get_interface(type_name):
     return cls
 
 
-def type_name_of(cls_or_msg):
+def type_name_of(cls_or_msg: Any) -> str:
     """Return 'pkg/msg/Name' (or srv) of a generated class or instance."""
     cls = cls_or_msg if isinstance(cls_or_msg, type) else type(cls_or_msg)
     parts = cls.__module__.split('.')
     return f'{parts[0]}/{parts[1]}/{cls.__name__}'
 
 
-def is_message(value):
+def is_message(value: Any) -> bool:
     """Return True if value is a generated message instance or class."""
     return hasattr(value, 'get_fields_and_field_types') and hasattr(value, 'SLOT_TYPES')
 
 
-def _namespaced_class(slot):
+def _namespaced_class(slot: Any) -> Any:
     return getattr(importlib.import_module('.'.join(slot.namespaces)), slot.name)
 
 
-def _scalar_to_py(value):
+def _scalar_to_py(value: Any) -> Any:
     if isinstance(value, bytes):
         return value[0] if len(value) == 1 else list(value)
     if hasattr(value, 'item') and not isinstance(value, (list, tuple)):
@@ -75,12 +76,12 @@ def _scalar_to_py(value):
     return value
 
 
-def msg_to_dict(msg):
+def msg_to_dict(msg: Any) -> Dict[str, Any]:
     """Return msg as a plain dict (nested dicts and lists of Python scalars), in field order."""
     return {name: _value_to_py(getattr(msg, name)) for name in msg.get_fields_and_field_types()}
 
 
-def _value_to_py(value):
+def _value_to_py(value: Any) -> Any:
     if is_message(value):
         return msg_to_dict(value)
     if isinstance(value, (list, tuple, array.array)) or type(value).__name__ == 'ndarray':
@@ -88,7 +89,7 @@ def _value_to_py(value):
     return _scalar_to_py(value)
 
 
-def _convert_scalar(slot, value, path):
+def _convert_scalar(slot: Any, value: Any, path: str) -> Any:
     if isinstance(slot, (rdef.AbstractString, rdef.AbstractWString)):
         if not isinstance(value, str):
             if isinstance(value, (dict, list)):
@@ -123,7 +124,7 @@ def _convert_scalar(slot, value, path):
     raise ConversionError(f"field '{path}': unsupported type {slot!r}")
 
 
-def _convert(slot, value, path):
+def _convert(slot: Any, value: Any, path: str) -> Any:
     if isinstance(slot, rdef.NamespacedType):
         return fill_message(_namespaced_class(slot)(), value, path)
     if isinstance(slot, rdef.AbstractNestedType):
@@ -140,7 +141,7 @@ def _convert(slot, value, path):
     return _convert_scalar(slot, value, path)
 
 
-def fill_message(msg, data, path=''):
+def fill_message(msg: Any, data: Any, path: str = '') -> Any:
     """Set the fields of msg from the dict data (missing fields keep their defaults) and return msg."""
     if data is None:
         return msg
@@ -164,12 +165,12 @@ def fill_message(msg, data, path=''):
     return msg
 
 
-def dict_to_msg(cls, data):
+def dict_to_msg(cls: Any, data: Any) -> Any:
     """Return a new instance of the message class cls filled from data."""
     return fill_message(cls(), data)
 
 
-def parse_yaml(text):
+def parse_yaml(text: Optional[str]) -> Any:
     """Parse YAML text (a flow mapping like ros2's '{data: true}' or a block); '' -> {}."""
     if text is None or not text.strip():
         return {}
@@ -182,11 +183,11 @@ def parse_yaml(text):
         raise ConversionError(f'malformed YAML{where}: {problem}: {text!r}') from None
 
 
-def yaml_to_msg(cls, text):
+def yaml_to_msg(cls: Any, text: Optional[str]) -> Any:
     """Return a new instance of cls filled from YAML text."""
     return dict_to_msg(cls, parse_yaml(text))
 
 
-def msg_to_yaml(msg):
+def msg_to_yaml(msg: Any) -> str:
     """Return msg as block YAML in the layout ros2 topic echo uses (field order kept)."""
     return yaml.safe_dump(msg_to_dict(msg), default_flow_style=False, sort_keys=False, allow_unicode=True)

@@ -8,9 +8,8 @@ import pytest
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 #: The packages and modules whose public API is typed and checked.
-PACKAGES = ('mtmb_ros.qd', 'mtmb_ros.robot', 'mtmb_ros.reflex')
-MODULES = ('mtmb_ros.cli.main', 'mtmb_ros.cli.ros_tools', 'mtmb_ros.cli.node', 'mtmb_ros.cli.topic',
-           'mtmb_ros.cli.service', 'mtmb_ros.cli.param', 'mtmb_ros.cli.interface', 'mtmb_ros.cli.nodes',
+PACKAGES = ('mtmb_ros.qd', 'mtmb_ros.robot', 'mtmb_ros.reflex', 'mtmb_ros.scenario', 'mtmb_ros.bag', 'mtmb_ros.cli')
+MODULES = ('mtmb_ros.config', 'mtmb_ros.experiment_config', 'mtmb_ros.statuses', 'mtmb_ros.msg_yaml',
            'mtmb_ros.experiment.plots', 'mtmb_ros.experiment.dataset', 'mtmb_ros.experiment.situations',
            'mtmb_ros.experiment.reproduction')
 

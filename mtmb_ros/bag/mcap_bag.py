@@ -15,6 +15,7 @@ log time and their source time as publish time; zstd-compressed chunks with inde
 import os
 import re
 import time
+from typing import Any, BinaryIO, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Tuple
 
 import yaml
 
@@ -30,7 +31,7 @@ class BagError(Exception):
     """A bag that cannot be written or read (the message says why)."""
 
 
-def _share_dirs():
+def _share_dirs() -> List[str]:
     dirs = []
     for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
         if prefix:
@@ -40,7 +41,7 @@ def _share_dirs():
     return dirs
 
 
-def msg_file(type_name):
+def msg_file(type_name: str) -> str:
     """Path of the ``.msg`` file of ``pkg/msg/Name`` (or ``pkg/Name``)."""
     pkg, name = split_type(type_name)
     for share in _share_dirs():
@@ -50,7 +51,8 @@ def msg_file(type_name):
     raise BagError(f'no definition of {pkg}/msg/{name} under {", ".join(_share_dirs())}')
 
 
-def split_type(type_name):
+def split_type(type_name: str) -> Tuple[str, str]:
+    """Return (pkg, Name) of ``pkg/msg/Name`` or ``pkg/Name``; ``BagError`` if it is not a message type."""
     parts = type_name.strip('/').split('/')
     if len(parts) == 3 and parts[1] == 'msg':
         return parts[0], parts[2]
@@ -59,7 +61,7 @@ def split_type(type_name):
     raise BagError(f'not a message type: {type_name!r} (expected pkg/msg/Name)')
 
 
-def _field_types(text, pkg):
+def _field_types(text: str, pkg: str) -> List[str]:
     """Message types (pkg/msg/Name) the fields of a definition use, in order."""
     out = []
     for line in text.splitlines():
@@ -80,7 +82,7 @@ def _field_types(text, pkg):
     return out
 
 
-def message_definition(type_name):
+def message_definition(type_name: str) -> str:
     """rosbag2's ``ros2msg`` schema text of ``type_name``: its definition, then each type it uses once."""
     pkg, name = split_type(type_name)
     with open(msg_file(type_name)) as f:
@@ -100,7 +102,7 @@ def message_definition(type_name):
     return '\n'.join(parts) + '\n'
 
 
-def qos_yaml(profiles):
+def qos_yaml(profiles: Iterable[Mapping[str, Any]]) -> str:
     """rosbag2's ``offered_qos_profiles`` text of a list of dicts (history, depth, reliability, durability)."""
     rows = []
     for p in profiles:
@@ -113,7 +115,7 @@ def qos_yaml(profiles):
     return yaml.safe_dump(rows, sort_keys=False) if rows else ''
 
 
-def parse_qos(text):
+def parse_qos(text: Optional[str]) -> List[Dict[str, Any]]:
     """Return the list of dicts of an ``offered_qos_profiles`` text (strings or rosbag2's older integer codes)."""
     try:
         rows = yaml.safe_load(text or '') or []
@@ -135,16 +137,18 @@ def parse_qos(text):
 class BagWriter:
     """Write a ROS 2 MCAP bag: :meth:`add_topic` once per topic, then :meth:`write` serialized messages."""
 
-    def __init__(self, path):
+    def __init__(self, path: str) -> None:
         from mcap.writer import CompressionType, Writer
         self.path = path
-        self._f = open(path, 'wb')
+        self._f: Optional[BinaryIO] = open(path, 'wb')
         self._w = Writer(self._f, compression=CompressionType.ZSTD)
         self._w.start(profile=PROFILE, library=LIBRARY)
-        self._schemas, self._channels, self.counts = {}, {}, {}
-        self.types = {}
+        self._schemas: Dict[str, int] = {}
+        self._channels: Dict[str, int] = {}
+        self.counts: Dict[str, int] = {}
+        self.types: Dict[str, str] = {}
 
-    def add_topic(self, topic, type_name, qos_profiles=()):
+    def add_topic(self, topic: str, type_name: str, qos_profiles: Sequence[Mapping[str, Any]] = ()) -> int:
         """Register ``topic`` of ``type_name`` (pkg/msg/Name) with the QoS its publishers offer; idempotent."""
         if topic in self._channels:
             return self._channels[topic]
@@ -159,7 +163,7 @@ class BagWriter:
         self.types[topic] = full
         return cid
 
-    def write(self, topic, data, log_time=None, publish_time=None):
+    def write(self, topic: str, data: Any, log_time: Optional[int] = None, publish_time: Optional[int] = None) -> None:
         """Append one CDR-serialized message of a registered topic (times in ns since the epoch)."""
         if topic not in self._channels:
             raise BagError(f'topic {topic} was not added')
@@ -169,26 +173,26 @@ class BagWriter:
                             sequence=self.counts[topic])
         self.counts[topic] += 1
 
-    def close(self):
+    def close(self) -> None:
         """Write the summary (indexes, statistics) and close the file (idempotent)."""
         if self._f is not None:
             self._w.finish()
             self._f.close()
             self._f = None
 
-    def __enter__(self):
+    def __enter__(self) -> 'BagWriter':
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: Any) -> None:
         self.close()
 
 
-def _reader(f):
+def _reader(f: BinaryIO) -> Any:
     from mcap.reader import make_reader
     return make_reader(f)
 
 
-def info(path):
+def info(path: str) -> Dict[str, Any]:
     """Summary of a bag: size, start / end / duration (s), message count, and per topic its type and count."""
     from mcap.exceptions import McapError
     try:
@@ -216,7 +220,8 @@ def info(path):
             'duration': (end - start) / 1e9, 'topics': topics}
 
 
-def read_raw(path, topics=None):
+def read_raw(path: str, topics: Optional[Sequence[str]] = None
+             ) -> Iterator[Tuple[str, str, int, int, bytes, List[Dict[str, Any]]]]:
     """Yield (topic, type, log_time ns, publish_time ns, CDR bytes, offered QoS dicts), in log-time order."""
     with open(path, 'rb') as f:
         r = _reader(f)
@@ -225,7 +230,7 @@ def read_raw(path, topics=None):
                    message.data, parse_qos(channel.metadata.get('offered_qos_profiles', '')))
 
 
-def read_decoded(path, topics=None):
+def read_decoded(path: str, topics: Optional[Sequence[str]] = None) -> Iterator[Tuple[str, int, Any]]:
     """Yield (topic, log_time ns, decoded message) with ``mcap_ros2``'s decoder (no ROS needed)."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
@@ -235,9 +240,9 @@ def read_decoded(path, topics=None):
             yield channel.topic, message.log_time, decoded
 
 
-def format_info(i):
+def format_info(i: Mapping[str, Any]) -> str:
     """``ros2 bag info``-like text of :func:`info`."""
-    def stamp(ns):
+    def stamp(ns: int) -> str:
         sec, frac = divmod(ns, 1000000000)
         return f'{time.strftime("%b %d %Y %H:%M:%S", time.gmtime(sec))}.{frac:09d} UTC ({sec}.{frac:09d})'
     lines = [f'Files:             {os.path.basename(i["path"])}',
@@ -257,8 +262,9 @@ def format_info(i):
     return '\n'.join(lines)
 
 
-def _size(n):
-    for unit in ('B', 'KiB', 'MiB', 'GiB'):
-        if n < 1024 or unit == 'GiB':
+def _size(n: float) -> str:
+    for unit in ('B', 'KiB', 'MiB'):
+        if n < 1024:
             return f'{n:.1f} {unit}' if unit != 'B' else f'{n} B'
         n /= 1024
+    return f'{n:.1f} GiB'

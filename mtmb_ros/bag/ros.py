@@ -10,6 +10,7 @@ with the bag's time just before each message (``ros2 bag play --clock``), so tha
 """
 
 import time
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence
 
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -18,18 +19,18 @@ from mtmb_ros.bag import mcap_bag
 from mtmb_ros.msg_yaml import get_interface
 
 
-def _name(policy):
+def _name(policy: Any) -> str:
     return policy.name.lower() if hasattr(policy, 'name') else str(policy)
 
 
-def offered(info):
+def offered(info: Any) -> Dict[str, Any]:
     """Return the QoS dict of a publisher's ``TopicEndpointInfo`` (as :func:`mcap_bag.qos_yaml` stores it)."""
     q = info.qos_profile
     return {'history': _name(q.history), 'depth': int(q.depth), 'reliability': _name(q.reliability),
             'durability': _name(q.durability), 'liveliness': _name(q.liveliness)}
 
 
-def recording_qos(profiles, depth=1000):
+def recording_qos(profiles: Sequence[Mapping[str, Any]], depth: int = 1000) -> QoSProfile:
     """Return the subscription QoS that every offered profile matches."""
     reliable = bool(profiles) and all(p['reliability'] == 'reliable' for p in profiles)
     latched = bool(profiles) and all(p['durability'] == 'transient_local' for p in profiles)
@@ -38,7 +39,7 @@ def recording_qos(profiles, depth=1000):
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
-def playing_qos(profiles, depth=1000):
+def playing_qos(profiles: Sequence[Mapping[str, Any]], depth: int = 1000) -> QoSProfile:
     """Return the publisher QoS of a recorded topic: its first publisher's reliability and durability.
 
     A volatile topic gets a deep history (``depth``), so that a burst played faster than a subscriber reads is
@@ -61,15 +62,16 @@ class Recorder:
     Call :meth:`poll` now and then (e.g. from a timer): it subscribes to the topics that have appeared.
     """
 
-    def __init__(self, node, writer, topics=(), all_topics=False, include_hidden=False, log=None):
+    def __init__(self, node: Any, writer: mcap_bag.BagWriter, topics: Sequence[str] = (), all_topics: bool = False,
+                 include_hidden: bool = False, log: Optional[Callable[[str], None]] = None) -> None:
         self.node, self.writer = node, writer
         self.wanted = [t if t.startswith('/') else '/' + t for t in topics]
         self.all, self.hidden = all_topics, include_hidden
-        self.subs = {}
-        self.log = log or (lambda text: None)
-        self.counts = {}
+        self.subs: Dict[str, Any] = {}
+        self.log: Callable[[str], None] = log or (lambda text: None)
+        self.counts: Dict[str, int] = {}
 
-    def poll(self):
+    def poll(self) -> int:
         """Subscribe to the wanted topics that are on the graph now; return how many are subscribed."""
         for topic, types in self.node.get_topic_names_and_types():
             if topic in self.subs:
@@ -96,8 +98,8 @@ class Recorder:
             self.log(f'Subscribed to topic {topic} ({type_name})')
         return sum(1 for s in self.subs.values() if s is not None)
 
-    def _callback(self, topic):
-        def on_message(data, info):
+    def _callback(self, topic: str) -> Callable[[bytes, Any], None]:
+        def on_message(data: bytes, info: Any) -> None:
             received = _get(info, 'received_timestamp') or time.time_ns()
             source = _get(info, 'source_timestamp') or received
             self.writer.write(topic, data, log_time=received, publish_time=source)
@@ -106,18 +108,19 @@ class Recorder:
                 self.log(f'First message on {topic}')
         return on_message
 
-    def missing(self):
+    def missing(self) -> List[str]:
         """Wanted topics not subscribed yet."""
         return [t for t in self.wanted if t not in self.subs]
 
-    def close(self):
+    def close(self) -> None:
+        """Destroy the subscriptions."""
         for s in self.subs.values():
             if s is not None:
                 self.node.destroy_subscription(s)
         self.subs = {}
 
 
-def _get(info, key):
+def _get(info: Any, key: str) -> Any:
     if isinstance(info, dict):
         return info.get(key)
     return getattr(info, key, None)
@@ -126,7 +129,8 @@ def _get(info, key):
 class Player:
     """Publish the messages of a bag from ``node``, in log-time order."""
 
-    def __init__(self, node, path, topics=None, rate=1.0, clock=False):
+    def __init__(self, node: Any, path: str, topics: Optional[Sequence[str]] = None, rate: float = 1.0,
+                 clock: bool = False) -> None:
         if not rate > 0:
             raise ValueError(f'rate must be > 0, got {rate}')
         self.node, self.path, self.rate, self.clock = node, path, float(rate), clock
@@ -135,17 +139,17 @@ class Player:
         self.topics = [t for t in self.info['topics'] if wanted is None or t['topic'] in wanted]
         if wanted and not self.topics:
             raise ValueError(f'none of {sorted(wanted)} is in {path}')
-        self.pubs = {}
+        self.pubs: Dict[str, Any] = {}
         for t in self.topics:
             cls = get_interface(t['type'])
             self.pubs[t['topic']] = node.create_publisher(cls, t['topic'], playing_qos(t['offered_qos_profiles']))
-        self.clock_pub = None
+        self.clock_pub: Any = None
         if clock:
             from rosgraph_msgs.msg import Clock
             self.clock_pub = node.create_publisher(Clock, '/clock', playing_qos([]))
         self.published = {t: 0 for t in self.pubs}
 
-    def wait_for_subscribers(self, spin, timeout):
+    def wait_for_subscribers(self, spin: Callable[[float], Any], timeout: float) -> List[str]:
         """Wait until every topic has a subscriber (``spin(dt)`` runs the executor); return the ones without."""
         end = time.monotonic() + timeout
         while True:
@@ -154,10 +158,11 @@ class Player:
                 return alone
             spin(0.05)
 
-    def play(self, spin, should_stop=lambda: False):
+    def play(self, spin: Callable[[float], Any], should_stop: Callable[[], bool] = lambda: False) -> int:
         """Publish every message at its recorded pace / rate; return the number published."""
         from rosgraph_msgs.msg import Clock
-        start_wall, start_log, n = None, None, 0
+        start_wall: Optional[float] = None
+        start_log, n = 0, 0
         for topic, _type, log_time, _pub, data, _qos in mcap_bag.read_raw(self.path, list(self.pubs) or None):
             if should_stop():
                 break
@@ -178,7 +183,7 @@ class Player:
             n += 1
         return n
 
-    def wait_for_acks(self, timeout=5.0):
+    def wait_for_acks(self, timeout: float = 5.0) -> bool:
         """Wait until the reliable subscribers have acknowledged everything; return True if they all did."""
         ok = True
         for p in list(self.pubs.values()) + ([self.clock_pub] if self.clock_pub is not None else []):

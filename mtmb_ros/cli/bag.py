@@ -5,14 +5,17 @@
 messages with their recorded QoS.
 """
 
+import argparse
 import os
 import signal
 import time
+from types import FrameType
+from typing import Any, Optional
 
 from mtmb_ros.cli.ros_tools import CliError
 
 
-def add_parser(sub):
+def add_parser(sub: Any) -> None:
     """Add ``bag`` and its verbs to the ``mtmb`` parser."""
     bag = sub.add_parser('bag', help='record topics to a ROS 2 MCAP bag, inspect it, play it back')
     verbs = bag.add_subparsers(dest='verb', required=True)
@@ -37,7 +40,7 @@ def add_parser(sub):
 class _Ros:
     """An rclpy context, a node and an executor of its own (Ctrl-C stays a KeyboardInterrupt)."""
 
-    def __init__(self, name):
+    def __init__(self, name: str) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
@@ -48,19 +51,20 @@ class _Ros:
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
 
-    def spin(self, dt):
+    def spin(self, dt: float) -> None:
+        """Run the executor's callbacks for at most ``dt`` s."""
         self.executor.spin_once(timeout_sec=max(dt, 0.0))
 
-    def __enter__(self):
+    def __enter__(self) -> '_Ros':
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: Any) -> None:
         self.executor.shutdown(timeout_sec=2.0)
         self.node.destroy_node()
         self._rclpy.shutdown(context=self.ctx)
 
 
-def cmd_record(args):
+def cmd_record(args: argparse.Namespace) -> int:
     """mtmb bag record TOPIC... [-a] -o FILE [--duration S]."""
     from mtmb_ros.bag.mcap_bag import BagWriter
     from mtmb_ros.bag.ros import Recorder
@@ -77,7 +81,7 @@ def cmd_record(args):
 
     # Ctrl-C and SIGTERM set a flag the loop reads: a KeyboardInterrupt raised inside the executor's spin_once
     # can leave its work count raised, and executor.shutdown() then waits for ever (the recorder hung on exit).
-    def on_signal(signum, frame):
+    def on_signal(signum: int, frame: Optional[FrameType]) -> None:
         stop['now'] = True
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     out = args.out
@@ -103,7 +107,7 @@ def cmd_record(args):
     return 0
 
 
-def cmd_info(args):
+def cmd_info(args: argparse.Namespace) -> int:
     """mtmb bag info FILE."""
     from mtmb_ros.bag import mcap_bag
     if not os.path.exists(args.file):
@@ -115,7 +119,7 @@ def cmd_info(args):
     return 0
 
 
-def cmd_play(args):
+def cmd_play(args: argparse.Namespace) -> int:
     """mtmb bag play FILE [--rate R] [--clock]."""
     from mtmb_ros.bag import mcap_bag
     from mtmb_ros.bag.ros import Player

@@ -1,22 +1,24 @@
 """``mtmb demo``: start the workers and the optimizer, show the graph, run a small experiment, stop everything."""
 
+import argparse
 import os
 import subprocess
 import sys
 import time
+from typing import Any
 
 from mtmb_ros import ros_env
 from mtmb_ros.cli.launch_plan import pin_optimizer_to_plan
 from mtmb_ros.cli.launcher import launcher_from_args
 
 
-def demo_config_path():
+def demo_config_path() -> str:
     """``config/demo.yaml`` of the source tree or of the installed package."""
     from mtmb_ros.config import default_config_path
     return os.path.join(os.path.dirname(default_config_path()), 'demo.yaml')
 
 
-def cmd_demo(args):
+def cmd_demo(args: argparse.Namespace) -> int:
     """mtmb demo: start the workers and the optimizer, show the graph, run a small experiment, stop everything.
 
     The experiment is the ``experiment`` section of the config (``config/demo.yaml`` by default): it runs
@@ -32,7 +34,7 @@ def cmd_demo(args):
     pin_optimizer_to_plan(launcher.specs)     # a demo is reproducible: only its own workers
     outcome = {'code': 0}
 
-    def show(_launcher):
+    def show(_launcher: Any) -> None:
         out = launcher.out
         for argv in (['node', 'list'], ['topic', 'list', '-t'], ['service', 'list']):
             # In a process of its own, as a user would type it (a fresh participant discovers the whole graph).
@@ -63,5 +65,5 @@ def cmd_demo(args):
 
 
 class _Args:
-    def __init__(self, **kw):
+    def __init__(self, **kw: Any) -> None:
         self.__dict__.update(kw)

@@ -4,10 +4,12 @@
 prints the summary table of its ``summary.json``.
 """
 
+import argparse
 import json
 import os
 import sys
 import time
+from typing import Any, Dict, List, Optional, Sequence, TextIO
 
 from mtmb_ros.cli.ros_tools import absolute, call_service, CliError, Session
 
@@ -16,7 +18,7 @@ SUMMARY_COLUMNS = (('algorithm', '{}'), ('seed', '{}'), ('evaluations', '{}'), (
                    ('state', '{}'))
 
 
-def add_parser(sub):
+def add_parser(sub: Any) -> None:
     """Add the ``experiment`` command and its verbs to the ``mtmb`` parser."""
     exp = sub.add_parser('experiment', help='start, watch and stop experiments on the optimizer node')
     verbs = exp.add_subparsers(dest='verb', required=True)
@@ -36,12 +38,12 @@ def add_parser(sub):
     p.add_argument('folders', nargs='+')
 
 
-def _common(p):
+def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument('--namespace', default='/', help='namespace of the optimizer node (its services and topics)')
     p.add_argument('--timeout', type=float, default=30.0, help='seconds to wait for the optimizer')
 
 
-def _overrides(args):
+def _overrides(args: argparse.Namespace) -> Dict[str, Any]:
     """Return the config sections of ``--config`` then ``--set`` (the project's one YAML loader)."""
     from mtmb_ros.config import merge, parse_mapping, read_mapping
     try:
@@ -51,7 +53,7 @@ def _overrides(args):
         raise CliError(str(e)) from None
 
 
-def cmd_start(args):
+def cmd_start(args: Any) -> int:     # (an argparse.Namespace, or the demo's arguments)
     """mtmb experiment start [--algorithm A] [--budget N] [--situations N] [--seed S] [--wait] ..."""
     from mtmb_interfaces.srv import StartExperiment
     for k in ('budget', 'situations', 'seed'):
@@ -75,7 +77,7 @@ def cmd_start(args):
 ENDED = ('done', 'failed', 'idle')
 
 
-def status_of(s, namespace, results_dir, timeout):
+def status_of(s: Session, namespace: str, results_dir: str, timeout: float) -> Any:
     """Return the optimizer's status (ExperimentStatus) of the experiment in ``results_dir``.
 
     Raise CliError if the optimizer answering is busy with another folder: two optimizers of one name on one
@@ -90,11 +92,11 @@ def status_of(s, namespace, results_dir, timeout):
     return st
 
 
-def follow(s, args, results_dir):
+def follow(s: Session, args: Any, results_dir: str) -> int:
     """Show the progress of the running experiment until it ends; print its summary; return the exit code."""
     from mtmb_interfaces.msg import ExperimentProgress
     from tqdm import tqdm
-    last = {}
+    last: Dict[str, Any] = {}
     s.node.create_subscription(ExperimentProgress, _srv(args, 'experiment_progress'),
                                lambda m: last.update(msg=m), 10)
     stream = args.out or sys.stdout
@@ -102,7 +104,8 @@ def follow(s, args, results_dir):
     # A terminal gets a live bar; a log file or pipe gets a plain line every 15 s.
     bar = tqdm(total=None, unit='eval', file=stream, dynamic_ncols=True, mininterval=1.0 if tty else 15.0,
                ascii=not tty)
-    next_poll, state = 0.0, None
+    next_poll = 0.0
+    state: Any = None       # the ExperimentStatus the experiment ended with
     try:
         while True:
             s.spin_for(0.2)
@@ -132,11 +135,11 @@ def follow(s, args, results_dir):
     return 0 if state.state == 'done' else 1
 
 
-def _srv(args, name):
+def _srv(args: Any, name: str) -> str:
     return f'{absolute(args.namespace).rstrip("/")}/{name}'
 
 
-def cmd_status(args):
+def cmd_status(args: argparse.Namespace) -> int:
     """mtmb experiment status."""
     from mtmb_interfaces.srv import GetStatus
     from mtmb_ros import msg_yaml
@@ -146,7 +149,7 @@ def cmd_status(args):
     return 0
 
 
-def cmd_stop(args):
+def cmd_stop(args: argparse.Namespace) -> int:
     """mtmb experiment stop."""
     from mtmb_interfaces.srv import StopExperiment
     with Session() as s:
@@ -157,11 +160,12 @@ def cmd_stop(args):
     return 0
 
 
-def print_summaries(paths, out, err=None):
+def print_summaries(paths: Sequence[str], out: Optional[TextIO], err: Optional[TextIO] = None) -> List[str]:
     """Print one row per readable summary.json; return the folders without one (each said on ``err``)."""
     out = out or sys.stdout
     err = err or sys.stderr
-    rows, missing = [], []
+    rows: List[List[str]] = []
+    missing: List[str] = []
     for p in paths:
         if os.path.isdir(p):
             p = os.path.join(p, 'summary.json')
@@ -185,14 +189,14 @@ def print_summaries(paths, out, err=None):
     return missing
 
 
-def _cell(fmt, value):
+def _cell(fmt: str, value: Any) -> str:
     try:
         return fmt.format(value)
     except (ValueError, TypeError):
         return str(value)
 
 
-def cmd_summary(args):
+def cmd_summary(args: argparse.Namespace) -> int:
     """mtmb experiment summary FOLDER...: one row per folder with a summary; exit code 1 if one had none."""
     return 1 if print_summaries(args.folders, args.out) else 0
 

@@ -24,6 +24,7 @@ node (the composition) exists, ``sim_node`` and ``wbc_node`` are not started sep
 import dataclasses
 import os
 import sys
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import yaml
 
@@ -45,24 +46,24 @@ class NodeSpec:
 
     executable: str
     namespace: str = '/'
-    name: str = None            # node name remap (-r __node:=NAME); default: the node's own name
-    nodes: list = None          # node names the process creates (default: [name or executable])
-    ros_args: list = dataclasses.field(default_factory=list)
-    parameters: dict = dataclasses.field(default_factory=dict)
-    cmd: list = None            # explicit command instead of the registered executable
+    name: Optional[str] = None          # node name remap (-r __node:=NAME); default: the node's own name
+    nodes: Optional[List[str]] = None   # node names the process creates (default: [name or executable])
+    ros_args: List[str] = dataclasses.field(default_factory=list)
+    parameters: Dict[str, Any] = dataclasses.field(default_factory=dict)
+    cmd: Optional[List[Any]] = None     # explicit command instead of the registered executable
     worker: bool = False        # one of the per-worker entries (given up alone when it keeps dying)
 
-    def expected(self):
+    def expected(self) -> List[str]:
         """Return the full node names this process should put on the graph."""
         names = self.nodes or [self.name or self.executable]
         return [full_name(n, self.namespace) for n in names]
 
     @property
-    def label(self):
+    def label(self) -> str:
         """Return the name used in messages and the log file name."""
         return full_name(self.name or self.executable, self.namespace)
 
-    def argv(self, registry=None):
+    def argv(self, registry: Optional[Mapping[str, str]] = None) -> List[str]:
         """Return the command line of the child."""
         if self.cmd:
             base = [str(c) for c in self.cmd]
@@ -82,21 +83,21 @@ class NodeSpec:
         return base + ros + extra
 
 
-def node_command(executable, entry_point):
+def node_command(executable: str, entry_point: str) -> List[str]:
     """Return the argv that runs a registered node's entry point 'module:function' with this Python."""
     module, func = entry_point.split(':')
     code = f'import sys; sys.argv[0] = {executable!r}; from {module} import {func}; sys.exit({func}())'
     return [sys.executable, '-c', code]
 
 
-def unknown_node_message(name, registry):
+def unknown_node_message(name: str, registry: Mapping[str, str]) -> str:
     """Return the error text for an unknown node, listing the known ones."""
     if not registry:
         return f"unknown node '{name}': mtmb_ros has no nodes yet (none in {node_registry.NODES_DIR})"
     return f"unknown node '{name}'; known nodes: {', '.join(registry)}"
 
 
-def load_config(path=None):
+def load_config(path: Optional[str] = None) -> Dict[str, Any]:
     """Return the validated config mapping: config/default.yaml merged with the file at ``path`` (if any)."""
     from mtmb_ros.config import config_from_dict, raw_config
     try:
@@ -107,13 +108,13 @@ def load_config(path=None):
     return raw
 
 
-def default_entries(registry, separate=False):
+def default_entries(registry: Mapping[str, str], separate: bool = False) -> List[Dict[str, Any]]:
     """Return the launch entries used when the config has no launch.nodes.
 
     Per worker namespace: the composed ``worker`` (it creates sim_node and wbc_node), or, with ``separate``,
     sim_node and wbc_node as two processes.
     """
-    entries = []
+    entries: List[Dict[str, Any]] = []
     composed = 'worker' in registry and not separate
     for name in registry:
         if (name in COMPOSED_IN_WORKER and composed) or (name == 'worker' and not composed) \
@@ -129,7 +130,9 @@ def default_entries(registry, separate=False):
 _ENTRY_KEYS = {'executable', 'namespace', 'name', 'nodes', 'ros_args', 'parameters', 'cmd', 'per_worker'}
 
 
-def plan_nodes(config=None, workers=None, registry=None, separate=False, config_path=None):
+def plan_nodes(config: Optional[Mapping[str, Any]] = None, workers: Optional[int] = None,
+               registry: Optional[Mapping[str, str]] = None, separate: bool = False,
+               config_path: Optional[str] = None) -> Tuple[List[NodeSpec], List[str]]:
     """Return (specs, skipped): the NodeSpecs to start and the executables skipped as not (yet) existing.
 
     ``config_path`` is passed to the project's nodes as their ``config`` parameter (unless an entry sets it).
@@ -142,7 +145,8 @@ def plan_nodes(config=None, workers=None, registry=None, separate=False, config_
     workers = launch.get('workers', 1) if workers is None else workers
     if not isinstance(workers, int) or workers < 1:
         raise CliError(f'the number of workers must be a positive integer, got {workers!r}')
-    specs, skipped = [], []
+    specs: List[NodeSpec] = []
+    skipped: List[str] = []
     for entry in entries:
         if not isinstance(entry, dict) or 'executable' not in entry or set(entry) - _ENTRY_KEYS:
             raise CliError(f'bad launch entry {entry!r}: expected a mapping with executable and any of '
@@ -164,7 +168,7 @@ def plan_nodes(config=None, workers=None, registry=None, separate=False, config_
     return specs, skipped
 
 
-def pin_optimizer_to_plan(specs):
+def pin_optimizer_to_plan(specs: Sequence[NodeSpec]) -> List[str]:
     """Make the plan's optimizer use only the plan's workers (not others that share the ROS domain)."""
     workers = sorted({spec.namespace for spec in specs if spec.executable in ('worker', 'sim_node')})
     for spec in specs:

@@ -4,8 +4,10 @@ The plan is :mod:`mtmb_ros.cli.launch_plan` (the ``launch:`` section of the conf
 children's life is :mod:`mtmb_ros.cli.supervisor`; ``mtmb demo`` is :mod:`mtmb_ros.cli.demo`.
 """
 
+import argparse
 import os
 import sys
+from typing import List, NoReturn, Tuple
 
 from mtmb_ros import ros_env
 from mtmb_ros.cli import nodes as node_registry
@@ -14,7 +16,7 @@ from mtmb_ros.cli.ros_tools import CliError
 from mtmb_ros.cli.supervisor import DEFAULT_TIMEOUT, DISCOVERY_WINDOW, Launcher, RestartPolicy
 
 
-def launcher_from_args(args):
+def launcher_from_args(args: argparse.Namespace) -> Tuple[Launcher, List[str]]:
     """Return a Launcher for the parsed ``up``/``demo`` arguments, and the skipped executables."""
     config = load_config(args.config)
     specs, skipped = plan_nodes(config, args.workers, separate=getattr(args, 'separate', False),
@@ -26,7 +28,7 @@ def launcher_from_args(args):
                     policy=policy, discovery_window=launch.get('discovery_window', DISCOVERY_WINDOW)), skipped
 
 
-def cmd_up(args):
+def cmd_up(args: argparse.Namespace) -> int:
     """mtmb up [--config FILE] [--workers N] [--log-dir DIR] [--timeout S] [--duration S]."""
     launcher, skipped = launcher_from_args(args)
     if skipped:
@@ -34,7 +36,7 @@ def cmd_up(args):
     return launcher.run(duration=args.duration)
 
 
-def cmd_run(args):
+def cmd_run(args: argparse.Namespace) -> NoReturn:
     """mtmb run NODE [args...]: replace this process with the node (like ``ros2 run mtmb_ros NODE``)."""
     registry = node_registry.discover()
     if args.node not in registry:

@@ -8,14 +8,20 @@ a results folder with that folder's configuration and situations. ``mtmb archive
 --situations I,J --out FILE.png`` draws the paper's Fig. 1 for a results folder.
 """
 
+import argparse
 import json
 import os
 import time
+from typing import Any, Dict, Mapping, Optional, Sequence, TextIO, Tuple, TYPE_CHECKING
 
 from mtmb_ros.cli.ros_tools import CliError
 
+if TYPE_CHECKING:
+    from mtmb_ros.scenario.episode import Evaluator
+    from mtmb_ros.scenario.situation import Situation
 
-def add_parser(sub):
+
+def add_parser(sub: Any) -> None:
     """Add ``render`` and ``archive-figure`` to the ``mtmb`` parser."""
     p = sub.add_parser('render', help='simulate one episode and write snapshots (PNG) and a video (MP4)')
     p.add_argument('--situation-seed', type=int, default=None, help='situation seed S (situation I of seed S)')
@@ -42,7 +48,7 @@ def add_parser(sub):
     p.add_argument('--size', default='320x320', help='WIDTHxHEIGHT of each posture snapshot')
 
 
-def _size(text):
+def _size(text: str) -> Tuple[int, int]:
     from mtmb_ros.viz.render import parse_size
     try:
         return parse_size(text)
@@ -50,7 +56,7 @@ def _size(text):
         raise CliError(str(e)) from None
 
 
-def cmd_render(args):
+def cmd_render(args: argparse.Namespace) -> int:
     """mtmb render ...: simulate, record, render; print what was written."""
     from mtmb_ros.viz import gl
     size = _size(args.size)
@@ -96,8 +102,9 @@ def cmd_render(args):
     return 0
 
 
-def render_episode(ev, situation, hands, command, out, fps=25.0, size=(640, 480), max_time=None, video=True,
-                   backend=None):
+def render_episode(ev: 'Evaluator', situation: 'Situation', hands: str, command: Sequence[float], out: str,
+                   fps: float = 25.0, size: Tuple[int, int] = (640, 480), max_time: Optional[float] = None,
+                   video: bool = True, backend: Optional[str] = None) -> Dict[str, Any]:
     """Record and render one episode into ``out``; return the render summary (see render.json)."""
     from mtmb_ros.viz.record import record_episode
     from mtmb_ros.viz.render import render_recording
@@ -109,7 +116,7 @@ def render_episode(ev, situation, hands, command, out, fps=25.0, size=(640, 480)
     return summary
 
 
-def _evaluator(config):
+def _evaluator(config: Optional[str]) -> 'Evaluator':
     from mtmb_ros.config import load_config
     from mtmb_ros.scenario.episode import Evaluator
     try:
@@ -118,7 +125,7 @@ def _evaluator(config):
         raise CliError(f'config: {e}') from None
 
 
-def _logged(args):
+def _logged(args: argparse.Namespace) -> Tuple['Evaluator', 'Situation', str, Tuple[float, ...], Dict[str, Any]]:
     """Return the evaluator, situation, hands, command and log line of evaluation N of a results folder."""
     from mtmb_ros.experiment.results import LOG, read_json, read_log
     from mtmb_ros.scenario.result import INVALID_COMMAND, WORKER_TIMEOUT
@@ -141,7 +148,8 @@ def _logged(args):
     return ev, situation, row['hands'], tuple(row['command']), row
 
 
-def _report(out, s, folder, seconds, logged):
+def _report(out: Optional[TextIO], s: Mapping[str, Any], folder: str, seconds: float,
+            logged: Optional[Mapping[str, Any]]) -> None:
     print(f'{s["status"]} at {s["fitness"]:.3f} s ({s["hands"]} hand{"s" if s["hands"] == "both" else ""}, '
           f'command {", ".join(f"{c:.3f}" for c in s["command"])})', file=out)
     if logged is not None:
@@ -157,7 +165,7 @@ def _report(out, s, folder, seconds, logged):
     print(f'{os.path.join(folder, "render.json")}  ({s["backend"]}, {seconds:.1f} s in all)', file=out)
 
 
-def cmd_archive_figure(args):
+def cmd_archive_figure(args: argparse.Namespace) -> int:
     """mtmb archive-figure RESULTS_DIR --situations I,J --out FILE.png."""
     from mtmb_ros.viz import figure, gl
     size = _size(args.size)
@@ -185,18 +193,19 @@ def cmd_archive_figure(args):
 COMMANDS = {'render': cmd_render, 'archive-figure': cmd_archive_figure}
 
 
-def best_elite(archives):
+def best_elite(archives: Sequence[Mapping[str, Any]]) -> Optional[Tuple[Mapping[str, Any], Mapping[str, Any]]]:
     """Return (task, elite) of the highest fitness among ``archives`` (archives.json rows), or None."""
-    best = None
+    best: Optional[Tuple[Tuple[float, int], Mapping[str, Any], Mapping[str, Any]]] = None
     for t in archives:
         for e in t['elites']:
             key = (e['fitness'], -int(e.get('evaluation', 0)))
             if best is None or key > best[0]:
                 best = (key, t, e)
-    return None if best is None else best[1:]
+    return None if best is None else (best[1], best[2])
 
 
-def render_demo_best(config=None, since=0.0, out=None, size='640x480'):
+def render_demo_best(config: Optional[str] = None, since: float = 0.0, out: Optional[TextIO] = None,
+                     size: str = '640x480') -> Optional[str]:
     """After ``mtmb demo``: render the best elite of the experiment it ran into ``<results>/render/best``.
 
     The experiment's folder is the newest one under the config's ``results_root`` written since ``since``.

@@ -19,8 +19,11 @@ import subprocess
 import sys
 import threading
 import time
+from types import FrameType
+from typing import Any, Callable, List, Mapping, Optional, Sequence, Set, TextIO, Tuple
 
 from mtmb_ros import ros_env
+from mtmb_ros.cli.launch_plan import NodeSpec
 from mtmb_ros.cli.ros_tools import CliError, Session
 from mtmb_ros.procs import die_with_parent
 
@@ -36,10 +39,10 @@ class RestartPolicy:
     child that stayed up ``stable`` s before it died starts afresh.
     """
 
-    def __init__(self, limit=5, delay=1.0, max_delay=30.0, stable=60.0):
+    def __init__(self, limit: int = 5, delay: float = 1.0, max_delay: float = 30.0, stable: float = 60.0) -> None:
         self.limit, self.delay, self.max_delay, self.stable = limit, delay, max_delay, stable
 
-    def next(self, restarts, started, died):
+    def next(self, restarts: int, started: float, died: float) -> Tuple[int, Optional[float]]:
         """Return (restarts so far, when to restart), or (restarts, None) to give up."""
         if died - started >= self.stable:
             restarts = 0
@@ -51,14 +54,14 @@ class RestartPolicy:
 class Child:
     """A running child process of the launcher."""
 
-    def __init__(self, spec, proc, log_path):
+    def __init__(self, spec: NodeSpec, proc: 'subprocess.Popen[bytes]', log_path: str) -> None:
         self.spec, self.proc, self.log_path = spec, proc, log_path
         self.started = time.monotonic()
         self.restarts = 0
-        self.restart_at = None      # set while it waits for a restart
+        self.restart_at: Optional[float] = None      # set while it waits for a restart
         self.given_up = False
 
-    def describe_exit(self):
+    def describe_exit(self) -> str:
         """Return 'exit code N' or 'signal NAME'."""
         rc = self.proc.returncode
         if rc is not None and rc < 0:
@@ -72,8 +75,10 @@ class Child:
 class Launcher:
     """Start, wait for, supervise and stop a list of NodeSpecs."""
 
-    def __init__(self, specs, log_dir=None, timeout=DEFAULT_TIMEOUT, out=None, env=None, registry=None,
-                 policy=None, discovery_window=None):
+    def __init__(self, specs: Sequence[NodeSpec], log_dir: Optional[str] = None, timeout: float = DEFAULT_TIMEOUT,
+                 out: Optional[TextIO] = None, env: Optional[Mapping[str, str]] = None,
+                 registry: Optional[Mapping[str, str]] = None, policy: Optional[RestartPolicy] = None,
+                 discovery_window: Optional[float] = None) -> None:
         self.specs = list(specs)
         self.discovery_window = DISCOVERY_WINDOW if discovery_window is None else discovery_window
         self.policy = policy or RestartPolicy()
@@ -83,21 +88,21 @@ class Launcher:
         self.out = out or sys.stdout
         self.env = ros_env.child_env(env)
         self.registry = registry
-        self.children = []
-        self.stop_requested = None
+        self.children: List[Child] = []
+        self.stop_requested: Optional[str] = None
 
-    def say(self, text):
+    def say(self, text: str) -> None:
         """Print one launcher line."""
         print(f'[mtmb up] {text}', file=self.out, flush=True)
 
-    def start(self):
+    def start(self) -> None:
         """Start every child (own process group, log file, project ROS environment)."""
         os.makedirs(self.log_dir, exist_ok=True)
         self.say(f'{ros_env.describe(self.env)}; logs in {self.log_dir}')
         for spec in self.specs:
             self.children.append(self._spawn(spec))
 
-    def _spawn(self, spec, child=None):
+    def _spawn(self, spec: NodeSpec, child: Optional[Child] = None) -> Child:
         """Start the process of ``spec`` (a new Child, or ``child`` restarted)."""
         env = dict(self.env, ROS_LOG_DIR=self.log_dir, PYTHONUNBUFFERED='1')
         argv = spec.argv(self.registry)
@@ -115,7 +120,7 @@ class Launcher:
             self.say(f'restarted {spec.label} (pid {proc.pid}, restart {child.restarts} of {self.policy.limit})')
         return child
 
-    def check_children(self, now=None):
+    def check_children(self, now: Optional[float] = None) -> Optional[Child]:
         """Restart the children that died, when their back-off is over; return a child given up that is fatal.
 
         A worker given up is left out and the rest goes on; any other node given up is fatal (returned).
@@ -140,18 +145,18 @@ class Launcher:
                 self._spawn(c.spec, c)
         return None
 
-    def report_death(self, child):
+    def report_death(self, child: Child) -> None:
         """Say which node died, how, and where its log is."""
         self.say(f'node {child.spec.label} (pid {child.proc.pid}) died with {child.describe_exit()}; '
                  f'see {child.log_path}')
 
-    def check_free(self, session, window=None):
+    def check_free(self, session: Session, window: Optional[float] = None) -> None:
         """Raise CliError if a node of the plan is already on the graph (those seen within ``window`` s)."""
         window = self.discovery_window if window is None else window
         expected = {name for spec in self.specs for name in spec.expected()}
-        taken = set()
+        taken: Set[str] = set()
 
-        def all_seen():     # the whole window unless every name is taken: the message names them all
+        def all_seen() -> bool:     # the whole window unless every name is taken: the message names them all
             taken.update(expected.intersection(session.node_names(include_hidden=True)))
             return taken == expected
         session.spin_until(all_seen, window)
@@ -161,7 +166,7 @@ class Launcher:
                 f"{self.env.get('ROS_DOMAIN_ID', '')} (another `mtmb up` or demo?): stop them, or start this one "
                 'with another ROS_DOMAIN_ID (and use that domain for its CLI commands)')
 
-    def wait_ready(self, session):
+    def wait_ready(self, session: Session) -> Optional[Child]:
         """Wait until every expected node is on the graph; return None, or the child that died meanwhile."""
         pending = {name: c for c in self.children for name in c.spec.expected()}
         end = time.monotonic() + self.timeout
@@ -186,7 +191,7 @@ class Launcher:
                 self.say(f'{name} is up (pid {child.proc.pid})')
         return None
 
-    def supervise(self, duration=None):
+    def supervise(self, duration: Optional[float] = None) -> Optional[Child]:
         """Block until a stop request, the duration, or a fatal death (returned); restart the others."""
         end = None if duration is None else time.monotonic() + duration
         while not self.stop_requested:
@@ -198,7 +203,7 @@ class Launcher:
             time.sleep(0.05)
         return None
 
-    def stop(self):
+    def stop(self) -> None:
         """Stop every child's process group: SIGINT, then SIGTERM, then SIGKILL, each with a timeout."""
         for sig_name, wait in STOP_TIMEOUTS:
             alive = [c for c in self.children if _group_alive(c.proc)]
@@ -217,16 +222,17 @@ class Launcher:
             except subprocess.TimeoutExpired:
                 pass
 
-    def _run_interruptible(self, on_ready):
+    def _run_interruptible(self, on_ready: Callable[['Launcher'], Any]) -> Optional[Child]:
         """Run ``on_ready(self)``; Ctrl-C or SIGTERM interrupts it (then the nodes are stopped as usual)."""
-        def interrupt(signum, _frame):
+        def interrupt(signum: int, _frame: Optional[FrameType]) -> None:
             self.stop_requested = signal.Signals(signum).name
             raise KeyboardInterrupt
         saved = {s: signal.signal(s, interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
         # Children are supervised meanwhile (restarted) by a thread; a fatal death ends the run afterwards.
-        done, fatal = threading.Event(), []
+        done = threading.Event()
+        fatal: List[Child] = []
 
-        def watch():
+        def watch() -> None:
             while not done.wait(0.1):
                 if not fatal:
                     dead = self.check_children()
@@ -245,11 +251,11 @@ class Launcher:
                 signal.signal(s, handler)
         return fatal[0] if fatal else None
 
-    def run(self, duration=None, on_ready=None):
+    def run(self, duration: Optional[float] = None, on_ready: Optional[Callable[['Launcher'], Any]] = None) -> int:
         """Start, wait, supervise until Ctrl-C/SIGTERM/duration/death, stop; return the exit code."""
         previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
 
-        def request_stop(signum, _frame):
+        def request_stop(signum: int, _frame: Optional[FrameType]) -> None:
             self.stop_requested = signal.Signals(signum).name
         for s in previous:
             signal.signal(s, request_stop)
@@ -283,14 +289,14 @@ class Launcher:
         return code
 
 
-def _signal_group(proc, sig):
+def _signal_group(proc: 'subprocess.Popen[bytes]', sig: int) -> None:
     try:
         os.killpg(proc.pid, sig)
     except (ProcessLookupError, PermissionError):
         pass
 
 
-def _group_alive(proc):
+def _group_alive(proc: 'subprocess.Popen[bytes]') -> bool:
     """Return True while the child or any process of its group is alive (reaps the child)."""
     proc.poll()
     try:

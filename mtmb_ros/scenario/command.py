@@ -1,12 +1,17 @@
 """A command: the wall target (X, Z) of each hand of a task, and its validation before anything is simulated."""
 
+from typing import Any, Optional, Tuple
+
 import numpy as np
+
+from mtmb_ros.scenario.situation import ScenarioConfig
 
 #: The hands a task commands: 'right' (X, Z) or 'both' (X, Z of the right hand, then of the left).
 HANDS_OF_TASK = {'right': ('right',), 'both': ('right', 'left')}
 
 
-def check_command(command, hands, scenario):
+def check_command(command: Any, hands: str,
+                  scenario: ScenarioConfig) -> Tuple[Optional[Tuple[float, ...]], Optional[str]]:
     """Return the validated command as a float tuple (right-hand tasks keep the first two values), or a reason."""
     if hands not in HANDS_OF_TASK:
         return None, f"hands must be 'right' or 'both', got {hands!r}"

@@ -11,36 +11,27 @@ The loop is the two halves of :mod:`mtmb_ros.scenario.lockstep` in one process.
 
 import json
 import time
-from typing import Protocol
+from typing import Any, Callable, Dict, Optional
 
 from mtmb_ros.control.config import WbcConfig
 from mtmb_ros.control.wbc import WholeBodyController
+from mtmb_ros.robot.faults import FaultSet
 from mtmb_ros.robot.model import load_description, start_pin
+from mtmb_ros.robot.spheres import ModelSpheres
 from mtmb_ros.scenario.command import check_command
-from mtmb_ros.scenario.lockstep import ControllerSide, pairs_text, SimulationSide
+from mtmb_ros.scenario.lockstep import ControllerSide, EpisodeConfig, Observation, pairs_text, SimulationSide
 from mtmb_ros.scenario.min_jerk import min_jerk
-from mtmb_ros.scenario.result import invalid_result
-from mtmb_ros.scenario.situation import ScenarioConfig, Snapshot
+from mtmb_ros.scenario.result import EpisodeResult, invalid_result
+from mtmb_ros.scenario.situation import ScenarioConfig, Situation, Snapshot
 from mtmb_ros.scenario.stop_rules import SPHERE_RULES, SPHERE_WORDS
 from mtmb_ros.sim import simulator as simmod
 from mtmb_ros.sim.simulator import SimConfig, Simulator
 
 
-class EpisodeConfig(Protocol):
-    """The sections of the configuration an :class:`Evaluator` reads (a :class:`mtmb_ros.config.Config` has them).
-
-    The scenario sits below the configuration: it takes the sections, not the root config module.
-    """
-
-    sim: SimConfig
-    wbc: WbcConfig
-    scenario: ScenarioConfig
-
-
 class Evaluator:
     """In-process evaluator; caches one controller and one simulator per fault configuration."""
 
-    def __init__(self, cfg, all_rules=False):
+    def __init__(self, cfg: EpisodeConfig, all_rules: bool = False) -> None:
         """Evaluate on ``cfg``; ``all_rules`` sees the events of every rule set (for ``evaluate(all_rules=True)``).
 
         Robot-robot contacts are looked for under the ``robot_meshes`` rule or with ``all_rules``: without
@@ -55,26 +46,26 @@ class Evaluator:
         self.detect_self = self.all_rules or cfg.scenario.stop_rules == 'robot_meshes'
         self.desc = load_description()
         self.ctl = WholeBodyController(self.desc, self.cfg.wbc)
-        self._sims = {}
-        self._spheres = None
-        self._prepared = {}     # situation parameters (JSON) -> the prepared Situation
+        self._sims: Dict[Optional[FaultSet], Simulator] = {}
+        self._spheres: Optional[ModelSpheres] = None
+        self._prepared: Dict[str, Situation] = {}     # situation parameters (JSON) -> the prepared Situation
         self.q_start = start_pin(self.ctl.model, self.desc, self.cfg.scenario.start_posture)
 
-    def model_spheres(self):
+    def model_spheres(self) -> ModelSpheres:
         """Return the controller model's sphere check (built on first use: only the sphere rule needs it)."""
         if self._spheres is None:
-            from mtmb_ros.robot.spheres import ModelSpheres
             self._spheres = ModelSpheres(self.desc)
         return self._spheres
 
-    def simulator(self, fault_set=None):
+    def simulator(self, fault_set: Optional[FaultSet] = None) -> Simulator:
+        """Return the simulator of the robot with ``fault_set`` (None: undamaged), made on first use."""
         key = fault_set
         if key not in self._sims:
             self._sims[key] = Simulator(self.cfg.sim, fault_set, detect_self=self.detect_self)
         return self._sims[key]
 
     # ----------------------------------------------------------------------------------------------------
-    def _control(self, sim):
+    def _control(self, sim: Simulator) -> bool:
         """One control period: QP, actuation, physics. Returns False if the QP failed."""
         ctl = self.ctl
         if ctl.cfg.open_loop:
@@ -90,7 +81,7 @@ class Evaluator:
             sim.step()
         return ok
 
-    def prepare(self, situation):
+    def prepare(self, situation: Situation) -> Optional[str]:
         """Run ``situation`` to its fault time on the undamaged robot; set its snapshot.
 
         Returns None when it is usable, else the reason it is rejected (wall contact, fall, QP failure, or the
@@ -142,7 +133,7 @@ class Evaluator:
         situation.snapshot = Snapshot(sim.state(), ctl.get_state())
         return None
 
-    def prepared(self, situation):
+    def prepared(self, situation: Situation) -> Situation:
         """Return the prepared situation with the parameters of ``situation`` (prepared once, then cached).
 
         For the nodes, which get each situation as a message, a new object every time. ``ValueError`` if it
@@ -159,7 +150,9 @@ class Evaluator:
             self._prepared[key] = situation
         return self._prepared[key]
 
-    def evaluate(self, situation, hands, command, max_time=None, lookahead=1, all_rules=False, on_step=None):
+    def evaluate(self, situation: Situation, hands: str, command: Any, max_time: Optional[float] = None,
+                 lookahead: int = 1, all_rules: bool = False,
+                 on_step: Optional[Callable[[SimulationSide], None]] = None) -> EpisodeResult:
         """Evaluate ``command`` on the task (``situation``, ``hands``); never raises on a bad command.
 
         ``all_rules`` runs past every self-collision event and adds the outcome under each rule set
@@ -179,14 +172,14 @@ class Evaluator:
         t0 = time.perf_counter()
         cmd, why = check_command(command, hands, self.cfg.scenario)
         if cmd is None:
-            return invalid_result(situation.id, hands, command, why)
+            return invalid_result(situation.id, hands, command, str(why))
         if situation.snapshot is None:
             why = self.prepare(situation)
             if why is not None:
                 raise ValueError(f'situation {situation.id} cannot be used: {why}')
         sim_side = SimulationSide(self)
         ctl_side = ControllerSide(self)
-        obs = sim_side.start(situation, hands, cmd, max_time, all_rules=all_rules)
+        obs: Optional[Observation] = sim_side.start(situation, hands, cmd, max_time, all_rules=all_rules)
         ctl_side.start(situation, hands, cmd)
         step = None if on_step is None else (lambda: on_step(sim_side))
         if step is not None:

@@ -8,17 +8,52 @@ messages (or in-process in a composed worker), so an episode over ROS gives the 
 
 from dataclasses import dataclass
 import math
+from typing import Any, Callable, Dict, List, Optional, Protocol, Sequence, Set, Tuple
 
 import numpy as np
 
+from mtmb_ros.control.config import WbcConfig
+from mtmb_ros.robot.faults import FaultSet
+from mtmb_ros.robot.spheres import ModelSpheres
 from mtmb_ros.scenario import stop_rules
 from mtmb_ros.scenario.command import HANDS_OF_TASK
 from mtmb_ros.scenario.min_jerk import min_jerk
 from mtmb_ros.scenario.result import CONTROLLER_FAILURE, EpisodeResult, FALL, SELF_COLLISION, TIMEOUT
+from mtmb_ros.scenario.situation import ScenarioConfig, Situation
 from mtmb_ros.sim import simulator as simmod
+from mtmb_ros.sim.simulator import RobotState, SimConfig, Simulator
 
 
-def pairs_text(pairs):
+class EpisodeConfig(Protocol):
+    """The sections of the configuration an episode reads (a :class:`mtmb_ros.config.Config` has them).
+
+    The scenario sits below the configuration: it takes the sections, not the root config module.
+    """
+
+    sim: SimConfig
+    wbc: WbcConfig
+    scenario: ScenarioConfig
+
+
+class Host(Protocol):
+    """What the two sides use of the :class:`~mtmb_ros.scenario.episode.Evaluator` that runs them."""
+
+    @property
+    def cfg(self) -> EpisodeConfig:
+        """Return the configuration sections of the episodes."""
+
+    @property
+    def ctl(self) -> Any:
+        """Return the whole-body controller (``WholeBodyController``)."""
+
+    def simulator(self, fault_set: Optional[FaultSet] = None) -> Simulator:
+        """Return the simulator of the robot with ``fault_set``."""
+
+    def model_spheres(self) -> ModelSpheres:
+        """Return the controller model's sphere check."""
+
+
+def pairs_text(pairs: Sequence[Tuple[str, str]]) -> str:
     """Return the first contact pairs of an event as text (``a-b, c-d``)."""
     return ', '.join(f'{a}-{b}' for a, b in pairs[:4])
 
@@ -30,7 +65,7 @@ class Observation:
     step: int
     touch_right: bool
     touch_left: bool
-    state: object = None        # RobotState, for closed-loop control
+    state: Optional[RobotState] = None        # for closed-loop control
 
 
 @dataclass
@@ -39,7 +74,8 @@ class Output:
 
     step: int
     ok: bool
-    command: np.ndarray         # position targets (position actuation) or torques, description order
+    # Position targets (position actuation) or torques, description order; None when the QP failed.
+    command: Optional[np.ndarray]
     head_height: float
     base_height: float
     relaxed_steps: int = 0      # steps of the episode so far solved only after relaxing the QP's limits
@@ -48,12 +84,13 @@ class Output:
 class SimulationSide:
     """The simulator's half of an episode: stepping, first touches, stop rules, the result."""
 
-    def __init__(self, evaluator):
+    def __init__(self, evaluator: Host) -> None:
         self.ev = evaluator
         self.sc = evaluator.cfg.scenario
         self.dt = evaluator.cfg.sim.control_dt
 
-    def start(self, situation, hands, command, max_time=None, all_rules=False):
+    def start(self, situation: Situation, hands: str, command: Tuple[float, ...], max_time: Optional[float] = None,
+              all_rules: bool = False) -> Observation:
         """Load the fault-time snapshot on the damaged robot; return the first observation (step 0).
 
         ``max_time`` (s, total) overrides f_max for this episode, e.g. for a longer stability check.
@@ -68,38 +105,41 @@ class SimulationSide:
         sim.load(situation.snapshot.robot, ctrl=situation.snapshot.controller['q'][self.ev.ctl.q_idx])
         self.k = 0
         self.steps = int(round((self.max_time - situation.fault_time) / self.dt))
-        self.reached, self.events = {}, []
+        self.reached: Dict[str, Tuple[float, ...]] = {}
+        self.events: List[str] = []
         self.status, self.t_stop = TIMEOUT, self.max_time
         self.relaxed, self.new_touch = 0, False
         self.all_rules = all_rules
-        self.rules = None if all_rules else self.sc.stop_rules
+        self.rules: Optional[str] = None if all_rules else self.sc.stop_rules
         use_spheres = all_rules or self.rules in stop_rules.SPHERE_RULES
-        self.spheres = self.ev.model_spheres() if use_spheres else None
-        self.first, self.touches = {}, {}
+        self.spheres: Optional[ModelSpheres] = self.ev.model_spheres() if use_spheres else None
+        self.first: Dict[str, stop_rules.Event] = {}
+        self.touches: Dict[str, Tuple[int, Tuple[float, ...]]] = {}
         self.end = stop_rules.Event(self.steps, 'timeout', TIMEOUT, self.max_time, 'timeout')
         return self._observe(False, False)
 
-    def _observe(self, right, left):
+    def _observe(self, right: bool, left: bool) -> Observation:
         st = self.sim.state() if not self.ev.cfg.wbc.open_loop else None
         return Observation(self.k, right, left, st)
 
-    def _stop(self, status, t, event, kind):
+    def _stop(self, status: str, t: float, event: str, kind: str) -> Optional[Observation]:
+        """End the episode with ``status`` at ``t``; return None (no next observation), for :meth:`advance`."""
         self.status, self.t_stop = status, t
         self.events.append(event)
         self.end = stop_rules.Event(self.k, kind, status, t, event)
         return None
 
-    def abort(self, status, why):
+    def abort(self, status: str, why: str) -> None:
         """End the episode now with ``status`` (its controller is gone, say); :meth:`result` then reports it."""
         self._stop(status, self.situation.fault_time + self.k * self.dt, why, 'controller_failure')
 
-    def _self_collision(self, rule, t, text):
+    def _self_collision(self, rule: str, t: float, text: str) -> bool:
         """Record the first event of a self-collision ``rule``; True when it stops this episode."""
         if rule not in self.first:
             self.first[rule] = stop_rules.Event(self.k, rule, SELF_COLLISION, t, text)
         return rule == self.rules
 
-    def advance(self, out):
+    def advance(self, out: Output) -> Optional[Observation]:
         """Apply the controller's output, step; return the next observation, or None when the episode ends."""
         sim, wall = self.sim, self.situation.wall
         t_now = self.situation.fault_time + self.k * self.dt
@@ -134,8 +174,8 @@ class SimulationSide:
         if self.spheres is not None:        # the sphere rules still to fire, of those this episode stops on
             looking = [r for r in stop_rules.SPHERE_RULES
                        if r not in self.first and (self.all_rules or r == self.rules)]
-        if looking:
-            q = out.command if self.ev.cfg.wbc.open_loop else self.sim.state().q
+        if looking and self.spheres is not None:
+            q: Any = out.command if self.ev.cfg.wbc.open_loop else self.sim.state().q
             # Every pair while model_spheres is looked for; then the arms' pairs alone (a sixth of the cost).
             pairs = (self.spheres.collisions(q) if 'model_spheres' in looking
                      else (None, self.spheres.first_arm_collision(q)))
@@ -152,7 +192,8 @@ class SimulationSide:
             return None
         return self._observe(right, left)
 
-    def advance_many(self, outs, on_step=None):
+    def advance_many(self, outs: Sequence[Output],
+                     on_step: Optional[Callable[[], None]] = None) -> Optional[Observation]:
         """Apply consecutive outputs (from :meth:`ControllerSide.compute_ahead`), calling ``on_step()`` after each.
 
         Returns the next observation, or None when the episode ends. It stops early at a hand's first wall
@@ -167,7 +208,7 @@ class SimulationSide:
                 return obs
         return obs
 
-    def result(self, relaxed_steps=None):
+    def result(self, relaxed_steps: Optional[int] = None) -> EpisodeResult:
         """Return the :class:`EpisodeResult` of the episode that ended.
 
         ``relaxed_steps`` defaults to the count the last applied output carried.
@@ -177,7 +218,7 @@ class SimulationSide:
         relaxed_steps = self.relaxed if relaxed_steps is None else relaxed_steps
         if relaxed_steps:
             events.append(f'QP solved with relaxed joint and torque limits on {relaxed_steps} step(s)')
-        cells = None
+        cells: Optional[Tuple[int, ...]] = None
         if all(h in self.reached for h in active):
             cs = self.sc.cell_size
             cells = tuple(int(math.floor(v / cs)) for h in active for v in self.reached[h])
@@ -194,13 +235,13 @@ class SimulationSide:
 class ControllerSide:
     """The controller's half of an episode: contact switches, wall targets, one QP per observation."""
 
-    def __init__(self, evaluator):
+    def __init__(self, evaluator: Host) -> None:
         self.ev = evaluator
         self.ctl = evaluator.ctl
         self.sc = evaluator.cfg.scenario
         self.dt = evaluator.cfg.sim.control_dt
 
-    def start(self, situation, hands, command):
+    def start(self, situation: Situation, hands: str, command: Sequence[float]) -> None:
         """Restore the fault-time controller state and compute the wall target(s) of ``command``."""
         self.situation = situation
         self.normal = situation.wall.normal
@@ -209,11 +250,12 @@ class ControllerSide:
         wall = situation.wall
         self.targets = {h: wall.to_world(command[2 * i], command[2 * i + 1], self.sc.target_offset)
                         for i, h in enumerate(self.active)}
-        self.starts = {}
-        self.touched = set()        # hands whose first wall touch the controller has seen
-        self.next_step, self.checkpoints = 0, {}
+        self.starts: Dict[str, np.ndarray] = {}
+        self.touched: Set[str] = set()        # hands whose first wall touch the controller has seen
+        self.next_step = 0
+        self.checkpoints: Dict[int, Any] = {}
 
-    def compute_ahead(self, obs, periods=1):
+    def compute_ahead(self, obs: Observation, periods: int = 1) -> List[Output]:
         """Answer ``obs`` and the ``periods - 1`` control periods after it; return the list of outputs.
 
         In open loop the controller never reads the robot's state: its only input is a hand's first wall touch.
@@ -246,7 +288,7 @@ class ControllerSide:
         self.next_step = k + len(outs)
         return outs
 
-    def compute(self, obs):
+    def compute(self, obs: Observation) -> Output:
         """Answer ``obs`` with the next servo targets (or torques)."""
         ctl, k = self.ctl, obs.step
         normal = self.normal

@@ -1,9 +1,11 @@
 """The minimum-jerk path of a hand target: the pre-fault posture and, with ``scenario.reach_time``, the reach."""
 
+from typing import Tuple
+
 import numpy as np
 
 
-def min_jerk(p0, p1, T, t):
+def min_jerk(p0: np.ndarray, p1: np.ndarray, T: float, t: float) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Position, velocity and acceleration of a minimum-jerk path from p0 to p1 in T s, at time t."""
     if T <= 0 or t >= T:
         return p1.copy(), np.zeros(3), np.zeros(3)

@@ -5,6 +5,7 @@ re-exported here.
 """
 
 from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -18,27 +19,31 @@ class EpisodeResult:
 
     situation_id: int
     hands: str
-    command: tuple
+    command: Tuple[float, ...]
     fitness: float
     status: str
-    reached: dict = field(default_factory=dict)     # hand -> (X, Z) wall coordinates of the first contact
-    cells: tuple = None                             # (i, j) per hand of the task, or None (no behaviour)
-    events: list = field(default_factory=list)
+    # hand -> (X, Z) wall coordinates of the first contact
+    reached: Dict[str, Tuple[float, ...]] = field(default_factory=dict)
+    cells: Optional[Tuple[int, ...]] = None         # (i, j) per hand of the task, or None (no behaviour)
+    events: List[str] = field(default_factory=list)
     wall_time: float = 0.0
-    outcomes: dict = None       # rule set -> outcome (fitness, status, reached, cells, event); all_rules only
+    # rule set -> outcome (fitness, status, reached, cells, event); all_rules only
+    outcomes: Optional[Dict[str, Dict[str, Any]]] = None
 
-    def to_dict(self):
-        d = {'situation_id': self.situation_id, 'hands': self.hands, 'command': list(self.command),
-             'fitness': self.fitness, 'status': self.status,
-             'reached': {h: list(p) for h, p in self.reached.items()},
-             'cells': None if self.cells is None else list(self.cells), 'events': list(self.events),
-             'wall_time': self.wall_time}
+    def to_dict(self) -> Dict[str, Any]:
+        """Return the result as a plain (JSON-able) dict."""
+        d: Dict[str, Any] = {
+            'situation_id': self.situation_id, 'hands': self.hands, 'command': list(self.command),
+            'fitness': self.fitness, 'status': self.status,
+            'reached': {h: list(p) for h, p in self.reached.items()},
+            'cells': None if self.cells is None else list(self.cells), 'events': list(self.events),
+            'wall_time': self.wall_time}
         if self.outcomes is not None:
             d['outcomes'] = self.outcomes
         return d
 
 
-def invalid_result(situation_id, hands, command, why):
+def invalid_result(situation_id: int, hands: Any, command: Any, why: str) -> EpisodeResult:
     """Return the :class:`EpisodeResult` of a command that is not simulated."""
     try:
         raw = tuple(float(x) for x in np.asarray(command, dtype=float).ravel())

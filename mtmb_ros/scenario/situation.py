@@ -8,6 +8,7 @@ draw is rejected before the fault) is :mod:`mtmb_ros.experiment.situations`.
 
 from dataclasses import dataclass, field
 import math
+from typing import Any, Dict, Mapping, Optional, Tuple
 
 import numpy as np
 
@@ -23,14 +24,15 @@ class ScenarioConfig:
     fault_time: float = 4.0
     max_time: float = 10.0                      # f_max
     posture_time: float = 4.0                   # hands reach their pre-fault targets (min-jerk) in this time
-    hand_offset_low: tuple = (-0.1, -0.4, -0.5)     # right hand; the left hand uses the mirror image in y
-    hand_offset_high: tuple = (0.2, 0.4, 0.4)
-    wall_distance: tuple = (0.4, 1.0)
-    wall_angle: tuple = (-1.0, 1.0)
-    wall_size: tuple = (5.0, 0.05, 2.0)
+    # The right hand's pre-fault target offset range; the left hand uses the mirror image in y.
+    hand_offset_low: Tuple[float, float, float] = (-0.1, -0.4, -0.5)
+    hand_offset_high: Tuple[float, float, float] = (0.2, 0.4, 0.4)
+    wall_distance: Tuple[float, float] = (0.4, 1.0)
+    wall_angle: Tuple[float, float] = (-1.0, 1.0)
+    wall_size: Tuple[float, float, float] = (5.0, 0.05, 2.0)
     wall_center_z: float = 1.1
-    command_x: tuple = (-0.75, 0.75)
-    command_z: tuple = (0.25, 1.75)
+    command_x: Tuple[float, float] = (-0.75, 0.75)
+    command_z: Tuple[float, float] = (0.25, 1.75)
     target_offset: float = 0.07                 # hand target in front of the wall's mid-plane (m)
     reach_time: float = 0.0                     # 0: the contact target is a step (D-Reflex); > 0: min-jerk
     cell_size: float = 0.2
@@ -43,11 +45,12 @@ class ScenarioConfig:
     start_posture: str = 'inria_start'          # half_sitting (SRDF) or inria_start (D-Reflex)
 
     @classmethod
-    def from_dict(cls, d):
+    def from_dict(cls, d: Optional[Mapping[str, Any]]) -> 'ScenarioConfig':
         """Build from a mapping (a config section); unknown keys and bad values raise ``ValueError``."""
-        return from_mapping(cls, d, 'scenario')
+        cfg: ScenarioConfig = from_mapping(cls, d, 'scenario')
+        return cfg
 
-    def validate(self):
+    def validate(self) -> None:
         if not 0 < self.fault_time < self.max_time:
             raise ValueError('scenario: 0 < fault_time < max_time is required')
         if not 0 <= self.posture_time <= self.fault_time:
@@ -67,7 +70,7 @@ class ScenarioConfig:
             raise ValueError(f"scenario.start_posture must be 'half_sitting' or 'inria_start', got "
                              f'{self.start_posture!r}')
 
-    def command_bounds(self, hands):
+    def command_bounds(self, hands: str) -> Tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds of a command for ``hands`` ('right': X, Z; 'both': X, Z, X, Z)."""
         lo = [self.command_x[0], self.command_z[0]]
         hi = [self.command_x[1], self.command_z[1]]
@@ -79,8 +82,8 @@ class ScenarioConfig:
 class Snapshot:
     """Simulator and controller state at the fault time."""
 
-    robot: object            # sim.simulator.RobotState of the undamaged robot
-    controller: dict         # WholeBodyController.get_state()
+    robot: Any                   # sim.simulator.RobotState of the undamaged robot
+    controller: Dict[str, Any]   # WholeBodyController.get_state()
 
 
 @dataclass
@@ -94,11 +97,12 @@ class Situation:
     wall: Wall
     faults: FaultSet
     fault_time: float = 4.0
-    snapshot: Snapshot = field(default=None, repr=False)
+    snapshot: Any = field(default=None, repr=False)     # its Snapshot once prepared, None before
     draws: int = 1           # how many draws it took (rejections + 1)
-    prefault: dict = field(default=None, repr=False)   # rule set -> the pre-fault event it would reject
+    # rule set -> the pre-fault event it would reject
+    prefault: Optional[Dict[str, str]] = field(default=None, repr=False)
 
-    def describe(self):
+    def describe(self) -> Dict[str, Any]:
         """Plain dict (JSON-able) of the parameters; the snapshot is recomputed from them, never stored."""
         return {
             'id': self.id, 'seed': self.seed, 'right_offset': self.right_offset.tolist(),
@@ -108,7 +112,7 @@ class Situation:
         }
 
 
-def draw_situation(rng, cfg, sid=0, seed=0):
+def draw_situation(rng: np.random.Generator, cfg: ScenarioConfig, sid: int = 0, seed: int = 0) -> Situation:
     """Draw situation parameters (no simulation) from ``rng``."""
     lo, hi = np.array(cfg.hand_offset_low), np.array(cfg.hand_offset_high)
     right = rng.uniform(lo, hi)
@@ -118,7 +122,7 @@ def draw_situation(rng, cfg, sid=0, seed=0):
     return Situation(sid, seed, right, left, wall, faults, cfg.fault_time)
 
 
-def situation_from_dict(d, cfg=None):
+def situation_from_dict(d: Mapping[str, Any], cfg: Optional[ScenarioConfig] = None) -> Situation:
     """Rebuild a :class:`Situation` from :meth:`Situation.describe` (without its snapshot); validates."""
     cfg = cfg or ScenarioConfig()
     try:

@@ -22,6 +22,7 @@ with that rule set (tested).
 
 from dataclasses import dataclass
 import math
+from typing import Any, Collection, Dict, Mapping, Tuple
 
 RULE_SETS = ('arm_spheres', 'model_spheres', 'none', 'robot_meshes')
 SPHERE_RULES = ('model_spheres', 'arm_spheres')     # the rules of the controller model's sphere check
@@ -31,7 +32,7 @@ ORDER = ('diverged', 'contact', 'robot_meshes', 'model_spheres', 'arm_spheres', 
          'timeout')
 
 
-def check_rule_set(name):
+def check_rule_set(name: str) -> str:
     """Return ``name`` if it is a rule set, else raise ``ValueError``."""
     if name not in RULE_SETS:
         raise ValueError(f'scenario.stop_rules must be one of {list(RULE_SETS)}, got {name!r}')
@@ -48,11 +49,13 @@ class Event:
     time: float
     text: str
 
-    def key(self):
+    def key(self) -> Tuple[int, int]:
+        """Return the event's place in an episode: its step, then its kind's place in :data:`ORDER`."""
         return (self.step, ORDER.index(self.kind))
 
 
-def derive(end, first, touches, active, cell_size, rule):
+def derive(end: Event, first: Mapping[str, Event], touches: Mapping[str, Tuple[int, Tuple[float, ...]]],
+           active: Collection[str], cell_size: float, rule: str) -> Dict[str, Any]:
     """Outcome under ``rule`` of an episode that ran past the self-collision events.
 
     ``end`` is the :class:`Event` that ended it (a fall, a forbidden contact, a failure or the timeout),
