@@ -2,7 +2,7 @@
 r"""The paper's comparison in the paper's regime: every algorithm, replication and stop-rule set, resumable.
 
     .venv/bin/python bench/comparison.py --config config/comparison.yaml --out results/comparison --jobs 2
-    .venv/bin/python bench/comparison.py --out results/comparison --report-only \\
+    .venv/bin/python bench/comparison.py --out results/comparison --report-only \
         --publish results/published/comparison
 
 The campaign (mtmb_ros/experiment/campaign.py): the situations are drawn once (valid under every rule set of
@@ -24,7 +24,6 @@ import sys
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
 
 
 def parse():

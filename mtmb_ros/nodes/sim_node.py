@@ -223,7 +223,7 @@ class SimNode(Node):
             if step != ControllerCommand.STEP_READY:
                 return
             situation, hands, cmd, max_time = self.current
-            obs = self.side.start(situation, hands, cmd, max_time)
+            obs: Optional[Observation] = self.side.start(situation, hands, cmd, max_time)
             self.state = RUNNING
         else:
             if step != self.side.k or not outs:
@@ -232,9 +232,9 @@ class SimNode(Node):
                 self.get_logger().warn(f'ignored a command for step {step} (at step {self.side.k})')
                 return
             obs = self.side.advance_many(outs, self.monitor)
-            if obs is None:
-                self.finish()
-                return
+        if obs is None:         # the episode ended (start always gives the first observation)
+            self.finish()
+            return
         self._send_step(obs)
 
     def finish(self, status: Optional[str] = None, why: Optional[str] = None) -> None:
@@ -246,7 +246,7 @@ class SimNode(Node):
                 result.status, result.command = status, cmd
                 result.fitness = situation.fault_time
             else:
-                self.side.abort(status, why)
+                self.side.abort(status, why or status)
                 result = self.side.result()
         else:
             result = self.side.result()

@@ -22,6 +22,7 @@ with that rule set (tested).
 
 from dataclasses import dataclass
 import math
+from typing import Any, Collection, Dict, Iterable, Mapping, Tuple, Union
 
 RULE_SETS = ('arm_spheres', 'model_spheres', 'none', 'robot_meshes')
 SPHERE_RULES = ('model_spheres', 'arm_spheres')     # the rules of the controller model's sphere check
@@ -31,11 +32,11 @@ ORDER = ('diverged', 'contact', 'robot_meshes', 'model_spheres', 'arm_spheres', 
          'timeout')
 
 
-def watched(all_rules):
+def watched(all_rules: Union[bool, Iterable[str], None]) -> Tuple[str, ...]:
     """Return the rule sets an all-rules episode records: every one (True), none (False), or those named."""
     if all_rules is True:
         return RULE_SETS
-    if not all_rules:
+    if not all_rules or all_rules is False:
         return ()
     names = tuple(all_rules)
     for n in names:
@@ -43,7 +44,7 @@ def watched(all_rules):
     return tuple(r for r in RULE_SETS if r in names)
 
 
-def check_rule_set(name):
+def check_rule_set(name: str) -> str:
     """Return ``name`` if it is a rule set, else raise ``ValueError``."""
     if name not in RULE_SETS:
         raise ValueError(f'scenario.stop_rules must be one of {list(RULE_SETS)}, got {name!r}')
@@ -60,11 +61,13 @@ class Event:
     time: float
     text: str
 
-    def key(self):
+    def key(self) -> Tuple[int, int]:
+        """Return the event's place in an episode: its step, then its kind's place in :data:`ORDER`."""
         return (self.step, ORDER.index(self.kind))
 
 
-def derive(end, first, touches, active, cell_size, rule):
+def derive(end: Event, first: Mapping[str, Event], touches: Mapping[str, Tuple[int, Tuple[float, ...]]],
+           active: Collection[str], cell_size: float, rule: str) -> Dict[str, Any]:
     """Outcome under ``rule`` of an episode that ran past the self-collision events.
 
     ``end`` is the :class:`Event` that ended it (a fall, a forbidden contact, a failure or the timeout),

@@ -22,10 +22,10 @@ from typing import Any, Dict, List, Mapping, Optional, Tuple, TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
+from mtmb_ros import statuses as result
 from mtmb_ros.params import from_mapping
 from mtmb_ros.robot import faults as faults_mod
 from mtmb_ros.robot.model import build_mj_spec, FOOT_BODIES, HAND_FRAMES, HEAD_BODY, load_description, RobotDescription
-from mtmb_ros.scenario import result
 from mtmb_ros.sim.scene import add_floor_and_wall, place_wall, Wall
 from mtmb_ros.sim.step_checks import (all_finite, contact_bits, FLOOR_BITS, REACH_ARM, ROBOT_BITS, skip_far_wall_pairs,
                                       WALL_BITS)

@@ -1,8 +1,12 @@
-"""The ``experiment`` section of the configuration: what to run, on how many tasks, with which budget."""
+"""The ``experiment`` section of the configuration: what to run, on how many tasks, with which budget.
+
+It lives beside :mod:`mtmb_ros.config`, which reads it, not in :mod:`mtmb_ros.experiment`, which reads the
+whole configuration (the section would import upwards from there).
+"""
 
 from dataclasses import dataclass
 import math
-from typing import Any, Mapping, Optional
+from typing import Any, Mapping, Optional, Tuple
 
 from mtmb_ros.params import from_mapping
 from mtmb_ros.qd import ALGORITHMS
@@ -25,7 +29,7 @@ class ExperimentConfig:
     situations: int = 2
     situation_seed: int = 0
     seed: int = 0
-    hands: tuple = ('right', 'both')
+    hands: Tuple[str, ...] = ('right', 'both')
     family: str = 'talos'
     results_root: str = 'results'
     checkpoint_every: int = 25
@@ -37,7 +41,8 @@ class ExperimentConfig:
     @classmethod
     def from_dict(cls, d: Optional[Mapping[str, Any]]) -> 'ExperimentConfig':
         """Build from a mapping; unknown keys and bad values raise ``ValueError`` naming the key."""
-        return from_mapping(cls, d, 'experiment')
+        cfg: ExperimentConfig = from_mapping(cls, d, 'experiment')
+        return cfg
 
     def validate(self) -> None:
         if self.algorithm not in ALGORITHMS:
