@@ -33,6 +33,9 @@ def parse():
     p.add_argument('--jobs', type=int, default=2, help='experiments run at once (one process each)')
     p.add_argument('--hours', type=float, default=None, help='stop taking new experiments after this long')
     p.add_argument('--report-only', action='store_true', help='simulate nothing: report what is finished')
+    p.add_argument('--stability', action='store_true',
+                   help='re-run the finished experiments\' solutions with compare.stability_time (also done once '
+                        'every experiment is finished)')
     p.add_argument('--publish', default=None, metavar='DIR', help='also copy the report and the logs into DIR')
     p.add_argument('--restore', default=None, metavar='DIR',
                    help='first recreate what --out lacks from a published folder (campaign.json and the logs)')
@@ -74,6 +77,13 @@ def main():
             for r in pool.imap_unordered(campaign.run_job, [(out, camp, j) for j in todo]):
                 print(f"{r['job']}: {r['state']}, {r['simulated']} episodes in {r['minutes']:.1f} min", flush=True)
                 campaign.record_elapsed(out, prov, time.time() - t0)
+            finished = all(campaign.is_done(f) for j in campaign.plan(camp['config']) for f in j.folders(out))
+            if args.stability or finished:
+                from mtmb_ros.experiment import campaign_report, campaign_stability
+                done = campaign_report.finished(out, camp)
+                for rule, st in campaign_stability.check(out, camp, done, pool.imap).items():
+                    print(f'stability under {rule}: ' + ', '.join(
+                        f"{a} {d['fell']}/{d['rerun']} fell" for a, d in st['by_label'].items()), flush=True)
         campaign.record_elapsed(out, prov, time.time() - t0)
     from mtmb_ros.experiment import campaign_report
     campaign_report.report(out, camp, publish=args.publish)

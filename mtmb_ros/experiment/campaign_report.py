@@ -16,7 +16,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
-from . import campaign, comparison
+from . import campaign, campaign_stability, comparison
 from . import results as res
 
 comparison.NAMES.setdefault('grid_paper', "Grid search (the paper's grids)")
@@ -96,6 +96,7 @@ def rule_report(out: str, rule: str, folders: Mapping[str, Sequence[str]], camp:
     cmp['episodes_simulated'] = sum(s['evaluations'] - s.get('reused_episodes', 0) for ss in sums.values()
                                     for s in ss)
     cmp['paper'] = comparison.PAPER
+    cmp['stability'] = campaign_stability.load(out, rule)
     base = os.path.join(out, f'comparison-{rule}')
     res.write_json(base + '.json', cmp, indent=1)
     with open(base + '.md', 'w') as f:
@@ -124,6 +125,7 @@ def markdown(cmp: Mapping[str, Any]) -> List[str]:
                 f'{comparison.NAMES.get(a, a)} {"-" if d is None else f"{d:+.2f}"}' for a, d in by.items()))
         lines.append('')
     lines += [comparison.conclusion(cmp), '']
+    lines += campaign_stability.describe(cmp.get('stability'))
     pt = cmp['per_task']
     labels = list(pt['cells'])
     head = ['task', 'hands'] + (['random density'] if 'random_density' in pt else []) \

@@ -139,3 +139,43 @@ def test_a_published_campaign_restores_and_resumes_without_running_anything_agai
     for f in campaign_report.started(str(whole), camp):
         rel = os.path.relpath(f, whole)
         assert log(tmp_path / 'again' / rel) == log(f), rel
+
+
+def test_the_stability_check_samples_reruns_once_and_resumes(ran, tmp_path):
+    from mtmb_ros.experiment import campaign_stability as stab
+    whole, camp, _ = ran
+    raw = json.loads(json.dumps(camp['config']))
+    raw['compare']['stability_sample'] = 2
+    camp = dict(camp, config=raw)
+    done = campaign_report.finished(str(whole), camp)
+    todo = stab.plan(done, raw)
+    assert all(len(keys) <= 2 for by in todo.values() for keys in by.values())
+    calls = []
+
+    def fake_imap(fn, jobs):          # the episodes themselves: every other one falls at 12 s
+        for _raw, _meta, rule, key, t_long in jobs:
+            calls.append((rule, key))
+            yield {'situation': key[0], 'hands': key[1], 'command': list(key[2]), 'status': 'fall',
+                   'fitness': 12.0 if len(calls) % 2 else t_long, 'event': 'fall at 12 s', 'wall_time': 0.0}
+    out = stab.check(str(tmp_path), camp, done, fake_imap)
+    distinct = {r: {k for ks in by.values() for k in ks} for r, by in todo.items()}
+    assert calls and sorted(calls) == sorted((r, k) for r, ks in distinct.items() for k in ks)   # once per rule
+    for rule, st in out.items():
+        for label, d in st['by_label'].items():
+            assert d['rerun'] == len(todo[rule][label]) and d['fell'] <= d['rerun']
+            assert d['distinct_solutions'] == len(stab.solutions(done[rule][label], 10.0))
+    calls.clear()
+    stab.check(str(tmp_path), camp, done, fake_imap)
+    assert calls == []                 # resumed: nothing runs again
+    assert stab.load(str(tmp_path), 'none')['by_label'] == out['none']['by_label']
+    assert stab.describe(stab.load(str(tmp_path), 'none'))[2].startswith('| algorithm |')
+
+
+def test_a_rerun_is_the_episode_with_the_longer_timeout(tmp_path):
+    from mtmb_ros.experiment import campaign_stability as stab
+    raw = raw_config(None, {'experiment': {'situations': 1}})
+    camp = campaign.ensure_situations(str(tmp_path), {'config': raw, 'situations': []})
+    d = stab.rerun((raw, camp['situations'], 'none', (0, 'right', (0.0, 1.0)), 10.5))
+    assert set(d) == {'situation', 'hands', 'command', 'fitness', 'status', 'event', 'wall_time'}
+    assert d['fitness'] <= 10.5 and (d['status'] == 'timeout') == (d['fitness'] == 10.5)
+    assert d['status'] in d['event'] or d['status'] == 'timeout'
