@@ -34,6 +34,7 @@ SHARED = ('random', 'grid')
 CAMPAIGN = 'campaign.json'
 PROVENANCE = 'provenance.json'
 SIMULATED = 'in-process'
+MAX_EPISODE_S = 60.0    # s of wall time; a longer logged episode spanned a pause (left out of the cost)
 #: Epoch seconds after which a pool process stops its experiment at the next episode (bench --hours).
 STOP_AT: Optional[float] = None
 
@@ -193,8 +194,9 @@ def estimate(out: str, raw: Dict[str, Any], processes: int) -> Dict[str, Any]:
     walls, left = [], 0
     for j in plan(raw):
         rows = res.read_log(os.path.join(j.folders(out)[0], res.LOG))
+        # An episode that spans a pause of the run (SIGSTOP, a suspended machine) is no episode cost.
         walls += [r['wall_time'] for f in j.folders(out) for r in res.read_log(os.path.join(f, res.LOG))
-                  if r.get('worker') == SIMULATED]
+                  if r.get('worker') == SIMULATED and r['wall_time'] < MAX_EPISODE_S]
         left += max(0, planned[j.name()] - len(rows))
     mean = float(np.mean(walls)) if walls else None
     return {'planned_episodes': sum(planned.values()), 'episodes_left': left, 'simulated': len(walls),
