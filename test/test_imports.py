@@ -28,7 +28,8 @@ LAYERS = (
     ('mtmb_ros.bag', 'mtmb_ros.nodes'),
     ('mtmb_ros.cli',),
 )
-ROS = ('rclpy', 'rcl_interfaces', 'mtmb_interfaces', 'rosgraph_msgs', 'sensor_msgs', 'std_msgs')
+ROS = ('rclpy', 'rcl_interfaces', 'mtmb_interfaces', 'rosgraph_msgs', 'sensor_msgs', 'std_msgs', 'geometry_msgs',
+       'visualization_msgs')
 
 
 def modules():

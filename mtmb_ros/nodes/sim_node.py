@@ -13,8 +13,11 @@ while no controller publishes on ``controller_command``, or while the only ones 
 (a killed process stays on the graph until its DDS lease expires; one that answers again counts again).
 Monitoring: ``clock`` (rosgraph_msgs/Clock) and ``joint_states`` (sensor_msgs/JointState) every
 ``monitor_every`` control periods (0: never); ``robot_description`` (std_msgs/String, transient local: the
-URDF, for viewers). Parameters: ``config`` (YAML file, empty: defaults),
-``step_timeout``, ``ready_timeout``, ``monitor_every``.
+URDF, for viewers); ``markers`` (visualization_msgs/MarkerArray, frame ``world``, stamped in simulated time:
+the robot's URDF visuals, the wall and the hand targets) at ``viewer_rate`` Hz of simulated time, at an
+episode's start and end and at a reset (0, the default: never; it then costs one comparison a step).
+Parameters: ``config`` (YAML file, empty: defaults), ``step_timeout``, ``ready_timeout``, ``monitor_every``,
+``viewer_rate``.
 
 In a composed worker the lockstep messages to and from the wbc node of the same process are delivered
 in-process (:mod:`mtmb_ros.nodes.intra_process`); they go out over DDS as well only when another subscriber
@@ -22,10 +25,12 @@ in-process (:mod:`mtmb_ros.nodes.intra_process`); they go out over DDS as well o
 """
 
 import os
+import sys
 import time
-from typing import Any, List, Optional, Sequence, Set, TYPE_CHECKING
+from typing import Any, Dict, List, Optional, Sequence, Set, TYPE_CHECKING
 
 import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -38,10 +43,12 @@ from mtmb_interfaces.srv import ResetScenario, RunEpisode
 from mtmb_ros.config import load_config
 from mtmb_ros.nodes import convert, guard, spinning
 from mtmb_ros.nodes.listeners import Listeners
-from mtmb_ros.scenario.command import check_command
+from mtmb_ros.nodes.viewer import MarkerPublisher
+from mtmb_ros.scenario.command import check_command, hand_targets
 from mtmb_ros.scenario.episode import Evaluator
 from mtmb_ros.scenario.lockstep import Observation, Output, SimulationSide
 from mtmb_ros.scenario.result import invalid_result, WORKER_TIMEOUT
+from mtmb_ros.viz.markers import next_frame_step
 
 if TYPE_CHECKING:
     from rcl_interfaces.msg import SetParametersResult
@@ -56,6 +63,7 @@ LOCKSTEP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
 IDLE, WAITING, RUNNING = 'idle', 'waiting for the controller', 'running'
+NEVER = sys.maxsize         # the step of the next viewer frame when there is none
 
 
 class SimNode(Node):
@@ -67,6 +75,7 @@ class SimNode(Node):
         self.declare_parameter('step_timeout', 2.0)
         self.declare_parameter('ready_timeout', 60.0)
         self.declare_parameter('monitor_every', 10)
+        self.declare_parameter('viewer_rate', 0.0, ParameterDescriptor(dynamic_typing=True))   # 30 or 30.0
         cfg = load_config(self.get_parameter('config').value or None)
         self.ev = Evaluator(cfg)
         self.side = SimulationSide(self.ev)
@@ -92,10 +101,14 @@ class SimNode(Node):
         self._joints = JointState(name=list(self.ev.desc.joint_names))
         self.listeners = Listeners()     # monitoring messages are built only when someone subscribes
         self.monitor_every = self.get_parameter('monitor_every').value    # read per step: keep a copy
-        for name in ('step_timeout', 'ready_timeout', 'monitor_every'):
+        self.markers = MarkerPublisher(self)
+        self.view_next, self.view_last = NEVER, -1     # steps of the next and the last viewer frame
+        self.view_targets: Dict[str, np.ndarray] = {}
+        for name in ('step_timeout', 'ready_timeout', 'monitor_every', 'viewer_rate'):
             why = _check_param(name, self.get_parameter(name).value)
             if why:
                 raise ValueError(why)
+        self.viewer_rate = float(self.get_parameter('viewer_rate').value)
         self.add_on_set_parameters_callback(self._on_params)
         self.get_logger().info('ready')
 
@@ -108,7 +121,19 @@ class SimNode(Node):
         for p in params:
             if p.name == 'monitor_every':
                 self.monitor_every = p.value
+            if p.name == 'viewer_rate':
+                self._set_viewer_rate(float(p.value))
         return SetParametersResult(successful=True)
+
+    def _set_viewer_rate(self, rate: float) -> None:
+        """Take a new viewer rate: in a running episode, frames start now, stop, or follow the new rate."""
+        self.viewer_rate = rate
+        if self.state != RUNNING or rate == 0:
+            self.view_next = NEVER
+        elif self.view_next == NEVER:
+            self._view_begin()
+        else:
+            self.view_next = next_frame_step(self.view_last, rate, self.side.dt)
 
     def controller_present(self) -> bool:
         """Return True if a controller that has not gone silent publishes on controller_command (or one is linked)."""
@@ -174,6 +199,10 @@ class SimNode(Node):
             return response
         self.side.start(s, hands, (0.0, 1.0) * 2)
         self.monitor(force=True)
+        if self.viewer_rate > 0:
+            self.view_targets = {}
+            self._view_begin()
+            self.view_next = NEVER
         response.success, response.message = True, f'situation {s.id} at its fault time ({s.faults})'
         t = float(self.side.sim.data.time)
         convert.set_time(response.sim_time, t)
@@ -225,6 +254,9 @@ class SimNode(Node):
             situation, hands, cmd, max_time = self.current
             obs: Optional[Observation] = self.side.start(situation, hands, cmd, max_time)
             self.state = RUNNING
+            self.view_targets = hand_targets(situation.wall, hands, cmd, self.sc.target_offset)
+            if self.viewer_rate > 0:
+                self._view_begin()
         else:
             if step != self.side.k or not outs:
                 if step == ControllerCommand.STEP_READY:
@@ -251,6 +283,10 @@ class SimNode(Node):
         else:
             result = self.side.result()
         result.wall_time = time.perf_counter() - self.t0
+        if self.view_next != NEVER:         # the viewer follows this episode: its last frame is the end
+            if self.view_last != self.side.k:
+                self._view_frame()
+            self.view_next = NEVER
         self.state = IDLE
         self.pub_result.publish(convert.result_to_msg(result, self.episode))
 
@@ -275,7 +311,9 @@ class SimNode(Node):
             self.finish(WORKER_TIMEOUT, why)
 
     def monitor(self, force: bool = False) -> None:
-        """Publish clock and joint states every monitor_every steps, to whoever subscribes to them."""
+        """Publish clock and joint states every monitor_every steps, and viewer frames, to whoever subscribes."""
+        if self.side.k >= self.view_next:
+            self._view_frame()
         every = self.monitor_every
         if not force and (every <= 0 or self.side.k % every):
             return
@@ -293,6 +331,19 @@ class SimNode(Node):
             js.velocity = np.nan_to_num(st.v, nan=0.0).tolist()
             js.effort = self._efforts()
             self.pub_joints.publish(js)
+
+    def _view_begin(self) -> None:
+        """Build the markers of the simulator's scene as it is now, publish its first frame, schedule the next."""
+        self.markers.begin(self.side.sim.model, self.view_targets)
+        self._view_frame()
+
+    def _view_frame(self) -> None:
+        """Publish the viewer frame of the current step (if something subscribes) and schedule the next one."""
+        k = self.side.k
+        if self.listeners.count(self.markers.pub):
+            self.markers.publish(self.side.sim.data)
+        self.view_last = k
+        self.view_next = next_frame_step(k, self.viewer_rate, self.side.dt)
 
     def _efforts(self) -> List[float]:
         """Actuator forces in description order (0 for amputated joints)."""
@@ -316,6 +367,9 @@ def _check_param(name: str, value: Any) -> Optional[str]:
             return f'{name} must be a number of seconds in (0, 3600], got {value!r}'
     if name == 'monitor_every' and (isinstance(value, bool) or not isinstance(value, int) or value < 0):
         return f'monitor_every must be an integer >= 0, got {value!r}'
+    if name == 'viewer_rate':
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value <= 1e4:
+            return f'viewer_rate must be a rate in Hz of simulated time in [0, 10000] (0: off), got {value!r}'
     return None
 
 

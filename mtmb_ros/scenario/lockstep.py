@@ -16,7 +16,7 @@ from mtmb_ros.control.config import WbcConfig
 from mtmb_ros.robot.faults import FaultSet
 from mtmb_ros.robot.spheres import ModelSpheres
 from mtmb_ros.scenario import stop_rules
-from mtmb_ros.scenario.command import HANDS_OF_TASK
+from mtmb_ros.scenario.command import hand_targets, HANDS_OF_TASK
 from mtmb_ros.scenario.min_jerk import min_jerk
 from mtmb_ros.scenario.result import CONTROLLER_FAILURE, EpisodeResult, FALL, SELF_COLLISION, TIMEOUT
 from mtmb_ros.scenario.situation import ScenarioConfig, Situation
@@ -249,9 +249,7 @@ class ControllerSide:
         self.normal = situation.wall.normal
         self.ctl.set_state(situation.snapshot.controller)
         self.active = HANDS_OF_TASK[hands]
-        wall = situation.wall
-        self.targets = {h: wall.to_world(command[2 * i], command[2 * i + 1], self.sc.target_offset)
-                        for i, h in enumerate(self.active)}
+        self.targets = hand_targets(situation.wall, hands, command, self.sc.target_offset)
         self.starts: Dict[str, np.ndarray] = {}
         self.touched: Set[str] = set()        # hands whose first wall touch the controller has seen
         self.next_step = 0

@@ -1,0 +1,257 @@
+"""The sim node's viewer markers over ROS: an episode recorded by ``mtmb bag record``, read back with ``mcap``.
+
+A composed worker runs with ``viewer_rate:=30``. The recorder's bag is read with ``mcap``'s reader and
+``mcap_ros2``'s decoder (not the project's reader); each frame's markers are checked against the bodies of the
+in-process episode at the frame's stamp, computed here with MuJoCo's own kinematics. With the parameter set to
+0 the next episode publishes nothing on ``markers``.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+from ros_session import popen, start_node_process, stop_process_group, wait_for_node
+from ros_session import test_env as child_env
+from visualization_msgs.msg import Marker, MarkerArray
+
+from mtmb_interfaces.msg import ContactTargets
+from mtmb_interfaces.srv import ResetScenario
+from mtmb_ros.config import load_config
+from mtmb_ros.experiment.situations import sample_situation
+from mtmb_ros.nodes import convert
+from mtmb_ros.nodes.episode_client import EpisodeClient
+from mtmb_ros.nodes.viewer import VIEWER_QOS
+from mtmb_ros.scenario.episode import Evaluator
+from mtmb_ros.viz.markers import robot_visuals
+
+NS = '/wv'
+TOPIC = f'{NS}/markers'
+RATE = 30
+COMMAND = (-0.75, 0.25)     # situation 0 of seed 0, right hand: a fall at 5.022 s (511 control periods)
+TOL = 1e-6
+
+
+@pytest.fixture(scope='module')
+def viewer_worker():
+    """Start a composed worker in /wv with the viewer on (an integer rate: the parameter takes 30 or 30.0)."""
+    proc = start_node_process('mtmb_ros.nodes.worker', NS, '-p', f'viewer_rate:={RATE}')
+    try:
+        wait_for_node(f'{NS}/sim_node', timeout=60.0, proc=proc)
+        wait_for_node(f'{NS}/wbc_node', timeout=60.0, proc=proc)
+        yield proc
+    finally:
+        stop_process_group(proc)
+
+
+@pytest.fixture(scope='module')
+def local():
+    ev = Evaluator(load_config())
+    return ev, sample_situation(0, 0, ev)
+
+
+def _reference(ev, s):
+    """Return {time: (body name -> (pos, quat)), (wall pos, wall quat)} at the fault and after every period."""
+    import mujoco
+    out = {}
+
+    def watch(side):
+        m, d = side.sim.model, side.sim.data
+        k = mujoco.MjData(m)
+        k.qpos[:], k.mocap_pos[:], k.mocap_quat[:] = d.qpos, d.mocap_pos, d.mocap_quat
+        mujoco.mj_kinematics(m, k)
+        bodies = {m.body(b).name: (k.xpos[b].copy(), k.xquat[b].copy()) for b in range(m.nbody)}
+        wall = m.geom('wall').id
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, k.geom_xmat[wall])
+        out[float(d.time)] = (bodies, (k.geom_xpos[wall].copy(), quat))
+    result = ev.evaluate(s, 'right', COMMAND, on_step=watch)
+    return out, result
+
+
+def _spin(ex, done, timeout, what):
+    end = time.monotonic() + timeout
+    while not done():
+        assert time.monotonic() < end, f'{what} after {timeout} s'
+        ex.spin_once(timeout_sec=0.05)
+
+
+def _set_viewer_rate(node, ex, value):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    cli = node.create_client(SetParameters, f'{NS}/sim_node/set_parameters')
+    assert cli.wait_for_service(timeout_sec=10)
+    p = Parameter(name='viewer_rate', value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))
+    for _ in range(3):      # an answer can be lost in discovery; setting a parameter is idempotent
+        fut = cli.call_async(SetParameters.Request(parameters=[p]))
+        ex.spin_until_future_complete(fut, timeout_sec=10)
+        if fut.done():
+            break
+        cli.remove_pending_request(fut)
+    node.destroy_client(cli)
+    assert fut.done(), 'set_parameters did not answer'
+    return fut.result().results[0]
+
+
+def _read_bag(path):
+    """Return the decoded messages of ``TOPIC``, in log-time order, read with mcap + mcap_ros2 only."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    with open(path, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        return [(schema.name, msg) for schema, _c, _m, msg in reader.iter_decoded_messages(topics=[TOPIC])]
+
+
+def _stamp(m):
+    return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+
+
+@pytest.fixture(scope='module')
+def recorded(viewer_worker, ros_client, local, tmp_path_factory):
+    """Record a reset and an episode with the viewer on, then an episode with it off; return what was seen."""
+    node, ex = ros_client
+    ev, s = local
+    path = str(tmp_path_factory.mktemp('viewer') / 'markers.mcap')
+    plain = []
+    sub = node.create_subscription(MarkerArray, TOPIC, plain.append, VIEWER_QOS)
+    rec = popen([sys.executable, '-m', 'mtmb_ros.cli.main', 'bag', 'record', TOPIC, '-o', path],
+                env=child_env(), stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(iter(rec.stdout.readline, '')), daemon=True)
+    reader.start()
+    reset = node.create_client(ResetScenario, f'{NS}/reset_scenario')
+    try:
+        client = EpisodeClient(node, NS)
+        client.wait_ready(ex)
+        msg = convert.situation_to_msg(s)
+        # A reset publishes one frame to whoever subscribes: repeated until the recorder and the plain
+        # subscription both have one, both are matched for the episode.
+        end = time.monotonic() + 60
+        while not (plain and any(f'First message on {TOPIC}' in x for x in lines)):
+            assert time.monotonic() < end and rec.poll() is None, f'no reset frame reached both: {lines}'
+            fut = reset.call_async(ResetScenario.Request(situation=msg, hands=ContactTargets.HANDS_RIGHT))
+            ex.spin_until_future_complete(fut, timeout_sec=10)
+            assert fut.done() and fut.result().success, fut.result()
+            t = time.monotonic() + 0.5
+            while time.monotonic() < t:
+                ex.spin_once(timeout_sec=0.05)
+        on = client.run(ex, msg, ContactTargets.HANDS_RIGHT, COMMAND)
+        _spin(ex, lambda: plain and abs(_stamp(plain[-1].markers[0]) - on.fitness) < TOL, 30, 'no last frame')
+        assert _set_viewer_rate(node, ex, -1.0).successful is False
+        assert _set_viewer_rate(node, ex, 0.0).successful
+        seen = len(plain)
+        off = client.run(ex, msg, ContactTargets.HANDS_RIGHT, COMMAND)
+        t = time.monotonic() + 1.0
+        while time.monotonic() < t:
+            ex.spin_once(timeout_sec=0.05)
+        after_off = len(plain) - seen
+        rec.send_signal(signal.SIGINT)      # the recorder closes the bag and exits
+        rec.wait(timeout=30)
+        reader.join(timeout=10)
+        assert rec.returncode == 0, rec.stderr.read()
+    finally:
+        stop_process_group(rec)
+        node.destroy_subscription(sub)
+        node.destroy_client(reset)
+    return path, plain, on, off, after_off
+
+
+def _is_episode_frame(m):
+    """Say whether a frame is an episode's (it shows the right hand's target) rather than a reset's (no target)."""
+    return any(x.ns == 'targets' and x.id == 0 and x.action == Marker.ADD for x in m.markers)
+
+
+def _poses(m):
+    return [(x.ns, x.id, x.pose.position.x, x.pose.position.y, x.pose.position.z, x.pose.orientation.w,
+             x.pose.orientation.x, x.pose.orientation.y, x.pose.orientation.z) for x in m.markers]
+
+
+@pytest.mark.ros
+def test_the_recorded_frames_are_the_bodies_of_the_episode_at_their_stamps(recorded, local):
+    path, plain, on, _off, _ = recorded
+    ev, s = local
+    ref, core = _reference(ev, s)
+    assert (on.status, on.fitness) == (core.status, core.fitness) == ('fall', 5.022)
+    got = _read_bag(path)
+    assert got and all(name == 'visualization_msgs/msg/MarkerArray' for name, _ in got)
+    frames = [m for _, m in got if _is_episode_frame(m)]
+    resets = [m for _, m in got if not _is_episode_frame(m)]
+    assert resets and got[len(resets) - 1][1] is resets[-1]        # the reset frames came first
+    # What the recorder wrote of the episode is what the plain subscription received, frame for frame.
+    assert [_poses(m) for m in frames] == [_poses(m) for m in plain if _is_episode_frame(m)]
+    visuals = robot_visuals()
+    sc = ev.cfg.scenario
+    target = s.wall.to_world(COMMAND[0], COMMAND[1], sc.target_offset)
+    # One frame at the fault, then one every 1/30 s of simulated time (steps of 17 or 16 periods), and the end.
+    stamps = [_stamp(f.markers[0]) for f in frames]
+    assert abs(stamps[0] - s.fault_time) < TOL and abs(stamps[-1] - on.fitness) < TOL
+    gaps = np.diff(stamps)
+    assert np.all(gaps > 0) and np.all(gaps[:-1] < 1 / RATE + 0.002 + TOL) and np.all(gaps[:-1] > 1 / RATE - 0.002)
+    assert len(frames) == int((on.fitness - s.fault_time) * RATE + TOL) + 2
+    for f in frames:
+        t = _stamp(f.markers[0])
+        key = min(ref, key=lambda k: abs(k - t))
+        assert abs(key - t) < TOL
+        bodies, (wall_pos, wall_quat) = ref[key]
+        by = {(m.ns, m.id): m for m in f.markers}
+        assert len(by) == len(f.markers)
+        assert by[('targets', 1)].action == Marker.DELETE       # the left hand has no target in this task
+        robot = [m for m in f.markers if m.ns == 'robot']
+        assert len(robot) == len(visuals)
+        for m in f.markers:
+            assert m.header.frame_id == 'world' and _stamp(m) == t
+        for m in robot:
+            v = visuals[m.id]
+            pos, quat = bodies[v.link]
+            p, q = m.pose.position, m.pose.orientation
+            assert np.abs(np.array([p.x, p.y, p.z]) - pos).max() < TOL, (t, v.link)
+            assert np.abs(np.array([q.w, q.x, q.y, q.z]) - quat).max() < TOL, (t, v.link)
+            if v.shape == 'mesh':
+                assert m.type == Marker.MESH_RESOURCE and m.mesh_resource.startswith('file://')
+                assert os.path.isfile(m.mesh_resource[len('file://'):])
+                assert (m.scale.x, m.scale.y, m.scale.z) == v.scale
+        w = by[('wall', 0)]
+        assert w.type == Marker.CUBE and (w.scale.x, w.scale.y, w.scale.z) == s.wall.size
+        p, q = w.pose.position, w.pose.orientation
+        assert np.abs(np.array([p.x, p.y, p.z]) - wall_pos).max() < TOL
+        assert np.abs(np.array([p.x, p.y, p.z]) - s.wall.center).max() < TOL
+        assert np.abs(np.array([q.w, q.x, q.y, q.z]) - wall_quat).max() < TOL
+        g = by[('targets', 0)]
+        assert g.type == Marker.SPHERE and g.action == Marker.ADD
+        assert np.abs(np.array([g.pose.position.x, g.pose.position.y, g.pose.position.z]) - target).max() < TOL
+    # The reset frames: the robot at the fault time, with no hand target.
+    for m in resets:
+        assert abs(_stamp(m.markers[0]) - s.fault_time) < TOL
+        assert {(x.ns, x.id) for x in m.markers if x.action == Marker.DELETE} == {('targets', 0), ('targets', 1)}
+
+
+@pytest.mark.ros
+def test_with_the_viewer_off_nothing_is_published(recorded):
+    _path, _plain, on, off, after_off = recorded
+    assert (off.status, off.fitness) == (on.status, on.fitness)     # the same episode, the viewer changes nothing
+    assert list(off.events) == list(on.events)
+    assert after_off == 0
+
+
+def test_the_array_of_an_episode_deletes_first_and_a_frame_writes_only_stamps_and_poses():
+    from mtmb_ros.nodes.viewer import marker_array, set_frame
+    from mtmb_ros.viz import markers as mk
+    shown = [mk.Item('robot', 0, mk.MESH, '/m/a.stl', (1.0, -1.0, 1.0), (0.9, 0.9, 0.9, 1.0), 'base_link'),
+             mk.Item('wall', 0, mk.CUBE, '', (5.0, 0.05, 2.0), (0.5, 0.5, 1.0, 0.5))]
+    deleted = [mk.Item('targets', 1, mk.SPHERE, '', (0.06,) * 3, (0.0, 1.0, 0.0, 1.0))]
+    msg = marker_array(shown, deleted)
+    d, a, w = msg.markers
+    assert (d.ns, d.id, d.action) == ('targets', 1, Marker.DELETE)
+    assert (a.type, a.action, a.mesh_resource, a.scale.y) == (Marker.MESH_RESOURCE, Marker.ADD, 'file:///m/a.stl', -1.0)
+    assert (w.type, w.mesh_resource, w.scale.x) == (Marker.CUBE, '', 5.0)
+    assert all(m.header.frame_id == 'world' for m in msg.markers)
+    poses = np.array([[1, 2, 3, 1, 0, 0, 0], [4, 5, 6, 0, 0, 0, 1]], dtype=float)
+    assert set_frame(msg, 1, poses, 4.034) is msg
+    assert all((m.header.stamp.sec, m.header.stamp.nanosec) == (4, 34_000_000) for m in msg.markers)
+    assert (a.pose.position.z, a.pose.orientation.w, w.pose.position.x, w.pose.orientation.z) == (3, 1, 4, 1)
+    with pytest.raises(ValueError, match='1 poses for 2'):
+        set_frame(msg, 1, poses[:1], 4.0)
