@@ -11,7 +11,9 @@ for the plots, tens of MB that are not the run's growth):
     {"bench": "soak", "episodes": 2000, "rss_growth_pct": {"/optimizer_node": .., "/worker_0/worker": ..}, ...}
 
 Run: ``.venv/bin/python bench/soak.py`` (2,000 episodes, about 10 minutes on a free core) or with a smaller
-``--episodes``. The issue's bar is a growth under 5%.
+``--episodes``; ``--workers 2`` spreads them over two workers. The bar is a growth under 5%, and file
+descriptors and threads flat: the JSON gives each process's count at the warm-up, at the end, and their
+minimum and maximum over the samples in between.
 """
 
 import argparse
@@ -30,6 +32,7 @@ def parse():
                    '(default: 10%% of --episodes)')
     p.add_argument('--situations', type=int, default=2)
     p.add_argument('--separate', action='store_true', help='sim_node and wbc_node as two processes')
+    p.add_argument('--workers', type=int, default=1, help='worker namespaces (episodes spread over them)')
     p.add_argument('--keep', help='keep the results in this folder (default: a temporary one, removed)')
     return p.parse_args()
 
@@ -54,6 +57,25 @@ def rss_kb(pid):
     return total
 
 
+def fds_threads(pid):
+    """Return (open file descriptors, threads) of ``pid`` and its descendants, or (0, 0) if it is gone."""
+    fds = threads = 0
+    todo, seen = [pid], set()
+    while todo:
+        p = todo.pop()
+        if p in seen:
+            continue
+        seen.add(p)
+        try:
+            fds += len(os.listdir(f'/proc/{p}/fd'))
+            threads += len(os.listdir(f'/proc/{p}/task'))
+            with open(f'/proc/{p}/task/{p}/children') as f:
+                todo.extend(int(c) for c in f.read().split())
+        except (OSError, ValueError):
+            continue
+    return fds, threads
+
+
 def main():
     args = parse()
     from mtmb_ros import ros_env
@@ -67,7 +89,7 @@ def main():
     warmup = args.warmup if args.warmup is not None else max(1, args.episodes // 10)
     out = os.path.abspath(args.keep) if args.keep else tempfile.mkdtemp(prefix='mtmb-soak-')
     os.makedirs(out, exist_ok=True)
-    specs, _ = plan_nodes({}, 1, separate=args.separate)
+    specs, _ = plan_nodes({}, args.workers, separate=args.separate)
     pin_optimizer_to_plan(specs)
     for s in specs:
         if s.executable == 'optimizer_node':
@@ -76,10 +98,11 @@ def main():
     state = {'code': 0}
 
     def body(_launcher):
-        samples = []            # (evaluations, running, {label: rss kB})
+        samples = []            # (evaluations, running, {label: rss kB}, {label: (fds, threads)})
 
         def sample(evaluations, running):
-            samples.append((evaluations, running, {c.spec.label: rss_kb(c.proc.pid) for c in launcher.children}))
+            samples.append((evaluations, running, {c.spec.label: rss_kb(c.proc.pid) for c in launcher.children},
+                            {c.spec.label: fds_threads(c.proc.pid) for c in launcher.children}))
         req = StartExperiment.Request(algorithm='random', budget=args.episodes, situations=args.situations, seed=1,
                                       config_yaml=json.dumps({'experiment': {'results_root': out,
                                                                              'checkpoint_every': 100}}),
@@ -103,9 +126,13 @@ def main():
                     break
         if st.state != 'done':
             raise RuntimeError(f'the experiment ended {st.state}: {st.message}')
-        running = [(n, m) for n, ok, m in samples if ok]
-        n_start, start = next((n, m) for n, m in running if n >= warmup)
-        n_end, end = running[-1]
+        running = [(n, m, h) for n, ok, m, h in samples if ok]
+        n_start, start, handles_start = next((n, m, h) for n, m, h in running if n >= warmup)
+        n_end, end, handles_end = running[-1]
+        # File descriptors and threads: their range over the samples after the warm-up (flat: one value each).
+        after = [h for n, _m, h in running if n >= n_start]
+        handles = {k: {'fds': sorted({h[k][0] for h in after if k in h}),
+                       'threads': sorted({h[k][1] for h in after if k in h})} for k in handles_start}
         growth = {k: round(100.0 * (end[k] - start[k]) / start[k], 2) for k in start if start[k] and end.get(k)}
         print(f'{"process":<24} {"RSS at " + str(n_start):>14} {"RSS at " + str(n_end):>12} {"growth":>8}')
         for k in start:
@@ -114,7 +141,12 @@ def main():
                           'sampled_from_to': [n_start, n_end],
                           'rss_growth_pct': growth,
                           'rss_mb': {k: [round(start[k] / 1024, 1), round(end[k] / 1024, 1)] for k in start},
-                          'wall_time_s': round(time.time() - t0, 1), 'separate': args.separate}), flush=True)
+                          'fds': {k: [handles_start[k][0], handles_end[k][0], min(v['fds']), max(v['fds'])]
+                                  for k, v in handles.items()},
+                          'threads': {k: [handles_start[k][1], handles_end[k][1], min(v['threads']),
+                                          max(v['threads'])] for k, v in handles.items()},
+                          'wall_time_s': round(time.time() - t0, 1), 'separate': args.separate,
+                          'workers': args.workers}), flush=True)
 
     def guarded(_launcher):
         try:

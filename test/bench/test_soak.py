@@ -1,0 +1,31 @@
+"""bench/soak.py: what it samples of a process and its children (the run itself is the bench)."""
+
+import importlib.util
+import os
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def _bench():
+    spec = importlib.util.spec_from_file_location('soak', os.path.join(ROOT, 'bench', 'soak.py'))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_memory_descriptors_and_threads_count_the_children_too():
+    b = _bench()
+    alone = b.fds_threads(os.getpid())
+    child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(30)'], stdin=subprocess.PIPE)
+    try:
+        time.sleep(0.5)
+        with_child = b.fds_threads(os.getpid())
+        assert with_child[1] >= alone[1] + 1 and with_child[0] > alone[0]
+        assert b.rss_kb(os.getpid()) > b.rss_kb(child.pid) > 0
+    finally:
+        child.kill()
+        child.wait()
+    assert b.fds_threads(child.pid) == (0, 0) and b.rss_kb(child.pid) == 0
