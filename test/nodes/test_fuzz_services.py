@@ -379,7 +379,8 @@ def set_parameters_request(draw):
     from rcl_interfaces.srv import SetParameters
     names = st.one_of(st.sampled_from(['step_timeout', 'ready_timeout', 'monitor_every', 'config', 'workers',
                                        'progress_period', 'results_root', 'allow_results_outside_root',
-                                       'use_sim_time', 'delay', 'lookahead', 'hand_weight']), text(max_size=20))
+                                       'use_sim_time', 'delay', 'lookahead', 'hand_weight', 'viewer_rate']),
+                      text(max_size=20))
     target = draw(st.sampled_from(['/fz/optimizer_node', '/w0/sim_node', '/w0/wbc_node', '/fz_a/analytic_worker']))
     params = [Parameter(name=draw(names), value=parameter_value(draw)) for _ in range(draw(st.integers(1, 3)))]
     return target, SetParameters.Request(parameters=params)
