@@ -37,21 +37,29 @@ def parse():
     return p.parse_args()
 
 
-def rss_kb(pid):
-    """Return the resident set of ``pid`` and its descendants (kB), or 0 if it is gone."""
-    total, todo, seen = 0, [pid], set()
+def process_tree(pid):
+    """Return ``pid`` and its descendants that still exist."""
+    tree, todo = [], [pid]
     while todo:
         p = todo.pop()
-        if p in seen:
+        if p in tree:
             continue
-        seen.add(p)
         try:
-            with open(f'/proc/{p}/status') as f:
-                for line in f:
-                    if line.startswith('VmRSS:'):
-                        total += int(line.split()[1])
             with open(f'/proc/{p}/task/{p}/children') as f:
                 todo.extend(int(c) for c in f.read().split())
+        except (OSError, ValueError):
+            continue
+        tree.append(p)
+    return tree
+
+
+def rss_kb(pid):
+    """Return the resident set of ``pid`` and its descendants (kB), or 0 if it is gone."""
+    total = 0
+    for p in process_tree(pid):
+        try:
+            with open(f'/proc/{p}/status') as f:
+                total += sum(int(line.split()[1]) for line in f if line.startswith('VmRSS:'))
         except (OSError, ValueError):
             continue
     return total
@@ -60,18 +68,11 @@ def rss_kb(pid):
 def fds_threads(pid):
     """Return (open file descriptors, threads) of ``pid`` and its descendants, or (0, 0) if it is gone."""
     fds = threads = 0
-    todo, seen = [pid], set()
-    while todo:
-        p = todo.pop()
-        if p in seen:
-            continue
-        seen.add(p)
+    for p in process_tree(pid):
         try:
             fds += len(os.listdir(f'/proc/{p}/fd'))
             threads += len(os.listdir(f'/proc/{p}/task'))
-            with open(f'/proc/{p}/task/{p}/children') as f:
-                todo.extend(int(c) for c in f.read().split())
-        except (OSError, ValueError):
+        except OSError:
             continue
     return fds, threads
 

@@ -160,17 +160,10 @@ def ensure_situations(out: str, camp: Dict[str, Any], imap: Any = map) -> Dict[s
 
 def record_run(out: str, jobs: int, size: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
     """Append this run (commit, start, processes, the :func:`estimate` at its start) to ``provenance.json``."""
-    import subprocess
+    from .reproduction import git_commit
     path = os.path.join(out, PROVENANCE)
     prov = res.read_json(path) if os.path.exists(path) else {'runs': []}
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    try:
-        sha = subprocess.run(['git', '-C', root, 'rev-parse', 'HEAD'], capture_output=True, text=True,
-                             check=True).stdout.strip()
-        dirty = bool(subprocess.run(['git', '-C', root, 'status', '--porcelain', '--untracked-files=no'],
-                                    capture_output=True, text=True, check=True).stdout.strip())
-    except (OSError, subprocess.CalledProcessError):
-        sha, dirty = None, None
+    sha, dirty = git_commit()
     prov['runs'].append({'commit': sha, 'dirty': dirty, 'processes': jobs, 'started': _now(), 'elapsed_s': 0.0,
                          'estimate_at_start': size})
     res.write_json(path, prov, indent=1)
