@@ -13,6 +13,7 @@ off, so that a step's update is a refactorisation alone; ``scaling='every_step'`
 """
 
 import math
+import signal
 from typing import Any, Dict, Mapping, Optional, Tuple, Type
 
 import numpy as np
@@ -21,6 +22,7 @@ from . import kernels
 
 
 SCALINGS = ('cold_start', 'every_step')
+OSQP_SIGINT = 10                            # OSQP's status of a solve it stopped on Ctrl-C
 MIN_SCALING, MAX_SCALING = 1e-4, 1e4        # OSQP's bounds on a Ruiz factor
 
 
@@ -170,6 +172,11 @@ class OsqpSolver(QPSolver):
         """Solve; return the status and the (unscaled) solution, in a buffer of this solver's."""
         s = self._prob._solver
         s.solve()
+        while s.info.status_val == OSQP_SIGINT:
+            # OSQP catches SIGINT during a solve and only reports it: hand it on to the process's own handler
+            # (rclpy's shutdown, Python's KeyboardInterrupt), then finish the step if that handler returns.
+            signal.raise_signal(signal.SIGINT)
+            s.solve()
         self._x_sum = kernels.scale_vector(s.solution.x, self._D, self._x)   # D is ones without cold_start
         return s.info.status_val, self._x
 

@@ -120,3 +120,34 @@ def test_ruiz_equilibrates_the_kkt_columns():
 def test_unknown_scaling_is_refused():
     with pytest.raises(ValueError, match='scaling'):
         make_solver('osqp', 1, 1, 0, np.ones((1, 1), bool), np.ones((1, 1), bool), None, 'sometimes')
+
+
+def test_a_ctrl_c_during_an_osqp_solve_reaches_the_process_handler():
+    # OSQP catches SIGINT while it solves and only reports it (a controller node then ignored Ctrl-C and had
+    # to be killed): the solver hands the signal on. A problem that takes tens of milliseconds per solve (no
+    # termination check: about 0.5 s), and one SIGINT sent while the main thread solves it over and over.
+    import signal
+    import threading
+    import time
+    rng = np.random.default_rng(1)
+    n, m = 300, 200
+    A = rng.normal(size=(m, n)) * (rng.random((m, n)) < 0.05)
+    P, g = np.eye(n), rng.normal(size=n)
+    lb, ub = -np.ones(m), np.ones(m)
+    s = make_solver('osqp', n, m, 0, P != 0, A != 0, settings={'check_termination': 0, 'max_iter': 20000})
+    s.solve(P, g, A, lb, ub)               # the set-up (where OSQP does not listen) before the signal
+    seen = []
+    old = signal.signal(signal.SIGINT, lambda *_: seen.append(time.monotonic()))
+    sender = threading.Timer(0.2, signal.pthread_kill, (threading.main_thread().ident, signal.SIGINT))
+    try:
+        sender.start()
+        end = time.monotonic() + 10.0
+        solves = 0
+        while not seen and time.monotonic() < end:
+            x, _ = s.solve(P, g, A, lb, ub)
+            solves += 1
+    finally:
+        sender.cancel()
+        signal.signal(signal.SIGINT, old)
+    assert len(seen) == 1, f'SIGINT lost after {solves} solves'
+    assert np.isfinite(x).all()            # the step the signal interrupted still has its solution

@@ -160,7 +160,8 @@ def test_killed_controller_gives_worker_timeout_then_a_normal_episode(separate_w
     end = time.monotonic() + 0.3
     while time.monotonic() < end:
         ex.spin_once(timeout_sec=0.01)
-    stop_process_group(procs['wbc'])                         # mid-episode
+    stop_process_group(procs['wbc'], timeout=20.0)           # Ctrl-C mid-episode (the QP solver sees it first)
+    assert procs['wbc'].returncode == 0                      # it exits by itself, not by the SIGKILL after it
     r = client.wait(ex, episode, timeout=30)
     assert r.status == EpisodeResult.STATUS_WORKER_TIMEOUT
     assert 4.0 <= r.fitness < 60.0
@@ -181,18 +182,18 @@ def test_a_killed_controller_is_noticed_and_episodes_are_refused_until_one_answe
     client = EpisodeClient(node, ns)
     client.wait_ready(ex)
     msg = convert.situation_to_msg(s)
-    client.run(ex, msg, RIGHT, (0.75, 0.75))
-    episode = client.start(ex, msg, RIGHT, (0.75, 0.75), max_time=60.0)
+    client.run(ex, msg, RIGHT, (0.0, 1.0))
+    episode = client.start(ex, msg, RIGHT, (0.0, 1.0), max_time=60.0)   # falls at 39.6 s: long after the kill
     os.killpg(procs['wbc'].pid, signal.SIGKILL)
     procs['wbc'].wait(timeout=10)
     r = client.wait(ex, episode, timeout=30)
     assert r.status == EpisodeResult.STATUS_WORKER_TIMEOUT
     with pytest.raises(EpisodeError, match='no controller'):
-        client.start(ex, msg, RIGHT, (0.75, 0.75), controller_wait=0.0)
+        client.start(ex, msg, RIGHT, (0.0, 1.0), controller_wait=0.0)
     assert procs['sim'].poll() is None
     procs['wbc'] = start_node_process('mtmb_ros.nodes.wbc_node', ns)
     wait_for_node(f'{ns}/wbc_node', timeout=60, proc=procs['wbc'])
-    _same(client.run(ex, msg, RIGHT, (0.75, 0.75)), ev.evaluate(s, 'right', (0.75, 0.75)))
+    _same(client.run(ex, msg, RIGHT, (0.0, 1.0)), ev.evaluate(s, 'right', (0.0, 1.0)))
 
 
 def test_namespaced_workers_do_not_cross_talk(composed_worker, separate_worker, ros_client, local):
