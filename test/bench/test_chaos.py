@@ -1,18 +1,11 @@
 """bench/chaos.py: its seeded kill schedule and the processes each kill targets (the run itself is the bench)."""
 
-import importlib.util
-import os
-
+from bench_scripts import load
 import numpy as np
-
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def _bench():
-    spec = importlib.util.spec_from_file_location('chaos', os.path.join(ROOT, 'bench', 'chaos.py'))
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load('chaos')
 
 
 def test_the_schedule_is_seeded_spread_and_starts_in_the_preparation():

@@ -1,16 +1,12 @@
 """bench/episode_cost.py: its fixed episodes, its figures, and its export of a reference tree."""
 
-import importlib.util
 import os
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from bench_scripts import load
 
 
 def _bench():
-    spec = importlib.util.spec_from_file_location('episode_cost', os.path.join(ROOT, 'bench', 'episode_cost.py'))
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load('episode_cost')
 
 
 def test_episodes_are_seeded_and_alternate_hand_sets():

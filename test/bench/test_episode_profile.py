@@ -1,18 +1,11 @@
 """bench/episode_profile.py: how it spreads the QP solves over iteration brackets (the run itself is the bench)."""
 
-import importlib.util
-import os
-
+from bench_scripts import load
 import pytest
-
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def _bench():
-    spec = importlib.util.spec_from_file_location('episode_profile', os.path.join(ROOT, 'bench', 'episode_profile.py'))
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load('episode_profile')
 
 
 def test_iteration_spread_shares_solves_and_time_by_bracket():

@@ -1,19 +1,15 @@
 """bench/soak.py: what it samples of a process and its children (the run itself is the bench)."""
 
-import importlib.util
 import os
 import subprocess
 import sys
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from bench_scripts import load
 
 
 def _bench():
-    spec = importlib.util.spec_from_file_location('soak', os.path.join(ROOT, 'bench', 'soak.py'))
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load('soak')
 
 
 def test_memory_descriptors_and_threads_count_the_children_too():
