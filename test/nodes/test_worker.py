@@ -145,18 +145,36 @@ def test_bad_requests_get_errors_and_the_node_stays_up(composed_worker, ros_clie
     assert client.run(ex, convert.situation_to_msg(local[1]), RIGHT, (0.0, 1.0)).fitness == 10.0
 
 
-def test_killed_controller_gives_worker_timeout_then_a_normal_episode(separate_worker, ros_client, local):
-    ns, procs = separate_worker
+SAVED = (0.0, 1.0)     # saved at f_max on situation 3; with max_time 60 s it falls at 39.6 s
+
+
+def _long_episode(ns, ros_client, local):
+    """Run one episode (both nodes then have the situation) and start a 60 s one; return what the test needs.
+
+    The 60 s episode outlasts any kill: on a loaded machine the start's answer can come late, and a 10 s
+    episode (a few seconds of wall time here) once ended by itself before the kill.
+    """
     node, ex = ros_client
     ev, s = local
     client = EpisodeClient(node, ns)
     client.wait_ready(ex)
     msg = convert.situation_to_msg(s)
-    first = client.run(ex, msg, RIGHT, (0.0, 1.0))          # both nodes have the situation prepared now
-    _same(first, ev.evaluate(s, 'right', (0.0, 1.0)))
-    # A 60 s episode (max_time): on a loaded machine the start's answer can come late, and a 10 s episode
-    # (a few seconds of wall time here) once ended by itself before the kill.
-    episode = client.start(ex, msg, RIGHT, (0.0, 1.0), max_time=60.0)
+    _same(client.run(ex, msg, RIGHT, SAVED), ev.evaluate(s, 'right', SAVED))
+    return client, ex, msg, client.start(ex, msg, RIGHT, SAVED, max_time=60.0)
+
+
+def _restart_controller(ns, procs, client, ex, msg, local):
+    """Check that the sim node outlived its controller; start a new one and check its first episode."""
+    ev, s = local
+    assert procs['sim'].poll() is None
+    procs['wbc'] = start_node_process('mtmb_ros.nodes.wbc_node', ns)
+    wait_for_node(f'{ns}/wbc_node', timeout=60, proc=procs['wbc'])
+    _same(client.run(ex, msg, RIGHT, SAVED), ev.evaluate(s, 'right', SAVED))
+
+
+def test_killed_controller_gives_worker_timeout_then_a_normal_episode(separate_worker, ros_client, local):
+    ns, procs = separate_worker
+    client, ex, msg, episode = _long_episode(ns, ros_client, local)
     end = time.monotonic() + 0.3
     while time.monotonic() < end:
         ex.spin_once(timeout_sec=0.01)
@@ -165,10 +183,7 @@ def test_killed_controller_gives_worker_timeout_then_a_normal_episode(separate_w
     r = client.wait(ex, episode, timeout=30)
     assert r.status == EpisodeResult.STATUS_WORKER_TIMEOUT
     assert 4.0 <= r.fitness < 60.0
-    assert procs['sim'].poll() is None
-    procs['wbc'] = start_node_process('mtmb_ros.nodes.wbc_node', ns)
-    wait_for_node(f'{ns}/wbc_node', timeout=60, proc=procs['wbc'])
-    _same(client.run(ex, msg, RIGHT, (0.0, 1.0)), ev.evaluate(s, 'right', (0.0, 1.0)))
+    _restart_controller(ns, procs, client, ex, msg, local)
 
 
 def test_a_killed_controller_is_noticed_and_episodes_are_refused_until_one_answers(separate_worker, ros_client, local):
@@ -177,23 +192,14 @@ def test_a_killed_controller_is_noticed_and_episodes_are_refused_until_one_answe
     import os
     import signal
     ns, procs = separate_worker
-    node, ex = ros_client
-    ev, s = local
-    client = EpisodeClient(node, ns)
-    client.wait_ready(ex)
-    msg = convert.situation_to_msg(s)
-    client.run(ex, msg, RIGHT, (0.0, 1.0))
-    episode = client.start(ex, msg, RIGHT, (0.0, 1.0), max_time=60.0)   # falls at 39.6 s: long after the kill
+    client, ex, msg, episode = _long_episode(ns, ros_client, local)
     os.killpg(procs['wbc'].pid, signal.SIGKILL)
     procs['wbc'].wait(timeout=10)
     r = client.wait(ex, episode, timeout=30)
     assert r.status == EpisodeResult.STATUS_WORKER_TIMEOUT
     with pytest.raises(EpisodeError, match='no controller'):
-        client.start(ex, msg, RIGHT, (0.0, 1.0), controller_wait=0.0)
-    assert procs['sim'].poll() is None
-    procs['wbc'] = start_node_process('mtmb_ros.nodes.wbc_node', ns)
-    wait_for_node(f'{ns}/wbc_node', timeout=60, proc=procs['wbc'])
-    _same(client.run(ex, msg, RIGHT, (0.0, 1.0)), ev.evaluate(s, 'right', (0.0, 1.0)))
+        client.start(ex, msg, RIGHT, SAVED, controller_wait=0.0)
+    _restart_controller(ns, procs, client, ex, msg, local)
 
 
 def test_namespaced_workers_do_not_cross_talk(composed_worker, separate_worker, ros_client, local):
