@@ -22,6 +22,10 @@ def test_torque_actuation_closes_the_loop():
     ({'simulation': {'control_dt': 0.003}}, 'multiple'),
     ({'controller': {'backend': 'cplex'}}, None),
     ({'controller': {'hand_weight': -1.0}}, 'hand_weight'),
+    ({'controller': {'qp_iteration_cap': -1}}, 'qp_iteration_cap'),
+    ({'controller': {'qp_iteration_cap': 2.5}}, 'qp_iteration_cap'),
+    ({'controller': {'qp_iteration_cap': True}}, 'qp_iteration_cap'),
+    ({'controller': {'qp_iteration_cap': 400, 'backend': 'proxqp'}}, 'OSQP setting'),
     ({'controller': {'no_such_key': 1}}, 'unknown controller'),
     ({'scenario': {'wall_distance': [1.0, 0.4]}}, 'wall_distance'),
     ({'scenario': 3}, 'mapping'),
@@ -136,7 +140,8 @@ def test_a_setting_added_at_its_neutral_value_keeps_the_cache_keys():
               ('controller', 'hand_contact_type'): ({}, 'rigid'),
               ('controller', 'hand_patch'): ({}, 0.1),
               ('controller', 'hand_reflex_rpy'): (rigid_reflex, [-1.57, 0.0, 0.0]),
-              ('controller', 'qp_scaling'): ({'qp_scaling': 'every_step'}, 'cold_start')}
+              ('controller', 'qp_scaling'): ({'qp_scaling': 'every_step'}, 'cold_start'),
+              ('controller', 'qp_iteration_cap'): ({'qp_iteration_cap': 0}, 400)}
     assert sorted(others) == sorted(c.NEUTRAL)
     for (section, key), neutral in c.NEUTRAL.items():
         base = c.load_config(overrides={section: {key: neutral}})     # the setting at its neutral value

@@ -10,6 +10,10 @@ than the factorisation itself on this controller's QP (about 50 of the 70 micros
 ``scaling='cold_start'`` computes the equilibration at each cold start only (the first step of an episode,
 a contact switch, a retry), scales the problem itself and gives OSQP the scaled problem with its own scaling
 off, so that a step's update is a refactorisation alone; ``scaling='every_step'`` is OSQP's own.
+
+``iteration_cap`` > 0 (OSQP): a solve stops after that many ADMM iterations and a finite iterate is the step's
+solution. The few nearly infeasible QPs of an episode (a joint at its limit while a hand chases a target out of
+reach) otherwise take up to OSQP's ``max_iter`` (4,000) and a cold retry; with 0 (the reference's) they do.
 """
 
 import math
@@ -23,6 +27,7 @@ from . import kernels
 
 SCALINGS = ('cold_start', 'every_step')
 OSQP_SIGINT = 10                            # OSQP's status of a solve it stopped on Ctrl-C
+OSQP_MAX_ITER_REACHED = 7
 MIN_SCALING, MAX_SCALING = 1e-4, 1e4        # OSQP's bounds on a Ruiz factor
 
 
@@ -65,9 +70,13 @@ class QPSolver:
     last_status: str
 
     def __init__(self, n: int, m: int, n_eq: int, P_mask: np.ndarray, A_mask: np.ndarray,
-                 settings: Optional[Mapping[str, Any]] = None, scaling: str = 'every_step') -> None:
+                 settings: Optional[Mapping[str, Any]] = None, scaling: str = 'every_step',
+                 iteration_cap: int = 0) -> None:
         self.n, self.m, self.n_eq = n, m, n_eq
         self.settings = dict(settings or {})
+        if iteration_cap < 0:
+            raise ValueError(f'QP iteration cap must be >= 0, got {iteration_cap}')
+        self.iteration_cap = int(iteration_cap)
         if scaling not in SCALINGS:
             raise ValueError(f'QP scaling must be one of {SCALINGS}, got {scaling!r}')
         self.scaling = scaling
@@ -92,8 +101,9 @@ class OsqpSolver(QPSolver):
     name = 'osqp'
 
     def __init__(self, n: int, m: int, n_eq: int, P_mask: np.ndarray, A_mask: np.ndarray,
-                 settings: Optional[Mapping[str, Any]] = None, scaling: str = 'every_step') -> None:
-        super().__init__(n, m, n_eq, P_mask, A_mask, settings, scaling)
+                 settings: Optional[Mapping[str, Any]] = None, scaling: str = 'every_step',
+                 iteration_cap: int = 0) -> None:
+        super().__init__(n, m, n_eq, P_mask, A_mask, settings, scaling, iteration_cap)
         import osqp
         import scipy.sparse as sp
         P_up = np.triu(P_mask)
@@ -110,6 +120,9 @@ class OsqpSolver(QPSolver):
         self._defaults = dict(verbose=False, eps_abs=1e-4, eps_rel=1e-3, max_iter=4000, polishing=False,
                               warm_starting=True, adaptive_rho=True, check_termination=5, alpha=1.6)
         self._defaults.update(self.settings)
+        self._retry_iter = 5 * int(self._defaults['max_iter'])
+        if self.iteration_cap:
+            self._defaults['max_iter'] = self.iteration_cap
         self._own_scaling = scaling == 'cold_start'
         self._iterations = int(self._defaults.get('scaling', 10))
         if self._own_scaling:
@@ -192,10 +205,12 @@ class OsqpSolver(QPSolver):
                     return self._fail('non-finite problem data (NaN state?)')
                 self._update()
             status, x = self._run()
+            if status == OSQP_MAX_ITER_REACHED and self.iteration_cap:
+                status = 2 if math.isfinite(self._x_sum) else status     # the capped iterate (finite: below)
             if status not in (1, 2):
                 # A warm start from a very different previous problem (a contact just switched) can stall
                 # ADMM: retry once from a cold start with a larger iteration budget before giving up.
-                self._setup(P, g, A, lb, ub, max_iter=5 * self._defaults['max_iter'])
+                self._setup(P, g, A, lb, ub, max_iter=self._retry_iter)
                 status, x = self._run()
         except ValueError as e:          # OSQP raises on a KKT system it cannot factor
             return self._fail(f'OSQP error: {e}')
@@ -213,8 +228,9 @@ class ProxqpSolver(QPSolver):
     dense = True
 
     def __init__(self, n: int, m: int, n_eq: int, P_mask: np.ndarray, A_mask: np.ndarray,
-                 settings: Optional[Mapping[str, Any]] = None, scaling: str = 'every_step') -> None:
-        super().__init__(n, m, n_eq, P_mask, A_mask, settings, scaling)
+                 settings: Optional[Mapping[str, Any]] = None, scaling: str = 'every_step',
+                 iteration_cap: int = 0) -> None:
+        super().__init__(n, m, n_eq, P_mask, A_mask, settings, scaling, iteration_cap)
         self._qp = None
         self._eps = float(self.settings.get('eps_abs', 1e-5))
         self._max_iter = int(self.settings.get('max_iter', 1000))

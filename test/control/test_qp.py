@@ -122,6 +122,34 @@ def test_unknown_scaling_is_refused():
         make_solver('osqp', 1, 1, 0, np.ones((1, 1), bool), np.ones((1, 1), bool), None, 'sometimes')
 
 
+def _slow_problem():
+    # A random QP that OSQP solves in a few hundred iterations at tight tolerances.
+    rng = np.random.default_rng(5)
+    n, m = 40, 30
+    P = np.diag(10.0 ** rng.uniform(-3, 1, n))
+    A = rng.normal(size=(m, n)) * 10.0 ** rng.uniform(-2, 2, (m, 1))
+    return P, rng.normal(size=n), A, -np.abs(rng.normal(size=m)) * 0.01, np.abs(rng.normal(size=m)) * 0.01
+
+
+def test_an_iteration_cap_takes_the_capped_iterate_without_a_retry():
+    P, g, A, lb, ub = _slow_problem()
+    tight = {'eps_abs': 1e-9, 'eps_rel': 1e-9, 'adaptive_rho': False}
+    free = make_solver('osqp', 40, 30, 0, P != 0, A != 0, tight)
+    x_free, ok = free.solve(P, g, A, lb, ub)
+    assert ok and free._prob._solver.info.iter > 50
+    capped = make_solver('osqp', 40, 30, 0, P != 0, A != 0, tight, iteration_cap=25)
+    x, ok = capped.solve(P, g, A, lb, ub)
+    assert ok and np.isfinite(x).all()
+    assert capped._prob._solver.info.iter == 25 and capped.last_status == 'maximum iterations reached'
+    assert 0 < np.abs(x - x_free).max() < np.abs(x_free).max()     # an approximation of the optimum
+    # Without the cap, the same budget is a failure that retries cold with five times OSQP's max_iter.
+    retried = make_solver('osqp', 40, 30, 0, P != 0, A != 0, dict(tight, max_iter=25))
+    x, ok = retried.solve(P, g, A, lb, ub)
+    assert ok and retried._prob._solver.info.iter > 25 and np.allclose(x, x_free, atol=1e-6)
+    with pytest.raises(ValueError, match='cap'):
+        make_solver('osqp', 40, 30, 0, P != 0, A != 0, None, iteration_cap=-1)
+
+
 def test_a_ctrl_c_during_an_osqp_solve_reaches_the_process_handler():
     # OSQP catches SIGINT while it solves and only reports it (a controller node then ignored Ctrl-C and had
     # to be killed): the solver hands the signal on. A problem that takes tens of milliseconds per solve (no
