@@ -5,3 +5,4 @@
 # outcome store of results/published/policy is keyed by it.
 controller:
   qp_scaling: every_step   # OSQP's own equilibration at every matrix update (today's default: cold_start)
+  qp_iteration_cap: 0      # up to OSQP's max_iter (4,000) and a cold retry (today's default: 200)

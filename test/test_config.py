@@ -25,7 +25,6 @@ def test_torque_actuation_closes_the_loop():
     ({'controller': {'qp_iteration_cap': -1}}, 'qp_iteration_cap'),
     ({'controller': {'qp_iteration_cap': 2.5}}, 'qp_iteration_cap'),
     ({'controller': {'qp_iteration_cap': True}}, 'qp_iteration_cap'),
-    ({'controller': {'qp_iteration_cap': 400, 'backend': 'proxqp'}}, 'OSQP setting'),
     ({'controller': {'no_such_key': 1}}, 'unknown controller'),
     ({'scenario': {'wall_distance': [1.0, 0.4]}}, 'wall_distance'),
     ({'scenario': 3}, 'mapping'),

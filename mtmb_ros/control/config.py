@@ -16,7 +16,7 @@ class WbcConfig:
     backend: str = 'osqp'
     qp_settings: Dict[str, Any] = field(default_factory=dict)
     qp_scaling: str = 'cold_start'             # OSQP's equilibration: cold_start (ours) or every_step (its own)
-    qp_iteration_cap: int = 0                  # OSQP: > 0 stops a solve there, takes its iterate; 0: max_iter, retry
+    qp_iteration_cap: int = 200                # OSQP: stop there if solved inaccurate (qp.py); 0: up to max_iter
     com_weight: float = 1000.0
     com_kp: float = 30.0
     com_axes: Tuple[float, float, float] = (1.0, 1.0, 0.0)     # xy only
@@ -93,8 +93,6 @@ class WbcConfig:
         cap = self.qp_iteration_cap
         if isinstance(cap, bool) or not isinstance(cap, int) or cap < 0:
             raise ValueError(f'controller parameter qp_iteration_cap must be an integer >= 0, got {cap!r}')
-        if cap and self.backend != 'osqp':
-            raise ValueError(f'controller parameter qp_iteration_cap is an OSQP setting; backend is {self.backend!r}')
         if self.hand_contact_type not in ('point', 'rigid'):
             raise ValueError("controller parameter hand_contact_type must be 'point' or 'rigid', got "
                              f'{self.hand_contact_type!r}')

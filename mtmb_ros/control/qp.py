@@ -11,9 +11,12 @@ than the factorisation itself on this controller's QP (about 50 of the 70 micros
 a contact switch, a retry), scales the problem itself and gives OSQP the scaled problem with its own scaling
 off, so that a step's update is a refactorisation alone; ``scaling='every_step'`` is OSQP's own.
 
-``iteration_cap`` > 0 (OSQP): a solve stops after that many ADMM iterations and a finite iterate is the step's
-solution. The few nearly infeasible QPs of an episode (a joint at its limit while a hand chases a target out of
-reach) otherwise take up to OSQP's ``max_iter`` (4,000) and a cold retry; with 0 (the reference's) they do.
+``iteration_cap`` > 0 (OSQP): a solve stops after that many ADMM iterations. OSQP then calls its iterate
+"solved inaccurate" (status 2, a solution here as at ``max_iter``) when its primal and dual residuals are
+within ten times its tolerances; otherwise the solve goes on, warm, to OSQP's ``max_iter`` (4,000) and a cold
+retry, as with 0 (the reference's), so that an infeasible QP still fails. The few nearly infeasible QPs of an
+episode (a joint at its limit while a hand chases a target out of reach) take hundreds to thousands of
+iterations where the median step takes 10.
 """
 
 import math
@@ -120,9 +123,10 @@ class OsqpSolver(QPSolver):
         self._defaults = dict(verbose=False, eps_abs=1e-4, eps_rel=1e-3, max_iter=4000, polishing=False,
                               warm_starting=True, adaptive_rho=True, check_termination=5, alpha=1.6)
         self._defaults.update(self.settings)
-        self._retry_iter = 5 * int(self._defaults['max_iter'])
+        self._max_iter = int(self._defaults['max_iter'])
+        self._retry_iter = 5 * self._max_iter
         if self.iteration_cap:
-            self._defaults['max_iter'] = self.iteration_cap
+            self._defaults['max_iter'] = min(self.iteration_cap, self._max_iter)
         self._own_scaling = scaling == 'cold_start'
         self._iterations = int(self._defaults.get('scaling', 10))
         if self._own_scaling:
@@ -193,6 +197,17 @@ class OsqpSolver(QPSolver):
         self._x_sum = kernels.scale_vector(s.solution.x, self._D, self._x)   # D is ones without cold_start
         return s.info.status_val, self._x
 
+    def _go_on(self) -> Tuple[int, np.ndarray]:
+        """Go on, warm, from a capped solve that OSQP did not call even approximately solved, up to max_iter."""
+        prob = self._prob
+        prob.settings.max_iter = self._max_iter - self.iteration_cap
+        prob._solver.update_settings(prob.settings)
+        try:
+            return self._run()
+        finally:
+            prob.settings.max_iter = self.iteration_cap
+            prob._solver.update_settings(prob.settings)
+
     def solve(self, P: np.ndarray, g: np.ndarray, A: np.ndarray, lb: np.ndarray,
               ub: np.ndarray) -> Tuple[np.ndarray, bool]:
         try:
@@ -205,8 +220,8 @@ class OsqpSolver(QPSolver):
                     return self._fail('non-finite problem data (NaN state?)')
                 self._update()
             status, x = self._run()
-            if status == OSQP_MAX_ITER_REACHED and self.iteration_cap:
-                status = 2 if math.isfinite(self._x_sum) else status     # the capped iterate (finite: below)
+            if status == OSQP_MAX_ITER_REACHED and self.iteration_cap < self._max_iter:
+                status, x = self._go_on()
             if status not in (1, 2):
                 # A warm start from a very different previous problem (a contact just switched) can stall
                 # ADMM: retry once from a cold start with a larger iteration budget before giving up.

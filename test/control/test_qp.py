@@ -123,7 +123,7 @@ def test_unknown_scaling_is_refused():
 
 
 def _slow_problem():
-    # A random QP that OSQP solves in a few hundred iterations at tight tolerances.
+    # A random QP that OSQP (adaptive rho off, the project's tolerances) solves in 25 iterations.
     rng = np.random.default_rng(5)
     n, m = 40, 30
     P = np.diag(10.0 ** rng.uniform(-3, 1, n))
@@ -131,23 +131,36 @@ def _slow_problem():
     return P, rng.normal(size=n), A, -np.abs(rng.normal(size=m)) * 0.01, np.abs(rng.normal(size=m)) * 0.01
 
 
-def test_an_iteration_cap_takes_the_capped_iterate_without_a_retry():
+def test_an_iteration_cap_stops_at_an_approximate_solution_and_goes_on_from_a_worse_one():
     P, g, A, lb, ub = _slow_problem()
-    tight = {'eps_abs': 1e-9, 'eps_rel': 1e-9, 'adaptive_rho': False}
-    free = make_solver('osqp', 40, 30, 0, P != 0, A != 0, tight)
+    settings = {'adaptive_rho': False}
+
+    def solver(cap):
+        return make_solver('osqp', 40, 30, 0, P != 0, A != 0, settings, 'cold_start', cap)
+
+    free = solver(0)
     x_free, ok = free.solve(P, g, A, lb, ub)
-    assert ok and free._prob._solver.info.iter > 50
-    capped = make_solver('osqp', 40, 30, 0, P != 0, A != 0, tight, iteration_cap=25)
-    x, ok = capped.solve(P, g, A, lb, ub)
-    assert ok and np.isfinite(x).all()
-    assert capped._prob._solver.info.iter == 25 and capped.last_status == 'maximum iterations reached'
-    assert 0 < np.abs(x - x_free).max() < np.abs(x_free).max()     # an approximation of the optimum
-    # Without the cap, the same budget is a failure that retries cold with five times OSQP's max_iter.
-    retried = make_solver('osqp', 40, 30, 0, P != 0, A != 0, dict(tight, max_iter=25))
-    x, ok = retried.solve(P, g, A, lb, ub)
-    assert ok and retried._prob._solver.info.iter > 25 and np.allclose(x, x_free, atol=1e-6)
+    assert ok and free._prob._solver.info.iter == 25 and free.last_status == 'solved'
+    # At 20 iterations OSQP's residuals are within ten times its tolerances: "solved inaccurate", the step's.
+    s = solver(20)
+    x, ok = s.solve(P, g, A, lb, ub)
+    assert ok and s._prob._solver.info.iter == 20 and s.last_status == 'solved inaccurate'
+    assert 0 < np.abs(x - x_free).max() < 1e-2 * np.abs(x_free).max()
+    # At 5 they are not: the solve goes on, warm, and ends where the uncapped one does.
+    s = solver(5)
+    x, ok = s.solve(P, g, A, lb, ub)
+    assert ok and s.last_status == 'solved' and s._prob._solver.info.iter == 20     # 5 + 20
+    assert np.allclose(x, x_free, rtol=0, atol=1e-9)
+    assert s._prob.settings.max_iter == 5                                           # the cap, for the next step
     with pytest.raises(ValueError, match='cap'):
         make_solver('osqp', 40, 30, 0, P != 0, A != 0, None, iteration_cap=-1)
+
+
+def test_an_infeasible_problem_fails_under_an_iteration_cap_too():
+    P, g, A, lb, ub = _problem()
+    lb[0] = ub[0] = 10.0          # x0 + x1 + x2 = 10 with each x <= 1.5
+    s = make_solver('osqp', 3, 4, 1, P != 0, A != 0, None, 'cold_start', 10)
+    assert s.solve(P, g, A, lb, ub)[1] is False
 
 
 def test_a_ctrl_c_during_an_osqp_solve_reaches_the_process_handler():
