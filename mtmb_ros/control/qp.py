@@ -220,7 +220,7 @@ class OsqpSolver(QPSolver):
                     return self._fail('non-finite problem data (NaN state?)')
                 self._update()
             status, x = self._run()
-            if status == OSQP_MAX_ITER_REACHED and self.iteration_cap < self._max_iter:
+            if status == OSQP_MAX_ITER_REACHED and 0 < self.iteration_cap < self._max_iter:
                 status, x = self._go_on()
             if status not in (1, 2):
                 # A warm start from a very different previous problem (a contact just switched) can stall

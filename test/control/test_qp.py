@@ -152,6 +152,10 @@ def test_an_iteration_cap_stops_at_an_approximate_solution_and_goes_on_from_a_wo
     assert ok and s.last_status == 'solved' and s._prob._solver.info.iter == 20     # 5 + 20
     assert np.allclose(x, x_free, rtol=0, atol=1e-9)
     assert s._prob.settings.max_iter == 5                                           # the cap, for the next step
+    # Without a cap, OSQP's max_iter ends the solve (here 5: a failure) and a cold retry with five times it.
+    s = make_solver('osqp', 40, 30, 0, P != 0, A != 0, dict(settings, max_iter=5), 'cold_start', 0)
+    x, ok = s.solve(P, g, A, lb, ub)
+    assert ok and s._prob.settings.max_iter == 25 and s._prob._solver.info.iter == 25
     with pytest.raises(ValueError, match='cap'):
         make_solver('osqp', 40, 30, 0, P != 0, A != 0, None, iteration_cap=-1)
 
