@@ -24,9 +24,9 @@ controller:
   qp_scaling: cold_start   # OSQP's Ruiz equilibration: cold_start (computed at each cold start of the QP and
                            # kept until the next one) or every_step (OSQP's own, redone at every matrix update:
                            # the results published with config/reference-c98cd11.yaml); ProxQP has its own max_iter; doc/benchmarks.md
-  qp_iteration_cap: 200    # OSQP: a solve stops after 200 ADMM iterations (the median step takes 10) and
-                           # its iterate is the step's if OSQP calls it solved inaccurate (residuals within 10x
-                           # its tolerances), else the solve goes on to max_iter (4,000) and a cold retry;
+  qp_iteration_cap: 200    # OSQP: a solve stops after 200 ADMM iterations (the median step takes 10); its
+                           # iterate is the step's if nearly feasible (primal residual within 10x OSQP's
+                           # tolerance), else the solve goes on to max_iter (4,000) and a cold retry;
                            # 0: no cap (config/reference-c98cd11.yaml). ProxQP ignores it. doc/benchmarks.md
   com_weight: 1000.0
   com_kp: 30.0

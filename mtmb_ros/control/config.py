@@ -16,7 +16,7 @@ class WbcConfig:
     backend: str = 'osqp'
     qp_settings: Dict[str, Any] = field(default_factory=dict)
     qp_scaling: str = 'cold_start'             # OSQP's equilibration: cold_start (ours) or every_step (its own)
-    qp_iteration_cap: int = 200                # OSQP: stop there if solved inaccurate (qp.py); 0: up to max_iter
+    qp_iteration_cap: int = 200                # OSQP: stop there if nearly feasible (qp.py); 0: up to max_iter
     com_weight: float = 1000.0
     com_kp: float = 30.0
     com_axes: Tuple[float, float, float] = (1.0, 1.0, 0.0)     # xy only

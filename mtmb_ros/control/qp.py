@@ -11,12 +11,13 @@ than the factorisation itself on this controller's QP (about 50 of the 70 micros
 a contact switch, a retry), scales the problem itself and gives OSQP the scaled problem with its own scaling
 off, so that a step's update is a refactorisation alone; ``scaling='every_step'`` is OSQP's own.
 
-``iteration_cap`` > 0 (OSQP): a solve stops after that many ADMM iterations. OSQP then calls its iterate
-"solved inaccurate" (status 2, a solution here as at ``max_iter``) when its primal and dual residuals are
-within ten times its tolerances; otherwise the solve goes on, warm, to OSQP's ``max_iter`` (4,000) and a cold
-retry, as with 0 (the reference's), so that an infeasible QP still fails. The few nearly infeasible QPs of an
-episode (a joint at its limit while a hand chases a target out of reach) take hundreds to thousands of
-iterations where the median step takes 10.
+``iteration_cap`` > 0 (OSQP): a solve stops after that many ADMM iterations. Its iterate is the step's
+solution when it is nearly feasible: OSQP called it solved inaccurate (primal and dual residuals within ten
+times its tolerances), or its primal residual alone is within ten times OSQP's primal tolerance (a feasible
+step whose cost is not yet optimal). Otherwise the solve goes on, warm, to OSQP's ``max_iter`` (4,000) and a
+cold retry, as with 0 (the reference's), so that an infeasible QP still fails. The few nearly infeasible QPs of
+an episode (a joint at its limit while a hand chases a target out of reach) take hundreds to thousands of
+iterations, most of them spent on the dual residual, where the median step takes 10.
 """
 
 import math
@@ -31,6 +32,7 @@ from . import kernels
 SCALINGS = ('cold_start', 'every_step')
 OSQP_SIGINT = 10                            # OSQP's status of a solve it stopped on Ctrl-C
 OSQP_MAX_ITER_REACHED = 7
+CAP_TOLERANCE = 10.0         # x OSQP's primal tolerance: how far from feasible a capped iterate may be (its own)
 MIN_SCALING, MAX_SCALING = 1e-4, 1e4        # OSQP's bounds on a Ruiz factor
 
 
@@ -125,6 +127,8 @@ class OsqpSolver(QPSolver):
         self._defaults.update(self.settings)
         self._max_iter = int(self._defaults['max_iter'])
         self._retry_iter = 5 * self._max_iter
+        self._eps = float(self._defaults['eps_abs']), float(self._defaults['eps_rel'])
+        self._took_capped = False
         if self.iteration_cap:
             self._defaults['max_iter'] = min(self.iteration_cap, self._max_iter)
         self._own_scaling = scaling == 'cold_start'
@@ -197,8 +201,27 @@ class OsqpSolver(QPSolver):
         self._x_sum = kernels.scale_vector(s.solution.x, self._D, self._x)   # D is ones without cold_start
         return s.info.status_val, self._x
 
-    def _go_on(self) -> Tuple[int, np.ndarray]:
-        """Go on, warm, from a capped solve that OSQP did not call even approximately solved, up to max_iter."""
+    def _feasible(self, A: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.ndarray) -> bool:
+        """Say whether ``x`` passes OSQP's primal test with ``CAP_TOLERANCE`` times its tolerances.
+
+        The test is OSQP's on the problem it solves (scaled by E with cold_start): |Ax - z| against
+        eps_abs + eps_rel max(|Ax|, |z|), z the projection of Ax on the bounds.
+        """
+        if not math.isfinite(self._x_sum):
+            return False
+        ax = self._E * (A @ x)
+        z = np.clip(ax, self._E * lb, self._E * ub)
+        eps_abs, eps_rel = self._eps
+        norm = max(float(np.abs(ax).max()), float(np.abs(z).max()))
+        return float(np.abs(ax - z).max()) <= CAP_TOLERANCE * (eps_abs + eps_rel * norm)
+
+    def _capped(self, A: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.ndarray) -> Tuple[int, np.ndarray]:
+        """Take a capped iterate that is nearly feasible (as status 2); else go on, warm, up to max_iter."""
+        if self._feasible(A, lb, ub, x):
+            self._took_capped = True
+            return 2, x
+        if self.iteration_cap >= self._max_iter:
+            return OSQP_MAX_ITER_REACHED, x
         prob = self._prob
         prob.settings.max_iter = self._max_iter - self.iteration_cap
         prob._solver.update_settings(prob.settings)
@@ -220,8 +243,9 @@ class OsqpSolver(QPSolver):
                     return self._fail('non-finite problem data (NaN state?)')
                 self._update()
             status, x = self._run()
-            if status == OSQP_MAX_ITER_REACHED and 0 < self.iteration_cap < self._max_iter:
-                status, x = self._go_on()
+            self._took_capped = False
+            if status == OSQP_MAX_ITER_REACHED and self.iteration_cap:
+                status, x = self._capped(A, lb, ub, x)
             if status not in (1, 2):
                 # A warm start from a very different previous problem (a contact just switched) can stall
                 # ADMM: retry once from a cold start with a larger iteration budget before giving up.
@@ -230,6 +254,8 @@ class OsqpSolver(QPSolver):
         except ValueError as e:          # OSQP raises on a KKT system it cannot factor
             return self._fail(f'OSQP error: {e}')
         self.last_status = self._prob._solver.info.status
+        if self._took_capped:
+            self.last_status = f'iteration cap {self.iteration_cap}: primal feasible'
         ok = status in (1, 2) and (math.isfinite(self._x_sum) or bool(np.isfinite(x).all()))
         if not ok:
             self._prob = None

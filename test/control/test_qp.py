@@ -131,33 +131,44 @@ def _slow_problem():
     return P, rng.normal(size=n), A, -np.abs(rng.normal(size=m)) * 0.01, np.abs(rng.normal(size=m)) * 0.01
 
 
-def test_an_iteration_cap_stops_at_an_approximate_solution_and_goes_on_from_a_worse_one():
-    P, g, A, lb, ub = _slow_problem()
+def _box_problem():
+    # min 1/2 x'Px + g'x over the box [-1, 1]^30, P over six decades: feasible early, optimal late.
+    rng = np.random.default_rng(1)
+    return np.diag(10.0 ** rng.uniform(-4, 2, 30)), rng.normal(size=30) * 10, np.eye(30), -np.ones(30), np.ones(30)
+
+
+def test_an_iteration_cap_takes_a_nearly_feasible_iterate_and_goes_on_from_another():
     settings = {'adaptive_rho': False}
 
-    def solver(cap):
-        return make_solver('osqp', 40, 30, 0, P != 0, A != 0, settings, 'cold_start', cap)
+    def solve(problem, cap, **extra):
+        P, g, A, lb, ub = problem
+        s = make_solver('osqp', P.shape[0], A.shape[0], 0, P != 0, A != 0, dict(settings, **extra), 'cold_start',
+                        cap)
+        x, ok = s.solve(P, g, A, lb, ub)
+        return s, x, ok
 
-    free = solver(0)
-    x_free, ok = free.solve(P, g, A, lb, ub)
+    slow, box = _slow_problem(), _box_problem()
+    free, x_free, ok = solve(slow, 0)
     assert ok and free._prob._solver.info.iter == 25 and free.last_status == 'solved'
     # At 20 iterations OSQP's residuals are within ten times its tolerances: "solved inaccurate", the step's.
-    s = solver(20)
-    x, ok = s.solve(P, g, A, lb, ub)
+    s, x, ok = solve(slow, 20)
     assert ok and s._prob._solver.info.iter == 20 and s.last_status == 'solved inaccurate'
     assert 0 < np.abs(x - x_free).max() < 1e-2 * np.abs(x_free).max()
-    # At 5 they are not: the solve goes on, warm, and ends where the uncapped one does.
-    s = solver(5)
-    x, ok = s.solve(P, g, A, lb, ub)
+    # At 5 they are not, nor is the primal residual: the solve goes on, warm, to where the uncapped one ends.
+    s, x, ok = solve(slow, 5)
     assert ok and s.last_status == 'solved' and s._prob._solver.info.iter == 20     # 5 + 20
     assert np.allclose(x, x_free, rtol=0, atol=1e-9)
     assert s._prob.settings.max_iter == 5                                           # the cap, for the next step
+    # On the box, the iterate at 20 is feasible (to ten times OSQP's primal tolerance) but not yet optimal.
+    _, x_box, _ = solve(box, 0)
+    s, x, ok = solve(box, 20)
+    assert ok and s.last_status == 'iteration cap 20: primal feasible'
+    assert np.abs(x).max() <= 1 + 10 * (1e-4 + 1e-3) and 0 < np.abs(x - x_box).max() < 0.1
     # Without a cap, OSQP's max_iter ends the solve (here 5: a failure) and a cold retry with five times it.
-    s = make_solver('osqp', 40, 30, 0, P != 0, A != 0, dict(settings, max_iter=5), 'cold_start', 0)
-    x, ok = s.solve(P, g, A, lb, ub)
+    s, x, ok = solve(slow, 0, max_iter=5)
     assert ok and s._prob.settings.max_iter == 25 and s._prob._solver.info.iter == 25
     with pytest.raises(ValueError, match='cap'):
-        make_solver('osqp', 40, 30, 0, P != 0, A != 0, None, iteration_cap=-1)
+        make_solver('osqp', 40, 30, 0, np.ones((40, 40), bool), np.ones((30, 40), bool), None, iteration_cap=-1)
 
 
 def test_an_infeasible_problem_fails_under_an_iteration_cap_too():
