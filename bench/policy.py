@@ -15,17 +15,19 @@
    wall). That also gives the oracle (100% of the avoidable) and the uniform random contact (the share of
    saving grid contacts, its exact expectation over the grid; for ``best_of``, a hand set at random first).
 3. The model (mtmb_ros/reflex/model.py) is trained on nested subsets of the training situations (``--curve``
-   sizes: the learning curve) and picks, per held-out situation, the best right-hand and both-hands contact.
-   Its estimator and view are chosen on ``--validate SEED:N`` situations, simulated on the same grids as the
-   held-out ones (mtmb_ros/reflex/grid_validation.py; their episodes count as training cost), and it picks among
-   the grids; without ``--validate``, by grouped cross-validation on the training rows, and among the grids
-   and the training solutions (contacts off the grid are simulated). ``best_of`` is the contact the policy
-   offers: its hand rule's (the more probable of the two, or one hand set always: ``--hand-rule``, or chosen on
-   the validation grids; without either the more probable). The frequent baseline is the contact (20 cm bins)
-   that saved the most training situations, simulated on every held-out one. ``dreflex`` is the right hand's
-   (and the offered contact's) share of the situations avoidable by D-Reflex's rule (a contact whose 3 x 3 grid
-   neighbourhood all saves), its 75%'s base; ``dreflex.patch`` the same over the situations with a saving block
-   of D-Reflex's physical size (its 3 x 3 window spans 15 cm of its 21 x 21 grid: 2 x 2 cells of an 11 x 11).
+   sizes, or the longest within each ``--curve-episodes`` budget of simulated training episodes: the learning
+   curve, mtmb_ros/reflex/curves.py) and on all of them, and picks, per held-out situation, the best right-hand
+   and both-hands contact. Its estimator and view are chosen on ``--validate SEED:N`` situations, simulated on
+   the same grids as the held-out ones (mtmb_ros/reflex/grid_validation.py; their episodes count as training
+   cost), and it picks among the grids; without ``--validate``, by grouped cross-validation on the training rows,
+   and among the grids and the training solutions (contacts off the grid are simulated). ``best_of`` is the
+   contact the policy offers: its hand rule's (the more probable of the two, or one hand set always:
+   ``--hand-rule``, or chosen on the validation grids; without either the more probable). The frequent baseline
+   is the contact (20 cm bins) that saved the most training situations, simulated on every held-out one.
+   ``dreflex`` is the right hand's (and the offered contact's) share of the situations avoidable by D-Reflex's
+   rule (a contact whose 3 x 3 grid neighbourhood all saves), its 75%'s base; ``dreflex.patch`` the same over the
+   situations with a saving block of D-Reflex's physical size (its 3 x 3 window spans 15 cm of its 21 x 21 grid:
+   2 x 2 cells of an 11 x 11).
 
 Everything is kept under ``--out`` (training experiments resume from their logs, grid outcomes are cached per
 situation; names carry a hash of the physics and task configuration, so another ``--config`` / ``--set`` never
@@ -42,7 +44,7 @@ import numpy as np
 import yaml
 
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import data, evaluation, model
+from mtmb_ros.reflex import curves, data, evaluation, model
 from mtmb_ros.reflex.bench_args import parse_policy
 from mtmb_ros.reflex.bench_data import grid_records, training_set, worker_pool
 from mtmb_ros.reflex.grid_validation import GridValidation
@@ -75,7 +77,11 @@ def main(argv=None):
         val = [r for seed, n in args.validate for r in grid_records(args, family, pool, seed, n, 'validation')]
         gv = GridValidation.from_records(val, grids) if val else None
         groups = ts.situations()
-        sizes = sorted({max(1, round(len(groups) * k / args.curve)) for k in range(1, args.curve + 1)})
+        points, below = curves.curve_points(ts, groups, args.curve, args.curve_episodes)
+        for b in below:
+            print(f'no learning-curve point at {b} episodes: the first training situation has more', flush=True)
+        # The full-size model is always trained: it gives the headline figures and the saved model.
+        sizes = sorted({p['train_situations'] for p in points} | {len(groups)})
         est = None if args.estimator == 'auto' else args.estimator
         how = {'estimator': est, 'view': args.view, 'grid_validation': gv, 'ensemble': args.ensemble,
                'smoothing': dict(zip(data.HANDS, args.smooth)), 'solutions': args.candidates == 'grid+solutions',
@@ -117,8 +123,8 @@ def main(argv=None):
         return {'train_situations': n, 'train_rows': int(models[n].meta['rows']),
                 'grid_situations': sum(ts.groups[g][0] in dense_seeds for g in groups[:n]),
                 **{k: pct(sum(saved_by(n, k)), n_av) for k in ('right', 'both', 'best_of')}}
-    curve = [policy_row(n) for n in sizes]
-    full = curve[-1]
+    curve = [{**policy_row(p['train_situations']), **p} for p in points]
+    full = policy_row(sizes[-1])
     random_right = np.mean([np.mean(recs[i]['right']) for i in avoidable]) if n_av else 0.0
     random_both = np.mean([np.mean(recs[i]['both']) for i in avoidable]) if n_av else 0.0
     random_all = (random_right + random_both) / 2     # a hand set at random, then a contact of its grid
@@ -165,6 +171,8 @@ def main(argv=None):
            'frequent_pct': freq[f_hand], 'frequent_hands': f_hand, 'frequent_pct_by_hands': freq,
            'frequent_contact': {h: (list(fr[0]) if fr else None) for h, fr in frequent.items()},
            'oracle_pct': 100.0 if n_av else None, 'dreflex': dreflex, 'learning_curve': curve,
+           'learning_curve_by': {'budgets': args.curve_episodes, 'budgets_below_one_situation': below,
+                                 'shares': None if args.curve_episodes else args.curve, 'counts': curves.COUNTS},
            'uncertainty': uncertainty(learned, frequented), 'per_situation': per_situation,
            'seed_spread': seed_spread(by_seed, n_av, seeded),
            'estimators': {h: m['estimator'] for h, m in models[sizes[-1]].meta['hands'].items()},

@@ -48,6 +48,9 @@ def policy_parser(description: str = POLICY_DESCRIPTION) -> argparse.ArgumentPar
     p.add_argument('--train-grids', nargs='*', default=[], metavar='SEED:N',
                    help='train on the first N situations of seed SEED as well, simulated on the grids (dense labels)')
     p.add_argument('--curve', type=int, default=4, help='learning-curve sizes (nested subsets of the training)')
+    p.add_argument('--curve-episodes', type=int, nargs='+', default=None, metavar='B',
+                   help='learning-curve points at these budgets of simulated training episodes instead of --curve '
+                        '(the longest nested prefix of the training situations within each; mtmb_ros/reflex/curves.py)')
     p.add_argument('--estimator', default='auto', choices=('auto',) + ESTIMATORS)
     p.add_argument('--view', default=None, choices=VIEWS, help='force the view (default: chosen)')
     p.add_argument('--ensemble', type=int, default=1, help='average this many classifier seeds per model')
@@ -77,6 +80,8 @@ def parse_policy(argv: Optional[Sequence[str]] = None, description: str = POLICY
     args = p.parse_args(argv)
     if args.grid < 2 or args.both_grid < 2 or min(args.curve, args.chunk, args.jobs, args.seeds, args.ensemble) < 1:
         p.error('--grid, --both-grid >= 2 and --curve, --chunk, --jobs, --seeds, --ensemble >= 1 are required')
+    if args.curve_episodes is not None and min(args.curve_episodes) < 1:
+        p.error(f'--curve-episodes takes budgets >= 1, got {args.curve_episodes}')
     if not all(0 <= v < 1 for v in args.smooth):
         p.error(f'--smooth takes two sigmas in metres in [0, 1), got {args.smooth}')
     n_chunks = -(-args.train_situations // args.chunk)

@@ -2,11 +2,14 @@
 
 Every evaluation of a run is a row (the whole log, failures included: the learner must see what does not
 save). A row's *group* is its situation (situation seed, id): validation and the learning curve split by
-group, so that a held-out situation is never seen in training. Rows of a lost worker (``worker_timeout``) say
+group, so that a held-out situation is never seen in training. A set also counts, per situation, the simulated
+episodes behind its rows (an evaluation or a grid contact one each; a log row reused from a sibling
+experiment's log none): the cost the learning curve is measured in. Rows of a lost worker (``worker_timeout``) say
 nothing about the robot and are left out. The commands that saved a training situation are candidates of the
 policy, and the one that saved the most of them is the "most frequent contact" baseline.
 """
 
+from collections import Counter
 from dataclasses import dataclass, field
 import os
 import tempfile
@@ -33,6 +36,7 @@ class TrainingSet:
     group: np.ndarray             # (N,) int
     groups: List[Key] = field(default_factory=list)
     family: str = 'talos'
+    episodes: Dict[Key, int] = field(default_factory=dict)     # simulated episodes per situation of the rows
 
     def __len__(self) -> int:
         """Return the number of rows."""
@@ -45,8 +49,14 @@ class TrainingSet:
     def subset(self, groups: Iterable[int]) -> 'TrainingSet':
         """Return the rows of the given group indices (group numbering kept)."""
         keep = np.isin(self.group, np.fromiter(groups, dtype=int))
+        kept = {self.groups[g] for g in np.unique(self.group[keep])}
         return TrainingSet(self.feature_names, self.features[keep], self.hands[keep], self.command[keep],
-                           self.saved[keep], self.group[keep], list(self.groups), self.family)
+                           self.saved[keep], self.group[keep], list(self.groups), self.family,
+                           {k: v for k, v in self.episodes.items() if k in kept})
+
+    def episode_count(self) -> int:
+        """Return the simulated episodes behind the rows (see :func:`log_episodes`)."""
+        return int(sum(self.episodes.values()))
 
     def situations(self) -> List[int]:
         """Return the group indices present (sorted)."""
@@ -63,6 +73,7 @@ def from_log_rows(rows: Iterable[Mapping[str, Any]], features_of: Callable[[Key]
 def _from_rows(rows: Iterable[Mapping[str, Any]], features_of: Callable[[Key], Optional[np.ndarray]],
                seed: int, names: Sequence[str], f_max: float, family: str) -> TrainingSet:
     from .candidates import saves
+    rows = list(rows)        # read twice: the rows, then the episodes
     cache: Dict[Key, Optional[np.ndarray]] = {}
     keys: List[Key] = []
     fx: List[np.ndarray] = []
@@ -89,7 +100,27 @@ def _from_rows(rows: Iterable[Mapping[str, Any]], features_of: Callable[[Key], O
     n_f = len(names)
     return TrainingSet(list(names), np.array(fx, dtype=float).reshape(-1, n_f), np.array(hands, dtype=np.int8),
                        np.array(cmds, dtype=float).reshape(-1, 4), np.array(saved, dtype=bool),
-                       np.array([index[k] for k in keys], dtype=int), groups, family)
+                       np.array([index[k] for k in keys], dtype=int), groups, family,
+                       _restricted(log_episodes(rows, seed), groups))
+
+
+def log_episodes(rows: Iterable[Mapping[str, Any]], seed: int) -> Dict[Key, int]:
+    """Return the simulated episodes per situation of evaluation log rows of situation seed ``seed``.
+
+    Every row was an episode (a lost worker's too: it was run), except one reused from a sibling
+    experiment's log (:data:`mtmb_ros.experiment.runner.REUSED`), which was not simulated.
+    """
+    from mtmb_ros.experiment.runner import REUSED
+    out: Dict[Key, int] = {}
+    for r in rows:
+        key = (int(seed), int(r['situation']))
+        out[key] = out.get(key, 0) + (r.get('worker') != REUSED)
+    return out
+
+
+def _restricted(episodes: Mapping[Key, int], groups: Iterable[Key]) -> Dict[Key, int]:
+    """Return ``episodes`` of the situations ``groups`` (those that have rows) alone."""
+    return {k: int(episodes.get(k, 0)) for k in groups}
 
 
 def from_grid_records(records: Sequence[Mapping[str, Any]], grids: Mapping[str, np.ndarray],
@@ -120,7 +151,8 @@ def from_grid_records(records: Sequence[Mapping[str, Any]], grids: Mapping[str, 
                        np.concatenate(hands) if hands else np.zeros(0, np.int8),
                        np.vstack(cmds) if cmds else np.zeros((0, 4)),
                        np.concatenate(saved) if saved else np.zeros(0, bool),
-                       np.array([index[k] for k in keys], dtype=int), groups, family)
+                       np.array([index[k] for k in keys], dtype=int), groups, family,
+                       dict(Counter(keys)))      # one episode a grid contact
 
 
 def merge(sets: Sequence[TrainingSet]) -> TrainingSet:
@@ -133,9 +165,13 @@ def merge(sets: Sequence[TrainingSet]) -> TrainingSet:
     groups = sorted({k for s in sets for k in s.groups})
     index = {k: i for i, k in enumerate(groups)}
     group = [np.array([index[s.groups[g]] for g in s.group], dtype=int) for s in sets]
+    episodes: Dict[Key, int] = {}
+    for s in sets:
+        for k, v in s.episodes.items():
+            episodes[k] = episodes.get(k, 0) + v
     return TrainingSet(list(names), np.vstack([s.features for s in sets]), np.concatenate([s.hands for s in sets]),
                        np.vstack([s.command for s in sets]), np.concatenate([s.saved for s in sets]),
-                       np.concatenate(group), groups, sets[0].family)
+                       np.concatenate(group), groups, sets[0].family, episodes)
 
 
 def from_folders(folders: Sequence[str], config: Any = None) -> TrainingSet:
@@ -156,7 +192,15 @@ def from_folders(folders: Sequence[str], config: Any = None) -> TrainingSet:
         path = os.path.join(tmp, 'dataset.npz')
         dataset.export(folders, path, posture=True, config=cfg)
         arrays, meta = dataset.load(path)
-    return from_dataset(arrays, meta)
+    ts = from_dataset(arrays, meta)
+    # The dataset does not say which rows were reused: the logs do.
+    counts: Dict[Key, int] = {}
+    for f in folders:
+        seed = int(res.read_json(os.path.join(f, 'summary.json')).get('situation_seed') or 0)
+        for k, v in log_episodes(res.read_log(os.path.join(f, res.LOG)), seed).items():
+            counts[k] = counts.get(k, 0) + v
+    ts.episodes = _restricted(counts, ts.groups)
+    return ts
 
 
 def from_dataset(arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> TrainingSet:

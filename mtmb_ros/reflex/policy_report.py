@@ -87,8 +87,11 @@ def report(row: Mapping[str, Any]) -> None:
     u = row['uncertainty']
     print(f"95% intervals: learned (best of) {u['best_of_ci95']}, most frequent {u['frequent_ci95']}; saved by one "
           f"only: learned {u['learned_only']}, most frequent {u['frequent_only']} (paired exact p {u['paired_p']})")
-    print('\nlearning curve (best of, % of the avoidable):  '
-          + ', '.join(f"{c['train_situations']} situations: {f(c['best_of'])}" for c in row['learning_curve']))
+
+    def point(c: Mapping[str, Any]) -> str:
+        over = '' if c.get('budget_reached', True) else f", budget {c['budget']} not reached"
+        return f"{c['train_situations']} situations ({c.get('train_episodes', '?')} episodes{over}): {f(c['best_of'])}"
+    print('\nlearning curve (best of, % of the avoidable):  ' + ', '.join(point(c) for c in row['learning_curve']))
     sp = row['seed_spread']
     if sp['seeds'] > 1:
         print(f"over {sp['seeds']} classifier seeds (best of): {', '.join(f(v) for v in sp['best_of'])}; median "

@@ -1,0 +1,67 @@
+"""Learning-curve points of the reflex: nested prefixes of the training situations, by share or by episode budget.
+
+A point trains on the first ``n`` training situations in the training set's group order (sorted by situation
+seed, then id), and reports the simulated episodes behind those rows (:attr:`TrainingSet.episodes`: an
+MTMB-MAP-Elites evaluation or a dense-grid contact one each, a reused log row none). The validation grids'
+episodes are in no point: bench/policy.py adds them to its ``training_cost_episodes`` only. With episode
+budgets, points of training sets of different kinds (dense grids, archives, both) are at equal cost.
+"""
+
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .data import TrainingSet
+
+#: What a point's ``train_episodes`` counts (written beside the learning curve in policy.json).
+COUNTS = ("train_episodes of a point: the simulated episodes behind its training rows (an MTMB-MAP-Elites "
+          "evaluation or a dense-grid contact one each, an evaluation reused from a sibling experiment's log none); "
+          "the validation grids' episodes are not in it (training_cost_episodes adds them), and the top-level "
+          "train_episodes counts every evaluation of the training experiments, reused ones included")
+
+
+def group_episodes(ts: TrainingSet, groups: Sequence[int]) -> List[int]:
+    """Return the simulated episodes of each of the group indices ``groups`` of ``ts``, in that order."""
+    return [int(ts.episodes.get(ts.groups[g], 0)) for g in groups]
+
+
+def share_points(episodes: Sequence[int], k: int) -> List[Dict[str, int]]:
+    """Return the points of shares 1/k .. k/k of the situations whose episodes are ``episodes`` (in order).
+
+    Each is ``{'train_situations': n, 'train_episodes': e}``, by increasing ``n`` (equal sizes merged).
+    """
+    sizes = sorted({max(1, round(len(episodes) * j / k)) for j in range(1, k + 1)})
+    return [{'train_situations': n, 'train_episodes': int(sum(episodes[:n]))} for n in sizes]
+
+
+def budget_points(episodes: Sequence[int], budgets: Sequence[int]) -> Tuple[List[Dict[str, Any]], List[int]]:
+    """Return the points at episode budgets ``budgets`` (increasing), and the budgets below one situation.
+
+    A budget's point is the longest prefix of the situations whose episodes (``episodes``, in order) sum to at
+    most the budget. ``budget_reached`` is False when the budget exceeds all the episodes: that point has them
+    all. A budget smaller than the first situation's episodes has no training row and no point.
+    """
+    total = np.cumsum(np.asarray(episodes, dtype=np.int64))
+    points: List[Dict[str, Any]] = []
+    below: List[int] = []
+    for b in sorted(set(int(v) for v in budgets)):
+        n = int(np.searchsorted(total, b, side='right'))       # prefix sums never decrease
+        if n == 0:
+            below.append(b)
+            continue
+        points.append({'train_situations': n, 'train_episodes': int(total[n - 1]), 'budget': b,
+                       'budget_reached': bool(total[-1] >= b)})
+    return points, below
+
+
+def curve_points(ts: TrainingSet, groups: Sequence[int], k: int,
+                 budgets: Optional[Sequence[int]] = None) -> Tuple[List[Dict[str, Any]], List[int]]:
+    """Return the learning-curve points of ``ts`` over ``groups`` (in order), and the budgets with no point.
+
+    With ``budgets``, the points are at those episode budgets (:func:`budget_points`); else at the shares
+    1/k .. k/k of the situations (:func:`share_points`).
+    """
+    eps = group_episodes(ts, groups)
+    if budgets:
+        return budget_points(eps, budgets)
+    return share_points(eps, k), []
