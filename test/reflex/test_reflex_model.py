@@ -55,6 +55,7 @@ def test_training_rows_from_folders_and_features_files_agree(analytic_runs):
     assert np.isnan(ts.command[ts.hands == 0, 2:]).all() and not np.isnan(ts.command[ts.hands == 1]).any()
     again = data.from_folders(folders)
     assert again.groups == ts.groups and (again.saved == ts.saved).all() and np.allclose(again.features, ts.features)
+    assert again.episodes == ts.episodes and ts.episode_count() == 640       # every evaluation, none reused
     sub = ts.subset([0, 1])
     assert sub.situations() == [0, 1] and len(sub) == (ts.group < 2).sum() > 0
     with pytest.raises(ValueError, match='different features'):
