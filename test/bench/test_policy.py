@@ -34,6 +34,11 @@ def test_policy_pipeline_on_the_analytic_family(tmp_path):
     assert set(line['avoided_pct_of_avoidable']) == {'right', 'both', 'best_of'}
     full = json.load(open(out / 'policy.json'))
     assert [c['train_situations'] for c in full['learning_curve']] == [3, 6] and full['family'] == 'analytic'
+    # --curve alone: shares of the situations, each with the episodes behind it (the first chunk's 3 x 2 x 30).
+    assert [c['train_episodes'] for c in full['learning_curve']] == [180, 360]
+    assert not any('budget' in c for c in full['learning_curve'])
+    assert full['learning_curve_by']['shares'] == 2 and full['learning_curve_by']['budgets'] is None
+    assert '3 situations (180 episodes): ' in r.stdout
     assert full['test_episodes'] >= 5 * (25 + 81) and 'learned reflex' in r.stdout
     per = full['per_situation']              # the avoidable ones, in order, with what saved each
     assert len(per) == line['avoidable'] and [p['situation'] for p in per] == sorted(p['situation'] for p in per)
@@ -185,9 +190,57 @@ def test_dense_grid_training_with_a_smoothed_seed_ensemble(tmp_path):
     # Groups are sorted by seed: the archive situations (seed 100) come first, the dense ones last.
     assert [(c['train_situations'], c['grid_situations']) for c in full['learning_curve']] == [(2, 0), (5, 2)]
     assert full['learning_curve'][-1]['train_rows'] == 180 + grid_episodes
+    assert [c['train_episodes'] for c in full['learning_curve']] == [
+        sum(1 for row in read_logs(out) if row['situation'] < 2), 180 + grid_episodes]
     assert 'grid training situation 2100/1' in r.stdout and 'of which 2 situations on the grids' in r.stdout
     # The policy chooses on the grids: the only held-out episodes off them are the frequent contacts'.
     assert full['test_episodes'] <= 3 * (25 + 81) + 2 * 3
+
+
+def read_logs(out):
+    """Return the evaluation log rows of the training experiments under ``out``, each with its situation seed."""
+    rows = []
+    for p in sorted(glob.glob(str(out / 'train' / 'mtmb-ss*' / 'evaluations.jsonl'))):
+        seed = int(os.path.basename(os.path.dirname(p)).split('-')[1][2:])      # mtmb-ss<seed>-n...
+        rows += [dict(json.loads(x), situation_seed=seed) for x in open(p) if x.strip()]
+    return rows
+
+
+def test_curve_points_at_training_episode_budgets(tmp_path):
+    out = tmp_path / 'policy'
+    cmd = [sys.executable, SCRIPT, '--analytic', '--out', str(out), '--train-situations', '4', '--chunk', '2',
+           '--evals-per-task', '20', '--test-situations', '2', '--grid', '4', '--both-grid', '2', '--jobs', '1',
+           '--train-grids', '2100:1', '--estimator', 'hgb', '--curve-episodes', '500', '1', '150', '80', '192']
+    r = subprocess.run(cmd, env=ros_test_env(), capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    full = json.load(open(out / 'policy.json'))
+    # The situations in group order (seed, id): the archives' (seeds 100, 101), then the dense one (16 + 16).
+    rows = read_logs(out)
+    assert len(rows) == 160 and not any(row.get('worker') == 'reused' for row in rows)
+    per = {}
+    for row in rows:
+        key = (row['situation_seed'], row['situation'])
+        per[key] = per.get(key, 0) + 1
+    assert sorted(per) == [(100, 0), (100, 1), (101, 0), (101, 1)]
+    episodes = [per[k] for k in sorted(per)] + [16 + 16]
+    cum = [sum(episodes[:n]) for n in range(1, 6)]
+    assert cum[1] == 80 and cum[-1] == 192            # a chunk's budget is 2 situations x 2 hand sets x 20
+
+    def prefix(b):                                      # the longest prefix within the budget
+        return max(n for n in range(1, 6) if cum[n - 1] <= b)
+    want = [{'budget': b, 'train_situations': prefix(b), 'train_episodes': cum[prefix(b) - 1],
+             'budget_reached': b <= 192} for b in (80, 150, 192, 500)]
+    curve = full['learning_curve']
+    assert [{k: c[k] for k in want[0]} for c in curve] == want
+    assert [c['grid_situations'] for c in curve] == [0, 0, 1, 1] and want[-1]['budget_reached'] is False
+    assert full['learning_curve_by']['budgets'] == [500, 1, 150, 80, 192]
+    assert full['learning_curve_by']['budgets_below_one_situation'] == [1]
+    assert full['learning_curve_by']['shares'] is None and 'validation' in full['learning_curve_by']['counts']
+    assert 'no learning-curve point at 1 episodes' in r.stdout and 'budget 500 not reached' in r.stdout
+    # The headline is still the model of all the training situations; the top-level count is unchanged.
+    assert full['train_situations'] == 5 and full['train_episodes'] == 192 == full['training_cost_episodes']
+    assert full['avoided_pct_of_avoidable'] == {k: curve[-1][k] for k in ('right', 'both', 'best_of')}
+    assert sorted(full['hand_rules'], key=int) == sorted({str(c['train_situations']) for c in curve}, key=int)
 
 
 def test_validation_seeds_are_checked(capsys):
