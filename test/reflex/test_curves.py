@@ -13,7 +13,7 @@ def log_row(situation, worker=0, status='ok', hands='right'):
 
 
 def archive_set():
-    """Seed 7: situation 0 with 3 rows (1 reused), situation 1 with 2 rows + a lost worker's, situation 2 no features."""
+    """Seed 7: situation 0, 3 rows (1 reused); situation 1, 2 rows and a lost worker's; situation 2 no features."""
     rows = [log_row(0), log_row(0, worker=REUSED), log_row(0, hands='both'),
             log_row(1), log_row(1, status='worker_timeout'), log_row(1, worker=1), log_row(2)]
     return data.from_log_rows(rows, lambda k: None if k[1] == 2 else np.array([float(k[1])]), 7, ['a'], 10.0,
