@@ -16,10 +16,10 @@ right-hand grid (``--grid``, both hands none) and its coarse grids (``--coarse``
   outcomes agree: the simulation is deterministic, so a mismatch is a bug;
 - D-Reflex's avoidable (its rule on the fine grid) and the share of them that the model's right-hand contact
   saves, picked among the coarse grid (as in bench/policy.py) and among the fine grid (as D-Reflex did);
-- the issue's avoidable (a contact of the coarse grids saves) without a saving 2 x 2 block of the coarse grid:
-  how many of them the fine grid shows a robust cell for (under-sampled, not isolated), and the share of the
-  fine neighbours (at one fine step) of their saving coarse contacts that save; and the situations that only
-  contacts of the fine grid save (unavoidable on the coarse grids).
+- the avoidable by the wider rule (key ``issue_avoidable``: a contact of the coarse grids saves) without a
+  saving 2 x 2 block of the coarse grid: how many of them the fine grid shows a robust cell for (under-sampled,
+  not isolated), and the share of the fine neighbours (at one fine step) of their saving coarse contacts that
+  save; and the situations that only contacts of the fine grid save (unavoidable on the coarse grids).
 
 It prints a summary and one JSON line ``{"bench": "dreflex_grid", ...}``.
 """
@@ -134,9 +134,9 @@ def main(argv=None):
     print(f"D-Reflex's avoidable (its 3 x 3 rule on the {args.grid} x {args.grid} grid): {row['dreflex_avoidable']};"
           f" the right-hand pick saves {row['right_coarse_pct']}% among the {args.coarse} x {args.coarse} grid, "
           f"{row['right_fine_pct']}% among the {args.grid} x {args.grid}; random {row['random_fine_pct']}%")
-    print(f"issue's avoidable {row['issue_avoidable']}, of which {row['isolated']} without a saving 2 x 2 block "
-          f"of the {args.coarse} x {args.coarse} grid; {row['isolated_robust_on_fine']} of those robust on the fine "
-          f"grid; fine neighbours of their saving contacts that save: {row['isolated_neighbours_pct']}%; "
+    print(f"avoidable by any coarse contact {row['issue_avoidable']}, of which {row['isolated']} without a saving "
+          f"2 x 2 block of the {args.coarse} x {args.coarse} grid; {row['isolated_robust_on_fine']} of those robust "
+          f"on the fine grid; fine neighbours of their saving contacts that save: {row['isolated_neighbours_pct']}%; "
           f"{row['avoidable_on_fine_only']} situations saved only by fine-grid contacts")
     print(json.dumps(row))
 
