@@ -19,13 +19,18 @@ def main():
     ap.add_argument('--seed', type=int, default=0)
     ap.add_argument('--set', default='{}', help='config overrides, a JSON mapping of sections')
     args = ap.parse_args()
+    # The JSON lines get their own copy of stdout; the process's stdout (fd 1) goes to stderr, so that what a
+    # library prints from C (OSQP's error messages, say) never lands in the protocol.
+    out = os.fdopen(os.dup(1), 'w')
+    os.dup2(2, 1)
     import mtmb_ros
     from mtmb_ros.config import load_config
     from mtmb_ros.experiment.situations import sample_situation
     from mtmb_ros.scenario.episode import Evaluator
     ev = Evaluator(load_config(overrides=json.loads(args.set)))
     sits = [sample_situation(i, args.seed, ev) for i in range(args.situations)]
-    print(json.dumps({'ready': os.path.dirname(os.path.dirname(os.path.abspath(mtmb_ros.__file__)))}), flush=True)
+    print(json.dumps({'ready': os.path.dirname(os.path.dirname(os.path.abspath(mtmb_ros.__file__)))}), file=out,
+          flush=True)
     for line in sys.stdin:
         job = json.loads(line)
         c0, t0 = time.process_time(), time.perf_counter()
@@ -33,7 +38,7 @@ def main():
         cpu, wall = time.process_time() - c0, time.perf_counter() - t0
         steps = int(round((r.fitness - sits[job['situation']].fault_time) / ev.cfg.sim.control_dt))
         print(json.dumps({'status': r.status, 'fitness': r.fitness, 'cells': r.cells, 'cpu': cpu, 'wall': wall,
-                          'steps': steps}), flush=True)
+                          'steps': steps}), file=out, flush=True)
 
 
 if __name__ == '__main__':

@@ -116,3 +116,38 @@ class WbcConfig:
                              f'{self.torque_limits!r}')
         if not 0 <= self.foot_fmin < self.foot_fmax or not 0 <= self.hand_fmin < self.hand_fmax:
             raise ValueError('force bounds must satisfy 0 <= fmin < fmax')
+        check_qp_settings(self.backend, self.qp_settings)
+
+
+PROXQP_SETTINGS = ('eps_abs', 'max_iter')     # what ProxqpSolver reads
+
+
+def check_qp_settings(backend: str, settings: Any) -> None:
+    """Raise ``ValueError`` on ``qp_settings`` that ``backend`` would refuse, before any episode runs.
+
+    OSQP's own check decides (the settings are tried on a one-variable problem); ProxQP takes two settings.
+    """
+    if not isinstance(settings, Mapping):
+        raise ValueError(f'controller parameter qp_settings must be a mapping, got {settings!r}')
+    for k, v in settings.items():
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ValueError(f'controller parameter qp_settings.{k} must be finite, got {v}')
+    if backend == 'proxqp':
+        unknown = sorted(set(settings) - set(PROXQP_SETTINGS))
+        if unknown:
+            raise ValueError(f'controller parameter qp_settings: ProxQP takes {list(PROXQP_SETTINGS)}, got {unknown}')
+        eps, it = settings.get('eps_abs', 1e-5), settings.get('max_iter', 1000)
+        if (isinstance(eps, bool) or not isinstance(eps, (int, float)) or eps <= 0
+                or isinstance(it, bool) or not isinstance(it, int) or it < 1):
+            raise ValueError(f'controller parameter qp_settings: ProxQP needs eps_abs > 0 and an integer max_iter '
+                             f'>= 1, got {dict(settings)}')
+    elif backend == 'osqp':
+        import numpy as np
+        import osqp
+        from osqp.interface import OSQPException
+        import scipy.sparse as sp
+        one = sp.csc_matrix(np.eye(1))
+        try:
+            osqp.OSQP().setup(one, np.zeros(1), one, -np.ones(1), np.ones(1), **dict({'verbose': False}, **settings))
+        except (OSQPException, TypeError, ValueError) as e:
+            raise ValueError(f'controller parameter qp_settings {dict(settings)}: OSQP refuses them ({e!r})') from None
