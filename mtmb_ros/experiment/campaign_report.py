@@ -68,10 +68,17 @@ def density(folders: Sequence[str], tasks: int, f_max: float) -> List[Optional[f
 
 
 def per_task(folders: Mapping[str, Sequence[str]], tasks: int, f_max: float) -> Dict[str, Any]:
-    """Return the per-task table: random search's density, mean solution cells per algorithm, MTMB / random."""
-    found = {a: np.mean([[len(c) for _, c in sorted(solution_cells(f, tasks, f_max).items())] for f in fs], axis=0)
-             for a, fs in folders.items()}
-    out: Dict[str, Any] = {'cells': {a: [float(v) for v in x] for a, x in found.items()}}
+    """Return the per-task table: random search's density, solution cells per algorithm, MTMB / random.
+
+    ``cells`` is the mean over an algorithm's runs, ``solved_by`` how many of its ``runs`` solved the task:
+    where the difference in tasks solved comes from.
+    """
+    counts = {a: np.array([[len(c) for _, c in sorted(solution_cells(f, tasks, f_max).items())] for f in fs])
+              for a, fs in folders.items()}
+    found = {a: c.mean(axis=0) for a, c in counts.items()}
+    out: Dict[str, Any] = {'cells': {a: [float(v) for v in x] for a, x in found.items()},
+                           'solved_by': {a: [int(v) for v in (c > 0).sum(axis=0)] for a, c in counts.items()},
+                           'runs': {a: len(fs) for a, fs in folders.items()}}
     if 'random' in folders:
         out['random_density'] = density(folders['random'], tasks, f_max)
     if 'random' in found and 'mtmb' in found:
@@ -130,14 +137,15 @@ def markdown(cmp: Mapping[str, Any]) -> List[str]:
     labels = list(pt['cells'])
     head = ['task', 'hands'] + (['random density'] if 'random_density' in pt else []) \
         + [f'cells {a}' for a in labels] + (['mtmb / random'] if 'mtmb_over_random' in pt else [])
-    lines += ['Per task: solution cells found (mean over replications).', '', '| ' + ' | '.join(head) + ' |',
+    lines += ['Per task: solution cells found (mean over replications; in brackets, the runs that solved the task '
+              'of the runs).', '', '| ' + ' | '.join(head) + ' |',
               '|' + ' --- |' * len(head)]
     for t in range(cmp['tasks']):
         row = [str(t), 'right' if t % 2 == 0 else 'both']
         if 'random_density' in pt:
             d = pt['random_density'][t]
             row.append('-' if d is None else f'{100 * d:.1f}%')
-        row += [f'{pt["cells"][a][t]:.1f}' for a in labels]
+        row += [f'{pt["cells"][a][t]:.1f} ({pt["solved_by"][a][t]}/{pt["runs"][a]})' for a in labels]
         if 'mtmb_over_random' in pt:
             q = pt['mtmb_over_random'][t]
             row.append('-' if q is None else f'{q:.2f}')

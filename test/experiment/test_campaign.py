@@ -112,6 +112,11 @@ def test_the_report_recounts_the_logs(ran, tmp_path_factory):
             for k, name in enumerate(row['folders']):
                 again = comparison.recount(log(tmp_path / rule / name), 6, 10.0)
                 assert again['tasks_solved_pct'] == pytest.approx(row['tasks_solved_pct'][k])
+            # Runs that solved each task: summed over the tasks, the tasks each run solved.
+            solved = [comparison.recount(log(tmp_path / rule / f), 6, 10.0)['tasks_solved_pct'] * 6 / 100
+                      for f in row['folders']]
+            assert sum(cmp['per_task']['solved_by'][label]) == pytest.approx(sum(solved))
+            assert cmp['per_task']['runs'][label] == len(row['folders'])
             assert sum(cmp['per_task']['cells'][label]) == pytest.approx(
                 sum(comparison.recount(log(tmp_path / rule / f), 6, 10.0)['solutions'] for f in row['folders'])
                 / len(row['folders']))
