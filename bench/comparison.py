@@ -43,8 +43,13 @@ def parse():
 
 
 def _initializer(stop_at):
-    """Make this pool process stop its experiments (resumable) at the first episode after ``stop_at`` (epoch s)."""
+    """Make this pool process die with the bench and stop its experiments at the first episode after ``stop_at``.
+
+    An orphaned worker would go on appending to an experiment's log while a resumed campaign writes it too.
+    """
     from mtmb_ros.experiment import campaign
+    from mtmb_ros.procs import die_with_parent
+    die_with_parent()
     campaign.STOP_AT = stop_at
 
 
