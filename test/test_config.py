@@ -160,3 +160,11 @@ def test_a_setting_added_at_its_neutral_value_keeps_the_cache_keys():
         assert cache_key(other) != cache_key(context)
         assert (Family('talos', None, {section: dict(needs, **{key: value})}).key()
                 != Family('talos', None, {section: needs} if needs else None).key())
+
+
+def test_qp_settings_each_backend_takes_are_accepted():
+    osqp = load_config(overrides={'controller': {'qp_settings': {'eps_rel': 1e-4, 'max_iter': 500, 'alpha': 1.8}}})
+    assert osqp.wbc.qp_settings == {'eps_rel': 1e-4, 'max_iter': 500, 'alpha': 1.8}
+    prox = load_config(overrides={'controller': {'backend': 'proxqp', 'qp_settings': {'eps_abs': 1e-6,
+                                                                                      'max_iter': 500}}})
+    assert prox.wbc.qp_settings == {'eps_abs': 1e-6, 'max_iter': 500}
