@@ -6,7 +6,7 @@ import os
 import subprocess
 import sys
 
-from proc_tools import alive, children
+from proc_tools import assert_workers_die_with
 import pytest
 from ros_session import test_env as ros_test_env
 
@@ -100,38 +100,11 @@ def test_a_new_folder_restores_training_and_grids_from_the_store(tmp_path):
 def test_a_killed_run_leaves_no_worker_behind(tmp_path):
     # An orphaned pool worker goes on with its training experiment (minutes here) and writes its log beside
     # the restarted run's: the workers must die with the benchmark, even SIGKILLed.
-    import glob
-    import signal
-    import time
     cmd = [sys.executable, SCRIPT, '--analytic', '--out', str(tmp_path / 'policy'), '--train-situations', '20',
            '--chunk', '10', '--evals-per-task', '1000', '--test-situations', '2', '--jobs', '2']
     run = subprocess.Popen(cmd, env=ros_test_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                            stdin=subprocess.DEVNULL)
-    workers = []
-    try:
-        deadline = time.monotonic() + 120
-        logs = str(tmp_path / 'policy' / 'train' / '*' / 'evaluations.jsonl')
-
-        def started():
-            found = glob.glob(logs)
-            return len(found) == 2 and all(os.path.getsize(p) for p in found)
-        while time.monotonic() < deadline and not started():
-            time.sleep(0.05)
-        workers = children(run.pid)
-        assert len(glob.glob(logs)) == 2 and run.poll() is None       # both workers are in their experiments
-        run.send_signal(signal.SIGKILL)
-        run.wait(10)
-        deadline = time.monotonic() + 5
-        while any(alive(w) for w in workers) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert workers and not any(alive(w) for w in workers)
-        sizes = [os.path.getsize(p) for p in glob.glob(logs)]
-        time.sleep(0.5)
-        assert [os.path.getsize(p) for p in glob.glob(logs)] == sizes      # nobody writes the logs any more
-    finally:
-        for pid in [run.pid] + workers:
-            if alive(pid):
-                os.kill(pid, signal.SIGKILL)
+    assert_workers_die_with(run, str(tmp_path / 'policy' / 'train' / '*' / 'evaluations.jsonl'))
 
 
 def test_the_paired_comparison_counts_the_situations_one_contact_saves_alone():
