@@ -17,6 +17,11 @@ simulation:
   self_contacts: false     # robot bodies collide with each other (false: they pass through, as in DART for
                            # D-Reflex, which never enables DART's self-collision check; robot_meshes still
                            # detects them, with no force)
+  noslip_iterations: 0     # MuJoCo's noslip post-solver iterations: > 0 stops held contacts from creeping (its
+                           # soft friction lets a loaded contact slide slowly; DART's does not); 0: MuJoCo's
+                           # default. bench/stability_rerun.py, doc/fidelity.md
+  cone: pyramidal          # friction cones: pyramidal (MuJoCo's default) or elliptic
+  impratio: 1.0            # friction-to-normal impedance ratio (> 1: stiffer friction, less creep; elliptic cones)
 
 controller:
   backend: osqp            # osqp (default) or proxqp

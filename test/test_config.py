@@ -147,7 +147,10 @@ def test_a_setting_added_at_its_neutral_value_keeps_the_cache_keys():
               ('controller', 'hand_patch'): ({}, 0.1),
               ('controller', 'hand_reflex_rpy'): (rigid_reflex, [-1.57, 0.0, 0.0]),
               ('controller', 'qp_scaling'): ({'qp_scaling': 'every_step'}, 'cold_start'),
-              ('controller', 'qp_iteration_cap'): ({'qp_iteration_cap': 0}, 400)}
+              ('controller', 'qp_iteration_cap'): ({'qp_iteration_cap': 0}, 400),
+              ('simulation', 'noslip_iterations'): ({}, 10),
+              ('simulation', 'cone'): ({}, 'elliptic'),
+              ('simulation', 'impratio'): ({}, 10.0)}
     assert sorted(others) == sorted(c.NEUTRAL)
     for (section, key), neutral in c.NEUTRAL.items():
         base = c.load_config(overrides={section: {key: neutral}})     # the setting at its neutral value

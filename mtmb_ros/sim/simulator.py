@@ -73,6 +73,11 @@ class SimConfig:
     lock_solref: Tuple[float, float] = (0.004, 1.0)
     height_gap: float = 0.4
     self_contacts: bool = False            # robot bodies collide with each other (False: D-Reflex's DART)
+    # MuJoCo's soft friction lets a loaded contact creep (a saved robot's hands slide down the wall): the noslip
+    # pass or stiffer friction (impratio, elliptic cones) stop it. Defaults: MuJoCo's.
+    noslip_iterations: int = 0
+    cone: str = 'pyramidal'
+    impratio: float = 1.0
 
     @classmethod
     def from_dict(cls, d: Optional[Mapping[str, Any]]) -> 'SimConfig':
@@ -92,6 +97,10 @@ class SimConfig:
             raise ValueError('kp > 0, kv >= 0 and height_gap > 0 are required')
         if not isinstance(self.self_contacts, bool):
             raise ValueError(f'simulation.self_contacts must be true or false, got {self.self_contacts!r}')
+        for name, ok in (('noslip_iterations', 0 <= self.noslip_iterations <= 1000), ('impratio', 1 <= self.impratio
+                         <= 1000), ('cone', self.cone in ('pyramidal', 'elliptic'))):
+            if not ok:
+                raise ValueError(f'simulation.{name} out of range: {getattr(self, name)!r} (config/default.yaml)')
 
     @property
     def substeps(self) -> int:
@@ -120,6 +129,9 @@ def compiled_model(cfg: SimConfig, fault_set: Optional[faults_mod.FaultSet] = No
         faults_mod.apply_to_spec(spec, fault_set, lock_solref=cfg.lock_solref)
         spec.option.timestep = cfg.timestep
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        spec.option.noslip_iterations = cfg.noslip_iterations
+        spec.option.cone = getattr(mujoco.mjtCone, f'mjCONE_{cfg.cone.upper()}')
+        spec.option.impratio = cfg.impratio
         _MODEL_CACHE[key] = spec.compile()
     return _MODEL_CACHE[key]
 

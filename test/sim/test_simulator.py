@@ -160,3 +160,23 @@ def test_skipping_far_wall_pairs_changes_nothing():
     assert np.array_equal(Simulator(SimConfig())._robot_geoms, sim._robot_geoms)
     sim.load(sim.state())                # a load checks every pair again
     assert (sim.model.geom_contype[sim._robot_geoms] == step_checks.ROBOT_BITS[0]).all()
+
+
+def test_friction_options_reach_the_compiled_model():
+    import mujoco
+    m = simmod.compiled_model(SimConfig(noslip_iterations=10, cone='elliptic', impratio=10.0))
+    assert (m.opt.noslip_iterations, m.opt.cone, m.opt.impratio) == (10, mujoco.mjtCone.mjCONE_ELLIPTIC, 10.0)
+    m = simmod.compiled_model(SimConfig())      # MuJoCo's own defaults
+    assert (m.opt.noslip_iterations, m.opt.cone, m.opt.impratio) == (0, mujoco.mjtCone.mjCONE_PYRAMIDAL, 1.0)
+
+
+def test_friction_options_out_of_range_are_refused_by_name():
+    from mtmb_ros.config import load_config
+    for bad, name in (({'noslip_iterations': -1}, 'noslip_iterations'), ({'cone': 'round'}, 'cone'),
+                      ({'impratio': 0.5}, 'impratio'), ({'noslip_iterations': 2.5}, 'noslip_iterations')):
+        try:
+            load_config(overrides={'simulation': bad})
+        except ValueError as e:
+            assert name in str(e)
+        else:
+            raise AssertionError(f'{bad} was accepted')
