@@ -182,12 +182,12 @@ class OsqpSolver(QPSolver):
         per call in argument checks and derivative bookkeeping that this controller never uses.
         """
         s = self._prob._solver
-        s.update_data_vec(q=self._g, l=self._lb, u=self._ub)
+        s.update_data_vec(self._g, self._lb, self._ub)                 # (q, l, u)
         if self.constant_P or np.array_equal(self._Px, self._Px_set):
-            s.update_data_mat(P_x=None, P_i=None, A_x=self._Ax, A_i=None)
+            s.update_data_mat(None, None, self._Ax, None)              # (P_x, P_i, A_x, A_i)
         else:
             self._Px_set[:] = self._Px
-            s.update_data_mat(P_x=self._Px, P_i=None, A_x=self._Ax, A_i=None)
+            s.update_data_mat(self._Px, None, self._Ax, None)
 
     def _run(self) -> Tuple[int, np.ndarray]:
         """Solve; return the status and the (unscaled) solution, in a buffer of this solver's."""

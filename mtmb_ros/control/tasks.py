@@ -3,8 +3,8 @@
 A task is built once on views of :class:`~mtmb_ros.control.layout.QPArrays` (its rows of A, lb and ub, its
 columns of the contact Jacobian, its rows of the weighted task Jacobians and references) and its ``update(q, v)``
 fills them at every control step from the model's data, which the controller has already brought to the
-step's state (all terms, frame placements, and a zero-acceleration pass whose classical accelerations are the
-drifts ``dJ v``). Task costs are ``1/2 |w (J dv - a)|^2`` with ``a = -kp e - kd de + a_ref - dJ v``; each task
+step's state (all terms, at zero joint acceleration, so that the classical accelerations are the drifts
+``dJ v``, and frame placements). Task costs are ``1/2 |w (J dv - a)|^2`` with ``a = -kp e - kd de + a_ref - dJ v``; each task
 writes ``w J`` and ``w a``. An update fetches Pinocchio's arrays (a frame's pose, Jacobian and drift; the frame's
 velocity is ``J v``) and hands them with its views to one compiled function of :mod:`.kernels`.
 """
@@ -254,7 +254,7 @@ class ComTask:
 
     def __init__(self, pin: Any, model: Any, data: Any, qp: QPArrays, cfg: WbcConfig) -> None:
         self._data = data
-        # Its velocity and drift from the zero-acceleration pass (no second kinematics pass).
+        # Its velocity and drift from computeAllTerms' zero-acceleration pass (no second kinematics pass).
         self._com = partial(pin.centerOfMass, model, data, pin.KinematicLevel.ACCELERATION, False)
         self.axes, self._w = com_weights(cfg)
         tr = qp.task_rows['com']
@@ -295,8 +295,8 @@ class MomentumTask:
     """Angular momentum about the CoM damped toward zero (TSID TaskMEquality: dL = -kp L), x and y only.
 
     It reads the model's data: the centroidal map ``Ag`` of the step's ``computeAllTerms``, and the momentum
-    ``h = Ag v`` and its drift ``dAg v`` of the zero-acceleration pass, which the controller makes with
-    ``computeCentroidalMomentumTimeVariation`` when this task is on.
+    ``h = Ag v`` and its drift ``dAg v``, which the controller derives from that pass's accelerations with
+    ``computeCentroidalMomentumTimeVariation(model, data)`` when this task is on.
     """
 
     def __init__(self, data: Any, qp: QPArrays, cfg: WbcConfig) -> None:

@@ -96,7 +96,6 @@ class WholeBodyController:
         self.posture = PostureTask(qp, posture_w, c)
         self.blocks: List[Block] = [*self.feet, *self.hands, self.dynamics, self.limits, self.com, self.torso,
                                     *([self.momentum] if self.momentum else []), self.posture]
-        self._zero_a = np.zeros(self.nv)
         # Constant part of the cost: posture and dv regularisation, force regularisation (diagonal).
         self._P_diag = np.concatenate([np.zeros(6), posture_w, np.full(self.nf, c.force_reg),
                                        np.ones(self.nx - self.nv - self.nf)])
@@ -333,12 +332,10 @@ class WholeBodyController:
             tp0 = perf_counter()
         pin.computeAllTerms(model, data, q, v)
         pin.updateFramePlacements(model, data)
-        # Drifts (dJ v) from a zero-acceleration pass; with the momentum task, the pass that also gives its
-        # drift dAg v (the same kinematics, and the centroidal momentum's rate at zero acceleration).
+        # computeAllTerms' pass runs at zero joint acceleration: its accelerations are the drifts (dJ v), bit for
+        # bit those of forwardKinematics(q, v, 0), and the momentum task's drift dAg v follows from them.
         if self.momentum is not None:
-            pin.computeCentroidalMomentumTimeVariation(model, data, q, v, self._zero_a)
-        else:
-            pin.forwardKinematics(model, data, q, v, self._zero_a)
+            pin.computeCentroidalMomentumTimeVariation(model, data)
         if prof:
             tp1 = perf_counter()
             self.timing[0] += tp1 - tp0

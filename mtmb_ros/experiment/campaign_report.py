@@ -83,7 +83,49 @@ def per_task(folders: Mapping[str, Sequence[str]], tasks: int, f_max: float) -> 
         out['random_density'] = density(folders['random'], tasks, f_max)
     if 'random' in found and 'mtmb' in found:
         out['mtmb_over_random'] = [float(m / r) if r else None for m, r in zip(found['mtmb'], found['random'])]
+    out['by_hands'] = by_hands(counts)
     return out
+
+
+HAND_SETS = ('right', 'both')        # task t uses the right hand for even t, both hands for odd t (make_tasks)
+
+
+def by_hands(counts: Mapping[str, np.ndarray], reference: str = 'mtmb') -> Dict[str, Any]:
+    """Both metrics on each hand set's tasks alone: per algorithm, described over runs, and MTMB's p.
+
+    ``counts[a]`` is runs x tasks (solution cells). Per run: the % of the hand set's tasks solved, and its
+    solutions per solved task (None when it solved none); ``tests``: two-sided Mann-Whitney of ``reference``
+    against each other algorithm.
+    """
+    out: Dict[str, Any] = {}
+    for k, hands in enumerate(HAND_SETS):
+        values = {}
+        for a, c in counts.items():
+            sub = c[:, k::len(HAND_SETS)]
+            solved = sub > 0
+            values[a] = {'tasks_solved_pct': [100.0 * float(s.mean()) for s in solved],
+                         'solutions_per_solved_task': [float(r[s].sum() / s.sum()) if s.any() else None
+                                                       for r, s in zip(sub, solved)]}
+        out[hands] = {'tasks': int(counts[next(iter(counts))][:, k::len(HAND_SETS)].shape[1]),
+                      'statistics': {a: {m: comparison.describe(v[m]) for m in comparison.METRICS}
+                                     for a, v in values.items()},
+                      'tests': {m: {a: comparison.mann_whitney(values[reference][m], v[m]) for a, v in values.items()
+                                    if a != reference} for m in comparison.METRICS} if reference in values else {}}
+    return out
+
+
+def hands_table(bh: Mapping[str, Any], reference: str = 'mtmb') -> List[str]:
+    """Return the Markdown table of :func:`by_hands`: per hand set and algorithm, both metrics and MTMB's p."""
+    lines = ['| hands | algorithm | % of its tasks solved | p | solutions per solved task | p |',
+             '| --- | --- | --- | --- | --- | --- |']
+    for hands, part in bh.items():
+        for a, st in part['statistics'].items():
+            tests = [part['tests'].get(m, {}).get(a) for m in comparison.METRICS]
+            p = ['' if a == reference else comparison.p_text(t) for t in tests]
+            lines.append(f'| {hands} ({part["tasks"]} tasks) | {comparison.NAMES.get(a, a)} | '
+                         f'{comparison.cell_text(st["tasks_solved_pct"], 1)} | {p[0]} | '
+                         f'{comparison.cell_text(st["solutions_per_solved_task"], 2)} | {p[1]} |')
+    return lines
 
 
 def rule_report(out: str, rule: str, folders: Mapping[str, Sequence[str]], camp: Mapping[str, Any]
@@ -134,6 +176,10 @@ def markdown(cmp: Mapping[str, Any]) -> List[str]:
     lines += [comparison.conclusion(cmp), '']
     lines += campaign_stability.describe(cmp.get('stability'))
     pt = cmp['per_task']
+    if 'by_hands' in pt:
+        lines += ['The same metrics on each hand set\'s tasks alone (per run; p: two-sided Mann-Whitney of '
+                  f'{comparison.NAMES.get(ref, ref)} against each baseline):', '',
+                  *hands_table(pt['by_hands'], ref), '']
     labels = list(pt['cells'])
     head = ['task', 'hands'] + (['random density'] if 'random_density' in pt else []) \
         + [f'cells {a}' for a in labels] + (['mtmb / random'] if 'mtmb_over_random' in pt else [])

@@ -116,14 +116,16 @@ def _fmt(x: Optional[float], digits: int) -> str:
     return '-' if x is None else f'{x:.{digits}f}'
 
 
-def _cell(st: Mapping[str, Any], digits: int) -> str:
+def cell_text(st: Mapping[str, Any], digits: int) -> str:
+    """Return a described metric as 'mean +- std; median [25%, 75%]' ('-' with no values)."""
     if not st['n']:
         return '-'
     return (f'{_fmt(st["mean"], digits)} +- {_fmt(st["std"], digits)}; {_fmt(st["median"], digits)} '
             f'[{_fmt(st["q25"], digits)}, {_fmt(st["q75"], digits)}]')
 
 
-def _p(test: Optional[Mapping[str, Any]]) -> str:
+def p_text(test: Optional[Mapping[str, Any]]) -> str:
+    """Return a test's p-value to 3 significant digits ('-' when undefined)."""
     if not test or test['p'] is None:
         return '-'
     return f'{test["p"]:.3g}'
@@ -139,12 +141,12 @@ def table(cmp: Mapping[str, Any]) -> List[str]:
         st = row['statistics']
         p = PAPER.get(a)
         paper = f'{p[0]:.1f} +- {p[1]:.1f} | {p[2]:.1f} +- {p[3]:.1f}' if p else '- | -'
-        sol = _cell(st['solutions_per_solved_task'], 2)
+        sol = cell_text(st['solutions_per_solved_task'], 2)
         if st['solutions_per_solved_task']['n'] < len(row['folders']):
             sol += f' ({st["solutions_per_solved_task"]["n"]} runs with a solved task)'
-        lines.append(f'| {NAMES.get(a, a)} | {len(row["folders"])} | {_cell(st["tasks_solved_pct"], 1)} | '
-                     f'{"" if a == ref else _p(cmp["tests"]["tasks_solved_pct"].get(a))} | {sol} | '
-                     f'{"" if a == ref else _p(cmp["tests"]["solutions_per_solved_task"].get(a))} | {paper} |')
+        lines.append(f'| {NAMES.get(a, a)} | {len(row["folders"])} | {cell_text(st["tasks_solved_pct"], 1)} | '
+                     f'{"" if a == ref else p_text(cmp["tests"]["tasks_solved_pct"].get(a))} | {sol} | '
+                     f'{"" if a == ref else p_text(cmp["tests"]["solutions_per_solved_task"].get(a))} | {paper} |')
     return lines
 
 

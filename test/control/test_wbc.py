@@ -275,3 +275,18 @@ def test_a_reflex_contact_turns_the_hand_to_d_reflex_world_orientation():
 def test_a_bad_reflex_orientation_is_a_clear_error(cfg, match):
     with pytest.raises(ValueError, match=match):
         load_config(overrides={'controller': cfg})
+
+
+def test_the_drifts_the_tasks_read_are_those_of_a_zero_acceleration_pass(ev):
+    # The build makes no kinematics pass of its own at zero acceleration: computeAllTerms' accelerations are
+    # the drifts and the momentum's rate derives from them; both equal the explicit pass's bit for bit.
+    import pinocchio as pin
+    ctl = ev.ctl
+    rng = np.random.default_rng(3)
+    ctl.reset(ev.q_start, rng.normal(scale=0.5, size=ctl.nv))
+    ctl._build()
+    ref = ctl.model.createData()
+    pin.computeCentroidalMomentumTimeVariation(ctl.model, ref, ctl.q, ctl.v, np.zeros(ctl.nv))
+    assert all(np.array_equal(ctl.data.a[j].vector, ref.a[j].vector) for j in range(ctl.model.njoints))
+    assert np.array_equal(ctl.data.dhg.vector, ref.dhg.vector) and np.array_equal(ctl.data.hg.vector, ref.hg.vector)
+    assert np.abs(ctl.data.dhg.vector).max() > 0.0       # a moving robot: the drifts are not trivially zero

@@ -3,6 +3,7 @@
 import json
 import os
 
+import numpy as np
 import pytest
 
 from mtmb_ros.config import raw_config
@@ -121,9 +122,32 @@ def test_the_report_recounts_the_logs(ran, tmp_path_factory):
                 sum(comparison.recount(log(tmp_path / rule / f), 6, 10.0)['solutions'] for f in row['folders'])
                 / len(row['folders']))
         assert set(cmp['effect_sizes']['tasks_solved_pct']) == {'random', 'grid', 'grid_paper', 'taskwise'}
+        # The hand sets' halves add up to the whole: 3 right-hand and 3 both-hands tasks.
+        bh = cmp['per_task']['by_hands']
+        for label, row in cmp['algorithms'].items():
+            halves = [bh[h]['statistics'][label]['tasks_solved_pct']['mean'] * bh[h]['tasks']
+                      for h in ('right', 'both')]
+            assert sum(halves) / 6 == pytest.approx(np.mean(row['tasks_solved_pct']))
+        assert set(bh['both']['tests']['tasks_solved_pct']) == {'random', 'grid', 'grid_paper', 'taskwise'}
         for name in (f'comparison-{rule}.json', f'comparison-{rule}.md', f'comparison-{rule}.png',
                      f'density-{rule}.png', f'{rule}/mtmb-r1/evaluations.jsonl.gz', campaign.CAMPAIGN):
             assert os.path.isfile(pub / name), name
+
+
+def test_by_hands_splits_the_metrics_by_the_tasks_hand_set():
+    # Two runs of two algorithms on 4 tasks (right, both, right, both): solution cells per run and task.
+    counts = {'mtmb': np.array([[2, 4, 0, 2], [1, 6, 0, 0]]), 'random': np.array([[0, 1, 0, 0], [3, 0, 1, 0]])}
+    bh = campaign_report.by_hands(counts)
+    assert bh['right']['tasks'] == bh['both']['tasks'] == 2
+    st = bh['right']['statistics']
+    assert st['mtmb']['tasks_solved_pct']['mean'] == st['random']['tasks_solved_pct']['mean'] == 50.0
+    assert st['mtmb']['solutions_per_solved_task']['mean'] == 1.5         # (2 / 1 + 1 / 1) / 2
+    assert st['random']['solutions_per_solved_task'] == comparison.describe([2.0])   # run 1 solved none
+    both = bh['both']['statistics']
+    assert both['mtmb']['tasks_solved_pct']['mean'] == 75.0 and both['mtmb']['solutions_per_solved_task']['mean'] == 4.5
+    assert both['random']['solutions_per_solved_task']['n'] == 1      # its second run solved no both-hands task
+    assert bh['both']['tests']['tasks_solved_pct']['random']['n'] == [2, 2]
+    assert campaign_report.hands_table(bh)[2].startswith('| right (2 tasks) | MTMB-MAP-Elites | 50.0 +- 0.0')
 
 
 def test_cliffs_delta():
