@@ -5,8 +5,9 @@ columns of the contact Jacobian, its rows of the weighted task Jacobians and ref
 fills them at every control step from the model's data, which the controller has already brought to the
 step's state (all terms, at zero joint acceleration, so that the classical accelerations are the drifts
 ``dJ v``, and frame placements). Task costs are ``1/2 |w (J dv - a)|^2`` with ``a = -kp e - kd de + a_ref -
-dJ v``; each task writes ``w J`` and ``w a``. An update fetches Pinocchio's arrays (a frame's pose, Jacobian and drift; the frame's
-velocity is ``J v``) and hands them with its views to one compiled function of :mod:`.kernels`.
+dJ v``; each task writes ``w J`` and ``w a``. An update fetches Pinocchio's arrays (a frame's pose, Jacobian
+and drift; the frame's velocity is ``J v``) and hands them with its views to one compiled function of
+:mod:`.kernels`.
 """
 
 from functools import lru_cache, partial
