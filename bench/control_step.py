@@ -6,12 +6,15 @@ to the wall), split into Pinocchio (model update), QP build, QP solve and physic
 of an episode (contacts, the controller model's spheres, the height gap; included in the step; the sphere check
 and the robot-mesh detection pass are also timed alone), and the loop around them (what is left of the step);
 the physics-only loop (same model, time step and substeps, no controller); their ratio; and the real-time
-factor (simulated time / wall time). One JSON line per backend.
+factor (simulated time / wall time). One JSON line per backend. The ratio is the median over repeats of each
+repeat's controlled block against the same repeat's physics-only block (run right after the OSQP block;
+``ratio_of_medians`` divides the medians instead): the shared machine's speed drifts by tens of percent over
+seconds.
 The physics-only loop replays the servo targets that the controller sent in the same block (so the robot
 makes the same motion and the same contacts: the ratio is the controller's cost on top of the same physics);
 the table also shows the loop with the targets held at the fault-time pose (a robot standing still, cheaper
 to simulate), and the ratio to it.
-Usage: python bench/control_step.py [--steps 1000] [--repeats 5] [--situation 2] [--seed 0]
+Usage: python bench/control_step.py [--steps 1000] [--repeats 15] [--situation 2] [--seed 0]
 """
 
 import argparse
@@ -110,7 +113,7 @@ def meshes_cost(ev, situation, targets):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--steps', type=int, default=1000)
-    ap.add_argument('--repeats', type=int, default=5)
+    ap.add_argument('--repeats', type=int, default=15)
     ap.add_argument('--situation', type=int, default=2)
     ap.add_argument('--seed', type=int, default=0)
     args = ap.parse_args(argv)
@@ -127,9 +130,12 @@ def main(argv=None):
             sim = ev.simulator(sit.faults)
             sim.set_wall(sit.wall)
             rows[b].append(controlled(ev, sim, sit, args.steps, target, targets if b == 'osqp' else None))
+            if b == 'osqp':           # the replay right after the block it replays (the ratio pairs them)
+                sim = evs['osqp'].simulator(sit.faults)
+                sim.set_wall(sit.wall)
+                phys.append(physics_replay(sim, sit.snapshot.robot, targets))
         sim = evs['osqp'].simulator(sit.faults)
         sim.set_wall(sit.wall)
-        phys.append(physics_replay(sim, sit.snapshot.robot, targets))
         held.append(physics_only(sim, sit.snapshot.robot, sit.snapshot.robot.q, args.steps))
         sph.append(spheres_cost(evs['osqp'], targets))
         mesh.append(meshes_cost(evs['osqp'], sit, targets))
@@ -155,11 +161,15 @@ def main(argv=None):
         med = np.median(np.array(r), axis=0) * 1e6
         us = float(med[0])
         loop = us - float(med[1:].sum())        # the step's own loop: outputs, targets, calls
+        # The machine's speed drifts over seconds: each repeat's controlled block against the same repeat's
+        # physics-only block (run right after the OSQP block), then the median of those ratios.
+        ratio = float(np.median([x[0] / y for x, y in zip(r, phys)]))
         print(f'{b:8s} {us:8.0f} {med[1]:9.0f} {med[2]:9.0f} {med[3]:8.0f} {med[4]:8.0f} {med[5]:6.0f} {loop:5.0f} '
-              f'{us / p_us:6.2f} {dt * 1e6 / us:6.1f}  (x{us / h_us:.2f} the held loop)')
+              f'{ratio:6.2f} {dt * 1e6 / us:6.1f}  (x{us / h_us:.2f} the held loop)')
         out.append({'bench': 'control_step', 'backend': b, 'config': variants[b], 'us_per_step': round(us, 1),
-                    'loop_us': round(loop, 1),
-                    'physics_us_per_step': round(p_us, 1), 'ratio': round(us / p_us, 2),
+                    'loop_us': round(loop, 1), 'repeats': args.repeats,
+                    'physics_us_per_step': round(p_us, 1), 'ratio': round(ratio, 2),
+                    'ratio_of_medians': round(us / p_us, 2),
                     'physics_held_us_per_step': round(h_us, 1), 'ratio_held': round(us / h_us, 2),
                     'realtime_factor': round(dt * 1e6 / us, 2), 'pinocchio_us': round(float(med[1]), 1),
                     'qp_build_us': round(float(med[2]), 1), 'solve_us': round(float(med[3]), 1),
