@@ -99,7 +99,7 @@ def by_hands(counts: Mapping[str, np.ndarray], reference: str = 'mtmb') -> Dict[
     """
     out: Dict[str, Any] = {}
     for k, hands in enumerate(HAND_SETS):
-        values = {}
+        values: Dict[str, Dict[str, List[Optional[float]]]] = {}
         for a, c in counts.items():
             sub = c[:, k::len(HAND_SETS)]
             solved = sub > 0
