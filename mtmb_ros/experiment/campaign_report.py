@@ -238,14 +238,16 @@ def started(out: str, camp: Mapping[str, Any]) -> List[str]:
 
 
 def publish_to(out: str, camp: Mapping[str, Any], target: str) -> None:
-    """Copy the reports, campaign.json, provenance.json and per started experiment its summary and gzipped log.
+    """Copy the reports, the stability re-runs, campaign.json, provenance.json and per started experiment its
+    summary and gzipped log.
 
     An unfinished experiment is published too (its ``summary.json`` says its state): the published folder is
     enough to resume the campaign elsewhere (:func:`restore`).
     """
     os.makedirs(target, exist_ok=True)
     for name in sorted(os.listdir(out)):
-        if name.startswith(('comparison-', 'density-')) or name in (campaign.CAMPAIGN, campaign.PROVENANCE):
+        if name.startswith(('comparison-', 'density-', 'stability-')) or name in (campaign.CAMPAIGN,
+                                                                                   campaign.PROVENANCE):
             shutil.copyfile(os.path.join(out, name), os.path.join(target, name))
     for f in started(out, camp):
         dst = os.path.join(target, os.path.relpath(f, out))
@@ -258,13 +260,15 @@ def publish_to(out: str, camp: Mapping[str, Any], target: str) -> None:
 
 
 def restore(source: str, out: str) -> List[str]:
-    """Recreate a campaign in ``out`` from a published folder: campaign.json, provenance and the logs.
+    """Recreate a campaign in ``out`` from a published folder: campaign.json, provenance, the logs and the
+    stability re-runs (a resumed check runs only the missing ones).
 
     Only what ``out`` does not hold is written (a local log is never replaced); each experiment then replays
     its log when the campaign runs. Returns the experiment folders restored.
     """
     os.makedirs(out, exist_ok=True)
-    for name in (campaign.CAMPAIGN, campaign.PROVENANCE):
+    stability = [n for n in sorted(os.listdir(source)) if n.startswith('stability-') and n.endswith('.json')]
+    for name in (campaign.CAMPAIGN, campaign.PROVENANCE, *stability):
         if os.path.exists(os.path.join(source, name)) and not os.path.exists(os.path.join(out, name)):
             shutil.copyfile(os.path.join(source, name), os.path.join(out, name))
     restored = []

@@ -198,6 +198,12 @@ def test_the_stability_check_samples_reruns_once_and_resumes(ran, tmp_path):
     assert calls == []                 # resumed: nothing runs again
     assert stab.load(str(tmp_path), 'none')['by_label'] == out['none']['by_label']
     assert stab.describe(stab.load(str(tmp_path), 'none'))[2].startswith('| algorithm |')
+    # Published and restored with the campaign: a resumed check elsewhere runs nothing again either.
+    campaign_report.publish_to(str(tmp_path), camp, str(tmp_path / 'pub'))
+    assert os.path.isfile(tmp_path / 'pub' / 'stability-none.json')
+    campaign_report.restore(str(tmp_path / 'pub'), str(tmp_path / 'again'))
+    stab.check(str(tmp_path / 'again'), camp, done, fake_imap)
+    assert calls == []
 
 
 def test_a_rerun_is_the_episode_with_the_longer_timeout(tmp_path):
