@@ -238,16 +238,17 @@ def started(out: str, camp: Mapping[str, Any]) -> List[str]:
 
 
 def publish_to(out: str, camp: Mapping[str, Any], target: str) -> None:
-    """Copy the reports, the stability re-runs, campaign.json, provenance.json and per started experiment its
-    summary and gzipped log.
+    """Copy the reports, stability re-runs, campaign.json, provenance.json, each started experiment's logs.
+
+    Per started experiment: its summary and its gzipped log.
 
     An unfinished experiment is published too (its ``summary.json`` says its state): the published folder is
     enough to resume the campaign elsewhere (:func:`restore`).
     """
     os.makedirs(target, exist_ok=True)
     for name in sorted(os.listdir(out)):
-        if name.startswith(('comparison-', 'density-', 'stability-')) or name in (campaign.CAMPAIGN,
-                                                                                   campaign.PROVENANCE):
+        kept = name.startswith(('comparison-', 'density-', 'stability-'))
+        if kept or name in (campaign.CAMPAIGN, campaign.PROVENANCE):
             shutil.copyfile(os.path.join(out, name), os.path.join(target, name))
     for f in started(out, camp):
         dst = os.path.join(target, os.path.relpath(f, out))
@@ -260,8 +261,9 @@ def publish_to(out: str, camp: Mapping[str, Any], target: str) -> None:
 
 
 def restore(source: str, out: str) -> List[str]:
-    """Recreate a campaign in ``out`` from a published folder: campaign.json, provenance, the logs and the
-    stability re-runs (a resumed check runs only the missing ones).
+    """Recreate a campaign in ``out`` from a published folder: campaign.json, provenance, logs, stability re-runs.
+
+    The stability re-runs come back too, so that a resumed check runs only the missing ones.
 
     Only what ``out`` does not hold is written (a local log is never replaced); each experiment then replays
     its log when the campaign runs. Returns the experiment folders restored.
