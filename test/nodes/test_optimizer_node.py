@@ -135,6 +135,15 @@ def rows(folder):
         return [json.loads(line) for line in f]
 
 
+def complete_rows(folder):
+    """The log's complete lines while the optimizer may be writing its last one (read only, never cut)."""
+    path = os.path.join(folder, 'evaluations.jsonl')
+    if not os.path.exists(path):
+        return []
+    with open(path) as f:
+        return [json.loads(line) for line in f.read().split('\n')[:-1]]
+
+
 def test_experiment_runs_over_both_workers_with_an_exact_budget(optimizer, ros_client, tmp_path):
     node, ex = ros_client
     progress = []
@@ -350,6 +359,12 @@ def test_the_status_counts_the_workers_as_they_come_and_go(analytic_workers, ros
         late = start_node_process('mtmb_ros.nodes.analytic_worker', '/late', '-p', 'delay:=0.003')
         wait_for_node('/late/analytic_worker', proc=late)
         wait_message('running on 3 worker(s)')
+        # Counted is not yet used: stop it once an episode of its own is in the log (else the race is lost on
+        # a loaded machine, the worker stopped before its first result).
+        end = time.monotonic() + 60.0
+        while '/late' not in {x['worker'] for x in complete_rows(r.results_dir)}:
+            assert time.monotonic() < end, 'no episode of the late worker in the log'
+            time.sleep(0.2)
         stop_process_group(late)
         wait_message('running on 2 worker(s)')
         assert call(ros_client, StopExperiment, '/opt/stop_experiment').success
