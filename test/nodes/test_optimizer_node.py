@@ -136,7 +136,7 @@ def rows(folder):
 
 
 def complete_rows(folder):
-    """The log's complete lines while the optimizer may be writing its last one (read only, never cut)."""
+    """Return the log's complete lines while the optimizer may be writing its last one (read only)."""
     path = os.path.join(folder, 'evaluations.jsonl')
     if not os.path.exists(path):
         return []
