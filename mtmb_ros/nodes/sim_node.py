@@ -12,7 +12,8 @@ A controller that stays silent for ``step_timeout`` s, or leaves the graph, ends
 while no controller publishes on ``controller_command``, or while the only ones are those that went silent
 (a killed process stays on the graph until its DDS lease expires; one that answers again counts again).
 Monitoring: ``clock`` (rosgraph_msgs/Clock) and ``joint_states`` (sensor_msgs/JointState) every
-``monitor_every`` control periods (0: never); ``robot_description`` (std_msgs/String, transient local: the
+``monitor_every`` control periods (0: never; reliable, a history of 1000 so that a reader that falls behind loses
+nothing of an episode); ``robot_description`` (std_msgs/String, transient local: the
 URDF, for viewers); ``markers`` (visualization_msgs/MarkerArray, frame ``world``, stamped in simulated time:
 the robot's URDF visuals, the wall and the hand targets) at ``viewer_rate`` Hz of simulated time, at an
 episode's start and end and at a reset (0, the default: never; it then costs one comparison a step).
@@ -62,6 +63,10 @@ if TYPE_CHECKING:
 LOCKSTEP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Monitoring outruns real time by several times: a reliable reader that stalls for a moment (a loaded machine, a
+# recorder) is re-sent only what the writer still holds, so the writer holds a whole episode (10 s at
+# monitor_every 10 is 500 samples). KEEP_LAST never blocks the simulation.
+MONITOR_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 IDLE, WAITING, RUNNING = 'idle', 'waiting for the controller', 'running'
 NEVER = sys.maxsize         # the step of the next viewer frame when there is none
 
@@ -86,8 +91,8 @@ class SimNode(Node):
         self.pub_start = self.create_publisher(EpisodeStart, 'episode_start', LOCKSTEP_QOS)
         self.pub_step = self.create_publisher(SimStep, 'sim_step', LOCKSTEP_QOS)
         self.pub_result = self.create_publisher(EpisodeResult, 'episode_result', LOCKSTEP_QOS)
-        self.pub_clock = self.create_publisher(Clock, 'clock', 10)
-        self.pub_joints = self.create_publisher(JointState, 'joint_states', 10)
+        self.pub_clock = self.create_publisher(Clock, 'clock', MONITOR_QOS)
+        self.pub_joints = self.create_publisher(JointState, 'joint_states', MONITOR_QOS)
         # The URDF for viewers (latched, as robot_state_publisher does), with its package:// mesh URIs.
         self.pub_description = self.create_publisher(String, 'robot_description', DESCRIPTION_QOS)
         self.pub_description.publish(String(data=robot_description()))

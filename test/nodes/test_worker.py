@@ -1,10 +1,14 @@
 """Episodes over ROS: real sim_node + wbc_node, started and stopped here, on the test domain."""
 
+import signal
+import subprocess
+import sys
 import time
 
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from ros_session import start_node_process, stop_process_group, wait_for_node
+from ros_session import popen, start_node_process, stop_process_group, wait_for_node
+from ros_session import test_env as child_env
 from rosgraph_msgs.msg import Clock
 
 from mtmb_interfaces.msg import ContactTargets, ControllerCommand, EpisodeResult, SimStep
@@ -118,6 +122,60 @@ def test_clock_advances_in_lockstep_with_the_episode(composed_worker, ros_client
     assert all(b > a for a, b in zip(stamps, stamps[1:]))
     assert len(stamps) >= 0.9 * 300                 # 6 s after the fault / (10 x 2 ms)
     assert 9.9 <= stamps[-1] <= 10.0 + 1e-9         # the episode's last period is 10 s (r.fitness above)
+
+
+# A monitor in a process of its own: it says 'matched' once it sees the sim node's writer, then, given a number n
+# on stdin, waits (30 s at most) for n joint_states stamps and prints how many it has.
+MONITOR = """
+import sys, time, rclpy
+from sensor_msgs.msg import JointState
+rclpy.init()
+node = rclpy.create_node('stalling_monitor')
+got = set()
+sub = node.create_subscription(JointState, sys.argv[1], lambda m: got.add((m.header.stamp.sec, m.header.stamp.nanosec)), 1000)
+while sub.get_publisher_count() == 0:
+    rclpy.spin_once(node, timeout_sec=0.02)
+print('matched', flush=True)
+n = int(sys.stdin.readline())
+end = time.monotonic() + 30
+while len(got) < n and time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.02)
+print(len(got), flush=True)
+"""
+
+
+def test_a_monitor_that_stalls_through_its_first_episode_still_gets_every_joint_state(composed_worker, ros_client,
+                                                                                        local):
+    ns, _ = composed_worker
+    node, ex = ros_client
+    ev, s = local
+    samples = []
+    ev.evaluate(s, 'right', (0.0, 1.0), on_step=lambda side: samples.append(side.k) if side.k and side.k % 10 == 0
+                else None)
+    proc = popen([sys.executable, '-c', MONITOR, f'{ns}/joint_states'], env=child_env(), stdin=subprocess.PIPE,
+                 stdout=subprocess.PIPE, text=True)
+    try:
+        client = EpisodeClient(node, ns)
+        client.wait_ready(ex)
+        assert proc.stdout.readline().strip() == 'matched'
+        end = time.monotonic() + 2.0          # discovery's other half: the sim node's writer learns of the reader
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        # The monitor's process hears nothing while the sim node sends it its first samples (a loaded machine:
+        # what the CI's bag recorder met).
+        proc.send_signal(signal.SIGSTOP)
+        try:
+            r = client.run(ex, convert.situation_to_msg(s), RIGHT, (0.0, 1.0))
+        finally:
+            proc.send_signal(signal.SIGCONT)
+        proc.stdin.write(f'{len(samples)}\n')
+        proc.stdin.flush()
+        got = int(proc.stdout.readline())
+    finally:
+        stop_process_group(proc)
+    # Reliable monitoring holds a whole episode for a reader that fell behind: nothing is lost.
+    assert r.fitness == 10.0 and len(samples) > 100
+    assert got == len(samples)
 
 
 def test_bad_requests_get_errors_and_the_node_stays_up(composed_worker, ros_client, local):
