@@ -132,7 +132,8 @@ from sensor_msgs.msg import JointState
 rclpy.init()
 node = rclpy.create_node('stalling_monitor')
 got = set()
-sub = node.create_subscription(JointState, sys.argv[1], lambda m: got.add((m.header.stamp.sec, m.header.stamp.nanosec)), 1000)
+stamp = lambda m: (m.header.stamp.sec, m.header.stamp.nanosec)
+sub = node.create_subscription(JointState, sys.argv[1], lambda m: got.add(stamp(m)), 1000)
 while sub.get_publisher_count() == 0:
     rclpy.spin_once(node, timeout_sec=0.02)
 print('matched', flush=True)
@@ -144,8 +145,7 @@ print(len(got), flush=True)
 """
 
 
-def test_a_monitor_that_stalls_through_its_first_episode_still_gets_every_joint_state(composed_worker, ros_client,
-                                                                                        local):
+def test_a_monitor_stalled_through_its_first_episode_still_gets_every_joint_state(composed_worker, ros_client, local):
     ns, _ = composed_worker
     node, ex = ros_client
     ev, s = local
