@@ -94,6 +94,21 @@ def wait_for_node(full_name, timeout=15.0, proc=None):
             s.executor.spin_once(timeout_sec=0.05)
 
 
+def spin_until_quiet(ex, count, quiet=1.0, timeout=30.0):
+    """Spin ``ex`` until ``count()`` (messages taken so far) has not grown for ``quiet`` s, ``timeout`` at most.
+
+    One ``spin_once`` runs at most one callback: after a fast episode, an executor that a loaded machine left
+    behind still holds queued messages that a fixed number of spins would leave untaken.
+    """
+    end = time.monotonic() + timeout
+    last, since = count(), time.monotonic()
+    while time.monotonic() < end and time.monotonic() - since < quiet:
+        ex.spin_once(timeout_sec=0.02)
+        n = count()
+        if n != last:
+            last, since = n, time.monotonic()
+
+
 def run_mtmb(*args, timeout=30.0, env=None, check=None):
     """Run the real ``mtmb`` entry point (this venv's script) in a subprocess; return CompletedProcess."""
     exe = os.path.join(os.path.dirname(sys.executable), 'mtmb')

@@ -16,7 +16,7 @@ import pytest
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
-from ros_session import mtmb_inproc, popen, run_mtmb, stop_process_group
+from ros_session import mtmb_inproc, popen, run_mtmb, spin_until_quiet, stop_process_group
 from ros_session import test_env as child_env
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -124,8 +124,8 @@ def recorded(composed_worker, ros_client, local, tmp_path_factory):
         result = client.run(ex, convert.situation_to_msg(s), ContactTargets.HANDS_RIGHT, COMMAND)
         _spin_until(ex, lambda: rec.counts[TOPICS[2]] == 1 and len(seen[TOPICS[2]]) == 1, 30,
                     'the recorder did not get the episode result')
-        for _ in range(10):          # late monitoring samples, if any
-            ex.spin_once(timeout_sec=0.02)
+        # The monitoring samples still queued in this process (a loaded machine leaves its executor behind).
+        spin_until_quiet(ex, lambda: sum(rec.counts.values()) + sum(len(x) for x in seen.values()))
     finally:
         rec.close()
         writer.close()

@@ -7,7 +7,7 @@ import time
 
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from ros_session import popen, start_node_process, stop_process_group, wait_for_node
+from ros_session import popen, spin_until_quiet, start_node_process, stop_process_group, wait_for_node
 from ros_session import test_env as child_env
 from rosgraph_msgs.msg import Clock
 
@@ -84,8 +84,7 @@ def test_composed_lockstep_topics_stay_on_the_graph_and_echo_able(composed_worke
         # sees its publishers; it reads the subscriber counts again at each episode start.
         client.run(ex, convert.situation_to_msg(s), BOTH, cmd)
         ros = client.run(ex, convert.situation_to_msg(s), BOTH, cmd)
-        for _ in range(20):
-            ex.spin_once(timeout_sec=0.02)
+        spin_until_quiet(ex, lambda: len(steps) + len(commands))
     finally:
         for sub in subs:
             node.destroy_subscription(sub)
@@ -109,8 +108,7 @@ def test_clock_advances_in_lockstep_with_the_episode(composed_worker, ros_client
         while sub.get_publisher_count() == 0 and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.05)
         r = client.run(ex, convert.situation_to_msg(local[1]), RIGHT, (0.0, 1.0))
-        for _ in range(20):
-            ex.spin_once(timeout_sec=0.02)
+        spin_until_quiet(ex, lambda: len(stamps))
     finally:
         node.destroy_subscription(sub)
     assert r.fitness == 10.0
@@ -161,8 +159,7 @@ def test_a_monitor_stalled_through_its_first_episode_still_gets_every_joint_stat
         end = time.monotonic() + 2.0          # discovery's other half: the sim node's writer learns of the reader
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.05)
-        # The monitor's process hears nothing while the sim node sends it its first samples (a loaded machine:
-        # what the CI's bag recorder met).
+        # The monitor's process hears nothing while the sim node sends it its first samples (a loaded machine).
         proc.send_signal(signal.SIGSTOP)
         try:
             r = client.run(ex, convert.situation_to_msg(s), RIGHT, (0.0, 1.0))
