@@ -106,10 +106,8 @@ class FootContact:
         self._R = pose.rotation.copy()
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
-        J6, H = self._jac(), self._pose()
-        kernels.local_wrench_map(J6, H, self._G, self._JcT)
-        kernels.rigid_rows(J6, H, self._p, self._R, v, self._acc().vector, self.kp, self._kd, self._e, self._A,
-                           self._lb, self._ub)
+        kernels.foot_rows(self._jac(), self._pose(), self._G, self._JcT, self._p, self._R, v, self._acc().vector,
+                          self.kp, self._kd, self._e, self._A, self._lb, self._ub)
 
 
 class Hand:
@@ -198,13 +196,12 @@ class Hand:
         if self.rigid:
             self._update_rigid(J6, H, v, drift)
         else:
-            kernels.point_force_map(J6, self._R, self._JcT)
             if self.contact:
-                kernels.position_task(J6, H, self.contact_ref, v, self._zero3, self._zero3, drift, self.contact_kp,
-                                      self._contact_kd, self._w_contact, self._J, self._r)
+                kernels.point_hand_rows(J6, self._R, self._JcT, H, self.contact_ref, v, self._zero3, self._zero3,
+                                        drift, self.contact_kp, self._contact_kd, self._w_contact, self._J, self._r)
             else:
-                kernels.position_task(J6, H, self.ref, v, self.vref, self.aref, drift, self.kp, self._kd, self._w,
-                                      self._J, self._r)
+                kernels.point_hand_rows(J6, self._R, self._JcT, H, self.ref, v, self.vref, self.aref, drift, self.kp,
+                                        self._kd, self._w, self._J, self._r)
             if self.oriented:
                 self._update_orientation(J6, H, v, drift)
         if self.contact != self._rows_set:       # the force bounds change with the contact only

@@ -113,6 +113,7 @@ class WholeBodyController:
         self.q: np.ndarray = None  # type: ignore[assignment]  # None until reset(), which every use follows
         self.v = np.zeros(self.nv)
         self.dv = np.zeros(self.nv)
+        self._dt_x = np.zeros(self.nv)         # dt dv, then dt v: the integration's step, preallocated
         self.tau = np.zeros(self.n)
         self.solution = np.zeros(self.nx)     # the last step's QP solution (dv, contact forces, residuals)
 
@@ -385,8 +386,8 @@ class WholeBodyController:
         nv = self.nv
         self.solution[:] = x
         self.dv[:] = x[:nv]
-        self.v += c.dt * self.dv
-        self.q = pin.integrate(self.model, self.q, c.dt * self.v)
+        self.v += np.multiply(self.dv, c.dt, out=self._dt_x)
+        self.q = pin.integrate(self.model, self.q, np.multiply(self.v, c.dt, out=self._dt_x))
         return True
 
     def torques(self) -> np.ndarray:

@@ -82,6 +82,29 @@ def test_free_hand_rows_equal_the_position_formula(ctl):
         assert np.allclose(hand._JcT, J[:3].T @ hand._R, atol=1e-12)
 
 
+def test_the_one_call_foot_and_hand_kernels_equal_their_two_calls_bit_for_bit(ctl):
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    m, d, v = ctl.model, ctl.data, ctl.v
+    for foot in ctl.feet:
+        J, H = pin.getFrameJacobian(m, d, foot.frame, lwa), d.oMf[foot.frame].homogeneous
+        acc = pin.getFrameClassicalAcceleration(m, d, foot.frame, lwa).vector
+        one, two = [(np.empty_like(foot._JcT), np.empty(6), np.empty((6, J.shape[1])), np.empty(6), np.empty(6))
+                    for _ in range(2)]
+        kernels.foot_rows(J, H, foot._G, one[0], foot._p, foot._R, v, acc, foot.kp, foot._kd, *one[1:])
+        kernels.local_wrench_map(J, H, foot._G, two[0])
+        kernels.rigid_rows(J, H, foot._p, foot._R, v, acc, foot.kp, foot._kd, *two[1:])
+        assert all(np.array_equal(a, b) for a, b in zip(one, two))
+    for hand in ctl.hands:
+        J, H = pin.getFrameJacobian(m, d, hand.frame, lwa), d.oMf[hand.frame].homogeneous
+        acc = pin.getFrameClassicalAcceleration(m, d, hand.frame, lwa).vector
+        one, two = [(np.empty_like(hand._JcT), np.empty((3, J.shape[1])), np.empty(3)) for _ in range(2)]
+        args = (hand.ref, v, hand.vref, hand.aref, acc, hand.kp, hand._kd, hand._w)
+        kernels.point_hand_rows(J, hand._R, one[0], H, *args, one[1], one[2])
+        kernels.point_force_map(J, hand._R, two[0])
+        kernels.position_task(J, H, *args, two[1], two[2])
+        assert all(np.array_equal(a, b) for a, b in zip(one, two))
+
+
 def test_momentum_rows_equal_the_centroidal_map_formula(ctl):
     d2 = ctl.model.createData()
     pin.computeCentroidalMapTimeVariation(ctl.model, d2, ctl.q, ctl.v)
