@@ -123,7 +123,7 @@ def position_task(J6: np.ndarray, H: np.ndarray, ref: np.ndarray, v: np.ndarray,
 def foot_rows(J6: np.ndarray, H: np.ndarray, G: np.ndarray, JcT_out: np.ndarray, p_ref: np.ndarray,
               R_ref: np.ndarray, v: np.ndarray, drift: np.ndarray, kp: float, kd: float, e: np.ndarray,
               A_out: np.ndarray, lb_out: np.ndarray, ub_out: np.ndarray) -> None:
-    """A sole's step in one call: ``local_wrench_map`` then ``rigid_rows`` (a call costs more than their work)."""
+    """Write a sole's step in one call: ``local_wrench_map``, then ``rigid_rows`` (a call costs more than both)."""
     local_wrench_map(J6, H, G, JcT_out)
     rigid_rows(J6, H, p_ref, R_ref, v, drift, kp, kd, e, A_out, lb_out, ub_out)
 
@@ -132,7 +132,7 @@ def foot_rows(J6: np.ndarray, H: np.ndarray, G: np.ndarray, JcT_out: np.ndarray,
 def point_hand_rows(J6: np.ndarray, R: np.ndarray, JcT_out: np.ndarray, H: np.ndarray, ref: np.ndarray,
                     v: np.ndarray, vref: np.ndarray, aref: np.ndarray, drift: np.ndarray, kp: float, kd: float,
                     w: float, J_out: np.ndarray, r_out: np.ndarray) -> None:
-    """A point-contact hand's step in one call: ``point_force_map`` then ``position_task``."""
+    """Write a point-contact hand's step in one call: ``point_force_map``, then ``position_task``."""
     point_force_map(J6, R, JcT_out)
     position_task(J6, H, ref, v, vref, aref, drift, kp, kd, w, J_out, r_out)
 
