@@ -33,6 +33,8 @@ controller:
                            # iterate is the step's if nearly feasible (primal residual within 10x OSQP's
                            # tolerance), else the solve goes on to max_iter (4,000) and a cold retry;
                            # 0: no cap (config/reference-c98cd11.yaml). ProxQP ignores it. doc/benchmarks.md
+  qp_warm_start: extrapolate  # OSQP: a warm step starts from the line through the last two steps' solutions;
+                           # previous: from the last one (OSQP's own warm start, config/reference-c98cd11.yaml)
   com_weight: 1000.0
   com_kp: 30.0
   com_axes: [1.0, 1.0, 0.0]        # CoM task on x and y only

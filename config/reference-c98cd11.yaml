@@ -6,3 +6,4 @@
 controller:
   qp_scaling: every_step   # OSQP's own equilibration at every matrix update (today's default: cold_start)
   qp_iteration_cap: 0      # up to OSQP's max_iter (4,000) and a cold retry (today's default: 200)
+  qp_warm_start: previous  # OSQP's own warm start, from the last step's solution (today's default: extrapolate)

@@ -275,6 +275,7 @@ NEUTRAL: Dict[Tuple[str, str], Any] = {
     ('controller', 'hand_orientation_weight'): 0.0, ('controller', 'hand_contact_type'): 'point',
     ('controller', 'hand_patch'): 0.08, ('controller', 'hand_reflex_rpy'): None,
     ('controller', 'qp_scaling'): 'every_step', ('controller', 'qp_iteration_cap'): 0,
+    ('controller', 'qp_warm_start'): 'previous',
     ('simulation', 'noslip_iterations'): 0, ('simulation', 'cone'): 'pyramidal', ('simulation', 'impratio'): 1.0}
 
 

@@ -32,6 +32,7 @@ def test_torque_actuation_closes_the_loop():
     ({'controller': {'backend': 'proxqp', 'qp_settings': {'max_iter': 0}}}, 'ProxQP needs'),
     ({'controller': {'qp_iteration_cap': 2.5}}, 'qp_iteration_cap'),
     ({'controller': {'qp_iteration_cap': True}}, 'qp_iteration_cap'),
+    ({'controller': {'qp_warm_start': 'cold'}}, 'qp_warm_start'),
     ({'controller': {'no_such_key': 1}}, 'unknown controller'),
     ({'scenario': {'wall_distance': [1.0, 0.4]}}, 'wall_distance'),
     ({'scenario': 3}, 'mapping'),
@@ -148,6 +149,7 @@ def test_a_setting_added_at_its_neutral_value_keeps_the_cache_keys():
               ('controller', 'hand_reflex_rpy'): (rigid_reflex, [-1.57, 0.0, 0.0]),
               ('controller', 'qp_scaling'): ({'qp_scaling': 'every_step'}, 'cold_start'),
               ('controller', 'qp_iteration_cap'): ({'qp_iteration_cap': 0}, 400),
+              ('controller', 'qp_warm_start'): ({'qp_warm_start': 'previous'}, 'extrapolate'),
               ('simulation', 'noslip_iterations'): ({}, 10),
               ('simulation', 'cone'): ({}, 'elliptic'),
               ('simulation', 'impratio'): ({}, 10.0)}

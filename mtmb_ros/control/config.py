@@ -17,6 +17,7 @@ class WbcConfig:
     qp_settings: Dict[str, Any] = field(default_factory=dict)
     qp_scaling: str = 'cold_start'             # OSQP's equilibration: cold_start (ours) or every_step (its own)
     qp_iteration_cap: int = 200                # OSQP: stop there if nearly feasible (qp.py); 0: up to max_iter
+    qp_warm_start: str = 'extrapolate'         # OSQP: a warm step starts from the last two steps' line (qp.py)
     com_weight: float = 1000.0
     com_kp: float = 30.0
     com_axes: Tuple[float, float, float] = (1.0, 1.0, 0.0)     # xy only
@@ -90,6 +91,9 @@ class WbcConfig:
         if self.qp_scaling not in ('cold_start', 'every_step'):
             raise ValueError("controller parameter qp_scaling must be 'cold_start' or 'every_step', got "
                              f'{self.qp_scaling!r}')
+        if self.qp_warm_start not in ('extrapolate', 'previous'):
+            raise ValueError("controller parameter qp_warm_start must be 'extrapolate' or 'previous', got "
+                             f'{self.qp_warm_start!r}')
         cap = self.qp_iteration_cap
         if isinstance(cap, bool) or not isinstance(cap, int) or cap < 0:
             raise ValueError(f'controller parameter qp_iteration_cap must be an integer >= 0, got {cap!r}')

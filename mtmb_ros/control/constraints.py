@@ -33,7 +33,8 @@ class Dynamics:
     """
 
     def __init__(self, data: Any, qp: QPArrays, tau_max: np.ndarray, torque_rows: bool) -> None:
-        self._data, self._JcT, self.torque_rows = data, qp.JcT, torque_rows
+        self._JcT, self.torque_rows = qp.JcT, torque_rows
+        self._M, self._h = data.M, data.nle       # views into the data (made once: a property read costs 0.2 us)
         dv, f = qp.cols['dv'], qp.cols.span('foot_forces', 'hand_forces')
         r, t = qp.rows['dynamics'], qp.rows['torques']
         self._A, self._Af, self._lb, self._ub = qp.A[r, dv], qp.A[r, f], qp.lb[r], qp.ub[r]
@@ -43,7 +44,7 @@ class Dynamics:
         self._tril = np.tril_indices(nv, -1)
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
-        M, h = self._data.M, self._data.nle
+        M, h = self._M, self._h
         # CRBA fills the upper triangle only: the kernel reads the base rows' 6 x 6 block from it.
         kernels.dynamics_rows(M, h, self._JcT, self._A, self._Af, self._lb)
         self._ub[:] = self._lb

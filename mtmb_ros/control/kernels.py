@@ -2,9 +2,10 @@
 
 A control step runs a dozen tasks, each a few dozen flops on 3- to 6-vectors and rows of 38-column Jacobians;
 as numpy calls each costs about a microsecond of dispatch for nanoseconds of work. Here each task's whole update
-is one compiled function: the Python side only fetches Pinocchio's arrays and passes the task's views of the
-QP (see :mod:`.tasks`). The functions write their outputs in place (no Python object is made per call). Compiled code is
-cached next to this file (``cache=True``), so a process pays the compilation once per installation.
+is one compiled function, which also derives its frame's Jacobian and drift from the model's data (Pinocchio's
+getters cost a microsecond a frame): the Python side passes views of that data and of the QP (see :mod:`.tasks`).
+The functions write their outputs in place (no Python object is made per call). Compiled code is cached next to
+this file (``cache=True``), so a process pays the compilation once per installation.
 """
 
 import math
@@ -62,16 +63,55 @@ def _row_dot(J: np.ndarray, i: int, v: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def rigid_rows(J6: np.ndarray, H: np.ndarray, p_ref: np.ndarray, R_ref: np.ndarray, v: np.ndarray, drift: np.ndarray,
-               kp: float, kd: float, e: np.ndarray, A_out: np.ndarray, lb_out: np.ndarray, ub_out: np.ndarray) -> None:
+def frame_kinematics(Jw: np.ndarray, cols: np.ndarray, p: np.ndarray, Ri: np.ndarray, t: np.ndarray, vi: np.ndarray,
+                     ai: np.ndarray, J6: np.ndarray, drift: np.ndarray) -> None:
+    """Write a frame's Jacobian and classical acceleration (local world-aligned), as Pinocchio's getters would.
+
+    From the model's data after the step's kinematics: ``Jw`` the joints' Jacobians (world frame), ``cols``
+    the columns of the frame's support, ``p`` the frame's position, ``Ri``, ``vi``, ``ai`` its parent joint's
+    rotation, velocity and acceleration (joint frame), ``t`` the frame's offset in the joint. The Jacobian's
+    linear rows are taken at ``p`` (``v_O - p x w``), the drift is ``Ri (a + alpha x t) + w x v_p``.
+    """
+    J6[:] = 0.0
+    for c in range(cols.shape[0]):
+        k = cols[c]
+        w0, w1, w2 = Jw[3, k], Jw[4, k], Jw[5, k]
+        J6[0, k] = Jw[0, k] - (p[1] * w2 - p[2] * w1)
+        J6[1, k] = Jw[1, k] - (p[2] * w0 - p[0] * w2)
+        J6[2, k] = Jw[2, k] - (p[0] * w1 - p[1] * w0)
+        J6[3, k] = w0
+        J6[4, k] = w1
+        J6[5, k] = w2
+    v0 = vi[0] + (vi[4] * t[2] - vi[5] * t[1])          # the frame's velocity and acceleration in the joint's axes
+    v1 = vi[1] + (vi[5] * t[0] - vi[3] * t[2])
+    v2 = vi[2] + (vi[3] * t[1] - vi[4] * t[0])
+    a0 = ai[0] + (ai[4] * t[2] - ai[5] * t[1])
+    a1 = ai[1] + (ai[5] * t[0] - ai[3] * t[2])
+    a2 = ai[2] + (ai[3] * t[1] - ai[4] * t[0])
+    w = np.empty(3)
+    vp = np.empty(3)
+    for i in range(3):
+        vp[i] = Ri[i, 0] * v0 + Ri[i, 1] * v1 + Ri[i, 2] * v2
+        w[i] = Ri[i, 0] * vi[3] + Ri[i, 1] * vi[4] + Ri[i, 2] * vi[5]
+        drift[i] = Ri[i, 0] * a0 + Ri[i, 1] * a1 + Ri[i, 2] * a2
+        drift[3 + i] = Ri[i, 0] * ai[3] + Ri[i, 1] * ai[4] + Ri[i, 2] * ai[5]
+    drift[0] += w[1] * vp[2] - w[2] * vp[1]
+    drift[1] += w[2] * vp[0] - w[0] * vp[2]
+    drift[2] += w[0] * vp[1] - w[1] * vp[0]
+
+
+@njit(cache=True)
+def rigid_rows(J6: np.ndarray, p: np.ndarray, R: np.ndarray, p_ref: np.ndarray, R_ref: np.ndarray, v: np.ndarray,
+               drift: np.ndarray, kp: float, kd: float, e: np.ndarray, A_out: np.ndarray, lb_out: np.ndarray,
+               ub_out: np.ndarray) -> None:
     """Write a rigid 6-D contact's equality rows ``J dv = -kp e - kd J v - dJ v`` (``e`` out: the pose error).
 
-    ``H`` is the frame's pose (4 x 4), ``J6`` its Jacobian and ``drift`` its classical acceleration at zero
+    ``p``, ``R`` are the frame's pose, ``J6`` its Jacobian and ``drift`` its classical acceleration at zero
     joint acceleration, both in world-aligned axes.
     """
     for i in range(3):
-        e[i] = H[i, 3] - p_ref[i]
-    rotation_error(R_ref, H[:3, :3], e[3:])
+        e[i] = p[i] - p_ref[i]
+    rotation_error(R_ref, R, e[3:])
     for i in range(6):
         lb_out[i] = -kd * _row_dot(J6, i, v) - drift[i] - kp * e[i]
         ub_out[i] = lb_out[i]
@@ -80,10 +120,9 @@ def rigid_rows(J6: np.ndarray, H: np.ndarray, p_ref: np.ndarray, R_ref: np.ndarr
 
 
 @njit(cache=True)
-def local_wrench_map(J6: np.ndarray, H: np.ndarray, G: np.ndarray, JcT_out: np.ndarray) -> None:
+def local_wrench_map(J6: np.ndarray, R: np.ndarray, G: np.ndarray, JcT_out: np.ndarray) -> None:
     """``JcT = J_local' G`` with ``J_local = diag(R', R') J6``, ``R`` the frame's rotation (forces in its axes)."""
     n = J6.shape[1]
-    R = H[:3, :3]
     RG = np.zeros((6, G.shape[1]))
     for b in range(2):                     # J_local' G = J6' diag(R, R) G
         for i in range(3):
@@ -109,40 +148,47 @@ def point_force_map(J6: np.ndarray, R: np.ndarray, JcT_out: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def position_task(J6: np.ndarray, H: np.ndarray, ref: np.ndarray, v: np.ndarray, vref: np.ndarray, aref: np.ndarray,
+def position_task(J6: np.ndarray, p: np.ndarray, ref: np.ndarray, v: np.ndarray, vref: np.ndarray, aref: np.ndarray,
                   drift: np.ndarray, kp: float, kd: float, w: float, J_out: np.ndarray, r_out: np.ndarray) -> None:
-    """Weighted position rows ``w J`` and ``w (-kp (p - ref) - kd (J v - vref) + aref - dJ v)`` (``p``: ``H``'s)."""
+    """Weighted position rows ``w J`` and ``w (-kp (p - ref) - kd (J v - vref) + aref - dJ v)``."""
     for i in range(3):
         vel = _row_dot(J6, i, v)
-        r_out[i] = w * (-kp * (H[i, 3] - ref[i]) - kd * (vel - vref[i]) + aref[i] - drift[i])
+        r_out[i] = w * (-kp * (p[i] - ref[i]) - kd * (vel - vref[i]) + aref[i] - drift[i])
         for k in range(J6.shape[1]):
             J_out[i, k] = w * J6[i, k]
 
 
 @njit(cache=True)
-def foot_rows(J6: np.ndarray, H: np.ndarray, G: np.ndarray, JcT_out: np.ndarray, p_ref: np.ndarray,
-              R_ref: np.ndarray, v: np.ndarray, drift: np.ndarray, kp: float, kd: float, e: np.ndarray,
+def foot_rows(Jw: np.ndarray, cols: np.ndarray, p: np.ndarray, R: np.ndarray, Ri: np.ndarray, t: np.ndarray,
+              vi: np.ndarray, ai: np.ndarray, J6: np.ndarray, drift: np.ndarray, G: np.ndarray, JcT_out: np.ndarray,
+              p_ref: np.ndarray, R_ref: np.ndarray, v: np.ndarray, kp: float, kd: float, e: np.ndarray,
               A_out: np.ndarray, lb_out: np.ndarray, ub_out: np.ndarray) -> None:
-    """Write a sole's step in one call: ``local_wrench_map``, then ``rigid_rows`` (a call costs more than both)."""
-    local_wrench_map(J6, H, G, JcT_out)
-    rigid_rows(J6, H, p_ref, R_ref, v, drift, kp, kd, e, A_out, lb_out, ub_out)
+    """Write a sole's step in one call: ``frame_kinematics``, ``local_wrench_map``, ``rigid_rows``.
+
+    One call costs less than its parts' calls: arguments are unboxed once, and no Pinocchio getter runs.
+    """
+    frame_kinematics(Jw, cols, p, Ri, t, vi, ai, J6, drift)
+    local_wrench_map(J6, R, G, JcT_out)
+    rigid_rows(J6, p, R, p_ref, R_ref, v, drift, kp, kd, e, A_out, lb_out, ub_out)
 
 
 @njit(cache=True)
-def point_hand_rows(J6: np.ndarray, R: np.ndarray, JcT_out: np.ndarray, H: np.ndarray, ref: np.ndarray,
-                    v: np.ndarray, vref: np.ndarray, aref: np.ndarray, drift: np.ndarray, kp: float, kd: float,
+def point_hand_rows(Jw: np.ndarray, cols: np.ndarray, p: np.ndarray, Ri: np.ndarray, t: np.ndarray, vi: np.ndarray,
+                    ai: np.ndarray, J6: np.ndarray, drift: np.ndarray, Rc: np.ndarray, JcT_out: np.ndarray,
+                    ref: np.ndarray, v: np.ndarray, vref: np.ndarray, aref: np.ndarray, kp: float, kd: float,
                     w: float, J_out: np.ndarray, r_out: np.ndarray) -> None:
-    """Write a point-contact hand's step in one call: ``point_force_map``, then ``position_task``."""
-    point_force_map(J6, R, JcT_out)
-    position_task(J6, H, ref, v, vref, aref, drift, kp, kd, w, J_out, r_out)
+    """Write a point-contact hand's step in one call: ``frame_kinematics``, ``point_force_map``, ``position_task``."""
+    frame_kinematics(Jw, cols, p, Ri, t, vi, ai, J6, drift)
+    point_force_map(J6, Rc, JcT_out)
+    position_task(J6, p, ref, v, vref, aref, drift, kp, kd, w, J_out, r_out)
 
 
 @njit(cache=True)
-def orientation_task(J6: np.ndarray, R_ref: np.ndarray, H: np.ndarray, v: np.ndarray, drift: np.ndarray, kp: float,
+def orientation_task(J6: np.ndarray, R_ref: np.ndarray, R: np.ndarray, v: np.ndarray, drift: np.ndarray, kp: float,
                      kd: float, w: float, J_out: np.ndarray, r_out: np.ndarray) -> None:
     """Weighted orientation rows ``w J_rot`` and ``w (-kp e - kd J_rot v - dJ v)`` (world-frame error)."""
     e = np.empty(3)
-    rotation_error(R_ref, H[:3, :3], e)
+    rotation_error(R_ref, R, e)
     for i in range(3):
         vel = _row_dot(J6, 3 + i, v)
         r_out[i] = w * (-kp * e[i] - kd * vel - drift[3 + i])
@@ -239,3 +285,10 @@ def scale_bounds(lb: np.ndarray, ub: np.ndarray, scale: np.ndarray, inf: float, 
         lb_out[i] = max(lo, -inf)
         ub_out[i] = min(hi, inf)
     return nan
+
+
+@njit(cache=True)
+def extrapolate(older: np.ndarray, newer: np.ndarray, out: np.ndarray) -> None:
+    """``out = 2 newer - older``: the next point of the line through two successive solutions."""
+    for i in range(out.shape[0]):
+        out[i] = newer[i] + (newer[i] - older[i])

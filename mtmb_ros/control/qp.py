@@ -18,6 +18,12 @@ step whose cost is not yet optimal). Otherwise the solve goes on, warm, to OSQP'
 cold retry, as with 0 (the reference's), so that an infeasible QP still fails. The few nearly infeasible QPs of
 an episode (a joint at its limit while a hand chases a target out of reach) take hundreds to thousands of
 iterations, most of them spent on the dual residual, where the median step takes 10.
+
+``warm_start='extrapolate'`` (OSQP): a warm step starts ADMM from the straight-line prediction of the last two
+steps' primal and dual solutions, ``2 s_k - s_(k-1)``, instead of the last one (``'previous'``, OSQP's own warm
+start). Consecutive control steps solve slowly varying problems: the prediction is closer to the new solution
+and the step takes about a third fewer iterations to the same tolerances. The history restarts with every
+cold start (a new problem object, or a new scaling).
 """
 
 import math
@@ -30,6 +36,7 @@ from . import kernels
 
 
 SCALINGS = ('cold_start', 'every_step')
+WARM_STARTS = ('extrapolate', 'previous')
 OSQP_SIGINT = 10                            # OSQP's status of a solve it stopped on Ctrl-C
 OSQP_MAX_ITER_REACHED = 7
 CAP_TOLERANCE = 10.0         # x OSQP's primal tolerance: how far from feasible a capped iterate may be (its own)
@@ -76,7 +83,7 @@ class QPSolver:
 
     def __init__(self, n: int, m: int, n_eq: int, P_mask: np.ndarray, A_mask: np.ndarray,
                  settings: Optional[Mapping[str, Any]] = None, scaling: str = 'every_step',
-                 iteration_cap: int = 0) -> None:
+                 iteration_cap: int = 0, warm_start: str = 'previous') -> None:
         self.n, self.m, self.n_eq = n, m, n_eq
         self.settings = dict(settings or {})
         if iteration_cap < 0:
@@ -85,6 +92,9 @@ class QPSolver:
         if scaling not in SCALINGS:
             raise ValueError(f'QP scaling must be one of {SCALINGS}, got {scaling!r}')
         self.scaling = scaling
+        if warm_start not in WARM_STARTS:
+            raise ValueError(f'QP warm start must be one of {WARM_STARTS}, got {warm_start!r}')
+        self.warm_start = warm_start
 
     def reset(self) -> None:
         """Forget warm-start state (called at every episode start, for bit-for-bit reproducibility)."""
@@ -107,8 +117,8 @@ class OsqpSolver(QPSolver):
 
     def __init__(self, n: int, m: int, n_eq: int, P_mask: np.ndarray, A_mask: np.ndarray,
                  settings: Optional[Mapping[str, Any]] = None, scaling: str = 'every_step',
-                 iteration_cap: int = 0) -> None:
-        super().__init__(n, m, n_eq, P_mask, A_mask, settings, scaling, iteration_cap)
+                 iteration_cap: int = 0, warm_start: str = 'previous') -> None:
+        super().__init__(n, m, n_eq, P_mask, A_mask, settings, scaling, iteration_cap, warm_start)
         import osqp
         import scipy.sparse as sp
         P_up = np.triu(P_mask)
@@ -141,6 +151,11 @@ class OsqpSolver(QPSolver):
         self._g, self._lb, self._ub, self._x = np.empty(n), np.empty(m), np.empty(m), np.empty(n)
         self._p_scale, self._a_scale = np.ones(len(pr)), np.ones(len(ar))
         self._D, self._E, self._cD = np.ones(n), np.ones(m), np.ones(n)
+        # The last two solutions OSQP returned (x, y of the problem it solves) since its last set-up, and the
+        # prediction's buffers (warm_start 'extrapolate').
+        self._extrapolate = self.warm_start == 'extrapolate'
+        self._history: list = []
+        self._x_guess, self._y_guess = np.empty(n), np.empty(m)
         self._prob = None
 
     def _equilibrate(self, P: np.ndarray, g: np.ndarray, A: np.ndarray) -> None:
@@ -174,6 +189,7 @@ class OsqpSolver(QPSolver):
         self._prob = osqp.OSQP()
         self._prob.setup(self._Pcsc, self._g, self._Acsc, self._lb, self._ub, **dict(self._defaults, **extra))
         self._Px_set = self._Px.copy()
+        self._history.clear()
 
     def _update(self) -> None:
         """Update the data in place: P only if it changed (a constant P saves its copy).
@@ -198,8 +214,25 @@ class OsqpSolver(QPSolver):
             # (rclpy's shutdown, Python's KeyboardInterrupt), then finish the step if that handler returns.
             signal.raise_signal(signal.SIGINT)
             s.solve()
-        self._x_sum = kernels.scale_vector(s.solution.x, self._D, self._x)   # D is ones without cold_start
+        solution = s.solution
+        self._raw = x = solution.x        # OSQP's own solution (scaled with cold_start), a fresh array
+        self._x_sum = kernels.scale_vector(x, self._D, self._x)   # D is ones without cold_start
+        self._solution = solution
         return s.info.status_val, self._x
+
+    def _remember(self) -> None:
+        """Keep the step's solution for the next steps' prediction (the binding's fresh arrays: no copy)."""
+        h = self._history
+        h.append((self._raw, self._solution.y))
+        if len(h) > 2:
+            del h[0]
+
+    def _predict(self) -> None:
+        """Start this warm step from the line through the last two solutions (``warm_start`` 'extrapolate')."""
+        (x0, y0), (x1, y1) = self._history
+        kernels.extrapolate(x0, x1, self._x_guess)
+        kernels.extrapolate(y0, y1, self._y_guess)
+        self._prob._solver.warm_start(self._x_guess, self._y_guess)
 
     def _feasible(self, A: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.ndarray) -> bool:
         """Say whether ``x`` passes OSQP's primal test with ``CAP_TOLERANCE`` times its tolerances.
@@ -242,6 +275,8 @@ class OsqpSolver(QPSolver):
                 if not self._load(P, g, A, lb, ub, not self.constant_P):
                     return self._fail('non-finite problem data (NaN state?)')
                 self._update()
+                if len(self._history) == 2:
+                    self._predict()
             status, x = self._run()
             self._took_capped = False
             if status == OSQP_MAX_ITER_REACHED and self.iteration_cap:
@@ -259,6 +294,8 @@ class OsqpSolver(QPSolver):
         ok = status in (1, 2) and (math.isfinite(self._x_sum) or bool(np.isfinite(x).all()))
         if not ok:
             self._prob = None
+        elif self._extrapolate:
+            self._remember()
         return x, bool(ok)
 
 
@@ -270,8 +307,8 @@ class ProxqpSolver(QPSolver):
 
     def __init__(self, n: int, m: int, n_eq: int, P_mask: np.ndarray, A_mask: np.ndarray,
                  settings: Optional[Mapping[str, Any]] = None, scaling: str = 'every_step',
-                 iteration_cap: int = 0) -> None:
-        super().__init__(n, m, n_eq, P_mask, A_mask, settings, scaling, iteration_cap)
+                 iteration_cap: int = 0, warm_start: str = 'previous') -> None:
+        super().__init__(n, m, n_eq, P_mask, A_mask, settings, scaling, iteration_cap, warm_start)
         self._qp = None
         self._eps = float(self.settings.get('eps_abs', 1e-5))
         self._max_iter = int(self.settings.get('max_iter', 1000))

@@ -5,14 +5,14 @@ columns of the contact Jacobian, its rows of the weighted task Jacobians and ref
 fills them at every control step from the model's data, which the controller has already brought to the
 step's state (all terms, at zero joint acceleration, so that the classical accelerations are the drifts
 ``dJ v``, and frame placements). Task costs are ``1/2 |w (J dv - a)|^2`` with ``a = -kp e - kd de + a_ref -
-dJ v``; each task writes ``w J`` and ``w a``. An update fetches Pinocchio's arrays (a frame's pose, Jacobian
-and drift; the frame's velocity is ``J v``) and hands them with its views to one compiled function of
-:mod:`.kernels`.
+dJ v``; each task writes ``w J`` and ``w a``. An update hands its views to one compiled function of
+:mod:`.kernels`, with its frame's views of the model's data (:class:`Frame`), from which that function
+derives the frame's Jacobian and drift (the frame's velocity is ``J v``).
 """
 
 from functools import lru_cache, partial
 import math
-from typing import Any, Callable, Iterable, Optional, Tuple, Union
+from typing import Any, Iterable, Optional, Tuple, Union
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -22,21 +22,34 @@ from .config import WbcConfig
 from .constraints import friction_pyramid
 from .layout import QPArrays
 
-#: A frame's getters: its Jacobian, its classical acceleration (a ``pin.Motion``) and its pose (4 x 4).
-Getters = Tuple[Callable[[], np.ndarray], Callable[[], Any], Callable[[], np.ndarray]]
-
 
 def _kd(kp: float) -> float:
     return 2.0 * math.sqrt(kp)
 
 
-def _getters(pin: Any, model: Any, data: Any, frame: int) -> Getters:
-    """Bound getters of a frame's Jacobian and classical acceleration (local world-aligned), and of its pose."""
-    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-    pose = data.oMf[frame]          # a reference into the data: it follows every kinematics update
-    return (partial(pin.getFrameJacobian, model, data, frame, lwa),
-            partial(pin.getFrameClassicalAcceleration, model, data, frame, lwa),
-            lambda: pose.homogeneous)
+class Frame:
+    """A frame's views of the model's data, and its Jacobian and drift once a kernel has written them.
+
+    The views (the joints' Jacobians, the frame's position and rotation, its parent joint's rotation, velocity
+    and acceleration) are references into Pinocchio's data, made once: they follow every update of the data.
+    ``views`` is their tuple in :func:`~.kernels.frame_kinematics`' order, with the outputs ``J`` (6 x nv,
+    local world-aligned) and ``drift`` (the classical acceleration at zero joint acceleration, ``dJ v``).
+    """
+
+    def __init__(self, model: Any, data: Any, frame: int) -> None:
+        parent = model.frames[frame].parentJoint
+        cols = [k for j in model.supports[parent] if j > 0
+                for k in range(model.joints[j].idx_v, model.joints[j].idx_v + model.joints[j].nv)]
+        pose = data.oMf[frame]
+        self.p, self.R = pose.translation, pose.rotation
+        self.J, self.drift = np.zeros((6, model.nv)), np.zeros(6)
+        self.views = (data.J, np.array(cols), self.p, data.oMi[parent].rotation,
+                      np.array(model.frames[frame].placement.translation), data.v[parent].vector,
+                      data.a[parent].vector, self.J, self.drift)
+
+    def update(self) -> None:
+        """Write the frame's Jacobian and drift (for the tasks whose kernel does not)."""
+        kernels.frame_kinematics(*self.views)
 
 
 @lru_cache(maxsize=64)
@@ -79,7 +92,7 @@ class FootContact:
 
     def __init__(self, pin: Any, model: Any, data: Any, qp: QPArrays, name: str, frame: int, cfg: WbcConfig) -> None:
         self.frame = frame
-        self._jac, self._acc, self._pose = _getters(pin, model, data, frame)
+        self._frame = Frame(model, data, frame)
         r, f = qp.rows[f'feet/{name}'], qp.cols[f'foot_forces/{name}']
         self._A, self._lb, self._ub = qp.A[r, qp.cols['dv']], qp.lb[r], qp.ub[r]
         self._JcT = qp.contact_columns(f)
@@ -106,8 +119,9 @@ class FootContact:
         self._R = pose.rotation.copy()
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
-        kernels.foot_rows(self._jac(), self._pose(), self._G, self._JcT, self._p, self._R, v, self._acc().vector,
-                          self.kp, self._kd, self._e, self._A, self._lb, self._ub)
+        fr = self._frame
+        kernels.foot_rows(*fr.views[:3], fr.R, *fr.views[3:], self._G, self._JcT, self._p, self._R, v, self.kp,
+                          self._kd, self._e, self._A, self._lb, self._ub)
 
 
 class Hand:
@@ -130,7 +144,7 @@ class Hand:
 
     def __init__(self, pin: Any, model: Any, data: Any, qp: QPArrays, name: str, frame: int, cfg: WbcConfig) -> None:
         self.frame = frame
-        self._jac, self._acc, self._pose = _getters(pin, model, data, frame)
+        self._frame = Frame(model, data, frame)
         self._zero3 = np.zeros(3)
         f, tr = qp.cols[f'hand_forces/{name}'], qp.task_rows[f'hands/{name}']
         self._JcT = qp.contact_columns(f)
@@ -192,40 +206,42 @@ class Hand:
                 G[3:, 3 * j:3 * j + 3] = np.array([[0.0, -c[2], c[1]], [c[2], 0.0, -c[0]], [-c[1], c[0], 0.0]]) @ R
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
-        J6, H, drift = self._jac(), self._pose(), self._acc().vector
+        fr = self._frame
         if self.rigid:
-            self._update_rigid(J6, H, v, drift)
+            fr.update()
+            self._update_rigid(fr.J, fr.p, fr.R, v, fr.drift)
         else:
             if self.contact:
-                kernels.point_hand_rows(J6, self._R, self._JcT, H, self.contact_ref, v, self._zero3, self._zero3,
-                                        drift, self.contact_kp, self._contact_kd, self._w_contact, self._J, self._r)
+                kernels.point_hand_rows(*fr.views, self._R, self._JcT, self.contact_ref, v, self._zero3,
+                                        self._zero3, self.contact_kp, self._contact_kd, self._w_contact, self._J,
+                                        self._r)
             else:
-                kernels.point_hand_rows(J6, self._R, self._JcT, H, self.ref, v, self.vref, self.aref, drift, self.kp,
+                kernels.point_hand_rows(*fr.views, self._R, self._JcT, self.ref, v, self.vref, self.aref, self.kp,
                                         self._kd, self._w, self._J, self._r)
             if self.oriented:
-                self._update_orientation(J6, H, v, drift)
+                self._update_orientation(fr.J, fr.R, v, fr.drift)
         if self.contact != self._rows_set:       # the force bounds change with the contact only
             self._set_force_rows()
 
-    def _update_orientation(self, J6: np.ndarray, H: np.ndarray, v: np.ndarray, drift: np.ndarray) -> None:
+    def _update_orientation(self, J6: np.ndarray, R: np.ndarray, v: np.ndarray, drift: np.ndarray) -> None:
         # World-frame rotation error, as the torso task's: the start pose's while free, the switch's in contact.
         if self.contact:
-            kernels.orientation_task(J6, self.contact_rot_ref, H, v, drift, self.contact_kp, self._contact_kd,
+            kernels.orientation_task(J6, self.contact_rot_ref, R, v, drift, self.contact_kp, self._contact_kd,
                                      self._w_contact, self._J_rot, self._r_rot)
         else:
-            kernels.orientation_task(J6, self.rot_ref, H, v, drift, self.kp, self._kd, self._w_rot, self._J_rot,
+            kernels.orientation_task(J6, self.rot_ref, R, v, drift, self.kp, self._kd, self._w_rot, self._J_rot,
                                      self._r_rot)
 
-    def _update_rigid(self, J6: np.ndarray, H: np.ndarray, v: np.ndarray, drift: np.ndarray) -> None:
+    def _update_rigid(self, J6: np.ndarray, p: np.ndarray, R: np.ndarray, v: np.ndarray, drift: np.ndarray) -> None:
         """Rigid contact: its 6 motion rows are equalities toward the contact pose; free: a free hand's tasks."""
         np.matmul(J6.T, self._G, out=self._JcT)
         if not self.contact:               # its motion rows were freed at the switch (_set_force_rows)
-            kernels.position_task(J6, H, self.ref, v, self.vref, self.aref, drift, self.kp, self._kd, self._w,
+            kernels.position_task(J6, p, self.ref, v, self.vref, self.aref, drift, self.kp, self._kd, self._w,
                                   self._J, self._r)
             if self.oriented:
-                self._update_orientation(J6, H, v, drift)
+                self._update_orientation(J6, R, v, drift)
         else:
-            kernels.rigid_rows(J6, H, self.contact_ref, self.contact_rot_ref, v, drift, self.contact_kp,
+            kernels.rigid_rows(J6, p, R, self.contact_ref, self.contact_rot_ref, v, drift, self.contact_kp,
                                self._contact_kd, self._e6, self._Ac, self._lbc, self._ubc)
             self._J[:] = 0.0              # the contact's rows hold the hand (D-Reflex zeroes its SE3 task's gains)
             self._r[:] = 0.0
@@ -251,9 +267,10 @@ class ComTask:
     """The centre of mass held at its reference on the weighted axes (xy by default)."""
 
     def __init__(self, pin: Any, model: Any, data: Any, qp: QPArrays, cfg: WbcConfig) -> None:
-        self._data = data
         # Its velocity and drift from computeAllTerms' zero-acceleration pass (no second kinematics pass).
         self._com = partial(pin.centerOfMass, model, data, pin.KinematicLevel.ACCELERATION, False)
+        self._views = (data.com[0], data.vcom[0], data.acom[0])     # views into the data: they follow it
+        self._Jcom = data.Jcom
         self.axes, self._w = com_weights(cfg)
         tr = qp.task_rows['com']
         self._J, self._r = qp.task_J[tr], qp.task_r[tr]
@@ -262,9 +279,7 @@ class ComTask:
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         self._com()
-        d = self._data
-        kernels.com_task(d.com[0], d.vcom[0], d.acom[0], self.ref, d.Jcom, self.axes, self._w, self.kp, self._kd,
-                         self._J, self._r)
+        kernels.com_task(*self._views, self.ref, self._Jcom, self.axes, self._w, self.kp, self._kd, self._J, self._r)
 
 
 class TorsoTask:
@@ -272,7 +287,7 @@ class TorsoTask:
 
     def __init__(self, pin: Any, model: Any, data: Any, qp: QPArrays, frame: int, cfg: WbcConfig) -> None:
         self.frame = frame
-        self._jac, self._acc, self._pose = _getters(pin, model, data, frame)
+        self._frame = Frame(model, data, frame)
         tr = qp.task_rows['torso']
         self._J, self._r = qp.task_J[tr], qp.task_r[tr]
         self.kp, self._kd, self._w = cfg.torso_kp, _kd(cfg.torso_kp), math.sqrt(cfg.torso_weight)
@@ -285,8 +300,9 @@ class TorsoTask:
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         if not self._w:
             return          # weight 0 (D-Reflex's): the layout gives it no rows
-        kernels.orientation_task(self._jac(), self.ref, self._pose(), v, self._acc().vector, self.kp, self._kd,
-                                 self._w, self._J, self._r)
+        fr = self._frame
+        fr.update()
+        kernels.orientation_task(fr.J, self.ref, fr.R, v, fr.drift, self.kp, self._kd, self._w, self._J, self._r)
 
 
 class MomentumTask:
@@ -298,14 +314,13 @@ class MomentumTask:
     """
 
     def __init__(self, data: Any, qp: QPArrays, cfg: WbcConfig) -> None:
-        self._data = data
+        self._views = (data.Ag, data.hg.vector, data.dhg.vector)      # views into the data: they follow it
         tr = qp.task_rows['momentum']
         self._J, self._r = qp.task_J[tr], qp.task_r[tr]
         self.kp, self._w = cfg.momentum_kp, math.sqrt(cfg.momentum_weight)
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
-        d = self._data
-        kernels.momentum_task(d.Ag, d.hg.vector, d.dhg.vector, self.kp, self._w, self._J, self._r)
+        kernels.momentum_task(*self._views, self.kp, self._w, self._J, self._r)
 
 
 class PostureTask:

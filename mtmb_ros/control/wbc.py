@@ -108,7 +108,7 @@ class WholeBodyController:
         self.timing = np.zeros(3)
         P_mask, A_mask = self._sparsity()
         self.solver = make_solver(c.backend, self.nx, self.m_rows, self.n_eq, P_mask, A_mask, c.qp_settings,
-                                  c.qp_scaling, c.qp_iteration_cap)
+                                  c.qp_scaling, c.qp_iteration_cap, c.qp_warm_start)
         self.solver.constant_P = self.lifted      # lifted: P is the constant diagonal set above
         self.q: np.ndarray = None  # type: ignore[assignment]  # None until reset(), which every use follows
         self.v = np.zeros(self.nv)

@@ -82,26 +82,51 @@ def test_free_hand_rows_equal_the_position_formula(ctl):
         assert np.allclose(hand._JcT, J[:3].T @ hand._R, atol=1e-12)
 
 
-def test_the_one_call_foot_and_hand_kernels_equal_their_two_calls_bit_for_bit(ctl):
+def test_frame_kinematics_equal_pinocchios_getters(ctl):
+    # The Jacobian bit for bit (the same products and sums), the drift to rounding (another association).
+    from mtmb_ros.control.tasks import Frame
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-    m, d, v = ctl.model, ctl.data, ctl.v
+    m, d = ctl.model, ctl.data
+    frames = [Frame(m, d, t.frame) for t in (*ctl.feet, *ctl.hands, ctl.torso)]
+    for _ in range(20):
+        q = pin.randomConfiguration(m, -np.ones(m.nq), np.ones(m.nq))
+        q[3:7] = pin.Quaternion(*RNG.normal(size=4)).normalized().coeffs()
+        pin.computeAllTerms(m, d, q, RNG.normal(size=m.nv))
+        pin.updateFramePlacements(m, d)
+        for fr, task in zip(frames, (*ctl.feet, *ctl.hands, ctl.torso)):
+            fr.update()
+            acc = pin.getFrameClassicalAcceleration(m, d, task.frame, lwa).vector
+            assert np.array_equal(fr.J, pin.getFrameJacobian(m, d, task.frame, lwa))
+            assert np.allclose(fr.drift, acc, rtol=1e-13, atol=1e-13 * np.abs(acc).max())
+            assert np.array_equal(fr.p, d.oMf[task.frame].translation)     # views follow the data
+    ctl._build()                                   # the fixture's state back for the tests below
+
+
+def test_the_one_call_foot_and_hand_kernels_equal_their_parts_bit_for_bit(ctl):
+    v = ctl.v
     for foot in ctl.feet:
-        J, H = pin.getFrameJacobian(m, d, foot.frame, lwa), d.oMf[foot.frame].homogeneous
-        acc = pin.getFrameClassicalAcceleration(m, d, foot.frame, lwa).vector
+        fr = foot._frame
+        fr.update()
+        J, p, R, acc = fr.J.copy(), fr.p, fr.R, fr.drift.copy()
         one, two = [(np.empty_like(foot._JcT), np.empty(6), np.empty((6, J.shape[1])), np.empty(6), np.empty(6))
                     for _ in range(2)]
-        kernels.foot_rows(J, H, foot._G, one[0], foot._p, foot._R, v, acc, foot.kp, foot._kd, *one[1:])
-        kernels.local_wrench_map(J, H, foot._G, two[0])
-        kernels.rigid_rows(J, H, foot._p, foot._R, v, acc, foot.kp, foot._kd, *two[1:])
+        views = (*fr.views[:3], R, *fr.views[3:7], np.empty_like(J), np.empty(6))
+        kernels.foot_rows(*views, foot._G, one[0], foot._p, foot._R, v, foot.kp, foot._kd, *one[1:])
+        kernels.local_wrench_map(J, R, foot._G, two[0])
+        kernels.rigid_rows(J, p, R, foot._p, foot._R, v, acc, foot.kp, foot._kd, *two[1:])
         assert all(np.array_equal(a, b) for a, b in zip(one, two))
+        assert np.array_equal(views[-2], J) and np.array_equal(views[-1], acc)
     for hand in ctl.hands:
-        J, H = pin.getFrameJacobian(m, d, hand.frame, lwa), d.oMf[hand.frame].homogeneous
-        acc = pin.getFrameClassicalAcceleration(m, d, hand.frame, lwa).vector
+        fr = hand._frame
+        fr.update()
+        J, acc = fr.J.copy(), fr.drift.copy()
         one, two = [(np.empty_like(hand._JcT), np.empty((3, J.shape[1])), np.empty(3)) for _ in range(2)]
-        args = (hand.ref, v, hand.vref, hand.aref, acc, hand.kp, hand._kd, hand._w)
-        kernels.point_hand_rows(J, hand._R, one[0], H, *args, one[1], one[2])
+        args = (hand.ref, v, hand.vref, hand.aref)
+        gains = (hand.kp, hand._kd, hand._w)
+        kernels.point_hand_rows(*fr.views[:7], np.empty_like(J), np.empty(6), hand._R, one[0], *args, *gains,
+                                one[1], one[2])
         kernels.point_force_map(J, hand._R, two[0])
-        kernels.position_task(J, H, *args, two[1], two[2])
+        kernels.position_task(J, fr.p, *args, acc, *gains, two[1], two[2])
         assert all(np.array_equal(a, b) for a, b in zip(one, two))
 
 

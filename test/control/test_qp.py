@@ -122,6 +122,49 @@ def test_unknown_scaling_is_refused():
         make_solver('osqp', 1, 1, 0, np.ones((1, 1), bool), np.ones((1, 1), bool), None, 'sometimes')
 
 
+def _drifting_problems(steps):
+    # A sequence of QPs like a controller's: a cost and bounds that move a little each step, some bounds active.
+    rng = np.random.default_rng(6)
+    n, m = 20, 16
+    P = np.diag(10.0 ** rng.uniform(-1, 1, n))
+    A = rng.normal(size=(m, n))
+    g0, dg = rng.normal(size=n), rng.normal(size=n) * 0.02
+    lb, ub = -np.abs(rng.normal(size=m)) * 0.3, np.abs(rng.normal(size=m)) * 0.3
+    lb[:3] = ub[:3] = rng.normal(size=3) * 0.1            # three equality rows first
+    return [(P, g0 + k * dg + 0.1 * np.sin(0.05 * k), A, lb, ub) for k in range(steps)], n, m
+
+
+def test_an_extrapolated_warm_start_reaches_the_same_solutions_in_fewer_iterations():
+    problems, n, m = _drifting_problems(60)
+    exact = make_solver('proxqp', n, m, 3, np.ones((n, n), bool), np.ones((m, n), bool), {'eps_abs': 1e-10})
+    refs = [exact.solve(*p)[0].copy() for p in problems]
+    iterations = {}
+    for warm in ('previous', 'extrapolate'):
+        s = make_solver('osqp', n, m, 3, np.ones((n, n), bool), np.ones((m, n), bool), None, 'cold_start', 0, warm)
+        iterations[warm] = 0
+        for p, ref in zip(problems, refs):
+            x, ok = s.solve(*p)
+            assert ok and np.allclose(x, ref, atol=2e-3 * np.abs(ref).max()), warm
+            iterations[warm] += s._prob._solver.info.iter
+    assert iterations['extrapolate'] < 0.8 * iterations['previous'], iterations
+
+
+def test_the_extrapolation_restarts_at_every_cold_start():
+    # The line through two solutions is drawn within one set-up only: a reset or a failure starts it again.
+    problems, n, m = _drifting_problems(4)
+    s = make_solver('osqp', n, m, 3, np.ones((n, n), bool), np.ones((m, n), bool), None, 'cold_start', 0,
+                    'extrapolate')
+    for k, p in enumerate(problems[:3]):
+        assert s.solve(*p)[1] and len(s._history) == min(k + 1, 2)
+    s.reset()
+    assert s.solve(*problems[3])[1] and len(s._history) == 1
+    P, g, A, lb, ub = problems[3]
+    assert not s.solve(P, g * np.nan, A, lb, ub)[1]
+    assert s.solve(*problems[3])[1] and len(s._history) == 1
+    with pytest.raises(ValueError, match='warm start'):
+        make_solver('osqp', n, m, 3, np.ones((n, n), bool), np.ones((m, n), bool), None, 'cold_start', 0, 'cold')
+
+
 def _slow_problem():
     # A random QP that OSQP (adaptive rho off, the project's tolerances) solves in 25 iterations.
     rng = np.random.default_rng(5)
