@@ -1,0 +1,9 @@
+# The learned reflex's data (bench/policy_grids.py, bench/policy.py --config config/reflex.yaml): the held-out
+# grids of fresh situation seeds, the dense training grids and the MTMB-MAP-Elites training archives are all
+# simulated under this one configuration, so that every outcome of results/published/reflex/store shares its
+# key. It is the default of commit 6d6998b with the controller's QP path written out, so that a later change of
+# those defaults does not move the data's configuration (the store's key would change with it).
+controller:
+  qp_scaling: cold_start      # OSQP's Ruiz equilibration at each cold start of the QP
+  qp_iteration_cap: 200       # a solve stops after 200 ADMM iterations when nearly feasible
+  qp_warm_start: extrapolate  # a warm step starts from the line through the last two steps' solutions

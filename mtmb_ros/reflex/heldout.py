@@ -1,0 +1,119 @@
+"""The learned reflex measured on held-out situations, D-Reflex's way and two wider ways, with 95% intervals.
+
+A held-out situation's every contact of two grids was simulated: D-Reflex's 21 x 21 right-hand grid and the
+B^4 both-hands grid (``bench/policy_grids.py --grid 21 --both-grid 4``). The policy is asked once per
+situation for its best right-hand and both-hands contacts among those grids, and three measures are counted:
+
+- ``dreflex``: D-Reflex's test rule (resibots/d-reflex, ``prepare_test_set``). A situation is avoidable when
+  some right-hand cell saves with its whole 3 x 3 neighbourhood (:func:`.candidates.robustly_avoidable`); the
+  measure is the share of those whose right-hand pick saves. The headline.
+- ``wider``: avoidable when any contact of either grid saves; the share whose pick under the policy's hand
+  rule (the more probable of its two contacts, or one hand set) saves.
+- ``both``: avoidable with both hands when some both-hands contact saves; the share whose both-hands pick
+  saves (what the policy gives when it offers both hands first).
+
+``random`` beside each is the mean share of saving contacts over the same situations: what a uniformly drawn
+contact of that hand set's grid achieves (for ``wider``, of the two grids pooled). Intervals are Wilson's
+(``scipy.stats.binomtest``).
+"""
+
+from dataclasses import dataclass
+from typing import Any, Dict, List, Mapping, Sequence
+
+import numpy as np
+
+from .candidates import robustly_avoidable
+
+MEASURES = ('dreflex', 'wider', 'both')
+
+
+@dataclass
+class HeldOut:
+    """Held-out situations: features (n, F), right-hand outcomes on the G x G grid (n, G^2), both-hands (n, B)."""
+
+    features: np.ndarray
+    right: np.ndarray
+    both: np.ndarray
+    right_grid: np.ndarray
+    both_grid: np.ndarray
+    n_right: int
+
+    def __post_init__(self) -> None:
+        """Check the shapes: one outcome per situation and grid contact."""
+        self.features = np.atleast_2d(np.asarray(self.features, dtype=float))
+        n = len(self.features)
+        self.right = np.asarray(self.right, dtype=bool).reshape(n, -1)
+        self.both = np.asarray(self.both, dtype=bool).reshape(n, -1)
+        for name, out, grid in (('right', self.right, self.right_grid), ('both', self.both, self.both_grid)):
+            if out.shape[1] != len(grid):
+                raise ValueError(f'{name} outcomes have {out.shape[1]} contacts a situation, the grid {len(grid)}')
+        if self.n_right ** 2 != len(self.right_grid):
+            raise ValueError(f'the right-hand grid has {len(self.right_grid)} contacts, not {self.n_right}^2')
+
+    @classmethod
+    def from_records(cls, records: Sequence[Mapping[str, Any]], right_grid: np.ndarray, both_grid: np.ndarray,
+                     n_right: int) -> 'HeldOut':
+        """Build it from outcome-store records ('features', 'right', 'both')."""
+        return cls(np.array([r['features'] for r in records], dtype=float),
+                   np.array([r['right'] for r in records], dtype=bool).reshape(len(records), -1),
+                   np.array([r['both'] for r in records], dtype=bool).reshape(len(records), -1),
+                   np.asarray(right_grid, dtype=float),
+                   np.asarray(both_grid, dtype=float), int(n_right))
+
+    def __len__(self) -> int:
+        """Return the number of situations."""
+        return len(self.features)
+
+
+def _index(grid: np.ndarray, command: Sequence[float]) -> int:
+    """Return the grid contact nearest to ``command`` (the policy answers with one of the grid's)."""
+    return int(np.argmin(np.abs(grid - np.asarray(command, dtype=float)).max(axis=1)))
+
+
+def picks(policy: Any, held: HeldOut) -> List[Dict[str, Any]]:
+    """Ask ``policy`` (``select(features, candidates)``, a :class:`.model.ReflexModel`) for every situation.
+
+    Returns, per situation, whether each of its picks saves and which hand set its rule chose.
+    """
+    out = []
+    for i, x in enumerate(held.features):
+        sel = policy.select(x, {'right': held.right_grid, 'both': held.both_grid})
+        r = bool(held.right[i, _index(held.right_grid, sel.right.command)])
+        b = bool(held.both[i, _index(held.both_grid, sel.both.command)])
+        hands = sel.best.hands
+        out.append({'right': r, 'both': b, 'hands': hands, 'best': r if hands == 'right' else b})
+    return out
+
+
+def interval(hits: int, n: int) -> List[float]:
+    """Return the 95% Wilson interval of ``hits`` of ``n``, in percent ([] when n is 0)."""
+    if not n:
+        return []
+    from scipy.stats import binomtest
+    ci = binomtest(int(hits), int(n)).proportion_ci(method='wilson')
+    return [round(100.0 * ci.low, 1), round(100.0 * ci.high, 1)]
+
+
+def measure(held: HeldOut, chosen: Sequence[Mapping[str, Any]]) -> Dict[str, Dict[str, Any]]:
+    """Return the three measures (hits, avoidable, percent, 95% interval, random share) from :func:`picks`."""
+    if len(chosen) != len(held):
+        raise ValueError(f'{len(chosen)} picks for {len(held)} situations')
+    hits = {m: 0 for m in MEASURES}
+    shares: Dict[str, List[float]] = {m: [] for m in MEASURES}
+    for i, c in enumerate(chosen):
+        right, both = held.right[i], held.both[i]
+        pooled = (right.sum() + both.sum()) / (right.size + both.size)
+        cases = (('dreflex', robustly_avoidable(right, held.n_right), c['right'], right.mean()),
+                 ('wider', right.any() or both.any(), c['best'], pooled),
+                 ('both', both.any(), c['both'], both.mean()))
+        for name, avoidable, hit, share in cases:
+            if avoidable:
+                hits[name] += bool(hit)
+                shares[name].append(float(share))
+    out = {}
+    for name in MEASURES:
+        n, k = len(shares[name]), hits[name]
+        out[name] = {'hits': k, 'avoidable': n, 'pct': round(100.0 * k / n, 1) if n else None,
+                     'ci95': interval(k, n),
+                     'random_pct': round(100.0 * float(np.mean(shares[name])), 1) if n else None}
+    return out

@@ -1,0 +1,72 @@
+"""The held-out measures (``mtmb_ros.reflex.heldout``): D-Reflex's rule, the wider one and both hands."""
+
+import numpy as np
+import pytest
+
+from mtmb_ros.reflex.heldout import HeldOut, interval, measure, picks
+from mtmb_ros.reflex.model import Choice, Selection
+
+N = 5                                                     # a 5 x 5 right-hand grid, X-major
+RIGHT = np.array([(x, z) for x in range(N) for z in range(N)], dtype=float)
+BOTH = np.array([[0.0, 0.0, 1.0, 1.0], [2.0, 2.0, 3.0, 3.0]])
+
+
+class Fixed:
+    """A policy that answers the same contacts for every situation, with a hand rule."""
+
+    def __init__(self, right, both, rule):
+        self.right, self.both, self.rule = right, both, rule
+
+    def select(self, features, candidates):
+        assert candidates['right'] is RIGHT and candidates['both'] is BOTH    # asked among the held-out grids
+        return Selection(Choice('right', tuple(self.right), 0.6), Choice('both', tuple(self.both), 0.5), self.rule)
+
+
+def _maps():
+    robust = np.zeros((N, N), bool)
+    robust[0:3, 0:3] = True                  # cell (1, 1) saves with its 3 x 3 neighbourhood
+    isolated = np.zeros((N, N), bool)
+    isolated[4, 4] = True                    # a saving contact, no saving neighbourhood
+    none = np.zeros((N, N), bool)
+    return [robust.ravel(), isolated.ravel(), none.ravel(), none.ravel()]
+
+
+def _held():
+    both = [[False, True], [False, False], [True, False], [False, False]]
+    return HeldOut(np.arange(8.0).reshape(4, 2), _maps(), both, RIGHT, BOTH, N)
+
+
+def test_the_three_measures_count_their_own_avoidable_situations():
+    held = _held()
+    # The right-hand pick (1, 1) saves situation 0 only; the both-hands pick (contact 1) saves situation 0 only.
+    m = measure(held, picks(Fixed((1.0, 1.0), BOTH[1], 'right'), held))
+    assert (m['dreflex']['hits'], m['dreflex']['avoidable']) == (1, 1)          # situation 1 is not robust
+    assert (m['wider']['hits'], m['wider']['avoidable']) == (1, 3)              # 0, 1 (isolated) and 2 (both)
+    assert (m['both']['hits'], m['both']['avoidable']) == (1, 2)                # 0 and 2
+    assert m['wider']['pct'] == pytest.approx(33.3)
+    assert m['dreflex']['random_pct'] == pytest.approx(100.0 * 9 / 25)
+    assert m['both']['random_pct'] == pytest.approx(50.0)
+    # Offering both hands first changes the wider measure only: situation 0 is saved by either pick.
+    m2 = measure(held, picks(Fixed((1.0, 1.0), BOTH[1], 'both'), held))
+    assert m2['dreflex'] == m['dreflex'] and m2['both'] == m['both']
+    assert m2['wider']['hits'] == 1
+    m3 = measure(held, picks(Fixed((4.0, 4.0), BOTH[0], 'right'), held))       # the isolated contact
+    assert (m3['dreflex']['hits'], m3['wider']['hits'], m3['both']['hits']) == (0, 1, 1)
+
+
+def test_intervals_are_wilsons_and_empty_sets_give_none():
+    lo, hi = interval(21, 32)
+    assert lo < 100 * 21 / 32 < hi and (lo, hi) == (48.3, 79.6)       # the published 65.6% [48.3, 79.6]
+    assert interval(0, 0) == []
+    held = HeldOut(np.zeros((1, 2)), [np.zeros(N * N, bool)], [[False, False]], RIGHT, BOTH, N)
+    m = measure(held, picks(Fixed((0.0, 0.0), BOTH[0], 'right'), held))
+    assert all(m[k]['pct'] is None and m[k]['ci95'] == [] and m[k]['avoidable'] == 0 for k in m)
+
+
+def test_outcomes_that_do_not_fit_the_grids_are_refused():
+    with pytest.raises(ValueError, match='contacts a situation'):
+        HeldOut(np.zeros((1, 2)), [np.zeros(N * N, bool)], [[False, False, True]], RIGHT, BOTH, N)
+    with pytest.raises(ValueError, match='not 4'):
+        HeldOut(np.zeros((1, 2)), [np.zeros(N * N, bool)], [[False, False]], RIGHT, BOTH, 4)
+    with pytest.raises(ValueError, match='picks for'):
+        measure(_held(), [])
