@@ -4,7 +4,8 @@ A point trains on the first ``n`` training situations in the training set's grou
 seed, then id), and reports the simulated episodes behind those rows (:attr:`TrainingSet.episodes`: an
 MTMB-MAP-Elites evaluation or a dense-grid contact one each, a reused log row none). The validation grids'
 episodes are in no point: bench/policy.py adds them to its ``training_cost_episodes`` only. With episode
-budgets, points of training sets of different kinds (dense grids, archives, both) are at equal cost.
+budgets, points of training sets of different kinds (dense grids, archives, both) are at equal cost; a set of
+both kinds takes its situations in turns (:func:`interleave`), so that every budget has some of each.
 """
 
 from typing import Any, Dict, List, Optional, Sequence, Tuple
@@ -65,3 +66,14 @@ def curve_points(ts: TrainingSet, groups: Sequence[int], k: int,
     if budgets:
         return budget_points(eps, budgets)
     return share_points(eps, k), []
+
+
+def interleave(orders: Sequence[Sequence[int]]) -> List[int]:
+    """Return the groups of ``orders`` taken in turns (one of each order in round, until all are taken).
+
+    The order of a training set of two kinds (dense grids and archives): its prefixes mix them at every size.
+    """
+    out: List[int] = []
+    for k in range(max((len(o) for o in orders), default=0)):
+        out += [int(o[k]) for o in orders if k < len(o)]
+    return out

@@ -74,3 +74,9 @@ def test_a_budget_over_the_data_is_flagged_and_one_under_a_situation_has_no_poin
     assert below == [1]
     assert points == [{'train_situations': 4, 'train_episodes': 45, 'budget': 46, 'budget_reached': False},
                       {'train_situations': 4, 'train_episodes': 45, 'budget': 1000, 'budget_reached': False}]
+
+
+def test_interleave_takes_the_kinds_in_turns_until_each_is_used_up():
+    from mtmb_ros.reflex.curves import interleave
+    assert interleave([[4, 5, 6], [0, 1]]) == [4, 0, 5, 1, 6]
+    assert interleave([[], [2, 3]]) == [2, 3] and interleave([]) == []

@@ -1,0 +1,48 @@
+"""bench/reflex_curves.py end to end on the analytic family: three training sets, budgets, seeds, held-out."""
+
+import json
+import os
+import subprocess
+import sys
+
+from ros_session import test_env as ros_test_env
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def _run(script, *args):
+    r = subprocess.run([sys.executable, os.path.join(ROOT, 'bench', script), '--analytic', *args], cwd=ROOT,
+                       env=ros_test_env(), capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    return r.stdout
+
+
+def test_curves_of_grids_archives_and_both_at_equal_budgets_on_stored_held_out_grids(tmp_path):
+    store, out = str(tmp_path / 'store'), str(tmp_path / 'out')
+    _run('policy_grids.py', '--out', out, '--sets', '50:3', '--grid', '9', '--both-grid', '3', '--store', store,
+         '--jobs', '1')
+    stdout = _run('reflex_curves.py', '--out', out, '--grid-sets', '40:3', '--grid', '5', '--both-grid', '3',
+                  '--heldout-grid', '9', '--train-situations', '4', '--chunk', '2', '--evals-per-task', '20',
+                  '--heldout', '50:4', '--budgets', '100', '200', '1000', '--seeds', '2', '--store', store,
+                  '--jobs', '1', '--ensemble', '1', '--view', 'situation')
+    lines = [json.loads(x) for x in stdout.strip().splitlines() if x.startswith('{')]
+    assert [x['kind'] for x in lines] == ['grids', 'archives', 'both']
+    rows = {k: json.load(open(os.path.join(out, f'curves-{k}.json'))) for k in ('grids', 'archives', 'both')}
+    assert all(r['missing'] == [[50, 3]] and r['heldout_situations'] == 3 for r in rows.values())
+    grids, archives, both = rows['grids'], rows['archives'], rows['both']
+    assert grids['train_episodes'] == 3 * (25 + 81) and archives['train_episodes'] == 4 * 2 * 20
+    assert both['train_episodes'] == grids['train_episodes'] + archives['train_episodes']
+    assert grids['budgets_below_one_situation'] == [100]             # a grid situation is 106 episodes
+    for r in rows.values():
+        for p in r['points']:
+            assert p['train_episodes'] <= p['budget'] or not p['budget_reached']
+            assert [s['seed'] for s in p['seeds']] == [0, 1]
+            for s in p['seeds']:
+                d = s['measures']['dreflex']
+                assert 0 <= d['hits'] <= d['avoidable'] <= 3
+    # Past the data a budget's point repeats the whole set's (trained once).
+    last = archives['points'][-1]
+    assert not last['budget_reached'] and last['train_situations'] == 4
+    # The mixed set's prefixes take its kinds in turns: its 200-episode point has one grid situation and archives.
+    p200 = next(p for p in both['points'] if p['budget'] == 200)
+    assert 106 < p200['train_episodes'] <= 200
