@@ -86,7 +86,7 @@ def training_sets(args, family, pool, grids):
 
 
 def held_out(args, family):
-    """Return the held-out situations of the store (a :class:`HeldOut`) and the (seed, situation) it lacks."""
+    """Return the held-out situations of the store (a :class:`HeldOut`), those it lacks, and their order."""
     recs, missing = [], []
     for seed, n in args.heldout:
         got = store.read(args.store, family.key(), seed, args.heldout_grid, args.both_grid)
@@ -94,7 +94,8 @@ def held_out(args, family):
         missing += [[seed, i] for i in range(n) if i not in got]
     sc = family.cfg.scenario
     grids = cand.grid('right', sc, args.heldout_grid), cand.grid('both', sc, args.both_grid)
-    return heldout.HeldOut.from_records(recs, *grids, args.heldout_grid), missing
+    order = [[int(r['seed']), int(r['situation'])] for r in recs]     # the picks' order in the output
+    return heldout.HeldOut.from_records(recs, *grids, args.heldout_grid), missing, order
 
 
 def curve(args, ts, order, grids, held):
@@ -112,7 +113,8 @@ def curve(args, ts, order, grids, held):
         for s in range(args.seeds):
             m = model.train(ts.subset(order[:p['train_situations']]), grids, seed=s,
                             extra_meta={'train_situations': p['train_situations']}, **how)
-            runs.append({'seed': s, 'measures': heldout.measure(held, heldout.picks(m, held))})
+            chosen = heldout.picks(m, held)
+            runs.append({'seed': s, 'measures': heldout.measure(held, chosen), 'picks': heldout.encode(chosen)})
             last = m if s == 0 else last
         p['seeds'] = runs
         p['mean_pct'] = {k: (float(np.mean([r['measures'][k]['pct'] for r in runs]))
@@ -127,7 +129,7 @@ def main(argv=None):
     sc = family.cfg.scenario
     grids = {'right': cand.grid('right', sc, args.grid), 'both': cand.grid('both', sc, args.both_grid)}
     os.makedirs(args.out, exist_ok=True)
-    held, missing = held_out(args, family)
+    held, missing, order_of = held_out(args, family)
     if not len(held):
         raise SystemExit(f'no held-out situation of {args.heldout} in the store {args.store}: '
                          'make them with bench/policy_grids.py first')
@@ -142,6 +144,7 @@ def main(argv=None):
             points, below, last = curve(args, ts, order, grids, held)
             row = {'bench': 'reflex_curves', 'kind': kind, 'key': family.key(), 'family': family.name,
                    'heldout': [list(s) for s in args.heldout], 'heldout_situations': len(held), 'missing': missing,
+                   'heldout_order': order_of,
                    'recipe': {k: getattr(args, k) for k in ('estimator', 'view', 'ensemble', 'hand_rule')},
                    'train_situations': len(order), 'train_episodes': int(sum(curves.group_episodes(ts, order))),
                    'budgets_below_one_situation': below, 'points': points}

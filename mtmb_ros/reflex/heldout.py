@@ -117,3 +117,18 @@ def measure(held: HeldOut, chosen: Sequence[Mapping[str, Any]]) -> Dict[str, Dic
                      'ci95': interval(k, n),
                      'random_pct': round(100.0 * float(np.mean(shares[name])), 1) if n else None}
     return out
+
+
+def encode(chosen: Sequence[Mapping[str, Any]]) -> Dict[str, str]:
+    """Return :func:`picks` compactly, for a published file: '0'/'1' strings and the hand sets as 'r'/'b'."""
+    bits = {k: ''.join('1' if c[k] else '0' for c in chosen) for k in ('right', 'both')}
+    return {**bits, 'hands': ''.join('r' if c['hands'] == 'right' else 'b' for c in chosen)}
+
+
+def decode(encoded: Mapping[str, str]) -> List[Dict[str, Any]]:
+    """Return the picks of :func:`encode`'s strings (a recount's input to :func:`measure`)."""
+    out = []
+    for r, b, h in zip(encoded['right'], encoded['both'], encoded['hands']):
+        hands = 'right' if h == 'r' else 'both'
+        out.append({'right': r == '1', 'both': b == '1', 'hands': hands, 'best': (r if h == 'r' else b) == '1'})
+    return out

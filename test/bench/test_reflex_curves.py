@@ -40,6 +40,17 @@ def test_curves_of_grids_archives_and_both_at_equal_budgets_on_stored_held_out_g
             for s in p['seeds']:
                 d = s['measures']['dreflex']
                 assert 0 <= d['hits'] <= d['avoidable'] <= 3
+    # Every seed's picks are kept: they recount its measures from the store.
+    from mtmb_ros.reflex import candidates as cand, evaluation, heldout, store as st
+    fam = evaluation.Family('analytic')
+    recs = st.read(store, fam.key(), 50, 9, 3)
+    assert grids['heldout_order'] == [[50, i] for i in range(3)]
+    held = heldout.HeldOut.from_records([recs[i] for _, i in grids['heldout_order']],
+                                        cand.grid('right', fam.cfg.scenario, 9), cand.grid('both', fam.cfg.scenario, 3),
+                                        9)
+    for p in grids['points']:
+        for s in p['seeds']:
+            assert heldout.measure(held, heldout.decode(s['picks'])) == s['measures']
     # Past the data a budget's point repeats the whole set's (trained once).
     last = archives['points'][-1]
     assert not last['budget_reached'] and last['train_situations'] == 4

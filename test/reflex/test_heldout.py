@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mtmb_ros.reflex.heldout import HeldOut, interval, measure, picks
+from mtmb_ros.reflex.heldout import decode, encode, HeldOut, interval, measure, picks
 from mtmb_ros.reflex.model import Choice, Selection
 
 N = 5                                                     # a 5 x 5 right-hand grid, X-major
@@ -70,3 +70,11 @@ def test_outcomes_that_do_not_fit_the_grids_are_refused():
         HeldOut(np.zeros((1, 2)), [np.zeros(N * N, bool)], [[False, False]], RIGHT, BOTH, 4)
     with pytest.raises(ValueError, match='picks for'):
         measure(_held(), [])
+
+
+def test_encoded_picks_recount_the_same_measures():
+    held = _held()
+    chosen = picks(Fixed((1.0, 1.0), BOTH[1], 'both'), held)
+    e = encode(chosen)
+    assert set(e['hands']) == {'b'} and len(e['right']) == len(held)
+    assert decode(e) == chosen and measure(held, decode(e)) == measure(held, chosen)
