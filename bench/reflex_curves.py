@@ -16,16 +16,22 @@ model is trained with ``--seeds`` classifier seeds and measured on the ``--heldo
 bench/policy_cv.py); the held-out grids are read from the store and never used for a choice. What the store
 lacks of the training data is simulated (and added to it); held-out situations it lacks are left out and
 listed (bench/policy_grids.py makes them). Writes ``<out>/curves-<kind>.json``, prints a table and a JSON
-line per kind; ``--save-models DIR`` keeps each kind's model of the largest budget (seed 0).
+line per kind; ``--save-models DIR`` keeps each kind's model of the largest budget (seed 0); ``--publish DIR``
+copies the curves, those models and a provenance record (command, commit, date, wall time) there.
 """
 
 import argparse
 import copy
+import datetime
 import json
 import os
+import shutil
+import sys
+import time
 
 import numpy as np
 
+from mtmb_ros.experiment.reproduction import git_commit
 from mtmb_ros.reflex import candidates as cand
 from mtmb_ros.reflex import curves, data, evaluation, heldout, model, store
 from mtmb_ros.reflex.bench_args import seed_pairs
@@ -56,6 +62,7 @@ def parse(argv=None):
     p.add_argument('--config', default='config/reflex.yaml')
     p.add_argument('--jobs', type=int, default=2)
     p.add_argument('--save-models', metavar='DIR')
+    p.add_argument('--publish', metavar='DIR', help='copy the curves, the saved models and a provenance record there')
     p.add_argument('--analytic', action='store_true', help='the analytic family (tooling check, not a result)')
     args = p.parse_args(argv)
     args.grid_sets, args.heldout = seed_pairs(p, '--grid-sets', args.grid_sets), seed_pairs(p, '--heldout',
@@ -125,6 +132,7 @@ def curve(args, ts, order, grids, held):
 
 def main(argv=None):
     args = parse(argv)
+    t0 = time.perf_counter()
     family = evaluation.Family('analytic' if args.analytic else 'talos', args.config)
     sc = family.cfg.scenario
     grids = {'right': cand.grid('right', sc, args.grid), 'both': cand.grid('both', sc, args.both_grid)}
@@ -159,6 +167,26 @@ def main(argv=None):
             lines.append(json.dumps(copy.deepcopy({k: v for k, v in row.items() if k != 'points'})))
     for line in lines:
         print(line)
+    if args.publish:
+        publish(args, [json.loads(x)['kind'] for x in lines], time.perf_counter() - t0)
+
+
+def publish(args, kinds, seconds):
+    """Copy the curves of ``kinds`` and their saved models into ``args.publish``, and record how they were made."""
+    os.makedirs(args.publish, exist_ok=True)
+    for kind in kinds:
+        shutil.copy(os.path.join(args.out, f'curves-{kind}.json'), args.publish)
+        for ext in ('.joblib', '.joblib.json'):
+            src = os.path.join(args.save_models or '', f'reflex-{kind}{ext}')
+            if args.save_models and os.path.exists(src):
+                shutil.copy(src, args.publish)
+    sha, dirty = git_commit()
+    record = {'command': ' '.join(['python', 'bench/reflex_curves.py'] + sys.argv[1:]), 'commit': sha,
+              'dirty': dirty, 'date': datetime.date.today().isoformat(), 'wall_minutes': round(seconds / 60, 1),
+              'kinds': kinds}
+    with open(os.path.join(args.publish, 'provenance.json'), 'w') as f:
+        json.dump(record, f, indent=1)
+    print(f'published to {args.publish}')
 
 
 if __name__ == '__main__':

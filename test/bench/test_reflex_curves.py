@@ -24,7 +24,8 @@ def test_curves_of_grids_archives_and_both_at_equal_budgets_on_stored_held_out_g
     stdout = _run('reflex_curves.py', '--out', out, '--grid-sets', '40:3', '--grid', '5', '--both-grid', '3',
                   '--heldout-grid', '9', '--train-situations', '4', '--chunk', '2', '--evals-per-task', '20',
                   '--heldout', '50:4', '--budgets', '100', '200', '1000', '--seeds', '2', '--store', store,
-                  '--jobs', '1', '--ensemble', '1', '--view', 'situation')
+                  '--jobs', '1', '--ensemble', '1', '--view', 'situation', '--save-models', str(tmp_path / 'models'),
+                  '--publish', str(tmp_path / 'pub'))
     lines = [json.loads(x) for x in stdout.strip().splitlines() if x.startswith('{')]
     assert [x['kind'] for x in lines] == ['grids', 'archives', 'both']
     rows = {k: json.load(open(os.path.join(out, f'curves-{k}.json'))) for k in ('grids', 'archives', 'both')}
@@ -57,3 +58,10 @@ def test_curves_of_grids_archives_and_both_at_equal_budgets_on_stored_held_out_g
     # The mixed set's prefixes take its kinds in turns: its 200-episode point has one grid situation and archives.
     p200 = next(p for p in both['points'] if p['budget'] == 200)
     assert 106 < p200['train_episodes'] <= 200
+    # Published: each kind's curves as written, its model of the largest budget, and how they were made.
+    pub = tmp_path / 'pub'
+    for k, r in rows.items():
+        assert json.load(open(pub / f'curves-{k}.json')) == r
+        assert (pub / f'reflex-{k}.joblib').exists() and (pub / f'reflex-{k}.joblib.json').exists()
+    prov = json.load(open(pub / 'provenance.json'))
+    assert prov['kinds'] == ['grids', 'archives', 'both'] and '--budgets 100 200 1000' in prov['command']
