@@ -15,7 +15,8 @@ model is trained with ``--seeds`` classifier seeds and measured on the ``--heldo
 (``--estimator``, ``--view``, ``--ensemble``, ``--hand-rule``: the one chosen on training situations by
 bench/policy_cv.py); the held-out grids are read from the store and never used for a choice. What the store
 lacks of the training data is simulated (and added to it); held-out situations it lacks are left out and
-listed (bench/policy_grids.py makes them). Writes ``<out>/curves-<kind>.json``, prints a table and a JSON
+listed (bench/policy_grids.py makes them); ``--simulate-only`` fills the store's training data and stops,
+before any held-out grid is read. Writes ``<out>/curves-<kind>.json``, prints a table and a JSON
 line per kind; ``--save-models DIR`` keeps each kind's model of the largest budget (seed 0); ``--publish DIR``
 copies the curves, those models and a provenance record (command, commit, date, wall time) there.
 """
@@ -48,8 +49,8 @@ def parse(argv=None):
     p.add_argument('--train-seed', type=int, default=100)
     p.add_argument('--chunk', type=int, default=5, help='situations per MTMB-MAP-Elites training run')
     p.add_argument('--evals-per-task', type=int, default=125)
-    p.add_argument('--heldout', nargs='+', required=True, metavar='SEED:N')
-    p.add_argument('--budgets', nargs='+', type=int, required=True, help='training episodes of each point')
+    p.add_argument('--heldout', nargs='+', default=[], metavar='SEED:N')
+    p.add_argument('--budgets', nargs='+', type=int, default=[], help='training episodes of each point')
     p.add_argument('--seeds', type=int, default=3, help='classifier seeds of each point')
     p.add_argument('--grid', type=int, default=11, help='the training grids (right hand)')
     p.add_argument('--both-grid', type=int, default=4)
@@ -64,12 +65,16 @@ def parse(argv=None):
     p.add_argument('--save-models', metavar='DIR')
     p.add_argument('--publish', metavar='DIR', help='copy the curves, the saved models and a provenance record there')
     p.add_argument('--analytic', action='store_true', help='the analytic family (tooling check, not a result)')
+    p.add_argument('--simulate-only', action='store_true',
+                   help='simulate what the store lacks of the training data, then stop (reads no held-out grid)')
     args = p.parse_args(argv)
     args.grid_sets, args.heldout = seed_pairs(p, '--grid-sets', args.grid_sets), seed_pairs(p, '--heldout',
                                                                                             args.heldout)
     if not args.grid_sets and not args.train_situations:
         p.error('give --grid-sets, --train-situations or both')
-    if args.seeds < 1 or min(args.budgets) < 1:
+    if not args.simulate_only and not (args.heldout and args.budgets):
+        p.error('give --heldout and --budgets (or --simulate-only)')
+    if args.seeds < 1 or min(args.budgets, default=1) < 1:
         p.error('--seeds and --budgets must be >= 1')
     args.train_folders = None
     return args
@@ -137,6 +142,12 @@ def main(argv=None):
     sc = family.cfg.scenario
     grids = {'right': cand.grid('right', sc, args.grid), 'both': cand.grid('both', sc, args.both_grid)}
     os.makedirs(args.out, exist_ok=True)
+    if args.simulate_only:
+        with model.one_thread(), worker_pool(args.jobs) as pool:
+            sets = training_sets(args, family, pool, grids)
+        for kind, (ts, order) in sets.items():
+            print(f'{kind}: {len(order)} situations, {int(sum(curves.group_episodes(ts, order)))} episodes')
+        return
     held, missing, order_of = held_out(args, family)
     if not len(held):
         raise SystemExit(f'no held-out situation of {args.heldout} in the store {args.store}: '

@@ -65,3 +65,31 @@ def test_curves_of_grids_archives_and_both_at_equal_budgets_on_stored_held_out_g
         assert (pub / f'reflex-{k}.joblib').exists() and (pub / f'reflex-{k}.joblib.json').exists()
     prov = json.load(open(pub / 'provenance.json'))
     assert prov['kinds'] == ['grids', 'archives', 'both'] and '--budgets 100 200 1000' in prov['command']
+
+
+def test_simulate_only_fills_the_store_with_the_training_data_and_reads_no_held_out_grid(tmp_path):
+    store, out = str(tmp_path / 'store'), str(tmp_path / 'out')
+    args = ['--out', out, '--grid-sets', '40:2', '--grid', '5', '--both-grid', '3', '--train-situations', '2',
+            '--chunk', '2', '--evals-per-task', '10', '--store', store, '--jobs', '1']
+    stdout = _run('reflex_curves.py', *args, '--simulate-only')
+    assert 'grids: 2 situations, 212 episodes' in stdout and 'archives: 2 situations, 40 episodes' in stdout
+    from mtmb_ros.reflex import evaluation, store as st
+    assert sorted(st.read(store, evaluation.Family('analytic').key(), 40, 5, 3)) == [0, 1]
+    assert not os.path.exists(os.path.join(out, 'curves-grids.json'))
+    # The curves run after it simulates nothing: the archives come back from the store.
+    import shutil
+    shutil.rmtree(os.path.join(out, 'train'))
+    _run('policy_grids.py', '--out', out, '--sets', '50:2', '--grid', '9', '--both-grid', '3', '--store', store,
+         '--jobs', '1')
+    stdout = _run('reflex_curves.py', *args, '--heldout-grid', '9', '--heldout', '50:2', '--budgets', '50',
+                  '--seeds', '1', '--ensemble', '1', '--view', 'situation')
+    assert 'restored from the store' in stdout and '(0 run now' in stdout
+    with open(os.path.join(out, 'curves-archives.json')) as f:
+        assert json.load(f)['train_episodes'] == 40
+
+
+def test_a_curves_run_needs_held_out_situations_and_budgets():
+    r = subprocess.run([sys.executable, os.path.join(ROOT, 'bench', 'reflex_curves.py'), '--analytic',
+                        '--grid-sets', '40:2'], cwd=ROOT, env=ros_test_env(), capture_output=True, text=True,
+                       timeout=120, stdin=subprocess.DEVNULL)
+    assert r.returncode == 2 and 'give --heldout and --budgets (or --simulate-only)' in r.stderr
