@@ -18,7 +18,8 @@ lacks of the training data is simulated (and added to it); held-out situations i
 listed (bench/policy_grids.py makes them); ``--simulate-only`` fills the store's training data and stops,
 before any held-out grid is read. Writes ``<out>/curves-<kind>.json``, prints a table and a JSON
 line per kind; ``--save-models DIR`` keeps each kind's model of the largest budget (seed 0); ``--publish DIR``
-copies the curves, those models and a provenance record (command, commit, date, wall time) there.
+copies the curves, their plot (``curves.png``), those models and a provenance record (command, commit, date,
+wall time) there.
 """
 
 import argparse
@@ -59,6 +60,8 @@ def parse(argv=None):
     p.add_argument('--view', default='reach_wall')
     p.add_argument('--ensemble', type=int, default=5)
     p.add_argument('--hand-rule', default='right')
+    p.add_argument('--smooth', type=float, nargs=2, default=[0.0, 0.0], metavar=('RIGHT', 'BOTH'),
+                   help='neighbourhood sigmas in m of the ranking (mtmb_ros/reflex/robust.py; 0: none)')
     p.add_argument('--store', default='results/published/reflex/store', metavar='DIR')
     p.add_argument('--config', default='config/reflex.yaml')
     p.add_argument('--jobs', type=int, default=2)
@@ -76,6 +79,8 @@ def parse(argv=None):
         p.error('give --heldout and --budgets (or --simulate-only)')
     if args.seeds < 1 or min(args.budgets, default=1) < 1:
         p.error('--seeds and --budgets must be >= 1')
+    if not all(0 <= v < 1 for v in args.smooth):
+        p.error(f'--smooth takes two sigmas in metres in [0, 1), got {args.smooth}')
     args.train_folders = None
     return args
 
@@ -114,7 +119,7 @@ def curve(args, ts, order, grids, held):
     """Return the points of one training set: per budget, each classifier seed's held-out measures."""
     points, below = curves.budget_points(curves.group_episodes(ts, order), args.budgets)
     how = {'estimator': args.estimator, 'view': args.view, 'ensemble': args.ensemble, 'hand_rule': args.hand_rule,
-           'solutions': False}
+           'smoothing': dict(zip(data.HANDS, args.smooth)), 'solutions': False}
     last, done = None, {}
     for p in points:
         n = p['train_situations']
@@ -154,7 +159,7 @@ def main(argv=None):
                          'make them with bench/policy_grids.py first')
     with model.one_thread(), worker_pool(args.jobs) as pool:
         sets = training_sets(args, family, pool, grids)
-    lines = []
+    lines, rows = [], []
     with model.one_thread():
         for kind in KINDS:
             if kind not in sets:
@@ -164,11 +169,12 @@ def main(argv=None):
             row = {'bench': 'reflex_curves', 'kind': kind, 'key': family.key(), 'family': family.name,
                    'heldout': [list(s) for s in args.heldout], 'heldout_situations': len(held), 'missing': missing,
                    'heldout_order': order_of,
-                   'recipe': {k: getattr(args, k) for k in ('estimator', 'view', 'ensemble', 'hand_rule')},
+                   'recipe': {k: getattr(args, k) for k in ('estimator', 'view', 'ensemble', 'hand_rule', 'smooth')},
                    'train_situations': len(order), 'train_episodes': int(sum(curves.group_episodes(ts, order))),
                    'budgets_below_one_situation': below, 'points': points}
             with open(os.path.join(args.out, f'curves-{kind}.json'), 'w') as f:
                 json.dump(row, f, indent=1)
+            rows.append(row)
             if args.save_models and last is not None:
                 os.makedirs(args.save_models, exist_ok=True)
                 last.save(os.path.join(args.save_models, f'reflex-{kind}.joblib'))
@@ -178,6 +184,9 @@ def main(argv=None):
             lines.append(json.dumps(copy.deepcopy({k: v for k, v in row.items() if k != 'points'})))
     for line in lines:
         print(line)
+    if rows:
+        from mtmb_ros.experiment.plots import plot_reflex_curves
+        plot_reflex_curves(rows, os.path.join(args.out, 'curves.png'))
     if args.publish:
         publish(args, [json.loads(x)['kind'] for x in lines], time.perf_counter() - t0)
 
@@ -185,6 +194,7 @@ def main(argv=None):
 def publish(args, kinds, seconds):
     """Copy the curves of ``kinds`` and their saved models into ``args.publish``, and record how they were made."""
     os.makedirs(args.publish, exist_ok=True)
+    shutil.copy(os.path.join(args.out, 'curves.png'), args.publish)
     for kind in kinds:
         shutil.copy(os.path.join(args.out, f'curves-{kind}.json'), args.publish)
         for ext in ('.joblib', '.joblib.json'):

@@ -30,6 +30,7 @@ def test_curves_of_grids_archives_and_both_at_equal_budgets_on_stored_held_out_g
     assert [x['kind'] for x in lines] == ['grids', 'archives', 'both']
     rows = {k: json.load(open(os.path.join(out, f'curves-{k}.json'))) for k in ('grids', 'archives', 'both')}
     assert all(r['missing'] == [[50, 3]] and r['heldout_situations'] == 3 for r in rows.values())
+    assert all(r['recipe']['smooth'] == [0.0, 0.0] for r in rows.values())
     grids, archives, both = rows['grids'], rows['archives'], rows['both']
     assert grids['train_episodes'] == 3 * (25 + 81) and archives['train_episodes'] == 4 * 2 * 20
     assert both['train_episodes'] == grids['train_episodes'] + archives['train_episodes']
@@ -63,6 +64,7 @@ def test_curves_of_grids_archives_and_both_at_equal_budgets_on_stored_held_out_g
     for k, r in rows.items():
         assert json.load(open(pub / f'curves-{k}.json')) == r
         assert (pub / f'reflex-{k}.joblib').exists() and (pub / f'reflex-{k}.joblib.json').exists()
+    assert (pub / 'curves.png').stat().st_size > 10000
     prov = json.load(open(pub / 'provenance.json'))
     assert prov['kinds'] == ['grids', 'archives', 'both'] and '--budgets 100 200 1000' in prov['command']
 
