@@ -176,6 +176,8 @@ def main(argv=None):
                 json.dump(row, f, indent=1)
             rows.append(row)
             if args.save_models and last is not None:
+                # It picks among the grids its held-out figures were counted on (D-Reflex's 21 x 21 and 4^4).
+                last.candidates = {'right': held.right_grid, 'both': held.both_grid}
                 os.makedirs(args.save_models, exist_ok=True)
                 last.save(os.path.join(args.save_models, f'reflex-{kind}.joblib'))
             for p in points:

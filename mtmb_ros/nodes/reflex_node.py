@@ -3,7 +3,9 @@
 Service ``select_contact`` (mtmb_interfaces/SelectContact): the situation as the robot knows it at the fault
 (posture, base pose and wall, or the model's feature vector) in; the best right-hand and both-hands contacts
 and their predicted probabilities of saving the robot out. Parameter ``model``: the model file
-(:mod:`mtmb_ros.reflex.model`, written by ``bench/policy.py --save-model``); setting it loads the new file,
+(:mod:`mtmb_ros.reflex.model`, written by ``bench/reflex_curves.py --save-models`` or ``bench/policy.py
+--save-model``; by default the published one, results/published/reflex/reflex-both.joblib, when the source
+tree has it); setting it loads the new file,
 and a file that cannot be used is refused, keeping the model in use. Without a usable model the node stays
 up and every request is answered ``success: false`` with the reason.
 
@@ -22,6 +24,7 @@ from mtmb_interfaces.srv import SelectContact
 
 from mtmb_ros.nodes import guard, spinning
 from mtmb_ros.reflex import features as feat
+from mtmb_ros.reflex import published
 from mtmb_ros.reflex.model import load_model, ModelFileError, one_thread, ReflexModel
 
 if TYPE_CHECKING:
@@ -35,7 +38,7 @@ class ReflexNode(Node):
         super().__init__('reflex_node', **kwargs)
         # One request scores a few hundred rows: one thread answers sooner than OpenMP's team (and spins less).
         self._threads = one_thread()
-        self.declare_parameter('model', '')
+        self.declare_parameter('model', published.model_path())
         self.model: Optional[ReflexModel] = None
         self.why = 'no model file given (parameter model)'
         self._load(self.get_parameter('model').value)

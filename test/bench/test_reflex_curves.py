@@ -44,6 +44,7 @@ def test_curves_of_grids_archives_and_both_at_equal_budgets_on_stored_held_out_g
                 assert 0 <= d['hits'] <= d['avoidable'] <= 3
     # Every seed's picks are kept: they recount its measures from the store.
     from mtmb_ros.reflex import candidates as cand, evaluation, heldout, store as st
+    from mtmb_ros.reflex.model import load_model
     fam = evaluation.Family('analytic')
     recs = st.read(store, fam.key(), 50, 9, 3)
     assert grids['heldout_order'] == [[50, i] for i in range(3)]
@@ -64,6 +65,9 @@ def test_curves_of_grids_archives_and_both_at_equal_budgets_on_stored_held_out_g
     for k, r in rows.items():
         assert json.load(open(pub / f'curves-{k}.json')) == r
         assert (pub / f'reflex-{k}.joblib').exists() and (pub / f'reflex-{k}.joblib.json').exists()
+        # The saved model picks among the held-out grids its figures were counted on.
+        assert {h: len(c) for h, c in load_model(str(pub / f'reflex-{k}.joblib')).candidates.items()} == \
+            {'right': 81, 'both': 81}
     assert (pub / 'curves.png').stat().st_size > 10000
     prov = json.load(open(pub / 'provenance.json'))
     assert prov['kinds'] == ['grids', 'archives', 'both'] and '--budgets 100 200 1000' in prov['command']
