@@ -6,7 +6,8 @@
         --budgets 5000 10000 20000 40000 --seeds 3 --store results/published/reflex/store --jobs 2
 
 Three training sets: ``grids`` (every contact of the ``--grid-sets`` situations' 11 x 11 and 4^4 grids, the
-labels D-Reflex trained on), ``archives`` (the evaluation logs of MTMB-MAP-Elites experiments on
+labels D-Reflex trained on; under ``--grid-config`` if they ran under another configuration of the same
+task), ``archives`` (the evaluation logs of MTMB-MAP-Elites experiments on
 ``--train-situations`` situations from seed ``--train-seed`` on, ``--chunk`` a run, ``--evals-per-task`` a
 task: the dataset the paper proposes) and ``both`` (the two, their situations in turns). For each, at each
 ``--budgets`` number of simulated training episodes (the longest prefix of its situations within it), the
@@ -64,6 +65,8 @@ def parse(argv=None):
                    help='neighbourhood sigmas in m of the ranking (mtmb_ros/reflex/robust.py; 0: none)')
     p.add_argument('--store', default='results/published/reflex/store', metavar='DIR')
     p.add_argument('--config', default='config/reflex.yaml')
+    p.add_argument('--grid-config', metavar='YAML',
+                   help='the configuration the training grids ran under, if not --config (the store keys them by it)')
     p.add_argument('--jobs', type=int, default=2)
     p.add_argument('--save-models', metavar='DIR')
     p.add_argument('--publish', metavar='DIR', help='copy the curves, the saved models and a provenance record there')
@@ -89,7 +92,8 @@ def training_sets(args, family, pool, grids):
     """Return the training set of each kind there is data for, with its situations in curve order."""
     sets = {}
     if args.grid_sets:
-        recs = [r for seed, n in args.grid_sets for r in grid_records(args, family, pool, seed, n, 'grid training')]
+        gfam = grid_family(args, family)
+        recs = [r for seed, n in args.grid_sets for r in grid_records(args, gfam, pool, seed, n, 'grid training')]
         sets['grids'] = data.from_grid_records(recs, grids, family.feature_names(), family.name)
     if args.train_situations:
         sets['archives'] = training_set(args, family, pool)[0]
@@ -100,6 +104,19 @@ def training_sets(args, family, pool, grids):
         by_kind = [[g for g in ts.situations() if ts.groups[g] in k] for k in keys]
         out['both'] = (ts, curves.interleave(by_kind))
     return out
+
+
+def grid_family(args, family):
+    """Return the family the training grids ran under: ``--grid-config``'s, which must pose the same task."""
+    if not args.grid_config:
+        return family
+    other = evaluation.Family(family.name, args.grid_config)
+    same = all(np.array_equal(cand.grid(h, other.cfg.scenario, n), cand.grid(h, family.cfg.scenario, n))
+               for h, n in (('right', args.grid), ('both', args.both_grid)))
+    if not same or other.feature_names() != family.feature_names() or other.f_max != family.f_max:
+        raise SystemExit(f'--grid-config {args.grid_config}: another task than --config {args.config} (grids, '
+                         'features or f_max differ)')
+    return other
 
 
 def held_out(args, family):
@@ -167,6 +184,7 @@ def main(argv=None):
             ts, order = sets[kind]
             points, below, last = curve(args, ts, order, grids, held)
             row = {'bench': 'reflex_curves', 'kind': kind, 'key': family.key(), 'family': family.name,
+                   'grid_key': grid_family(args, family).key() if kind != 'archives' else None,
                    'heldout': [list(s) for s in args.heldout], 'heldout_situations': len(held), 'missing': missing,
                    'heldout_order': order_of,
                    'recipe': {k: getattr(args, k) for k in ('estimator', 'view', 'ensemble', 'hand_rule', 'smooth')},

@@ -2,7 +2,9 @@
 
 The store holds every contact of D-Reflex's 21 x 21 right-hand grid and of the 4^4 both-hands grid on the
 held-out situations (seeds 1010-1013); each published curve keeps, per budget and classifier seed, the picks
-of its model on those situations, so that its three measures recount from the store alone.
+of its model on those situations, so that its three measures recount from the store alone. The training grids
+ran under the reference configuration (another QP warm start, the same task): the situations of seed 1000
+simulated under both agree, as doc/reflex.md says.
 """
 
 import glob
@@ -17,6 +19,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 PUBLISHED = os.path.join(ROOT, 'results', 'published', 'reflex')
 STORE = os.path.join(PUBLISHED, 'store')
 CONFIG = os.path.join(ROOT, 'config', 'reflex.yaml')
+GRID_CONFIG = os.path.join(ROOT, 'config', 'reference-c98cd11.yaml')
 HELD_OUT = ((1010, 20), (1011, 20), (1012, 20), (1013, 20))
 CURVES = sorted(glob.glob(os.path.join(PUBLISHED, 'curves-*.json')))
 
@@ -35,6 +38,16 @@ def test_the_store_holds_every_held_out_grid_and_enough_dreflex_avoidable_situat
             assert len(r['right']) == 441 and len(r['both']) == 256
             robust += cand.robustly_avoidable(r['right'], 21)
     assert robust >= 60                      # the issue's floor for D-Reflex's measure
+
+
+def test_the_training_grids_configuration_gives_the_held_out_configurations_outcomes(family):
+    import numpy as np
+    ref = store.read(STORE, evaluation.Family('talos', GRID_CONFIG).key(), 1000, 11, 4)
+    new = store.read(STORE, family.key(), 1000, 11, 4)
+    assert sorted(new) == list(range(6)) and set(new) <= set(ref)
+    differ = {h: sum(a != b for i in new for a, b in zip(new[i][h], ref[i][h])) for h in ('right', 'both')}
+    assert differ == {'right': 0, 'both': 8}                      # of 726 and 1,536 contacts
+    assert max(np.abs(np.subtract(new[i]['features'], ref[i]['features'])).max() for i in new) < 1e-5
 
 
 @pytest.mark.skipif(not CURVES, reason='no curves published yet')

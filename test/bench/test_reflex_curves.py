@@ -99,3 +99,29 @@ def test_a_curves_run_needs_held_out_situations_and_budgets():
                         '--grid-sets', '40:2'], cwd=ROOT, env=ros_test_env(), capture_output=True, text=True,
                        timeout=120, stdin=subprocess.DEVNULL)
     assert r.returncode == 2 and 'give --heldout and --budgets (or --simulate-only)' in r.stderr
+
+
+def test_training_grids_of_another_configuration_of_the_same_task_are_read_under_its_key(tmp_path):
+    store, out = str(tmp_path / 'store'), str(tmp_path / 'out')
+    other = tmp_path / 'other.yaml'
+    other.write_text('controller:\n  qp_warm_start: previous\n')
+    _run('policy_grids.py', '--out', out, '--sets', '50:2', '--grid', '9', '--both-grid', '3', '--store', store,
+         '--jobs', '1')
+    stdout = _run('reflex_curves.py', '--out', out, '--grid-sets', '40:2', '--grid', '5', '--both-grid', '3',
+                  '--grid-config', str(other), '--heldout-grid', '9', '--heldout', '50:2', '--budgets', '500',
+                  '--seeds', '1', '--ensemble', '1', '--view', 'situation', '--store', store, '--jobs', '1')
+    from mtmb_ros.reflex import evaluation, store as st
+    key, grid_key = evaluation.Family('analytic').key(), evaluation.Family('analytic', str(other)).key()
+    assert key != grid_key and sorted(st.read(store, grid_key, 40, 5, 3)) == [0, 1]
+    assert not st.read(store, key, 40, 5, 3)
+    with open(os.path.join(out, 'curves-grids.json')) as f:
+        row = json.load(f)
+    assert row['key'] == key and row['grid_key'] == grid_key and 'grids' in stdout
+    # Another task is refused: its labels would not be this task's.
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('scenario:\n  max_time: 8.0\n')
+    r = subprocess.run([sys.executable, os.path.join(ROOT, 'bench', 'reflex_curves.py'), '--analytic', '--out', out,
+                        '--grid-sets', '40:2', '--grid-config', str(bad), '--simulate-only', '--store', store],
+                       cwd=ROOT, env=ros_test_env(), capture_output=True, text=True, timeout=300,
+                       stdin=subprocess.DEVNULL)
+    assert r.returncode != 0 and 'another task than --config' in r.stderr
