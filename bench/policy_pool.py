@@ -18,11 +18,9 @@ JSON line ``{"bench": "policy_pool", ...}``. ``--from SEED:K`` pools only those 
 
 import argparse
 import json
-import math
 import os
 
-import numpy as np
-
+from mtmb_ros.reflex import curves
 from mtmb_ros.reflex.bench_args import seed_map
 from mtmb_ros.reflex.policy_report import pct, spread, uncertainty
 
@@ -48,13 +46,9 @@ def pooled_curve(rows):
         at = [next(c for c in r['learning_curve'] if c['train_situations'] == n) for r in rows]
         saved = {k: sum(_count(c[k], r['avoidable']) for c, r in zip(at, rows)) for k in ('right', 'both', 'best_of')}
         curve.append({'train_situations': n, **{k: pct(v, total) for k, v in saved.items()}})
-    fit = None
-    if len(curve) >= 3:
-        x = np.log2([c['train_situations'] for c in curve])
-        slope, intercept = np.polyfit(x, [c['best_of'] for c in curve], 1)
-        goal = 2.0 ** ((GOAL_PCT - intercept) / slope) if slope > 0 else None
-        fit = {'points_per_doubling': round(float(slope), 1), 'goal_pct': GOAL_PCT,
-               'situations_at_goal': int(math.ceil(goal)) if goal is not None else None}
+    fit = curves.log_fit([c['train_situations'] for c in curve], [c['best_of'] for c in curve], GOAL_PCT)
+    if fit is not None:
+        fit['situations_at_goal'] = fit.pop('size_at_goal')
     return curve, fit
 
 

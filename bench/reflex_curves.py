@@ -41,6 +41,7 @@ from mtmb_ros.reflex.bench_args import seed_pairs
 from mtmb_ros.reflex.bench_data import grid_records, training_set, worker_pool
 
 KINDS = ('grids', 'archives', 'both')
+GOAL = 75.0          # % of D-Reflex-avoidable falls avoided, D-Reflex's figure
 
 
 def parse(argv=None):
@@ -157,6 +158,13 @@ def curve(args, ts, order, grids, held):
     return points, below, last
 
 
+def fits(points):
+    """Return, per measure, the log-linear fit of the seeds' mean share against training episodes (GOAL %)."""
+    distinct = list({p['train_situations']: p for p in points}.values())
+    return {m: curves.log_fit([p['train_episodes'] for p in distinct], [p['mean_pct'][m] for p in distinct], GOAL)
+            if all(p['mean_pct'][m] is not None for p in distinct) else None for m in heldout.MEASURES}
+
+
 def main(argv=None):
     args = parse(argv)
     t0 = time.perf_counter()
@@ -189,7 +197,7 @@ def main(argv=None):
                    'heldout_order': order_of,
                    'recipe': {k: getattr(args, k) for k in ('estimator', 'view', 'ensemble', 'hand_rule', 'smooth')},
                    'train_situations': len(order), 'train_episodes': int(sum(curves.group_episodes(ts, order))),
-                   'budgets_below_one_situation': below, 'points': points}
+                   'budgets_below_one_situation': below, 'fit': fits(points), 'points': points}
             with open(os.path.join(args.out, f'curves-{kind}.json'), 'w') as f:
                 json.dump(row, f, indent=1)
             rows.append(row)
@@ -198,6 +206,10 @@ def main(argv=None):
                 last.candidates = {'right': held.right_grid, 'both': held.both_grid}
                 os.makedirs(args.save_models, exist_ok=True)
                 last.save(os.path.join(args.save_models, f'reflex-{kind}.joblib'))
+            fit = row['fit']['dreflex']
+            if fit:
+                print(f"{kind:8s} D-Reflex's rule: {fit['points_per_doubling']:+.1f} points per doubling, {GOAL:g}% at "
+                      f"{fit['size_at_goal'] or 'never'} episodes on the log-linear line", flush=True)
             for p in points:
                 print(f"{kind:8s} {p['train_episodes']:7d} episodes ({p['train_situations']:3d} situations): "
                       + ', '.join(f"{k} {v:.1f}%" for k, v in p['mean_pct'].items() if v is not None), flush=True)

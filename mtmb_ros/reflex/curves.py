@@ -8,6 +8,7 @@ budgets, points of training sets of different kinds (dense grids, archives, both
 both kinds takes its situations in turns (:func:`interleave`), so that every budget has some of each.
 """
 
+import math
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
@@ -77,3 +78,19 @@ def interleave(orders: Sequence[Sequence[int]]) -> List[int]:
     for k in range(max((len(o) for o in orders), default=0)):
         out += [int(o[k]) for o in orders if k < len(o)]
     return out
+
+
+def log_fit(sizes: Sequence[float], pct: Sequence[float], goal: float) -> Optional[Dict[str, Any]]:
+    """Return the least-squares line of ``pct`` against log2(``sizes``) and where it reaches ``goal``.
+
+    ``{'points_per_doubling', 'goal_pct', 'size_at_goal'}``; None with fewer than 3 distinct sizes;
+    ``size_at_goal`` None when the line does not rise (a rough extrapolation: learning curves bend).
+    """
+    xs = sorted(set(float(v) for v in sizes))
+    if len(xs) < 3:
+        return None
+    x = np.log2(np.asarray(sizes, dtype=float))
+    slope, intercept = np.polyfit(x, np.asarray(pct, dtype=float), 1)
+    at = 2.0 ** ((goal - intercept) / slope) if slope > 0 else None
+    return {'points_per_doubling': round(float(slope), 1), 'goal_pct': goal,
+            'size_at_goal': int(math.ceil(at)) if at is not None else None}

@@ -54,6 +54,8 @@ def test_curves_of_grids_archives_and_both_at_equal_budgets_on_stored_held_out_g
     for p in grids['points']:
         for s in p['seeds']:
             assert heldout.measure(held, heldout.decode(s['picks'])) == s['measures']
+    # A log-linear fit needs three distinct training sizes: the archives' two give none.
+    assert set(archives['fit']) == {'dreflex', 'wider', 'both'} and archives['fit']['dreflex'] is None
     # Past the data a budget's point repeats the whole set's (trained once).
     last = archives['points'][-1]
     assert not last['budget_reached'] and last['train_situations'] == 4

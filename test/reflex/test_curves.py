@@ -80,3 +80,10 @@ def test_interleave_takes_the_kinds_in_turns_until_each_is_used_up():
     from mtmb_ros.reflex.curves import interleave
     assert interleave([[4, 5, 6], [0, 1]]) == [4, 0, 5, 1, 6]
     assert interleave([[], [2, 3]]) == [2, 3] and interleave([]) == []
+
+
+def test_the_log_fit_gains_its_slope_per_doubling_and_reaches_the_goal_where_the_line_does():
+    fit = curves.log_fit([1000, 2000, 4000, 8000], [50.0, 55.0, 60.0, 65.0], 75.0)
+    assert fit == {'points_per_doubling': 5.0, 'goal_pct': 75.0, 'size_at_goal': 32000}
+    assert curves.log_fit([1000, 2000, 4000], [60.0, 55.0, 50.0], 75.0)['size_at_goal'] is None
+    assert curves.log_fit([1000, 1000, 2000], [50.0, 51.0, 52.0], 75.0) is None     # two sizes: no line
