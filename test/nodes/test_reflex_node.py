@@ -1,6 +1,7 @@
 """reflex_node over ROS: select_contact answers from a small analytic model, refuses bad input, stays up."""
 
 import math
+import os
 import time
 
 import numpy as np
@@ -11,7 +12,7 @@ from mtmb_interfaces.msg import ContactTargets
 from mtmb_interfaces.srv import SelectContact
 
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import data, evaluation, features as feat, model
+from mtmb_ros.reflex import data, evaluation, features as feat, model, published
 
 pytestmark = pytest.mark.ros
 NS = '/reflex'
@@ -136,5 +137,26 @@ def test_a_node_without_a_usable_model_answers_why(model_file, ros_client):
         resp = call(ros_client, SelectContact.Request(features=list(x)), name='/reflex_none/select_contact')
         assert not resp.success and "no model: model file '/nonexistent.joblib' does not exist" in resp.message
         assert proc.poll() is None
+    finally:
+        stop_process_group(proc)
+
+
+@pytest.mark.skipif(not published.model_path(), reason='no published reflex model in this tree yet')
+def test_a_node_given_no_model_serves_the_published_one_on_a_held_out_situation(ros_client):
+    from mtmb_ros.reflex import store
+    path = published.model_path()
+    m = model.load_model(path)
+    key = evaluation.Family('talos', os.path.join(published.FOLDER, '..', '..', '..', 'config', 'reflex.yaml')).key()
+    x = np.asarray(store.read(os.path.join(published.FOLDER, 'store'), key, 1010, 21, 4)[0]['features'])
+    expected = m.select(x)
+    proc = start_node_process('mtmb_ros.nodes.reflex_node', '/reflex_default')
+    try:
+        wait_for_node('/reflex_default/reflex_node', timeout=60.0, proc=proc)
+        resp = call(ros_client, SelectContact.Request(features=list(x), feature_names=list(m.feature_names)),
+                    name='/reflex_default/select_contact', timeout=60.0)
+        assert resp.success, resp.message
+        assert list(resp.right_command) == pytest.approx(expected.right.command)
+        assert list(resp.both_command) == pytest.approx(expected.both.command)
+        assert len(m.candidates['right']) == 441          # D-Reflex's 21 x 21 grid, as in its figures
     finally:
         stop_process_group(proc)
