@@ -9,11 +9,14 @@ A composed worker also serves the in-process lockstep deliveries of an :class:`i
 
 from collections import deque
 import os
+import signal
+import threading
 import time
 from typing import Callable, List, Optional, Sequence, TYPE_CHECKING
 
 import rclpy
 from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
 
 from mtmb_ros import ros_env
 
@@ -40,8 +43,8 @@ def make_executor() -> Executor:
 SERVE_EXECUTOR_EVERY = 0.01
 
 
-def spin(nodes: Sequence['Node'], link: Optional['Link'] = None) -> None:
-    """Spin ``nodes`` on one executor until shutdown (Ctrl-C raises KeyboardInterrupt as usual).
+def spin(nodes: Sequence['Node'], link: Optional['Link'] = None, stop: Optional[threading.Event] = None) -> None:
+    """Spin ``nodes`` on one executor until shutdown or ``stop`` is set.
 
     With ``link`` (an :class:`intra_process.Link`), its queued deliveries are served first, in order.
     """
@@ -49,9 +52,10 @@ def spin(nodes: Sequence['Node'], link: Optional['Link'] = None) -> None:
     for n in nodes:
         ex.add_node(n)
     queue = link.queue if link is not None else deque()
+    stop = stop or threading.Event()
     try:
         served = time.monotonic()
-        while rclpy.ok():
+        while rclpy.ok() and not stop.is_set():
             if queue:
                 callback, args = queue.popleft()
                 callback(*args)
@@ -74,14 +78,31 @@ def run(factories: Sequence[Callable[[], 'Node']], args: Optional[List[str]] = N
     :class:`intra_process.Link` between them.
     """
     ros_env.apply()
-    rclpy.init(args=args)
+    # rclpy's own handlers shut the context down from the signal, under a running callback (whose next
+    # publish then fails), and the KeyboardInterrupt they raise can surface inside the C++ executor as a
+    # RuntimeError (exit code 1). A signal here only asks the loop to stop after the current callback.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = _stop_on_signals()
     nodes: List['Node'] = []
     try:
         nodes = [f() for f in factories]
-        spin(nodes, compose(*nodes) if compose is not None else None)
+        spin(nodes, compose(*nodes) if compose is not None else None, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown()
+
+
+def _stop_on_signals() -> threading.Event:
+    """Return an event that SIGINT or SIGTERM sets; a second SIGINT raises KeyboardInterrupt (a stuck callback)."""
+    stop = threading.Event()
+
+    def handler(signum: int, frame: object) -> None:
+        stop.set()
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, handler)
+    return stop

@@ -15,6 +15,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 
+#: The farthest wall a scene takes (m): far beyond any reach, short of where MuJoCo's extents and contact
+#: tests lose their precision (a wall 1e308 m away is finite, and no scene).
+MAX_WALL_DISTANCE = 100.0
+
+
 @dataclass(frozen=True)
 class Wall:
     """A wall at ``distance`` (m) and ``angle`` (rad) from the robot's start frame."""
@@ -28,7 +33,7 @@ class Wall:
         vals = (self.distance, self.angle, self.center_z) + tuple(self.size)
         if not all(math.isfinite(v) for v in vals):
             raise ValueError(f'wall parameters must be finite, got {self}')
-        if self.distance <= self.size[1] / 2 or any(s <= 0 for s in self.size):
+        if not self.size[1] / 2 < self.distance <= MAX_WALL_DISTANCE or any(s <= 0 for s in self.size):
             raise ValueError(f'impossible wall: distance {self.distance} m with size {self.size}')
         if self.center_z - self.size[2] / 2 < 0:
             raise ValueError(f'impossible wall: it goes below the floor ({self.center_z} m, height {self.size[2]})')

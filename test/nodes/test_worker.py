@@ -233,7 +233,7 @@ def test_killed_controller_gives_worker_timeout_then_a_normal_episode(separate_w
     end = time.monotonic() + 0.3
     while time.monotonic() < end:
         ex.spin_once(timeout_sec=0.01)
-    stop_process_group(procs['wbc'], timeout=20.0)           # Ctrl-C mid-episode (the QP solver sees it first)
+    stop_process_group(procs['wbc'], timeout=20.0)           # Ctrl-C mid-episode
     assert procs['wbc'].returncode == 0                      # it exits by itself, not by the SIGKILL after it
     r = client.wait(ex, episode, timeout=30)
     assert r.status == EpisodeResult.STATUS_WORKER_TIMEOUT

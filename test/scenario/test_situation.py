@@ -47,5 +47,7 @@ def test_situation_dict_round_trip_and_validation(saved_situation):
         situation_from_dict(dict(d, faults=[['leg_right_9_joint', 'passive']]))
     with pytest.raises(ValueError, match='impossible wall'):
         situation_from_dict(dict(d, wall={'distance': 0.0, 'angle': 0.0}))
+    with pytest.raises(ValueError, match='impossible wall'):
+        situation_from_dict(dict(d, wall={'distance': 1e308, 'angle': 0.0}))      # finite, and no scene
     with pytest.raises(ValueError, match='malformed'):
         situation_from_dict({'wall': {}})
