@@ -10,6 +10,7 @@ import matplotlib
 matplotlib.use('Agg')
 from matplotlib.patches import Rectangle  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import NullFormatter  # noqa: E402
 import numpy as np  # noqa: E402
 
 METRICS = (('tasks_solved_pct', '% of tasks solved'), ('solutions_per_solved_task', 'solutions per solved task'))
@@ -147,6 +148,7 @@ def plot_reflex_curves(rows: Sequence[Mapping[str, Any]], path: str, goal_pct: f
             ax.plot(ep, v.mean(axis=1), 'o-', color=f'C{k}', label=row['kind'])
             ax.fill_between(ep, v.min(axis=1), v.max(axis=1), color=f'C{k}', alpha=0.2)
     first = rows[0]['points'][0]['seeds'][0]['measures'] if rows and rows[0]['points'] else {}
+    budgets = sorted({p['budget'] for row in rows for p in row['points'] if 'budget' in p})
     for ax, (m, title) in zip(axes, REFLEX_MEASURES):
         if first.get(m, {}).get('random_pct') is not None:
             ax.axhline(first[m]['random_pct'], color='gray', ls=':', label='random contact')
@@ -155,6 +157,9 @@ def plot_reflex_curves(rows: Sequence[Mapping[str, Any]], path: str, goal_pct: f
         n = first.get(m, {}).get('avoidable')
         ax.set_title(f'{title}, {n} avoidable' if n else title, fontsize=10)
         ax.set_xscale('log')
+        if budgets:                          # the budgets as ticks: log scale's own minor labels overlap
+            ax.set_xticks(budgets, [f'{b / 1000:g}k' for b in budgets])
+            ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_xlabel('training episodes')
         ax.grid(alpha=0.3)
     axes[0].set_ylabel('held-out avoidable falls avoided (%)')

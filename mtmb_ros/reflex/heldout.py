@@ -18,7 +18,7 @@ contact of that hand set's grid achieves (for ``wider``, of the two grids pooled
 """
 
 from dataclasses import dataclass
-from typing import Any, Dict, List, Mapping, Sequence
+from typing import Any, Dict, List, Mapping, Sequence, Tuple
 
 import numpy as np
 
@@ -101,12 +101,7 @@ def measure(held: HeldOut, chosen: Sequence[Mapping[str, Any]]) -> Dict[str, Dic
     hits = {m: 0 for m in MEASURES}
     shares: Dict[str, List[float]] = {m: [] for m in MEASURES}
     for i, c in enumerate(chosen):
-        right, both = held.right[i], held.both[i]
-        pooled = (right.sum() + both.sum()) / (right.size + both.size)
-        cases = (('dreflex', robustly_avoidable(right, held.n_right), c['right'], right.mean()),
-                 ('wider', right.any() or both.any(), c['best'], pooled),
-                 ('both', both.any(), c['both'], both.mean()))
-        for name, avoidable, hit, share in cases:
+        for name, avoidable, hit, share in _cases(held, i, c):
             if avoidable:
                 hits[name] += bool(hit)
                 shares[name].append(float(share))
@@ -116,6 +111,36 @@ def measure(held: HeldOut, chosen: Sequence[Mapping[str, Any]]) -> Dict[str, Dic
         out[name] = {'hits': k, 'avoidable': n, 'pct': round(100.0 * k / n, 1) if n else None,
                      'ci95': interval(k, n),
                      'random_pct': round(100.0 * float(np.mean(shares[name])), 1) if n else None}
+    return out
+
+
+def _cases(held: HeldOut, i: int, c: Mapping[str, Any]) -> Tuple[Tuple[str, bool, bool, float], ...]:
+    """Return, per measure, whether situation ``i`` is avoidable, whether pick ``c`` saves it, a random share."""
+    right, both = held.right[i], held.both[i]
+    pooled = (right.sum() + both.sum()) / (right.size + both.size)
+    return (('dreflex', robustly_avoidable(right, held.n_right), bool(c['right']), float(right.mean())),
+            ('wider', bool(right.any() or both.any()), bool(c['best']), float(pooled)),
+            ('both', bool(both.any()), bool(c['both']), float(both.mean())))
+
+
+def paired(held: HeldOut, a: Sequence[Mapping[str, Any]], b: Sequence[Mapping[str, Any]]) -> Dict[str, Dict[str, Any]]:
+    """Return, per measure, two policies' picks compared on the same situations (McNemar's exact test).
+
+    ``a_only`` and ``b_only`` count the avoidable situations that one pick saves and the other does not; ``p`` is
+    the two-sided binomial test of those discordant pairs at one half (1.0 when there are none).
+    """
+    if not len(a) == len(b) == len(held):
+        raise ValueError(f'{len(a)} and {len(b)} picks for {len(held)} situations')
+    from scipy.stats import binomtest
+    counts = {m: [0, 0, 0] for m in MEASURES}              # both save, a only, b only
+    for i in range(len(held)):
+        for (name, avoidable, hit_a, _), (_, _, hit_b, _) in zip(_cases(held, i, a[i]), _cases(held, i, b[i])):
+            if avoidable and (hit_a or hit_b):
+                counts[name][0 if hit_a and hit_b else 1 if hit_a else 2] += 1
+    out = {}
+    for name, (same, k_a, k_b) in counts.items():
+        p = binomtest(k_a, k_a + k_b).pvalue if k_a + k_b else 1.0
+        out[name] = {'both_save': same, 'a_only': k_a, 'b_only': k_b, 'p': round(float(p), 4)}
     return out
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mtmb_ros.reflex.heldout import decode, encode, HeldOut, interval, measure, picks
+from mtmb_ros.reflex.heldout import decode, encode, HeldOut, interval, measure, paired, picks
 from mtmb_ros.reflex.model import Choice, Selection
 
 N = 5                                                     # a 5 x 5 right-hand grid, X-major
@@ -78,3 +78,20 @@ def test_encoded_picks_recount_the_same_measures():
     e = encode(chosen)
     assert set(e['hands']) == {'b'} and len(e['right']) == len(held)
     assert decode(e) == chosen and measure(held, decode(e)) == measure(held, chosen)
+
+
+def test_paired_counts_the_situations_one_pick_saves_and_the_other_does_not():
+    held = _held()
+    a = picks(Fixed((1.0, 1.0), BOTH[1], 'right'), held)        # saves 0 (right and both hands)
+    b = picks(Fixed((4.0, 4.0), BOTH[0], 'right'), held)        # saves 1 (isolated) and 2 (both hands)
+    c = paired(held, a, b)
+    assert (c['dreflex']['a_only'], c['dreflex']['b_only'], c['dreflex']['both_save']) == (1, 0, 0)
+    assert (c['wider']['a_only'], c['wider']['b_only']) == (1, 1) and c['wider']['p'] == 1.0
+    assert (c['both']['a_only'], c['both']['b_only']) == (1, 1)
+    assert paired(held, a, a)['dreflex'] == {'both_save': 1, 'a_only': 0, 'b_only': 0, 'p': 1.0}
+    # Five discordant pairs all one way: the exact two-sided p is 2 / 2^5.
+    many = HeldOut(np.zeros((5, 2)), [_maps()[0]] * 5, [[False, False]] * 5, RIGHT, BOTH, N)
+    hit, miss = picks(Fixed((1.0, 1.0), BOTH[0], 'right'), many), picks(Fixed((4.0, 4.0), BOTH[0], 'right'), many)
+    assert paired(many, hit, miss)['dreflex']['p'] == pytest.approx(0.0625)
+    with pytest.raises(ValueError, match='picks for'):
+        paired(held, a, b[:2])
