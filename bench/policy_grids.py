@@ -2,15 +2,15 @@
 """Simulate the dense grids of reflex situation sets alone, into bench/policy.py's cache and the outcome store.
 
     nice -n 19 .venv/bin/python bench/policy_grids.py --out results/policy --sets 1000:20 1001:14 \
-        --store results/published/policy/store --jobs 2
+        --store results/published/reflex/store --config config/reference-c98cd11.yaml --jobs 2
 
 The grids are the costly part of the reflex benchmark (about five core-minutes a Talos situation): the held-out
 and validation situations and the dense training rows all need them. This runs just them, ``--jobs`` at a time,
 exactly as bench/policy.py does (mtmb_ros/reflex/bench_data.py's ``grid_records``: same cache, same store), so
 that a later bench/policy.py run finds them. Every situation simulated is added to ``--store`` at once
 (mtmb_ros/reflex/store.py), so a run that is stopped loses at most the situations in flight. It prints a line
-per situation and one JSON line. ``--both-grid 0`` simulates the right-hand grid alone: ``--grid 21`` is
-D-Reflex's (bench/dreflex_grid.py).
+per situation and one JSON line. ``--both-grid 0`` simulates the right-hand grid alone; ``--grid 21`` is
+D-Reflex's (the held-out grids of bench/reflex_heldout.py and bench/reflex_curves.py).
 """
 
 import argparse

@@ -2,7 +2,7 @@
 """Pool held-out sets of the learned reflex: the share of all their avoidable falls avoided, with its test.
 
     .venv/bin/python bench/policy_pool.py \
-        results/published/policy/variants/policy-train100-val1000+1001-test100[23].json
+        <dir>/policy-test1008.json <dir>/policy-test1009.json
 
 Each file is a ``policy.json`` of bench/policy.py (with ``per_situation``: what saved each avoidable situation).
 The files must be of one model configuration on different held-out seeds. It prints, per file and pooled, the

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Latency of ``select_contact``: round trips from a client to a real ``reflex_node`` process, and its own time.
 
-    .venv/bin/python bench/reflex_latency.py --model results/policy/reflex.joblib [--calls 200]
+    .venv/bin/python bench/reflex_latency.py --model results/published/reflex/reflex-both.joblib [--calls 200]
 
 Starts ``reflex_node`` with the model (without ``--model``: a small model trained here on the analytic
 family), waits for the service, sends ``--calls`` requests one after the other and prints the median, 95th percentile

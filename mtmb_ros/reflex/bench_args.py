@@ -65,7 +65,7 @@ def policy_parser(description: str = POLICY_DESCRIPTION) -> argparse.ArgumentPar
     p.add_argument('--jobs', type=int, default=2)
     p.add_argument('--store', default=None, metavar='DIR',
                    help='outcome store (grid situations, training folders) read before simulating and added to '
-                        'after (mtmb_ros/reflex/store.py; e.g. results/published/policy/store)')
+                        'after (mtmb_ros/reflex/store.py; e.g. results/published/reflex/store)')
     p.add_argument('--config', default=None)
     p.add_argument('--set', default=None, help='YAML mapping of config sections overriding the config')
     p.add_argument('--analytic', action='store_true', help='the analytic family (tooling check, not a result)')

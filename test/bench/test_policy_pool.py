@@ -126,19 +126,3 @@ def test_the_script_prints_each_set_and_the_pool(tmp_path):
     assert lines[0].startswith('seed 1002: 2 avoidable') and lines[1].startswith('seed 1003: 1 avoidable')
     assert lines[2].startswith('pooled: 3 avoidable of 5; learned 66.7')
     assert json.loads(lines[-1])['bench'] == 'policy_pool'
-
-
-def test_the_published_pools_recount_from_their_held_out_sets():
-    # Each pool-*.json (in recipe/ and variants/) names its policy files in its command; pooling them again gives
-    # the same figures.
-    import glob
-    root = os.path.join(os.path.dirname(BENCH), 'results', 'published', 'policy')
-    pools = sorted(glob.glob(os.path.join(root, '*', 'pool-*.json')))
-    assert pools, 'no published pool'
-    for path in pools:
-        published = json.load(open(path))
-        _, args = policy_pool.parse(published['command'].split()[2:])
-        files = [os.path.join(os.path.dirname(BENCH), a) for a in args.files]
-        assert len(files) >= 2 and all(os.path.exists(f) for f in files)
-        again = policy_pool.pool([json.load(open(f)) for f in files], args.start)
-        assert again == {k: v for k, v in published.items() if k != 'command'}

@@ -11,9 +11,10 @@ import glob
 import json
 import os
 
+from bench_scripts import load
 import pytest
 
-from mtmb_ros.reflex import candidates as cand, evaluation, heldout, store
+from mtmb_ros.reflex import candidates as cand, evaluation, heldout, published, store
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PUBLISHED = os.path.join(ROOT, 'results', 'published', 'reflex')
@@ -56,13 +57,47 @@ def test_a_published_curve_recounts_from_the_store(family, path):
     with open(path) as f:
         row = json.load(f)
     assert row['key'] == family.key() and not row['missing']
-    recs = {}
-    for seed, _ in row['heldout']:
-        recs.update({(seed, i): r for i, r in store.read(STORE, family.key(), seed, 21, 4).items()})
-    sc = family.cfg.scenario
-    held = heldout.HeldOut.from_records([recs[tuple(k)] for k in row['heldout_order']], cand.grid('right', sc, 21),
-                                        cand.grid('both', sc, 4), 21)
+    held = _held_out(family, row)
     assert len(held) == row['heldout_situations']
     for p in row['points']:
         for s in p['seeds']:
             assert heldout.measure(held, heldout.decode(s['picks'])) == s['measures']
+
+
+@pytest.mark.skipif(not published.model_path(), reason='no served model published yet')
+def test_the_served_model_is_the_one_measured_and_recounts_its_held_out_picks(family):
+    # reflex-both.joblib is the mixed set's model of its largest budget, classifier seed 0: asked again on the
+    # stored held-out grids (its own candidates), it makes the picks its curve published.
+    from mtmb_ros.reflex.model import load_model
+    with open(os.path.join(PUBLISHED, 'curves-both.json')) as f:
+        row = json.load(f)
+    held = _held_out(family, row)
+    m = load_model(published.model_path())
+    assert m.meta['train_situations'] == row['points'][-1]['train_situations']
+    assert heldout.encode(heldout.picks(m, held)) == row['points'][-1]['seeds'][0]['picks']
+
+
+def _held_out(family, row):
+    """Return the held-out situations of a published curve, in its order, from the store."""
+    recs = {}
+    for seed, _ in row['heldout']:
+        recs.update({(seed, i): r for i, r in store.read(STORE, family.key(), seed, 21, 4).items()})
+    sc = family.cfg.scenario
+    return heldout.HeldOut.from_records([recs[tuple(k)] for k in row['heldout_order']], cand.grid('right', sc, 21),
+                                        cand.grid('both', sc, 4), 21)
+
+
+PAIRED = sorted(glob.glob(os.path.join(PUBLISHED, 'paired-*.json')))
+
+
+@pytest.mark.skipif(not PAIRED, reason='no paired comparison published yet')
+@pytest.mark.parametrize('path', PAIRED, ids=[os.path.basename(p) for p in PAIRED])
+def test_a_published_paired_comparison_recounts_from_the_curves_and_the_store(family, path):
+    with open(path) as f:
+        published_row = json.load(f)
+    curves = {}
+    for kind in (published_row['a'], published_row['b']):
+        with open(os.path.join(PUBLISHED, f'curves-{kind}.json')) as f:
+            curves[kind] = json.load(f)
+    a, b = curves[published_row['a']], curves[published_row['b']]
+    assert load('reflex_paired').compare(a, b, _held_out(family, a)) == published_row['budgets']

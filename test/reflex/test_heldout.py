@@ -55,8 +55,8 @@ def test_the_three_measures_count_their_own_avoidable_situations():
 
 
 def test_intervals_are_wilsons_and_empty_sets_give_none():
-    lo, hi = interval(21, 32)
-    assert lo < 100 * 21 / 32 < hi and (lo, hi) == (48.3, 79.6)       # the published 65.6% [48.3, 79.6]
+    lo, hi = interval(47, 62)
+    assert lo < 100 * 47 / 62 < hi and (lo, hi) == (63.8, 84.8)       # the published 75.8% [63.8, 84.8]
     assert interval(0, 0) == []
     held = HeldOut(np.zeros((1, 2)), [np.zeros(N * N, bool)], [[False, False]], RIGHT, BOTH, N)
     m = measure(held, picks(Fixed((0.0, 0.0), BOTH[0], 'right'), held))
