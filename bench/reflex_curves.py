@@ -89,11 +89,13 @@ def parse(argv=None):
     return args
 
 
-def training_sets(args, family, pool, grids):
-    """Return the training set of each kind there is data for, with its situations in curve order."""
+def training_sets(args, family, gfam, pool, grids):
+    """Return the training set of each kind there is data for, with its situations in curve order.
+
+    ``gfam`` is the family the training grids ran under (:func:`grid_family`).
+    """
     sets = {}
     if args.grid_sets:
-        gfam = grid_family(args, family)
         recs = [r for seed, n in args.grid_sets for r in grid_records(args, gfam, pool, seed, n, 'grid training')]
         sets['grids'] = data.from_grid_records(recs, grids, family.feature_names(), family.name)
     if args.train_situations:
@@ -171,10 +173,11 @@ def main(argv=None):
     family = evaluation.Family('analytic' if args.analytic else 'talos', args.config)
     sc = family.cfg.scenario
     grids = {'right': cand.grid('right', sc, args.grid), 'both': cand.grid('both', sc, args.both_grid)}
+    gfam = grid_family(args, family)
     os.makedirs(args.out, exist_ok=True)
     if args.simulate_only:
         with model.one_thread(), worker_pool(args.jobs) as pool:
-            sets = training_sets(args, family, pool, grids)
+            sets = training_sets(args, family, gfam, pool, grids)
         for kind, (ts, order) in sets.items():
             print(f'{kind}: {len(order)} situations, {int(sum(curves.group_episodes(ts, order)))} episodes')
         return
@@ -183,7 +186,7 @@ def main(argv=None):
         raise SystemExit(f'no held-out situation of {args.heldout} in the store {args.store}: '
                          'make them with bench/policy_grids.py first')
     with model.one_thread(), worker_pool(args.jobs) as pool:
-        sets = training_sets(args, family, pool, grids)
+        sets = training_sets(args, family, gfam, pool, grids)
     lines, rows = [], []
     with model.one_thread():
         for kind in KINDS:
@@ -192,7 +195,7 @@ def main(argv=None):
             ts, order = sets[kind]
             points, below, last = curve(args, ts, order, grids, held)
             row = {'bench': 'reflex_curves', 'kind': kind, 'key': family.key(), 'family': family.name,
-                   'grid_key': grid_family(args, family).key() if kind != 'archives' else None,
+                   'grid_key': gfam.key() if kind != 'archives' else None,
                    'heldout': [list(s) for s in args.heldout], 'heldout_situations': len(held), 'missing': missing,
                    'heldout_order': order_of,
                    'recipe': {k: getattr(args, k) for k in ('estimator', 'view', 'ensemble', 'hand_rule', 'smooth')},
