@@ -15,8 +15,7 @@ discordant pairs. Nothing is trained or simulated. Prints a table and one JSON l
 import argparse
 import json
 
-from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import evaluation, heldout, store
+from mtmb_ros.reflex import evaluation, heldout
 
 
 def parse(argv=None):
@@ -28,19 +27,6 @@ def parse(argv=None):
                    help="the configuration the held-out grids were simulated with (their folders' key)")
     p.add_argument('--out', help='also write the JSON line to this file')
     return p.parse_args(argv)
-
-
-def held_out(row, family, store_dir):
-    """Return a curve's held-out situations, in its order, from the store."""
-    recs = {}
-    for seed, _ in row['heldout']:
-        recs.update({(seed, i): r for i, r in store.read(store_dir, family.key(), seed, 21, 4).items()})
-    missing = [k for k in row['heldout_order'] if tuple(k) not in recs]
-    if missing:
-        raise SystemExit(f'the store {store_dir} lacks held-out situations {missing[:5]}')
-    sc = family.cfg.scenario
-    return heldout.HeldOut.from_records([recs[tuple(k)] for k in row['heldout_order']], cand.grid('right', sc, 21),
-                                        cand.grid('both', sc, 4), 21)
 
 
 def compare(a, b, held):
@@ -69,7 +55,11 @@ def main(argv=None):
     family = evaluation.Family(a['family'], args.config)
     if family.key() != a['key']:
         raise SystemExit(f"--config gives key {family.key()}, the curves' held-out grids ran under {a['key']}")
-    rows = compare(a, b, held_out(a, family, args.store))
+    try:
+        held = heldout.from_store(args.store, a['key'], a['heldout_order'], family.cfg.scenario)
+    except ValueError as e:
+        raise SystemExit(str(e))
+    rows = compare(a, b, held)
     print(f"{a['kind']} (a) against {b['kind']} (b): avoidable situations only a's pick saves / only b's, p")
     for r in rows:
         cells = []

@@ -22,6 +22,7 @@ from typing import Any, Dict, List, Mapping, Sequence, Tuple
 
 import numpy as np
 
+from . import candidates, store
 from .candidates import robustly_avoidable
 
 MEASURES = ('dreflex', 'wider', 'both')
@@ -63,6 +64,23 @@ class HeldOut:
     def __len__(self) -> int:
         """Return the number of situations."""
         return len(self.features)
+
+
+def from_store(root: str, key: str, order: Sequence[Sequence[int]], scenario: Any, n_right: int = 21,
+               n_both: int = 4) -> HeldOut:
+    """Return the held-out situations ``order`` ([seed, situation] pairs) from the outcome store, in that order.
+
+    ``scenario`` gives the grids' command ranges; ``ValueError`` names the situations the store lacks.
+    """
+    recs: Dict[Tuple[int, int], Mapping[str, Any]] = {}
+    for seed in sorted({int(s) for s, _ in order}):
+        recs.update({(seed, i): r for i, r in store.read(root, key, seed, n_right, n_both).items()})
+    missing = [list(k) for k in order if (int(k[0]), int(k[1])) not in recs]
+    if missing:
+        raise ValueError(f'the store {root} lacks held-out situations {missing[:5]} ({len(missing)} in all)')
+    return HeldOut.from_records([recs[(int(s), int(i))] for s, i in order],
+                                candidates.grid('right', scenario, n_right), candidates.grid('both', scenario, n_both),
+                                n_right)
 
 
 def _index(grid: np.ndarray, command: Sequence[float]) -> int:

@@ -79,12 +79,7 @@ def test_the_served_model_is_the_one_measured_and_recounts_its_held_out_picks(fa
 
 def _held_out(family, row):
     """Return the held-out situations of a published curve, in its order, from the store."""
-    recs = {}
-    for seed, _ in row['heldout']:
-        recs.update({(seed, i): r for i, r in store.read(STORE, family.key(), seed, 21, 4).items()})
-    sc = family.cfg.scenario
-    return heldout.HeldOut.from_records([recs[tuple(k)] for k in row['heldout_order']], cand.grid('right', sc, 21),
-                                        cand.grid('both', sc, 4), 21)
+    return heldout.from_store(STORE, family.key(), row['heldout_order'], family.cfg.scenario)
 
 
 PAIRED = sorted(glob.glob(os.path.join(PUBLISHED, 'paired-*.json')))

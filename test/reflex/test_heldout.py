@@ -95,3 +95,20 @@ def test_paired_counts_the_situations_one_pick_saves_and_the_other_does_not():
     assert paired(many, hit, miss)['dreflex']['p'] == pytest.approx(0.0625)
     with pytest.raises(ValueError, match='picks for'):
         paired(held, a, b[:2])
+
+
+def test_from_store_gives_the_situations_in_the_asked_order_and_names_the_missing(tmp_path):
+    from types import SimpleNamespace
+
+    from mtmb_ros.reflex import store
+    from mtmb_ros.reflex.heldout import from_store
+    sc = SimpleNamespace(command_x=(-0.5, 0.5), command_z=(0.5, 1.5))
+    recs = [{'seed': s, 'situation': i, 'grid': 3, 'both_grid': 2, 'features': [float(10 * s + i)], 'describe': '',
+             'episodes': 25, 'seconds': 1.0, 'right': [i == 0] * 9, 'both': [False] * 16}
+            for s in (7, 8) for i in (0, 1)]
+    store.write(str(tmp_path), 'k', recs)
+    held = from_store(str(tmp_path), 'k', [[8, 1], [7, 0]], sc, n_right=3, n_both=2)
+    assert held.features[:, 0].tolist() == [81.0, 70.0] and held.right[1].all() and not held.right[0].any()
+    assert len(held.right_grid) == 9 and len(held.both_grid) == 16
+    with pytest.raises(ValueError, match=r'lacks held-out situations \[\[7, 5\]\]'):
+        from_store(str(tmp_path), 'k', [[7, 0], [7, 5]], sc, n_right=3, n_both=2)
