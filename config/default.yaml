@@ -22,6 +22,8 @@ simulation:
                            # default. bench/stability_rerun.py, doc/fidelity.md
   cone: pyramidal          # friction cones: pyramidal (MuJoCo's default) or elliptic
   impratio: 1.0            # friction-to-normal impedance ratio (> 1: stiffer friction, less creep; elliptic cones)
+  friction_from: start     # start: the three settings above throughout (the pre-fault run too); touch: MuJoCo's
+                           # own friction until a hand first touches the wall in the episode, then those settings
 
 controller:
   backend: osqp            # osqp (default) or proxqp

@@ -276,7 +276,8 @@ NEUTRAL: Dict[Tuple[str, str], Any] = {
     ('controller', 'hand_patch'): 0.08, ('controller', 'hand_reflex_rpy'): None,
     ('controller', 'qp_scaling'): 'every_step', ('controller', 'qp_iteration_cap'): 0,
     ('controller', 'qp_warm_start'): 'previous',
-    ('simulation', 'noslip_iterations'): 0, ('simulation', 'cone'): 'pyramidal', ('simulation', 'impratio'): 1.0}
+    ('simulation', 'noslip_iterations'): 0, ('simulation', 'cone'): 'pyramidal', ('simulation', 'impratio'): 1.0,
+    ('simulation', 'friction_from'): 'start'}
 
 
 def key_sections(raw: Mapping[str, Any], sections: Sequence[str]) -> Dict[str, Any]:

@@ -161,6 +161,8 @@ class SimulationSide:
         for h, touch in (('right', right), ('left', left)):
             if touch and h not in self.reached:
                 self.new_touch = True       # the controller switches this hand to contact on this observation
+                if not self.reached:
+                    sim.harden_friction()   # friction_from: touch
                 self.reached[h] = tuple(float(x) for x in wall.to_wall(sim.hand_position(h)))
                 self.touches[h] = (self.k, self.reached[h])
                 x, z = self.reached[h]

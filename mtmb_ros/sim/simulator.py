@@ -16,16 +16,16 @@ Contacts are classified with a lookup table over geom pairs, in one compiled pas
 """
 
 import copy
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from typing import Any, Dict, List, Mapping, Optional, Tuple, TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from mtmb_ros import statuses as result
-from mtmb_ros.params import from_mapping
 from mtmb_ros.robot import faults as faults_mod
 from mtmb_ros.robot.model import build_mj_spec, FOOT_BODIES, HAND_FRAMES, HEAD_BODY, load_description, RobotDescription
+from mtmb_ros.sim.config import SimConfig, SOFT_FRICTION
 from mtmb_ros.sim.scene import add_floor_and_wall, place_wall, Wall
 from mtmb_ros.sim.step_checks import (all_finite, contact_bits, FLOOR_BITS, REACH_ARM, ROBOT_BITS, skip_far_wall_pairs,
                                       WALL_BITS)
@@ -58,58 +58,6 @@ def _pair_table() -> np.ndarray:
 PAIR_TABLE = _pair_table()
 
 
-@dataclass
-class SimConfig:
-    """Physics parameters (documented in config/default.yaml)."""
-
-    timestep: float = 0.002
-    control_dt: float = 0.002
-    actuation: str = 'position'        # 'position' servos (paper) or 'torque' (closed-loop option)
-    kp: float = 5000.0
-    kv: float = 50.0
-    joint_damping: float = 0.0
-    friction: Tuple[float, float, float] = (1.0, 0.005, 0.0001)
-    solref: Tuple[float, float] = (0.02, 1.0)
-    lock_solref: Tuple[float, float] = (0.004, 1.0)
-    height_gap: float = 0.4
-    self_contacts: bool = False            # robot bodies collide with each other (False: D-Reflex's DART)
-    # MuJoCo's soft friction lets a loaded contact creep (a saved robot's hands slide down the wall): the noslip
-    # pass or stiffer friction (impratio, elliptic cones) stop it. Defaults: MuJoCo's.
-    noslip_iterations: int = 0
-    cone: str = 'pyramidal'
-    impratio: float = 1.0
-
-    @classmethod
-    def from_dict(cls, d: Optional[Mapping[str, Any]]) -> 'SimConfig':
-        """Build from a mapping (a config section); unknown keys and bad values raise ``ValueError``."""
-        cfg: SimConfig = from_mapping(cls, d, 'simulation')
-        return cfg
-
-    def validate(self) -> None:
-        if not 0 < self.timestep <= 0.01:
-            raise ValueError(f'physics timestep must be in (0, 0.01] s, got {self.timestep}')
-        ratio = self.control_dt / self.timestep
-        if self.control_dt <= 0 or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ValueError('control_dt must be a whole multiple of the physics timestep')
-        if self.actuation not in ('position', 'torque'):
-            raise ValueError(f"actuation must be 'position' or 'torque', got {self.actuation!r}")
-        if not (self.kp > 0 and self.kv >= 0 and self.height_gap > 0):
-            raise ValueError('kp > 0, kv >= 0 and height_gap > 0 are required')
-        if not isinstance(self.self_contacts, bool):
-            raise ValueError(f'simulation.self_contacts must be true or false, got {self.self_contacts!r}')
-        for name, ok in (('noslip_iterations', 0 <= self.noslip_iterations <= 1000), ('impratio', 1 <= self.impratio
-                         <= 1000), ('cone', self.cone in ('pyramidal', 'elliptic'))):
-            if not ok:
-                raise ValueError(f'simulation.{name} out of range: {getattr(self, name)!r} (config/default.yaml)')
-
-    @property
-    def substeps(self) -> int:
-        return int(round(self.control_dt / self.timestep))
-
-    def key(self) -> Tuple[Any, ...]:
-        return tuple(getattr(self, f.name) for f in fields(self))
-
-
 _MODEL_CACHE: Dict[Tuple[Any, ...], Any] = {}
 
 
@@ -129,11 +77,17 @@ def compiled_model(cfg: SimConfig, fault_set: Optional[faults_mod.FaultSet] = No
         faults_mod.apply_to_spec(spec, fault_set, lock_solref=cfg.lock_solref)
         spec.option.timestep = cfg.timestep
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-        spec.option.noslip_iterations = cfg.noslip_iterations
-        spec.option.cone = getattr(mujoco.mjtCone, f'mjCONE_{cfg.cone.upper()}')
-        spec.option.impratio = cfg.impratio
+        # With friction_from 'touch' the model starts with MuJoCo's friction; Simulator.harden_friction switches.
+        set_friction(spec.option, SOFT_FRICTION if cfg.switches_friction else cfg.hard_friction)
         _MODEL_CACHE[key] = spec.compile()
     return _MODEL_CACHE[key]
+
+
+def set_friction(option: Any, settings: Tuple[int, str, float]) -> None:
+    """Set MuJoCo's friction solver options (an ``mjOption`` or a spec's) to (noslip_iterations, cone, impratio)."""
+    import mujoco
+    option.noslip_iterations, cone, option.impratio = settings
+    option.cone = getattr(mujoco.mjtCone, f'mjCONE_{cone.upper()}')
 
 
 def detection_model(cfg: SimConfig, fault_set: Optional[faults_mod.FaultSet] = None) -> Any:
@@ -256,6 +210,8 @@ class Simulator:
     def load(self, state: RobotState, ctrl: Optional[ArrayLike] = None) -> None:
         """Reset the simulation to ``state`` (joints missing from this model are skipped)."""
         mj, d = self._mj, self.data
+        if self.cfg.switches_friction:
+            set_friction(self.model.opt, SOFT_FRICTION)     # the model is shared: every episode starts soft
         mj.mj_resetData(self.model, d)
         if self.wall is not None:
             place_wall(self.model, d, self.wall)   # mj_resetData put the mocap wall back
@@ -282,6 +238,11 @@ class Simulator:
         q[self.present] = d.qpos[self._qadr]
         v[self.present] = d.qvel[self._vadr]
         return RobotState(float(d.time), d.qpos[:7].copy(), d.qvel[:6].copy(), q, v)
+
+    def harden_friction(self) -> None:
+        """Apply the configured friction settings from the next step on (``friction_from: touch``; else a no-op)."""
+        if self.cfg.switches_friction:
+            set_friction(self.model.opt, self.cfg.hard_friction)
 
     def set_targets(self, u: ArrayLike) -> None:
         """Position targets (position mode) or torques (torque mode), description order."""

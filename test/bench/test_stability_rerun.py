@@ -23,22 +23,35 @@ def test_sample_splits_saved_episodes_into_fallen_before_the_timeout_and_stable_
     assert [e['situation'] for e in everything['stable']] == [4, 5, 6]
 
 
-class _Variant:
-    def __init__(self, name, rows):
-        self.name, self.overrides, self.rows = name, {'simulation': {'noslip_iterations': 10}}, rows
+def _row(stratum, fitness, slide, cpu, simulated, published=15.0):
+    return {'stratum': stratum, 'fitness': fitness, 'slide_m': slide, 'cpu_s': cpu, 'simulated_s': simulated,
+            'published_fitness': published, 'status': 'timeout' if fitness == 15.0 else 'fall'}
 
 
-def _row(stratum, fitness, slide, cpu, simulated):
-    return {'stratum': stratum, 'fitness': fitness, 'slide_m': slide, 'cpu_s': cpu, 'simulated_s': simulated}
-
-
-def test_summary_counts_saved_and_stable_per_stratum_and_the_cost_against_the_base():
+def test_summary_counts_saved_stable_late_falls_and_the_cost_against_the_base():
     b = _bench()
-    base = _Variant('base', [_row('unstable', 12.0, 0.3, 1.0, 8.0), _row('stable', 15.0, 0.1, 1.0, 11.0)])
-    v = _Variant('noslip', [_row('unstable', 15.0, 0.1, 3.0, 11.0), _row('unstable', 6.0, 0.9, 0.5, 2.0),
-                            _row('stable', 15.0, 0.05, 2.0, 11.0)])
-    s = b.summary(v, base, 10.0, 15.0)
-    assert s['unstable'] == {'episodes': 2, 'saved_at_f_max': 1, 'stable_to_timeout': 1, 'median_slide_m': 0.1}
-    assert s['stable'] == {'episodes': 1, 'saved_at_f_max': 1, 'stable_to_timeout': 1, 'median_slide_m': 0.05}
-    assert s['cpu_per_simulated_s'] == round(5.5 / 24.0, 4) and s['cost_ratio'] == round((5.5 / 24) / (2 / 19), 3)
-    assert b.summary(base, base, 10.0, 15.0)['cost_ratio'] == 1.0
+    base = [_row('unstable', 12.0, 0.3, 1.0, 8.0, 12.0), _row('stable', 15.0, 0.1, 1.0, 11.0)]
+    rejected = {'stratum': 'stable', 'fitness': None, 'status': 'prefault_rejected', 'slide_m': None, 'cpu_s': 0.0,
+                'simulated_s': 0.0, 'published_fitness': 15.0}
+    v = [_row('unstable', 15.0, 0.1, 3.0, 11.0, 12.0), _row('unstable', 6.0, 0.9, 0.5, 2.0, 11.0),
+         _row('unstable', 10.5, 0.2, 1.0, 6.5, 13.0), _row('stable', 15.0, 0.05, 2.0, 11.0), rejected]
+    s = b.summary('noslip', {'simulation': {'noslip_iterations': 10}}, v, base, 10.0, 15.0)
+    assert s['unstable'] == {'episodes': 3, 'prefault_rejected': 0, 'saved_at_f_max': 2, 'stable_to_timeout': 1,
+                             'median_slide_m': 0.15, 'reproduced': 0}
+    assert s['stable'] == {'episodes': 2, 'prefault_rejected': 1, 'saved_at_f_max': 1, 'stable_to_timeout': 1,
+                           'median_slide_m': 0.05, 'reproduced': 1}
+    assert (s['saved_at_f_max'], s['late_falls'], s['late_fall_share']) == (3, 1, round(1 / 3, 4))
+    assert s['median_slide_m'] == 0.1
+    assert s['cpu_per_simulated_s'] == round(6.5 / 30.5, 4) and s['cost_ratio'] == round((6.5 / 30.5) / (2 / 19), 3)
+    b0 = b.summary('base', {}, base, base, 10.0, 15.0)
+    assert b0['cost_ratio'] == 1.0 and b0['unstable']['reproduced'] == 1 and b0['late_falls'] == 1
+
+
+def test_a_variant_is_a_name_and_a_mapping_of_overrides():
+    import argparse
+    import pytest
+    b = _bench()
+    assert b.parse_variant('ns={simulation: {noslip_iterations: 5}}') == ('ns', {'simulation': {'noslip_iterations': 5}})
+    for bad in ('ns', 'base={simulation: {}}', 'ns=3'):
+        with pytest.raises(argparse.ArgumentTypeError):
+            b.parse_variant(bad)

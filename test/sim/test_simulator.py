@@ -180,3 +180,42 @@ def test_friction_options_out_of_range_are_refused_by_name():
             assert name in str(e)
         else:
             raise AssertionError(f'{bad} was accepted')
+
+
+def test_friction_from_touch_starts_soft_hardens_on_request_and_every_load_starts_soft_again():
+    import mujoco
+    cfg = SimConfig(noslip_iterations=10, cone='elliptic', impratio=10.0, friction_from='touch')
+    sim = Simulator(cfg)
+    soft = (0, mujoco.mjtCone.mjCONE_PYRAMIDAL, 1.0)
+    opts = lambda: (sim.model.opt.noslip_iterations, sim.model.opt.cone, sim.model.opt.impratio)  # noqa: E731
+    assert opts() == soft
+    sim.harden_friction()
+    assert opts() == (10, mujoco.mjtCone.mjCONE_ELLIPTIC, 10.0)
+    sim.load(sim.state())
+    assert opts() == soft
+    plain = Simulator(SimConfig(noslip_iterations=10))       # friction_from start: hardening changes nothing
+    plain.harden_friction()
+    assert plain.model.opt.noslip_iterations == 10
+
+
+def test_an_episode_with_friction_from_touch_is_the_soft_one_until_the_first_touch_then_hard():
+    from mtmb_ros.config import load_config
+    from mtmb_ros.scenario.episode import Evaluator
+    from mtmb_ros.scenario.situation import Situation
+    from mtmb_ros.robot.faults import FaultSet
+    s = Situation(0, 0, np.array([0.1, 0.0, 0.0]), np.zeros(3), Wall(0.6, 0.3), FaultSet())
+    runs = []
+    for over in ({}, {'noslip_iterations': 10, 'friction_from': 'touch'}):
+        ev = Evaluator(load_config(overrides={'simulation': over}))
+        trace = []
+        r = ev.evaluate(s, 'right', (0.2, 1.1), max_time=5.0,
+                        on_step=lambda side: trace.append((bool(side.reached), side.sim.data.qpos.copy(),
+                                                           int(side.sim.model.opt.noslip_iterations))))
+        runs.append((r, trace))
+    (soft, soft_trace), (touch, touch_trace) = runs
+    first = next(k for k, (reached, _, _) in enumerate(touch_trace) if reached)
+    assert soft.reached['right'] == touch.reached['right']    # the same touch, at the same step
+    assert first == next(k for k, (reached, _, _) in enumerate(soft_trace) if reached)
+    assert all(np.array_equal(a[1], b[1]) for a, b in zip(soft_trace[:first + 1], touch_trace[:first + 1]))
+    assert {n for _, _, n in touch_trace[:first]} == {0} and touch_trace[-1][2] == 10
+    assert not np.array_equal(soft_trace[-1][1], touch_trace[-1][1])    # the friction differs after the touch
