@@ -21,7 +21,7 @@ from typing import Any, Callable, Counter, Deque, Dict, List, Mapping, Optional,
 import numpy as np
 
 from mtmb_ros.qd import make_algorithm
-from mtmb_ros.qd.base import Ask, Outcome
+from mtmb_ros.qd.base import Ask, Outcome, parents_to_list
 from mtmb_ros.qd.metrics import cells_per_hand, progress_row, summarize
 from mtmb_ros.qd.space import CommandSpace, make_tasks, Task
 from mtmb_ros.scenario.result import WORKER_TIMEOUT
@@ -134,7 +134,8 @@ class Experiment:
                     raise ValueError(f'{self.folder}: the log asks more than the algorithm proposes')
                 self.pending[a.id] = a
             a = self.pending.pop(row['ask'], None)
-            if a is None or a.task != row['task'] or not np.allclose(a.genome, row['genome'], atol=1e-12):
+            if (a is None or a.task != row['task'] or not np.allclose(a.genome, row['genome'], atol=1e-12)
+                    or row.get('parents', parents_to_list(a.parents)) != parents_to_list(a.parents)):
                 raise ValueError(f'{self.folder}: evaluation {row["n"]} does not match the algorithm replayed '
                                  f'from its seed (the folder holds another configuration or code version)')
             self._tell(a, row)
@@ -208,6 +209,7 @@ class Experiment:
         task = self.tasks[ask.task]
         row = {'n': self.evaluations + 1, 'ask': ask.id, 'asked': self.alg.asked, 'task': ask.task,
                'situation': task.situation, 'hands': task.hands, 'origin': ask.origin,
+               'parents': parents_to_list(ask.parents),
                'genome': [float(g) for g in ask.genome], 'command': list(self.command_of(ask)),
                'fitness': float(result['fitness']), 'status': result['status'],
                'cells': None if result.get('cells') is None else [int(c) for c in result['cells']],

@@ -10,7 +10,7 @@ give the same asks: this is what makes resuming from the evaluation log exact.
 """
 
 from dataclasses import dataclass, field
-from typing import Any, Dict, Iterable, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -19,8 +19,30 @@ from .archive import Cell, Elite, MultiTaskArchive, Reached
 from .space import GENES, Task
 from .variation import VariationConfig
 
-#: A parent of a variation: (task, cell) of the elite.
-Parent = Tuple[int, Optional[Cell]]
+
+class Parent(NamedTuple):
+    """A parent of a variation: the task, cell and log evaluation of the elite, as they were at the ask."""
+
+    task: int
+    cell: Optional[Cell]
+    evaluation: int = -1
+
+    def to_dict(self) -> Dict[str, Any]:
+        """Return the parent as a log row writes it."""
+        return {'task': int(self.task), 'cell': None if self.cell is None else [int(c) for c in self.cell],
+                'evaluation': int(self.evaluation)}
+
+
+def parent_of(task: int, elite: Elite) -> Parent:
+    """Return the :class:`Parent` record of ``elite`` of ``task``."""
+    return Parent(int(task), elite.cell, int(elite.evaluation))
+
+
+def parents_to_list(parents: Sequence[Parent]) -> List[Dict[str, Any]]:
+    """Return the parents of an ask as the log row's ``parents`` field."""
+    return [p.to_dict() for p in parents]
+
+
 #: What :meth:`Algorithm._propose` returns: task, genome, origin, parents.
 Proposal = Tuple[int, ArrayLike, str, Tuple[Parent, ...]]
 
@@ -33,7 +55,7 @@ class Ask:
     task: int
     genome: np.ndarray       # normalised, GENES values
     origin: str              # 'random', 'variation' or 'grid'
-    parents: Tuple[Parent, ...] = ()      # (task, cell) of each parent, for variation
+    parents: Tuple[Parent, ...] = ()      # the elites crossed, for variation
 
 
 @dataclass

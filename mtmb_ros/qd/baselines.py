@@ -19,7 +19,7 @@ from typing import Any, Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .base import Algorithm, Proposal
+from .base import Algorithm, parent_of, Proposal
 from .variation import vary
 
 
@@ -125,4 +125,4 @@ class TaskWiseMapElites(Algorithm):
         if len(arch) < self.init_elites:
             return t, self._random_genome(), 'random', ()
         ei, ej = arch.random_elite(self.rng), arch.random_elite(self.rng)
-        return t, vary(ei.genome, ej.genome, self.variation, self.rng), 'variation', ((t, ei.cell), (t, ej.cell))
+        return t, vary(ei.genome, ej.genome, self.variation, self.rng), 'variation', (parent_of(t, ei), parent_of(t, ej))

@@ -13,7 +13,7 @@ sequential loop.
 
 from typing import Any, Optional
 
-from .base import Algorithm, Proposal
+from .base import Algorithm, parent_of, Proposal
 from .variation import vary
 
 
@@ -40,4 +40,4 @@ class MTMBMapElites(Algorithm):
         ei, ej = self.archive[ti].random_elite(self.rng), self.archive[tj].random_elite(self.rng)
         child = vary(ei.genome, ej.genome, self.variation, self.rng)
         task = int(self.rng.integers(len(self.tasks)))
-        return task, child, 'variation', ((ti, ei.cell), (tj, ej.cell))
+        return task, child, 'variation', (parent_of(ti, ei), parent_of(tj, ej))

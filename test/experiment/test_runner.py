@@ -259,3 +259,37 @@ def test_a_file_system_without_locks_still_writes(tmp_path, monkeypatch):
     monkeypatch.setattr(fcntl, 'flock', no_locks)
     exp, s = run_all(tmp_path, config())
     assert s['evaluations'] == 120 and len(log_rows(tmp_path)) == 120
+
+
+def test_a_childs_logged_parents_are_elites_of_the_archives_when_it_was_asked(tmp_path):
+    # Several asks in flight, told in a random order: each child's parents are read from the archives as they
+    # are when it is asked, and the log row names them by task, cell and the evaluation that made them.
+    import numpy as np
+    cfg = config(algorithm='mtmb', budget=300)
+    ev = analytic_evaluator(analytic_family(cfg))
+    exp = Experiment(str(tmp_path), cfg)
+    rng, running, at_ask = np.random.default_rng(3), [], {}
+    while not exp.done:
+        while len(running) < 4:
+            a = exp.next_ask()
+            if a is None:
+                break
+            at_ask[a.id] = [exp.alg.archive[p.task].elites.get(tuple(p.cell)) for p in a.parents]
+            running.append(a)
+        a = running.pop(int(rng.integers(len(running))))
+        exp.record(a, ev(exp.task_of(a), exp.command_of(a), a.genome), 'w')
+    exp.finish(plots=False)
+    rows = {r['ask']: r for r in log_rows(tmp_path)}
+    children = [r for r in rows.values() if r['origin'] == 'variation']
+    assert len(children) > 200 and all(r['parents'] == [] for r in rows.values() if r['origin'] == 'random')
+    by_n = {r['n']: r for r in rows.values()}
+    for r in children:
+        assert len(r['parents']) == 2
+        for p, elite in zip(r['parents'], at_ask[r['ask']]):
+            assert elite is not None and elite.evaluation == p['evaluation']
+            made = by_n[p['evaluation']]        # the parent's own row: its task and cell, inserted
+            assert (made['task'], made['cells'], made['insert'] in ('new', 'improved')) == (p['task'], p['cell'], True)
+    # Replayed from its seed, the log's parents are the ones the algorithm makes again (a resume checks them).
+    again = Experiment(str(tmp_path), cfg)
+    assert again.evaluations == 300
+    again.log.close()

@@ -87,7 +87,7 @@ def test_each_parent_is_a_uniform_elite_of_its_task(crossed):
     asks = ask_variations(alg, DRAWS)
     cells = collections.Counter()
     for a, (x, y) in zip(asks, crossed):
-        for genome, (task, cell) in zip((x, y), a.parents):
+        for genome, (task, cell, _) in zip((x, y), a.parents):
             assert owner[genome] == (task, cell)
             if task == 3:
                 cells[cell] += 1
