@@ -121,7 +121,8 @@ def analyse(rows, args, old, cell, f_max):
     return {'bench': 'command_box', 'episodes': len(rows), 'reached_points': len(pts), 'rule': vars(args),
             'probe_box': probe, 'old_box': old, 'box': box, 'share_inside_box': round(share, 4),
             'share_inside_old_box': round(float(np.mean([_in(old, x, z) for x, z in pts])), 4),
-            'reached_quantiles': q, 'solution_rates': {rule: rates(rows, rule, old, f_max, probe) for rule in args.rules}}
+            'reached_quantiles': q,
+            'solution_rates': {rule: rates(rows, rule, old, f_max, probe) for rule in args.rules}}
 
 
 def parse(argv=None):

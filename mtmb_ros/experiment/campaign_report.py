@@ -16,7 +16,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
-from . import campaign, campaign_stability, comparison
+from . import campaign, campaign_decision, campaign_stability, comparison
 from . import results as res
 
 comparison.NAMES.setdefault('grid_paper', "Grid search (the paper's grids)")
@@ -67,14 +67,19 @@ def density(folders: Sequence[str], tasks: int, f_max: float) -> List[Optional[f
     return [float(h / k) if k else None for h, k in zip(hit, n)]
 
 
+def cell_counts(folders: Mapping[str, Sequence[str]], tasks: int, f_max: float) -> Dict[str, np.ndarray]:
+    """Per algorithm, its runs x tasks counts of distinct solution cells, recounted from the logs."""
+    return {a: np.array([[len(c) for _, c in sorted(solution_cells(f, tasks, f_max).items())] for f in fs])
+            for a, fs in folders.items()}
+
+
 def per_task(folders: Mapping[str, Sequence[str]], tasks: int, f_max: float) -> Dict[str, Any]:
     """Return the per-task table: random search's density, solution cells per algorithm, MTMB / random.
 
     ``cells`` is the mean over an algorithm's runs, ``solved_by`` how many of its ``runs`` solved the task:
     where the difference in tasks solved comes from.
     """
-    counts = {a: np.array([[len(c) for _, c in sorted(solution_cells(f, tasks, f_max).items())] for f in fs])
-              for a, fs in folders.items()}
+    counts = cell_counts(folders, tasks, f_max)
     found = {a: c.mean(axis=0) for a, c in counts.items()}
     out: Dict[str, Any] = {'cells': {a: [float(v) for v in x] for a, x in found.items()},
                            'solved_by': {a: [int(v) for v in (c > 0).sum(axis=0)] for a, c in counts.items()},
@@ -140,6 +145,9 @@ def rule_report(out: str, rule: str, folders: Mapping[str, Sequence[str]], camp:
                                for a, row in cmp['algorithms'].items() if a != ref}
                            for m in comparison.METRICS} if ref in cmp['algorithms'] else {}
     cmp['per_task'] = per_task(folders, cmp['tasks'], f_max)
+    cmp['decision'] = campaign_decision.decide(cmp, cell_counts(folders, cmp['tasks'], f_max))
+    if 'mtmb' in folders and 'random_density' in cmp['per_task']:
+        cmp['transfer'] = campaign_decision.transfer(folders['mtmb'], cmp['per_task']['random_density'], f_max)
     sums = {a: [res.read_json(os.path.join(f, 'summary.json')) for f in fs] for a, fs in folders.items()}
     cmp['evaluations'] = sum(s['evaluations'] for ss in sums.values() for s in ss)
     cmp['episodes_simulated'] = sum(s['evaluations'] - s.get('reused_episodes', 0) for ss in sums.values()
@@ -174,6 +182,7 @@ def markdown(cmp: Mapping[str, Any]) -> List[str]:
                 f'{comparison.NAMES.get(a, a)} {"-" if d is None else f"{d:+.2f}"}' for a, d in by.items()))
         lines.append('')
     lines += [comparison.conclusion(cmp), '']
+    lines += decision_lines(cmp)
     lines += campaign_stability.describe(cmp.get('stability'))
     pt = cmp['per_task']
     if 'by_hands' in pt:
@@ -197,6 +206,28 @@ def markdown(cmp: Mapping[str, Any]) -> List[str]:
             row.append('-' if q is None else f'{q:.2f}')
         lines.append('| ' + ' | '.join(row) + ' |')
     return lines
+
+
+def decision_lines(cmp: Mapping[str, Any]) -> List[str]:
+    """Return the Markdown lines of the decision rule (doc/reproduction.md) and the transfer between tasks."""
+    d, lines = cmp.get('decision'), []
+    if d:
+        cells = d['solution_cells']['values']
+        lines += [f"Decision rule (doc/reproduction.md): **{d['verdict']}**: " + '; '.join(d['reasons']) + '.',
+                  '', 'Solution cells summed over the tasks, per run: ' + '; '.join(
+                      f"{comparison.NAMES.get(a, a)} {', '.join(str(int(v)) for v in vs)}" for a, vs in cells.items())
+                  + '.', '']
+    tr = cmp.get('transfer')
+    if tr and tr['children']:
+        lines += [f"Transfer (MTMB-MAP-Elites' {tr['children']} children, parents from the log): " + '; '.join(
+            f"{k.replace('_', ' ')} situation(s) {100 * v['share']:.1f}%, solutions {_pct(v['solution_rate'])} "
+            f"against random search's {_pct(v['random_density'])} on the same tasks"
+            for k, v in tr.items() if isinstance(v, dict) and v['children']) + '.', '']
+    return lines
+
+
+def _pct(x: Optional[float]) -> str:
+    return '-' if x is None else f'{100 * x:.1f}%'
 
 
 def plot_density(pt: Mapping[str, Any], path: str, rule: str) -> None:

@@ -1,9 +1,8 @@
 """bench/command_box.py: the box rule on known points, cell edges, and the seeded commands (the probe is the bench)."""
 
+from bench_scripts import load
 import numpy as np
 import pytest
-
-from bench_scripts import load
 
 
 def _bench():
