@@ -139,6 +139,30 @@ def summary(name, over, rows, base_rows, f_max, t_long):
     return out
 
 
+def choose(lines, late_share=0.02, slide_tie=0.01, cost_tie=0.03):
+    """Return the variant the rule of doc/fidelity.md ("Hard friction: how the default is chosen") picks, and why."""
+    cands = [x for x in lines if x['variant'] != 'base' and x['late_fall_share'] is not None]
+    eligible = [x for x in cands if x['late_fall_share'] <= late_share]
+    if not eligible:
+        best = min(cands, key=lambda x: x['late_fall_share'])
+        return best['variant'], [f'no variant has <= {late_share:.0%} late falls: the fewest']
+    why = [f"eligible (<= {late_share:.0%} late falls): {', '.join(x['variant'] for x in eligible)}"]
+    least = min(x['median_slide_m'] for x in eligible)
+    tier = [x for x in eligible if x['median_slide_m'] <= least + slide_tie + 1e-9]
+    names = ', '.join(x['variant'] for x in tier)
+    why.append(f'median slide within {slide_tie * 100:.0f} cm of {least:.3f} m: {names}')
+    cheapest = min(x['cost_ratio'] for x in tier)
+    tier = [x for x in tier if x['cost_ratio'] <= cheapest * (1 + cost_tie) + 1e-9]
+    why.append(f"CPU within {cost_tie:.0%} of {cheapest:.3f}x: {', '.join(x['variant'] for x in tier)}")
+
+    def sim(x, key, default):
+        return (x['set'].get('simulation') or {}).get(key, default)
+    tier = [x for x in tier if sim(x, 'friction_from', 'start') == 'start'] or tier
+    best = min(tier, key=lambda x: (sim(x, 'noslip_iterations', 0), sim(x, 'impratio', 1.0)))
+    why.append(f"friction_from start first, then the fewer noslip iterations or the lower impratio: {best['variant']}")
+    return best['variant'], why
+
+
 def parse_variant(text):
     name, _, js = text.partition('=')
     if not name or not js or name == 'base':
@@ -177,10 +201,16 @@ def main(argv=None):
     lines = [summary(n, o, rows[n], rows['base'], f_max, t_long) for n, o in variants]
     for line in lines:
         print(json.dumps(line))
+    chosen = None
+    if len(variants) > 1:
+        chosen, why = choose(lines)
+        print(f'chosen by the rule of doc/fidelity.md: {chosen} (' + '; '.join(why) + ')')
+        chosen = {'variant': chosen, 'why': why}
     if args.out:
         with open(args.out, 'w') as f:
             json.dump({'campaign': args.campaign, 'rules': rules, 'per_stratum': args.per_stratum, 'seed': args.seed,
-                       'jobs': args.jobs, 'wall_s': round(time.time() - t0, 1), 'summary': lines, 'episodes': rows},
+                       'jobs': args.jobs, 'wall_s': round(time.time() - t0, 1), 'summary': lines, 'chosen': chosen,
+                       'episodes': rows},
                       f, indent=1)
 
 

@@ -51,7 +51,27 @@ def test_a_variant_is_a_name_and_a_mapping_of_overrides():
     import argparse
     import pytest
     b = _bench()
-    assert b.parse_variant('ns={simulation: {noslip_iterations: 5}}') == ('ns', {'simulation': {'noslip_iterations': 5}})
+    over = {'simulation': {'noslip_iterations': 5}}
+    assert b.parse_variant('ns={simulation: {noslip_iterations: 5}}') == ('ns', over)
     for bad in ('ns', 'base={simulation: {}}', 'ns=3'):
         with pytest.raises(argparse.ArgumentTypeError):
             b.parse_variant(bad)
+
+
+def _line(name, late, slide, cost, **sim):
+    return {'variant': name, 'set': {'simulation': sim} if sim else {}, 'late_fall_share': late,
+            'median_slide_m': slide, 'cost_ratio': cost}
+
+
+def test_the_choice_rule_takes_eligible_then_slide_then_cost_then_start_then_the_lighter_setting():
+    b = _bench()
+    lines = [_line('base', 0.3, 0.4, 1.0), _line('ns2', 0.05, 0.01, 1.02, noslip_iterations=2),
+             _line('ns5', 0.0, 0.05, 1.05, noslip_iterations=5), _line('ns10', 0.0, 0.045, 1.10, noslip_iterations=10),
+             _line('ns5t', 0.01, 0.046, 1.04, noslip_iterations=5, friction_from='touch'),
+             _line('el10', 0.02, 0.09, 1.01, cone='elliptic', impratio=10.0)]
+    # ns2 has too many late falls; ns5, ns10, ns5t slide within 1 cm of 0.045 (el10 does not); ns10 costs more
+    # than 3% over 1.04; ns5 (start) wins over ns5t (touch)
+    assert b.choose(lines)[0] == 'ns5'
+    assert b.choose([x for x in lines if x['variant'] != 'ns5'])[0] == 'ns5t'
+    none_ok = [_line('base', 0.3, 0.4, 1.0), _line('a', 0.1, 0.1, 1.0), _line('b', 0.05, 0.2, 1.0)]
+    assert b.choose(none_ok)[0] == 'b'
