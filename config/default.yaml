@@ -17,11 +17,12 @@ simulation:
   self_contacts: false     # robot bodies collide with each other (false: they pass through, as in DART for
                            # D-Reflex, which never enables DART's self-collision check; robot_meshes still
                            # detects them, with no force)
-  noslip_iterations: 0     # MuJoCo's noslip post-solver iterations: > 0 stops held contacts from creeping (its
-                           # soft friction lets a loaded contact slide slowly; DART's does not); 0: MuJoCo's
-                           # default. bench/stability_rerun.py, doc/fidelity.md
-  cone: pyramidal          # friction cones: pyramidal (MuJoCo's default) or elliptic
-  impratio: 1.0            # friction-to-normal impedance ratio (> 1: stiffer friction, less creep; elliptic cones)
+  # Hard friction: MuJoCo's soft friction lets a loaded contact creep (a saved robot's hands slide down the wall;
+  # DART's hard Coulomb friction does not). Elliptic cones with impratio 10, chosen by bench/stability_rerun.py's
+  # rule (doc/fidelity.md, "Hard friction"); MuJoCo's defaults: pyramidal, 1.0, no noslip pass.
+  noslip_iterations: 0     # MuJoCo's noslip post-solver iterations (> 0: another remedy for the creep)
+  cone: elliptic           # friction cones: elliptic or pyramidal (MuJoCo's default)
+  impratio: 10.0           # friction-to-normal impedance ratio (> 1: stiffer friction, less creep; elliptic cones)
   friction_from: start     # start: the three settings above throughout (the pre-fault run too); touch: MuJoCo's
                            # own friction until a hand first touches the wall in the episode, then those settings
 

@@ -7,3 +7,8 @@ controller:
   qp_scaling: every_step   # OSQP's own equilibration at every matrix update (today's default: cold_start)
   qp_iteration_cap: 0      # up to OSQP's max_iter (4,000) and a cold retry (today's default: 200)
   qp_warm_start: previous  # OSQP's own warm start, from the last step's solution (today's default: extrapolate)
+simulation:                   # MuJoCo's own friction (the default's before its hard friction)
+  cone: pyramidal
+  impratio: 1.0
+  noslip_iterations: 0
+  friction_from: start

@@ -8,3 +8,8 @@ controller:
   qp_scaling: cold_start      # OSQP's Ruiz equilibration at each cold start of the QP
   qp_iteration_cap: 200       # a solve stops after 200 ADMM iterations when nearly feasible
   qp_warm_start: extrapolate  # a warm step starts from the line through the last two steps' solutions
+simulation:                   # MuJoCo's own friction (the default's before its hard friction)
+  cone: pyramidal
+  impratio: 1.0
+  noslip_iterations: 0
+  friction_from: start

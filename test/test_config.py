@@ -151,8 +151,8 @@ def test_a_setting_added_at_its_neutral_value_keeps_the_cache_keys():
               ('controller', 'qp_iteration_cap'): ({'qp_iteration_cap': 0}, 400),
               ('controller', 'qp_warm_start'): ({'qp_warm_start': 'previous'}, 'extrapolate'),
               ('simulation', 'noslip_iterations'): ({}, 10),
-              ('simulation', 'cone'): ({}, 'elliptic'),
-              ('simulation', 'impratio'): ({}, 10.0),
+              ('simulation', 'cone'): ({}, 'pyramidal'),
+              ('simulation', 'impratio'): ({}, 30.0),
               ('simulation', 'friction_from'): ({'noslip_iterations': 10}, 'touch')}
     assert sorted(others) == sorted(c.NEUTRAL)
     for (section, key), neutral in c.NEUTRAL.items():

@@ -29,8 +29,8 @@ class SimConfig:
     # MuJoCo's soft friction lets a loaded contact creep (a saved robot's hands slide down the wall): the noslip
     # pass or stiffer friction (impratio, elliptic cones) stop it. doc/fidelity.md, "Hard friction".
     noslip_iterations: int = 0
-    cone: str = 'pyramidal'
-    impratio: float = 1.0
+    cone: str = 'elliptic'
+    impratio: float = 10.0
     # 'touch': MuJoCo's own friction (SOFT_FRICTION) until a hand first touches the wall in the episode, then
     # the three settings above; 'start': the settings above throughout, the pre-fault run included.
     friction_from: str = 'start'

@@ -166,8 +166,10 @@ def test_friction_options_reach_the_compiled_model():
     import mujoco
     m = simmod.compiled_model(SimConfig(noslip_iterations=10, cone='elliptic', impratio=10.0))
     assert (m.opt.noslip_iterations, m.opt.cone, m.opt.impratio) == (10, mujoco.mjtCone.mjCONE_ELLIPTIC, 10.0)
-    m = simmod.compiled_model(SimConfig())      # MuJoCo's own defaults
+    m = simmod.compiled_model(SimConfig(cone='pyramidal', impratio=1.0))      # MuJoCo's own defaults
     assert (m.opt.noslip_iterations, m.opt.cone, m.opt.impratio) == (0, mujoco.mjtCone.mjCONE_PYRAMIDAL, 1.0)
+    m = simmod.compiled_model(SimConfig())      # the default: hard friction (doc/fidelity.md)
+    assert (m.opt.noslip_iterations, m.opt.cone, m.opt.impratio) == (0, mujoco.mjtCone.mjCONE_ELLIPTIC, 10.0)
 
 
 def test_friction_options_out_of_range_are_refused_by_name():
@@ -205,17 +207,19 @@ def test_an_episode_with_friction_from_touch_is_the_soft_one_until_the_first_tou
     from mtmb_ros.robot.faults import FaultSet
     s = Situation(0, 0, np.array([0.1, 0.0, 0.0]), np.zeros(3), Wall(0.6, 0.3), FaultSet())
     runs = []
-    for over in ({}, {'noslip_iterations': 10, 'friction_from': 'touch'}):
+    for over in ({'cone': 'pyramidal', 'impratio': 1.0}, {'friction_from': 'touch'}):
         ev = Evaluator(load_config(overrides={'simulation': over}))
         trace = []
         r = ev.evaluate(s, 'right', (0.2, 1.1), max_time=5.0,
                         on_step=lambda side: trace.append((bool(side.reached), side.sim.data.qpos.copy(),
-                                                           int(side.sim.model.opt.noslip_iterations))))
+                                                           int(side.sim.model.opt.cone))))
         runs.append((r, trace))
     (soft, soft_trace), (touch, touch_trace) = runs
     first = next(k for k, (reached, _, _) in enumerate(touch_trace) if reached)
     assert soft.reached['right'] == touch.reached['right']    # the same touch, at the same step
     assert first == next(k for k, (reached, _, _) in enumerate(soft_trace) if reached)
     assert all(np.array_equal(a[1], b[1]) for a, b in zip(soft_trace[:first + 1], touch_trace[:first + 1]))
-    assert {n for _, _, n in touch_trace[:first]} == {0} and touch_trace[-1][2] == 10
+    import mujoco
+    assert {n for _, _, n in touch_trace[:first]} == {int(mujoco.mjtCone.mjCONE_PYRAMIDAL)}
+    assert touch_trace[-1][2] == int(mujoco.mjtCone.mjCONE_ELLIPTIC)
     assert not np.array_equal(soft_trace[-1][1], touch_trace[-1][1])    # the friction differs after the touch
