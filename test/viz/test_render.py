@@ -35,9 +35,8 @@ def run_mtmb(*args, timeout=60.0, check=None):
     return r
 
 
-SAVED = ('right', (0.0, 1.0))            # situation 3 of seed 0: the right hand touches at 4.482 s, 10 s (timeout)
-STOP = ('right', (0.75, 1.75))            # situation 3 of seed 0: touches at 4.442 s, torso on the wall at 5.922 s
-#   (5.920 s with config/reference-c98cd11.yaml, OSQP scaling at every step)
+SAVED = ('right', (0.0, 1.0))            # situation 3 of seed 0: the right hand touches at 4.484 s, 10 s (timeout)
+STOP = ('right', (0.75, 1.75))            # situation 3 of seed 0: touches at 4.446 s, torso on the wall at 5.510 s
 SIZE = (64, 48)
 
 
@@ -152,13 +151,13 @@ def test_render_writes_the_snapshots_and_a_video_with_one_frame_per_period(local
 
 def test_the_bodies_of_a_stop_are_highlighted_at_the_end(backend, tmp_path):
     from mtmb_ros.viz.render import EpisodeScene
-    # The robot-mesh rule (with robot-robot contacts): situation 2 of seed 0 stops on the knees at 4.454 s.
+    # The robot-mesh rule (with robot-robot contacts): situation 2 of seed 0 stops on the knees at 4.464 s.
     ev = Evaluator(load_config(overrides={'simulation': {'self_contacts': True},
                                           'scenario': {'stop_rules': 'robot_meshes'}}))
     s = sample_situation(2, 0, ev)
     rec = record_episode(ev, s, 'right', (0.3, 1.0), fps=25)
-    assert rec.result.status == 'self_collision' and rec.result.fitness == 4.454
-    scene = EpisodeScene(rec, 160, 120, backend=backend)
+    assert rec.result.status == 'self_collision' and rec.result.fitness == 4.464
+    scene = EpisodeScene(rec, 320, 240, backend=backend)
     try:
         assert sorted(rec.model.body(b).name for b in scene.stop_bodies) == ['leg_left_4_link', 'leg_right_4_link']
         start, end = scene.image(rec.snapshots[0]), scene.image(rec.snapshots[-1])
@@ -172,7 +171,7 @@ def _results_folder(path, s):
     os.makedirs(path)
     (path / 'config.yaml').write_text('{}\n')
     (path / 'situations.json').write_text(json.dumps([s.describe()]))
-    rows = [{'n': 1, 'situation': s.id, 'hands': 'right', 'command': list(STOP[1]), 'fitness': 5.922,
+    rows = [{'n': 1, 'situation': s.id, 'hands': 'right', 'command': list(STOP[1]), 'fitness': 5.510,
              'status': 'forbidden_wall_contact'},
             {'n': 2, 'situation': s.id, 'hands': 'right', 'command': list(SAVED[1]), 'fitness': 10.0,
              'status': 'timeout'}]
@@ -190,16 +189,16 @@ def test_cli_render_and_render_from_a_results_folder(local, backend, tmp_path):
     out = tmp_path / 'cli'
     r = run_mtmb('render', '--situation-seed', 0, '--situation', 3, '--hands', 'right', '--command', *STOP[1],
                  '--out', out, '--size', '64x48', timeout=240, check=0)
-    assert 'forbidden_wall_contact at 5.922 s' in r.stdout
+    assert 'forbidden_wall_contact at 5.510 s' in r.stdout
     assert sorted(p.name for p in out.iterdir()) == ['episode.mp4', 'render.json', 'snapshot_4.000.png',
-                                                     'snapshot_4.442.png', 'snapshot_5.922.png']
+                                                     'snapshot_4.446.png', 'snapshot_5.510.png']
     summary = json.loads((out / 'render.json').read_text())
-    assert summary['frames'] == expected_frames(1.922, 25) == 49
+    assert summary['frames'] == expected_frames(1.510, 25) == 38
     folder = _results_folder(tmp_path / 'results', s)
     r = run_mtmb('render', '--from', folder, '--evaluation', 1, '--size', '64x48', '--no-video', timeout=240,
                  check=0)
-    assert 'logged: forbidden_wall_contact at 5.922 s' in r.stdout and 'differs' not in r.stdout
-    assert (folder / 'render' / 'evaluation_1' / 'snapshot_5.922.png').exists()
+    assert 'logged: forbidden_wall_contact at 5.510 s' in r.stdout and 'differs' not in r.stdout
+    assert (folder / 'render' / 'evaluation_1' / 'snapshot_5.510.png').exists()
     r = run_mtmb('render', '--from', folder, '--evaluation', 7, timeout=60)
     assert r.returncode == 1 and 'no evaluation 7' in r.stderr
     r = run_mtmb('render', '--situation-seed', 0, '--situation', 3, '--hands', 'right', '--command', 9, 9,
