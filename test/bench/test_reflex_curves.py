@@ -8,6 +8,8 @@ import sys
 from ros_session import test_env as ros_test_env
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+#: The reflex benches' default configuration (bench/reflex_curves.py --config), which policy_grids is given too.
+REFLEX = os.path.join(ROOT, 'config', 'reflex.yaml')
 
 
 def _run(script, *args):
@@ -20,7 +22,7 @@ def _run(script, *args):
 def test_curves_of_grids_archives_and_both_at_equal_budgets_on_stored_held_out_grids(tmp_path):
     store, out = str(tmp_path / 'store'), str(tmp_path / 'out')
     _run('policy_grids.py', '--out', out, '--sets', '50:3', '--grid', '9', '--both-grid', '3', '--store', store,
-         '--jobs', '1')
+         '--jobs', '1', '--config', REFLEX)
     stdout = _run('reflex_curves.py', '--out', out, '--grid-sets', '40:3', '--grid', '5', '--both-grid', '3',
                   '--heldout-grid', '9', '--train-situations', '4', '--chunk', '2', '--evals-per-task', '20',
                   '--heldout', '50:4', '--budgets', '100', '200', '1000', '--seeds', '2', '--store', store,
@@ -45,7 +47,7 @@ def test_curves_of_grids_archives_and_both_at_equal_budgets_on_stored_held_out_g
     # Every seed's picks are kept: they recount its measures from the store.
     from mtmb_ros.reflex import candidates as cand, evaluation, heldout, store as st
     from mtmb_ros.reflex.model import load_model
-    fam = evaluation.Family('analytic')
+    fam = evaluation.Family('analytic', REFLEX)
     recs = st.read(store, fam.key(), 50, 9, 3)
     assert grids['heldout_order'] == [[50, i] for i in range(3)]
     held = heldout.HeldOut.from_records([recs[i] for _, i in grids['heldout_order']],
@@ -82,13 +84,13 @@ def test_simulate_only_fills_the_store_with_the_training_data_and_reads_no_held_
     stdout = _run('reflex_curves.py', *args, '--simulate-only')
     assert 'grids: 2 situations, 212 episodes' in stdout and 'archives: 2 situations, 40 episodes' in stdout
     from mtmb_ros.reflex import evaluation, store as st
-    assert sorted(st.read(store, evaluation.Family('analytic').key(), 40, 5, 3)) == [0, 1]
+    assert sorted(st.read(store, evaluation.Family('analytic', REFLEX).key(), 40, 5, 3)) == [0, 1]
     assert not os.path.exists(os.path.join(out, 'curves-grids.json'))
     # The curves run after it simulates nothing: the archives come back from the store.
     import shutil
     shutil.rmtree(os.path.join(out, 'train'))
     _run('policy_grids.py', '--out', out, '--sets', '50:2', '--grid', '9', '--both-grid', '3', '--store', store,
-         '--jobs', '1')
+         '--jobs', '1', '--config', REFLEX)
     stdout = _run('reflex_curves.py', *args, '--heldout-grid', '9', '--heldout', '50:2', '--budgets', '50',
                   '--seeds', '1', '--ensemble', '1', '--view', 'situation')
     assert 'restored from the store' in stdout and '(0 run now' in stdout
@@ -108,12 +110,12 @@ def test_training_grids_of_another_configuration_of_the_same_task_are_read_under
     other = tmp_path / 'other.yaml'
     other.write_text('controller:\n  qp_warm_start: previous\n')
     _run('policy_grids.py', '--out', out, '--sets', '50:2', '--grid', '9', '--both-grid', '3', '--store', store,
-         '--jobs', '1')
+         '--jobs', '1', '--config', REFLEX)
     stdout = _run('reflex_curves.py', '--out', out, '--grid-sets', '40:2', '--grid', '5', '--both-grid', '3',
                   '--grid-config', str(other), '--heldout-grid', '9', '--heldout', '50:2', '--budgets', '500',
                   '--seeds', '1', '--ensemble', '1', '--view', 'situation', '--store', store, '--jobs', '1')
     from mtmb_ros.reflex import evaluation, store as st
-    key, grid_key = evaluation.Family('analytic').key(), evaluation.Family('analytic', str(other)).key()
+    key, grid_key = evaluation.Family('analytic', REFLEX).key(), evaluation.Family('analytic', str(other)).key()
     assert key != grid_key and sorted(st.read(store, grid_key, 40, 5, 3)) == [0, 1]
     assert not st.read(store, key, 40, 5, 3)
     with open(os.path.join(out, 'curves-grids.json')) as f:
