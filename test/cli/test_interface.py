@@ -7,7 +7,8 @@ from ros_session import HERE, mtmb_inproc, run_mtmb, test_env as ros_test_env
 
 #: The package's interfaces as msg_defs/ defines them (msg/*.msg, srv/*.srv).
 DEFINED = sorted(f'mtmb_interfaces/{os.path.basename(os.path.dirname(p))}/{os.path.splitext(os.path.basename(p))[0]}'
-                 for p in glob.glob(os.path.join(os.path.dirname(HERE), 'msg_defs', '*', '*.*')))
+                 for kind in ('msg', 'srv')
+                 for p in glob.glob(os.path.join(os.path.dirname(HERE), 'msg_defs', kind, f'*.{kind}')))
 
 
 def test_interface_list_show_package(capsys):
