@@ -6,8 +6,10 @@ those of the types it uses (each after a line of 80 ``=`` and ``MSG: pkg/msg/Nam
 one channel per topic with message encoding ``cdr`` and the ``offered_qos_profiles`` of its publishers in the
 channel metadata (YAML, as rosbag2 writes it), which a player uses to offer the same QoS (e.g. transient local
 for ``robot_description``); messages are the CDR bytes as they came off the wire, with their receive time as
-log time and their source time as publish time; zstd-compressed chunks with indexes and statistics. Foxglove,
-``ros2 bag`` with the MCAP plugin, and ``mcap_ros2``'s reader read it.
+log time and their source time as publish time; each channel's ``topic_type_hash`` (the type's RIHS01 hash,
+from its ``.json`` type description); zstd-compressed chunks with indexes and statistics; at the end, rosbag2's
+``rosbag2`` metadata record (the bag's ``metadata.yaml`` text, :mod:`mtmb_ros.bag.rosbag2`). Foxglove,
+``ros2 bag`` with the MCAP plugin, ``mcap_ros2``'s and rosbags' readers read it.
 
 ``.msg`` files are found through the ament index (``AMENT_PREFIX_PATH``, the venv's ``share/``).
 """
@@ -49,6 +51,19 @@ def msg_file(type_name: str) -> str:
         if os.path.exists(path):
             return path
     raise BagError(f'no definition of {pkg}/msg/{name} under {", ".join(_share_dirs())}')
+
+
+def type_hash(type_name: str) -> str:
+    """Return the RIHS01 type hash of ``pkg/msg/Name`` from its installed ``.json`` type description ('' if none)."""
+    import json
+    path = msg_file(type_name)[:-len('.msg')] + '.json'
+    try:
+        with open(path) as f:
+            hashes = json.load(f)['type_hashes']
+    except (OSError, ValueError, KeyError):
+        return ''
+    pkg, name = split_type(type_name)
+    return next((h['hash_string'] for h in hashes if h.get('type_name') == f'{pkg}/msg/{name}'), '')
 
 
 def split_type(type_name: str) -> Tuple[str, str]:
@@ -147,6 +162,10 @@ class BagWriter:
         self._channels: Dict[str, int] = {}
         self.counts: Dict[str, int] = {}
         self.types: Dict[str, str] = {}
+        self.hashes: Dict[str, str] = {}
+        self.qos: Dict[str, List[Mapping[str, Any]]] = {}
+        self.start_ns: Optional[int] = None
+        self.end_ns: Optional[int] = None
 
     def add_topic(self, topic: str, type_name: str, qos_profiles: Sequence[Mapping[str, Any]] = ()) -> int:
         """Register ``topic`` of ``type_name`` (pkg/msg/Name) with the QoS its publishers offer; idempotent."""
@@ -156,11 +175,14 @@ class BagWriter:
         full = f'{pkg}/msg/{name}'
         if full not in self._schemas:
             self._schemas[full] = self._w.register_schema(full, 'ros2msg', message_definition(full).encode())
+        digest = type_hash(full)
         cid = self._w.register_channel(topic, 'cdr', self._schemas[full],
-                                       {'offered_qos_profiles': qos_yaml(qos_profiles)})
+                                       {'offered_qos_profiles': qos_yaml(qos_profiles), 'topic_type_hash': digest})
         self._channels[topic] = cid
         self.counts[topic] = 0
         self.types[topic] = full
+        self.hashes[topic] = digest
+        self.qos[topic] = [dict(p) for p in qos_profiles]
         return cid
 
     def write(self, topic: str, data: Any, log_time: Optional[int] = None, publish_time: Optional[int] = None) -> None:
@@ -172,10 +194,14 @@ class BagWriter:
                             publish_time=log_time if publish_time is None else int(publish_time),
                             sequence=self.counts[topic])
         self.counts[topic] += 1
+        self.start_ns = log_time if self.start_ns is None else min(self.start_ns, log_time)
+        self.end_ns = log_time if self.end_ns is None else max(self.end_ns, log_time)
 
-    def close(self) -> None:
-        """Write the summary (indexes, statistics) and close the file (idempotent)."""
+    def close(self, metadata: Optional[Mapping[str, str]] = None) -> None:
+        """Write the ``rosbag2`` metadata record (if given), the summary, and close the file (idempotent)."""
         if self._f is not None:
+            if metadata is not None:
+                self._w.add_metadata('rosbag2', dict(metadata))
             self._w.finish()
             self._f.close()
             self._f = None

@@ -1,8 +1,9 @@
 """``mtmb bag record|info|play``: ROS 2 bags in MCAP (what ``ros2 bag ... -s mcap`` does; core: :mod:`mtmb_ros.bag`).
 
-``record TOPIC... [-a] -o FILE.mcap [--duration S]`` records until Ctrl-C / SIGTERM or the duration;
-``info FILE`` prints the topics, types, counts and times; ``play FILE [--rate R] [--clock]`` publishes the
-messages with their recorded QoS.
+``record TOPIC... [-a] -o FOLDER [--duration S]`` records a rosbag2 bag folder (``metadata.yaml`` and
+``FOLDER_0.mcap``) until Ctrl-C / SIGTERM or the duration; ``info BAG`` prints the topics, types, counts and
+times; ``play BAG [--rate R] [--clock]`` publishes the messages with their recorded QoS. ``BAG`` is a bag
+folder or an ``.mcap`` file.
 """
 
 import argparse
@@ -17,18 +18,19 @@ from mtmb_ros.cli.ros_tools import CliError
 
 def add_parser(sub: Any) -> None:
     """Add ``bag`` and its verbs to the ``mtmb`` parser."""
-    bag = sub.add_parser('bag', help='record topics to a ROS 2 MCAP bag, inspect it, play it back')
+    bag = sub.add_parser('bag', help='record topics to a ROS 2 bag (folder, MCAP), inspect it, play it back')
     verbs = bag.add_subparsers(dest='verb', required=True)
-    p = verbs.add_parser('record', help='record topics (CDR, with their schemas) into an MCAP file')
+    p = verbs.add_parser('record', help='record topics (CDR, with their schemas) into a rosbag2 bag folder')
     p.add_argument('topics', nargs='*', help='topics to record (absolute, or relative to /)')
     p.add_argument('-a', '--all', action='store_true', help='record every topic, including ones that appear later')
     p.add_argument('--include-hidden-topics', action='store_true', help='with -a: hidden topics too')
-    p.add_argument('-o', '--output', default=None, help='MCAP file (default: rosbag2_<UTC time>.mcap)')
+    p.add_argument('-o', '--output', default=None,
+                   help='the bag folder to create (default: rosbag2_<UTC time>)')
     p.add_argument('--duration', type=float, default=0.0, help='stop after S seconds (0: until Ctrl-C)')
     p = verbs.add_parser('info', help='print what a bag holds')
-    p.add_argument('file')
+    p.add_argument('file', metavar='BAG', help='a bag folder or an .mcap file')
     p = verbs.add_parser('play', help='publish the messages of a bag')
-    p.add_argument('file')
+    p.add_argument('file', metavar='BAG', help='a bag folder or an .mcap file')
     p.add_argument('-r', '--rate', type=float, default=1.0, help='playback speed factor (default 1)')
     p.add_argument('--clock', action='store_true',
                    help='publish /clock (rosgraph_msgs/Clock) with the bag time before each message')
@@ -65,18 +67,23 @@ class _Ros:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    """mtmb bag record TOPIC... [-a] -o FILE [--duration S]."""
-    from mtmb_ros.bag.mcap_bag import BagWriter
+    """mtmb bag record TOPIC... [-a] -o FOLDER [--duration S]."""
+    from mtmb_ros.bag.mcap_bag import BagError
     from mtmb_ros.bag.ros import Recorder
+    from mtmb_ros.bag.rosbag2 import FolderWriter
     if not args.topics and not args.all:
         raise CliError('name the topics to record, or -a for all')
     if args.duration < 0:
         raise CliError('--duration must be >= 0')
-    path = args.output or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S.mcap', time.gmtime())
-    if not path.endswith('.mcap'):
-        path += '.mcap'
+    path = args.output or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S', time.gmtime())
+    if path.endswith('.mcap'):
+        raise CliError(f'{path}: -o names the bag folder (rosbag2 writes FOLDER/metadata.yaml and FOLDER_0.mcap)')
     if os.path.exists(path):
         raise CliError(f'{path} exists: choose another output')
+    try:
+        writer = FolderWriter(path)
+    except (BagError, OSError) as e:
+        raise CliError(str(e)) from None
     stop = {'now': False}
 
     # Ctrl-C and SIGTERM set a flag the loop reads: a KeyboardInterrupt raised inside the executor's spin_once
@@ -86,7 +93,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     out = args.out
     try:
-        with _Ros('mtmb_bag_recorder') as ros, BagWriter(path) as writer:
+        with _Ros('mtmb_bag_recorder') as ros, writer:
             rec = Recorder(ros.node, writer, args.topics, args.all, args.include_hidden_topics,
                            log=lambda text: print(text, file=out, flush=True))
             print(f'Recording to {path}', file=out, flush=True)
@@ -108,29 +115,29 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
-    """mtmb bag info FILE."""
+    """mtmb bag info BAG."""
     from mtmb_ros.bag import mcap_bag
-    if not os.path.exists(args.file):
-        raise CliError(f'{args.file}: no such file')
     try:
-        print(mcap_bag.format_info(mcap_bag.info(args.file)), file=args.out)
+        print(mcap_bag.format_info(mcap_bag.info(_bag_file(args.file))), file=args.out)
     except mcap_bag.BagError as e:
         raise CliError(str(e)) from None
     return 0
 
 
 def cmd_play(args: argparse.Namespace) -> int:
-    """mtmb bag play FILE [--rate R] [--clock]."""
+    """mtmb bag play BAG [--rate R] [--clock]."""
     from mtmb_ros.bag import mcap_bag
     from mtmb_ros.bag.ros import Player
-    if not os.path.exists(args.file):
-        raise CliError(f'{args.file}: no such file')
     if not args.rate > 0:
         raise CliError('--rate must be > 0')
+    try:
+        path = _bag_file(args.file)
+    except mcap_bag.BagError as e:
+        raise CliError(str(e)) from None
     out = args.out
     with _Ros('mtmb_bag_player') as ros:
         try:
-            player = Player(ros.node, args.file, args.topics, args.rate, args.clock)
+            player = Player(ros.node, path, args.topics, args.rate, args.clock)
         except (mcap_bag.BagError, ImportError, AttributeError, ValueError) as e:
             raise CliError(str(e)) from None
         if args.wait_for_subscribers > 0:
@@ -145,6 +152,16 @@ def cmd_play(args: argparse.Namespace) -> int:
         print(f'Played {n} messages of {args.file}' + ('' if acked else ' (not all acknowledged)'),
               file=out, flush=True)
     return 0
+
+
+def _bag_file(path: str) -> str:
+    """Return the one MCAP file of a bag folder or file (``BagError`` if there is none, or several)."""
+    from mtmb_ros.bag.mcap_bag import BagError
+    from mtmb_ros.bag.rosbag2 import bag_files
+    files = bag_files(path)
+    if len(files) != 1:
+        raise BagError(f'{path}: a bag split into {len(files)} files is not read here')
+    return files[0]
 
 
 COMMANDS = {'record': cmd_record, 'info': cmd_info, 'play': cmd_play}

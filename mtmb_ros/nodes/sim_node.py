@@ -14,9 +14,11 @@ while no controller publishes on ``controller_command``, or while the only ones 
 Monitoring: ``clock`` (rosgraph_msgs/Clock) and ``joint_states`` (sensor_msgs/JointState) every
 ``monitor_every`` control periods (0: never; reliable, a history of 1000 so that a reader that falls behind loses
 nothing of an episode); ``robot_description`` (std_msgs/String, transient local: the
-URDF, for viewers); ``markers`` (visualization_msgs/MarkerArray, frame ``world``, stamped in simulated time:
-the robot's URDF visuals, the wall and the hand targets) at ``viewer_rate`` Hz of simulated time, at an
-episode's start and end and at a reset (0, the default: never; it then costs one comparison a step).
+URDF, for viewers). With ``viewer_rate`` > 0 (Hz of simulated time; 0, the default: nothing is built, and a
+step costs one comparison), a viewer (:mod:`mtmb_ros.nodes.viewer`): ``tf`` (tf2_msgs/TFMessage, the moving
+joints) and ``markers`` (visualization_msgs/MarkerArray, frame ``world``: the wall and the hand targets) at that
+rate, at an episode's start and end and at a reset; ``tf_static`` and ``robot_meshes`` (the robot's triangles
+in its links' frames), transient local, when they change.
 Parameters: ``config`` (YAML file, empty: defaults), ``step_timeout``, ``ready_timeout``, ``monitor_every``,
 ``viewer_rate``.
 
@@ -44,7 +46,7 @@ from mtmb_interfaces.srv import ResetScenario, RunEpisode
 from mtmb_ros.config import load_config
 from mtmb_ros.nodes import convert, guard, spinning
 from mtmb_ros.nodes.listeners import Listeners
-from mtmb_ros.nodes.viewer import MarkerPublisher
+from mtmb_ros.nodes.viewer import Viewer
 from mtmb_ros.scenario.command import check_command, hand_targets
 from mtmb_ros.scenario.episode import Evaluator
 from mtmb_ros.scenario.lockstep import Observation, Output, SimulationSide
@@ -106,7 +108,7 @@ class SimNode(Node):
         self._joints = JointState(name=list(self.ev.desc.joint_names))
         self.listeners = Listeners()     # monitoring messages are built only when someone subscribes
         self.monitor_every = self.get_parameter('monitor_every').value    # read per step: keep a copy
-        self.markers = MarkerPublisher(self)
+        self.viewer = Viewer(self, self.listeners.count)
         self.view_next, self.view_last = NEVER, -1     # steps of the next and the last viewer frame
         self.view_targets: Dict[str, np.ndarray] = {}
         for name in ('step_timeout', 'ready_timeout', 'monitor_every', 'viewer_rate'):
@@ -339,14 +341,13 @@ class SimNode(Node):
 
     def _view_begin(self) -> None:
         """Build the markers of the simulator's scene as it is now, publish its first frame, schedule the next."""
-        self.markers.begin(self.side.sim.model, self.view_targets)
+        self.viewer.begin(self.side.sim.model, self.side.sim.data, self.view_targets, self.viewer_rate)
         self._view_frame()
 
     def _view_frame(self) -> None:
         """Publish the viewer frame of the current step (if something subscribes) and schedule the next one."""
         k = self.side.k
-        if self.listeners.count(self.markers.pub):
-            self.markers.publish(self.side.sim.data)
+        self.viewer.frame(self.side.sim.data)
         self.view_last = k
         self.view_next = next_frame_step(k, self.viewer_rate, self.side.dt)
 

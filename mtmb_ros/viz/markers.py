@@ -1,22 +1,21 @@
 """Markers of a simulated scene for a 3-D viewer: the robot's URDF visuals, the wall and the hand targets (no ROS).
 
-What is drawn, all in the fixed frame :data:`FRAME` (MuJoCo's world):
+The robot's visuals: :func:`robot_visuals` reads every ``<visual>`` of ``talos_reduced.urdf`` (its mesh file,
+resolved as :mod:`mtmb_ros.robot.model` finds the description: a ``package://example-robot-data/...`` URI is
+a file of the example-robot-data wheel; the URDF's scale and material colour; a box, cylinder or sphere is
+that primitive). :mod:`mtmb_ros.viz.meshes` makes self-contained markers of them in their links' frames, which
+``/tf`` moves (:mod:`mtmb_ros.viz.tf_tree`).
 
-- one marker per ``<visual>`` of ``talos_reduced.urdf`` (namespace ``robot``, id: its index in
-  :func:`robot_visuals`): the mesh file, resolved as :mod:`mtmb_ros.robot.model` finds the description (a
-  ``package://example-robot-data/...`` URI is a file of the example-robot-data wheel), with the URDF's scale
-  and material colour; a box, cylinder or sphere visual is that primitive. A link without a visual has no
-  marker. Its pose is the visual's origin composed with the pose of the MuJoCo body of its link (a MuJoCo
-  body frame is the URDF link frame);
+The scene around the robot, per frame, in the fixed frame :data:`FRAME` (MuJoCo's world):
+
 - the wall (namespace ``wall``, id 0): a cube of the wall geom's size at the geom's pose;
 - the hand targets of the task (namespace ``targets``, id 0 right, 1 left): spheres where the controller aims.
 
-:class:`SceneMarkers` gives, for one compiled model, the markers shown and those to delete (the visuals of the
-links an amputation removed, the target of a hand the task does not use), and the world poses of the shown
-ones. The poses are those of the forward kinematics of the simulator's state (``qpos``, mocap) at the time
-it has reached, computed on a copy of the data: the simulator's own arrays are never written.
-:func:`next_frame_step` spaces the frames at a viewer rate of simulated time. The sim node turns all this
-into a ``visualization_msgs/MarkerArray`` (:mod:`mtmb_ros.nodes.viewer`).
+:class:`SceneMarkers` gives, for one compiled model, the markers shown and those to delete (the target of a
+hand the task does not use), and the world poses of the shown ones, computed on a copy of the simulator's
+data (its own arrays are never written). :func:`next_frame_step` spaces the frames at a viewer rate of
+simulated time; :class:`Timeline` stamps them on a time that never goes back across episodes. The sim node
+turns all this into ROS messages (:mod:`mtmb_ros.nodes.viewer`).
 """
 
 from dataclasses import dataclass
@@ -63,16 +62,9 @@ class Item:
 
     ns: str
     id: int
-    shape: str
-    mesh: str               # absolute path ('' for a primitive)
+    shape: str              # CUBE, SPHERE or CYLINDER
     scale: Vec3
     rgba: Rgba
-    body: str = ''          # the MuJoCo body it follows ('' for the wall and the targets)
-
-
-def mesh_uri(path: str) -> str:
-    """Return the ``file://`` URI of an absolute mesh path (what a viewer loads)."""
-    return 'file://' + path
 
 
 def resolve_mesh(filename: str, urdf_dir: str, package_dirs: Optional[Mapping[str, str]] = None) -> str:
@@ -194,76 +186,71 @@ def next_frame_step(k: int, rate: float, dt: float) -> int:
 
 
 class SceneMarkers:
-    """The markers of the scene of one compiled MuJoCo model (a Talos, maybe amputated, with its wall)."""
+    """The markers of the scene of one compiled MuJoCo model around the robot: its wall and the hand targets."""
 
-    def __init__(self, model: Any, visuals: Optional[Sequence[Visual]] = None) -> None:
+    def __init__(self, model: Any) -> None:
         import mujoco
         self._mj = mujoco
         self.model = model
-        self._data = mujoco.MjData(model)       # the kinematics of the frames are computed here
-        visuals = robot_visuals() if visuals is None else tuple(visuals)
-        robot: List[Item] = []
-        self.missing: List[Item] = []           # visuals of links this model does not have (amputated)
-        body, pos, quat = [], [], []
-        for i, v in enumerate(visuals):
-            item = Item(ROBOT_NS, i, v.shape, v.mesh, v.scale, v.rgba, v.link)
-            try:
-                b = model.body(v.link).id
-            except KeyError:
-                self.missing.append(item)
-                continue
-            robot.append(item)
-            body.append(b)
-            pos.append(v.pos)
-            quat.append(v.quat)
-        self.robot = robot
-        self._body = np.array(body, dtype=np.int64)
-        self._pos = np.array(pos, dtype=float).reshape(-1, 3)
-        self._quat = np.array(quat, dtype=float).reshape(-1, 4)
-        self._offset = bool(np.any(self._pos) or np.any(self._quat != IDENTITY))    # any visual off its link frame
+        self._data = mujoco.MjData(model)       # the wall's pose is computed here
         self._wall = model.geom('wall').id
 
     def items(self, targets: Mapping[str, ArrayLike]) -> Tuple[List[Item], List[Item]]:
         """Return (shown, deleted) markers for hand ``targets`` ({'right': p, ...}) and the wall as placed now.
 
-        The shown markers are the robot's, the wall and each target, in the order of :meth:`poses`.
+        The shown markers are the wall and each target, in the order of :meth:`poses`.
         """
         size = _vec3(2 * self.model.geom_size[self._wall])
-        shown = list(self.robot) + [Item(WALL_NS, 0, CUBE, '', size, WALL_RGBA)]
-        deleted = list(self.missing)
+        shown, deleted = [Item(WALL_NS, 0, CUBE, size, WALL_RGBA)], []
         d = TARGET_DIAMETER
         for hand, i in TARGET_IDS.items():
-            item = Item(TARGET_NS, i, SPHERE, '', (d, d, d), TARGET_RGBA)
+            item = Item(TARGET_NS, i, SPHERE, (d, d, d), TARGET_RGBA)
             (shown if hand in targets else deleted).append(item)
         return shown, deleted
 
     def poses(self, data: Any, targets: Mapping[str, ArrayLike]) -> np.ndarray:
         """Return the world pose of each shown marker at ``data``'s state: rows of x, y, z, qw, qx, qy, qz.
 
-        ``data`` is the simulator's ``MjData`` (only read): its ``qpos`` and mocap poses are copied into this
-        object's own data, whose kinematics give the bodies' and the wall's poses.
+        ``data`` is the simulator's ``MjData`` (only read): its mocap poses are copied into this object's own
+        data, whose kinematics give the wall's pose.
         """
         mj, m, d = self._mj, self.model, self._data
         d.qpos[:] = data.qpos
         d.mocap_pos[:] = data.mocap_pos
         d.mocap_quat[:] = data.mocap_quat
         mj.mj_kinematics(m, d)
-        b = self._body
-        out = np.empty((len(b) + 1 + sum(1 for h in TARGET_IDS if h in targets), 7))
-        n = len(b)
-        if self._offset:
-            rot = d.xmat[b].reshape(-1, 3, 3)
-            out[:n, :3] = d.xpos[b] + np.einsum('nij,nj->ni', rot, self._pos)
-            out[:n, 3:] = quat_mul(d.xquat[b], self._quat)
-        else:
-            out[:n, :3] = d.xpos[b]
-            out[:n, 3:] = d.xquat[b]
-        out[n, :3] = d.geom_xpos[self._wall]
-        mj.mju_mat2Quat(out[n, 3:], d.geom_xmat[self._wall])
-        k = n + 1
+        out = np.empty((1 + sum(1 for h in TARGET_IDS if h in targets), 7))
+        out[0, :3] = d.geom_xpos[self._wall]
+        mj.mju_mat2Quat(out[0, 3:], d.geom_xmat[self._wall])
+        k = 1
         for hand in TARGET_IDS:
             if hand in targets:
                 out[k, :3] = targets[hand]
                 out[k, 3:] = IDENTITY
                 k += 1
         return out
+
+
+class Timeline:
+    """Viewer stamps that never go back: simulated time, shifted at an episode's start if it would go back.
+
+    Every episode starts at its fault time, so the simulated time of a run of episodes goes back at each start.
+    The viewer's stamps are ``t + offset``: at :meth:`begin` of a frame sequence whose first frame would not
+    come after the last stamp given, the offset grows so that it comes ``gap`` s after it. Within an episode
+    the offset is constant: the gaps between its stamps are those of simulated time.
+    """
+
+    def __init__(self) -> None:
+        self.offset = 0.0
+        self.last = -math.inf
+
+    def begin(self, t: float, gap: float) -> None:
+        """Start a sequence of frames at simulated time ``t``, ``gap`` s after the last stamp if it would not be later."""
+        if t + self.offset <= self.last:
+            self.offset = self.last + gap - t
+
+    def stamp(self, t: float) -> float:
+        """Return the stamp of the frame at simulated time ``t``."""
+        s = t + self.offset
+        self.last = max(self.last, s)
+        return s
