@@ -238,7 +238,7 @@ def test_a_transient_local_topic_is_replayed_latched(recorded, ros_client):
 def test_mtmb_bag_record_and_info(module_fixture_node, ros_client, tmp_path):
     ns = module_fixture_node
     node, ex = ros_client
-    path = tmp_path / 'chatter.mcap'
+    path = tmp_path / 'chatter'
     exe = os.path.join(os.path.dirname(sys.executable), 'mtmb')
     proc = popen([exe, 'bag', 'record', f'{ns}/chatter', '-o', str(path)], env=child_env(),
                  start_new_session=True, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
@@ -262,7 +262,15 @@ def test_mtmb_bag_record_and_info(module_fixture_node, ros_client, tmp_path):
     assert 'Recorded' in out and 'Recorded 0 messages' not in out, out
     r = run_mtmb('bag', 'info', path, check=0)
     assert f'Topic: {ns}/chatter | Type: std_msgs/msg/String' in r.stdout and 'Storage id:        mcap' in r.stdout
-    msgs = [m.data for t, _, m in mcap_bag.read_decoded(str(path))]
+    # rosbag2's folder: metadata.yaml beside chatter_0.mcap, which rosbags opens as a folder.
+    assert sorted(os.listdir(path)) == ['chatter_0.mcap', 'metadata.yaml']
+    from rosbags.rosbag2 import Reader
+    with Reader(path) as reader:
+        (conn,) = reader.connections
+        assert (conn.topic, conn.msgtype, reader.ros_distro) == (f'{ns}/chatter', 'std_msgs/msg/String', 'jazzy')
+        assert conn.digest == mcap_bag.type_hash('std_msgs/msg/String') and conn.digest.startswith('RIHS01_')
+        assert reader.message_count == conn.msgcount == sum(1 for _ in reader.messages())
+    msgs = [m.data for t, _, m in mcap_bag.read_decoded(str(path / 'chatter_0.mcap'))]
     assert len(msgs) >= 1
     counts = [int(m.split()[-1]) for m in msgs]
     assert all(m.startswith('hello ') for m in msgs) and counts == list(range(counts[0], counts[0] + len(counts)))
@@ -270,13 +278,17 @@ def test_mtmb_bag_record_and_info(module_fixture_node, ros_client, tmp_path):
     assert r.returncode == 1 and 'no such file' in r.stderr
     r = run_mtmb('bag', 'record', '-o', tmp_path / 'x.mcap')
     assert r.returncode == 1 and 'name the topics' in r.stderr
+    r = run_mtmb('bag', 'record', 'a', '-o', tmp_path / 'x.mcap')
+    assert r.returncode == 1 and '-o names the bag folder' in r.stderr
+    r = run_mtmb('bag', 'record', 'a', '-o', path)
+    assert r.returncode == 1 and 'exists' in r.stderr
 
 
 def test_the_recorder_stops_on_sigint_20_times_in_a_row(module_fixture_node, tmp_path):
     # SIGINT at moments spread over its start-up, its subscription and its recording: every time it stops,
     # closes a readable bag and returns 0 (a signal inside the executor's spin once hung its shutdown).
     for i in range(20):
-        path = tmp_path / f'stop{i}.mcap'
+        path = tmp_path / f'stop{i}'
         default = signal.getsignal(signal.SIGINT)
 
         def interrupt(delay=0.05 * i, default=default):
@@ -292,4 +304,5 @@ def test_the_recorder_stops_on_sigint_20_times_in_a_row(module_fixture_node, tmp
         t.join()
         assert code == 0 and 'Recorded' in out, (i, out)
         assert signal.getsignal(signal.SIGINT) is default
-        list(mcap_bag.read_raw(str(path)))
+        list(mcap_bag.read_raw(str(path / f'stop{i}_0.mcap')))
+        assert os.path.exists(path / 'metadata.yaml')

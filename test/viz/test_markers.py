@@ -7,7 +7,6 @@ import mujoco
 import numpy as np
 import pytest
 
-from mtmb_ros.robot.faults import AMPUTATED, Fault, FaultSet, PASSIVE
 from mtmb_ros.robot.model import talos_data_dir
 from mtmb_ros.scenario.command import hand_targets
 from mtmb_ros.sim.scene import Wall
@@ -17,8 +16,8 @@ from mtmb_ros.viz import markers as mk
 WALL = Wall(0.9, 0.3)
 
 
-def _sim(faults=None):
-    sim = Simulator(SimConfig(), faults)
+def _sim():
+    sim = Simulator(SimConfig())
     sim.set_wall(WALL)
     st = half_sitting_state(sim.desc)
     st.q = st.q + 0.2 * np.sin(np.arange(len(st.q)))       # not a symmetric pose
@@ -59,7 +58,7 @@ def test_mesh_paths_resolve_like_the_description():
     assert mk.resolve_mesh('file:///abs/m.stl', '/x') == '/abs/m.stl'
     assert mk.resolve_mesh('meshes/m.dae', '/robot/urdf') == '/robot/urdf/meshes/m.dae'
     assert mk.resolve_mesh('/abs/m.stl', '/robot/urdf') == '/abs/m.stl'
-    assert os.path.isdir(share) and mk.mesh_uri('/abs/m.stl') == 'file:///abs/m.stl'
+    assert os.path.isdir(share)
     with pytest.raises(ValueError, match='unknown package'):
         mk.resolve_mesh('package://nope/m.stl', '/x')
 
@@ -79,67 +78,43 @@ def test_rpy_is_the_urdf_rotation():
     assert np.abs(mk.quat_mul(a, b) - ref).max() < 1e-15
 
 
-def test_the_poses_are_mujocos_body_poses_and_the_simulator_is_not_touched():
+def test_the_scene_is_the_wall_and_the_targets_and_the_simulator_is_not_touched():
     sim = _sim()
     d = sim.data
     scene = mk.SceneMarkers(sim.model)
     targets = hand_targets(WALL, 'both', (0.2, 1.0, 0.5, 1.2), 0.07)
     shown, deleted = scene.items(targets)
-    assert deleted == [] and len(shown) == 52 + 1 + 2
+    assert deleted == [] and len(shown) == 1 + 2
     before = {k: np.copy(getattr(d, k)) for k in ('qpos', 'xpos', 'xquat', 'geom_xpos', 'qvel', 'time')}
     poses = scene.poses(d, targets)
     assert all(np.array_equal(getattr(d, k), v) for k, v in before.items())
     assert poses.shape == (len(shown), 7)
-    for item, p in zip(shown, poses):
-        if item.ns == mk.ROBOT_NS:
-            b = sim.model.body(item.body).id
-            assert np.array_equal(p[:3], d.xpos[b]) and np.array_equal(p[3:], d.xquat[b]), item.body
-    wall, right, left = shown[-3:]
+    wall, right, left = shown
     assert (wall.ns, wall.shape, wall.scale) == (mk.WALL_NS, mk.CUBE, WALL.size)
-    assert np.abs(poses[-3, :3] - WALL.center).max() < 1e-12 and np.abs(poses[-3, 3:] - WALL.quat_wxyz).max() < 1e-12
+    assert np.abs(poses[0, :3] - WALL.center).max() < 1e-12 and np.abs(poses[0, 3:] - WALL.quat_wxyz).max() < 1e-12
     assert (right.ns, right.id, left.id, right.shape) == (mk.TARGET_NS, 0, 1, mk.SPHERE)
-    assert np.array_equal(poses[-2, :3], targets['right']) and np.array_equal(poses[-1, :3], targets['left'])
-    assert np.array_equal(poses[-1, 3:], mk.IDENTITY)
-    # After a step, MuJoCo's xpos are those of the pose before it: the markers are the new pose's kinematics.
-    sim.step()
-    ref = mujoco.MjData(sim.model)
-    ref.qpos[:], ref.mocap_pos[:], ref.mocap_quat[:] = d.qpos, d.mocap_pos, d.mocap_quat
-    mujoco.mj_kinematics(sim.model, ref)
-    poses = scene.poses(d, targets)
-    ids = [sim.model.body(it.body).id for it in shown[:52]]
-    assert np.array_equal(poses[:52, :3], ref.xpos[ids]) and np.array_equal(poses[:52, 3:], ref.xquat[ids])
-    assert np.abs(poses[:52, :3] - d.xpos[ids]).max() > 0       # the simulator's own arrays lag by a substep
+    assert np.array_equal(poses[1, :3], targets['right']) and np.array_equal(poses[2, :3], targets['left'])
+    assert np.array_equal(poses[2, 3:], mk.IDENTITY)
 
 
-def test_an_amputated_link_and_an_unused_target_are_deleted():
-    faults = FaultSet((Fault('leg_right_2_joint', PASSIVE), Fault('leg_right_4_joint', AMPUTATED)))
-    sim = _sim(faults)
+def test_an_unused_target_is_deleted():
+    sim = _sim()
     scene = mk.SceneMarkers(sim.model)
     targets = hand_targets(WALL, 'right', (0.2, 1.0), 0.07)
     shown, deleted = scene.items(targets)
-    gone = {'leg_right_4_link', 'leg_right_5_link', 'leg_right_6_link'}
-    assert {it.body for it in deleted if it.ns == mk.ROBOT_NS} == gone
-    assert [(it.ns, it.id) for it in deleted if it.ns != mk.ROBOT_NS] == [(mk.TARGET_NS, 1)]
-    assert not gone & {it.body for it in shown}
-    assert len(shown) == 52 - 3 + 1 + 1
-    ids = {it.id for it in shown + deleted if it.ns == mk.ROBOT_NS}
-    assert ids == set(range(52))            # a visual keeps its id whatever the fault set
+    assert [(it.ns, it.id) for it in deleted] == [(mk.TARGET_NS, 1)] and len(shown) == 2
     poses = scene.poses(sim.data, targets)
     assert len(poses) == len(shown) and np.array_equal(poses[-1, :3], targets['right'])
 
 
-def test_a_visual_off_its_link_frame_is_composed_with_the_body_pose():
-    sim = _sim()
-    q = mk.rpy_quat((0.0, 0.4, 1.2))
-    vis = (mk.Visual('base_link', mk.CUBE, '', (0.1, 0.2, 0.3), mk.DEFAULT_RGBA, (0.1, -0.2, 0.05), q),)
-    scene = mk.SceneMarkers(sim.model, vis)
-    (p, *_) = scene.poses(sim.data, {})
-    b = sim.model.body('base_link').id
-    d = sim.data
-    assert np.abs(p[:3] - (d.xpos[b] + d.xmat[b].reshape(3, 3) @ [0.1, -0.2, 0.05])).max() < 1e-12
-    ref = np.zeros(4)
-    mujoco.mju_mulQuat(ref, d.xquat[b], np.array(q))
-    assert np.abs(p[3:] - ref).max() < 1e-12
+def test_the_timeline_never_goes_back_and_keeps_the_gaps_of_an_episode():
+    tl = mk.Timeline()
+    tl.begin(4.0, 0.1)
+    assert [tl.stamp(t) for t in (4.0, 4.5, 5.0)] == [4.0, 4.5, 5.0]
+    tl.begin(4.0, 0.1)                  # the next episode starts at its fault time again
+    assert tl.stamp(4.0) == pytest.approx(5.1) and tl.stamp(4.25) == pytest.approx(5.35)
+    tl.begin(9.0, 0.1)                  # a later start needs no shift
+    assert tl.stamp(9.0) == pytest.approx(9.0 + tl.offset) and tl.offset == pytest.approx(1.1)
 
 
 @pytest.mark.parametrize('rate', [30.0, 25.0, 7.0, 500.0, 1000.0])
