@@ -60,9 +60,11 @@ class Recorder:
     """Record ``topics`` (absolute names), or every topic with ``all_topics``, from ``node`` into ``writer``.
 
     Call :meth:`poll` now and then (e.g. from a timer): it subscribes to the topics that have appeared.
+    ``writer`` is a :class:`~mtmb_ros.bag.mcap_bag.BagWriter` or anything with its ``add_topic`` and ``write``
+    (:class:`~mtmb_ros.bag.live.FoxgloveSink`).
     """
 
-    def __init__(self, node: Any, writer: mcap_bag.BagWriter, topics: Sequence[str] = (), all_topics: bool = False,
+    def __init__(self, node: Any, writer: Any, topics: Sequence[str] = (), all_topics: bool = False,
                  include_hidden: bool = False, log: Optional[Callable[[str], None]] = None) -> None:
         self.node, self.writer = node, writer
         self.wanted = [t if t.startswith('/') else '/' + t for t in topics]

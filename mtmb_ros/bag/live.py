@@ -1,0 +1,54 @@
+"""Live topics to Foxglove over its WebSocket protocol (``foxglove-sdk``), without the internet.
+
+:class:`FoxgloveSink` takes the place of a bag writer under :class:`~mtmb_ros.bag.ros.Recorder`: the recorder
+subscribes to the topics as they appear (in raw mode, with a QoS every publisher matches: a transient local
+``robot_description``, ``tf_static`` or ``robot_meshes`` reaches a viewer that connects later), and each topic
+becomes a channel of a ``foxglove-sdk`` WebSocket server: message encoding ``cdr``, schema ``ros2msg`` (the
+type's definition as rosbag2 stores it, :func:`~mtmb_ros.bag.mcap_bag.message_definition`), the CDR bytes
+unchanged. The server binds to 127.0.0.1 by default; Foxglove connects to ``ws://HOST:PORT``.
+"""
+
+from typing import Any, Dict, Mapping, Optional, Sequence
+
+from mtmb_ros.bag.mcap_bag import BagError, message_definition, split_type
+
+
+class FoxgloveSink:
+    """A foxglove-sdk WebSocket server whose channels are the recorded topics (the writer API of the recorder)."""
+
+    def __init__(self, host: str = '127.0.0.1', port: int = 8765, name: str = 'mtmb_ros') -> None:
+        import foxglove
+        self._fg = foxglove
+        self.context = foxglove.Context()
+        try:
+            self.server = foxglove.start_server(name=name, host=host, port=port, context=self.context)
+        except Exception as e:      # the SDK raises its own error type for a port in use
+            raise BagError(f'cannot serve on {host}:{port}: {e}') from None
+        self.port = int(self.server.port)
+        self._channels: Dict[str, Any] = {}
+        self.counts: Dict[str, int] = {}
+        self.types: Dict[str, str] = {}
+
+    def add_topic(self, topic: str, type_name: str, qos_profiles: Sequence[Mapping[str, Any]] = ()) -> None:
+        """Advertise ``topic`` of ``type_name`` (pkg/msg/Name) as a CDR channel; idempotent."""
+        if topic in self._channels:
+            return
+        pkg, name = split_type(type_name)
+        full = f'{pkg}/msg/{name}'
+        schema = self._fg.Schema(name=full, encoding='ros2msg', data=message_definition(full).encode())
+        self._channels[topic] = self._fg.Channel(topic, schema=schema, message_encoding='cdr', context=self.context)
+        self.counts[topic] = 0
+        self.types[topic] = full
+
+    def write(self, topic: str, data: Any, log_time: Optional[int] = None, publish_time: Optional[int] = None) -> None:
+        """Send one CDR message of an advertised topic to the clients subscribed to it."""
+        self._channels[topic].log(bytes(data), log_time=None if log_time is None else int(log_time))
+        self.counts[topic] += 1
+
+    def close(self) -> None:
+        """Stop the server (idempotent)."""
+        if self.server is not None:
+            for ch in self._channels.values():
+                ch.close()
+            self.server.stop()
+            self.server = None

@@ -1,0 +1,103 @@
+"""``mtmb view``: a WebSocket client (``websockets``, Foxglove's protocol) gets a joint state and a marker frame.
+
+A composed worker runs with the viewer on; ``mtmb view`` serves its topics on a free port of 127.0.0.1. The
+client subscribes to two channels, an episode runs, and the binary messages it receives decode (rclpy's CDR)
+as a ``sensor_msgs/JointState`` of the robot's 32 joints and a ``visualization_msgs/MarkerArray`` of the scene.
+"""
+
+import asyncio
+import json
+import struct
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+from rclpy.serialization import deserialize_message
+from ros_session import popen, start_node_process, stop_process_group, wait_for_node
+from ros_session import test_env as child_env
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import MarkerArray
+
+from mtmb_interfaces.msg import ContactTargets
+from mtmb_ros.config import load_config
+from mtmb_ros.experiment.situations import sample_situation
+from mtmb_ros.nodes import convert
+from mtmb_ros.nodes.episode_client import EpisodeClient
+from mtmb_ros.scenario.episode import Evaluator
+
+NS = '/wview'
+WANTED = {f'{NS}/joint_states': JointState, f'{NS}/markers': MarkerArray}
+
+
+async def _client(port, got, ready, done):
+    import websockets
+    async with websockets.connect(f'ws://127.0.0.1:{port}', subprotocols=['foxglove.sdk.v1']) as ws:
+        subs = {}
+        while True:
+            msg = await asyncio.wait_for(ws.recv(), 60)
+            if isinstance(msg, bytes):
+                op, sub, _t = struct.unpack_from('<BIQ', msg)
+                assert op == 1
+                got.setdefault(subs[sub], []).append(msg[13:])
+                if all(len(got.get(t, ())) >= 2 for t in WANTED):
+                    done.set()
+                    return
+                continue
+            m = json.loads(msg)
+            if m['op'] == 'advertise':
+                for ch in m['channels']:
+                    if ch['topic'] in WANTED and ch['topic'] not in subs.values():
+                        assert (ch['encoding'], ch['schemaEncoding']) == ('cdr', 'ros2msg')
+                        sid = len(subs) + 1
+                        subs[sid] = ch['topic']
+                        await ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [{'id': sid, 'channelId':
+                                                                                        ch['id']}]}))
+                if len(subs) == len(WANTED):
+                    ready.set()
+
+
+@pytest.mark.ros
+def test_a_websocket_client_decodes_a_joint_state_and_a_marker_frame(ros_client):
+    node, ex = ros_client
+    worker = start_node_process('mtmb_ros.nodes.worker', NS, '-p', 'viewer_rate:=30')
+    view = popen([sys.executable, '-m', 'mtmb_ros.cli.main', 'view', '--port', '0'], env=child_env(),
+                 stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    got, ready, done, errors = {}, threading.Event(), threading.Event(), []
+    try:
+        line = view.stdout.readline()
+        assert line.startswith('Serving on ws://127.0.0.1:'), line + view.stderr.read()
+        port = int(line.rsplit(':', 1)[1])
+        threading.Thread(target=lambda: view.stdout.read(), daemon=True).start()
+
+        def run():
+            try:
+                asyncio.run(_client(port, got, ready, done))
+            except Exception as e:       # reported by the assertions below
+                errors.append(e)
+                ready.set()
+                done.set()
+        client_thread = threading.Thread(target=run, daemon=True)
+        client_thread.start()
+        wait_for_node(f'{NS}/sim_node', timeout=60.0, proc=worker)
+        assert ready.wait(60) and not errors, errors
+        ev = Evaluator(load_config())
+        s = sample_situation(0, 0, ev)
+        client = EpisodeClient(node, NS)
+        client.wait_ready(ex)
+        end = time.monotonic() + 120
+        while not done.is_set():        # an episode a round, until the server has forwarded both topics
+            assert time.monotonic() < end, f'not both topics received: {sorted(got)}'
+            client.run(ex, convert.situation_to_msg(s), ContactTargets.HANDS_RIGHT, (-0.75, 0.25))
+            done.wait(2)
+        client_thread.join(10)
+        assert not errors, errors
+    finally:
+        stop_process_group(view)
+        stop_process_group(worker)
+    js = deserialize_message(got[f'{NS}/joint_states'][-1], JointState)
+    assert len(js.name) == len(js.position) == 32 and 'leg_left_1_joint' in js.name
+    frame = deserialize_message(got[f'{NS}/markers'][-1], MarkerArray)
+    assert {(m.ns, m.id) for m in frame.markers} == {('wall', 0), ('targets', 0), ('targets', 1)}
+    assert all(m.header.frame_id == 'world' for m in frame.markers)
