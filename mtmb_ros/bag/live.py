@@ -26,6 +26,7 @@ class FoxgloveSink:
             raise BagError(f'cannot serve on {host}:{port}: {e}') from None
         self.port = int(self.server.port)
         self._channels: Dict[str, Any] = {}
+        self._running = True
         self.counts: Dict[str, int] = {}
         self.types: Dict[str, str] = {}
 
@@ -47,8 +48,8 @@ class FoxgloveSink:
 
     def close(self) -> None:
         """Stop the server (idempotent)."""
-        if self.server is not None:
+        if self._running:
             for ch in self._channels.values():
                 ch.close()
             self.server.stop()
-            self.server = None
+            self._running = False

@@ -1,4 +1,6 @@
-"""``mtmb view [TOPIC...] [--host H] [--port P] [--duration S]``: the live topics in Foxglove (core: :mod:`mtmb_ros.bag.live`).
+"""``mtmb view [TOPIC...] [--host H] [--port P] [--duration S]``: the live topics in Foxglove.
+
+The server is :mod:`mtmb_ros.bag.live`.
 
 Serves the named topics, or every topic (including ones that appear later), over Foxglove's WebSocket
 protocol until Ctrl-C / SIGTERM or the duration. Open Foxglove, **Open connection**, **Foxglove WebSocket**,

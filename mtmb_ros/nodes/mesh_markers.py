@@ -1,4 +1,6 @@
-"""The robot's self-contained mesh markers, ``robot_meshes`` (items: :mod:`mtmb_ros.viz.meshes`, bytes: :mod:`mtmb_ros.viz.mesh_cdr`).
+"""The robot's self-contained mesh markers, ``robot_meshes``.
+
+The items are :mod:`mtmb_ros.viz.meshes`', the bytes :mod:`mtmb_ros.viz.mesh_cdr`'s.
 
 One ``visualization_msgs/MarkerArray``: a ``DELETE`` per visual of a link the model lacks (amputated), then per
 visual a ``TRIANGLE_LIST`` with its triangles (or its primitive), in its link's frame, ``frame_locked``: the

@@ -11,8 +11,8 @@ publishes it (reliable, depth 100, as tf2_ros' broadcaster). The topics are rela
 
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
-import numpy as np
 from geometry_msgs.msg import TransformStamped
+import numpy as np
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from tf2_msgs.msg import TFMessage
 

@@ -1,4 +1,4 @@
-"""What the sim node shows a 3-D viewer: the robot (``tf``, ``tf_static``, ``robot_meshes``) and its scene (``markers``).
+"""What the sim node shows a 3-D viewer: the robot (``tf``, ``tf_static``, ``robot_meshes``), its scene (``markers``).
 
 :class:`Viewer` is the sim node's one handle on all of it. :meth:`Viewer.begin` at the start of a viewed frame
 sequence (an episode, a reset, the viewer turned on mid-episode) takes the simulator's model: it publishes the
@@ -76,7 +76,7 @@ class MarkerPublisher:
         self._msg, self._first = marker_array(shown, deleted), len(deleted)
 
     def publish(self, data: Any, t: Optional[float] = None) -> None:
-        """Publish the frame of the simulator's ``data``, stamped ``t`` (default: ``data.time``), after :meth:`begin`."""
+        """Publish the frame of the simulator's ``data``, stamped ``t`` (default: its time); after :meth:`begin`."""
         if self._msg is None:
             raise RuntimeError('MarkerPublisher.publish before begin')
         poses = self._scene.poses(data, self._targets)

@@ -201,7 +201,8 @@ class SceneMarkers:
         The shown markers are the wall and each target, in the order of :meth:`poses`.
         """
         size = _vec3(2 * self.model.geom_size[self._wall])
-        shown, deleted = [Item(WALL_NS, 0, CUBE, size, WALL_RGBA)], []
+        shown: List[Item] = [Item(WALL_NS, 0, CUBE, size, WALL_RGBA)]
+        deleted: List[Item] = []
         d = TARGET_DIAMETER
         for hand, i in TARGET_IDS.items():
             item = Item(TARGET_NS, i, SPHERE, (d, d, d), TARGET_RGBA)
@@ -245,7 +246,7 @@ class Timeline:
         self.last = -math.inf
 
     def begin(self, t: float, gap: float) -> None:
-        """Start a sequence of frames at simulated time ``t``, ``gap`` s after the last stamp if it would not be later."""
+        """Start frames at simulated time ``t``, ``gap`` s after the last stamp if they would not come later."""
         if t + self.offset <= self.last:
             self.offset = self.last + gap - t
 

@@ -113,8 +113,8 @@ def test_the_cdr_bytes_decode_in_rclpy_and_rosbags_as_the_items():
     for m, o, it in zip(msg.markers[len(missing):], other.markers[len(missing):], items):
         assert (m.ns, m.id, m.action, m.header.frame_id, m.frame_locked) == ('robot', it.id, Marker.ADD, it.link, True)
         assert (m.header.stamp.sec, m.header.stamp.nanosec) == (4, 500_000_001)
-        assert m.type == (Marker.TRIANGLE_LIST if it.points is not None else {'cube': Marker.CUBE, 'cylinder':
-                                                                               Marker.CYLINDER}[it.shape])
+        shapes = {'cube': Marker.CUBE, 'cylinder': Marker.CYLINDER}
+        assert m.type == (Marker.TRIANGLE_LIST if it.points is not None else shapes[it.shape])
         assert (m.scale.x, m.scale.y, m.scale.z) == it.scale and m.color.a == pytest.approx(it.rgba[3])
         q = m.pose.orientation
         assert (q.w, q.x, q.y, q.z) == it.quat
