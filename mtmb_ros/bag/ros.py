@@ -65,8 +65,10 @@ class Recorder:
     """
 
     def __init__(self, node: Any, writer: Any, topics: Sequence[str] = (), all_topics: bool = False,
-                 include_hidden: bool = False, log: Optional[Callable[[str], None]] = None) -> None:
+                 include_hidden: bool = False, log: Optional[Callable[[str], None]] = None,
+                 exclude: Sequence[str] = ()) -> None:
         self.node, self.writer = node, writer
+        self.exclude = set(exclude)     # with all_topics: topics whose last name is one of these are left out
         self.wanted = [t if t.startswith('/') else '/' + t for t in topics]
         self.all, self.hidden = all_topics, include_hidden
         self.subs: Dict[str, Any] = {}
@@ -80,6 +82,8 @@ class Recorder:
                 continue
             if self.all:
                 if not self.hidden and any(p.startswith('_') for p in topic.split('/')):
+                    continue
+                if topic.rsplit('/', 1)[-1] in self.exclude:
                     continue
             elif topic not in self.wanted:
                 continue

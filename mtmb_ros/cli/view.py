@@ -2,7 +2,8 @@
 
 The server is :mod:`mtmb_ros.bag.live`.
 
-Serves the named topics, or every topic (including ones that appear later), over Foxglove's WebSocket
+Serves the named topics, or every topic but the workers' lockstep (including topics that appear later: a
+subscriber to ``sim_step`` would make a composed worker send every step over DDS), over Foxglove's WebSocket
 protocol until Ctrl-C / SIGTERM or the duration. Open Foxglove, **Open connection**, **Foxglove WebSocket**,
 ``ws://127.0.0.1:8765``.
 """
@@ -15,11 +16,15 @@ from typing import Any, Optional
 
 from mtmb_ros.cli.ros_tools import CliError
 
+#: Left out of ``mtmb view`` without topics: the lockstep of the workers, thousands of messages a second.
+LOCKSTEP = ('episode_start', 'sim_step', 'controller_command')
+
 
 def add_parser(sub: Any) -> None:
     """Add ``view`` to the ``mtmb`` parser."""
     p = sub.add_parser('view', help='serve the live topics to Foxglove (WebSocket, 127.0.0.1:8765)')
-    p.add_argument('topics', nargs='*', help='topics to serve (default: every topic, also those that appear later)')
+    p.add_argument('topics', nargs='*',
+                   help='topics to serve (default: every topic but the lockstep, also those that appear later)')
     p.add_argument('--host', default='127.0.0.1', help='address to bind to (default 127.0.0.1: this machine only)')
     p.add_argument('--port', type=int, default=8765, help='port (default 8765; 0: any free port, printed)')
     p.add_argument('--duration', type=float, default=0.0, help='stop after S seconds (0: until Ctrl-C)')
@@ -48,7 +53,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     try:
         with _Ros('mtmb_view') as ros:
             rec = Recorder(ros.node, sink, args.topics, not args.topics,
-                           log=lambda text: print(text, file=out, flush=True))
+                           log=lambda text: print(text, file=out, flush=True), exclude=LOCKSTEP)
             print(f'Serving on ws://{args.host}:{sink.port}', file=out, flush=True)
             end = time.monotonic() + args.duration if args.duration else None
             last_poll = 0.0

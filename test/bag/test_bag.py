@@ -270,6 +270,16 @@ def test_mtmb_bag_record_and_info(module_fixture_node, ros_client, tmp_path):
         assert (conn.topic, conn.msgtype, reader.ros_distro) == (f'{ns}/chatter', 'std_msgs/msg/String', 'jazzy')
         assert conn.digest == mcap_bag.type_hash('std_msgs/msg/String') and conn.digest.startswith('RIHS01_')
         assert reader.message_count == conn.msgcount == sum(1 for _ in reader.messages())
+    # The MCAP file alone carries the same metadata, in rosbag2's record, and each channel its type hash.
+    import yaml
+    from mcap.reader import make_reader
+    with open(path / 'chatter_0.mcap', 'rb') as f:
+        reader = make_reader(f)
+        (record,) = [m for m in reader.iter_metadata() if m.name == 'rosbag2']
+        (channel,) = reader.get_summary().channels.values()
+    with open(path / 'metadata.yaml') as f:
+        assert yaml.safe_load(record.metadata['serialized_metadata']) == yaml.safe_load(f)['rosbag2_bagfile_information']
+    assert record.metadata['ROS_DISTRO'] == 'jazzy' and channel.metadata['topic_type_hash'] == conn.digest
     msgs = [m.data for t, _, m in mcap_bag.read_decoded(str(path / 'chatter_0.mcap'))]
     assert len(msgs) >= 1
     counts = [int(m.split()[-1]) for m in msgs]

@@ -15,7 +15,7 @@ import time
 
 import pytest
 from rclpy.serialization import deserialize_message
-from ros_session import popen, start_node_process, stop_process_group, wait_for_node
+from ros_session import mtmb_inproc, popen, start_node_process, stop_process_group, wait_for_node
 from ros_session import test_env as child_env
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
@@ -24,6 +24,7 @@ from mtmb_interfaces.msg import ContactTargets
 from mtmb_ros.config import load_config
 from mtmb_ros.experiment.situations import sample_situation
 from mtmb_ros.nodes import convert
+from mtmb_ros.cli.view import LOCKSTEP
 from mtmb_ros.nodes.episode_client import EpisodeClient
 from mtmb_ros.scenario.episode import Evaluator
 
@@ -31,7 +32,7 @@ NS = '/wview'
 WANTED = {f'{NS}/joint_states': JointState, f'{NS}/markers': MarkerArray}
 
 
-async def _client(port, got, ready, done):
+async def _client(port, got, ready, done, advertised):
     import websockets
     async with websockets.connect(f'ws://127.0.0.1:{port}', subprotocols=['foxglove.sdk.v1']) as ws:
         subs = {}
@@ -47,6 +48,7 @@ async def _client(port, got, ready, done):
                 continue
             m = json.loads(msg)
             if m['op'] == 'advertise':
+                advertised.update(ch['topic'] for ch in m['channels'])
                 for ch in m['channels']:
                     if ch['topic'] in WANTED and ch['topic'] not in subs.values():
                         assert (ch['encoding'], ch['schemaEncoding']) == ('cdr', 'ros2msg')
@@ -64,7 +66,7 @@ def test_a_websocket_client_decodes_a_joint_state_and_a_marker_frame(ros_client)
     worker = start_node_process('mtmb_ros.nodes.worker', NS, '-p', 'viewer_rate:=30')
     view = popen([sys.executable, '-m', 'mtmb_ros.cli.main', 'view', '--port', '0'], env=child_env(),
                  stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    got, ready, done, errors = {}, threading.Event(), threading.Event(), []
+    got, ready, done, errors, advertised = {}, threading.Event(), threading.Event(), [], set()
     try:
         line = view.stdout.readline()
         assert line.startswith('Serving on ws://127.0.0.1:'), line + view.stderr.read()
@@ -73,7 +75,7 @@ def test_a_websocket_client_decodes_a_joint_state_and_a_marker_frame(ros_client)
 
         def run():
             try:
-                asyncio.run(_client(port, got, ready, done))
+                asyncio.run(_client(port, got, ready, done, advertised))
             except Exception as e:       # reported by the assertions below
                 errors.append(e)
                 ready.set()
@@ -101,3 +103,17 @@ def test_a_websocket_client_decodes_a_joint_state_and_a_marker_frame(ros_client)
     frame = deserialize_message(got[f'{NS}/markers'][-1], MarkerArray)
     assert {(m.ns, m.id) for m in frame.markers} == {('wall', 0), ('targets', 0), ('targets', 1)}
     assert all(m.header.frame_id == 'world' for m in frame.markers)
+    assert not {t for t in advertised if t.rsplit('/', 1)[-1] in LOCKSTEP}
+    assert {f'{NS}/tf', f'{NS}/tf_static', f'{NS}/robot_meshes', f'{NS}/robot_description'} <= advertised
+
+
+def test_bad_ports_and_a_port_in_use_are_clear_errors(capsys):
+    from mtmb_ros.bag.live import FoxgloveSink
+    code, _ = mtmb_inproc('view', '--port', '70000')
+    assert code == 1 and '--port must be in [0, 65535]' in capsys.readouterr().err
+    taken = FoxgloveSink(port=0)
+    try:
+        code, _ = mtmb_inproc('view', '--port', str(taken.port), '--duration', '1')
+        assert code == 1 and f'cannot serve on 127.0.0.1:{taken.port}' in capsys.readouterr().err
+    finally:
+        taken.close()
