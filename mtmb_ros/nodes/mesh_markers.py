@@ -9,7 +9,7 @@ or a bag recorded later, gets it). It is published, as serialized bytes, when th
 whose set of links differs from the last one sent.
 """
 
-from typing import Any, Dict, Optional, Tuple
+from typing import Any, Optional, Tuple
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import MarkerArray
@@ -26,8 +26,7 @@ class MeshPublisher:
 
     def __init__(self, node: Any, topic: str = 'robot_meshes') -> None:
         self.pub = node.create_publisher(MarkerArray, topic, MESH_QOS)
-        self._bytes: Dict[Tuple[int, ...], bytes] = {}      # by the visuals missing from the model
-        self._sent: Optional[Tuple[int, ...]] = None
+        self._sent: Optional[Tuple[int, ...]] = None        # the visuals missing from the model sent last
 
     def begin(self, model: Any, t: float) -> None:
         """Publish the robot of ``model`` (stamped ``t`` s) unless its set of links is the one sent last."""
@@ -35,7 +34,5 @@ class MeshPublisher:
         key = tuple(missing)
         if key == self._sent:
             return
-        if key not in self._bytes:
-            self._bytes[key] = mesh_array(items, missing, int(round(t * 1e9)), ROBOT_NS)
-        self.pub.publish(self._bytes[key])
+        self.pub.publish(mesh_array(items, missing, int(round(t * 1e9)), ROBOT_NS))     # about 30 ms
         self._sent = key

@@ -278,7 +278,8 @@ def test_mtmb_bag_record_and_info(module_fixture_node, ros_client, tmp_path):
         (record,) = [m for m in reader.iter_metadata() if m.name == 'rosbag2']
         (channel,) = reader.get_summary().channels.values()
     with open(path / 'metadata.yaml') as f:
-        assert yaml.safe_load(record.metadata['serialized_metadata']) == yaml.safe_load(f)['rosbag2_bagfile_information']
+        on_disk = yaml.safe_load(f)['rosbag2_bagfile_information']
+    assert yaml.safe_load(record.metadata['serialized_metadata']) == on_disk
     assert record.metadata['ROS_DISTRO'] == 'jazzy' and channel.metadata['topic_type_hash'] == conn.digest
     msgs = [m.data for t, _, m in mcap_bag.read_decoded(str(path / 'chatter_0.mcap'))]
     assert len(msgs) >= 1

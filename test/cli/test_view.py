@@ -21,10 +21,10 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from mtmb_interfaces.msg import ContactTargets
+from mtmb_ros.cli.view import LOCKSTEP
 from mtmb_ros.config import load_config
 from mtmb_ros.experiment.situations import sample_situation
 from mtmb_ros.nodes import convert
-from mtmb_ros.cli.view import LOCKSTEP
 from mtmb_ros.nodes.episode_client import EpisodeClient
 from mtmb_ros.scenario.episode import Evaluator
 
