@@ -61,6 +61,7 @@ def cmd_view(args: argparse.Namespace) -> int:
                 if time.monotonic() - last_poll > 0.1:
                     rec.poll()
                     last_poll = time.monotonic()
+                sink.flush()
                 ros.spin(0.05)
             rec.close()
     finally:

@@ -18,6 +18,7 @@ from rclpy.serialization import deserialize_message
 from ros_session import mtmb_inproc, popen, start_node_process, stop_process_group, wait_for_node
 from ros_session import test_env as child_env
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from mtmb_interfaces.msg import ContactTargets
@@ -95,9 +96,13 @@ def test_a_websocket_client_decodes_a_joint_state_and_a_marker_frame(ros_client)
             done.wait(2)
         client_thread.join(10)
         assert not errors, errors
+        # A client that comes after the latched robot_description was sent gets it, as a transient local
+        # subscriber would.
+        description = asyncio.run(_late_client(port, f'{NS}/robot_description'))
     finally:
         stop_process_group(view)
         stop_process_group(worker)
+    assert '<robot name="talos"' in deserialize_message(description, String).data
     js = deserialize_message(got[f'{NS}/joint_states'][-1], JointState)
     assert len(js.name) == len(js.position) == 32 and 'leg_left_1_joint' in js.name
     frame = deserialize_message(got[f'{NS}/markers'][-1], MarkerArray)
@@ -105,6 +110,20 @@ def test_a_websocket_client_decodes_a_joint_state_and_a_marker_frame(ros_client)
     assert all(m.header.frame_id == 'world' for m in frame.markers)
     assert not {t for t in advertised if t.rsplit('/', 1)[-1] in LOCKSTEP}
     assert {f'{NS}/tf', f'{NS}/tf_static', f'{NS}/robot_meshes', f'{NS}/robot_description'} <= advertised
+
+
+async def _late_client(port, topic):
+    """Connect, subscribe to ``topic`` and return the first message's payload."""
+    import websockets
+    async with websockets.connect(f'ws://127.0.0.1:{port}', subprotocols=['foxglove.sdk.v1']) as ws:
+        while True:
+            msg = await asyncio.wait_for(ws.recv(), 30)
+            if isinstance(msg, bytes):
+                return msg[13:]
+            m = json.loads(msg)
+            for ch in m.get('channels', []) if m['op'] == 'advertise' else []:
+                if ch['topic'] == topic:
+                    await ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [{'id': 1, 'channelId': ch['id']}]}))
 
 
 def test_bad_ports_and_a_port_in_use_are_clear_errors(capsys):
