@@ -13,10 +13,12 @@ subscriber would get it. The server binds to 127.0.0.1 by default; Foxglove conn
 import threading
 from typing import Any, Dict, Mapping, Optional, Sequence, Set, Tuple
 
+from foxglove.websocket import ServerListener
+
 from mtmb_ros.bag.mcap_bag import BagError, message_definition, split_type
 
 
-class _Subscriptions:
+class _Subscriptions(ServerListener):
     """The server's listener: the topics subscribed to since the last :meth:`take` (from the server's thread)."""
 
     def __init__(self) -> None:
