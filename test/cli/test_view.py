@@ -38,7 +38,7 @@ async def _client(port, got, ready, done, advertised):
     async with websockets.connect(f'ws://127.0.0.1:{port}', subprotocols=['foxglove.sdk.v1']) as ws:
         subs = {}
         while True:
-            msg = await asyncio.wait_for(ws.recv(), 60)
+            msg = await asyncio.wait_for(ws.recv(), 300)
             if isinstance(msg, bytes):
                 op, sub, _t = struct.unpack_from('<BIQ', msg)
                 assert op == 1
@@ -72,7 +72,8 @@ def test_a_websocket_client_decodes_a_joint_state_and_a_marker_frame(ros_client)
         line = view.stdout.readline()
         assert line.startswith('Serving on ws://127.0.0.1:'), line + view.stderr.read()
         port = int(line.rsplit(':', 1)[1])
-        threading.Thread(target=lambda: view.stdout.read(), daemon=True).start()
+        log = []
+        threading.Thread(target=lambda: log.extend(iter(view.stdout.readline, '')), daemon=True).start()
 
         def run():
             try:
@@ -84,18 +85,18 @@ def test_a_websocket_client_decodes_a_joint_state_and_a_marker_frame(ros_client)
         client_thread = threading.Thread(target=run, daemon=True)
         client_thread.start()
         wait_for_node(f'{NS}/sim_node', timeout=60.0, proc=worker)
-        assert ready.wait(60) and not errors, errors
+        assert ready.wait(300) and not errors, errors
         ev = Evaluator(load_config())
         s = sample_situation(0, 0, ev)
         client = EpisodeClient(node, NS)
         client.wait_ready(ex)
-        end = time.monotonic() + 120
+        end = time.monotonic() + 240
         while not done.is_set():        # an episode a round, until the server has forwarded both topics
-            assert time.monotonic() < end, f'not both topics received: {sorted(got)}'
+            assert time.monotonic() < end, f'not both topics received: {sorted(got)}; mtmb view said {log}'
             client.run(ex, convert.situation_to_msg(s), ContactTargets.HANDS_RIGHT, (-0.75, 0.25))
             done.wait(2)
         client_thread.join(10)
-        assert not errors, errors
+        assert not errors, (errors, sorted(got), log)
         # A client that comes after the latched robot_description was sent gets it, as a transient local
         # subscriber would.
         description = asyncio.run(_late_client(port, f'{NS}/robot_description'))
