@@ -60,11 +60,15 @@ class Recorder:
     """Record ``topics`` (absolute names), or every topic with ``all_topics``, from ``node`` into ``writer``.
 
     Call :meth:`poll` now and then (e.g. from a timer): it subscribes to the topics that have appeared.
+    ``writer`` is a :class:`~mtmb_ros.bag.mcap_bag.BagWriter` or anything with its ``add_topic`` and ``write``
+    (:class:`~mtmb_ros.bag.live.FoxgloveSink`).
     """
 
-    def __init__(self, node: Any, writer: mcap_bag.BagWriter, topics: Sequence[str] = (), all_topics: bool = False,
-                 include_hidden: bool = False, log: Optional[Callable[[str], None]] = None) -> None:
+    def __init__(self, node: Any, writer: Any, topics: Sequence[str] = (), all_topics: bool = False,
+                 include_hidden: bool = False, log: Optional[Callable[[str], None]] = None,
+                 exclude: Sequence[str] = ()) -> None:
         self.node, self.writer = node, writer
+        self.exclude = set(exclude)     # with all_topics: topics whose last name is one of these are left out
         self.wanted = [t if t.startswith('/') else '/' + t for t in topics]
         self.all, self.hidden = all_topics, include_hidden
         self.subs: Dict[str, Any] = {}
@@ -78,6 +82,8 @@ class Recorder:
                 continue
             if self.all:
                 if not self.hidden and any(p.startswith('_') for p in topic.split('/')):
+                    continue
+                if topic.rsplit('/', 1)[-1] in self.exclude:
                     continue
             elif topic not in self.wanted:
                 continue
