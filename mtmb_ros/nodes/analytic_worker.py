@@ -43,7 +43,9 @@ class AnalyticWorker(Node):
         self.queue: Deque[Tuple[float, EpisodeResult]] = collections.deque()
         self.pub = self.create_publisher(EpisodeResult, 'episode_result', LOCKSTEP_QOS)
         self.create_service(RunEpisode, 'run_episode', guard.service(self, self.on_run_episode))
-        self.create_timer(0.002, guard.callback(self, self.flush))
+        # Runs only while results wait: an idle worker wakes nobody (32 idle ones at 500 Hz took a core).
+        self.timer = self.create_timer(0.002, guard.callback(self, self.flush))
+        self.timer.cancel()
         self.get_logger().info('ready')
 
     def family(self, seed: int) -> AnalyticFamily:
@@ -71,6 +73,8 @@ class AnalyticWorker(Node):
         response.success, response.episode = True, next(self.ids)
         due = time.monotonic() + float(self.get_parameter('delay').value)
         self.queue.append((due, convert.result_to_msg(result, response.episode)))
+        if self.timer.is_canceled():
+            self.timer.reset()
         return response
 
     def flush(self) -> None:
@@ -78,6 +82,8 @@ class AnalyticWorker(Node):
         now = time.monotonic()
         while self.queue and self.queue[0][0] <= now:
             self.pub.publish(self.queue.popleft()[1])
+        if not self.queue:
+            self.timer.cancel()
 
 
 def main(args: Optional[List[str]] = None) -> None:
