@@ -4,6 +4,14 @@ Network policy: DDS discovery stays on this machine unless the user widens it on
 ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to ``LOCALHOST`` and ``ROS_DOMAIN_ID`` to a fixed project domain
 (:data:`PROJECT_DOMAIN_ID`); a value the user already set is kept. Call :func:`apply` before importing rclpy
 (the ``mtmb`` script does), and pass :func:`child_env` to every subprocess that may start ROS.
+
+With ``ROS_DISCOVERY_SERVER`` set (Fast DDS's Discovery Server, many hosts), every participant is a client of
+the listed servers: discovery goes to those addresses only, by unicast. ``ROS_AUTOMATIC_DISCOVERY_RANGE`` still
+defaults to LOCALHOST there: the rmw then drops the multicast locators, and the server's client settings, which
+Fast DDS applies over the rmw's, reach the other hosts (``OFF`` would limit every process to itself: it is
+refused, :func:`discovery_problem`). The processes that read the whole graph (the ``mtmb`` commands, and the
+optimizer, which finds its workers by their services) are super clients (``ROS_SUPER_CLIENT=TRUE``); the
+others are plain clients, which learn only what they match (:func:`discovery_role`).
 """
 
 import os
@@ -60,6 +68,29 @@ def apply(domain_id: Optional[int] = None, force_domain: bool = False) -> Dict[s
     return changed
 
 
+#: Nodes that read the whole graph: super clients of a discovery server (the ``mtmb`` commands are too).
+GRAPH_READERS = ('optimizer_node',)
+
+
+def discovery_problem(env: Optional[Mapping[str, str]] = None) -> Optional[str]:
+    """Return why env's discovery settings cannot work (a discovery server with the range OFF), or None."""
+    env = os.environ if env is None else env
+    if env.get('ROS_DISCOVERY_SERVER') and env.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'OFF':
+        return ('ROS_AUTOMATIC_DISCOVERY_RANGE=OFF limits every process to itself, also with '
+                'ROS_DISCOVERY_SERVER: leave it unset (LOCALHOST) or set LOCALHOST or SUBNET')
+    return None
+
+
+def discovery_role(env: Dict[str, str], graph_reader: bool) -> Dict[str, str]:
+    """Set ``ROS_SUPER_CLIENT`` in env for a process that reads the whole graph or not (with a discovery server).
+
+    Without ``ROS_DISCOVERY_SERVER`` nothing changes. Returns env.
+    """
+    if env.get('ROS_DISCOVERY_SERVER'):
+        env['ROS_SUPER_CLIENT'] = 'TRUE' if graph_reader else 'FALSE'
+    return env
+
+
 def test_domain_id(pid: Optional[int] = None) -> int:
     """Return the pid-derived domain id of a test session: in 1..TEST_DOMAIN_SPAN, never 0 or 42.
 
@@ -92,6 +123,7 @@ def describe(env: Optional[Mapping[str, str]] = None) -> str:
     env = os.environ if env is None else env
     parts = [f"ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '')}",
              f"ROS_AUTOMATIC_DISCOVERY_RANGE={env.get('ROS_AUTOMATIC_DISCOVERY_RANGE', '')}"]
-    if env.get('ROS_STATIC_PEERS'):
-        parts.append(f"ROS_STATIC_PEERS={env['ROS_STATIC_PEERS']}")
+    for key in ('ROS_STATIC_PEERS', 'ROS_DISCOVERY_SERVER'):
+        if env.get(key):
+            parts.append(f'{key}={env[key]}')
     return ' '.join(parts)

@@ -52,10 +52,11 @@ class NodeSpec:
     parameters: Dict[str, Any] = dataclasses.field(default_factory=dict)
     cmd: Optional[List[Any]] = None     # explicit command instead of the registered executable
     worker: bool = False        # one of the per-worker entries (given up alone when it keeps dying)
+    ros: bool = True            # a ROS process: gets --ros-args (namespace, name, parameters)
 
     def expected(self) -> List[str]:
         """Return the full node names this process should put on the graph."""
-        names = self.nodes or [self.name or self.executable]
+        names = self.nodes if self.nodes is not None else [self.name or self.executable]
         return [full_name(n, self.namespace) for n in names]
 
     @property
@@ -72,6 +73,8 @@ class NodeSpec:
             if self.executable not in registry:
                 raise CliError(unknown_node_message(self.executable, registry))
             base = node_command(self.executable, registry[self.executable])
+        if not self.ros:
+            return base
         ros = ['--ros-args', '-r', f'__ns:={self.namespace}']
         if self.name:
             ros += ['-r', f'__node:={self.name}']
@@ -132,19 +135,26 @@ _ENTRY_KEYS = {'executable', 'namespace', 'name', 'nodes', 'ros_args', 'paramete
 
 def plan_nodes(config: Optional[Mapping[str, Any]] = None, workers: Optional[int] = None,
                registry: Optional[Mapping[str, str]] = None, separate: bool = False,
-               config_path: Optional[str] = None) -> Tuple[List[NodeSpec], List[str]]:
+               config_path: Optional[str] = None, workers_only: bool = False,
+               prefix: str = '') -> Tuple[List[NodeSpec], List[str]]:
     """Return (specs, skipped): the NodeSpecs to start and the executables skipped as not (yet) existing.
 
     ``config_path`` is passed to the project's nodes as their ``config`` parameter (unless an entry sets it).
+    ``workers_only`` keeps the per-worker entries only (a host of workers, for an optimizer elsewhere);
+    ``prefix`` puts the workers in ``<prefix>/worker_<i>`` (each host of one domain needs its own).
     """
+    prefix = check_prefix(prefix)
     registry = node_registry.discover() if registry is None else registry
     launch = (config or {}).get('launch') or {}
     entries = launch.get('nodes')
     if entries is None:
         entries = default_entries(registry, separate)
-    workers = launch.get('workers', 1) if workers is None else workers
-    if not isinstance(workers, int) or workers < 1:
-        raise CliError(f'the number of workers must be a positive integer, got {workers!r}')
+    if workers is None:
+        workers = launch.get('workers', 1)
+        if not isinstance(workers, int) or workers < 1:
+            raise CliError(f'launch.workers must be a positive integer, got {workers!r}')
+    if not isinstance(workers, int) or workers < 0:     # --workers 0: this host runs no worker (an optimizer host)
+        raise CliError(f'the number of workers must be an integer >= 0, got {workers!r}')
     specs: List[NodeSpec] = []
     skipped: List[str] = []
     for entry in entries:
@@ -153,19 +163,32 @@ def plan_nodes(config: Optional[Mapping[str, Any]] = None, workers: Optional[int
                            f'{", ".join(sorted(_ENTRY_KEYS - {"executable"}))}')
         entry = dict(entry)
         per_worker = entry.pop('per_worker', False)
+        if workers_only and not per_worker:
+            continue
         if not entry.get('cmd') and entry['executable'] not in registry:
             skipped.append(entry['executable'])
             continue
         base_ns = entry.pop('namespace', '/') or '/'
         if not base_ns.startswith('/'):
             base_ns = '/' + base_ns
-        namespaces = [f"{base_ns.rstrip('/')}/worker_{i}" for i in range(workers)] if per_worker else [base_ns]
+        namespaces = [f"{prefix}{base_ns.rstrip('/')}/worker_{i}" for i in range(workers)] if per_worker \
+            else [base_ns]
         for ns in namespaces:
             spec = NodeSpec(namespace=ns, worker=bool(per_worker), **entry)
             if config_path and not spec.cmd and 'config' not in spec.parameters:
                 spec.parameters = dict(spec.parameters, config=os.path.abspath(config_path))
             specs.append(spec)
     return specs, skipped
+
+
+def check_prefix(prefix: str) -> str:
+    """Return a worker namespace prefix as ``/a/b`` (no trailing slash; '' for none); CliError if it is not a name."""
+    parts = [p for p in (prefix or '').split('/') if p]
+    for p in parts:
+        if not (p[0].isalpha() or p[0] == '_') or not all(c.isalnum() or c == '_' for c in p):
+            raise CliError(f'namespace {prefix!r}: each part must be letters, digits and _, not starting '
+                           'with a digit')
+    return ''.join(f'/{p}' for p in parts)
 
 
 def pin_optimizer_to_plan(specs: Sequence[NodeSpec]) -> List[str]:

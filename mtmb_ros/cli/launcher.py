@@ -10,7 +10,7 @@ import sys
 from typing import List, NoReturn, Tuple
 
 from mtmb_ros import ros_env
-from mtmb_ros.cli import nodes as node_registry
+from mtmb_ros.cli import discovery, nodes as node_registry
 from mtmb_ros.cli.launch_plan import load_config, node_command, plan_nodes, unknown_node_message
 from mtmb_ros.cli.ros_tools import CliError
 from mtmb_ros.cli.supervisor import DEFAULT_TIMEOUT, DISCOVERY_WINDOW, Launcher, RestartPolicy
@@ -20,7 +20,13 @@ def launcher_from_args(args: argparse.Namespace) -> Tuple[Launcher, List[str]]:
     """Return a Launcher for the parsed ``up``/``demo`` arguments, and the skipped executables."""
     config = load_config(args.config)
     specs, skipped = plan_nodes(config, args.workers, separate=getattr(args, 'separate', False),
-                                config_path=args.config)
+                                config_path=args.config, workers_only=getattr(args, 'workers_only', False),
+                                prefix=getattr(args, 'namespace', None) or '')
+    env = dict(os.environ)
+    server = discovery.configure(env, getattr(args, 'discovery_server', None), getattr(args, 'serve_discovery', None))
+    os.environ.update(env)      # before this process's own participant exists (Launcher.run's session)
+    if server is not None:
+        specs.insert(0, server)
     launch = config.get('launch') or {}
     timeout = getattr(args, 'timeout', None) or launch.get('timeout', DEFAULT_TIMEOUT)
     policy = RestartPolicy(limit=launch.get('restarts', 5), delay=launch.get('restart_delay', 1.0))
@@ -29,7 +35,7 @@ def launcher_from_args(args: argparse.Namespace) -> Tuple[Launcher, List[str]]:
 
 
 def cmd_up(args: argparse.Namespace) -> int:
-    """mtmb up [--config FILE] [--workers N] [--log-dir DIR] [--timeout S] [--duration S]."""
+    """mtmb up [--config FILE] [--workers N] [--log-dir DIR] [--timeout S] [--duration S] [multi-host options]."""
     launcher, skipped = launcher_from_args(args)
     if skipped:
         launcher.say(f"not started (no such node yet): {', '.join(skipped)}")
@@ -43,4 +49,5 @@ def cmd_run(args: argparse.Namespace) -> NoReturn:
         raise CliError(unknown_node_message(args.node, registry))
     argv = node_command(args.node, registry[args.node]) + list(args.node_args)
     sys.stdout.flush()
-    os.execve(argv[0], argv, ros_env.child_env())
+    env = ros_env.discovery_role(ros_env.child_env(), args.node in ros_env.GRAPH_READERS)
+    os.execve(argv[0], argv, env)

@@ -48,6 +48,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--log-dir', help='directory for one log file per node (default: log/up-<time>)')
     p.add_argument('--timeout', type=float, default=None, help='seconds to wait for each node on the graph')
     p.add_argument('--duration', type=float, default=None, help='stop everything after this many seconds')
+    p.add_argument('--workers-only', action='store_true',
+                   help='start the workers only (a host of workers for an optimizer on another host)')
+    p.add_argument('--namespace', default='', help='put the workers in NS/worker_<i> (one per host of a domain)')
+    p.add_argument('--serve-discovery', metavar='[ADDR:]PORT',
+                   help='also run a Fast DDS discovery server (id 0) listening on ADDR:PORT (doc/scale.md)')
+    p.add_argument('--discovery-server', metavar='ADDR:PORT[;...]',
+                   help='use these discovery servers (sets ROS_DISCOVERY_SERVER for every node)')
 
     p = sub.add_parser('demo', help='start workers and the optimizer, run a small experiment (config/demo.yaml), stop')
     p.add_argument('--config', help='YAML config file')
@@ -89,6 +96,8 @@ def _dispatch(args: argparse.Namespace) -> int:
 def main(argv: Optional[List[str]] = None, out: Optional[TextIO] = None) -> int:
     """Run ``mtmb`` with argv (default: sys.argv[1:]); return the exit code."""
     ros_env.apply()
+    if os.environ.get('ROS_DISCOVERY_SERVER') and not os.environ.get('ROS_SUPER_CLIENT'):
+        os.environ['ROS_SUPER_CLIENT'] = 'TRUE'     # the commands read the whole graph (ros_env)
     args = build_parser().parse_args(argv)
     args.out = out
     problem = check_setup()

@@ -104,7 +104,8 @@ class Launcher:
 
     def _spawn(self, spec: NodeSpec, child: Optional[Child] = None) -> Child:
         """Start the process of ``spec`` (a new Child, or ``child`` restarted)."""
-        env = dict(self.env, ROS_LOG_DIR=self.log_dir, PYTHONUNBUFFERED='1')
+        env = ros_env.discovery_role(dict(self.env, ROS_LOG_DIR=self.log_dir, PYTHONUNBUFFERED='1'),
+                                     spec.executable in ros_env.GRAPH_READERS)
         argv = spec.argv(self.registry)
         log_path = os.path.join(self.log_dir, spec.label.strip('/').replace('/', '.') + '.log')
         with open(log_path, 'ab') as log:
