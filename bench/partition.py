@@ -46,7 +46,8 @@ def parse(argv: list = None) -> argparse.Namespace:
     p.add_argument('--delay', type=float, default=0.02, help='s of wall time per analytic episode')
     p.add_argument('--episode-timeout', type=float, default=2.0)
     p.add_argument('--partitions', type=int, default=2)
-    p.add_argument('--down', type=float, default=6.0, help='s a partition lasts (> --episode-timeout)')
+    p.add_argument('--down', default='6', help='s each partition lasts (> --episode-timeout), comma-separated: '
+                   'the k-th partition takes the k-th value (the last one repeats)')
     p.add_argument('--seed', type=int, default=1)
     p.add_argument('--publish', default=None, metavar='DIR')
     return p.parse_args(argv)
@@ -100,7 +101,8 @@ def run(args: argparse.Namespace, tmp: str, env: dict) -> dict:
     capture = netns_hosts.tcpdump_missing() is None
     out: dict = {'bench': 'partition', 'hosts': len(names), 'worker_hosts': args.hosts,
                  'workers': args.hosts * args.workers, 'budget': args.budget, 'situations': args.situations,
-                 'episode_timeout': args.episode_timeout, 'down_s': args.down, 'delay': args.delay}
+                 'episode_timeout': args.episode_timeout, 'delay': args.delay}
+    downs = [float(x) for x in str(args.down).split(',')]
     with netns_hosts.Hosts(names) as hosts:
         server = f"{hosts.addr['opt']}:{PORT}"
         cap = hosts.capture(pcap) if capture else None
@@ -135,9 +137,10 @@ def run(args: argparse.Namespace, tmp: str, env: dict) -> dict:
                 time.sleep(0.05)
             hosts.link('w1', up=False)
             down_at, n_down = time.time(), count_rows(log)
-            time.sleep(args.down)
+            time.sleep(downs[min(k, len(downs) - 1)])
             hosts.link('w1', up=True)
-            partitions.append({'host': 'w1', 'down_at': down_at, 'up_at': time.time(), 'evaluations_at_down': n_down,
+            partitions.append({'host': 'w1', 'down_s': downs[min(k, len(downs) - 1)], 'down_at': down_at,
+                               'up_at': time.time(), 'evaluations_at_down': n_down,
                                'evaluations_at_up': count_rows(log)})
         deadline = time.time() + 900
         while not done(folder):

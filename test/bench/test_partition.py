@@ -27,7 +27,7 @@ def hosts_run(tmp_path_factory):
     finally:
         sys.path.pop(0)
     args = argparse.Namespace(hosts=2, workers=2, budget=1500, situations=10, delay=0.05, episode_timeout=1.0,
-                              partitions=1, down=3.0, seed=1)
+                              partitions=1, down='3', seed=1)
     tmp = str(tmp_path_factory.mktemp('hosts'))
     out = bench.run(args, tmp, session_env())
     assert not [line for line in os.popen('ip netns list') if line.startswith(f'mtmb{os.getpid()}-')]
