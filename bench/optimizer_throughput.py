@@ -2,7 +2,7 @@
 """How many evaluations per second one optimizer node dispatches and records, against the number of workers.
 
     .venv/bin/python bench/optimizer_throughput.py --publish results/published/scale
-    .venv/bin/python bench/optimizer_throughput.py --workers 1,32 --repeats 1 --budget 3000 --seeds 0  # quick
+    .venv/bin/python bench/optimizer_throughput.py --workers 1,32 --repeats 1 --budget 3000 --seeds '' --no-profile
 
 Analytic workers (``analytic_worker``, a zero-cost episode: microseconds, no delay) serve the real
 ``run_episode`` / ``episode_result`` protocol; ``--per-process`` of them share one process (one executor), so
@@ -33,6 +33,7 @@ import tempfile
 import time
 
 from mtmb_ros import ros_env
+from mtmb_ros.config import load_config
 from mtmb_ros.experiment import comparison
 from mtmb_ros.experiment import results as res
 from mtmb_ros.procs import die_with_parent
@@ -50,12 +51,13 @@ spinning.run([functools.partial(AnalyticWorker, namespace=ns) for ns in sys.argv
 
 def parse() -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    p.add_argument('--workers', default='1,2,4,8,16,32', help='worker counts, comma-separated')
+    p.add_argument('--workers', default='1,4,16,32,64', help='worker counts, comma-separated')
     p.add_argument('--repeats', type=int, default=3)
-    p.add_argument('--budget', type=int, default=12000)
+    p.add_argument('--budget', type=int, default=6000)
     p.add_argument('--situations', type=int, default=50)
     p.add_argument('--per-process', type=int, default=8, help='analytic workers per process')
-    p.add_argument('--profile', action='store_true', help='profile the optimizer at the largest worker count')
+    p.add_argument('--profile', action=argparse.BooleanOptionalAction, default=True,
+                   help='profile the optimizer at the largest worker count (default: on)')
     p.add_argument('--seeds', default='1,2,3,4,5', help='seeds of the 1-worker / N-worker comparison ("" skips)')
     p.add_argument('--compare-situations', type=int, default=20)
     p.add_argument('--reference', default='', metavar='COMMIT',
@@ -140,6 +142,7 @@ class Bench:
         os.makedirs(self.logs, exist_ok=True)
         self.workers: list = []
         self.names: list = []
+        self.k = 0
 
     def start_workers(self, n: int) -> None:
         self.names = [f'/worker_{i}' for i in range(n)]
@@ -149,21 +152,25 @@ class Bench:
                                       os.path.join(self.logs, f'workers_{j}.log')))
 
     def run(self, n: int, specs: list, profile: str = '', code: str = '') -> list:
-        """Run experiments ``specs`` [(seed, situations, budget)] on an optimizer with the first n workers.
+        """Run experiments ``specs`` [(seed, situations, budget)], each on a new optimizer with the first n workers.
 
-        ``code``: a source tree whose optimizer runs (its PYTHONPATH), instead of this one's.
+        ``code``: a source tree whose optimizer runs (its PYTHONPATH), instead of this one's. The optimizer is
+        stopped (SIGINT) once its log is complete: the figures come from the log, and the end's plots (one per
+        situation, minutes on a loaded machine) are not waited for.
         """
-        root = os.path.join(self.tmp, 'results')
         env = dict(self.env, PYTHONPATH=code) if code else self.env
-        opt = popen(optimizer_argv(self.names[:n], root, profile), env,
-                    os.path.join(self.logs, f'optimizer_{n}.log'))
         out = []
-        try:
-            self.wait_workers(n)
-            for seed, situations, budget in specs:
+        for seed, situations, budget in specs:
+            self.k += 1
+            root = os.path.join(self.tmp, f'results-{self.k}')      # its own: a killed run resumes nowhere
+            opt = popen(optimizer_argv(self.names[:n], root, profile), env,
+                        os.path.join(self.logs, f'optimizer_{n}.log'))
+            try:
+                self.wait_workers(n)
                 out.append(self.experiment(opt, n, seed, situations, budget, root))
-        finally:
-            stop([opt])
+            finally:
+                stop([opt])
+            shutil.rmtree(root, ignore_errors=True)
         return out
 
     def wait_workers(self, n: int, timeout: float = 300.0) -> None:
@@ -180,38 +187,52 @@ class Bench:
 
     def experiment(self, opt: subprocess.Popen, n: int, seed: int, situations: int, budget: int,
                    root: str) -> dict:
-        folder = os.path.join(root, f'w{n}-s{seed}-{situations}x{budget}-{time.time_ns()}')
+        folder = os.path.join(root, f'w{n}-s{seed}-{situations}x{budget}')
         load0, wall0 = os.getloadavg(), time.time()
-        argv = [self.mtmb, 'experiment', 'start', '--algorithm', 'mtmb', '--budget', str(budget),
-                '--situations', str(situations), '--seed', str(seed),
-                '--set', json.dumps({'experiment': {'family': 'analytic', 'results_root': root}}),
-                '--results-dir', folder, '--wait', '--timeout', '60']
+        r = subprocess.run([self.mtmb, 'experiment', 'start', '--algorithm', 'mtmb', '--budget', str(budget),
+                            '--situations', str(situations), '--seed', str(seed),
+                            '--set', json.dumps({'experiment': {'family': 'analytic', 'results_root': root}}),
+                            '--results-dir', folder, '--timeout', '60'], env=self.env, capture_output=True,
+                           text=True, timeout=120)
+        if r.returncode:
+            raise RuntimeError(f'experiment failed to start: {r.stdout} {r.stderr}')
         count = LineCounter(os.path.join(folder, res.LOG))
         samples = []            # (evaluations logged, optimizer CPU s), while it runs
-        with tempfile.TemporaryFile('w+') as cli_out:
-            cli = subprocess.Popen(argv, env=self.env, stdout=cli_out, stderr=subprocess.STDOUT, text=True)
-            while cli.poll() is None:
-                samples.append((count(), cpu_seconds(opt.pid)))
-                time.sleep(0.1)
-            cli_out.seek(0)
-            text = cli_out.read()
+        end = time.monotonic() + 3600
+        while samples[-1:] == [] or samples[-1][0] < budget:
+            if opt.poll() is not None or time.monotonic() > end:
+                raise RuntimeError(f'the optimizer ended or stalled at {count()} evaluations')
+            samples.append((count(), cpu_seconds(opt.pid)))
+            time.sleep(0.1)
         load1 = os.getloadavg()
-        if cli.returncode:
-            raise RuntimeError(f'experiment failed: {text[-3000:]}')
         rows = res.read_log(os.path.join(folder, res.LOG))
-        summary = res.read_json(os.path.join(folder, 'summary.json'))
         times = [row['time'] for row in rows]
         skip = len(rows) // 10
         sustained = (len(rows) - 1 - skip) / (times[-1] - times[skip]) if times[-1] > times[skip] else None
         workers_used = len({row['worker'] for row in rows})
-        shutil.rmtree(folder, ignore_errors=True)
         return {'workers': n, 'seed': seed, 'situations': situations, 'budget': budget,
                 'evaluations': len(rows), 'workers_used': workers_used,
                 'evaluations_per_second': round(sustained, 1) if sustained else None,
                 'overall_per_second': round(len(rows) / (times[-1] - times[0]), 1),
                 'optimizer_cpu_ms_per_evaluation': cpu_per_evaluation(samples, len(rows)),
                 'wall_s': round(time.time() - wall0, 1), 'load_before': [round(x, 2) for x in load0],
-                'load_after': [round(x, 2) for x in load1], **{m: summary[m] for m in METRICS}}
+                'load_after': [round(x, 2) for x in load1], **metrics(rows, 2 * situations)}
+
+
+def metrics(rows: list, tasks: int) -> dict:
+    """Return the experiment's metrics from its log: tasks solved, solutions per solved task, QD-score, elites.
+
+    Every reached cell holds an elite, the best fitness that reached it (an elite is replaced only by a
+    strictly better one), so the log gives the archive's figures exactly.
+    """
+    best: dict = {}
+    for r in rows:
+        if r.get('cells') is not None:
+            key = (int(r['task']), tuple(r['cells']))
+            best[key] = max(best.get(key, float('-inf')), float(r['fitness']))
+    again = comparison.recount(rows, tasks, load_config().scenario.max_time)
+    return {'tasks_solved_pct': again['tasks_solved_pct'], 'solutions_per_solved_task':
+            again['solutions_per_solved_task'], 'qd_score': sum(best.values()), 'elites': len(best)}
 
 
 def median(runs: list, key: str) -> float:

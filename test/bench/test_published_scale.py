@@ -1,0 +1,33 @@
+"""results/published/scale/: the published figures agree with their own runs and with the checks they claim."""
+
+import json
+import os
+import statistics
+
+from bench_scripts import ROOT
+
+FOLDER = os.path.join(ROOT, 'results', 'published', 'scale')
+
+
+def _read(name):
+    with open(os.path.join(FOLDER, name)) as f:
+        return json.loads(f.readline())
+
+
+def test_the_partition_run_lost_and_repeated_nothing_and_sent_no_multicast():
+    out = _read('partition.json')
+    assert out['ok'] and out['hosts'] >= 3 and out['worker_hosts'] >= 2
+    assert out['evaluations'] == out['budget'] and out['lost'] == 0 and out['repeated'] == 0
+    assert out['recount_equal'] and out['multicast_packets'] == 0 and out['link_packets'] > 0
+    assert out['partitions'] and all(p['down_s'] > out['episode_timeout'] for p in out['partitions'])
+    assert all(p['w1_evaluations_after'] > 0 for p in out['partitions'])
+
+
+def test_the_throughput_medians_are_those_of_the_runs():
+    out = _read('throughput.json')
+    for n, med in out['medians'].items():
+        runs = [r for r in out['runs'] if r['workers'] == int(n) and r['code'] == 'this']
+        assert len(runs) >= 3 and all(r['evaluations'] == r['budget'] and r['workers_used'] == int(n) for r in runs)
+        assert med['evaluations_per_second'] == statistics.median(r['evaluations_per_second'] for r in runs)
+    cmp = out['comparison']
+    assert len(cmp['seeds']) >= 5 and set(cmp['values']) == {'1', str(max(map(int, out['medians'])))}
