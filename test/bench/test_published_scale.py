@@ -29,5 +29,14 @@ def test_the_throughput_medians_are_those_of_the_runs():
         runs = [r for r in out['runs'] if r['workers'] == int(n) and r['code'] == 'this']
         assert len(runs) >= 3 and all(r['evaluations'] == r['budget'] and r['workers_used'] == int(n) for r in runs)
         assert med['evaluations_per_second'] == statistics.median(r['evaluations_per_second'] for r in runs)
-    cmp = out['comparison']
-    assert len(cmp['seeds']) >= 5 and set(cmp['values']) == {'1', str(max(map(int, out['medians'])))}
+    assert max(map(int, out['medians'])) >= 32
+
+
+def test_the_ask_ahead_comparison_has_five_seeds_or_more_a_side_and_its_tests():
+    out = _read('ask_ahead.json')
+    assert out['workers'][0] == 1 and out['workers'][1] >= 32 and out['seeds'] >= 5
+    for metric, test in out['tests'].items():
+        assert test['n'] == [out['seeds'], out['seeds']] and 0.0 <= test['p'] <= 1.0
+        assert test['method'] == 'exact permutation'
+        for side in ('1', str(out['workers'][1])):
+            assert out['statistics'][side][metric]['median'] == statistics.median(out['values'][side][metric])
