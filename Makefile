@@ -56,12 +56,12 @@ test: $(PKG_STAMP) $(IFACE_STAMP)
 demo: $(PKG_STAMP) $(IFACE_STAMP)
 	$(VENV)/bin/mtmb demo --config config/demo.yaml
 
-# The paper's comparison at the reduced scale of config/reproduce.yaml (about 10 minutes on 2 cores; resumable).
+# The paper's comparison at the reduced scale of config/reproduce.yaml (resumable; its cost: config/reproduce.yaml).
 reproduce: $(PKG_STAMP) $(IFACE_STAMP)
 	$(PY) bench/reproduce.py --config config/reproduce.yaml --out results/reproduce
 
-# bench/fidelity.py is not in the default list: its full grid takes about 20 minutes on 2 cores (run it by hand,
-# see README).
+# bench/fidelity.py is not in the default list: its published full grids took 104 min on 2 cores and its screen
+# 6.3 min (results/published/fidelity/, doc/benchmarks.md).
 BENCHES ?= bench/control_step.py bench/ros_overhead.py
 bench: $(PKG_STAMP) $(IFACE_STAMP)
 	@set -e; for f in $(BENCHES); do echo "== $$f"; $(PY) "$$f"; done

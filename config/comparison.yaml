@@ -5,8 +5,8 @@
 # the default) and arm_spheres (the paper's self-collision between the two arms). MTMB-MAP-Elites and random
 # search 5 replications (seeds 1..5), task-wise MAP-Elites 3, the balanced grid and the paper's literal grid
 # (grid_paper) once each (deterministic). Random and grid search simulate each episode once for both rule sets.
-# Estimated cost (bench/episode_cost.py: about 0.38 s of a core per episode): 10 + 6 + 5 + 1.4 experiments of
-# about 5,000 episodes, about 6 h on 2 cores.
+# Size: 112,080 planned episodes (10 + 6 + 5 + 1.4 experiments of about 5,000). The published campaign took 8.4 h
+# of wall time on 2 processes (results/published/comparison/provenance.json).
 experiment:
   situations: 20
   situation_seed: 0

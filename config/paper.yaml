@@ -1,6 +1,7 @@
 # The paper's full protocol (bench/reproduce.py --config config/paper.yaml): 100 situations x 2 hand sets =
 # 200 tasks, B = 25,000 evaluations (125 per task), initialisation until 200 elites, 25 replications.
-# On this 2-core machine that is months of computing (see README "Reproducing the paper"); set launch.workers to
+# 2.5 M episodes: about 109 h on 2 cores at the 0.31 core-s an episode of results/published/speed/episode_cost.json
+# (README "Limits"); set launch.workers to
 # the cores of a bigger machine (or start workers on several machines in one ROS domain).
 launch:
   workers: 2

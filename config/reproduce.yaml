@@ -1,5 +1,6 @@
-# `make reproduce` (bench/reproduce.py): the paper's comparison at a scale that runs in about an hour on a 2-core
-# machine: 10 situations x 2 hand sets = 20 tasks, 25 evaluations per task, 3 replications of each algorithm.
+# `make reproduce` (bench/reproduce.py): the paper's comparison at a reduced scale: 10 situations x 2 hand sets
+# = 20 tasks, 25 evaluations per task, 3 replications of each algorithm: up to 6,000 episodes, about 16 min of 2 cores
+# at the 0.31 core-s an episode of results/published/speed/episode_cost.json, plus the stability re-runs.
 launch:
   workers: 2
   timeout: 60

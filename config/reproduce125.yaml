@@ -1,10 +1,9 @@
 # The paper's comparison at the paper's 125 evaluations per task (bench/reproduce.py --config
 # config/reproduce125.yaml --out results/reproduce125): 6 situations of seed 0 x 2 hand sets = 12 tasks,
 # B = 1,500 (B/n = 125, the paper's), initialisation until n = 12 elites, all four algorithms, 3 replications.
-# 6 situations rather than 10: on the default task set-up an episode costs about 0.6-1 s of a core (the
-# episodes run until a fall or 10 s; no early self-collision stop), so 20 tasks x 4 x 3 would be about 5 h on 2
-# cores; 12 tasks x 4 x 3 is about 2 h. The grid is the balanced one (B/n = 125: 11 x 11 = 121 and
-# 3 x 3 x 3 x 4 = 108 points per task, README "Algorithms").
+# The published run (results/published/reproduce125) took 136 min of wall time on 2 workers, stability check
+# included (its provenance.json). The grid is the balanced one (B/n = 125: 11 x 11 = 121 and
+# 3 x 3 x 3 x 4 = 108 points per task, doc/architecture.md "Algorithms").
 launch:
   workers: 2
   timeout: 60
