@@ -1,7 +1,7 @@
 """``mtmb``: the project's launcher and ROS command line (what ``ros2 launch`` / ``ros2 run`` / ``ros2 ...`` give).
 
 Subcommands: ``up``, ``demo``, ``run``, ``experiment``, ``render``, ``archive-figure``, ``bag``, ``node``,
-``topic``, ``service``, ``param``, ``interface``.
+``topic``, ``service``, ``param``, ``interface``, ``reflex``.
 The ROS network defaults (:mod:`mtmb_ros.ros_env`) are applied before rclpy is imported. Bad
 input gives one ``mtmb: error: ...`` line on stderr and exit code 1; a missing set-up says which make target to run.
 """
@@ -21,7 +21,7 @@ SETUP_HINT = 'run `make venv` (or `make demo`) in the mtmb_ros repository, then 
 #: The command families after the launcher's ``up``, ``demo`` and ``run``: each is a module
 #: ``mtmb_ros.cli.<family>`` with ``add_parser(subparsers)`` (its command and verbs) and ``COMMANDS``
 #: (verb -> function of the parsed arguments, returning the exit code).
-FAMILIES = ('experiment', 'render', 'bag', 'node', 'topic', 'service', 'param', 'interface')
+FAMILIES = ('experiment', 'render', 'bag', 'node', 'topic', 'service', 'param', 'interface', 'reflex')
 
 #: Commands that live in a module of another name (``mtmb archive-figure`` is in ``cli/render.py``).
 MODULE_OF = {'archive-figure': 'render'}
