@@ -179,3 +179,19 @@ def test_a_quoted_figure_is_its_published_files(page, pattern, published, values
 def test_the_checker_rejects_a_wrong_figure():
     assert same('0.016', 0.015873) and same('112,080', 112080) and same('cold_start', 'cold_start')
     assert not same('0.017', 0.015873) and not same('8.5', 8.419) and not same('every_step', 'cold_start')
+
+
+def test_the_readme_stays_short():
+    assert len(open(os.path.join(ROOT, 'README.md')).read().splitlines()) <= 400
+
+
+def test_the_published_index_names_every_folder_and_its_headline_files():
+    index = open(os.path.join(ROOT, PUB, 'README.md')).read()
+    rows = dict(re.findall(r'^\| \[(\w+)/\]\(\w+/README\.md\) \| .* \| (.+) \|$', index, re.M))
+    folders = sorted(d for d in os.listdir(os.path.join(ROOT, PUB)) if os.path.isdir(os.path.join(ROOT, PUB, d)))
+    assert sorted(rows) == folders
+    for folder, cell in rows.items():
+        names = re.findall(r'`([^`]+)`', cell)
+        assert names, folder
+        for name in names:      # `comparison-none.md` / `.json`: a bare extension is the previous file's
+            assert os.path.exists(os.path.join(ROOT, PUB, folder, name)) or name.startswith('.'), (folder, name)
