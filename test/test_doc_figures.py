@@ -117,6 +117,12 @@ FIGURES = [
     # doc/benchmarks.md, config/ comments
     ('doc/benchmarks.md', r'the published 40-task campaign: ([\d.]+) h of wall time',
      f'{PUB}/comparison/provenance.json', (hours,)),
+    ('doc/benchmarks.md', r'published: ([\d.]+) min \(the default\'s screen\), ([\d.]+) min \(its full grids',
+     f'{PUB}/fidelity/', (lambda d: d['default-20x5-10x3.txt'], lambda d: d['default-20x21-10x4.txt'])),
+    ('doc/benchmarks.md', r'the published 12-task run: ([\d.]+) min on 2 workers',
+     f'{PUB}/reproduce125/provenance.json', (lambda d: 60 * hours(d),)),
+    ('doc/benchmarks.md', r'published: ([\d.]+) min for ([\d,]+) episodes on (\d) workers',
+     f'{PUB}/soak/soak-2000-w2-0811d10-20261220.json', (lambda d: d['wall_time_s'] / 60, 'episodes', 'workers')),
     ('config/comparison.yaml', r'The published campaign took ([\d.]+) h', f'{PUB}/comparison/provenance.json',
      (hours,)),
     ('config/paper.yaml', r'about ([\d,]+) h on 2 cores at the ([\d.]+) core-s an episode', COST,
