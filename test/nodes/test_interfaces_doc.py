@@ -54,12 +54,12 @@ def resolve(name, ns):
     return name if name.startswith('/') else f"{ns.rstrip('/')}/{name}"
 
 
-def expected_endpoints(node, ns):
+def expected_endpoints(node, ns, workers=WORKERS):
     """Return the page's topics and services of ``node`` in ``ns``, resolved (QoS without the depth)."""
     section = DOC.parse_page(PAGE)[node]
     topics = set()
     for direction, name, type_name, reliability, durability, _depth in section["topics"]:
-        names = [name.replace('<worker>', w) for w in WORKERS] if '<worker>' in name else [name]
+        names = [name.replace('<worker>', w) for w in workers] if '<worker>' in name else [name]
         topics |= {(direction, resolve(n, ns), type_name, reliability, durability) for n in names}
     return topics, {(resolve(n, ns), t) for n, t in section['services']}
 
@@ -98,7 +98,10 @@ def test_the_live_graph_is_the_page(graph):
                     got = live_endpoints(s, node, ns)
                 except NodeNameNonExistentError:      # not discovered by this session yet
                     got = (set(), set())
-                want = expected_endpoints(node, ns)
+                # the optimizer takes every worker on the domain (a module before this one may leave some)
+                workers = sorted({n[:-len('/run_episode')] for n, _ in s.node.get_service_names_and_types()
+                                  if n.endswith('/run_episode')} | set(WORKERS))
+                want = expected_endpoints(node, ns, workers)
                 for kind, w, g in zip(('topics', 'services'), want, got):
                     if w != g:
                         diffs[(node, ns, kind)] = {'page only': sorted(w - g), 'live only': sorted(g - w)}
