@@ -12,13 +12,14 @@ set of limits (size, nesting depth) and one error format with the line and colum
 import copy
 from dataclasses import dataclass, field
 import os
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import yaml
 
 from mtmb_ros.control.wbc import WbcConfig
 from mtmb_ros.experiment_config import ExperimentConfig
 from mtmb_ros.params import show
+from mtmb_ros.qd import registry
 from mtmb_ros.qd.analytic import AnalyticConfig
 from mtmb_ros.qd.variation import VariationConfig
 from mtmb_ros.scenario.situation import ScenarioConfig
@@ -30,29 +31,6 @@ SECTIONS = ('simulation', 'controller', 'scenario', 'experiment', 'algorithms', 
             'compare')
 MAX_YAML_BYTES = 1 << 20        # a config is a few kB; a request of megabytes is refused before parsing
 MAX_DEPTH = 32                  # nesting levels of a config (default.yaml has 4)
-
-
-def _positive_int(v: Any) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool) and v >= 0
-
-
-def _grid_counts(v: Any) -> bool:
-    if not isinstance(v, dict) or set(v) - {'right', 'both'}:
-        return False
-    return all(isinstance(c, list) and len(c) == {'right': 2, 'both': 4}[h]
-               and all(isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= 1000 for x in c)
-               for h, c in v.items())
-
-
-#: The parameters of each algorithm (section ``algorithms.<name>``): name -> {parameter: (default, check,
-#: what is expected)}.
-ALGORITHM_PARAMS: Dict[str, Dict[str, Tuple[Any, Callable[[Any], bool], str]]] = {
-    'mtmb': {'init_elites': (0, _positive_int, 'an integer >= 0 (0: the number of tasks)')},
-    'random': {},
-    'grid': {'mode': ('balanced', lambda v: v in ('balanced', 'paper'), "'balanced' or 'paper'"),
-             'counts': ({}, _grid_counts, 'a mapping {right: [2 integers >= 1], both: [4 integers >= 1]}')},
-    'taskwise': {'init_elites': (1, lambda v: _positive_int(v) and v >= 1, 'an integer >= 1')},
-}
 
 
 class YamlError(ValueError):
@@ -185,7 +163,7 @@ class CompareConfig:
         return cfg
 
     def validate(self) -> None:
-        known = sorted(ALGORITHM_PARAMS) + sorted(COMPARE_VARIANTS)
+        known = sorted(registry.ALGORITHMS) + sorted(COMPARE_VARIANTS)
         unknown = [a for a in self.algorithms if a not in known]
         if not self.algorithms or unknown:
             raise ValueError(f'compare.algorithms: expected a non-empty list of {known}, got '
@@ -329,27 +307,19 @@ def config_from_dict(raw: Any) -> Config:
 
 
 def algorithm_params(section: Mapping[Any, Any]) -> Dict[str, Dict[str, Any]]:
-    """Validate the ``algorithms`` section: every algorithm's parameters against its declaration."""
+    """Validate the ``algorithms`` section: every algorithm's parameters against its class's ``Params``."""
     out = {}
     for name, params in section.items():
-        if name not in ALGORITHM_PARAMS:
-            raise ValueError(f'algorithms: unknown algorithm {show(name)}; known: {sorted(ALGORITHM_PARAMS)}')
+        if name not in registry.ALGORITHMS:
+            raise ValueError(f'algorithms: unknown algorithm {show(name)}; known: {sorted(registry.ALGORITHMS)}')
         if params is None:
             params = {}
         if not isinstance(params, dict):
             raise ValueError(f'algorithms.{name}: expected a mapping of parameters, got {show(params)}')
-        declared = ALGORITHM_PARAMS[name]
-        unknown = sorted(str(k) for k in set(params) - set(declared))
-        if unknown:
-            raise ValueError(f'algorithms.{name}: unknown parameters {unknown}; known: {sorted(declared)}')
-        for key, value in params.items():
-            _, check, expected = declared[key]
-            if not check(value):
-                raise ValueError(f'algorithms.{name}.{key}: expected {expected}, got {show(value)}')
-        out[name] = dict(params)
+        out[name] = registry.check_params(name, params)
     return out
 
 
 def algorithm_defaults() -> Dict[str, Dict[str, Any]]:
     """Return the declared default parameters of every algorithm (what config/default.yaml must say)."""
-    return {name: {k: copy.deepcopy(d) for k, (d, _, _) in params.items()} for name, params in ALGORITHM_PARAMS.items()}
+    return registry.defaults()

@@ -11,16 +11,43 @@ sizes allow, so that a reader sees what can be concluded at all.
 
 import math
 import os
-from typing import Any, Dict, List, Mapping, Optional, Sequence
+from typing import Any, Dict, Iterator, List, Mapping, MutableMapping, Optional, Sequence
 
 import numpy as np
 
+from mtmb_ros.qd.registry import titles
 from . import results as res
 
 METRICS = ('tasks_solved_pct', 'solutions_per_solved_task')
 METRIC_NAMES = {'tasks_solved_pct': '% tasks solved', 'solutions_per_solved_task': 'solutions per solved task'}
-NAMES = {'mtmb': 'MTMB-MAP-Elites', 'random': 'Random search', 'grid': 'Grid search',
-         'taskwise': 'Task-wise MAP-Elites'}
+
+
+class Names(MutableMapping[str, str]):
+    """The display name of each algorithm: the ``title`` of its registered class, and the labels added here."""
+
+    def __init__(self) -> None:
+        self.extra: Dict[str, str] = {}
+
+    def _all(self) -> Dict[str, str]:
+        return {**titles(), **self.extra}
+
+    def __getitem__(self, key: str) -> str:
+        return self._all()[key]
+
+    def __setitem__(self, key: str, value: str) -> None:
+        self.extra[key] = value
+
+    def __delitem__(self, key: str) -> None:
+        del self.extra[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._all())
+
+    def __len__(self) -> int:
+        return len(self._all())
+
+
+NAMES = Names()
 # The paper's Fig. 2 / text: mean and std of % solved, then of solutions per solved task (200 tasks, 25 reps).
 PAPER = {'mtmb': (67.8, 3.7, 10.2, 0.8), 'random': (47.0, 2.8, 4.9, 0.4), 'grid': (57.9, 4.3, 3.4, 0.3),
          'taskwise': (47.1, 2.6, 4.9, 0.4)}

@@ -10,12 +10,13 @@ give the same asks: this is what makes resuming from the evaluation log exact.
 """
 
 from dataclasses import dataclass, field
-from typing import Any, Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
+from typing import Any, ClassVar, Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .archive import Cell, Elite, MultiTaskArchive, Reached
+from .registry import make_params
 from .space import GENES, Task
 from .variation import VariationConfig
 
@@ -68,10 +69,22 @@ class Outcome:
     status: str = ''
 
 
+@dataclass
+class NoParams:
+    """The parameters of an algorithm that has none."""
+
+
 class Algorithm:
-    """Base class: the budget of asks, the archive and the generator."""
+    """Base class: the budget of asks, the archive and the generator.
+
+    A subclass sets ``name`` (its key in the configuration), ``title`` (its name in reports) and ``Params`` (a
+    dataclass of its parameters, each field made by :func:`mtmb_ros.qd.registry.param`), and is registered
+    with :func:`mtmb_ros.qd.registry.register`. ``self.p`` is its ``Params``, the given values over the defaults.
+    """
 
     name = 'base'
+    title = ''
+    Params: ClassVar[type] = NoParams
 
     def __init__(self, tasks: Iterable[Task], budget: int, seed: int, f_max: float,
                  params: Optional[Dict[str, Any]] = None,
@@ -82,6 +95,7 @@ class Algorithm:
         self.budget = int(budget)
         self.seed = int(seed)
         self.params = dict(params or {})
+        self.p: Any = make_params(type(self), self.params)
         self.variation = variation or VariationConfig()
         self.rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0x6d746d62]))
         self.archive = MultiTaskArchive(len(self.tasks), f_max)

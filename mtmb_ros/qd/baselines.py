@@ -14,19 +14,22 @@
 Grid and task-wise searches are sequential per task; as in the paper, the tasks are taken in a random order.
 """
 
+from dataclasses import dataclass
 import itertools
 from typing import Any, Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
 from .base import Algorithm, parent_of, Proposal
+from .registry import int_at_least, param, register
 from .variation import vary
 
 
+@register
 class RandomSearch(Algorithm):
     """Uniform random commands on uniform random tasks."""
 
-    name = 'random'
+    name, title = 'random', 'Random search'
 
     def _propose(self) -> Optional[Proposal]:
         return int(self.rng.integers(len(self.tasks))), self._random_genome(), 'random', ()
@@ -57,16 +60,33 @@ def grid_points(counts: Sequence[int]) -> np.ndarray:
 PAPER_COUNTS: Dict[str, Tuple[int, ...]] = {'right': (5, 5), 'both': (5, 2, 5, 2)}
 
 
+def _grid_counts(v: Any) -> bool:
+    if not isinstance(v, dict) or set(v) - {'right', 'both'}:
+        return False
+    return all(isinstance(c, list) and len(c) == {'right': 2, 'both': 4}[h]
+               and all(isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= 1000 for x in c)
+               for h, c in v.items())
+
+
+@register
 class GridSearch(Algorithm):
     """The same grid of commands on every task, tasks in a random order."""
 
-    name = 'grid'
+    name, title = 'grid', 'Grid search'
+
+    @dataclass
+    class Params:
+        """``algorithms.grid``."""
+
+        mode: str = param('balanced', lambda v: v in ('balanced', 'paper'), "'balanced' or 'paper'")
+        counts: Dict[str, Any] = param({}, _grid_counts,
+                                       'a mapping {right: [2 integers >= 1], both: [4 integers >= 1]}')
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        mode = self.params.get('mode', 'balanced')
+        mode = self.p.mode
         per_task = self.budget // len(self.tasks)
-        counts = self.params.get('counts') or {}
+        counts = self.p.counts or {}
         self.counts: Dict[str, Tuple[int, ...]] = {}
         for hands, dims in (('right', 2), ('both', 4)):
             if hands in counts:
@@ -96,14 +116,21 @@ class GridSearch(Algorithm):
         return t, g, 'grid', ()
 
 
+@register
 class TaskWiseMapElites(Algorithm):
     """MAP-Elites on each task alone, B/n evaluations per task, tasks in a random order."""
 
-    name = 'taskwise'
+    name, title = 'taskwise', 'Task-wise MAP-Elites'
+
+    @dataclass
+    class Params:
+        """``algorithms.taskwise``."""
+
+        init_elites: int = param(1, int_at_least(1), 'an integer >= 1')
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self.init_elites = int(self.params.get('init_elites', 1))
+        self.init_elites = int(self.p.init_elites)
         if self.init_elites < 1:
             raise ValueError(f'taskwise: init_elites must be >= 1, got {self.init_elites}')
         n = len(self.tasks)
@@ -125,4 +152,5 @@ class TaskWiseMapElites(Algorithm):
         if len(arch) < self.init_elites:
             return t, self._random_genome(), 'random', ()
         ei, ej = arch.random_elite(self.rng), arch.random_elite(self.rng)
-        return t, vary(ei.genome, ej.genome, self.variation, self.rng), 'variation', (parent_of(t, ei), parent_of(t, ej))
+        child = vary(ei.genome, ej.genome, self.variation, self.rng)
+        return t, child, 'variation', (parent_of(t, ei), parent_of(t, ej))

@@ -11,20 +11,29 @@ they are when it is asked (results still running are not in them). With one work
 sequential loop.
 """
 
+from dataclasses import dataclass
 from typing import Any, Optional
 
 from .base import Algorithm, parent_of, Proposal
+from .registry import int_at_least, param, register
 from .variation import vary
 
 
+@register
 class MTMBMapElites(Algorithm):
     """Multi-Task Multi-Behavior MAP-Elites."""
 
-    name = 'mtmb'
+    name, title = 'mtmb', 'MTMB-MAP-Elites'
+
+    @dataclass
+    class Params:
+        """``algorithms.mtmb``."""
+
+        init_elites: int = param(0, int_at_least(0), 'an integer >= 0 (0: the number of tasks)')
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        n = int(self.params.get('init_elites', 0))
+        n = int(self.p.init_elites)
         if n < 0:
             raise ValueError(f'mtmb: init_elites must be >= 0, got {n}')
         self.init_elites = n or len(self.tasks)
