@@ -18,12 +18,12 @@ from mtmb_ros.control.wbc import WholeBodyController
 from mtmb_ros.robot.faults import FaultSet
 from mtmb_ros.robot.model import load_description, start_pin
 from mtmb_ros.robot.spheres import ModelSpheres
+from mtmb_ros.scenario import stop_rules
 from mtmb_ros.scenario.command import check_command
-from mtmb_ros.scenario.lockstep import ControllerSide, EpisodeConfig, Observation, pairs_text, SimulationSide
+from mtmb_ros.scenario.lockstep import ControllerSide, EpisodeConfig, meshes_of, Observation, SimulationSide
 from mtmb_ros.scenario.min_jerk import min_jerk
 from mtmb_ros.scenario.result import EpisodeResult, invalid_result
 from mtmb_ros.scenario.situation import ScenarioConfig, Situation, Snapshot
-from mtmb_ros.scenario.stop_rules import SPHERE_RULES, SPHERE_WORDS, watched
 from mtmb_ros.sim import simulator as simmod
 from mtmb_ros.sim.simulator import SimConfig, Simulator
 
@@ -36,16 +36,17 @@ class Evaluator:
 
         Those are the outcomes ``evaluate(all_rules=True)`` adds (fewer rule sets cost fewer checks).
 
-        Robot-robot contacts are looked for under the ``robot_meshes`` rule or with ``all_rules``: without
-        ``simulation.self_contacts`` they are detected with no force (``Simulator(detect_self=True)``), at the
-        cost of one collision pass per control period.
+        Robot-robot contacts are looked for when a rule that reads them (``robot_meshes``) is active or among
+        ``all_rules``: without ``simulation.self_contacts`` they are detected with no force
+        (``Simulator(detect_self=True)``), at the cost of one collision pass per control period.
         """
         if not (isinstance(getattr(cfg, 'sim', None), SimConfig) and isinstance(getattr(cfg, 'wbc', None), WbcConfig)
                 and isinstance(getattr(cfg, 'scenario', None), ScenarioConfig)):
             raise TypeError(f'Evaluator takes a Config (mtmb_ros.config.load_config), got {type(cfg).__name__}')
         self.cfg = cfg
-        self.all_rules = watched(all_rules)
-        self.detect_self = 'robot_meshes' in self.all_rules or cfg.scenario.stop_rules == 'robot_meshes'
+        self.all_rules = stop_rules.watched(all_rules)
+        active = stop_rules.rules_of(self.all_rules + (cfg.scenario.stop_rules,))
+        self.detect_self = any(r.self_contacts for r in active)
         self.desc = load_description()
         self.ctl = WholeBodyController(self.desc, self.cfg.wbc)
         self._sims: Dict[Optional[FaultSet], Simulator] = {}
@@ -114,20 +115,15 @@ class Evaluator:
             code, right, left = sim.contact_event()
             if right or left:
                 return f'wall touched before the fault at {sim.data.time:.3f} s'
-            if code == simmod.SELF and 'robot_meshes' not in situation.prefault:
-                pairs = sim.contact_names(code)
-                situation.prefault['robot_meshes'] = (f'self_collision (robot meshes) before the fault at '
-                                                      f'{sim.data.time:.3f} s: ' + pairs_text(pairs))
-            elif code not in (simmod.OK, simmod.SELF):
+            if code not in (simmod.OK, simmod.SELF):
                 return f'{simmod.EVENT_STATUS[code]} before the fault at {sim.data.time:.3f} s'
-            if 'arm_spheres' not in situation.prefault:       # (an arm pair is a pair of the model_spheres rule)
-                q = ctl.joint_positions()
-                sphere_pairs = (spheres.collisions(q) if 'model_spheres' not in situation.prefault
-                                else (None, spheres.first_arm_collision(q)))
-                for rule, pair, what in zip(SPHERE_RULES, sphere_pairs, SPHERE_WORDS):
-                    if pair is not None and rule not in situation.prefault:
-                        situation.prefault[rule] = (f'self_collision ({what}) before the fault at '
-                                                    f'{sim.data.time:.3f} s: {spheres.describe(pair)}')
+            # Every rule's first event is recorded, whichever rule set is active.
+            looking = [r for r in stop_rules.RULES.values() if r.name not in situation.prefault]
+            if looking:
+                probe = stop_rules.Probe(sim.data.time, meshes_of(sim, code), ctl.joint_positions, spheres,
+                                         any(r.every_pair for r in looking))
+                for rule, detail in stop_rules.detect(looking, probe):
+                    situation.prefault[rule.name] = stop_rules.event_text(rule, sim.data.time, detail, True)
             if rules in situation.prefault:
                 return situation.prefault[rules]
             if simmod.height_mismatch(sim, ctl) > self.cfg.sim.height_gap:

@@ -58,6 +58,11 @@ def pairs_text(pairs: Sequence[Tuple[str, str]]) -> str:
     return ', '.join(f'{a}-{b}' for a, b in pairs[:4])
 
 
+def meshes_of(sim: Simulator, code: int) -> Callable[[], Optional[str]]:
+    """Return the ``meshes`` of a :class:`~mtmb_ros.scenario.stop_rules.Probe`: the robot-robot pairs' text."""
+    return lambda: pairs_text(sim.contact_names(code)) if code == simmod.SELF else None
+
+
 @dataclass
 class Observation:
     """What the simulation tells the controller after ``step`` control periods since the fault."""
@@ -112,7 +117,7 @@ class SimulationSide:
         self.watch = stop_rules.watched(all_rules)      # the rule sets whose outcomes the result records
         self.all_rules = bool(self.watch)
         self.rules: Optional[str] = None if self.all_rules else self.sc.stop_rules
-        use_spheres = self.rules in stop_rules.SPHERE_RULES or any(r in stop_rules.SPHERE_RULES for r in self.watch)
+        use_spheres = any(r.spheres for r in stop_rules.rules_of(self.watch + (self.rules,)))
         self.spheres: Optional[ModelSpheres] = self.ev.model_spheres() if use_spheres else None
         self.first: Dict[str, stop_rules.Event] = {}
         self.touches: Dict[str, Tuple[int, Tuple[float, ...]]] = {}
@@ -170,24 +175,17 @@ class SimulationSide:
         if code == simmod.FALL or code == simmod.WALL_BAD:
             status = simmod.EVENT_STATUS[code]
             return self._stop(status, t, f'{status} at {t:.3f} s: ' + pairs_text(sim.contact_names(code)), 'contact')
-        if code == simmod.SELF and 'robot_meshes' not in self.first:
-            text = f'self_collision (robot meshes) at {t:.3f} s: ' + pairs_text(sim.contact_names(code))
-            if self._self_collision('robot_meshes', t, text):
-                return self._stop(SELF_COLLISION, t, text, 'robot_meshes')
-        looking = None
-        if self.spheres is not None:        # the sphere rules still to fire, of those this episode stops on
-            looking = [r for r in stop_rules.SPHERE_RULES
-                       if r not in self.first and (r in self.watch or r == self.rules)]
-        if looking and self.spheres is not None:
-            q: Any = out.command if self.ev.cfg.wbc.open_loop else self.sim.state().q
-            # Every pair while model_spheres is looked for; then the arms' pairs alone (a sixth of the cost).
-            pairs = (self.spheres.collisions(q) if 'model_spheres' in looking
-                     else (None, self.spheres.first_arm_collision(q)))
-            for rule, pair, what in zip(stop_rules.SPHERE_RULES, pairs, stop_rules.SPHERE_WORDS):
-                if pair is not None and rule in looking:
-                    text = f'self_collision ({what}) at {t:.3f} s: {self.spheres.describe(pair)}'
-                    if self._self_collision(rule, t, text):
-                        return self._stop(SELF_COLLISION, t, text, rule)
+        # The rules still to fire: a costly one only if this episode stops on it or records its outcome.
+        looking = [r for r in stop_rules.RULES.values() if r.name not in self.first
+                   and (not r.costly or r.name in self.watch or r.name == self.rules)]
+        if looking:
+            q: Callable[[], Any] = ((lambda: out.command) if self.ev.cfg.wbc.open_loop
+                                    else (lambda: self.sim.state().q))
+            probe = stop_rules.Probe(t, meshes_of(sim, code), q, self.spheres, any(r.every_pair for r in looking))
+            for rule, detail in stop_rules.detect(looking, probe):
+                text = stop_rules.event_text(rule, t, detail)
+                if self._self_collision(rule.name, t, text):
+                    return self._stop(SELF_COLLISION, t, text, rule.name)
         gap = max(abs(sim.head_height - out.head_height), abs(sim.base_height - out.base_height))
         if gap > self.ev.cfg.sim.height_gap:
             return self._stop(FALL, t, f'fall at {t:.3f} s: height gap {gap:.2f} m between robot and model',

@@ -18,18 +18,151 @@ Stopping is the only effect of a rule: the simulation up to a stop is the same u
 episode that runs past every self-collision event (``Evaluator.evaluate(..., all_rules=True)``) and records
 the first event of each rule gives the outcome under each rule set (:func:`derive`), equal to an episode run
 with that rule set (tested).
+
+A rule is a :class:`StopRule` subclass registered with ``@register``: its name, the words of its events and
+:meth:`StopRule.fire`, which reads a :class:`Probe` (the state of one control period). The preparation of a
+situation (``Evaluator.prepare``) and the episode loop (``SimulationSide.advance``) look for the rules with
+:func:`detect`; what a rule needs of the simulator (robot-robot contact detection, the controller model's
+spheres) it declares, and the evaluator provides it.
 """
 
+import contextlib
 from dataclasses import dataclass
 import math
-from typing import Any, Collection, Dict, Iterable, Mapping, Tuple, Union
+from typing import Any, Callable, ClassVar, Collection, Dict, Iterable, Iterator, List, Mapping, Optional, \
+    Sequence, Tuple, Type, TypeVar, Union
 
-RULE_SETS = ('arm_spheres', 'model_spheres', 'none', 'robot_meshes')
-SPHERE_RULES = ('model_spheres', 'arm_spheres')     # the rules of the controller model's sphere check
-SPHERE_WORDS = ('model spheres', 'arm spheres')     # their events' words
-# Within one control period the events are checked in this order; the first one checked wins a tie.
-ORDER = ('diverged', 'contact', 'robot_meshes', 'model_spheres', 'arm_spheres', 'height_gap', 'controller_failure',
-         'timeout')
+#: The one rule set without a self-collision rule.
+NO_RULE = 'none'
+
+
+class Probe:
+    """What the rules read at one control period: the time, the robot's self-contacts, the model's spheres.
+
+    ``meshes()`` returns the text of the simulated robot's robot-robot contact pairs (None: no such contact);
+    ``q()`` the controller model's joint positions; ``spheres`` the model's sphere check (or None when no
+    rule looked for needs it); ``full``: the sphere rules looked for need every member pair, not only the arms'.
+    The sphere check runs at most once per probe, when a rule first asks.
+    """
+
+    def __init__(self, t: float, meshes: Callable[[], Optional[str]], q: Callable[[], Any], spheres: Any,
+                 full: bool) -> None:
+        self.t, self.meshes, self.q, self.spheres, self.full = t, meshes, q, spheres, full
+        self._pairs: Optional[Tuple[Any, Any]] = None
+
+    def sphere_pairs(self) -> Tuple[Any, Any]:
+        """Return (the first overlapping pair of any two members, the first of the two arms), each or None."""
+        if self._pairs is None:
+            assert self.spheres is not None, 'a sphere rule is looked for without the sphere check'
+            # Every pair while a rule needs them; else the arms' pairs alone (a sixth of the cost).
+            self._pairs = (self.spheres.collisions(self.q()) if self.full
+                           else (None, self.spheres.first_arm_collision(self.q())))
+        return self._pairs
+
+
+class StopRule:
+    """A self-collision rule: its rule set's name, the words of its events, and its detection."""
+
+    name: ClassVar[str] = ''
+    words: ClassVar[str] = ''                  # 'self_collision (<words>) at <t> s: <detail>'
+    self_contacts: ClassVar[bool] = False      # the simulator must detect robot-robot contacts
+    spheres: ClassVar[bool] = False            # it reads the controller model's spheres
+    every_pair: ClassVar[bool] = False         # of those, every member pair (not only the arms')
+    costly: ClassVar[bool] = False             # looked for only by the episodes it stops or whose outcome it gives
+
+    def fire(self, probe: Probe) -> Optional[str]:
+        """Return the detail of this rule's event at ``probe`` (the pairs that touch), or None."""
+        raise NotImplementedError
+
+
+#: The registered rules, in the order they are looked for within one control period.
+RULES: Dict[str, StopRule] = {}
+R = TypeVar('R', bound=Type[StopRule])
+# Filled by register(): the rule sets, and the order of an episode's events within one control period (the
+# first one checked wins a tie).
+RULE_SETS: Tuple[str, ...] = (NO_RULE,)
+ORDER: Tuple[str, ...] = ()
+
+
+def _derive_names() -> None:
+    global RULE_SETS, ORDER
+    RULE_SETS = tuple(sorted(tuple(RULES) + (NO_RULE,)))
+    ORDER = ('diverged', 'contact') + tuple(RULES) + ('height_gap', 'controller_failure', 'timeout')
+
+
+def register(cls: R) -> R:
+    """Add rule ``cls`` (a decorator): looked for after the rules registered before it."""
+    if not cls.name or cls.name in RULES or cls.name == NO_RULE:
+        raise ValueError(f'stop rule {cls.name!r}: a name is needed, once')
+    RULES[cls.name] = cls()
+    _derive_names()
+    return cls
+
+
+@contextlib.contextmanager
+def registered(cls: Type[StopRule]) -> Iterator[Type[StopRule]]:
+    """Register ``cls`` for the duration of a ``with`` block (tests)."""
+    register(cls)
+    try:
+        yield cls
+    finally:
+        RULES.pop(cls.name, None)
+        _derive_names()
+
+
+def rules_of(names: Iterable[Optional[str]]) -> List[StopRule]:
+    """Return the registered rules among ``names`` (rule-set names; ``none`` and None name no rule)."""
+    wanted = set(names)
+    return [r for n, r in RULES.items() if n in wanted]
+
+
+def detect(looking: Sequence[StopRule], probe: Probe) -> Iterator[Tuple[StopRule, str]]:
+    """Yield ``(rule, detail)`` for each rule of ``looking`` whose event happens at ``probe``, in order."""
+    for rule in looking:
+        detail = rule.fire(probe)
+        if detail is not None:
+            yield rule, detail
+
+
+def event_text(rule: StopRule, t: float, detail: str, before_fault: bool = False) -> str:
+    """Return the text of ``rule``'s event at ``t`` (during the preparation: before the fault)."""
+    when = 'before the fault at' if before_fault else 'at'
+    return f'self_collision ({rule.words}) {when} {t:.3f} s: {detail}'
+
+
+@register
+class RobotMeshes(StopRule):
+    """Two bodies of the simulated robot touch (MuJoCo contacts between collision meshes, SRDF pairs excluded)."""
+
+    name, words, self_contacts = 'robot_meshes', 'robot meshes', True
+
+    def fire(self, probe: Probe) -> Optional[str]:
+        return probe.meshes()
+
+
+class _Spheres(StopRule):
+    """Two spheres of the controller's undamaged model overlap (``robot/spheres.py``)."""
+
+    spheres, costly = True, True
+    pair: ClassVar[int] = 0        # which pair of Probe.sphere_pairs()
+
+    def fire(self, probe: Probe) -> Optional[str]:
+        pair = probe.sphere_pairs()[self.pair]
+        return None if pair is None else str(probe.spheres.describe(pair))
+
+
+@register
+class ModelSpheres(_Spheres):
+    """Any two members' spheres overlap (inria_wbc's model collision check)."""
+
+    name, words, every_pair, pair = 'model_spheres', 'model spheres', True, 0
+
+
+@register
+class ArmSpheres(_Spheres):
+    """The left arm's and the right arm's spheres (each with its gripper) overlap."""
+
+    name, words, pair = 'arm_spheres', 'arm spheres', 1
 
 
 def watched(all_rules: Union[bool, Iterable[str], None]) -> Tuple[str, ...]:
