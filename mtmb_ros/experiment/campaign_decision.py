@@ -38,7 +38,7 @@ def s_ratio(a: np.ndarray, b: np.ndarray) -> Optional[float]:
 
 def bootstrap_ratio(a: np.ndarray, b: np.ndarray, resamples: int = 10_000, seed: int = 0,
                     level: float = 0.95) -> Dict[str, Any]:
-    """The S ratio of ``a`` over ``b`` (runs x tasks) and its percentile interval over resampled situations."""
+    """Return the S ratio of ``a`` to ``b`` (runs x tasks) and its percentile interval over resampled situations."""
     situations = a.shape[1] // HAND_SETS
     rng = np.random.default_rng(seed)
     # A resample is a count of draws per situation: a run's S on it is (w . cells) / (w . solved tasks).

@@ -65,7 +65,7 @@ class SimConfig:
 
     @property
     def hard_friction(self) -> Tuple[int, str, float]:
-        """The friction solver settings of the episode once they apply: (noslip_iterations, cone, impratio)."""
+        """Return the friction settings of the episode once they apply: (noslip_iterations, cone, impratio)."""
         return (self.noslip_iterations, self.cone, self.impratio)
 
     @property

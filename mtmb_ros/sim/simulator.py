@@ -17,7 +17,7 @@ Contacts are classified with a lookup table over geom pairs, in one compiled pas
 
 import copy
 from dataclasses import dataclass, replace
-from typing import Any, Dict, List, Mapping, Optional, Tuple, TYPE_CHECKING
+from typing import Any, Dict, List, Optional, Tuple, TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike

@@ -210,9 +210,10 @@ def test_an_episode_with_friction_from_touch_is_the_soft_one_until_the_first_tou
     for over in ({'cone': 'pyramidal', 'impratio': 1.0}, {'friction_from': 'touch'}):
         ev = Evaluator(load_config(overrides={'simulation': over}))
         trace = []
-        r = ev.evaluate(s, 'right', (0.2, 1.1), max_time=5.0,
-                        on_step=lambda side: trace.append((bool(side.reached), side.sim.data.qpos.copy(),
-                                                           int(side.sim.model.opt.cone))))
+
+        def watch(side, trace=trace):
+            trace.append((bool(side.reached), side.sim.data.qpos.copy(), int(side.sim.model.opt.cone)))
+        r = ev.evaluate(s, 'right', (0.2, 1.1), max_time=5.0, on_step=watch)
         runs.append((r, trace))
     (soft, soft_trace), (touch, touch_trace) = runs
     first = next(k for k, (reached, _, _) in enumerate(touch_trace) if reached)
