@@ -105,10 +105,10 @@ scenario:
                            # reference and the pre-fault hand offsets start from it
   stop_rules: none         # self-collision rule: robot_meshes (simulated bodies touch), model_spheres (inria_wbc
                            # spheres overlap on the controller's model), arm_spheres (the same, left arm against
-                           # right arm only: the paper's two-arm self-collision) or none (README "Stop rules")
+                           # right arm only: the paper's two-arm self-collision) or none (doc/control.md, "Stop rules")
 
 experiment:
-  algorithm: mtmb          # mtmb, random, grid or taskwise (see README "Algorithms")
+  algorithm: mtmb          # mtmb, random, grid or taskwise (doc/architecture.md, "Algorithms")
   budget: 250              # evaluations (episodes); the paper: 25000
   situations: 2            # sampled situations; each gives a right-hand and a both-hands task (paper: 100);
                            # at most 10000 (budget: at most 1000000)
