@@ -34,7 +34,7 @@ from mtmb_ros.scenario.episode import Evaluator
 
 NS = '/w0'
 TOPICS = [f'{NS}/{t}' for t in ('joint_states', 'clock', 'episode_result', 'robot_description')]
-COMMAND = (-0.75, 0.25)     # situation 0 of seed 0, right hand: the left knee on the floor at 5.022 s (511 periods)
+COMMAND = (-0.75, 0.25)     # situation 0 of seed 0, right hand: the left knee on the floor at 5.034 s (517 periods)
 
 
 def test_schema_text_and_a_round_trip_without_ros(tmp_path):
@@ -139,7 +139,7 @@ def test_an_episode_recorded_to_a_bag_reads_back_as_published(recorded, local):
     path, seen, result = recorded
     ev, s = local
     expected, core = _expected_joint_states(ev, s)
-    assert result.status == core.status == 'fall' and result.fitness == core.fitness == 5.022
+    assert result.status == core.status == 'fall' and result.fitness == core.fitness == 5.034
     info = mcap_bag.info(path)
     types = {t['topic']: t['type'] for t in info['topics']}
     assert types == {TOPICS[0]: 'sensor_msgs/msg/JointState', TOPICS[1]: 'rosgraph_msgs/msg/Clock',

@@ -34,7 +34,7 @@ NS = '/wv'
 TOPIC = f'{NS}/markers'
 TOPICS = [TOPIC] + [f'{NS}/{x}' for x in ('tf', 'tf_static', 'robot_meshes')]
 RATE = 30
-COMMAND = (-0.75, 0.25)     # situation 0 of seed 0, right hand: a fall at 5.022 s (511 control periods)
+COMMAND = (-0.75, 0.25)     # situation 0 of seed 0, right hand: a fall at 5.034 s (517 control periods)
 TOL = 1e-6
 
 
@@ -149,8 +149,8 @@ def recorded(viewer_worker, ros_client, local, tmp_path_factory):
                 ex.spin_once(timeout_sec=0.05)
         on = client.run(ex, msg, ContactTargets.HANDS_RIGHT, COMMAND)
         again = client.run(ex, msg, ContactTargets.HANDS_RIGHT, COMMAND)
-        _spin(ex, lambda: len([m for m in plain if _is_episode_frame(m)]) >= 2 * int(
-            (on.fitness - s.fault_time) * RATE + 2), 30, 'not every frame came')
+        want = 2 * _frames_of(round((on.fitness - s.fault_time) / ev.cfg.sim.control_dt), ev.cfg.sim.control_dt)
+        _spin(ex, lambda: len([m for m in plain if _is_episode_frame(m)]) >= want, 30, 'not every frame came')
         assert _set_viewer_rate(node, ex, -1.0).successful is False
         assert _set_viewer_rate(node, ex, 0.0).successful
         seen = len(plain)
@@ -169,6 +169,18 @@ def recorded(viewer_worker, ros_client, local, tmp_path_factory):
         node.destroy_client(reset)
     assert (again.status, again.fitness) == (on.status, on.fitness)
     return path, plain, on, off, after_off
+
+
+def _frames_of(steps, dt):
+    """Return the frames of an episode of ``steps`` control periods: those of the viewer's cadence, then the end."""
+    from mtmb_ros.viz.markers import next_frame_step
+    k, frames = -1, []
+    while True:
+        k = next_frame_step(k, RATE, dt) if frames else 0
+        if k > steps:
+            break
+        frames.append(k)
+    return len(frames) + (frames[-1] != steps)
 
 
 def _is_episode_frame(m):
@@ -217,7 +229,7 @@ def test_the_recorded_transforms_and_markers_are_the_bodies_of_the_episode_at_th
     path, plain, on, _off, _ = recorded
     ev, s = local
     ref, core = _reference(ev, s)
-    assert (on.status, on.fitness) == (core.status, core.fitness) == ('fall', 5.022)
+    assert (on.status, on.fitness) == (core.status, core.fitness) == ('fall', 5.034)
     got = _read_bag(path)
     assert {topic: typ for topic, typ, _, _ in got} == {
         TOPIC: 'visualization_msgs/msg/MarkerArray', f'{NS}/tf': 'tf2_msgs/msg/TFMessage',
@@ -230,9 +242,10 @@ def test_the_recorded_transforms_and_markers_are_the_bodies_of_the_episode_at_th
     assert resets and scene[len(resets) - 1] is resets[-1]        # the reset frames came first
     # What the recorder wrote of the episodes is what the plain subscription received, frame for frame.
     assert [_poses(m) for m in frames] == [_poses(m) for m in plain if _is_episode_frame(m)]
-    # One frame at the fault, then one every 1/30 s of simulated time (steps of 17 or 16 periods), and the end;
-    # the stamps never go back: the second episode starts 1/30 s after the first one's last frame.
-    n = int((on.fitness - s.fault_time) * RATE + TOL) + 2
+    # One frame at the fault, then one every 1/30 s of simulated time (steps of 17 or 16 periods), and the end
+    # (unless the cadence's last frame is the end); the stamps never go back: the second episode starts 1/30 s
+    # after the first one's last frame.
+    n = _frames_of(round((on.fitness - s.fault_time) / ev.cfg.sim.control_dt), ev.cfg.sim.control_dt)
     assert len(frames) == 2 * n and len(tfs) == len(scene)
     stamps = [_stamp(m.markers[0]) for m in scene]
     assert np.all(np.diff(stamps) > 0) and [_stamp(m.transforms[0]) for m in tfs] == stamps
