@@ -11,9 +11,23 @@ import os
 import signal
 import time
 from types import FrameType
-from typing import Any, Optional
+from typing import Any, Callable, Dict, Optional
 
 from mtmb_ros.cli.ros_tools import CliError
+
+
+def follow(rec: Any, ros: Any, stop: Dict[str, bool], duration: Optional[float],
+           each: Optional[Callable[[], None]] = None) -> None:
+    """Spin ``ros`` until ``stop['now']`` or ``duration`` s, polling the recorder's topics every 0.1 s."""
+    end = time.monotonic() + duration if duration else None
+    last_poll = 0.0
+    while not stop['now'] and (end is None or time.monotonic() < end):
+        if time.monotonic() - last_poll > 0.1:
+            rec.poll()
+            last_poll = time.monotonic()
+        if each is not None:
+            each()
+        ros.spin(0.05)
 
 
 def add_parser(sub: Any) -> None:
@@ -97,13 +111,7 @@ def cmd_record(args: argparse.Namespace) -> int:
             rec = Recorder(ros.node, writer, args.topics, args.all, args.include_hidden_topics,
                            log=lambda text: print(text, file=out, flush=True))
             print(f'Recording to {path}', file=out, flush=True)
-            end = time.monotonic() + args.duration if args.duration else None
-            last_poll = 0.0
-            while not stop['now'] and (end is None or time.monotonic() < end):
-                if time.monotonic() - last_poll > 0.1:
-                    rec.poll()
-                    last_poll = time.monotonic()
-                ros.spin(0.05)
+            follow(rec, ros, stop, args.duration)
             rec.close()
             counts = dict(writer.counts)
     finally:

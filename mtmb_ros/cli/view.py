@@ -10,7 +10,6 @@ protocol until Ctrl-C / SIGTERM or the duration. Open Foxglove, **Open connectio
 
 import argparse
 import signal
-import time
 from types import FrameType
 from typing import Any, Optional
 
@@ -35,7 +34,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     from mtmb_ros.bag.live import FoxgloveSink
     from mtmb_ros.bag.mcap_bag import BagError
     from mtmb_ros.bag.ros import Recorder
-    from mtmb_ros.cli.bag import _Ros
+    from mtmb_ros.cli.bag import _Ros, follow
     if args.duration < 0:
         raise CliError('--duration must be >= 0')
     if not 0 <= args.port <= 65535:
@@ -55,14 +54,7 @@ def cmd_view(args: argparse.Namespace) -> int:
             rec = Recorder(ros.node, sink, args.topics, not args.topics,
                            log=lambda text: print(text, file=out, flush=True), exclude=LOCKSTEP)
             print(f'Serving on ws://{args.host}:{sink.port}', file=out, flush=True)
-            end = time.monotonic() + args.duration if args.duration else None
-            last_poll = 0.0
-            while not stop['now'] and (end is None or time.monotonic() < end):
-                if time.monotonic() - last_poll > 0.1:
-                    rec.poll()
-                    last_poll = time.monotonic()
-                sink.flush()
-                ros.spin(0.05)
+            follow(rec, ros, stop, args.duration, each=sink.flush)
             rec.close()
     finally:
         sink.close()
