@@ -6,7 +6,7 @@ friction pyramid rows are constant), hand forces in the wall's contact frame (ta
 robot).
 
 Constraints (rows of ``l <= A x <= u``; the first ``n_eq`` are always equalities), as named blocks (see
-:meth:`WholeBodyController._layout`): floating-base dynamics (6), rigid foot contacts (12), for OSQP the task
+:func:`.problem.qp_blocks`): floating-base dynamics (6), rigid foot contacts (12), for OSQP the task
 rows ``J dv - e = r`` (one per task row), joint torque limits (n, only with ``torque_limits``), joint position /
 velocity limits on dv (n), foot friction pyramids (4 per corner) and normal-force bounds (one per corner, which
 also keeps the centre of pressure inside the foot), hand friction pyramids and force bounds (zero while the hand
@@ -35,12 +35,11 @@ from numpy.typing import ArrayLike
 from mtmb_ros.robot.model import build_pin_model, HAND_FRAMES, HEAD_BODY, RobotDescription, TORSO_BODY
 from .config import WbcConfig
 from .constraints import Dynamics, JointLimits
-from .layout import Block, Blocks, QPArrays
+from .layout import Block, QPArrays
+from .problem import FEET, HANDS, qp_blocks, sparsity
 from .qp import BACKENDS, make_solver
-from .tasks import com_weights, ComTask, FootContact, Hand, MomentumTask, PostureTask, rotation_xyz, TorsoTask
+from .tasks import ComTask, FootContact, Hand, MomentumTask, PostureTask, rotation_xyz, TorsoTask
 
-HANDS = ('right', 'left')
-FEET = ('left_sole', 'right_sole')
 MIRROR_Y = np.diag([1.0, -1.0, 1.0])      # the left side's image of a right-side orientation: M R M
 
 
@@ -68,7 +67,7 @@ class WholeBodyController:
         # stays small. Dense backends (ProxQP) get the condensed cost J'J instead (fewer variables).
         self.lifted = not getattr(BACKENDS.get(c.backend), 'dense', False)
         self.torque_rows = (not c.open_loop) if c.torque_limits is None else bool(c.torque_limits)
-        self.qp = qp = QPArrays(*self._layout(), self.nv, self.lifted)
+        self.qp = qp = QPArrays(*qp_blocks(c, self.nv, self.n, self.lifted, self.torque_rows), self.nv, self.lifted)
         self.n_task, self.n_mom = len(qp.task_rows), qp.task_rows.count('momentum')
         self.nx, self.m_rows, self.nf = len(qp.cols), len(qp.rows), qp.JcT.shape[1]
         self.n_eq = qp.rows['tasks'].stop
@@ -106,7 +105,7 @@ class WholeBodyController:
         self.relaxed_steps = 0           # control steps solved only after relaxing the limits (see step)
         self.profile = False             # accumulate seconds in self.timing: [pinocchio, QP build, solve]
         self.timing = np.zeros(3)
-        P_mask, A_mask = self._sparsity()
+        P_mask, A_mask = sparsity(self)
         self.solver = make_solver(c.backend, self.nx, self.m_rows, self.n_eq, P_mask, A_mask, c.qp_settings,
                                   c.qp_scaling, c.qp_iteration_cap, c.qp_warm_start)
         self.solver.constant_P = self.lifted      # lifted: P is the constant diagonal set above
@@ -116,64 +115,6 @@ class WholeBodyController:
         self._dt_x = np.zeros(self.nv)         # dt dv, then dt v: the integration's step, preallocated
         self.tau = np.zeros(self.n)
         self.solution = np.zeros(self.nx)     # the last step's QP solution (dv, contact forces, residuals)
-
-    # ---- Set-up ----------------------------------------------------------------------------------------
-    def _layout(self) -> Tuple[Blocks, Blocks, Blocks]:
-        """Named blocks of A's rows, of x, and of the task rows (the order is the QP's)."""
-        nv, n = self.model.nv, self.n
-        tasks = Blocks()
-        tasks.add('com', len(com_weights(self.cfg)[0]))
-        tasks.add('torso', 3 if self.cfg.torso_weight > 0 else 0)     # weight 0 (D-Reflex's): no rows
-        tasks.add('hands', 6, HANDS)
-        tasks.add('hand_rot', 6 if self.cfg.hand_orientation_weight > 0 else 0, HANDS)   # D-Reflex's SE3 rows
-        tasks.add('momentum', 2 if self.cfg.momentum_weight > 0 else 0)     # angular, x and y (TSID mask 000110)
-        ne = len(tasks) if self.lifted else 0
-        rows, cols = Blocks(), Blocks()
-        rows.add('dynamics', 6)
-        rows.add('feet', 12, FEET)
-        rows.add('tasks', ne)
-        rows.add('torques', n if self.torque_rows else 0)
-        rows.add('limits', n)
-        rows.add('foot_friction', 32, FEET)
-        rows.add('foot_fz', 8, FEET)
-        # A point hand contact has one force (3 variables, 4 pyramid rows, a 3-row box); a rigid one (D-Reflex's
-        # TSID Contact6d) four corner forces of its patch, a normal bound per corner and its 6 motion rows, which
-        # are equalities in contact and free rows otherwise (so they sit among the inequalities).
-        rigid = self.cfg.hand_contact_type == 'rigid'
-        rows.add('hand_friction', 2 * (16 if rigid else 4), HANDS)
-        rows.add('hand_force', 2 * (4 if rigid else 3), HANDS)
-        rows.add('hand_contact', 12 if rigid else 0, HANDS)
-        cols.add('dv', nv)
-        cols.add('foot_forces', 24, FEET)
-        cols.add('hand_forces', 2 * (12 if rigid else 3), HANDS)
-        cols.add('residuals', ne)
-        return rows, cols, tasks
-
-    def _sparsity(self) -> Tuple[np.ndarray, np.ndarray]:
-        """Structural patterns of P and A: the union of nonzeros over a few random states (generic)."""
-        pin = self._pin
-        rng = np.random.default_rng(0)
-        A_mask = np.zeros_like(self.A, dtype=bool)
-        P_mask = np.zeros_like(self.P, dtype=bool)
-        for _ in range(3):
-            q = pin.randomConfiguration(self.model, -np.ones(self.nq) * 0.5, np.ones(self.nq) * 0.5)
-            q[:3] = rng.normal(size=3)
-            q[3:7] = pin.Quaternion(*rng.normal(size=4)).normalized().coeffs()
-            self.reset(q)
-            self.v[:] = rng.normal(size=self.nv)
-            self._build()                    # hands free: a rigid contact's hand writes its task rows only then
-            A_mask |= self.A != 0
-            P_mask |= self.P != 0
-            for hand in self.hands:
-                hand.contact = True
-                hand.set_normal(np.array([0.3, 0.8, 0.1]) / np.linalg.norm([0.3, 0.8, 0.1]))
-            self._build()
-            A_mask |= self.A != 0
-            P_mask |= self.P != 0
-        for hand in self.hands:
-            hand.contact = False
-        P_mask |= np.eye(self.nx, dtype=bool)
-        return P_mask, A_mask
 
     # ---- State -----------------------------------------------------------------------------------------
     def reset(self, q: ArrayLike, v: Optional[ArrayLike] = None) -> None:

@@ -1,4 +1,4 @@
-"""The simulated Talos: MuJoCo stepping, faults, state transfer between models, contacts and stop rules.
+"""The simulated Talos: MuJoCo stepping, faults, contacts and stop rules (its state: ``sim/state.py``).
 
 Contact events (classified after every control period; which of them stop an episode is the scenario's
 ``stop_rules``, see ``scenario/stop_rules.py``; D-Reflex's ``damage_run.cpp`` has the first two):
@@ -16,7 +16,7 @@ Contacts are classified with a lookup table over geom pairs, in one compiled pas
 """
 
 import copy
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any, Dict, List, Optional, Tuple, TYPE_CHECKING
 
 import numpy as np
@@ -24,9 +24,11 @@ from numpy.typing import ArrayLike
 
 from mtmb_ros import statuses as result
 from mtmb_ros.robot import faults as faults_mod
-from mtmb_ros.robot.model import build_mj_spec, FOOT_BODIES, HAND_FRAMES, HEAD_BODY, load_description, RobotDescription
+from mtmb_ros.robot.model import build_mj_spec, FOOT_BODIES, HAND_FRAMES, HEAD_BODY, load_description
 from mtmb_ros.sim.config import SimConfig, SOFT_FRICTION
 from mtmb_ros.sim.scene import add_floor_and_wall, place_wall, Wall
+# (The robot state and its conversions are importable from here too.)
+from mtmb_ros.sim.state import half_sitting_state, measured_pin_state, pin_to_robot_state, RobotState  # noqa: F401
 from mtmb_ros.sim.step_checks import (all_finite, contact_bits, FLOOR_BITS, REACH_ARM, ROBOT_BITS, skip_far_wall_pairs,
                                       WALL_BITS)
 
@@ -105,20 +107,6 @@ def detection_model(cfg: SimConfig, fault_set: Optional[faults_mod.FaultSet] = N
             m.geom_contype[g] = m.geom_conaffinity[g] = 0
         _MODEL_CACHE[key] = m
     return _MODEL_CACHE[key]
-
-
-@dataclass
-class RobotState:
-    """Simulator state in description terms (free joint + joints by name order), model independent."""
-
-    time: float
-    base_qpos: np.ndarray      # x y z qw qx qy qz (MuJoCo convention)
-    base_qvel: np.ndarray      # world linear, local angular (MuJoCo convention)
-    q: np.ndarray              # joint positions, description order
-    v: np.ndarray              # joint velocities, description order
-
-    def copy(self) -> 'RobotState':
-        return RobotState(self.time, self.base_qpos.copy(), self.base_qvel.copy(), self.q.copy(), self.v.copy())
 
 
 class Simulator:
@@ -319,42 +307,6 @@ class Simulator:
         return bool(all_finite(self._qpos, self._qvel))
 
 
-def measured_pin_state(state: RobotState, ctl: 'WholeBodyController') -> Tuple[np.ndarray, np.ndarray]:
-    """Return a :class:`RobotState` in the controller's (Pinocchio) convention, for closed-loop control.
-
-    A pure function of the state's arrays, so that the same state gives the same (q, v) in-process and on
-    the far side of a ROS topic. Joints absent from the damaged robot keep the model's values.
-    """
-    q = ctl.q.copy()
-    v = np.zeros(ctl.nv)
-    q[:3] = state.base_qpos[:3]
-    w, x, y, z = state.base_qpos[3:7]
-    q[3:7] = [x, y, z, w]
-    R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-    v[:3] = R.T @ state.base_qvel[:3]     # MuJoCo: world-frame linear velocity; Pinocchio: local
-    v[3:6] = state.base_qvel[3:6]         # both local
-    present = ~np.isnan(state.q)
-    q[ctl.q_idx] = np.where(present, state.q, ctl.q[ctl.q_idx])
-    v[ctl.v_idx] = np.where(present, state.v, 0.0)
-    return q, v
-
-
-def pin_to_robot_state(ctl: 'WholeBodyController', t: float) -> RobotState:
-    """Return a :class:`RobotState` with the controller's own configuration (used to start from its pose)."""
-    q = ctl.q
-    x, y, z, w = q[3:7]
-    return RobotState(t, np.array([q[0], q[1], q[2], w, x, y, z]), np.zeros(6), q[ctl.q_idx].copy(),
-                      np.zeros(ctl.n))
-
-
 def height_mismatch(sim: Simulator, ctl: 'WholeBodyController') -> float:
     """Largest gap between the simulated and the model head / base heights (m)."""
     return max(abs(sim.head_height - ctl.head_height), abs(sim.base_height - ctl.base_height))
-
-
-def half_sitting_state(desc: RobotDescription, t: float = 0.0) -> RobotState:
-    """Return the SRDF half-sitting pose at rest, feet on the floor."""
-    return RobotState(t, np.array([0, 0, desc.base_height, 1, 0, 0, 0.0]), np.zeros(6),
-                      desc.half_sitting.copy(), np.zeros(desc.n_joints))

@@ -106,7 +106,7 @@ def test_cold_start_scaling_solves_like_osqp_scaling():
 
 
 def test_ruiz_equilibrates_the_kkt_columns():
-    from mtmb_ros.control.qp import ruiz
+    from mtmb_ros.control.equilibration import ruiz
     rng = np.random.default_rng(4)
     P = np.diag(10.0 ** rng.uniform(-4, 2, 6))
     A = rng.normal(size=(5, 6)) * 10.0 ** rng.uniform(-3, 3, (5, 1))
