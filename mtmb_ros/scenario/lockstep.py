@@ -122,7 +122,18 @@ class SimulationSide:
         self.first: Dict[str, stop_rules.Event] = {}
         self.touches: Dict[str, Tuple[int, Tuple[float, ...]]] = {}
         self.end = stop_rules.Event(self.steps, 'timeout', TIMEOUT, self.max_time, 'timeout')
+        self._look()
+        self._command: Any = None           # the servo targets of the output being applied (open loop)
+        self._model_q: Callable[[], Any] = ((lambda: self._command) if self.ev.cfg.wbc.open_loop
+                                            else (lambda: self.sim.state().q))
         return self._observe(False, False)
+
+    def _look(self) -> None:
+        """Set the rules still to fire: a costly one only if this episode stops on it or records its outcome."""
+        self.looking: List[stop_rules.StopRule] = [
+            r for r in stop_rules.RULES.values() if r.name not in self.first
+            and (not r.costly or r.name in self.watch or r.name == self.rules)]
+        self._every_pair = any(r.every_pair for r in self.looking)
 
     def _observe(self, right: bool, left: bool) -> Observation:
         st = self.sim.state() if not self.ev.cfg.wbc.open_loop else None
@@ -143,6 +154,7 @@ class SimulationSide:
         """Record the first event of a self-collision ``rule``; True when it stops this episode."""
         if rule not in self.first:
             self.first[rule] = stop_rules.Event(self.k, rule, SELF_COLLISION, t, text)
+            self._look()            # (a new list: the one being looked through stays as it is)
         return rule == self.rules
 
     def advance(self, out: Output) -> Optional[Observation]:
@@ -163,7 +175,7 @@ class SimulationSide:
         if not sim.finite():
             return self._stop(CONTROLLER_FAILURE, t, f'physics diverged at {t:.3f} s', 'diverged')
         code, right, left = sim.contact_event()
-        for h, touch in (('right', right), ('left', left)):
+        for h, touch in ((('right', right), ('left', left)) if right or left else ()):
             if touch and h not in self.reached:
                 self.new_touch = True       # the controller switches this hand to contact on this observation
                 if not self.reached:
@@ -175,13 +187,10 @@ class SimulationSide:
         if code == simmod.FALL or code == simmod.WALL_BAD:
             status = simmod.EVENT_STATUS[code]
             return self._stop(status, t, f'{status} at {t:.3f} s: ' + pairs_text(sim.contact_names(code)), 'contact')
-        # The rules still to fire: a costly one only if this episode stops on it or records its outcome.
-        looking = [r for r in stop_rules.RULES.values() if r.name not in self.first
-                   and (not r.costly or r.name in self.watch or r.name == self.rules)]
+        looking = self.looking
         if looking:
-            q: Callable[[], Any] = ((lambda: out.command) if self.ev.cfg.wbc.open_loop
-                                    else (lambda: self.sim.state().q))
-            probe = stop_rules.Probe(t, meshes_of(sim, code), q, self.spheres, any(r.every_pair for r in looking))
+            self._command = out.command
+            probe = stop_rules.Probe(t, meshes_of(sim, code), self._model_q, self.spheres, self._every_pair)
             for rule, detail in stop_rules.detect(looking, probe):
                 text = stop_rules.event_text(rule, t, detail)
                 if self._self_collision(rule.name, t, text):
