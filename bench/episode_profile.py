@@ -6,7 +6,9 @@ control step into the controller's parts (Pinocchio, QP build, QP solve: its own
 rest of the loop, then once under cProfile, and prints the split and the top functions by their own time
 (cProfile slows small calls: read it for ranks). With OSQP it also prints how the solves spread over ADMM
 iteration counts: the share of solves and of the solver's time in each bracket.
-Usage: python bench/episode_profile.py [--episodes 20] [--top 25] [--set JSON]
+On a loaded machine, ``--clock cpu`` times the parts in the thread's CPU time (each reading costs a system call,
+under a microsecond, that the parts then include); the default ``wall`` is ``time.perf_counter``.
+Usage: python bench/episode_profile.py [--episodes 20] [--top 25] [--set JSON] [--clock wall|cpu]
 """
 
 import argparse
@@ -56,25 +58,28 @@ def main(argv=None):
     ap.add_argument('--episodes', type=int, default=20)
     ap.add_argument('--top', type=int, default=25)
     ap.add_argument('--set', default='{}', help='config overrides (JSON sections)')
+    ap.add_argument('--clock', choices=('wall', 'cpu'), default='wall', help="the parts' clock (cpu: thread time)")
     args = ap.parse_args(argv)
+    clock = time.thread_time if args.clock == 'cpu' else time.perf_counter
     ev = Evaluator(load_config(overrides=json.loads(args.set)))
+    ev.ctl.clock = clock
     sits = [sample_situation(i, 0, ev) for i in range(6)]
     todo = seeded_episodes(args.episodes, 6, 0)
     physics = [0.0]
     step = Simulator.step
 
     def timed_step(sim):
-        t0 = time.perf_counter()
+        t0 = clock()
         step(sim)
-        physics[0] += time.perf_counter() - t0
+        physics[0] += clock() - t0
 
     Simulator.step = timed_step
     solves, run_qp = [], OsqpSolver._run
 
     def counted_run(solver):
-        t0 = time.perf_counter()
+        t0 = clock()
         out = run_qp(solver)
-        solves.append((solver._prob._solver.info.iter, time.perf_counter() - t0))
+        solves.append((solver._prob._solver.info.iter, clock() - t0))
         return out
 
     OsqpSolver._run = counted_run
@@ -107,7 +112,7 @@ def main(argv=None):
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__))) + os.sep
     sys.stdout.write(out.getvalue().replace(root, ''))
     print(json.dumps({'bench': 'episode_profile', 'episodes': len(todo), 'steps': steps, **split,
-                      'osqp_iterations': spread, 'set': json.loads(args.set)}))
+                      'osqp_iterations': spread, 'set': json.loads(args.set), 'clock': args.clock}))
 
 
 if __name__ == '__main__':

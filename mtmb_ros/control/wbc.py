@@ -27,7 +27,7 @@ Every public method works on plain numpy arrays; nothing here imports ROS.
 """
 
 from time import perf_counter
-from typing import Any, Dict, List, Mapping, Optional, Tuple
+from typing import Any, Callable, Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -104,6 +104,7 @@ class WholeBodyController:
         self._tril = np.tril_indices(self.nv, -1)
         self.relaxed_steps = 0           # control steps solved only after relaxing the limits (see step)
         self.profile = False             # accumulate seconds in self.timing: [pinocchio, QP build, solve]
+        self.clock: Callable[[], float] = perf_counter     # the profile's clock (time.thread_time: CPU time)
         self.timing = np.zeros(3)
         P_mask, A_mask = sparsity(self)
         self.solver = make_solver(c.backend, self.nx, self.m_rows, self.n_eq, P_mask, A_mask, c.qp_settings,
@@ -271,7 +272,7 @@ class WholeBodyController:
         pin, model, data, q, v = self._pin, self.model, self.data, self.q, self.v
         prof = self.profile
         if prof:
-            tp0 = perf_counter()
+            tp0 = self.clock()
         pin.computeAllTerms(model, data, q, v)
         pin.updateFramePlacements(model, data)
         # computeAllTerms' pass runs at zero joint acceleration: its accelerations are the drifts (dJ v), bit for
@@ -279,7 +280,7 @@ class WholeBodyController:
         if self.momentum is not None:
             pin.computeCentroidalMomentumTimeVariation(model, data)
         if prof:
-            tp1 = perf_counter()
+            tp1 = self.clock()
             self.timing[0] += tp1 - tp0
         for block in self.blocks:
             block.update(q, v)
@@ -294,7 +295,7 @@ class WholeBodyController:
             g[:6] = 0.0
             g[:nv] -= task_J.T @ qp.task_r
         if prof:
-            self.timing[1] += perf_counter() - tp1
+            self.timing[1] += self.clock() - tp1
 
     def step(self, q_meas: Optional[ArrayLike] = None, v_meas: Optional[ArrayLike] = None) -> bool:
         """One control period. Returns True on success; False if the QP failed (the state is then unchanged).
@@ -309,9 +310,9 @@ class WholeBodyController:
             self.v[:] = v_meas
         self._build()
         if self.profile:
-            t0 = perf_counter()
+            t0 = self.clock()
             x, ok = self.solver.solve(self.P, self.g, self.A, self.lb, self.ub)
-            self.timing[2] += perf_counter() - t0
+            self.timing[2] += self.clock() - t0
         else:
             x, ok = self.solver.solve(self.P, self.g, self.A, self.lb, self.ub)
         if not ok and c.relax_on_failure:
