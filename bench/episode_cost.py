@@ -6,8 +6,12 @@ and both-hands commands; batches alternate between the two, so that machine load
 episode's cost is the worker's process CPU time (every thread counted). Prints one JSON line: episodes per
 core-second of each side, their ratio, the share of episodes whose outcome (saved or not, and the status) is
 the same, the share with the same behaviour cell(s), and the mean absolute fitness difference.
+``--same-physics`` runs the reference under today's simulation settings: every key of today's ``simulation``
+section whose value the reference's config/default.yaml does not have is set on the reference side; a key the
+reference does not know is an error unless today's value is its NEUTRAL one (mtmb_ros/config.py), the behaviour
+from before the key existed. ``--reference-set`` is applied on top.
 Usage: python bench/episode_cost.py [--reference c98cd11] [--episodes 200] [--situations 6] [--batch 10]
-       [--set JSON] [--reference-set JSON] [--out FILE]
+       [--set JSON] [--reference-set JSON] [--same-physics] [--out FILE]
 """
 
 import argparse
@@ -18,7 +22,9 @@ import sys
 import tempfile
 
 import numpy as np
+import yaml
 
+from mtmb_ros.config import merge, NEUTRAL, raw_config
 from mtmb_ros.experiment.bench_episodes import seeded_episodes
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -33,6 +39,37 @@ def export(commit, dest):
                          capture_output=True).stdout
     subprocess.run(['tar', '-x', '-C', dest], input=tar, check=True)
     return full
+
+
+def same_physics(today, reference, neutral=None):
+    """Return the ``simulation`` overrides that give the reference (its default section) today's physics.
+
+    ``today`` and ``reference`` are ``simulation`` sections; ``neutral`` maps a key added later to the value
+    that behaves as before it (mtmb_ros/config.py NEUTRAL). Raises ``ValueError`` on a key the reference
+    does not know whose value today is not the neutral one: the reference cannot run that physics.
+    """
+    neutral = {k: v for (sec, k), v in (NEUTRAL if neutral is None else neutral).items() if sec == 'simulation'}
+    out, missing = {}, []
+    for key, value in today.items():
+        if key not in reference:
+            if key not in neutral or neutral[key] != value:
+                missing.append(f'{key}: {value!r}')
+        elif reference[key] != value:
+            out[key] = value
+    if missing:
+        raise ValueError('the reference cannot run today\'s physics: its simulation section has no '
+                         + ', '.join(missing))
+    return out
+
+
+def reference_overrides(tree, today_set, reference_set, same):
+    """Return the reference side's overrides: today's physics (with ``same``), then ``reference_set``."""
+    if not same:
+        return reference_set
+    with open(os.path.join(tree, 'config', 'default.yaml'), encoding='utf-8') as f:
+        ref_sim = (yaml.safe_load(f) or {}).get('simulation') or {}
+    sim = same_physics(raw_config(None, today_set)['simulation'], ref_sim)
+    return merge({'simulation': sim} if sim else {}, reference_set)
 
 
 class Side:
@@ -92,12 +129,15 @@ def main(argv=None):
     ap.add_argument('--batch', type=int, default=10, help='episodes per turn of each side')
     ap.add_argument('--set', default='{}', help="today's config overrides (JSON sections)")
     ap.add_argument('--reference-set', default='{}', help="the reference's config overrides (JSON sections)")
+    ap.add_argument('--same-physics', action='store_true', help="the reference runs under today's simulation "
+                    'settings (then --reference-set)')
     ap.add_argument('--out', help='also write the JSON line (and the per-episode results) to this file')
     args = ap.parse_args(argv)
     jobs = seeded_episodes(args.episodes, args.situations, args.seed)
     with tempfile.TemporaryDirectory(prefix='mtmb-ref-') as tree:
         ref_commit = export(args.reference, tree)
-        sides = [Side('reference', tree, args.situations, args.situation_seed, args.reference_set),
+        ref_set = reference_overrides(tree, json.loads(args.set), json.loads(args.reference_set), args.same_physics)
+        sides = [Side('reference', tree, args.situations, args.situation_seed, json.dumps(ref_set)),
                  Side('today', ROOT, args.situations, args.situation_seed, args.set)]
         batch_ratios = []
         for b in range(0, len(jobs), args.batch):
@@ -118,7 +158,7 @@ def main(argv=None):
                                 capture_output=True, text=True).stdout.strip())
     out = {'bench': 'episode_cost', **out, 'reference': ref_commit, 'commit': head, 'dirty': dirty,
            'situations': args.situations, 'situation_seed': args.situation_seed, 'seed': args.seed,
-           'set': json.loads(args.set), 'reference_set': json.loads(args.reference_set)}
+           'set': json.loads(args.set), 'reference_set': ref_set, 'same_physics': args.same_physics}
     print(json.dumps(out))
     if args.out:
         with open(args.out, 'w') as f:

@@ -3,6 +3,7 @@
 import os
 
 from bench_scripts import load
+import pytest
 
 
 def _bench():
@@ -37,3 +38,31 @@ def test_export_writes_the_reference_package(tmp_path):
     assert len(full) == 40
     assert os.path.exists(tmp_path / 'mtmb_ros' / 'scenario' / 'episode.py')
     assert os.path.exists(tmp_path / 'config' / 'default.yaml')
+
+
+def test_same_physics_sets_what_the_reference_lacks_and_refuses_what_it_cannot_run():
+    b = _bench()
+    neutral = {('simulation', 'cone'): 'pyramidal', ('simulation', 'friction_from'): 'start'}
+    reference = {'timestep': 0.002, 'cone': 'pyramidal', 'impratio': 1.0}        # no friction_from yet
+    today = {'timestep': 0.002, 'cone': 'elliptic', 'impratio': 10.0, 'friction_from': 'start'}
+    assert b.same_physics(today, reference, neutral) == {'cone': 'elliptic', 'impratio': 10.0}
+    assert b.same_physics(reference, reference, neutral) == {}
+    with pytest.raises(ValueError, match="friction_from: 'touch'"):
+        b.same_physics(dict(today, friction_from='touch'), reference, neutral)
+    with pytest.raises(ValueError, match='noslip_iterations'):        # unknown to the reference, not neutral
+        b.same_physics(dict(today, noslip_iterations=0), reference, neutral)
+
+
+def test_reference_overrides_read_the_exported_tree_and_keep_the_explicit_ones_on_top(tmp_path):
+    b = _bench()
+    b.export('HEAD', str(tmp_path))
+    import yaml
+    sim = dict(b.raw_config()['simulation'], cone='pyramidal', impratio=1.0)   # MuJoCo's soft friction,
+    del sim['friction_from']                                                   # from before friction_from
+    with open(tmp_path / 'config' / 'default.yaml', 'w') as f:
+        yaml.safe_dump({'simulation': sim}, f)
+    today = {'simulation': {'impratio': 20.0}}
+    out = b.reference_overrides(str(tmp_path), today, {'simulation': {'timestep': 0.001}}, True)
+    assert out['simulation']['impratio'] == 20.0 and out['simulation']['timestep'] == 0.001
+    assert out['simulation']['cone'] == b.raw_config()['simulation']['cone'] and len(out['simulation']) == 3
+    assert b.reference_overrides(str(tmp_path), today, {'x': 1}, False) == {'x': 1}
