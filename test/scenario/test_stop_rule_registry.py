@@ -56,3 +56,28 @@ def test_a_registered_rule_stops_episodes_and_an_all_rules_episode_derives_its_o
     assert 'half_second' not in stop_rules.RULE_SETS and 'half_second' not in stop_rules.ORDER
     with pytest.raises(ValueError, match='stop_rules must be one of'):
         load_config(overrides={'scenario': {'stop_rules': 'half_second'}})
+
+
+class Counted(HalfSecond):
+    """The half-second rule, counting how often an episode asks it."""
+
+    name, words = 'counted', 'counted'
+    calls = 0
+
+    def fire(self, probe: stop_rules.Probe) -> Optional[str]:
+        type(self).calls += 1
+        return super().fire(probe)
+
+
+def test_a_rule_that_fired_is_not_asked_again_and_one_that_is_not_active_stops_nothing():
+    ev = Evaluator(load_config())                   # stop_rules: none
+    situation = sample_situation(3, 0, ev)
+    plain = [ev.evaluate(situation, hands, cmd, max_time=MAX_TIME) for hands, cmd in COMMANDS]
+    with stop_rules.registered(Counted):
+        for (hands, cmd), before in zip(COMMANDS, plain):
+            Counted.calls = 0
+            run = ev.evaluate(situation, hands, cmd, max_time=MAX_TIME)
+            assert (run.status, run.fitness, run.cells) == (before.status, before.fitness, before.cells)
+            steps = int(round((run.fitness - situation.fault_time) / ev.cfg.sim.control_dt))
+            # Asked at every control period up to its first event (step 250, at 4.5 s), then no more.
+            assert Counted.calls == min(steps, 250) and steps > 250
