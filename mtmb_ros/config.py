@@ -21,6 +21,8 @@ from mtmb_ros.experiment_config import ExperimentConfig
 from mtmb_ros.params import show
 from mtmb_ros.qd import registry
 from mtmb_ros.qd.analytic import AnalyticConfig
+from mtmb_ros.qd.behavior import BehaviorSpace
+from mtmb_ros.qd.space import CommandSpace
 from mtmb_ros.qd.variation import VariationConfig
 from mtmb_ros.scenario.situation import ScenarioConfig
 from mtmb_ros.sim.simulator import SimConfig
@@ -214,6 +216,16 @@ class Config:
     def algorithm_params(self, name: Optional[str] = None) -> Dict[str, Any]:
         """Parameters of algorithm ``name`` (default: the experiment's)."""
         return dict(self.algorithms.get(name or self.experiment.algorithm) or {})
+
+    @property
+    def behavior(self) -> BehaviorSpace:
+        """Return the behaviour space of the scenario: its command box, cell size and f_max."""
+        return BehaviorSpace.of(self.scenario)
+
+    @property
+    def commands(self) -> CommandSpace:
+        """Return the command space of the scenario (genomes to wall commands)."""
+        return self.behavior.commands()
 
 
 def merge(base: Dict[str, Any], over: Optional[Mapping[str, Any]]) -> Dict[str, Any]:

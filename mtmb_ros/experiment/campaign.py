@@ -18,7 +18,7 @@ runs the same situations. Everything resumes: a folder replays its log (``runner
 is skipped, the situations and the configuration are read back from ``campaign.json``.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import json
 import os
 import time
@@ -27,6 +27,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from mtmb_ros.config import COMPARE_VARIANTS as VARIANTS, config_from_dict, merge, NEUTRAL, raw_config, read_mapping
+from mtmb_ros.scenario.result import EpisodeResult
 from . import results as res
 
 #: Algorithms whose commands do not depend on the results: one simulation serves every rule set.
@@ -259,7 +260,7 @@ def run_job(args: Tuple[str, Dict[str, Any], Job]) -> Dict[str, Any]:
 
 
 def episode_function(raw: Dict[str, Any], meta: List[Dict[str, Any]], rules: Sequence[str]) -> Any:
-    """Return ``evaluate(task, command, genome) -> {rule set: result dict}`` for the rule sets of a job.
+    """Return ``evaluate(task, command, genome) -> {rule set: EpisodeResult}`` for the rule sets of a job.
 
     Talos: one rule set's episode, or (several) the all-rules episode's outcome per rule set, on this process's
     evaluator. The analytic family (tests) has no stop rules: the same result for every rule set.
@@ -269,7 +270,7 @@ def episode_function(raw: Dict[str, Any], meta: List[Dict[str, Any]], rules: Seq
         from mtmb_ros.experiment import runner
         analytic = runner.analytic_evaluator(runner.analytic_family(config_from_dict(raw)))
 
-        def evaluate_analytic(task: Any, command: Sequence[float], genome: Any) -> Dict[str, Dict[str, Any]]:
+        def evaluate_analytic(task: Any, command: Sequence[float], genome: Any) -> Dict[str, EpisodeResult]:
             r = analytic(task, command, genome)
             return {rule: r for rule in rules}
         return evaluate_analytic
@@ -278,19 +279,12 @@ def episode_function(raw: Dict[str, Any], meta: List[Dict[str, Any]], rules: Seq
     ev = _evaluator(raw, None if all_rules else rules[0])
     core = [situation_from_dict(d, ev.cfg.scenario) for d in meta]    # prepared at their first episode
 
-    def evaluate(task: Any, command: Sequence[float], genome: Any) -> Dict[str, Dict[str, Any]]:
+    def evaluate(task: Any, command: Sequence[float], genome: Any) -> Dict[str, EpisodeResult]:
         r = ev.evaluate(core[task.situation], task.hands, command, all_rules=all_rules)
         if not all_rules:
-            return {rules[0]: r.to_dict()}
-        return {rule: rule_result(r, rule) for rule in rules}
+            return {rules[0]: r}
+        return {rule: r.for_rule(rule) for rule in rules}
     return evaluate
-
-
-def rule_result(result: Any, rule: str) -> Dict[str, Any]:
-    """Return the result dict of ``rule`` from an all-rules EpisodeResult."""
-    o = result.outcomes[rule]
-    return {'fitness': o['fitness'], 'status': o['status'], 'reached': o['reached'], 'cells': o['cells'],
-            'events': [o['event']], 'wall_time': result.wall_time}
 
 
 def _run(exps: Dict[str, Any], rules: Sequence[str], evaluate: Any) -> int:
@@ -320,7 +314,7 @@ def _run(exps: Dict[str, Any], rules: Sequence[str], evaluate: Any) -> int:
             last = {'key': key, 'result': evaluate(task, key[2], a.genome), 'served': set()}
             simulated += 1
         last['served'].add(rule)
-        result = dict(last['result'][rule])
+        result = last['result'][rule]
         if not fresh:
-            result['wall_time'] = 0.0
+            result = replace(result, wall_time=0.0)
         exp.record(a, result, SIMULATED if fresh else REUSED)

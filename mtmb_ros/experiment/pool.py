@@ -11,14 +11,14 @@ goes to another worker at once instead of back to the same one.
 """
 
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Dict, List, Optional, Tuple, Union
 
 from mtmb_ros.qd.base import Ask
-from mtmb_ros.scenario.result import WORKER_TIMEOUT
+from mtmb_ros.scenario.result import EpisodeResult, WORKER_TIMEOUT
 
 BENCH_FIRST, BENCH_MAX = 2.0, 30.0       # s: a worker that failed waits 2, 4, 8 ... s, at most 30 s
-#: What an answer or a result calls for: ``('result', ask, result dict)`` or ``('take_back', ask, why)``.
-Action = Tuple[str, Ask, Any]
+#: What an answer or a result calls for: ``('result', ask, result)`` or ``('take_back', ask, why)``.
+Action = Tuple[str, Ask, Union[EpisodeResult, str]]
 
 
 @dataclass
@@ -33,7 +33,7 @@ class Slot:
     failures: int = 0             # refusals, timeouts and lost evaluations in a row
     benched_until: float = 0.0    # not given an evaluation before this time
     why: str = ''                 # the last failure
-    early: Dict[int, Dict[str, Any]] = field(default_factory=dict)   # results that came before the service's answer
+    early: Dict[int, EpisodeResult] = field(default_factory=dict)   # results that came before the service's answer
 
 
 class WorkerPool:
@@ -94,7 +94,7 @@ class WorkerPool:
             return self._done(s, early, now)
         return None
 
-    def result(self, name: str, episode: int, result: Dict[str, Any], now: float) -> Optional[Action]:
+    def result(self, name: str, episode: int, result: EpisodeResult, now: float) -> Optional[Action]:
         """Take a result of worker ``name``; return ``('result', ask, result)`` if it is the one awaited, else None."""
         s = self.slots.get(name)
         if s is None or s.ask is None:
@@ -107,10 +107,10 @@ class WorkerPool:
             return None
         return self._done(s, result, now)
 
-    def _done(self, s: Slot, result: Dict[str, Any], now: float) -> Action:
+    def _done(self, s: Slot, result: EpisodeResult, now: float) -> Action:
         ask, s.ask, s.episode = s.ask, None, None
         assert ask is not None, f'{s.name} has no evaluation running'
-        if result.get('status') == WORKER_TIMEOUT:
+        if result.status == WORKER_TIMEOUT:
             self._bench(s, 'its controller did not answer (worker_timeout)', now)
         else:
             s.failures, s.why = 0, ''

@@ -15,12 +15,15 @@ drops (that evaluation is run again on resume).
 import fcntl
 import json
 import os
-from typing import Any, Dict, List, Mapping, Optional
+from typing import Any, Callable, Dict, List, Mapping, Optional, TypeVar
 
 import yaml
 
+from .log_row import LogRow
+
 LOG = 'evaluations.jsonl'
 IDENTITY = 'identity.json'
+T = TypeVar('T')
 
 
 def write_json(path: str, obj: Any, indent: Optional[int] = None) -> None:
@@ -49,7 +52,20 @@ def write_yaml(path: str, obj: Any) -> None:
 
 
 def read_log(path: str) -> List[Dict[str, Any]]:
-    """Return the complete lines of an evaluation log as dicts; cut a torn last line off the file."""
+    """Return the complete lines of an evaluation log as JSON objects (for reports); cut a torn last line off."""
+    return _complete(path, json.loads)
+
+
+def read_rows(path: str) -> List[LogRow]:
+    """Return the complete lines of an evaluation log as :class:`LogRow` (a resume); cut a torn last line off.
+
+    ``ValueError`` if a complete line is not a log row.
+    """
+    return _complete(path, LogRow.from_json)
+
+
+def _complete(path: str, parse: Callable[[str], T]) -> List[T]:
+    """Return ``parse(line)`` of each complete line of a log; cut what follows the last one off the file."""
     if not os.path.exists(path):
         return []
     rows, good = [], 0
@@ -59,8 +75,8 @@ def read_log(path: str) -> List[Dict[str, Any]]:
         if not line.endswith(b'\n'):
             break
         try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:
+            rows.append(parse(line.decode()))
+        except (json.JSONDecodeError, UnicodeDecodeError):
             break
         good += len(line)
     if good != len(data):
@@ -93,8 +109,8 @@ class EvalLog:
         except OSError:
             pass            # a file system without locks (ENOLCK, some network mounts): writing goes on unguarded
 
-    def append(self, row: Mapping[str, Any]) -> None:
-        self.f.write(json.dumps(row, separators=(',', ':')) + '\n')
+    def append(self, row: LogRow) -> None:
+        self.f.write(row.to_json() + '\n')
         self.f.flush()
 
     def close(self) -> None:

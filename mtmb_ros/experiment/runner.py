@@ -21,59 +21,21 @@ from typing import Any, Callable, Counter, Deque, Dict, List, Mapping, Optional,
 import numpy as np
 
 from mtmb_ros.qd import make_algorithm
-from mtmb_ros.qd.base import Ask, Outcome, parents_to_list
-from mtmb_ros.qd.metrics import cells_per_hand, progress_row, summarize
-from mtmb_ros.qd.space import CommandSpace, make_tasks, Task
-from mtmb_ros.scenario.result import WORKER_TIMEOUT
+from mtmb_ros.qd.base import Ask
+from mtmb_ros.qd.metrics import progress_row, summarize
+from mtmb_ros.qd.space import make_tasks, Task
+from mtmb_ros.scenario.result import EpisodeResult, WORKER_TIMEOUT
 from . import results as res
+from .evaluators import analytic_evaluator, analytic_family, Evaluate  # noqa: F401 (the runner's API)
+from .folder import (check_identity, episode_key, EpisodeKey, experiment_identity, folder_files,  # noqa: F401
+                     new_folder, sibling_episodes)
+from .log_row import LogRow
 
 if TYPE_CHECKING:
     from mtmb_ros.config import Config
-    from mtmb_ros.qd.analytic import AnalyticFamily
 
 REUSED = 'reused'     # the worker of a log row taken from a sibling experiment's log (reuse_episodes)
-# Config sections that do not change an episode's result (the algorithm, its budget, the launcher, the report).
-NOT_EPISODE = ('experiment', 'algorithms', 'variation', 'launch', 'compare')
 STATE_RUNNING, STATE_DONE, STATE_STOPPED = 'running', 'done', 'stopped'
-# The keys of the experiment that a resumed folder must share with the new request.
-IDENTITY = ('algorithm', 'budget', 'situations', 'situation_seed', 'seed', 'hands', 'family')
-EpisodeKey = Tuple[int, str, Tuple[float, ...]]      # (situation, hands, command), see sibling_episodes
-Evaluate = Callable[[Task, Sequence[float], np.ndarray], Dict[str, Any]]     # evaluate(task, command, genome)
-
-
-def experiment_identity(cfg: 'Config') -> Dict[str, Any]:
-    """Return what must match to resume a folder: experiment keys, algorithm parameters, variation."""
-    e = cfg.experiment
-    ident = {k: (list(v) if isinstance(v, tuple) else v) for k, v in ((k, getattr(e, k)) for k in IDENTITY)}
-    ident['algorithm_params'] = cfg.algorithm_params()
-    ident['variation'] = dict(cfg.raw.get('variation') or {})
-    return ident
-
-
-def folder_files(cfg: 'Config') -> Dict[str, Any]:
-    """Return the files that make a folder this experiment's: config.yaml (as run) and identity.json."""
-    ident = experiment_identity(cfg)
-    snapshot = dict(cfg.raw)
-    snapshot['experiment'] = {**dict(cfg.raw.get('experiment') or {}), **ident}
-    snapshot['experiment'].pop('algorithm_params', None)
-    snapshot['experiment'].pop('variation', None)
-    return {'config.yaml': snapshot, res.IDENTITY: ident}
-
-
-def check_identity(folder: str, cfg: 'Config') -> None:
-    """Raise ValueError unless ``folder``'s identity.json is the experiment of ``cfg`` (the one to resume)."""
-    ident = experiment_identity(cfg)
-    path = os.path.join(folder, res.IDENTITY)
-    try:
-        old = res.read_json(path)
-    except (OSError, ValueError) as e:
-        raise ValueError(f'{path}: unreadable ({e})') from None
-    if not isinstance(old, dict):
-        raise ValueError(f'{path}: expected a JSON object, got {type(old).__name__}')
-    diff = sorted(k for k in set(old) | set(ident) if old.get(k) != ident.get(k))
-    if diff:
-        raise ValueError(f'{folder} holds another experiment (differs in {", ".join(diff)}); '
-                         f'use a new results_dir or the same settings to resume')
 
 
 class Experiment:
@@ -83,12 +45,11 @@ class Experiment:
                  clock: Callable[[], float] = time.time) -> None:
         self.folder, self.cfg, self.clock = folder, cfg, clock
         e = self.spec = cfg.experiment
-        sc = cfg.scenario
         self.tasks = make_tasks(e.situations, e.hands)
-        self.space = CommandSpace(sc.command_x, sc.command_z)
-        self.f_max = sc.max_time
-        per_hand = cells_per_hand(sc.command_x, sc.command_z, sc.cell_size)
-        self.n_cells = {'right': per_hand, 'both': per_hand ** 2}
+        self.behavior = cfg.behavior
+        self.space = self.behavior.commands()
+        self.f_max = self.behavior.f_max
+        self.n_cells = self.behavior.n_cells()
         self.alg = make_algorithm(e.algorithm, self.tasks, e.budget, e.seed, self.f_max, cfg.algorithm_params(),
                                   cfg.variation)
         self._check_or_write_config(situations_meta)
@@ -103,8 +64,8 @@ class Experiment:
         self.reused = 0
         self.log = res.EvalLog(os.path.join(folder, res.LOG))     # the writer's lock first: then replay
         try:
-            self.resumed = self._replay(res.read_log(os.path.join(folder, res.LOG)))
-            self.known: Dict[EpisodeKey, Dict[str, Any]] = sibling_episodes(folder) if e.reuse_episodes else {}
+            self.resumed = self._replay(res.read_rows(os.path.join(folder, res.LOG)))
+            self.known: Dict[EpisodeKey, EpisodeResult] = sibling_episodes(folder) if e.reuse_episodes else {}
         except BaseException:
             self.log.close()
             raise
@@ -125,18 +86,19 @@ class Experiment:
         if not os.path.exists(sits):
             res.write_json(sits, list(situations_meta))
 
-    def _replay(self, rows: Sequence[Mapping[str, Any]]) -> int:
+    def _replay(self, rows: Sequence[LogRow]) -> int:
+        """Make the asks of the logged rows again and tell them their logged results; return the rows."""
         alg = self.alg
         for row in rows:
-            while alg.asked < row['asked']:
+            while alg.asked < row.asked:
                 a = alg.ask()
                 if a is None:
                     raise ValueError(f'{self.folder}: the log asks more than the algorithm proposes')
                 self.pending[a.id] = a
-            a = self.pending.pop(row['ask'], None)
-            if (a is None or a.task != row['task'] or not np.allclose(a.genome, row['genome'], atol=1e-12)
-                    or row.get('parents', parents_to_list(a.parents)) != parents_to_list(a.parents)):
-                raise ValueError(f'{self.folder}: evaluation {row["n"]} does not match the algorithm replayed '
+            a = self.pending.pop(row.ask, None)
+            if (a is None or a.task != row.task or not np.allclose(a.genome, row.genome, atol=1e-12)
+                    or (row.parents is not None and row.parents != tuple(a.parents))):
+                raise ValueError(f'{self.folder}: evaluation {row.n} does not match the algorithm replayed '
                                  f'from its seed (the folder holds another configuration or code version)')
             self._tell(a, row)
         self.retry.extend(self.pending[k] for k in sorted(self.pending))
@@ -153,7 +115,7 @@ class Experiment:
             a = self._next_ask()
             if a is None:
                 return None
-            known = self.known.get(_episode_key(self.tasks[a.task], self.command_of(a)))
+            known = self.known.get(episode_key(self.tasks[a.task], self.command_of(a)))
             if known is None:
                 return a
             self.record(a, known, REUSED)
@@ -192,32 +154,28 @@ class Experiment:
     def running(self) -> int:
         return len(self.pending)
 
-    def record(self, ask: Ask, result: Mapping[str, Any], worker: str = '') -> Optional[Dict[str, Any]]:
-        """Tell the result of ``ask`` (a dict, see EpisodeResult.to_dict); return the log row or None.
+    def record(self, ask: Ask, result: EpisodeResult, worker: str = '') -> Optional[LogRow]:
+        """Tell the result of ``ask``; return its log row, or None when it is to be run again.
 
         A ``worker_timeout`` (the worker was lost, not the robot) puts the ask back to be run again, up to
         ``worker_retries`` times; then it is recorded like any other status.
         """
         if ask.id not in self.pending:
             raise ValueError(f'ask {ask.id} is not running')
-        if result.get('status') == WORKER_TIMEOUT and self.attempts[ask.id] < self.spec.worker_retries:
+        if result.status == WORKER_TIMEOUT and self.attempts[ask.id] < self.spec.worker_retries:
             self.attempts[ask.id] += 1
             del self.pending[ask.id]
             self.retry.appendleft(ask)
             return None
         del self.pending[ask.id]
         task = self.tasks[ask.task]
-        row = {'n': self.evaluations + 1, 'ask': ask.id, 'asked': self.alg.asked, 'task': ask.task,
-               'situation': task.situation, 'hands': task.hands, 'origin': ask.origin,
-               'parents': parents_to_list(ask.parents),
-               'genome': [float(g) for g in ask.genome], 'command': list(self.command_of(ask)),
-               'fitness': float(result['fitness']), 'status': result['status'],
-               'cells': None if result.get('cells') is None else [int(c) for c in result['cells']],
-               'reached': {h: [float(v) for v in p] for h, p in (result.get('reached') or {}).items()},
-               'events': list(result.get('events') or ())[:8], 'worker': worker,
-               'episode': int(result.get('episode', 0)), 'wall_time': float(result.get('wall_time', 0.0)),
-               'time': self.clock()}
-        row['insert'] = self._tell(ask, row)
+        row = LogRow(self.evaluations + 1, ask.id, self.alg.asked, ask.task, task.situation, task.hands, ask.origin,
+                     tuple(ask.parents), tuple(float(g) for g in ask.genome), self.command_of(ask),
+                     float(result.fitness), result.status,
+                     None if result.cells is None else tuple(int(c) for c in result.cells),
+                     {h: tuple(float(v) for v in p) for h, p in result.reached.items()}, tuple(result.events[:8]),
+                     worker, int(result.episode), float(result.wall_time), self.clock())
+        row.insert = self._tell(ask, row)
         self.log.append(row)
         self.since_checkpoint += 1
         # Snapshots every checkpoint_every evaluations, at most once a second (the log is always current).
@@ -225,14 +183,12 @@ class Experiment:
             self.checkpoint(STATE_RUNNING)
         return row
 
-    def _tell(self, ask: Ask, row: Mapping[str, Any]) -> str:
-        cell = None if row['cells'] is None else tuple(row['cells'])
-        outcome = Outcome(row['fitness'], cell, {h: tuple(p) for h, p in row['reached'].items()}, row['status'])
+    def _tell(self, ask: Ask, row: LogRow) -> str:
         self.evaluations += 1
-        self.statuses[row['status']] += 1
-        self.wall_time_sum += row.get('wall_time', 0.0)
-        self.reused += row.get('worker') == REUSED
-        status = self.alg.tell(ask, outcome, row['command'], row['n'])
+        self.statuses[row.status] += 1
+        self.wall_time_sum += row.wall_time
+        self.reused += row.worker == REUSED
+        status = self.alg.tell(ask, row.outcome(), row.command, row.n)
         if self.evaluations % self.curve_every == 0 or self.done:
             self.curve.append(progress_row(self.alg.archive, self.evaluations))
         return status
@@ -313,51 +269,9 @@ class Experiment:
             self.log.close()                  # even if the summary fails: the folder's lock goes with it
 
 
-def _episode_key(task: Task, command: Sequence[float]) -> EpisodeKey:
-    return task.situation, task.hands, tuple(float(c) for c in command)
-
-
-def sibling_episodes(folder: str) -> Dict[EpisodeKey, Dict[str, Any]]:
-    """Episodes already run by the experiments beside ``folder`` on the same config and situations.
-
-    Returns ``{(situation, hands, command): result}`` from their logs; an episode is a deterministic function
-    of these and the config (its result does not depend on the worker or the order: tested bit for bit), so
-    such a result is what running it again would give. Lost-worker rows are left out.
-    """
-    import yaml
-
-    def sections(path: str) -> Dict[str, Any]:
-        with open(path) as f:
-            raw = yaml.safe_load(f) or {}
-        for key in NOT_EPISODE:         # what is run and how may differ; the physics, controller and task may not
-            raw.pop(key, None)
-        return raw
-    mine = sections(os.path.join(folder, 'config.yaml'))
-    situations = res.read_json(os.path.join(folder, 'situations.json'))
-    parent, name = os.path.split(os.path.abspath(folder))
-    known: Dict[EpisodeKey, Dict[str, Any]] = {}
-    for other in sorted(os.listdir(parent)):
-        path = os.path.join(parent, other)
-        if other == name or not os.path.exists(os.path.join(path, res.LOG)):
-            continue
-        try:
-            same = (sections(os.path.join(path, 'config.yaml')) == mine
-                    and res.read_json(os.path.join(path, 'situations.json')) == situations)
-        except (OSError, ValueError, yaml.YAMLError):
-            continue
-        if not same:
-            continue
-        for row in res.read_log(os.path.join(path, res.LOG)):
-            if row.get('status') != WORKER_TIMEOUT:
-                key = (row['situation'], row['hands'], tuple(float(c) for c in row['command']))
-                result = {k: row.get(k) for k in ('fitness', 'status', 'cells', 'reached', 'events', 'episode')}
-                known.setdefault(key, dict(result, wall_time=0.0))
-    return known
-
-
-def run_serial(exp: 'Experiment', evaluate: Evaluate, on_result: Optional[Callable[[Dict[str, Any]], Any]] = None,
+def run_serial(exp: 'Experiment', evaluate: Evaluate, on_result: Optional[Callable[[LogRow], Any]] = None,
                should_stop: Optional[Callable[[], bool]] = None) -> 'Experiment':
-    """Run ``exp`` to the end with one in-process evaluator ``evaluate(task, command, genome) -> result dict``."""
+    """Run ``exp`` to the end with one in-process evaluator ``evaluate(task, command, genome) -> EpisodeResult``."""
     while not exp.done:
         if should_stop and should_stop():
             break
@@ -369,32 +283,3 @@ def run_serial(exp: 'Experiment', evaluate: Evaluate, on_result: Optional[Callab
         if on_result and row is not None:
             on_result(row)
     return exp
-
-
-def analytic_evaluator(family: 'AnalyticFamily') -> Evaluate:
-    """Return an ``evaluate`` for :func:`run_serial` over an :class:`~mtmb_ros.qd.analytic.AnalyticFamily`."""
-    def evaluate(task: Task, command: Sequence[float], genome: np.ndarray) -> Dict[str, Any]:
-        t0 = time.perf_counter()
-        f, cell, reached, status = family.evaluate(task.situation, task.hands, genome)
-        return {'fitness': f, 'cells': cell, 'reached': reached, 'status': status,
-                'wall_time': time.perf_counter() - t0}
-    return evaluate
-
-
-def new_folder(root: str, algorithm: str, seed: int, clock: Callable[[], float] = time.time) -> str:
-    """Return a new experiment folder name under ``root``: ``<algorithm>-s<seed>-<UTC time>``."""
-    stamp = time.strftime('%Y%m%d-%H%M%S', time.gmtime(clock()))
-    base = os.path.join(root, f'{algorithm}-s{seed}-{stamp}')
-    path, k = base, 1
-    while os.path.exists(path):
-        k += 1
-        path = f'{base}-{k}'
-    return path
-
-
-def analytic_family(cfg: 'Config') -> 'AnalyticFamily':
-    """Return the analytic family of a configuration (its situations, the scenario's command space, cells)."""
-    from mtmb_ros.qd.analytic import AnalyticFamily
-    e, sc = cfg.experiment, cfg.scenario
-    return AnalyticFamily(e.situations, e.situation_seed, cfg.analytic, CommandSpace(sc.command_x, sc.command_z),
-                          sc.cell_size)

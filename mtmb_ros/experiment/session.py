@@ -24,6 +24,7 @@ from mtmb_ros.experiment.lifecycle import ActiveMarker, Cancelled, finished_text
     running_text
 from mtmb_ros.experiment.pool import Action, WorkerPool
 from mtmb_ros.qd.base import Ask
+from mtmb_ros.scenario.result import EpisodeResult
 
 if TYPE_CHECKING:
     from mtmb_ros.config import Config
@@ -156,19 +157,19 @@ class Session:
         """Take worker ``name``'s answer to the evaluation :meth:`Shell.send` gave it."""
         self._apply(name, self.pool.accepted(name, ask, ok, episode, message, self.clock()))
 
-    def result(self, name: str, episode: int, result: Dict[str, Any]) -> None:
+    def result(self, name: str, episode: int, result: EpisodeResult) -> None:
         """Take a result of worker ``name`` (recorded if it is the one awaited)."""
         self._apply(name, self.pool.result(name, episode, result, self.clock()))
 
     def _apply(self, name: str, outcome: Optional[Action]) -> None:
         if outcome is None:
             return
-        kind, ask, what = outcome
-        if kind == 'take_back':
+        _, ask, what = outcome
+        if isinstance(what, EpisodeResult):
+            self._record(name, ask, what)
+        else:
             self._release(name, ask, what)
             self.dispatch()
-        else:
-            self._record(name, ask, what)
 
     def _release(self, name: str, ask: Ask, why: str) -> None:
         """Return an evaluation to the experiment: it is the next to run, on another worker."""
@@ -176,7 +177,7 @@ class Session:
             self.exp.release(ask)
             self.shell.log('warn', f'{name}: {why}; its evaluation runs again elsewhere')
 
-    def _record(self, name: str, ask: Ask, result: Dict[str, Any]) -> None:
+    def _record(self, name: str, ask: Ask, result: EpisodeResult) -> None:
         if self.exp is None or self.phase is not Phase.RUNNING or ask.id not in self.exp.pending:
             return
         try:

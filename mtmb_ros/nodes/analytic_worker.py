@@ -23,9 +23,8 @@ from mtmb_ros.config import load_config
 from mtmb_ros.nodes import convert, guard, spinning
 from mtmb_ros.nodes.sim_node import LOCKSTEP_QOS
 from mtmb_ros.qd.analytic import AnalyticFamily
-from mtmb_ros.qd.space import CommandSpace
 from mtmb_ros.scenario.command import check_command
-from mtmb_ros.scenario.result import EpisodeResult as CoreResult, invalid_result
+from mtmb_ros.scenario.result import invalid_result
 
 
 class AnalyticWorker(Node):
@@ -36,8 +35,7 @@ class AnalyticWorker(Node):
         self.declare_parameter('config', '')
         self.declare_parameter('delay', 0.0)
         self.cfg = load_config(self.get_parameter('config').value or None)
-        sc = self.cfg.scenario
-        self.space = CommandSpace(sc.command_x, sc.command_z)
+        self.space = self.cfg.commands
         self.families: Dict[int, AnalyticFamily] = {}
         self.ids = itertools.count(int(time.time() * 1000))
         self.queue: Deque[Tuple[float, EpisodeResult]] = collections.deque()
@@ -50,8 +48,7 @@ class AnalyticWorker(Node):
 
     def family(self, seed: int) -> AnalyticFamily:
         if seed not in self.families:
-            sc = self.cfg.scenario
-            self.families[seed] = AnalyticFamily(0, seed, self.cfg.analytic, self.space, sc.cell_size)
+            self.families[seed] = AnalyticFamily(0, seed, self.cfg.analytic, self.cfg.behavior)
         return self.families[seed]
 
     def on_run_episode(self, request: RunEpisode.Request, response: RunEpisode.Response) -> RunEpisode.Response:
@@ -67,8 +64,7 @@ class AnalyticWorker(Node):
             result = invalid_result(sid, hands, list(request.command), why)
         else:
             genome = list(self.space.genome(cmd)) + [0.5, 0.5] * (hands == 'right')
-            f, cell, reached, status = self.family(int(request.situation.seed)).evaluate(sid, hands, genome)
-            result = CoreResult(sid, hands, cmd, f, status, reached, cell, [])
+            result = self.family(int(request.situation.seed)).result(sid, hands, cmd, genome)
         result.wall_time = time.perf_counter() - t0
         response.success, response.episode = True, next(self.ids)
         due = time.monotonic() + float(self.get_parameter('delay').value)

@@ -1,7 +1,7 @@
 """The one place where mtmb_interfaces messages become core objects and back."""
 
 import array
-from typing import Any, Dict, List, Optional, Sequence, TYPE_CHECKING
+from typing import Any, List, Optional, Sequence, TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -9,11 +9,11 @@ from numpy.typing import ArrayLike
 from mtmb_interfaces.msg import ContactTargets, ControllerCommand, EpisodeResult, Fault, SimStep, Situation
 from mtmb_ros.robot import faults as core_faults
 from mtmb_ros.scenario.lockstep import Observation, Output
+from mtmb_ros.scenario.result import EpisodeResult as CoreResult, Points
 from mtmb_ros.scenario.situation import situation_from_dict
 from mtmb_ros.sim.simulator import RobotState
 
 if TYPE_CHECKING:
-    from mtmb_ros.scenario.result import EpisodeResult as CoreResult
     from mtmb_ros.scenario.situation import ScenarioConfig, Situation as CoreSituation
 
 KIND_TO_CORE = {Fault.PASSIVE: core_faults.PASSIVE, Fault.LOCKED: core_faults.LOCKED,
@@ -87,15 +87,21 @@ def result_to_msg(r: 'CoreResult', episode: int) -> EpisodeResult:
     return m
 
 
-def result_dict_from_msg(m: EpisodeResult) -> Dict[str, Any]:
-    """Return the result dict of an EpisodeResult message (what ``Experiment.record`` takes)."""
-    reached = {}
+def result_from_msg(m: EpisodeResult) -> 'CoreResult':
+    """Return the core result of an EpisodeResult message (what ``Experiment.record`` takes).
+
+    A hand code other than right / both (a worker of another version) gives ``hands`` '': the experiment
+    records the hands of its own task.
+    """
+    reached: Points = {}
     if m.right_reached:
-        reached['right'] = (m.right_contact.x, m.right_contact.z)
+        reached['right'] = (float(m.right_contact.x), float(m.right_contact.z))
     if m.left_reached:
-        reached['left'] = (m.left_contact.x, m.left_contact.z)
-    return {'fitness': m.fitness, 'status': m.status, 'cells': list(m.cells) if len(m.cells) else None,
-            'reached': reached, 'events': list(m.events), 'wall_time': m.wall_time, 'episode': m.episode}
+        reached['left'] = (float(m.left_contact.x), float(m.left_contact.z))
+    return CoreResult(int(m.situation_id), HANDS_TO_CORE.get(int(m.hands), ''), tuple(float(c) for c in m.command),
+                      float(m.fitness), str(m.status), reached,
+                      tuple(int(c) for c in m.cells) if len(m.cells) else None, list(m.events), float(m.wall_time),
+                      episode=int(m.episode))
 
 
 def _f64(values: ArrayLike) -> 'array.array[float]':

@@ -135,7 +135,7 @@ class OptimizerNode(Node):
 
     def on_result(self, name: str, msg: EpisodeResult) -> None:
         """Give an EpisodeResult of a worker to the session (recorded if it is the one awaited)."""
-        self.session.result(name, msg.episode, convert.result_dict_from_msg(msg))
+        self.session.result(name, msg.episode, convert.result_from_msg(msg))
 
     def tick(self) -> None:
         """Refresh which workers are usable, then step the session."""

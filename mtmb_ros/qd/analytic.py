@@ -12,8 +12,8 @@ in the demo or in results. Task ``(situation s, hands)`` of a family drawn from 
 - *Fitness*: f_max when every active hand reached inside its safe disc; otherwise a time before f_max that
   decreases with the distance to the disc (a fall sooner the worse the contact), and ``no_contact_time`` when
   a hand missed the wall.
-- *Behaviour*: the reached point(s) are mapped to wall coordinates through the command space (Talos' X x Z
-  ranges by default) and binned in cells of ``cell_size`` (20 cm), as for Talos.
+- *Behaviour*: the reached point(s) are mapped to wall coordinates through the command box of the behaviour
+  space (Talos' X x Z ranges by default) and binned in its cells (20 cm), as for Talos.
 
 Both-hands tasks need both hands in their discs, so they are rarer, as in the paper.
 """
@@ -26,11 +26,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from mtmb_ros.params import from_mapping
-from mtmb_ros.scenario.result import FALL, TIMEOUT
+from mtmb_ros.scenario.result import EpisodeResult, FALL, TIMEOUT
 
 from .archive import Cell, Reached
 from .base import Algorithm, Ask, Outcome
-from .space import CommandSpace, Task
+from .behavior import BehaviorSpace
+from .space import Task
 
 
 @dataclass
@@ -66,11 +67,11 @@ class AnalyticFamily:
     """The tasks of ``n`` situations drawn from ``seed``; :meth:`evaluate` is pure and deterministic."""
 
     def __init__(self, n: int, seed: int, cfg: Optional[AnalyticConfig] = None,
-                 space: Optional[CommandSpace] = None, cell_size: float = 0.2) -> None:
+                 behavior: Optional[BehaviorSpace] = None) -> None:
         self.cfg = cfg or AnalyticConfig()
         self.seed = int(seed)
-        self.space = space or CommandSpace((-0.75, 0.75), (0.25, 1.75))
-        self.cell_size = float(cell_size)
+        self.behavior = behavior or BehaviorSpace()
+        self.space = self.behavior.commands()
         self.n = int(n)
         self._situations: Dict[int, Dict[str, Any]] = {}
 
@@ -110,11 +111,16 @@ class AnalyticFamily:
             reached[h] = tuple(float(v) for v in lo_w + p * (hi_w - lo_w))
             d = float(np.linalg.norm(p - s['centre'][h])) - s['radius']
             worst = max(worst, d)
-        cell = tuple(int(math.floor(v / self.cell_size)) for h in active for v in reached[h])
+        cell = self.behavior.cells(reached, active)
         if s['radius'] > 0 and worst <= 0:
             return c.f_max, cell, reached, TIMEOUT
         t = c.fault_time + (c.f_max - c.fault_time) * math.exp(-4.0 * max(worst, 0.0)) * 0.95
         return float(t), cell, reached, FALL
+
+    def result(self, situation: int, hands: str, command: Sequence[float], genome: ArrayLike) -> EpisodeResult:
+        """Return the :class:`~mtmb_ros.scenario.result.EpisodeResult` of ``genome`` (``command`` in wall units)."""
+        f, cell, reached, status = self.evaluate(situation, hands, genome)
+        return EpisodeResult(int(situation), hands, tuple(float(c) for c in command), f, status, reached, cell)
 
 
 def run_on_family(alg: Algorithm, family: AnalyticFamily, tasks: Sequence[Task]) -> List[Ask]:

@@ -3,22 +3,14 @@
 - % of tasks solved: tasks whose archive holds at least one solution (an elite with fitness f_max);
 - solutions per solved task: solutions summed over the solved tasks, divided by their number (0 if none);
 - per task: elites, solutions, QD-score (sum of elite fitness) and coverage (elites over the number of cells
-  of the commanded wall range, ``cells_per_hand ** hands``; a reached contact can fall outside that range, so
+  of the commanded wall range, ``BehaviorSpace.per_hand() ** hands``; a reached contact can fall outside that range, so
   coverage is a ratio to a reference, not a share bounded by 1).
 """
 
-import math
 from typing import Any, Dict, List, Mapping, Optional, Sequence
 
 from .archive import MultiTaskArchive
 from .space import Task
-
-
-def cells_per_hand(x_range: Sequence[float], z_range: Sequence[float], cell_size: float) -> int:
-    """Return the number of behaviour cells covering the commanded X x Z range of one hand."""
-    def n(lo: float, hi: float) -> int:
-        return math.floor(hi / cell_size) - math.floor(lo / cell_size) + 1
-    return n(*x_range) * n(*z_range)
 
 
 def summarize(archive: MultiTaskArchive, tasks: Optional[Sequence[Task]] = None,

@@ -22,6 +22,7 @@ import numpy as np
 
 from mtmb_ros.config import key_sections
 from mtmb_ros.experiment import results as res
+from mtmb_ros.scenario.result import EpisodeResult
 from . import candidates as cand
 from . import features as feat
 
@@ -79,9 +80,7 @@ class Family:
     def analytic(self, seed: int) -> Any:
         """Return the analytic family of situation seed ``seed`` (its situations do not depend on its size)."""
         from mtmb_ros.qd.analytic import AnalyticFamily
-        from mtmb_ros.qd.space import CommandSpace
-        sc = self.cfg.scenario
-        return AnalyticFamily(1, seed, self.cfg.analytic, CommandSpace(sc.command_x, sc.command_z), sc.cell_size)
+        return AnalyticFamily(1, seed, self.cfg.analytic, self.cfg.behavior)
 
     def situation(self, seed: int, i: int, described: Optional[Dict[str, Any]] = None) -> Tuple[Any, np.ndarray]:
         """Return (situation, features) of situation ``i`` of ``seed``; Talos ones are prepared (snapshot set).
@@ -142,8 +141,8 @@ def train_chunk(job: Tuple[Family, str, int, int, int, str]) -> Dict[str, Any]:
         core = sits.talos_situations(cfg, ev, cache_dir=cache_dir)
         meta = [s.describe() for s in core]
 
-        def evaluate(task: Any, command: Sequence[float], genome: Any) -> Dict[str, Any]:
-            return ev.evaluate(core[task.situation], task.hands, command).to_dict()
+        def evaluate(task: Any, command: Sequence[float], genome: Any) -> EpisodeResult:
+            return ev.evaluate(core[task.situation], task.hands, command)
         feats = {}
     exp = runner.Experiment(folder, cfg, meta)
     ran = exp.evaluations

@@ -7,7 +7,6 @@ messages (or in-process in a composed worker), so an episode over ROS gives the 
 """
 
 from dataclasses import dataclass
-import math
 from typing import Any, Callable, Dict, List, Optional, Protocol, Sequence, Set, Tuple, Union
 
 import numpy as np
@@ -18,7 +17,7 @@ from mtmb_ros.robot.spheres import ModelSpheres
 from mtmb_ros.scenario import stop_rules
 from mtmb_ros.scenario.command import hand_targets, HANDS_OF_TASK
 from mtmb_ros.scenario.min_jerk import min_jerk
-from mtmb_ros.scenario.result import CONTROLLER_FAILURE, EpisodeResult, FALL, SELF_COLLISION, TIMEOUT
+from mtmb_ros.scenario.result import CellMap, CONTROLLER_FAILURE, EpisodeResult, FALL, SELF_COLLISION, TIMEOUT
 from mtmb_ros.scenario.situation import ScenarioConfig, Situation
 from mtmb_ros.sim import simulator as simmod
 from mtmb_ros.sim.simulator import RobotState, SimConfig, Simulator
@@ -33,6 +32,10 @@ class EpisodeConfig(Protocol):
     sim: SimConfig
     wbc: WbcConfig
     scenario: ScenarioConfig
+
+    @property
+    def behavior(self) -> CellMap:
+        """Return what makes the cells of reached points (the experiment's behaviour space)."""
 
 
 class Host(Protocol):
@@ -220,14 +223,12 @@ class SimulationSide:
         relaxed_steps = self.relaxed if relaxed_steps is None else relaxed_steps
         if relaxed_steps:
             events.append(f'QP solved with relaxed joint and torque limits on {relaxed_steps} step(s)')
-        cells: Optional[Tuple[int, ...]] = None
-        if all(h in self.reached for h in active):
-            cs = self.sc.cell_size
-            cells = tuple(int(math.floor(v / cs)) for h in active for v in self.reached[h])
+        behavior = self.ev.cfg.behavior
+        cells = behavior.cells(self.reached, active)
         outcomes = None
         if self.all_rules:
             events += [e.text for e in self.first.values()]
-            outcomes = {rule: stop_rules.derive(self.end, self.first, self.touches, active, self.sc.cell_size, rule)
+            outcomes = {rule: stop_rules.derive(self.end, self.first, self.touches, active, behavior, rule)
                         for rule in self.watch}
         return EpisodeResult(self.situation.id, self.hands, self.command, float(round(self.t_stop, 9)),
                              self.status, {h: self.reached[h] for h in active if h in self.reached}, cells,

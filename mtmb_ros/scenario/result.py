@@ -1,16 +1,43 @@
 """The outcome of an episode: :class:`EpisodeResult` and the statuses it ends with.
 
+An episode that ran past the self-collision events (``Evaluator.evaluate(..., all_rules=True)``) also holds
+its outcome under each rule set, one :class:`RuleOutcome` per rule set; :meth:`EpisodeResult.for_rule` is
+then the result that rule set's episode would have returned. The cells are made by the experiment's
+behaviour space (``mtmb_ros/qd/behavior.py``), which the configuration hands to the episode as a
+:class:`CellMap`.
+
 The statuses are defined in :mod:`mtmb_ros.statuses` (below the simulator, which names them too) and
 re-exported here.
 """
 
-from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Tuple
+from dataclasses import dataclass, field, replace
+from typing import Any, Dict, List, Mapping, Optional, Protocol, Sequence, Tuple
 
 import numpy as np
 
 from mtmb_ros.statuses import (CONTROLLER_FAILURE, EPISODE_STATUSES, FALL, FORBIDDEN_WALL_CONTACT,  # noqa: F401
                                INVALID_COMMAND, SELF_COLLISION, STATUSES, TIMEOUT, WORKER_TIMEOUT)
+
+#: A wall point per hand: hand -> (X, Z) of its first wall contact.
+Points = Dict[str, Tuple[float, ...]]
+
+
+class CellMap(Protocol):
+    """What makes a behaviour cell of reached points (``mtmb_ros.qd.behavior.BehaviorSpace``)."""
+
+    def cells(self, reached: Mapping[str, Sequence[float]], hands: Sequence[str]) -> Optional[Tuple[int, ...]]:
+        """Return the cell of the points ``reached`` by ``hands``, or None if one of them is missing."""
+
+
+@dataclass(frozen=True)
+class RuleOutcome:
+    """The outcome of an episode under one rule set: fitness, status, reached points, cells, the stop's text."""
+
+    fitness: float
+    status: str
+    reached: Points
+    cells: Optional[Tuple[int, ...]]
+    event: str
 
 
 @dataclass
@@ -23,12 +50,21 @@ class EpisodeResult:
     fitness: float
     status: str
     # hand -> (X, Z) wall coordinates of the first contact
-    reached: Dict[str, Tuple[float, ...]] = field(default_factory=dict)
+    reached: Points = field(default_factory=dict)
     cells: Optional[Tuple[int, ...]] = None         # (i, j) per hand of the task, or None (no behaviour)
     events: List[str] = field(default_factory=list)
     wall_time: float = 0.0
-    # rule set -> outcome (fitness, status, reached, cells, event); all_rules only
-    outcomes: Optional[Dict[str, Dict[str, Any]]] = None
+    # rule set -> its outcome; all_rules only
+    outcomes: Optional[Dict[str, RuleOutcome]] = None
+    episode: int = 0            # the worker's episode id (0 in-process)
+
+    def for_rule(self, rule: str) -> 'EpisodeResult':
+        """Return the result of the episode under rule set ``rule`` (an all-rules result's outcome)."""
+        if self.outcomes is None or rule not in self.outcomes:
+            raise KeyError(f'this result holds no outcome of rule set {rule!r}')
+        o = self.outcomes[rule]
+        return replace(self, fitness=o.fitness, status=o.status, reached=dict(o.reached), cells=o.cells,
+                       events=[o.event], outcomes=None)
 
     def to_dict(self) -> Dict[str, Any]:
         """Return the result as a plain (JSON-able) dict."""
@@ -39,7 +75,10 @@ class EpisodeResult:
             'cells': None if self.cells is None else list(self.cells), 'events': list(self.events),
             'wall_time': self.wall_time}
         if self.outcomes is not None:
-            d['outcomes'] = self.outcomes
+            d['outcomes'] = {rule: {'fitness': o.fitness, 'status': o.status,
+                                    'reached': {h: list(p) for h, p in o.reached.items()},
+                                    'cells': None if o.cells is None else list(o.cells), 'event': o.event}
+                             for rule, o in self.outcomes.items()}
         return d
 
 

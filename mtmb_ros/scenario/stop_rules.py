@@ -28,9 +28,10 @@ spheres) it declares, and the evaluator provides it.
 
 import contextlib
 from dataclasses import dataclass
-import math
-from typing import Any, Callable, ClassVar, Collection, Dict, Iterable, Iterator, List, Mapping, Optional, \
-    Sequence, Tuple, Type, TypeVar, Union
+from typing import Any, Callable, ClassVar, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Tuple, \
+    Type, TypeVar, Union
+
+from mtmb_ros.scenario.result import CellMap, RuleOutcome
 
 #: The one rule set without a self-collision rule.
 NO_RULE = 'none'
@@ -200,21 +201,17 @@ class Event:
 
 
 def derive(end: Event, first: Mapping[str, Event], touches: Mapping[str, Tuple[int, Tuple[float, ...]]],
-           active: Collection[str], cell_size: float, rule: str) -> Dict[str, Any]:
+           active: Sequence[str], behavior: CellMap, rule: str) -> RuleOutcome:
     """Outcome under ``rule`` of an episode that ran past the self-collision events.
 
     ``end`` is the :class:`Event` that ended it (a fall, a forbidden contact, a failure or the timeout),
     ``first`` the first :class:`Event` of each self-collision rule seen before that, ``touches`` maps a hand to
-    ``(step, (X, Z))`` of its first wall contact, ``active`` the hands of the task. Returns a dict with
-    ``fitness``, ``status``, ``reached``, ``cells`` and ``event`` (the stop's text).
+    ``(step, (X, Z))`` of its first wall contact, ``active`` the hands of the task, ``behavior`` makes the
+    cells of the points reached up to the stop.
     """
     stop = end
     ev = first.get(rule)
     if ev is not None and ev.key() < end.key():
         stop = ev
     reached = {h: p for h, (k, p) in touches.items() if h in active and k <= stop.step}
-    cells = None
-    if all(h in reached for h in active):
-        cells = [int(math.floor(v / cell_size)) for h in active for v in reached[h]]
-    return {'fitness': float(round(stop.time, 9)), 'status': stop.status,
-            'reached': {h: list(p) for h, p in reached.items()}, 'cells': cells, 'event': stop.text}
+    return RuleOutcome(float(round(stop.time, 9)), stop.status, reached, behavior.cells(reached, active), stop.text)

@@ -20,6 +20,7 @@ from typing import Any, Dict, List, Optional, Sequence, Set, Tuple, TYPE_CHECKIN
 
 import numpy as np
 
+from mtmb_ros.qd.behavior import BehaviorSpace
 from mtmb_ros.scenario.result import EpisodeResult, TIMEOUT
 
 if TYPE_CHECKING:
@@ -55,7 +56,7 @@ class Recording:
     targets: Dict[str, np.ndarray] = field(default_factory=dict)   # hand -> world point the controller aimed at
     reached: Dict[str, np.ndarray] = field(default_factory=dict)   # hand -> wall-face point of its first contact
     touch_times: Dict[str, float] = field(default_factory=dict)    # hand -> time of its first wall contact (s)
-    cell_size: float = 0.2
+    behavior: BehaviorSpace = field(default_factory=BehaviorSpace)   # the cells drawn behind the hands
 
     @property
     def duration(self) -> float:
@@ -114,7 +115,8 @@ def record_episode(evaluator: 'Evaluator', situation: 'Situation', hands: str, c
                for i, h in enumerate(('right', 'left')[:len(result.command) // 2])}
     reached = {h: wall.to_world(x, z, wall.size[1] / 2) for h, (x, z) in result.reached.items()}
     return Recording(result, situation, copy.deepcopy(sim.model), d.mocap_pos.copy(), d.mocap_quat.copy(),
-                     float(fps), rec.frames, rec.snapshots + [end], targets, reached, rec.touch_times, sc.cell_size)
+                     float(fps), rec.frames, rec.snapshots + [end], targets, reached, rec.touch_times,
+                     BehaviorSpace.of(sc))
 
 
 def stop_event(result: EpisodeResult) -> Optional[str]:

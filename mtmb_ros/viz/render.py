@@ -111,7 +111,8 @@ class EpisodeScene:
         mj, rec = self._mj, self.rec
         wall = rec.situation.wall
         rot = _rotation_z(wall.angle)
-        cs = rec.cell_size
+        behavior = rec.behavior
+        cs = behavior.cell_size
         contacts = self.stop_contacts() if highlight else []
 
         def add(scene: Any) -> None:
@@ -122,7 +123,7 @@ class EpisodeScene:
                     continue
                 gl.add_geom(scene, mj.mjtGeom.mjGEOM_SPHERE, [0.03, 0, 0], p + 0.01 * wall.normal, HAND_RGBA[h])
                 x, z = wall.to_wall(p)
-                cx, cz = (math.floor(x / cs) + 0.5) * cs, (math.floor(z / cs) + 0.5) * cs
+                cx, cz = behavior.centre(x, z)
                 centre = wall.to_world(cx, cz, wall.size[1] / 2 + 0.004)
                 rgba = HAND_RGBA[h][:3] + (0.45,)
                 gl.add_geom(scene, mj.mjtGeom.mjGEOM_BOX, [cs / 2, 0.003, cs / 2], centre, rgba, rot)
