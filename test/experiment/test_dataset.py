@@ -7,7 +7,8 @@ import numpy as np
 
 from mtmb_ros.config import load_config
 from mtmb_ros.experiment import dataset
-from mtmb_ros.experiment.runner import analytic_evaluator, analytic_family, Experiment, run_serial
+from mtmb_ros.experiment.evaluators import analytic_evaluator, analytic_family
+from mtmb_ros.experiment.runner import Experiment, run_serial
 
 
 def test_export_of_analytic_experiments(tmp_path):

@@ -3,10 +3,15 @@
 from types import SimpleNamespace
 
 from mtmb_ros.experiment.pool import BENCH_FIRST, WorkerPool
+from mtmb_ros.scenario.result import EpisodeResult
 
 
 def ask(i):
     return SimpleNamespace(id=i)
+
+
+def result(status):
+    return EpisodeResult(0, 'right', (0.0, 1.0), 5.0, status)
 
 
 def pool(*names, timeout=10.0):
@@ -23,9 +28,9 @@ def test_assign_accept_result_and_the_worker_is_idle_again():
     p.assign('/a', a, 0.0)
     assert p.idle(0.0) == ['/b'] and p.running() == {'/a': a}
     assert p.accepted('/a', a, True, 7, '', 0.1) is None
-    assert p.result('/a', 6, {'status': 'timeout'}, 0.2) is None      # another episode: not ours
-    out = p.result('/a', 7, {'status': 'fall'}, 0.3)
-    assert out == ('result', a, {'status': 'fall'})
+    assert p.result('/a', 6, result('timeout'), 0.2) is None      # another episode: not ours
+    out = p.result('/a', 7, result('fall'), 0.3)
+    assert out == ('result', a, result('fall'))
     assert p.idle(0.3) == ['/a', '/b'] and p.running() == {}
 
 
@@ -33,8 +38,8 @@ def test_a_result_before_the_service_answer_is_kept_until_the_answer():
     p = pool('/a')
     a = ask(1)
     p.assign('/a', a, 0.0)
-    assert p.result('/a', 9, {'status': 'fall'}, 0.1) is None
-    assert p.accepted('/a', a, True, 9, '', 0.2) == ('result', a, {'status': 'fall'})
+    assert p.result('/a', 9, result('fall'), 0.1) is None
+    assert p.accepted('/a', a, True, 9, '', 0.2) == ('result', a, result('fall'))
 
 
 def test_a_refusal_takes_back_and_benches_with_a_growing_back_off():
@@ -79,7 +84,7 @@ def test_worker_timeout_benches_the_worker_so_the_rerun_goes_elsewhere():
     a = ask(7)
     p.assign('/a', a, 0.0)
     p.accepted('/a', a, True, 3, '', 0.0)
-    assert p.result('/a', 3, {'status': 'worker_timeout'}, 2.0)[0] == 'result'
+    assert p.result('/a', 3, result('worker_timeout'), 2.0)[0] == 'result'
     assert p.idle(2.0) == ['/b']
     assert p.usable(2.0) == ['/b']
 
@@ -94,7 +99,7 @@ def test_a_success_resets_the_back_off():
     a = ask(10)
     p.assign('/a', a, 1000.0)
     p.accepted('/a', a, True, 4, '', 1000.0)
-    p.result('/a', 4, {'status': 'fall'}, 1000.0)
+    p.result('/a', 4, result('fall'), 1000.0)
     assert p.slots['/a'].failures == 0
 
 
@@ -103,4 +108,4 @@ def test_release_all_forgets_running_evaluations():
     a = ask(8)
     p.assign('/a', a, 0.0)
     assert p.release_all() == [('/a', a)]
-    assert p.running() == {} and p.result('/a', 1, {'status': 'fall'}, 0.0) is None
+    assert p.running() == {} and p.result('/a', 1, result('fall'), 0.0) is None

@@ -6,7 +6,10 @@ import os
 import pytest
 
 from mtmb_ros.config import load_config
-from mtmb_ros.experiment.runner import analytic_evaluator, analytic_family, Experiment, new_folder, run_serial
+from mtmb_ros.experiment.evaluators import analytic_evaluator, analytic_family
+from mtmb_ros.experiment.folder import new_folder
+from mtmb_ros.experiment.runner import Experiment, run_serial
+from mtmb_ros.scenario.result import EpisodeResult
 
 
 def config(**exp):
@@ -97,13 +100,13 @@ def test_a_lost_worker_reruns_the_ask_then_records_it(tmp_path):
     cfg = config(worker_retries=2)
     exp = Experiment(str(tmp_path), cfg)
     a = exp.next_ask()
-    lost = {'fitness': 4.0, 'status': 'worker_timeout', 'cells': None}
+    lost = EpisodeResult(0, 'right', (0.0, 1.0), 4.0, 'worker_timeout')
     assert exp.record(a, lost) is None                        # retried, not counted
     assert exp.next_ask() is a and exp.evaluations == 0
     assert exp.record(a, lost) is None
     assert exp.next_ask() is a
     row = exp.record(a, lost)                                 # retries spent: recorded
-    assert row['status'] == 'worker_timeout' and exp.evaluations == 1
+    assert row.status == 'worker_timeout' and row.n == 1 and exp.evaluations == 1
     b = exp.next_ask()
     assert b.id == 1
 

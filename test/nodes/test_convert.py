@@ -76,3 +76,11 @@ def test_result_to_msg_uses_wall_coordinates():
     assert m.episode == 9 and m.hands == 1 and m.right_reached and not m.left_reached
     assert (m.right_contact.x, m.right_contact.y, m.right_contact.z) == (0.12, 0.0, 0.95)
     assert list(m.cells) == []
+
+
+def test_a_result_round_trips_through_its_message_exactly():
+    r = EpisodeResult(3, 'both', (0.1, 1.0, -0.2, 1.1), 7.123456789, 'fall', {'right': (0.1234567891234, 0.95),
+                      'left': (-0.21, 1.3)}, (0, 4, -2, 6), ['e1', 'e2'], 0.25, episode=11)
+    assert convert.result_from_msg(convert.result_to_msg(r, 11)) == r
+    none = EpisodeResult(0, 'right', (0.0, 1.0), 4.5, 'fall', {}, None, [], 0.0, episode=2)
+    assert convert.result_from_msg(convert.result_to_msg(none, 2)) == none

@@ -45,13 +45,13 @@ def test_a_registered_rule_stops_episodes_and_an_all_rules_episode_derives_its_o
             both = every.evaluate(situation, hands, cmd, max_time=MAX_TIME, all_rules=True)
             assert set(both.outcomes) == {'half_second', 'none'}
             o = both.outcomes['half_second']
-            assert (o['fitness'], o['status']) == (run.fitness, run.status)
-            assert o['cells'] == (None if run.cells is None else list(run.cells))
-            assert both.outcomes['none']['fitness'] == both.fitness
+            assert (o.fitness, o.status) == (run.fitness, run.status)
+            assert o.cells == run.cells
+            assert both.outcomes['none'].fitness == both.fitness
             if run.status == 'self_collision':
                 stopped += 1
-                assert run.fitness == pytest.approx(4.5) and o['event'] in run.events
-                assert o['event'] == 'self_collision (half a second) at 4.500 s: the test rule'
+                assert run.fitness == pytest.approx(4.5) and o.event in run.events
+                assert o.event == 'self_collision (half a second) at 4.500 s: the test rule'
         assert stopped > 0          # the rule stopped an episode (else nothing was tested)
     assert 'half_second' not in stop_rules.RULE_SETS and 'half_second' not in stop_rules.ORDER
     with pytest.raises(ValueError, match='stop_rules must be one of'):

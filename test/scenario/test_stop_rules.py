@@ -4,11 +4,13 @@ import pytest
 
 from mtmb_ros.config import load_config
 from mtmb_ros.experiment.situations import sample_situation
+from mtmb_ros.qd.behavior import BehaviorSpace
 from mtmb_ros.scenario import stop_rules
 from mtmb_ros.scenario.episode import Evaluator
 
 COMMANDS = [('right', (0.0, 1.0)), ('right', (-0.5, 0.5)), ('right', (0.75, 0.75)), ('right', (0.4, 1.6)),
             ('both', (0.3, 1.0, -0.3, 1.0)), ('both', (0.6, 0.6, 0.0, 1.4))]
+BEHAVIOR = BehaviorSpace()
 
 
 def _config(rule):
@@ -37,11 +39,11 @@ def test_derived_outcomes_equal_runs_under_each_rule_set(rule_evaluators, situat
             for rule, ev in rule_evaluators.items():
                 run = ev.evaluate(situation, hands, cmd)
                 o = r.outcomes[rule]
-                assert (o['fitness'], o['status']) == (run.fitness, run.status), (situation.id, hands, cmd, rule)
-                assert o['reached'] == {h: list(p) for h, p in run.reached.items()}
-                assert o['cells'] == (None if run.cells is None else list(run.cells))
-                assert o['event'] in run.events or run.status == 'timeout'
-            differ += len({(o['status'], o['fitness']) for o in r.outcomes.values()}) > 1
+                assert (o.fitness, o.status) == (run.fitness, run.status), (situation.id, hands, cmd, rule)
+                assert o.reached == run.reached
+                assert o.cells == run.cells
+                assert o.event in run.events or run.status == 'timeout'
+            differ += len({(o.status, o.fitness) for o in r.outcomes.values()}) > 1
     assert differ > 0      # the rule sets disagree on some of these episodes (else nothing was tested)
 
 
@@ -61,7 +63,7 @@ def test_robot_meshes_without_self_contacts_is_the_same_rule(rule_evaluators, si
         assert (got.fitness, got.status, got.reached, got.events) == (want.fitness, want.status, want.reached,
                                                                       want.events), (hands, cmd)
         o = default.evaluate(situation, hands, cmd, all_rules=True).outcomes['robot_meshes']
-        assert (o['fitness'], o['status']) == (want.fitness, want.status), (hands, cmd)
+        assert (o.fitness, o.status) == (want.fitness, want.status), (hands, cmd)
         stopped += want.status == 'self_collision'
     assert stopped > 0      # the rule stopped some of these episodes (else nothing was detected)
 
@@ -70,7 +72,7 @@ def test_the_none_rule_is_the_all_rules_episode_itself(hopeless_situation):
     evaluator = Evaluator(load_config(), all_rules=True)
     r = evaluator.evaluate(hopeless_situation, 'right', (0.0, 1.0), all_rules=True)
     assert set(r.outcomes) == set(stop_rules.RULE_SETS)
-    assert (r.outcomes['none']['status'], r.outcomes['none']['fitness']) == (r.status, r.fitness)
+    assert (r.outcomes['none'].status, r.outcomes['none'].fitness) == (r.status, r.fitness)
 
 
 def test_all_rules_needs_an_evaluator_that_sees_every_rule(evaluator, hopeless_situation):
@@ -84,11 +86,11 @@ def test_a_tie_goes_to_the_event_checked_first():
     first = {'robot_meshes': stop_rules.Event(10, 'robot_meshes', 'self_collision', 4.02, 'mesh'),
              'model_spheres': stop_rules.Event(9, 'model_spheres', 'self_collision', 4.018, 'spheres')}
     touches = {'right': (10, (0.1, 1.0))}
-    assert stop_rules.derive(end, first, touches, ('right',), 0.2, 'robot_meshes')['status'] == 'fall'
-    o = stop_rules.derive(end, first, touches, ('right',), 0.2, 'model_spheres')
-    assert o['status'] == 'self_collision' and o['fitness'] == 4.018 and o['reached'] == {} and o['cells'] is None
+    assert stop_rules.derive(end, first, touches, ('right',), BEHAVIOR, 'robot_meshes').status == 'fall'
+    o = stop_rules.derive(end, first, touches, ('right',), BEHAVIOR, 'model_spheres')
+    assert o.status == 'self_collision' and o.fitness == 4.018 and o.reached == {} and o.cells is None
     gap = stop_rules.Event(9, 'height_gap', 'fall', 4.018, 'gap')
-    assert stop_rules.derive(gap, first, touches, ('right',), 0.2, 'model_spheres')['status'] == 'self_collision'
+    assert stop_rules.derive(gap, first, touches, ('right',), BEHAVIOR, 'model_spheres').status == 'self_collision'
 
 
 def test_unknown_rule_set_is_refused():
