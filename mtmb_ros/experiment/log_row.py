@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import json
 from typing import Any, Dict, List, Optional, Tuple
 
-from mtmb_ros.qd.base import Outcome, Parent
+from mtmb_ros.qd.base import Outcome, Parent, ParentJson
 from mtmb_ros.scenario.result import EpisodeResult, Points
 
 #: The fields a line must have (``parents`` may be missing).
@@ -86,7 +86,7 @@ class LogRow:
             raise ValueError(f'evaluation log line {d.get("n", "?")}: malformed ({type(e).__name__}: {e})') from None
 
 
-def _parent(d: Dict[str, Any]) -> Parent:
+def _parent(d: ParentJson) -> Parent:
     cell = d['cell']
     return Parent(d['task'], None if cell is None else tuple(cell), d['evaluation'])
 

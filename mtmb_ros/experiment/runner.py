@@ -16,13 +16,14 @@ counted once, and nothing else was.
 import collections
 import os
 import time
-from typing import Any, Callable, Counter, Deque, Dict, List, Mapping, Optional, Sequence, Tuple, TYPE_CHECKING
+from typing import Any, Callable, cast, Counter, Deque, Dict, List, Mapping, Optional, Sequence, Tuple, \
+    TYPE_CHECKING
 
 import numpy as np
 
 from mtmb_ros.qd import make_algorithm
 from mtmb_ros.qd.base import Ask
-from mtmb_ros.qd.metrics import progress_row, summarize
+from mtmb_ros.qd.metrics import CurvePoint, progress_row, summarize
 from mtmb_ros.qd.space import make_tasks, Task
 from mtmb_ros.scenario.result import EpisodeResult, WORKER_TIMEOUT
 from . import results as res
@@ -30,6 +31,7 @@ from .evaluators import analytic_evaluator, analytic_family, Evaluate  # noqa: F
 from .folder import (check_identity, episode_key, EpisodeKey, experiment_identity, folder_files,  # noqa: F401
                      new_folder, sibling_episodes)
 from .log_row import LogRow
+from .summary import Progress, Summary, TaskArchive
 
 if TYPE_CHECKING:
     from mtmb_ros.config import Config
@@ -57,7 +59,7 @@ class Experiment:
         self.retry: Deque[Ask] = collections.deque()      # asks to run (again) before asking anew
         self.attempts: Counter[int] = collections.Counter()
         self.statuses: Counter[str] = collections.Counter()
-        self.curve: List[Dict[str, Any]] = []
+        self.curve: List[CurvePoint] = []
         self.curve_every = max(1, self.alg.budget // e.curve_points)
         self.evaluations = 0
         self.wall_time_sum = 0.0
@@ -194,26 +196,27 @@ class Experiment:
         return status
 
     # -- reporting --------------------------------------------------------------------------------------
-    def progress(self) -> Dict[str, Any]:
+    def progress(self) -> Progress:
         """Return evaluations, budget, tasks solved, solutions per solved task, evaluations/s (this run)."""
         m = progress_row(self.alg.archive, self.evaluations)
         sols = self.alg.archive.solutions_per_task()
         dt = self.clock() - self.t_start
-        m.update(budget=self.alg.budget, tasks=len(self.tasks), tasks_solved=int((sols > 0).sum()),
-                 evaluations_per_second=(self.evaluations - self.n_start) / dt if dt > 0 else 0.0,
-                 running=self.running)
-        return m
+        return {**m, 'budget': self.alg.budget, 'tasks': len(self.tasks), 'tasks_solved': int((sols > 0).sum()),
+                'evaluations_per_second': (self.evaluations - self.n_start) / dt if dt > 0 else 0.0,
+                'running': self.running}
 
-    def summary(self, state: str) -> Dict[str, Any]:
+    def summary(self, state: str) -> Summary:
+        """Return the content of ``summary.json`` in ``state``."""
         e = self.spec
         m = summarize(self.alg.archive, self.tasks, self.n_cells)
         prog = self.progress()
         return {
             'algorithm': e.algorithm, 'seed': e.seed, 'situation_seed': e.situation_seed, 'family': e.family,
             'budget': e.budget, 'planned_evaluations': self.alg.budget, 'evaluations': self.evaluations,
-            'state': state,
-            **{k: m[k] for k in ('tasks', 'tasks_solved', 'tasks_solved_pct', 'solutions',
-                                 'solutions_per_solved_task', 'elites', 'qd_score')},
+            'state': state, 'tasks': m['tasks'], 'tasks_solved': m['tasks_solved'],
+            'tasks_solved_pct': m['tasks_solved_pct'], 'solutions': m['solutions'],
+            'solutions_per_solved_task': m['solutions_per_solved_task'], 'elites': m['elites'],
+            'qd_score': m['qd_score'],
             'statuses': dict(sorted(self.statuses.items())),
             # Over the episodes run here (a reused one cost nothing).
             'mean_episode_wall_time': (self.wall_time_sum / (self.evaluations - self.reused)
@@ -223,11 +226,11 @@ class Experiment:
             'resumed_from': self.resumed, 'curve': list(self.curve), 'per_task': m['per_task'],
         }
 
-    def archives(self) -> List[Dict[str, Any]]:
+    def archives(self) -> List[TaskArchive]:
         return [{'task': t.index, 'situation': t.situation, 'hands': t.hands, 'elites': a.to_list()}
                 for t, a in zip(self.tasks, self.alg.archive.archives)]
 
-    def checkpoint(self, state: str) -> Dict[str, Any]:
+    def checkpoint(self, state: str) -> Summary:
         """Rewrite archives.json and summary.json."""
         self.since_checkpoint, self.last_checkpoint = 0, self.clock()
         res.write_json(os.path.join(self.folder, 'archives.json'), self.archives())
@@ -235,7 +238,7 @@ class Experiment:
         res.write_json(os.path.join(self.folder, 'summary.json'), summary, indent=1)
         return summary
 
-    def finish(self, state: Optional[str] = None, plots: bool = True) -> Dict[str, Any]:
+    def finish(self, state: Optional[str] = None, plots: bool = True) -> Summary:
         """Write the final archives, summary and plots; close the log. Return the summary."""
         state = state or (STATE_DONE if self.done else STATE_STOPPED)
         kept = self._finished_summary() if self.evaluations == self.n_start and state == STATE_DONE else None
@@ -250,7 +253,7 @@ class Experiment:
                                       self.cfg.scenario.cell_size, self.f_max)
         return summary
 
-    def _finished_summary(self) -> Optional[Dict[str, Any]]:
+    def _finished_summary(self) -> Optional[Summary]:
         """Return the summary.json of a finished run of this experiment, or None."""
         path = os.path.join(self.folder, 'summary.json')
         try:
@@ -258,9 +261,9 @@ class Experiment:
         except (OSError, ValueError):
             return None
         ok = isinstance(old, dict) and old.get('state') == STATE_DONE and old.get('evaluations') == self.evaluations
-        return old if ok else None
+        return cast(Summary, old) if ok else None
 
-    def _final_summary(self, state: str) -> Dict[str, Any]:
+    def _final_summary(self, state: str) -> Summary:
         if self.curve and self.curve[-1]['evaluations'] != self.evaluations:
             self.curve.append(progress_row(self.alg.archive, self.evaluations))
         try:

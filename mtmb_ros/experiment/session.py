@@ -23,6 +23,7 @@ from mtmb_ros.experiment import runner
 from mtmb_ros.experiment.lifecycle import ActiveMarker, Cancelled, finished_text, Phase, prepare_situations, \
     running_text
 from mtmb_ros.experiment.pool import Action, WorkerPool
+from mtmb_ros.experiment.summary import Progress
 from mtmb_ros.qd.base import Ask
 from mtmb_ros.scenario.result import EpisodeResult
 
@@ -315,7 +316,7 @@ class Session:
         self.shell.status_changed()
 
     # -- status ---------------------------------------------------------------------------------------------
-    def progress(self) -> Optional[Dict[str, Any]]:
+    def progress(self) -> Optional[Progress]:
         """Return the counts of the experiment (evaluations, budget, tasks solved ...), or None before it opened."""
         return None if self.exp is None else self.exp.progress()
 

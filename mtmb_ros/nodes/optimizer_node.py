@@ -174,9 +174,10 @@ class OptimizerNode(Node):
         p = s.progress()
         if p is not None and s.exp is not None:
             m.algorithm = s.exp.spec.algorithm
-            for k in ('evaluations', 'budget', 'tasks', 'tasks_solved', 'tasks_solved_pct', 'solutions_per_solved_task',
-                      'evaluations_per_second'):
-                setattr(m, k, p[k])
+            m.evaluations, m.budget = p['evaluations'], p['budget']
+            m.tasks, m.tasks_solved = p['tasks'], p['tasks_solved']
+            m.tasks_solved_pct, m.solutions_per_solved_task = p['tasks_solved_pct'], p['solutions_per_solved_task']
+            m.evaluations_per_second = p['evaluations_per_second']
         return m
 
     def publish_progress(self, force: bool = False) -> None:

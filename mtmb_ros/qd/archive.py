@@ -7,7 +7,7 @@ Insertion rule: a new cell is added; an occupied cell is replaced only by a stri
 """
 
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Dict, List, Optional, Tuple, TypedDict
 
 import numpy as np
 
@@ -17,6 +17,17 @@ Cell = Tuple[int, ...]
 Reached = Dict[str, Tuple[float, ...]]
 
 NEW, IMPROVED, REJECTED, NO_BEHAVIOUR = 'new', 'improved', 'rejected', 'no_behaviour'
+
+
+class EliteJson(TypedDict):
+    """An elite as ``archives.json`` holds it."""
+
+    genome: List[float]
+    command: List[float]
+    fitness: float
+    cell: Optional[List[int]]
+    reached: Dict[str, List[float]]
+    evaluation: int
 
 
 @dataclass
@@ -30,16 +41,17 @@ class Elite:
     reached: Reached = field(default_factory=dict)    # hand -> (X, Z) reached on the wall
     evaluation: int = -1     # index of the evaluation in the experiment's log (1-based), -1 if unknown
 
-    def to_dict(self) -> Dict[str, Any]:
+    def to_dict(self) -> 'EliteJson':
         """Return the elite as JSON-ready data."""
         return {'genome': list(self.genome), 'command': list(self.command), 'fitness': self.fitness,
                 'cell': None if self.cell is None else list(self.cell),
                 'reached': {h: list(p) for h, p in self.reached.items()}, 'evaluation': self.evaluation}
 
     @classmethod
-    def from_dict(cls, d: Dict[str, Any]) -> 'Elite':
+    def from_dict(cls, d: 'EliteJson') -> 'Elite':
         """Build from :meth:`to_dict`'s data."""
-        return cls(tuple(d['genome']), tuple(d['command']), float(d['fitness']), tuple(d['cell']),
+        cell = d['cell']
+        return cls(tuple(d['genome']), tuple(d['command']), float(d['fitness']), None if cell is None else tuple(cell),
                    {h: tuple(p) for h, p in d.get('reached', {}).items()}, int(d.get('evaluation', -1)))
 
 
@@ -85,7 +97,7 @@ class Archive:
         """Sum of the fitness of the elites (the QD-score of this task)."""
         return float(sum(e.fitness for e in self.elites.values()))
 
-    def to_list(self) -> List[Dict[str, Any]]:
+    def to_list(self) -> List['EliteJson']:
         """Return the elites as JSON-ready data, in insertion order."""
         return [e.to_dict() for e in self.elites.values()]
 

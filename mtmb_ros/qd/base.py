@@ -10,7 +10,7 @@ give the same asks: this is what makes resuming from the evaluation log exact.
 """
 
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
+from typing import Any, ClassVar, Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple, TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -21,6 +21,14 @@ from .space import GENES, Task
 from .variation import VariationConfig
 
 
+class ParentJson(TypedDict):
+    """A parent as a log row holds it."""
+
+    task: int
+    cell: Optional[List[int]]
+    evaluation: int
+
+
 class Parent(NamedTuple):
     """A parent of a variation: the task, cell and log evaluation of the elite, as they were at the ask."""
 
@@ -28,7 +36,7 @@ class Parent(NamedTuple):
     cell: Optional[Cell]
     evaluation: int = -1
 
-    def to_dict(self) -> Dict[str, Any]:
+    def to_dict(self) -> 'ParentJson':
         """Return the parent as a log row writes it."""
         return {'task': int(self.task), 'cell': None if self.cell is None else [int(c) for c in self.cell],
                 'evaluation': int(self.evaluation)}
@@ -37,11 +45,6 @@ class Parent(NamedTuple):
 def parent_of(task: int, elite: Elite) -> Parent:
     """Return the :class:`Parent` record of ``elite`` of ``task``."""
     return Parent(int(task), elite.cell, int(elite.evaluation))
-
-
-def parents_to_list(parents: Sequence[Parent]) -> List[Dict[str, Any]]:
-    """Return the parents of an ask as the log row's ``parents`` field."""
-    return [p.to_dict() for p in parents]
 
 
 #: What :meth:`Algorithm._propose` returns: task, genome, origin, parents.

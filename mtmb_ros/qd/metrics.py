@@ -7,19 +7,52 @@
   coverage is a ratio to a reference, not a share bounded by 1).
 """
 
-from typing import Any, Dict, List, Mapping, Optional, Sequence
+from typing import List, Mapping, NotRequired, Optional, Sequence, TypedDict
 
 from .archive import MultiTaskArchive
 from .space import Task
 
 
+class CurvePoint(TypedDict):
+    """A point of the progress curve."""
+
+    evaluations: int
+    tasks_solved_pct: float
+    solutions_per_solved_task: float
+
+
+class TaskMetrics(TypedDict):
+    """The metrics of one task's archive (``coverage``: when the reference cells are given)."""
+
+    task: int
+    situation: int
+    hands: str
+    elites: int
+    solutions: int
+    qd_score: float
+    coverage: NotRequired[float]
+
+
+class Metrics(TypedDict):
+    """The metrics of a multi-task archive (``per_task``: when its tasks are given)."""
+
+    tasks: int
+    tasks_solved: int
+    tasks_solved_pct: float
+    solutions: int
+    solutions_per_solved_task: float
+    elites: int
+    qd_score: float
+    per_task: NotRequired[List[TaskMetrics]]
+
+
 def summarize(archive: MultiTaskArchive, tasks: Optional[Sequence[Task]] = None,
-              n_cells: Optional[Mapping[str, int]] = None) -> Dict[str, Any]:
-    """Return a dict of the metrics of a :class:`MultiTaskArchive` (``n_cells``: hands -> reference cells)."""
+              n_cells: Optional[Mapping[str, int]] = None) -> Metrics:
+    """Return the metrics of a :class:`MultiTaskArchive` (``n_cells``: hands -> reference cells)."""
     sols = archive.solutions_per_task()
     solved = int((sols > 0).sum())
     n = len(archive)
-    out: Dict[str, Any] = {
+    out: Metrics = {
         'tasks': n,
         'tasks_solved': solved,
         'tasks_solved_pct': 100.0 * solved / n if n else 0.0,
@@ -29,10 +62,10 @@ def summarize(archive: MultiTaskArchive, tasks: Optional[Sequence[Task]] = None,
         'qd_score': float(sum(a.qd_score() for a in archive.archives)),
     }
     if tasks is not None:
-        per: List[Dict[str, Any]] = []
+        per: List[TaskMetrics] = []
         for t, a in zip(tasks, archive.archives):
-            row = {'task': t.index, 'situation': t.situation, 'hands': t.hands, 'elites': len(a),
-                   'solutions': len(a.solutions()), 'qd_score': a.qd_score()}
+            row: TaskMetrics = {'task': t.index, 'situation': t.situation, 'hands': t.hands, 'elites': len(a),
+                                'solutions': len(a.solutions()), 'qd_score': a.qd_score()}
             if n_cells:
                 row['coverage'] = len(a) / n_cells[t.hands]
             per.append(row)
@@ -40,7 +73,7 @@ def summarize(archive: MultiTaskArchive, tasks: Optional[Sequence[Task]] = None,
     return out
 
 
-def progress_row(archive: MultiTaskArchive, evaluations: int) -> Dict[str, Any]:
+def progress_row(archive: MultiTaskArchive, evaluations: int) -> CurvePoint:
     """Return a point of the progress curve: evaluations, % solved, solutions per solved task."""
     sols = archive.solutions_per_task()
     solved = int((sols > 0).sum())
