@@ -18,6 +18,7 @@ import numpy as np
 from mtmb_ros.robot.model import RIGHT_LEG_JOINTS
 from mtmb_ros.scenario.result import STATUSES
 from . import results as res
+from .log_row import LogRow
 
 if TYPE_CHECKING:
     from mtmb_ros.config import Config
@@ -53,7 +54,7 @@ SCHEMA = {
 
 def export(folders: Sequence[str], path: str, posture: bool = True, config: Optional['Config'] = None) -> int:
     """Write the dataset of the results ``folders`` to ``path`` (.npz) and its schema; return the row count."""
-    rows: List[Tuple[int, Dict[str, Any], bool]] = []
+    rows: List[Tuple[int, LogRow, bool]] = []
     meta_exp: List[Dict[str, Any]] = []
     sits: Dict[Tuple[Any, int], Dict[str, Any]] = {}
     f_max = None
@@ -64,9 +65,9 @@ def export(folders: Sequence[str], path: str, posture: bool = True, config: Opti
         elites = {e['evaluation'] for t in archives for e in t['elites']}
         meta_exp.append({'folder': os.path.abspath(folder), 'algorithm': summary['algorithm'],
                          'seed': summary['seed'], 'situation_seed': summary.get('situation_seed')})
-        for r in res.read_log(os.path.join(folder, res.LOG)):
-            rows.append((k, r, r['n'] in elites))
-            sits.setdefault((summary.get('situation_seed'), r['situation']), situations.get(r['situation'], {}))
+        for r in res.read_rows(os.path.join(folder, res.LOG)):
+            rows.append((k, r, r.n in elites))
+            sits.setdefault((summary.get('situation_seed'), r.situation), situations.get(r.situation, {}))
     n = len(rows)
     from mtmb_ros.config import load_config
     cfg = config or load_config()
@@ -85,27 +86,27 @@ def export(folders: Sequence[str], path: str, posture: bool = True, config: Opti
     }
     for i, (k, r, is_elite) in enumerate(rows):
         seed = meta_exp[k]['situation_seed']
-        s = sits[(seed, r['situation'])]
-        out['experiment'][i], out['evaluation'][i], out['situation'][i] = k, r['n'], r['situation']
-        out['hands'][i] = HANDS[r['hands']]
+        s = sits[(seed, r.situation)]
+        out['experiment'][i], out['evaluation'][i], out['situation'][i] = k, r.n, r.situation
+        out['hands'][i] = HANDS[r.hands]
         if 'wall' in s:       # a Talos situation (the analytic family has none of these features)
             out['right_hand_offset'][i] = s['right_offset']
             out['left_hand_offset'][i] = s['left_offset']
             out['wall'][i] = (s['wall']['distance'], s['wall']['angle'])
         kinds = {j: kind for j, kind in s.get('faults', ())}
         out['fault'][i] = [FAULT_CODES[kinds.get(j)] for j in RIGHT_LEG_JOINTS]
-        if (seed, r['situation']) in postures:
-            out['posture_q'][i], out['posture_base'][i] = postures[(seed, r['situation'])]
-        out['command'][i, :len(r['command'])] = r['command']
+        if (seed, r.situation) in postures:
+            out['posture_q'][i], out['posture_base'][i] = postures[(seed, r.situation)]
+        out['command'][i, :len(r.command)] = r.command
         for h, col in (('right', 0), ('left', 2)):
-            if h in r['reached']:
-                out['reached'][i, col:col + 2] = r['reached'][h]
-        out['fitness'][i] = r['fitness']
-        out['status'][i] = STATUSES.index(r['status'])
-        if r['cells'] is not None:
-            out['cell'][i, :len(r['cells'])] = r['cells']
+            if h in r.reached:
+                out['reached'][i, col:col + 2] = r.reached[h]
+        out['fitness'][i] = r.fitness
+        out['status'][i] = STATUSES.index(r.status)
+        if r.cells is not None:
+            out['cell'][i, :len(r.cells)] = r.cells
         out['elite'][i] = is_elite
-        out['solution'][i] = is_elite and r['fitness'] >= f_max - 1e-9
+        out['solution'][i] = is_elite and r.fitness >= f_max - 1e-9
     meta = {'experiments': meta_exp, 'statuses': list(STATUSES), 'fault_joints': list(RIGHT_LEG_JOINTS),
             'joint_names': jn, 'f_max': f_max, 'posture': bool(posture)}
     # numpy's annotation lets ``**out`` fill its ``allow_pickle`` flag too, which mypy cannot rule out.

@@ -48,9 +48,10 @@ def test_talos_rows_carry_the_situation_and_its_fault_time_posture(tmp_path):
     (folder / 'summary.json').write_text(json.dumps({'algorithm': 'mtmb', 'seed': 1, 'situation_seed': 0}))
     archive = [{'task': 0, 'situation': d['id'], 'hands': 'right', 'elites': [{'evaluation': 1}]}]
     (folder / 'archives.json').write_text(json.dumps(archive))
-    row = {'n': 1, 'ask': 0, 'asked': 1, 'task': 0, 'situation': d['id'], 'hands': 'right',
-           'command': [0.0, 1.0], 'fitness': 10.0, 'status': 'timeout', 'cells': [0, 4],
-           'reached': {'right': [0.04, 0.93]}}
+    row = {'n': 1, 'ask': 0, 'asked': 1, 'task': 0, 'situation': d['id'], 'hands': 'right', 'origin': 'random',
+           'parents': [], 'genome': [0.5, 0.5, 0.5, 0.5], 'command': [0.0, 1.0], 'fitness': 10.0,
+           'status': 'timeout', 'cells': [0, 4], 'reached': {'right': [0.04, 0.93]}, 'events': [], 'worker': 'w',
+           'episode': 1, 'wall_time': 1.0, 'time': 1.7e9, 'insert': 'new'}
     (folder / 'evaluations.jsonl').write_text(json.dumps(row) + '\n')
     path = str(tmp_path / 'talos.npz')
     assert dataset.export([str(folder)], path, posture=True) == 1
