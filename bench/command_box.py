@@ -46,7 +46,8 @@ def _episode(job):
     ev = campaign._evaluator(raw, None)
     s = ev.prepared(situation_from_dict(meta[situation], ev.cfg.scenario))
     r = ev.evaluate(s, hands, command, all_rules=True)
-    out = {rule: {k: r.outcomes[rule][k] for k in ('fitness', 'status', 'reached', 'cells')} for rule in rules}
+    outcomes = r.to_dict()['outcomes']
+    out = {rule: {k: outcomes[rule][k] for k in ('fitness', 'status', 'reached', 'cells')} for rule in rules}
     return {'situation': situation, 'hands': hands, 'command': list(command), 'outcomes': out,
             'wall_time': round(r.wall_time, 3)}
 

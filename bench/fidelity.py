@@ -73,12 +73,12 @@ def _run_situation(job):
         res = ev.evaluate(s, hands, cmd, all_rules=True)
         for rule, o in res.outcomes.items():
             d = per_rule[rule]
-            saved = candidates.saves(o['fitness'], o['cells'], sc.max_time)
+            saved = candidates.saves(o.fitness, o.cells, sc.max_time)
             d[hands][0] += 1
             d[hands][1] += saved
-            d['status'][o['status']] += 1
-            if o['status'] != 'timeout':
-                d['stops'][f"{o['status']}: {_stop_key(o['event'])}"] += 1
+            d['status'][o.status] += 1
+            if o.status != 'timeout':
+                d['stops'][f"{o.status}: {_stop_key(o.event)}"] += 1
     info = {'id': s.id, 'faults': str(s.faults), 'wall': [s.wall.distance, s.wall.angle], 'draws': s.draws,
             'prefault': dict(s.prefault or {})}
     return info, per_rule, t_sample, time.perf_counter() - t1, len(cmds)

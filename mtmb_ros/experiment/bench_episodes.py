@@ -9,9 +9,13 @@ from typing import Any, Dict, List, Sequence
 
 import numpy as np
 
+from mtmb_ros.qd.behavior import BehaviorSpace
 
-def seeded_episodes(n: int, situations: int, seed: int, command_x: Sequence[float] = (-0.75, 0.75),
-                    command_z: Sequence[float] = (0.25, 1.75)) -> List[Dict[str, Any]]:
+BOX = BehaviorSpace()       # the scenario's default command box
+
+
+def seeded_episodes(n: int, situations: int, seed: int, command_x: Sequence[float] = BOX.x_range,
+                    command_z: Sequence[float] = BOX.z_range) -> List[Dict[str, Any]]:
     """Return ``n`` episodes ``{'situation', 'hands', 'command'}`` drawn from ``seed`` (hand sets alternate)."""
     rng = np.random.default_rng(seed)
     lo = np.array([command_x[0], command_z[0]] * 2)

@@ -13,6 +13,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.ticker import NullFormatter  # noqa: E402
 import numpy as np  # noqa: E402
 
+from mtmb_ros.qd.behavior import BehaviorSpace  # noqa: E402
+
 METRICS = (('tasks_solved_pct', '% of tasks solved'), ('solutions_per_solved_task', 'solutions per solved task'))
 
 
@@ -107,7 +109,7 @@ def plot_situation_archive(tasks: Sequence[Mapping[str, Any]], path: str, x_rang
 
 
 def write_experiment_plots(folder: str, summary: Mapping[str, Any], archives: Sequence[Mapping[str, Any]],
-                           space: Any, cell_size: float, f_max: float, max_situations: int = 50) -> str:
+                           behavior: BehaviorSpace, max_situations: int = 50) -> str:
     """progress.png and archive_situation_<i>.png (first ``max_situations`` situations) in folder/plots."""
     out = os.path.join(folder, 'plots')
     os.makedirs(out, exist_ok=True)
@@ -116,11 +118,9 @@ def write_experiment_plots(folder: str, summary: Mapping[str, Any], archives: Se
     by_sit: Dict[int, List[Mapping[str, Any]]] = {}
     for t in archives:
         by_sit.setdefault(t['situation'], []).append(t)
-    x_range = (space.low[0], space.high[0])
-    z_range = (space.low[1], space.high[1])
     for s in sorted(by_sit)[:max_situations]:
-        plot_situation_archive(by_sit[s], os.path.join(out, f'archive_situation_{s}.png'), x_range, z_range,
-                               cell_size, f_max, f'situation {s}')
+        plot_situation_archive(by_sit[s], os.path.join(out, f'archive_situation_{s}.png'), behavior.x_range,
+                               behavior.z_range, behavior.cell_size, behavior.f_max, f'situation {s}')
     return out
 
 

@@ -249,8 +249,7 @@ class Experiment:
             summary = self._final_summary(state)
         if plots:
             from . import plots as pl
-            pl.write_experiment_plots(self.folder, summary, self.archives(), self.space,
-                                      self.cfg.scenario.cell_size, self.f_max)
+            pl.write_experiment_plots(self.folder, summary, self.archives(), self.behavior)
         return summary
 
     def _finished_summary(self) -> Optional[Summary]:

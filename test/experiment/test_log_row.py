@@ -1,5 +1,7 @@
-"""The evaluation log's rows: every published line reads and writes back to the same bytes, and a folder
-logged by the runner of bc902f5 (before the typed rows) resumes exactly."""
+"""The evaluation log's rows: every published line reads and writes back to the same bytes.
+
+A folder logged by the runner of bc902f5 (before the typed rows) resumes exactly.
+"""
 
 import glob
 import gzip
