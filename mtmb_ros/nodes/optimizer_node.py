@@ -135,7 +135,7 @@ class OptimizerNode(Node):
 
     def on_result(self, name: str, msg: EpisodeResult) -> None:
         """Give an EpisodeResult of a worker to the session (recorded if it is the one awaited)."""
-        self.session.result(name, msg.episode, convert.result_dict_from_msg(msg))
+        self.session.result(name, msg.episode, convert.result_from_msg(msg))
 
     def tick(self) -> None:
         """Refresh which workers are usable, then step the session."""
@@ -174,9 +174,10 @@ class OptimizerNode(Node):
         p = s.progress()
         if p is not None and s.exp is not None:
             m.algorithm = s.exp.spec.algorithm
-            for k in ('evaluations', 'budget', 'tasks', 'tasks_solved', 'tasks_solved_pct', 'solutions_per_solved_task',
-                      'evaluations_per_second'):
-                setattr(m, k, p[k])
+            m.evaluations, m.budget = p['evaluations'], p['budget']
+            m.tasks, m.tasks_solved = p['tasks'], p['tasks_solved']
+            m.tasks_solved_pct, m.solutions_per_solved_task = p['tasks_solved_pct'], p['solutions_per_solved_task']
+            m.evaluations_per_second = p['evaluations_per_second']
         return m
 
     def publish_progress(self, force: bool = False) -> None:
