@@ -9,7 +9,7 @@ workers, and the results come back in a seeded random order (workers of varying 
 the next one from the archives as they are then. With 1 it is the paper's sequential loop. Each seed of
 ``--seeds`` runs both; ``--situations`` situations x 125 evaluations a task (MTMB-MAP-Elites' own seed and the
 family's situations fixed per seed). Prints the metrics of both and exact two-sided Mann-Whitney tests
-(``mtmb_ros.experiment.comparison``); ``--publish DIR`` writes DIR/ask_ahead.json.
+(``mtmb_ros.studies.comparison.stats``); ``--publish DIR`` writes DIR/ask_ahead.json.
 """
 
 import argparse
@@ -24,7 +24,8 @@ import time
 import numpy as np
 
 from mtmb_ros.config import config_from_dict, raw_config
-from mtmb_ros.experiment import comparison, runner
+from mtmb_ros.experiment import runner
+from mtmb_ros.studies.comparison import stats as comparison
 
 METRICS = ('tasks_solved_pct', 'solutions_per_solved_task', 'qd_score', 'elites')
 

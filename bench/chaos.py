@@ -28,9 +28,9 @@ import numpy as np
 
 from mtmb_ros import ros_env
 from mtmb_ros.config import load_config
-from mtmb_ros.experiment import comparison
 from mtmb_ros.experiment import results as res
 from mtmb_ros.procs import die_with_parent
+from mtmb_ros.studies.comparison import stats as comparison
 
 TARGETS = ('sim_node', 'wbc_node', 'worker', 'optimizer_node')
 

@@ -26,7 +26,7 @@ import time
 import numpy as np
 
 from mtmb_ros.config import merge, raw_config
-from mtmb_ros.experiment import campaign
+from mtmb_ros.studies.comparison import campaign
 
 HAND_SETS = ('right', 'both')
 

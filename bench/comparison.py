@@ -5,14 +5,14 @@ r"""The paper's comparison in the paper's regime: every algorithm, replication a
     .venv/bin/python bench/comparison.py --out results/comparison --report-only \
         --publish results/published/comparison
 
-The campaign (mtmb_ros/experiment/campaign.py): the situations are drawn once (valid under every rule set of
+The campaign (mtmb_ros/studies/comparison/campaign.py): the situations are drawn once (valid under every rule set of
 ``compare.rule_sets``), then the experiments run in a pool of ``--jobs`` processes, each the paper's sequential
 loop in-process (no ROS: the nodes run the same episodes, bench/ros_overhead.py). Random and grid search
 simulate each episode once for every rule set. Run it again on the same ``--out`` to resume: finished
 experiments are skipped, a stopped one replays its log. ``--hours`` stops taking new experiments after that
 many hours (a running one is stopped at its next episode and resumes next time). Then, or with
 ``--report-only`` (no simulation), the report of what is finished: ``comparison-<rule set>.json`` / ``.md`` /
-``.png`` and the per-task table (mtmb_ros/experiment/campaign_report.py); ``--publish DIR`` copies them with
+``.png`` and the per-task table (mtmb_ros/studies/comparison/campaign_report.py); ``--publish DIR`` copies them with
 each started experiment's summary and gzipped log, and ``--restore DIR`` recreates a campaign from such a
 folder (on a fresh clone: ``--restore results/published/comparison``) before it resumes.
 """
@@ -47,7 +47,7 @@ def _initializer(stop_at):
 
     An orphaned worker would go on appending to an experiment's log while a resumed campaign writes it too.
     """
-    from mtmb_ros.experiment import campaign
+    from mtmb_ros.studies.comparison import campaign
     from mtmb_ros.procs import die_with_parent
     die_with_parent()
     campaign.STOP_AT = stop_at
@@ -55,10 +55,10 @@ def _initializer(stop_at):
 
 def main():
     args = parse()
-    from mtmb_ros.experiment import campaign
+    from mtmb_ros.studies.comparison import campaign
     out = os.path.abspath(args.out)
     if args.restore:
-        from mtmb_ros.experiment import campaign_report
+        from mtmb_ros.studies.comparison import campaign_report
         restored = campaign_report.restore(os.path.abspath(args.restore), out)
         print(f'comparison: {len(restored)} experiment log(s) restored from {args.restore}', flush=True)
     if args.report_only and not os.path.exists(os.path.join(out, campaign.CAMPAIGN)):
@@ -84,13 +84,13 @@ def main():
                 campaign.record_elapsed(out, prov, time.time() - t0)
             finished = all(campaign.is_done(f) for j in campaign.plan(camp['config']) for f in j.folders(out))
             if args.stability or finished:
-                from mtmb_ros.experiment import campaign_report, campaign_stability
+                from mtmb_ros.studies.comparison import campaign_report, campaign_stability
                 done = campaign_report.finished(out, camp)
                 for rule, st in campaign_stability.check(out, camp, done, pool.imap).items():
                     print(f'stability under {rule}: ' + ', '.join(
                         f"{a} {d['fell']}/{d['rerun']} fell" for a, d in st['by_label'].items()), flush=True)
         campaign.record_elapsed(out, prov, time.time() - t0)
-    from mtmb_ros.experiment import campaign_report
+    from mtmb_ros.studies.comparison import campaign_report
     campaign_report.report(out, camp, publish=args.publish)
     return 0
 

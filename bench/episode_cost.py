@@ -19,7 +19,7 @@ import tempfile
 
 import numpy as np
 
-from mtmb_ros.experiment.bench_episodes import seeded_episodes
+from mtmb_ros.studies.speed.episodes import seeded_episodes
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)

@@ -1,6 +1,6 @@
 """Where an episode's time goes: cProfile's top functions over bench/episode_cost.py's episodes, in-process.
 
-Runs the first ``--episodes`` of episode_cost's seeded episodes (``experiment/bench_episodes.py``: the
+Runs the first ``--episodes`` of episode_cost's seeded episodes (``studies/speed/episodes.py``: the
 comparison's situations, right-hand and both-hands commands alternately) once unprofiled, for the split of a
 control step into the controller's parts (Pinocchio, QP build, QP solve: its own timers), the physics and the
 rest of the loop, then once under cProfile, and prints the split and the top functions by their own time
@@ -22,10 +22,10 @@ import numpy as np
 
 from mtmb_ros.config import load_config
 from mtmb_ros.control.qp import OsqpSolver
-from mtmb_ros.experiment.bench_episodes import seeded_episodes
 from mtmb_ros.experiment.situations import sample_situation
 from mtmb_ros.scenario.episode import Evaluator
 from mtmb_ros.sim.simulator import Simulator
+from mtmb_ros.studies.speed.episodes import seeded_episodes
 
 
 def run(ev, sits, todo):

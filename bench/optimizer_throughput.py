@@ -16,7 +16,7 @@ evaluation (/proc: its user + system time over the run), the elites at the end, 
 ``--profile`` runs the optimizer of the largest worker count once more under cProfile and writes the top
 functions (``profile.txt``). ``--seeds`` runs the comparison of 1 worker against the largest count: the same
 experiments (``--compare-situations`` situations x 125 evaluations a task) with each seed, the metrics of
-both, and exact two-sided Mann-Whitney tests (``mtmb_ros.experiment.comparison``). ``--publish DIR`` writes
+both, and exact two-sided Mann-Whitney tests (``mtmb_ros.studies.comparison.stats``). ``--publish DIR`` writes
 ``throughput.json`` (every run), ``comparison.json`` and ``profile.txt`` there.
 """
 
@@ -34,9 +34,9 @@ import time
 
 from mtmb_ros import ros_env
 from mtmb_ros.config import load_config
-from mtmb_ros.experiment import comparison
 from mtmb_ros.experiment import results as res
 from mtmb_ros.procs import die_with_parent
+from mtmb_ros.studies.comparison import stats as comparison
 
 METRICS = ('tasks_solved_pct', 'solutions_per_solved_task', 'qd_score', 'elites')
 HZ = os.sysconf('SC_CLK_TCK')

@@ -31,8 +31,8 @@ import netns_hosts
 
 from mtmb_ros import ros_env
 from mtmb_ros.config import load_config
-from mtmb_ros.experiment import comparison
 from mtmb_ros.experiment import results as res
+from mtmb_ros.studies.comparison import stats as comparison
 
 PORT = 11811
 

@@ -16,7 +16,7 @@
    saving grid contacts, its exact expectation over the grid; for ``best_of``, a hand set at random first).
 3. The model (mtmb_ros/reflex/model.py) is trained on nested subsets of the training situations (``--curve``
    sizes, or the longest within each ``--curve-episodes`` budget of simulated training episodes: the learning
-   curve, mtmb_ros/reflex/curves.py) and on all of them, and picks, per held-out situation, the best right-hand
+   curve, mtmb_ros/studies/reflex/curves.py) and on all of them, and picks, per held-out situation, the best right-hand
    and both-hands contact. Its estimator and view are chosen on ``--validate SEED:N`` situations, simulated on
    the same grids as the held-out ones (mtmb_ros/reflex/grid_validation.py; their episodes count as training
    cost), and it picks among the grids; without ``--validate``, by grouped cross-validation on the training rows,
@@ -44,15 +44,16 @@ import numpy as np
 import yaml
 
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import curves, data, evaluation, model
-from mtmb_ros.reflex.bench_args import parse_policy
-from mtmb_ros.reflex.bench_data import grid_records, training_set, worker_pool
+from mtmb_ros.reflex import data, model
 from mtmb_ros.reflex.grid_validation import GridValidation
-from mtmb_ros.reflex.policy_report import pct, publish, report, seed_spread, uncertainty
+from mtmb_ros.studies.reflex import curves, evaluation
+from mtmb_ros.studies.reflex.bench_args import parse_policy
+from mtmb_ros.studies.reflex.bench_data import grid_records, training_set, worker_pool
+from mtmb_ros.studies.reflex.policy_report import pct, publish, report, seed_spread, uncertainty
 
 
 def parse(argv=None):
-    """Return the checked arguments (mtmb_ros/reflex/bench_args.py)."""
+    """Return the checked arguments (mtmb_ros/studies/reflex/bench_args.py)."""
     return parse_policy(argv, __doc__.split('\n')[0])
 
 

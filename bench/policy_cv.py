@@ -31,10 +31,11 @@ import time
 import numpy as np
 
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import data, evaluation, model
-from mtmb_ros.reflex.bench_args import parse_policy, seed_pairs
-from mtmb_ros.reflex.bench_data import grid_records, training_set, worker_pool
-from mtmb_ros.reflex.policy_report import pct
+from mtmb_ros.reflex import data, model
+from mtmb_ros.studies.reflex import evaluation
+from mtmb_ros.studies.reflex.bench_args import parse_policy, seed_pairs
+from mtmb_ros.studies.reflex.bench_data import grid_records, training_set, worker_pool
+from mtmb_ros.studies.reflex.policy_report import pct
 
 
 def parse(argv=None):

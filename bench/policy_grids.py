@@ -6,9 +6,9 @@
 
 The grids are the costly part of the reflex benchmark (about five core-minutes a Talos situation): the held-out
 and validation situations and the dense training rows all need them. This runs just them, ``--jobs`` at a time,
-exactly as bench/policy.py does (mtmb_ros/reflex/bench_data.py's ``grid_records``: same cache, same store), so
+exactly as bench/policy.py does (mtmb_ros/studies/reflex/bench_data.py's ``grid_records``: same cache, same store), so
 that a later bench/policy.py run finds them. Every situation simulated is added to ``--store`` at once
-(mtmb_ros/reflex/store.py), so a run that is stopped loses at most the situations in flight. It prints a line
+(mtmb_ros/studies/reflex/store.py), so a run that is stopped loses at most the situations in flight. It prints a line
 per situation and one JSON line. ``--both-grid 0`` simulates the right-hand grid alone; ``--grid 21`` is
 D-Reflex's (the held-out grids of bench/reflex_heldout.py and bench/reflex_curves.py).
 """
@@ -19,9 +19,9 @@ import time
 
 import yaml
 
-from mtmb_ros.reflex import evaluation
-from mtmb_ros.reflex.bench_args import seed_pairs
-from mtmb_ros.reflex.bench_data import grid_records, worker_pool
+from mtmb_ros.studies.reflex import evaluation
+from mtmb_ros.studies.reflex.bench_args import seed_pairs
+from mtmb_ros.studies.reflex.bench_data import grid_records, worker_pool
 
 
 def parse(argv=None):

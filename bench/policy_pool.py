@@ -20,9 +20,9 @@ import argparse
 import json
 import os
 
-from mtmb_ros.reflex import curves
-from mtmb_ros.reflex.bench_args import seed_map
-from mtmb_ros.reflex.policy_report import pct, spread, uncertainty
+from mtmb_ros.studies.reflex import curves
+from mtmb_ros.studies.reflex.bench_args import seed_map
+from mtmb_ros.studies.reflex.policy_report import pct, spread, uncertainty
 
 SAME = ('train_situations', 'train_episodes', 'grid', 'both_grid', 'grid_validation')
 GOAL_PCT = 75.0     # D-Reflex's share of the avoidable falls avoided

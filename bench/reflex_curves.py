@@ -12,7 +12,7 @@ task), ``archives`` (the evaluation logs of MTMB-MAP-Elites experiments on
 task: the dataset the paper proposes) and ``both`` (the two, their situations in turns). For each, at each
 ``--budgets`` number of simulated training episodes (the longest prefix of its situations within it), the
 model is trained with ``--seeds`` classifier seeds and measured on the ``--heldout`` situations' 21 x 21 and
-4^4 grids (:mod:`mtmb_ros.reflex.heldout`: D-Reflex's rule, the wider one, both hands). The recipe is fixed
+4^4 grids (:mod:`mtmb_ros.studies.reflex.heldout`: D-Reflex's rule, the wider one, both hands). The recipe is fixed
 (``--estimator``, ``--view``, ``--ensemble``, ``--hand-rule``: the one chosen on training situations by
 bench/policy_cv.py); the held-out grids are read from the store and never used for a choice. What the store
 lacks of the training data is simulated (and added to it); held-out situations it lacks are left out and
@@ -34,11 +34,12 @@ import time
 
 import numpy as np
 
-from mtmb_ros.experiment.reproduction import git_commit
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import curves, data, evaluation, heldout, model, store
-from mtmb_ros.reflex.bench_args import seed_pairs
-from mtmb_ros.reflex.bench_data import grid_records, training_set, worker_pool
+from mtmb_ros.reflex import data, model
+from mtmb_ros.studies.comparison.reproduction import git_commit
+from mtmb_ros.studies.reflex import curves, evaluation, heldout, store
+from mtmb_ros.studies.reflex.bench_args import seed_pairs
+from mtmb_ros.studies.reflex.bench_data import grid_records, training_set, worker_pool
 
 KINDS = ('grids', 'archives', 'both')
 GOAL = 75.0          # % of D-Reflex-avoidable falls avoided, D-Reflex's figure

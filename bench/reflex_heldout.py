@@ -7,7 +7,7 @@
 
 Reads each held-out situation's 21 x 21 right-hand and B^4 both-hands grids from the outcome store (nothing
 is simulated), asks each model for its contacts among them once, and prints per model the three measures of
-:mod:`mtmb_ros.reflex.heldout` (pooled over the seeds and per seed) and one JSON line
+:mod:`mtmb_ros.studies.reflex.heldout` (pooled over the seeds and per seed) and one JSON line
 ``{"bench": "reflex_heldout", ...}`` with every situation's picks, so that the figures recount from the store.
 A situation missing from the store is listed and left out.
 """
@@ -17,8 +17,9 @@ import json
 import os
 
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import evaluation, heldout, model, store
-from mtmb_ros.reflex.bench_args import seed_pairs
+from mtmb_ros.reflex import model
+from mtmb_ros.studies.reflex import evaluation, heldout, store
+from mtmb_ros.studies.reflex.bench_args import seed_pairs
 
 
 def parse(argv=None):

@@ -27,7 +27,8 @@ from mtmb_ros import ros_env
 def small_model(folder):
     """Train and save a model on 3 analytic situations; return its path."""
     from mtmb_ros.experiment import results as res
-    from mtmb_ros.reflex import candidates as cand, data, evaluation, model
+    from mtmb_ros.reflex import candidates as cand, data, model
+    from mtmb_ros.studies.reflex import evaluation
     fam = evaluation.Family('analytic')
     r = evaluation.train_chunk((fam, os.path.join(folder, 'train'), 7, 3, 180, os.path.join(folder, '.sits')))
     seed, names, feats = evaluation.read_features(r['folder'])

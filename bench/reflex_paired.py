@@ -6,7 +6,7 @@
 
 Reads two ``curves-<kind>.json`` of bench/reflex_curves.py (made on the same held-out situations) and the
 held-out grids from the outcome store, and compares, at every budget both curves have, each classifier seed's
-picks of the first curve with the same seed's of the second (:func:`mtmb_ros.reflex.heldout.paired`): per
+picks of the first curve with the same seed's of the second (:func:`mtmb_ros.studies.reflex.heldout.paired`): per
 measure, the avoidable situations only the first saves, only the second, and the exact two-sided p of those
 discordant pairs. Nothing is trained or simulated. Prints a table and one JSON line
 ``{"bench": "reflex_paired", ...}`` (also written to ``--out``).
@@ -15,7 +15,7 @@ discordant pairs. Nothing is trained or simulated. Prints a table and one JSON l
 import argparse
 import json
 
-from mtmb_ros.reflex import evaluation, heldout
+from mtmb_ros.studies.reflex import evaluation, heldout
 
 
 def parse(argv=None):

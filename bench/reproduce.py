@@ -14,7 +14,7 @@ runs every algorithm of ``compare.algorithms`` ``compare.replications`` times (s
   check) and reports the share that fall after 10 s;
 - writes ``comparison.md`` / ``comparison.json`` (per algorithm mean +- std and median [25%, 75%] of % solved
   and of solutions per solved task, two-sided Mann-Whitney U tests of MTMB-MAP-Elites against each baseline,
-  the paper's figures beside them; mtmb_ros/experiment/comparison.py), ``comparison.png`` (Fig. 2: median,
+  the paper's figures beside them; mtmb_ros/studies/comparison/stats.py), ``comparison.png`` (Fig. 2: median,
   25-75% and 5-95% over replications against evaluations), ``provenance.json`` (the commit and wall time of
   every run that worked on the folder),
   ``stability.json``, ``dataset.npz`` + ``dataset.schema.json`` (every evaluation, see
@@ -35,7 +35,8 @@ import sys
 import time
 
 from mtmb_ros import ros_env
-from mtmb_ros.experiment.reproduction import choose_solutions, publish, record_elapsed, record_provenance, report
+from mtmb_ros.studies.comparison.reproduction import (choose_solutions, publish, record_elapsed, record_provenance,
+                                                      report)
 
 ros_env.apply()
 

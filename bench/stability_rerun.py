@@ -27,9 +27,9 @@ import numpy as np
 import yaml
 
 from mtmb_ros.config import config_from_dict, merge
-from mtmb_ros.experiment import campaign
 from mtmb_ros.scenario.episode import Evaluator
 from mtmb_ros.scenario.situation import situation_from_dict
+from mtmb_ros.studies.comparison import campaign
 
 STRATA = ('unstable', 'stable')
 

@@ -140,7 +140,7 @@ def test_a_setting_added_at_its_neutral_value_keeps_the_cache_keys():
     # value that gives the behaviour from before them; any other value makes another key.
     from mtmb_ros import config as c
     from mtmb_ros.experiment.situations import cache_key
-    from mtmb_ros.reflex.evaluation import Family
+    from mtmb_ros.studies.reflex.evaluation import Family
     # Another value of each, with the settings it needs (compared with those settings alone).
     rigid_reflex = {'hand_contact': 'reflex', 'hand_contact_type': 'rigid'}
     others = {('controller', 'hand_orientation_weight'): ({}, 1000.0),

@@ -1,4 +1,4 @@
-"""The import graph of ``mtmb_ros``: no cycle, no upward import, no ROS in the core (and no test importing a conftest).
+"""The import graph of ``mtmb_ros``: no cycle, no upward import, no ROS in the core, no runtime import of the studies.
 
 Every import statement counts, wherever it is (module level, inside a function, under ``TYPE_CHECKING``): a
 deferred import hides a cycle from Python, not from the reader. The graph is read from the source with
@@ -13,7 +13,7 @@ PACKAGE = os.path.join(ROOT, 'mtmb_ros')
 #: Packages and modules that must work without ROS (the functional core; the nodes and the CLI are the shell).
 CORE = ('mtmb_ros.robot', 'mtmb_ros.sim', 'mtmb_ros.control', 'mtmb_ros.scenario', 'mtmb_ros.qd',
         'mtmb_ros.experiment', 'mtmb_ros.viz', 'mtmb_ros.reflex', 'mtmb_ros.config', 'mtmb_ros.params',
-        'mtmb_ros.ros_env')
+        'mtmb_ros.ros_env', 'mtmb_ros.studies.comparison', 'mtmb_ros.studies.reflex')
 #: The layers of the package, from the bottom up: a module imports from its own layer or the ones below, never
 #: from a layer above (a package stands for all its modules). Every module of the package is in one of them.
 LAYERS = (
@@ -27,7 +27,10 @@ LAYERS = (
     ('mtmb_ros.reflex', 'mtmb_ros.viz'),
     ('mtmb_ros.bag', 'mtmb_ros.nodes'),
     ('mtmb_ros.cli',),
+    ('mtmb_ros.studies',),
 )
+#: The study code of the benches (the top layer): no module outside it imports it.
+STUDIES = 'mtmb_ros.studies'
 ROS = ('rclpy', 'rcl_interfaces', 'mtmb_interfaces', 'rosgraph_msgs', 'sensor_msgs', 'std_msgs', 'geometry_msgs',
        'visualization_msgs')
 
@@ -166,6 +169,25 @@ def test_no_upward_import_between_layers():
     up = upward_imports(graph())
     assert not up, 'imports of a higher layer:\n' + '\n'.join(
         f'{m} (layer {layer_of(m)}) -> {t} (layer {layer_of(t)})' for m, t in up)
+
+
+def study_imports(edges, studies=STUDIES):
+    """Return the sorted (importer, imported) pairs where a module outside ``studies`` imports one inside."""
+    def inside(m):
+        return m == studies or m.startswith(studies + '.')
+    return sorted((m, t) for m, targets in edges.items() for t in targets if inside(t) and not inside(m))
+
+
+def test_the_studies_check_finds_a_runtime_import_of_a_study():
+    edges = {'p.studies.a': {'p.studies.b', 'p.core'}, 'p.studies.b': {'p.core'}, 'p.core': set(),
+             'p.node': {'p.studies'}, 'p.cli': {'p.studies.a'}, 'p.studiesx': {'p.core'}}
+    assert study_imports(edges, 'p.studies') == [('p.cli', 'p.studies.a'), ('p.node', 'p.studies')]
+
+
+def test_no_module_outside_the_studies_imports_them():
+    """The runtime (the CLI, the nodes, the experiment loop, ...) runs without the benches' study code."""
+    bad = study_imports(graph())
+    assert not bad, 'modules outside mtmb_ros.studies that import it:\n' + '\n'.join(f'{m} -> {t}' for m, t in bad)
 
 
 def test_the_core_imports_no_ros():

@@ -9,7 +9,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 #: The packages and modules whose public API is typed and checked.
 PACKAGES = ('mtmb_ros.qd', 'mtmb_ros.robot', 'mtmb_ros.reflex', 'mtmb_ros.control', 'mtmb_ros.sim', 'mtmb_ros.viz',
-            'mtmb_ros.nodes', 'mtmb_ros.experiment', 'mtmb_ros.scenario', 'mtmb_ros.bag', 'mtmb_ros.cli')
+            'mtmb_ros.nodes', 'mtmb_ros.experiment', 'mtmb_ros.scenario', 'mtmb_ros.bag', 'mtmb_ros.cli',
+            'mtmb_ros.studies')
 MODULES = ('mtmb_ros.config', 'mtmb_ros.experiment_config', 'mtmb_ros.statuses', 'mtmb_ros.msg_yaml',
            'mtmb_ros.params', 'mtmb_ros.ros_env', 'mtmb_ros.procs')
 

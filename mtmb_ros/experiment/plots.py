@@ -124,7 +124,7 @@ def write_experiment_plots(folder: str, summary: Mapping[str, Any], archives: Se
     return out
 
 
-#: The reflex's held-out measures (mtmb_ros.reflex.heldout.MEASURES) and their panel titles.
+#: The reflex's held-out measures (mtmb_ros.studies.reflex.heldout.MEASURES) and their panel titles.
 REFLEX_MEASURES = (('dreflex', "D-Reflex's rule (right hand)"), ('wider', 'any contact (hand rule)'),
                    ('both', 'both hands'))
 

@@ -10,9 +10,10 @@ The learned reflex's core (no ``rclpy`` here; the ROS node is :mod:`mtmb_ros.nod
 - :mod:`~mtmb_ros.reflex.model`: the classifier (chosen by validation on held-out situations), the policy that
   scores candidates and returns the best right-hand and both-hands contact, and its model file;
 - :mod:`~mtmb_ros.reflex.grid_validation`: validation situations simulated on the dense grids, and the score
-  of a policy on them (what the model is chosen by when the bench has them);
-- :mod:`~mtmb_ros.reflex.curves`: the learning curve's nested training subsets, by share of the situations or
-  by budget of simulated training episodes.
+  of a policy on them (what the model is chosen by when the bench has them).
+
+What the reflex's benches measure with it (held-out measures, learning curves, the outcome store) is in
+:mod:`mtmb_ros.studies.reflex`.
 """
 
 from .model import Choice, load_model, ModelFileError, ReflexModel, Selection, train

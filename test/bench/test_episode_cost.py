@@ -10,7 +10,7 @@ def _bench():
 
 
 def test_episodes_are_seeded_and_alternate_hand_sets():
-    from mtmb_ros.experiment.bench_episodes import seeded_episodes
+    from mtmb_ros.studies.speed.episodes import seeded_episodes
     a, c = seeded_episodes(6, 3, 0), seeded_episodes(6, 3, 0)
     assert a == c and [j['hands'] for j in a] == ['right', 'both'] * 3
     assert all(len(j['command']) == (2 if j['hands'] == 'right' else 4) for j in a)

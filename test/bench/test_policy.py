@@ -11,8 +11,8 @@ import pytest
 from ros_session import test_env as ros_test_env
 
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import policy_report
-from mtmb_ros.reflex.bench_args import parse_policy
+from mtmb_ros.studies.reflex import policy_report
+from mtmb_ros.studies.reflex.bench_args import parse_policy
 
 SCRIPT = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), 'bench',
                       'policy.py')

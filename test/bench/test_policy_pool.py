@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from mtmb_ros.reflex.policy_report import pct, uncertainty
+from mtmb_ros.studies.reflex.policy_report import pct, uncertainty
 
 BENCH = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), 'bench')
 sys.path.insert(0, BENCH)

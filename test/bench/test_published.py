@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from mtmb_ros.experiment import comparison
+from mtmb_ros.studies.comparison import stats as comparison
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PUBLISHED = os.path.join(ROOT, 'results', 'published', 'reproduce125')

@@ -14,7 +14,8 @@ import os
 from bench_scripts import load
 import pytest
 
-from mtmb_ros.reflex import candidates as cand, evaluation, heldout, published, store
+from mtmb_ros.reflex import candidates as cand, published
+from mtmb_ros.studies.reflex import evaluation, heldout, store
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PUBLISHED = os.path.join(ROOT, 'results', 'published', 'reflex')

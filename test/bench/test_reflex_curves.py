@@ -45,7 +45,8 @@ def test_curves_of_grids_archives_and_both_at_equal_budgets_on_stored_held_out_g
                 d = s['measures']['dreflex']
                 assert 0 <= d['hits'] <= d['avoidable'] <= 3
     # Every seed's picks are kept: they recount its measures from the store.
-    from mtmb_ros.reflex import candidates as cand, evaluation, heldout, store as st
+    from mtmb_ros.reflex import candidates as cand
+    from mtmb_ros.studies.reflex import evaluation, heldout, store as st
     from mtmb_ros.reflex.model import load_model
     fam = evaluation.Family('analytic', REFLEX)
     recs = st.read(store, fam.key(), 50, 9, 3)
@@ -83,7 +84,7 @@ def test_simulate_only_fills_the_store_with_the_training_data_and_reads_no_held_
             '--chunk', '2', '--evals-per-task', '10', '--store', store, '--jobs', '1']
     stdout = _run('reflex_curves.py', *args, '--simulate-only')
     assert 'grids: 2 situations, 212 episodes' in stdout and 'archives: 2 situations, 40 episodes' in stdout
-    from mtmb_ros.reflex import evaluation, store as st
+    from mtmb_ros.studies.reflex import evaluation, store as st
     assert sorted(st.read(store, evaluation.Family('analytic', REFLEX).key(), 40, 5, 3)) == [0, 1]
     assert not os.path.exists(os.path.join(out, 'curves-grids.json'))
     # The curves run after it simulates nothing: the archives come back from the store.
@@ -114,7 +115,7 @@ def test_training_grids_of_another_configuration_of_the_same_task_are_read_under
     stdout = _run('reflex_curves.py', '--out', out, '--grid-sets', '40:2', '--grid', '5', '--both-grid', '3',
                   '--grid-config', str(other), '--heldout-grid', '9', '--heldout', '50:2', '--budgets', '500',
                   '--seeds', '1', '--ensemble', '1', '--view', 'situation', '--store', store, '--jobs', '1')
-    from mtmb_ros.reflex import evaluation, store as st
+    from mtmb_ros.studies.reflex import evaluation, store as st
     key, grid_key = evaluation.Family('analytic', REFLEX).key(), evaluation.Family('analytic', str(other)).key()
     assert key != grid_key and sorted(st.read(store, grid_key, 40, 5, 3)) == [0, 1]
     assert not st.read(store, key, 40, 5, 3)

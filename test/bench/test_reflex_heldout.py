@@ -6,8 +6,8 @@ from bench_scripts import load
 import numpy as np
 
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import evaluation, store
 from mtmb_ros.reflex.model import Choice, Selection
+from mtmb_ros.studies.reflex import evaluation, store
 
 reflex_heldout = load('reflex_heldout')
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import evaluation, heldout
+from mtmb_ros.studies.reflex import evaluation, heldout
 
 reflex_paired = load('reflex_paired')
 

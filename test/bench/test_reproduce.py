@@ -54,7 +54,7 @@ def test_reproduce_pipeline_on_the_analytic_family(tmp_path):
 
 
 def test_the_stability_check_reruns_all_solutions_or_a_seeded_sample():
-    from mtmb_ros.experiment import reproduction as mod
+    from mtmb_ros.studies.comparison import reproduction as mod
     keys = {(s, 'right', (0.1 * k, 1.0)) for s in range(4) for k in range(25)}
     assert mod.choose_solutions(keys, 0) == sorted(keys) == mod.choose_solutions(keys, 500)
     sample = mod.choose_solutions(keys, 30)

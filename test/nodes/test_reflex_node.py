@@ -12,7 +12,8 @@ from mtmb_interfaces.msg import ContactTargets
 from mtmb_interfaces.srv import SelectContact
 
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import data, evaluation, features as feat, model, published
+from mtmb_ros.reflex import data, features as feat, model, published
+from mtmb_ros.studies.reflex import evaluation
 
 pytestmark = pytest.mark.ros
 NS = '/reflex'
@@ -143,7 +144,7 @@ def test_a_node_without_a_usable_model_answers_why(model_file, ros_client):
 
 @pytest.mark.skipif(not published.model_path(), reason='no published reflex model in this tree yet')
 def test_a_node_given_no_model_serves_the_published_one_on_a_held_out_situation(ros_client):
-    from mtmb_ros.reflex import store
+    from mtmb_ros.studies.reflex import store
     path = published.model_path()
     m = model.load_model(path)
     key = evaluation.Family('talos', os.path.join(published.FOLDER, '..', '..', '..', 'config', 'reflex.yaml')).key()

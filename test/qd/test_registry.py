@@ -8,11 +8,11 @@ from typing import Optional
 import pytest
 
 from mtmb_ros import config as c
-from mtmb_ros.experiment import comparison
 from mtmb_ros.experiment.runner import analytic_evaluator, analytic_family, Experiment, run_serial
 from mtmb_ros.qd import ALGORITHMS, make_algorithm, registry
 from mtmb_ros.qd.base import Algorithm, Proposal
 from mtmb_ros.qd.space import make_tasks
+from mtmb_ros.studies.comparison import stats as comparison
 
 
 class RoundRobinSearch(Algorithm):

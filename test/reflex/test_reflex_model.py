@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import data, evaluation, features as feat, model
+from mtmb_ros.reflex import data, features as feat, model
 from mtmb_ros.reflex.grid_validation import best as grid_best, best_rule, GridValidation, hand_rule_scores
 from mtmb_ros.reflex.grid_validation import policy_score
 from mtmb_ros.reflex.model import load_model, ModelFileError
+from mtmb_ros.studies.reflex import evaluation
 
 
 @pytest.fixture(scope='module')

@@ -13,7 +13,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .data import TrainingSet
+from mtmb_ros.reflex.data import TrainingSet
 
 #: What a point's ``train_episodes`` counts (written beside the learning curve in policy.json).
 COUNTS = ("train_episodes of a point: the simulated episodes behind its training rows (an MTMB-MAP-Elites "

@@ -1,11 +1,11 @@
-"""The comparison's statistics and tests (mtmb_ros/experiment/comparison.py), on hand-made summaries."""
+"""The comparison's statistics and tests (mtmb_ros/studies/comparison/stats.py), on hand-made summaries."""
 
 import json
 import math
 
 import pytest
 
-from mtmb_ros.experiment import comparison as cmp
+from mtmb_ros.studies.comparison import stats as cmp
 
 
 def test_describe_gives_mean_std_median_and_quartiles():

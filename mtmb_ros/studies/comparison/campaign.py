@@ -27,7 +27,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from mtmb_ros.config import COMPARE_VARIANTS as VARIANTS, config_from_dict, merge, NEUTRAL, raw_config, read_mapping
-from . import results as res
+from mtmb_ros.experiment import results as res
 
 #: Algorithms whose commands do not depend on the results: one simulation serves every rule set.
 SHARED = ('random', 'grid')
@@ -300,7 +300,7 @@ def _run(exps: Dict[str, Any], rules: Sequence[str], evaluate: Any) -> int:
     each other by one ask at most (after a resume too), so the latest episode serves each of them; its first
     use is the simulated row, the others are ``reused`` (wall time 0).
     """
-    from .runner import REUSED
+    from mtmb_ros.experiment.runner import REUSED
     last: Dict[str, Any] = {'key': None, 'result': None, 'served': set()}
     simulated = 0
     while True:

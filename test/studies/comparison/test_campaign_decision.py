@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from mtmb_ros.experiment import campaign_decision as cd
+from mtmb_ros.studies.comparison import campaign_decision as cd
 
 
 def _cmp(t_ref, t_base, s_ref, s_base):

@@ -13,7 +13,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
-from .model import ReflexModel
+from mtmb_ros.reflex.model import ReflexModel
 
 
 def pct(a: float, b: float) -> Optional[float]:

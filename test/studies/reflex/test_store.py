@@ -4,7 +4,7 @@ import gzip
 
 import pytest
 
-from mtmb_ros.reflex import store
+from mtmb_ros.studies.reflex import store
 
 
 def _rec(seed, i, right, both, grid=2, both_grid=2):

@@ -15,8 +15,8 @@ from typing import Any, Dict, Iterator, List, Mapping, MutableMapping, Optional,
 
 import numpy as np
 
+from mtmb_ros.experiment import results as res
 from mtmb_ros.qd.registry import titles
-from . import results as res
 
 METRICS = ('tasks_solved_pct', 'solutions_per_solved_task')
 METRIC_NAMES = {'tasks_solved_pct': '% tasks solved', 'solutions_per_solved_task': 'solutions per solved task'}

@@ -12,8 +12,8 @@ body in contact, the height gap, the colliding spheres).
 import os
 from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
+from mtmb_ros.experiment import results as res
 from . import campaign
-from . import results as res
 from .reproduction import choose_solutions
 
 Key = Tuple[int, str, Tuple[float, ...]]

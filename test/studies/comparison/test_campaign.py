@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from mtmb_ros.config import raw_config
-from mtmb_ros.experiment import campaign, campaign_report, comparison
 from mtmb_ros.experiment import results as res
+from mtmb_ros.studies.comparison import campaign, campaign_report, stats as comparison
 
 CONFIG = {'experiment': {'situations': 3, 'budget': 60, 'family': 'analytic', 'checkpoint_every': 10},
           'compare': {'algorithms': ['mtmb', 'random', 'grid', 'grid_paper', 'taskwise'], 'replications': 2,
@@ -171,7 +171,7 @@ def test_a_published_campaign_restores_and_resumes_without_running_anything_agai
 
 
 def test_the_stability_check_samples_reruns_once_and_resumes(ran, tmp_path):
-    from mtmb_ros.experiment import campaign_stability as stab
+    from mtmb_ros.studies.comparison import campaign_stability as stab
     whole, camp, _ = ran
     raw = json.loads(json.dumps(camp['config']))
     raw['compare']['stability_sample'] = 2
@@ -207,7 +207,7 @@ def test_the_stability_check_samples_reruns_once_and_resumes(ran, tmp_path):
 
 
 def test_a_rerun_is_the_episode_with_the_longer_timeout(tmp_path):
-    from mtmb_ros.experiment import campaign_stability as stab
+    from mtmb_ros.studies.comparison import campaign_stability as stab
     raw = raw_config(None, {'experiment': {'situations': 1}})
     camp = campaign.ensure_situations(str(tmp_path), {'config': raw, 'situations': []})
     d = stab.rerun((raw, camp['situations'], 'none', (0, 'right', (0.0, 1.0)), 10.5))

@@ -7,9 +7,9 @@ the same checks of the situation seeds (a grid or validation seed is neither the
 import argparse
 from typing import Dict, List, Optional, Sequence, Tuple
 
-from .grid_validation import HAND_RULES
-from .model import ESTIMATORS
-from .views import VIEWS
+from mtmb_ros.reflex.grid_validation import HAND_RULES
+from mtmb_ros.reflex.model import ESTIMATORS
+from mtmb_ros.reflex.views import VIEWS
 
 #: The first line of bench/policy.py's docstring: its parser's description.
 POLICY_DESCRIPTION = "Learned reflex: how many avoidable falls of unseen situations the policy's contact avoids."
@@ -50,7 +50,8 @@ def policy_parser(description: str = POLICY_DESCRIPTION) -> argparse.ArgumentPar
     p.add_argument('--curve', type=int, default=4, help='learning-curve sizes (nested subsets of the training)')
     p.add_argument('--curve-episodes', type=int, nargs='+', default=None, metavar='B',
                    help='learning-curve points at these budgets of simulated training episodes instead of --curve '
-                        '(the longest nested prefix of the training situations within each; mtmb_ros/reflex/curves.py)')
+                        '(the longest nested prefix of the training situations within each; '
+                        'mtmb_ros/studies/reflex/curves.py)')
     p.add_argument('--estimator', default='auto', choices=('auto',) + ESTIMATORS)
     p.add_argument('--view', default=None, choices=VIEWS, help='force the view (default: chosen)')
     p.add_argument('--ensemble', type=int, default=1, help='average this many classifier seeds per model')
@@ -65,7 +66,7 @@ def policy_parser(description: str = POLICY_DESCRIPTION) -> argparse.ArgumentPar
     p.add_argument('--jobs', type=int, default=2)
     p.add_argument('--store', default=None, metavar='DIR',
                    help='outcome store (grid situations, training folders) read before simulating and added to '
-                        'after (mtmb_ros/reflex/store.py; e.g. results/published/reflex/store)')
+                        'after (mtmb_ros/studies/reflex/store.py; e.g. results/published/reflex/store)')
     p.add_argument('--config', default=None)
     p.add_argument('--set', default=None, help='YAML mapping of config sections overriding the config')
     p.add_argument('--analytic', action='store_true', help='the analytic family (tooling check, not a result)')

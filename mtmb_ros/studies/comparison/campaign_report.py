@@ -16,8 +16,9 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
-from . import campaign, campaign_decision, campaign_stability, comparison
-from . import results as res
+from mtmb_ros.experiment import results as res
+from . import campaign, campaign_decision, campaign_stability
+from . import stats as comparison
 
 comparison.NAMES.setdefault('grid_paper', "Grid search (the paper's grids)")
 

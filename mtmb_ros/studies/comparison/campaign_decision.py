@@ -13,8 +13,8 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
-from . import comparison
-from . import results as res
+from mtmb_ros.experiment import results as res
+from . import stats as comparison
 
 HAND_SETS = 2           # tasks 2s and 2s + 1 are situation s's right-hand and both-hands tasks (make_tasks)
 ALPHA = 0.05

@@ -22,8 +22,8 @@ import numpy as np
 
 from mtmb_ros.config import key_sections
 from mtmb_ros.experiment import results as res
-from . import candidates as cand
-from . import features as feat
+from mtmb_ros.reflex import candidates as cand
+from mtmb_ros.reflex import features as feat
 
 FEATURES_FILE = 'features.json'
 

@@ -4,7 +4,8 @@ import numpy as np
 
 from mtmb_ros.experiment.runner import REUSED
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import curves, data
+from mtmb_ros.reflex import data
+from mtmb_ros.studies.reflex import curves
 
 
 def log_row(situation, worker=0, status='ok', hands='right'):
@@ -77,7 +78,7 @@ def test_a_budget_over_the_data_is_flagged_and_one_under_a_situation_has_no_poin
 
 
 def test_interleave_takes_the_kinds_in_turns_until_each_is_used_up():
-    from mtmb_ros.reflex.curves import interleave
+    from mtmb_ros.studies.reflex.curves import interleave
     assert interleave([[4, 5, 6], [0, 1]]) == [4, 0, 5, 1, 6]
     assert interleave([[], [2, 3]]) == [2, 3] and interleave([]) == []
 

@@ -22,8 +22,9 @@ from typing import Any, Dict, List, Mapping, Sequence, Tuple
 
 import numpy as np
 
-from . import candidates, store
-from .candidates import robustly_avoidable
+from mtmb_ros.reflex import candidates
+from mtmb_ros.reflex.candidates import robustly_avoidable
+from . import store
 
 MEASURES = ('dreflex', 'wider', 'both')
 

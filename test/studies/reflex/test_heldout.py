@@ -1,10 +1,10 @@
-"""The held-out measures (``mtmb_ros.reflex.heldout``): D-Reflex's rule, the wider one and both hands."""
+"""The held-out measures (``mtmb_ros.studies.reflex.heldout``): D-Reflex's rule, the wider one and both hands."""
 
 import numpy as np
 import pytest
 
-from mtmb_ros.reflex.heldout import decode, encode, HeldOut, interval, measure, paired, picks
 from mtmb_ros.reflex.model import Choice, Selection
+from mtmb_ros.studies.reflex.heldout import decode, encode, HeldOut, interval, measure, paired, picks
 
 N = 5                                                     # a 5 x 5 right-hand grid, X-major
 RIGHT = np.array([(x, z) for x in range(N) for z in range(N)], dtype=float)
@@ -100,8 +100,8 @@ def test_paired_counts_the_situations_one_pick_saves_and_the_other_does_not():
 def test_from_store_gives_the_situations_in_the_asked_order_and_names_the_missing(tmp_path):
     from types import SimpleNamespace
 
-    from mtmb_ros.reflex import store
-    from mtmb_ros.reflex.heldout import from_store
+    from mtmb_ros.studies.reflex import store
+    from mtmb_ros.studies.reflex.heldout import from_store
     sc = SimpleNamespace(command_x=(-0.5, 0.5), command_z=(0.5, 1.5))
     recs = [{'seed': s, 'situation': i, 'grid': 3, 'both_grid': 2, 'features': [float(10 * s + i)], 'describe': '',
              'episodes': 25, 'seconds': 1.0, 'right': [i == 0] * 9, 'both': [False] * 16}

@@ -17,8 +17,9 @@ from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from mtmb_ros.config import Config
-from . import comparison, dataset, plots
-from . import results as res
+from mtmb_ros.experiment import dataset, plots
+from mtmb_ros.experiment import results as res
+from . import stats as comparison
 
 #: The paper's protocol, for the extrapolated wall time.
 PAPER_PROTOCOL = {'algorithms': 4, 'replications': 25, 'budget': 25000}

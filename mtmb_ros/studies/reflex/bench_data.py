@@ -3,8 +3,8 @@
 bench/policy.py, bench/policy_cv.py and bench/policy_grids.py read them through these functions, so that they
 share one cache: training experiments under ``<out>/train/`` (resumed from their logs), grid outcomes under
 ``<out>/test/c<key>/`` (one JSON file a situation), both named by a hash of the physics and task configuration;
-and, with a ``--store``, the outcome store (:mod:`mtmb_ros.reflex.store`) read before simulating and added to
-after. ``args`` is bench/policy.py's arguments (:func:`mtmb_ros.reflex.bench_args.parse_policy`); the grids
+and, with a ``--store``, the outcome store (:mod:`mtmb_ros.studies.reflex.store`) read before simulating and added to
+after. ``args`` is bench/policy.py's arguments (:func:`mtmb_ros.studies.reflex.bench_args.parse_policy`); the grids
 need only ``out``, ``grid``, ``both_grid`` and ``store`` of them.
 """
 
@@ -18,8 +18,9 @@ import numpy as np
 
 from mtmb_ros.experiment import results as res
 from mtmb_ros.procs import die_with_parent
-from . import data, evaluation, store
-from .data import TrainingSet
+from mtmb_ros.reflex import data
+from mtmb_ros.reflex.data import TrainingSet
+from . import evaluation, store
 from .evaluation import Family
 
 #: What a training folder resumes from (kept by --store): its evaluation log, situations and features.
