@@ -112,12 +112,8 @@ def alive(pid: int) -> bool:
         return False
 
 
-def main() -> int:
-    args = parse()
-    import domain_coordinator
-    rate = args.expected_rate or (1.5 if args.family == 'talos' else 60.0)
-    tmp = tempfile.mkdtemp(prefix='mtmb-chaos-')
-    folder = os.path.join(tmp, 'results', 'chaos')
+def launch_config(args: argparse.Namespace, tmp: str) -> str:
+    """Write the launch configuration (the optimizer and two workers, restarted when killed); return its path."""
     nodes = [{'executable': 'optimizer_node', 'parameters': {'workers': ['/worker_0', '/worker_1']}}]
     if args.family == 'talos':
         nodes += [{'executable': n, 'per_worker': True} for n in ('sim_node', 'wbc_node')]
@@ -130,6 +126,48 @@ def main() -> int:
     path = os.path.join(tmp, 'chaos.yaml')
     with open(path, 'w') as f:
         json.dump(cfg, f)
+    return path
+
+
+def run_with_kills(args: argparse.Namespace, launch: 'Launch', env: dict, folder: str, plan: list) -> list:
+    """Start the experiment, kill the planned processes at their times, wait for it to finish; return the kills."""
+    mtmb = os.path.join(os.path.dirname(sys.executable), 'mtmb')
+    launch.wait_for(r'all \d+ node\(s\) are up', 180)
+    subprocess.run([mtmb, 'experiment', 'start', '--algorithm', 'mtmb', '--budget', str(args.budget),
+                    '--seed', str(args.seed), '--results-dir', folder], env=env, check=True,
+                   capture_output=True, text=True, timeout=120)
+    start, done_kills = time.time(), []
+    for at, target, worker in plan:
+        time.sleep(max(0.0, start + at - time.time()))
+        done_kills.append({'t': round(time.time() - start, 2), 'target': target, 'worker': worker,
+                           'killed': kill(launch, target, worker, args.family),
+                           'evaluations': len(res.read_log(os.path.join(folder, res.LOG)))})
+    end = time.time() + 30 * 60
+    while not (os.path.exists(os.path.join(folder, 'summary.json'))
+               and res.read_json(os.path.join(folder, 'summary.json')).get('state') == 'done'):
+        if time.time() > end or launch.proc.poll() is not None:
+            raise RuntimeError('the experiment did not finish: ' + '\n'.join(launch.lines[-20:]))
+        time.sleep(0.5)
+    return done_kills
+
+
+def stop_launch(launch: 'Launch') -> None:
+    """Stop ``mtmb up`` (SIGINT, then SIGKILL after 60 s)."""
+    if launch.proc.poll() is None:
+        os.killpg(launch.proc.pid, signal.SIGINT)
+        try:
+            launch.proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(launch.proc.pid, signal.SIGKILL)
+
+
+def main() -> int:
+    args = parse()
+    import domain_coordinator
+    rate = args.expected_rate or (1.5 if args.family == 'talos' else 60.0)
+    tmp = tempfile.mkdtemp(prefix='mtmb-chaos-')
+    folder = os.path.join(tmp, 'results', 'chaos')
+    path = launch_config(args, tmp)
     rng = np.random.default_rng(args.seed)
     plan = schedule(rng, args.kills, 0.8 * args.budget / rate)
     mtmb = os.path.join(os.path.dirname(sys.executable), 'mtmb')
@@ -138,30 +176,10 @@ def main() -> int:
         launch = Launch([mtmb, 'up', '--config', path, '--log-dir', os.path.join(tmp, 'logs')], env)
         t0 = time.time()
         try:
-            launch.wait_for(r'all \d+ node\(s\) are up', 180)
-            subprocess.run([mtmb, 'experiment', 'start', '--algorithm', 'mtmb', '--budget', str(args.budget),
-                            '--seed', str(args.seed), '--results-dir', folder], env=env, check=True,
-                           capture_output=True, text=True, timeout=120)
-            start, done_kills = time.time(), []
-            for at, target, worker in plan:
-                time.sleep(max(0.0, start + at - time.time()))
-                done_kills.append({'t': round(time.time() - start, 2), 'target': target, 'worker': worker,
-                                   'killed': kill(launch, target, worker, args.family),
-                                   'evaluations': len(res.read_log(os.path.join(folder, res.LOG)))})
-            end = time.time() + 30 * 60
-            while not (os.path.exists(os.path.join(folder, 'summary.json'))
-                       and res.read_json(os.path.join(folder, 'summary.json')).get('state') == 'done'):
-                if time.time() > end or launch.proc.poll() is not None:
-                    raise RuntimeError('the experiment did not finish: ' + '\n'.join(launch.lines[-20:]))
-                time.sleep(0.5)
+            done_kills = run_with_kills(args, launch, env, folder, plan)
             wall = time.time() - t0
         finally:
-            if launch.proc.poll() is None:
-                os.killpg(launch.proc.pid, signal.SIGINT)
-                try:
-                    launch.proc.wait(timeout=60)
-                except subprocess.TimeoutExpired:
-                    os.killpg(launch.proc.pid, signal.SIGKILL)
+            stop_launch(launch)
         time.sleep(1.0)
         left = sorted(p for p in launch.all_pids if alive(p))
     rows = res.read_log(os.path.join(folder, res.LOG))

@@ -259,6 +259,75 @@ def top_profile(path: str, lines: int = 40) -> str:
     return buf.getvalue()
 
 
+def throughput_runs(args: argparse.Namespace, bench: 'Bench', counts: list, ref: str) -> list:
+    """Run ``--repeats`` experiments per worker count (alternating with the reference's code); return the runs."""
+    runs = []
+    for n in counts:
+        got = []
+        for k in range(args.repeats):
+            spec = [(k + 1, args.situations, args.budget)]
+            if ref:     # before, then after, in turns: both see the same load
+                runs += [dict(r, code=args.reference) for r in bench.run(n, spec, code=ref)]
+            got += [dict(r, code='this') for r in bench.run(n, spec)]
+        runs += got
+        print(json.dumps({'workers': n, 'median_evaluations_per_second':
+                          median(got, 'evaluations_per_second'),
+                          'median_optimizer_cpu_ms': median(got, 'optimizer_cpu_ms_per_evaluation'),
+                          'runs': got}), flush=True)
+    return runs
+
+
+def medians(out: dict, runs: list, counts: list, reference: str) -> None:
+    """Add the medians per worker count to ``out`` (and the reference's, and this tree's ratios to them)."""
+    keys = ('evaluations_per_second', 'optimizer_cpu_ms_per_evaluation', 'elites')
+    out['medians'] = {str(n): {k: median([r for r in runs if r['workers'] == n and r['code'] == 'this'], k)
+                               for k in keys} for n in counts}
+    if not reference:
+        return
+    out['reference'] = reference
+    out['reference_medians'] = {
+        str(n): {k: median([r for r in runs if r['workers'] == n and r['code'] != 'this'], k)
+                 for k in keys} for n in counts}
+    out['ratios'] = {str(n): {
+        'evaluations_per_second': round(out['medians'][str(n)]['evaluations_per_second']
+                                        / out['reference_medians'][str(n)]['evaluations_per_second'], 3),
+        'optimizer_cpu_ms_per_evaluation': round(
+            out['medians'][str(n)]['optimizer_cpu_ms_per_evaluation']
+            / out['reference_medians'][str(n)]['optimizer_cpu_ms_per_evaluation'], 3)}
+        for n in counts}
+    print(json.dumps({'after_over_before': out['ratios']}), flush=True)
+
+
+def seed_comparison(args: argparse.Namespace, bench: 'Bench', counts: list, seeds: list) -> dict:
+    """Run the seeds with 1 worker and with the most; return their metrics, statistics and Mann-Whitney tests."""
+    cmp = {}
+    for n in (1, max(counts)):
+        got = bench.run(n, [(s, args.compare_situations, 250 * args.compare_situations) for s in seeds])
+        cmp[str(n)] = {m: [r[m] for r in got] for m in METRICS}
+        cmp[str(n)]['evaluations_per_second'] = [r['evaluations_per_second'] for r in got]
+    big = str(max(counts))
+    return {'seeds': seeds, 'situations': args.compare_situations, 'tasks': 2 * args.compare_situations,
+            'budget': 250 * args.compare_situations, 'values': cmp,
+            'statistics': {n: {m: comparison.describe(cmp[n][m]) for m in METRICS} for n in cmp},
+            'tests': {m: comparison.mann_whitney(cmp['1'][m], cmp[big][m]) for m in METRICS}}
+
+
+def write(args: argparse.Namespace, out: dict) -> None:
+    """Print the JSON line (and the profile); with ``--publish``, write them there instead of the profile."""
+    profile = out.pop('profile', None)
+    line = json.dumps(out)
+    print(line, flush=True)
+    if args.publish:
+        os.makedirs(args.publish, exist_ok=True)
+        with open(os.path.join(args.publish, 'throughput.json'), 'w') as f:
+            f.write(line + '\n')
+        if profile:
+            with open(os.path.join(args.publish, 'profile.txt'), 'w') as f:
+                f.write(profile)
+    elif profile:
+        print(profile)
+
+
 def main() -> int:
     args = parse()
     import domain_coordinator
@@ -274,70 +343,20 @@ def main() -> int:
         bench = Bench(args, env, tmp)
         try:
             bench.start_workers(max(counts))
-            runs = []
             ref = reference_tree(args.reference, tmp) if args.reference else ''
-            for n in counts:
-                got = []
-                for k in range(args.repeats):
-                    spec = [(k + 1, args.situations, args.budget)]
-                    if ref:     # before, then after, in turns: both see the same load
-                        runs += [dict(r, code=args.reference) for r in bench.run(n, spec, code=ref)]
-                    got += [dict(r, code='this') for r in bench.run(n, spec)]
-                runs += got
-                print(json.dumps({'workers': n, 'median_evaluations_per_second':
-                                  median(got, 'evaluations_per_second'),
-                                  'median_optimizer_cpu_ms': median(got, 'optimizer_cpu_ms_per_evaluation'),
-                                  'runs': got}), flush=True)
-            out['runs'] = runs
-            keys = ('evaluations_per_second', 'optimizer_cpu_ms_per_evaluation', 'elites')
-            out['medians'] = {str(n): {k: median([r for r in runs if r['workers'] == n and r['code'] == 'this'], k)
-                                       for k in keys} for n in counts}
-            if ref:
-                out['reference'] = args.reference
-                out['reference_medians'] = {
-                    str(n): {k: median([r for r in runs if r['workers'] == n and r['code'] != 'this'], k)
-                             for k in keys} for n in counts}
-                out['ratios'] = {str(n): {
-                    'evaluations_per_second': round(out['medians'][str(n)]['evaluations_per_second']
-                                                    / out['reference_medians'][str(n)]['evaluations_per_second'], 3),
-                    'optimizer_cpu_ms_per_evaluation': round(
-                        out['medians'][str(n)]['optimizer_cpu_ms_per_evaluation']
-                        / out['reference_medians'][str(n)]['optimizer_cpu_ms_per_evaluation'], 3)}
-                    for n in counts}
-                print(json.dumps({'after_over_before': out['ratios']}), flush=True)
+            out['runs'] = runs = throughput_runs(args, bench, counts, ref)
+            medians(out, runs, counts, args.reference if ref else '')
             if args.profile:
                 prof = os.path.join(tmp, 'optimizer.prof')
                 got = bench.run(max(counts), [(1, args.situations, args.budget)], profile=prof)
                 out['profiled_run'] = got[0]
                 out['profile'] = top_profile(prof)
             if seeds:
-                cmp = {}
-                for n in (1, max(counts)):
-                    got = bench.run(n, [(s, args.compare_situations, 250 * args.compare_situations)
-                                        for s in seeds])
-                    cmp[str(n)] = {m: [r[m] for r in got] for m in METRICS}
-                    cmp[str(n)]['evaluations_per_second'] = [r['evaluations_per_second'] for r in got]
-                big = str(max(counts))
-                out['comparison'] = {
-                    'seeds': seeds, 'situations': args.compare_situations, 'tasks': 2 * args.compare_situations,
-                    'budget': 250 * args.compare_situations, 'values': cmp,
-                    'statistics': {n: {m: comparison.describe(cmp[n][m]) for m in METRICS} for n in cmp},
-                    'tests': {m: comparison.mann_whitney(cmp['1'][m], cmp[big][m]) for m in METRICS}}
+                out['comparison'] = seed_comparison(args, bench, counts, seeds)
         finally:
             stop(bench.workers)
     out['load_end'] = os.getloadavg()
-    profile = out.pop('profile', None)
-    line = json.dumps(out)
-    print(line, flush=True)
-    if args.publish:
-        os.makedirs(args.publish, exist_ok=True)
-        with open(os.path.join(args.publish, 'throughput.json'), 'w') as f:
-            f.write(line + '\n')
-        if profile:
-            with open(os.path.join(args.publish, 'profile.txt'), 'w') as f:
-                f.write(profile)
-    elif profile:
-        print(profile)
+    write(args, out)
     shutil.rmtree(tmp, ignore_errors=True)
     return 0
 

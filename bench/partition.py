@@ -91,29 +91,51 @@ def count_rows(path: str) -> int:
         return 0
 
 
-def run(args: argparse.Namespace, tmp: str, env: dict) -> dict:
-    """Run the experiment on the namespaces; return the figures (see the module's docstring)."""
+def start_ups(args: argparse.Namespace, hosts, tmp: str, env: dict, cfg: str, server: str) -> list:
+    """Start ``mtmb up`` on every host (the optimizer and the discovery server on opt, workers on the others)."""
     mtmb = os.path.join(os.path.dirname(sys.executable), 'mtmb')
-    names = ['opt'] + [f'w{k + 1}' for k in range(args.hosts)]
+    ups = [Up(hosts, 'opt', [mtmb, 'up', '--config', cfg, '--workers', '0', '--serve-discovery', server,
+                             '--log-dir', os.path.join(tmp, 'logs-opt')],
+              dict(env, ROS_DISCOVERY_SERVER=server), os.path.join(tmp, 'up-opt.txt'))]
+    for h in hosts.names[1:]:
+        ups.append(Up(hosts, h, [mtmb, 'up', '--config', cfg, '--workers-only', '--workers', str(args.workers),
+                                 '--namespace', f'/{h}', '--discovery-server', server,
+                                 '--log-dir', os.path.join(tmp, f'logs-{h}')],
+                      env, os.path.join(tmp, f'up-{h}.txt')))
+    return ups
+
+
+def cut_links(args: argparse.Namespace, hosts, log: str) -> list:
+    """Take w1's link down ``--partitions`` times, at even shares of the budget, each for its ``--down`` time."""
+    downs = [float(x) for x in str(args.down).split(',')]
+    partitions = []
+    for k in range(args.partitions):
+        target = args.budget * (k + 1) // (args.partitions + 2)
+        while count_rows(log) < target:
+            time.sleep(0.05)
+        hosts.link('w1', up=False)
+        down_at, n_down = time.time(), count_rows(log)
+        time.sleep(downs[min(k, len(downs) - 1)])
+        hosts.link('w1', up=True)
+        partitions.append({'host': 'w1', 'down_s': downs[min(k, len(downs) - 1)], 'down_at': down_at,
+                           'up_at': time.time(), 'evaluations_at_down': n_down,
+                           'evaluations_at_up': count_rows(log)})
+    return partitions
+
+
+def run_partitioned(args: argparse.Namespace, tmp: str, env: dict, names: list, out: dict, capture: bool) -> tuple:
+    """Run the experiment on the hosts, cutting w1's link; return (folder, partitions, its start time).
+
+    Adds the start-up and run times to ``out``; with ``capture``, records the links' packets.
+    """
+    mtmb = os.path.join(os.path.dirname(sys.executable), 'mtmb')
     cfg = config_file(tmp, args.delay)
     folder = os.path.join(tmp, 'results', 'partition')
     pcap = os.path.join(tmp, 'links.pcap')
-    capture = netns_hosts.tcpdump_missing() is None
-    out: dict = {'bench': 'partition', 'hosts': len(names), 'worker_hosts': args.hosts,
-                 'workers': args.hosts * args.workers, 'budget': args.budget, 'situations': args.situations,
-                 'episode_timeout': args.episode_timeout, 'delay': args.delay}
-    downs = [float(x) for x in str(args.down).split(',')]
     with netns_hosts.Hosts(names) as hosts:
         server = f"{hosts.addr['opt']}:{PORT}"
         cap = hosts.capture(pcap) if capture else None
-        ups = [Up(hosts, 'opt', [mtmb, 'up', '--config', cfg, '--workers', '0', '--serve-discovery', server,
-                                 '--log-dir', os.path.join(tmp, 'logs-opt')],
-                  dict(env, ROS_DISCOVERY_SERVER=server), os.path.join(tmp, 'up-opt.txt'))]
-        for h in names[1:]:
-            ups.append(Up(hosts, h, [mtmb, 'up', '--config', cfg, '--workers-only', '--workers', str(args.workers),
-                                     '--namespace', f'/{h}', '--discovery-server', server,
-                                     '--log-dir', os.path.join(tmp, f'logs-{h}')],
-                          env, os.path.join(tmp, f'up-{h}.txt')))
+        ups = start_ups(args, hosts, tmp, env, cfg, server)
         t0 = time.time()
         for u in ups:
             u.wait_up(300)
@@ -129,19 +151,7 @@ def run(args: argparse.Namespace, tmp: str, env: dict) -> dict:
         if start.returncode:
             raise RuntimeError(f'start failed: {start.stdout} {start.stderr}')
         t_run = time.time()
-        log = os.path.join(folder, res.LOG)
-        partitions = []
-        for k in range(args.partitions):
-            target = args.budget * (k + 1) // (args.partitions + 2)
-            while count_rows(log) < target:
-                time.sleep(0.05)
-            hosts.link('w1', up=False)
-            down_at, n_down = time.time(), count_rows(log)
-            time.sleep(downs[min(k, len(downs) - 1)])
-            hosts.link('w1', up=True)
-            partitions.append({'host': 'w1', 'down_s': downs[min(k, len(downs) - 1)], 'down_at': down_at,
-                               'up_at': time.time(), 'evaluations_at_down': n_down,
-                               'evaluations_at_up': count_rows(log)})
+        partitions = cut_links(args, hosts, os.path.join(folder, res.LOG))
         deadline = time.time() + 900
         while not done(folder):
             if time.time() > deadline or any(u.proc.poll() is not None for u in ups):
@@ -150,7 +160,19 @@ def run(args: argparse.Namespace, tmp: str, env: dict) -> dict:
         out['wall_s'] = round(time.time() - t_run, 1)
         if cap is not None:
             netns_hosts.stop_capture(cap)
-    rows = res.read_log(log)
+    return folder, partitions, t_run
+
+
+def run(args: argparse.Namespace, tmp: str, env: dict) -> dict:
+    """Run the experiment on the namespaces; return the figures (see the module's docstring)."""
+    names = ['opt'] + [f'w{k + 1}' for k in range(args.hosts)]
+    pcap = os.path.join(tmp, 'links.pcap')
+    capture = netns_hosts.tcpdump_missing() is None
+    out: dict = {'bench': 'partition', 'hosts': len(names), 'worker_hosts': args.hosts,
+                 'workers': args.hosts * args.workers, 'budget': args.budget, 'situations': args.situations,
+                 'episode_timeout': args.episode_timeout, 'delay': args.delay}
+    folder, partitions, t_run = run_partitioned(args, tmp, env, names, out, capture)
+    rows = res.read_log(os.path.join(folder, res.LOG))
     summary = res.read_json(os.path.join(folder, 'summary.json'))
     again = comparison.recount(rows, int(summary['tasks']), load_config().scenario.max_time)
     asks = [r['ask'] for r in rows]

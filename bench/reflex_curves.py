@@ -35,7 +35,7 @@ import time
 import numpy as np
 
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import data, model
+from mtmb_ros.reflex import data, model, training
 from mtmb_ros.studies.comparison.reproduction import git_commit
 from mtmb_ros.studies.reflex import curves, evaluation, heldout, store
 from mtmb_ros.studies.reflex.bench_args import seed_pairs
@@ -149,8 +149,8 @@ def curve(args, ts, order, grids, held):
             continue
         runs = []
         for s in range(args.seeds):
-            m = model.train(ts.subset(order[:p['train_situations']]), grids, seed=s,
-                            extra_meta={'train_situations': p['train_situations']}, **how)
+            m = training.train(ts.subset(order[:p['train_situations']]), grids, seed=s,
+                               extra_meta={'train_situations': p['train_situations']}, **how)
             chosen = heldout.picks(m, held)
             runs.append({'seed': s, 'measures': heldout.measure(held, chosen), 'picks': heldout.encode(chosen)})
             last = m if s == 0 else last

@@ -27,7 +27,7 @@ from mtmb_ros import ros_env
 def small_model(folder):
     """Train and save a model on 3 analytic situations; return its path."""
     from mtmb_ros.experiment import results as res
-    from mtmb_ros.reflex import candidates as cand, data, model
+    from mtmb_ros.reflex import candidates as cand, data, training
     from mtmb_ros.studies.reflex import evaluation
     fam = evaluation.Family('analytic')
     r = evaluation.train_chunk((fam, os.path.join(folder, 'train'), 7, 3, 180, os.path.join(folder, '.sits')))
@@ -35,7 +35,7 @@ def small_model(folder):
     ts = data.from_log_rows(res.read_log(os.path.join(r['folder'], res.LOG)), lambda k: feats.get(k[1]), seed,
                             names, fam.f_max, 'analytic')
     sc = fam.cfg.scenario
-    m = model.train(ts, {'right': cand.grid('right', sc, 11), 'both': cand.grid('both', sc, 4)}, estimator='hgb')
+    m = training.train(ts, {'right': cand.grid('right', sc, 11), 'both': cand.grid('both', sc, 4)}, estimator='hgb')
     path = os.path.join(folder, 'reflex.joblib')
     m.save(path)
     return path

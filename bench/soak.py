@@ -77,81 +77,76 @@ def fds_threads(pid):
     return fds, threads
 
 
-def main():
-    args = parse()
-    from mtmb_ros import ros_env
-    # A domain of its own (never the user's 42), localhost discovery, before rclpy is imported.
-    ros_env.apply(domain_id=ros_env.test_domain_id(), force_domain=True)
+def soak_launcher(args, out):
+    """Return the launcher of the optimizer and ``--workers`` workers, the optimizer's results under ``out``."""
     from mtmb_ros.cli.launch_plan import pin_optimizer_to_plan, plan_nodes
-    from mtmb_ros.cli.ros_tools import call_service, Session
     from mtmb_ros.cli.supervisor import Launcher
-    from mtmb_interfaces.srv import GetStatus, StartExperiment
-
-    warmup = args.warmup if args.warmup is not None else max(1, args.episodes // 10)
-    out = os.path.abspath(args.keep) if args.keep else tempfile.mkdtemp(prefix='mtmb-soak-')
-    os.makedirs(out, exist_ok=True)
     specs, _ = plan_nodes({}, args.workers, separate=args.separate)
     pin_optimizer_to_plan(specs)
     for s in specs:
         if s.executable == 'optimizer_node':
             s.parameters = dict(s.parameters, results_root=out)
-    launcher = Launcher(specs, log_dir=os.path.join(out, 'logs'), timeout=120)
+    return Launcher(specs, log_dir=os.path.join(out, 'logs'), timeout=120)
+
+
+def run_sampled(args, out, launcher):
+    """Run the experiment of ``--episodes`` random evaluations; sample every process once a second meanwhile.
+
+    Returns the samples (evaluations, running, {label: rss kB}, {label: (fds, threads)}).
+    """
+    from mtmb_ros.cli.ros_tools import call_service, Session
+    from mtmb_interfaces.srv import GetStatus, StartExperiment
+    samples = []
+
+    def sample(evaluations, running):
+        samples.append((evaluations, running, {c.spec.label: rss_kb(c.proc.pid) for c in launcher.children},
+                        {c.spec.label: fds_threads(c.proc.pid) for c in launcher.children}))
+    req = StartExperiment.Request(algorithm='random', budget=args.episodes, situations=args.situations, seed=1,
+                                  config_yaml=json.dumps({'experiment': {'results_root': out,
+                                                                         'checkpoint_every': 100}}),
+                                  results_dir=os.path.join(out, 'soak'))
+    with Session() as s:
+        r = call_service(s, '/start_experiment', StartExperiment, req, 60.0)
+        if not r.success:
+            raise RuntimeError(r.message)
+        last_print = 0.0
+        while True:
+            s.spin_for(1.0)
+            st = call_service(s, '/get_status', GetStatus, GetStatus.Request(), 60.0).status
+            # The final write (summary, archives, plots: matplotlib is imported then, tens of MB) is not the
+            # run's growth: only samples taken while evaluating count.
+            sample(st.progress.evaluations, st.state == 'running' and 'situation' not in st.message)
+            if time.time() - last_print > 30:
+                last_print = time.time()
+                print(f'soak: {st.progress.evaluations}/{args.episodes} ({st.message})', flush=True)
+            if st.state in ('done', 'failed', 'idle') and 'writing' not in st.message:
+                break
+    if st.state != 'done':
+        raise RuntimeError(f'the experiment ended {st.state}: {st.message}')
+    return samples
+
+
+def main():
+    args = parse()
+    from mtmb_ros import ros_env
+    # A domain of its own (never the user's 42), localhost discovery, before rclpy is imported.
+    ros_env.apply(domain_id=ros_env.test_domain_id(), force_domain=True)
+    from mtmb_ros.studies.speed.soak import summarize, table
+
+    warmup = args.warmup if args.warmup is not None else max(1, args.episodes // 10)
+    out = os.path.abspath(args.keep) if args.keep else tempfile.mkdtemp(prefix='mtmb-soak-')
+    os.makedirs(out, exist_ok=True)
+    launcher = soak_launcher(args, out)
     state = {'code': 0}
-
-    def body(_launcher):
-        samples = []            # (evaluations, running, {label: rss kB}, {label: (fds, threads)})
-
-        def sample(evaluations, running):
-            samples.append((evaluations, running, {c.spec.label: rss_kb(c.proc.pid) for c in launcher.children},
-                            {c.spec.label: fds_threads(c.proc.pid) for c in launcher.children}))
-        req = StartExperiment.Request(algorithm='random', budget=args.episodes, situations=args.situations, seed=1,
-                                      config_yaml=json.dumps({'experiment': {'results_root': out,
-                                                                             'checkpoint_every': 100}}),
-                                      results_dir=os.path.join(out, 'soak'))
-        t0 = time.time()
-        with Session() as s:
-            r = call_service(s, '/start_experiment', StartExperiment, req, 60.0)
-            if not r.success:
-                raise RuntimeError(r.message)
-            last_print = 0.0
-            while True:
-                s.spin_for(1.0)
-                st = call_service(s, '/get_status', GetStatus, GetStatus.Request(), 60.0).status
-                # The final write (summary, archives, plots: matplotlib is imported then, tens of MB) is not the
-                # run's growth: only samples taken while evaluating count.
-                sample(st.progress.evaluations, st.state == 'running' and 'situation' not in st.message)
-                if time.time() - last_print > 30:
-                    last_print = time.time()
-                    print(f'soak: {st.progress.evaluations}/{args.episodes} ({st.message})', flush=True)
-                if st.state in ('done', 'failed', 'idle') and 'writing' not in st.message:
-                    break
-        if st.state != 'done':
-            raise RuntimeError(f'the experiment ended {st.state}: {st.message}')
-        running = [(n, m, h) for n, ok, m, h in samples if ok]
-        n_start, start, handles_start = next((n, m, h) for n, m, h in running if n >= warmup)
-        n_end, end, handles_end = running[-1]
-        # File descriptors and threads: their range over the samples after the warm-up (flat: one value each).
-        after = [h for n, _m, h in running if n >= n_start]
-        handles = {k: {'fds': sorted({h[k][0] for h in after if k in h}),
-                       'threads': sorted({h[k][1] for h in after if k in h})} for k in handles_start}
-        growth = {k: round(100.0 * (end[k] - start[k]) / start[k], 2) for k in start if start[k] and end.get(k)}
-        print(f'{"process":<24} {"RSS at " + str(n_start):>14} {"RSS at " + str(n_end):>12} {"growth":>8}')
-        for k in start:
-            print(f'{k:<24} {start[k] / 1024:>11.1f} MB {end[k] / 1024:>9.1f} MB {growth.get(k, 0.0):>7.2f}%')
-        print(json.dumps({'bench': 'soak', 'episodes': args.episodes, 'warmup': warmup,
-                          'sampled_from_to': [n_start, n_end],
-                          'rss_growth_pct': growth,
-                          'rss_mb': {k: [round(start[k] / 1024, 1), round(end[k] / 1024, 1)] for k in start},
-                          'fds': {k: [handles_start[k][0], handles_end[k][0], min(v['fds']), max(v['fds'])]
-                                  for k, v in handles.items()},
-                          'threads': {k: [handles_start[k][1], handles_end[k][1], min(v['threads']),
-                                          max(v['threads'])] for k, v in handles.items()},
-                          'wall_time_s': round(time.time() - t0, 1), 'separate': args.separate,
-                          'workers': args.workers}), flush=True)
 
     def guarded(_launcher):
         try:
-            body(_launcher)
+            t0 = time.time()
+            found = summarize(run_sampled(args, out, launcher), warmup)    # mtmb_ros/studies/speed/soak.py
+            print('\n'.join(table(found)))
+            print(json.dumps({'bench': 'soak', 'episodes': args.episodes, 'warmup': warmup, **found,
+                              'wall_time_s': round(time.time() - t0, 1), 'separate': args.separate,
+                              'workers': args.workers}), flush=True)
         except Exception as e:     # report, then let the launcher stop the nodes
             print(f'soak: {e}', flush=True)
             state['code'] = 1

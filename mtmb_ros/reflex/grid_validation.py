@@ -1,6 +1,6 @@
 """Choosing the reflex model on dense-grid validation situations: the policy measured as it is used.
 
-Grouped cross-validation on the training archives (:func:`mtmb_ros.reflex.model.validate`) scores a model on
+Grouped cross-validation on the training archives (:func:`mtmb_ros.reflex.training.validate`) scores a model on
 the commands each validation situation's MAP-Elites run evaluated, and those cluster where its archive found
 solutions. The policy instead picks the best-scored contact of a dense grid. On the Talos held-out sets the two
 disagreed: the view and estimator that cross-validation ranked first were among the worst on the grids.

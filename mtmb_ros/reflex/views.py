@@ -8,7 +8,7 @@
 
 With tens of training situations the 40-odd situation features let a classifier tell the training situations
 apart rather than learn what saves: grouped validation of ``situation`` is no better than the constant prior
-on the right hand, and the reach views rank a situation's contacts better. :func:`mtmb_ros.reflex.model.train`
+on the right hand, and the reach views rank a situation's contacts better. :func:`mtmb_ros.reflex.training.train`
 chooses the view by grouped validation. The reach views need Talos features (a posture).
 """
 

@@ -12,7 +12,7 @@ from mtmb_interfaces.msg import ContactTargets
 from mtmb_interfaces.srv import SelectContact
 
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import data, features as feat, model, published
+from mtmb_ros.reflex import data, features as feat, model, published, training
 from mtmb_ros.studies.reflex import evaluation
 
 pytestmark = pytest.mark.ros
@@ -30,7 +30,7 @@ def model_file(tmp_path_factory):
     ts = data.from_log_rows(res.read_log(str(root / 'train' / res.LOG)), lambda k: feats.get(k[1]), seed, names,
                             fam.f_max, 'analytic')
     sc = fam.cfg.scenario
-    m = model.train(ts, {'right': cand.grid('right', sc, 11), 'both': cand.grid('both', sc, 4)}, estimator='hgb')
+    m = training.train(ts, {'right': cand.grid('right', sc, 11), 'both': cand.grid('both', sc, 4)}, estimator='hgb')
     path = str(root / 'reflex.joblib')
     m.save(path)
     return path, ts.features[0]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import data, features as feat, model
+from mtmb_ros.reflex import data, features as feat, model, training
 from mtmb_ros.reflex.grid_validation import best as grid_best, best_rule, GridValidation, hand_rule_scores
 from mtmb_ros.reflex.grid_validation import policy_score
 from mtmb_ros.reflex.model import load_model, ModelFileError
@@ -69,7 +69,7 @@ def test_train_select_save_and_load(analytic_runs, tmp_path):
     ts = training_set(fam, folders)
     sc = fam.cfg.scenario
     grids = {'right': cand.grid('right', sc, 5), 'both': cand.grid('both', sc, 3)}
-    m = model.train(ts, grids, folds=3)
+    m = training.train(ts, grids, folds=3)
     for h in ('right', 'both'):
         meta = m.meta['hands'][h]
         assert meta['estimator'] in model.ESTIMATORS + ('constant',) and meta['grid_candidates'] == len(grids[h])
@@ -77,7 +77,7 @@ def test_train_select_save_and_load(analytic_runs, tmp_path):
         if meta['estimator'] != 'constant':
             # Every estimator on every view the analytic features allow; the best top-1, then log loss, wins.
             assert set(meta['validation']) == {f'{v}/{e}' for v in ('situation', 'command') for e in model.ESTIMATORS}
-            assert f"{meta['view']}/{meta['estimator']}" == model.best(meta['validation'])
+            assert f"{meta['view']}/{meta['estimator']}" == training.best(meta['validation'])
             assert m.views[h] == meta['view']
     x = ts.features[0]
     sel = m.select(x)
@@ -94,19 +94,19 @@ def test_train_select_save_and_load(analytic_runs, tmp_path):
     m2 = load_model(path)
     assert m2.select(x) == sel and m2.feature_names == m.feature_names and m2.views == m.views
     # Forced choices: no validation for what is forced.
-    forced = model.train(ts, grids, estimator='logistic', view='command', folds=3)
+    forced = training.train(ts, grids, estimator='logistic', view='command', folds=3)
     assert forced.views == {'right': 'command', 'both': 'command'}
     assert all(forced.meta['hands'][h]['validation'] == {} for h in ('right', 'both'))
     with pytest.raises(ValueError, match="view 'reach' is not available"):
-        model.train(ts, grids, view='reach')
+        training.train(ts, grids, view='reach')
     # A forced hand rule: the policy offers that hand set's contact whatever the probabilities; the file keeps it.
-    right = model.train(ts, grids, estimator='logistic', view='command', folds=3, hand_rule='right')
+    right = training.train(ts, grids, estimator='logistic', view='command', folds=3, hand_rule='right')
     assert right.hand_rule == 'right' and right.meta['hand_rule'] == {'chosen': 'right', 'validation': 'forced'}
     assert all(right.select(x).best == right.select(x).right for x in ts.features[:5])
     right.save(str(tmp_path / 'right.joblib'))
     assert load_model(str(tmp_path / 'right.joblib')).hand_rule == 'right'
     with pytest.raises(ValueError, match="hand rule 'left' is not one of"):
-        model.train(ts, grids, hand_rule='left')
+        training.train(ts, grids, hand_rule='left')
     with pytest.raises(ValueError, match='expects 6 features'):
         m.select(x[:3])
 
@@ -118,7 +118,7 @@ def test_an_ensemble_with_smoothing_ranks_by_the_robust_score_and_keeps_it_in_it
     sc = fam.cfg.scenario
     grids = {'right': cand.grid('right', sc, 5), 'both': cand.grid('both', sc, 3)}
     smooth = {'right': 0.1, 'both': 0.2}
-    m = model.train(ts, grids, estimator='hgb', view='command', ensemble=3, smoothing=smooth, solutions=False)
+    m = training.train(ts, grids, estimator='hgb', view='command', ensemble=3, smoothing=smooth, solutions=False)
     assert all(isinstance(m.estimators[h], estimators.Ensemble) for h in data.HANDS if ts.saved[ts.rows(h)].any())
     assert m.smoothing == smooth and m.meta['ensemble'] == 3 and m.meta['smoothing'] == smooth
     assert all(len(m.candidates[h]) == len(grids[h]) for h in data.HANDS)        # the grid alone
@@ -135,7 +135,7 @@ def test_an_ensemble_with_smoothing_ranks_by_the_robust_score_and_keeps_it_in_it
     assert again.smoothing == smooth and again.select(x) == sel
     assert json.load(open(path + '.json'))['smoothing'] == smooth
     with pytest.raises(ValueError, match='ensemble must be >= 1 and smoothing metres >= 0'):
-        model.train(ts, grids, estimator='hgb', view='command', smoothing={'right': -1.0})
+        training.train(ts, grids, estimator='hgb', view='command', smoothing={'right': -1.0})
 
 
 def test_dense_grid_situations_are_a_row_per_grid_contact():
@@ -165,7 +165,7 @@ def test_grid_validation_chooses_what_saves_most_on_its_grids(analytic_runs, tmp
     grids = {'right': cand.grid('right', sc, 5), 'both': cand.grid('both', sc, 3)}
     recs = [evaluation.test_grid((fam, 77, i, 5, 3, str(tmp_path / f'v{i}.json'))) for i in range(4)]
     gv = GridValidation.from_records(recs, grids)
-    m = model.train(ts, grids, grid_validation=gv, estimator='hgb')
+    m = training.train(ts, grids, grid_validation=gv, estimator='hgb')
     assert m.meta['grid_validation'] == {'situations': 4, 'episodes': 4 * (25 + 81)}
     for h in ('right', 'both'):
         meta = m.meta['hands'][h]
@@ -183,22 +183,22 @@ def test_grid_validation_chooses_what_saves_most_on_its_grids(analytic_runs, tmp
     assert m.select(recs[0]['features']).rule == m.hand_rule
     m.save(str(tmp_path / 'm.joblib'))
     assert load_model(str(tmp_path / 'm.joblib')).hand_rule == m.hand_rule
-    forced = model.train(ts, grids, grid_validation=gv, estimator='logistic', view='command')
+    forced = training.train(ts, grids, grid_validation=gv, estimator='logistic', view='command')
     right = forced.meta['hands']['right']
     assert right['selected_by'] == 'forced' and right['validation'] == {}
     with pytest.raises(ValueError, match='grid validation has 3 features, the training set 6'):
-        model.train(ts, grids, grid_validation=GridValidation(gv.features[:, :3], grids, gv.saved))
+        training.train(ts, grids, grid_validation=GridValidation(gv.features[:, :3], grids, gv.saved))
 
 
 def test_top1_is_the_share_of_savable_groups_whose_best_scored_row_saves():
     y = np.array([1, 0, 0, 1, 0, 0, 0])
     p = np.array([0.9, 0.2, 0.8, 0.1, 0.5, 0.3, 0.1])
     g = np.array([0, 0, 1, 1, 2, 2, 2])
-    assert model.top1(y, p, g) == 0.5            # group 0 hit, group 1 missed, group 2 has no saved row
-    assert model.top1(np.zeros(3), p[:3], g[:3]) is None
+    assert training.top1(y, p, g) == 0.5            # group 0 hit, group 1 missed, group 2 has no saved row
+    assert training.top1(np.zeros(3), p[:3], g[:3]) is None
     scores = {'a/x': {'top1': 0.5, 'log_loss': 0.3}, 'b/x': {'top1': 0.6, 'log_loss': 0.9},
               'c/x': {'top1': 0.6, 'log_loss': 0.4}}
-    assert model.best(scores) == 'c/x'
+    assert training.best(scores) == 'c/x'
 
 
 def test_a_hand_set_of_one_class_gets_its_prior():
@@ -206,7 +206,7 @@ def test_a_hand_set_of_one_class_gets_its_prior():
     ts = data.TrainingSet(names, np.random.default_rng(0).random((6, 2)), np.array([0, 0, 0, 1, 1, 1], np.int8),
                           np.zeros((6, 4)), np.array([False, False, False, True, False, True]),
                           np.array([0, 1, 2, 0, 1, 2]), [(0, 0), (0, 1), (0, 2)], 'analytic')
-    m = model.train(ts, {'right': np.zeros((1, 2)), 'both': np.zeros((1, 4))}, folds=3)
+    m = training.train(ts, {'right': np.zeros((1, 2)), 'both': np.zeros((1, 4))}, folds=3)
     assert m.meta['hands']['right']['estimator'] == 'constant' and m.select([0.5, 0.5]).right.probability == 0.0
     assert m.meta['hands']['both']['situations_saved'] == 2
 

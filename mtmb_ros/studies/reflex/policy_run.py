@@ -14,7 +14,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import data, model
+from mtmb_ros.reflex import data, training
 from mtmb_ros.reflex.data import TrainingSet
 from mtmb_ros.reflex.grid_validation import GridValidation
 from mtmb_ros.reflex.model import ReflexModel, Selection
@@ -85,12 +85,12 @@ def train_models(args: argparse.Namespace, ts: TrainingSet, grids: Dict[str, np.
            'solutions': args.candidates == 'grid+solutions', 'hand_rule': args.hand_rule}
     models = {}
     for n in sizes:
-        models[n] = model.train(ts.subset(groups[:n]), grids, extra_meta={'train_situations': n}, **how)
+        models[n] = training.train(ts.subset(groups[:n]), grids, extra_meta={'train_situations': n}, **how)
         print(f"model on {n} training situations: " + ', '.join(
             f"{h} {m['view']}/{m['estimator']}" for h, m in models[n].meta['hands'].items()), flush=True)
     # Other classifier seeds of the full-size model, each chosen the same way (the figure's spread over them).
-    seeded = [models[sizes[-1]]] + [model.train(ts, grids, seed=s, extra_meta={'train_situations': sizes[-1]},
-                                                **how) for s in range(1, args.seeds)]
+    seeded = [models[sizes[-1]]] + [training.train(ts, grids, seed=s, extra_meta={'train_situations': sizes[-1]},
+                                                   **how) for s in range(1, args.seeds)]
     return models, seeded
 
 

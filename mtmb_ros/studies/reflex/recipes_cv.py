@@ -12,7 +12,7 @@ from typing import Any, Dict, List, Mapping, Sequence, Tuple
 import numpy as np
 
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import data, model
+from mtmb_ros.reflex import data, model, training
 from mtmb_ros.reflex.data import TrainingSet
 from .evaluation import Family
 from .policy_report import pct
@@ -80,8 +80,8 @@ class CrossValidation:
             self.used[f].append(n)
             ts = data.merge(self.archives + [others.subset(order[:n])])
             for name, k, smooth in self.recipes:
-                m = model.train(ts, self.grids, estimator=args.estimator, view=args.view, ensemble=k,
-                                smoothing=smooth, solutions=False)
+                m = training.train(ts, self.grids, estimator=args.estimator, view=args.view, ensemble=k,
+                                   smoothing=smooth, solutions=False)
                 before = dict(self.counts[f, name])
                 self._count_picks(held, f, name, m, flagged)
                 if f == 1.0:
