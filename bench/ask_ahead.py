@@ -25,9 +25,7 @@ import numpy as np
 
 from mtmb_ros.config import config_from_dict, raw_config
 from mtmb_ros.experiment import runner
-from mtmb_ros.studies.comparison import stats as comparison
-
-METRICS = ('tasks_solved_pct', 'solutions_per_solved_task', 'qd_score', 'elites')
+from mtmb_ros.studies.speed.one_against_n import collect, compare, METRICS, publish_line, table
 
 
 def parse() -> argparse.Namespace:
@@ -68,30 +66,22 @@ def main() -> int:
     args = parse()
     tmp = tempfile.mkdtemp(prefix='mtmb-ask-ahead-')
     budget = 2 * args.situations * args.per_task
-    values: dict = {'1': {m: [] for m in METRICS}, str(args.workers): {m: [] for m in METRICS}}
+    runs: dict = {'1': [], str(args.workers): []}
     t0 = time.time()
     for seed in range(1, args.seeds + 1):
         for out in (1, args.workers):
-            got = run(os.path.join(tmp, f'w{out}-s{seed}'), args.situations, budget, seed, out)
-            for m in METRICS:
-                values[str(out)][m].append(got[m])
+            runs[str(out)].append(run(os.path.join(tmp, f'w{out}-s{seed}'), args.situations, budget, seed, out))
     shutil.rmtree(tmp, ignore_errors=True)
     n = str(args.workers)
+    values = collect(runs)
     result = {'bench': 'ask_ahead', 'workers': [1, args.workers], 'seeds': args.seeds,
               'situations': args.situations, 'tasks': 2 * args.situations, 'budget': budget, 'values': values,
-              'statistics': {k: {m: comparison.describe(v[m]) for m in METRICS} for k, v in values.items()},
-              'tests': {m: comparison.mann_whitney(values['1'][m], values[n][m]) for m in METRICS},
-              'wall_s': round(time.time() - t0, 1), 'commit': _commit()}
-    for m in METRICS:
-        a, b = result['statistics']['1'][m], result['statistics'][n][m]
-        print(f"{m:28s} 1: {a['median']:9.2f} [{a['q25']:.2f}, {a['q75']:.2f}]   {n}: {b['median']:9.2f} "
-              f"[{b['q25']:.2f}, {b['q75']:.2f}]   p = {result['tests'][m]['p']:.3f}")
+              **compare(values, '1', n), 'wall_s': round(time.time() - t0, 1), 'commit': _commit()}
+    print('\n'.join(table(result, '1', n)))
     line = json.dumps(result)
     print(line)
     if args.publish:
-        os.makedirs(args.publish, exist_ok=True)
-        with open(os.path.join(args.publish, 'ask_ahead.json'), 'w') as f:
-            f.write(line + '\n')
+        publish_line(args.publish, 'ask_ahead.json', line)
     return 0
 
 

@@ -37,8 +37,7 @@ from mtmb_ros.config import load_config
 from mtmb_ros.experiment import results as res
 from mtmb_ros.procs import die_with_parent
 from mtmb_ros.studies.comparison import stats as comparison
-
-METRICS = ('tasks_solved_pct', 'solutions_per_solved_task', 'qd_score', 'elites')
+from mtmb_ros.studies.speed.one_against_n import collect, compare, publish_line
 HZ = os.sysconf('SC_CLK_TCK')
 
 WORKER_HOST = '''
@@ -300,16 +299,13 @@ def medians(out: dict, runs: list, counts: list, reference: str) -> None:
 
 def seed_comparison(args: argparse.Namespace, bench: 'Bench', counts: list, seeds: list) -> dict:
     """Run the seeds with 1 worker and with the most; return their metrics, statistics and Mann-Whitney tests."""
-    cmp = {}
-    for n in (1, max(counts)):
-        got = bench.run(n, [(s, args.compare_situations, 250 * args.compare_situations) for s in seeds])
-        cmp[str(n)] = {m: [r[m] for r in got] for m in METRICS}
-        cmp[str(n)]['evaluations_per_second'] = [r['evaluations_per_second'] for r in got]
-    big = str(max(counts))
+    runs = {str(n): bench.run(n, [(s, args.compare_situations, 250 * args.compare_situations) for s in seeds])
+            for n in (1, max(counts))}
+    cmp = collect(runs)
+    for n, got in runs.items():
+        cmp[n]['evaluations_per_second'] = [r['evaluations_per_second'] for r in got]
     return {'seeds': seeds, 'situations': args.compare_situations, 'tasks': 2 * args.compare_situations,
-            'budget': 250 * args.compare_situations, 'values': cmp,
-            'statistics': {n: {m: comparison.describe(cmp[n][m]) for m in METRICS} for n in cmp},
-            'tests': {m: comparison.mann_whitney(cmp['1'][m], cmp[big][m]) for m in METRICS}}
+            'budget': 250 * args.compare_situations, 'values': cmp, **compare(cmp, '1', str(max(counts)))}
 
 
 def write(args: argparse.Namespace, out: dict) -> None:
@@ -318,9 +314,7 @@ def write(args: argparse.Namespace, out: dict) -> None:
     line = json.dumps(out)
     print(line, flush=True)
     if args.publish:
-        os.makedirs(args.publish, exist_ok=True)
-        with open(os.path.join(args.publish, 'throughput.json'), 'w') as f:
-            f.write(line + '\n')
+        publish_line(args.publish, 'throughput.json', line)
         if profile:
             with open(os.path.join(args.publish, 'profile.txt'), 'w') as f:
                 f.write(profile)
