@@ -13,7 +13,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 import os
 import tempfile
-from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, Iterable, List, Mapping, NotRequired, Optional, Sequence, Tuple, TypedDict
 
 import numpy as np
 
@@ -22,6 +22,32 @@ from . import features as feat
 
 HANDS = ('right', 'both')
 Key = Tuple[int, int]        # (situation seed, situation id)
+
+
+class GridRecord(TypedDict):
+    """Whether each dense-grid contact saves one situation (``mtmb_ros.studies.reflex.evaluation.test_grid``).
+
+    ``right`` and ``both``: saved per contact of the ``grid`` x ``grid`` right-hand grid and of the
+    ``both_grid``^4 both-hands grid, in grid order (``candidates.grid``); ``features``: the situation's.
+    """
+
+    seed: int
+    situation: int
+    grid: int
+    both_grid: int
+    features: List[float]
+    right: List[bool]
+    both: List[bool]
+    describe: NotRequired[Any]      # the situation's parameters (Situation.describe()), None on the analytic family
+    episodes: NotRequired[int]
+    seconds: NotRequired[float]
+
+
+def outcomes(rec: GridRecord, hands: str) -> List[bool]:
+    """Return the saved flags of ``rec``'s grid of hand set ``hands``."""
+    if hands not in HANDS:
+        raise ValueError(f'hands must be one of {HANDS}, got {hands!r}')
+    return rec['right'] if hands == 'right' else rec['both']
 
 
 @dataclass
@@ -123,7 +149,7 @@ def _restricted(episodes: Mapping[Key, int], groups: Iterable[Key]) -> Dict[Key,
     return {k: int(episodes.get(k, 0)) for k in groups}
 
 
-def from_grid_records(records: Sequence[Mapping[str, Any]], grids: Mapping[str, np.ndarray],
+def from_grid_records(records: Sequence[GridRecord], grids: Mapping[str, np.ndarray],
                       feature_names: Sequence[str], family: str = 'talos') -> TrainingSet:
     """Build a set from dense-grid situations (``evaluation.test_grid`` records): a row per grid contact.
 
@@ -134,7 +160,7 @@ def from_grid_records(records: Sequence[Mapping[str, Any]], grids: Mapping[str, 
         key = (int(r['seed']), int(r['situation']))
         for h in HANDS:
             g = np.asarray(grids[h], dtype=float)
-            ok = np.asarray(r[h], dtype=bool)
+            ok = np.asarray(outcomes(r, h), dtype=bool)
             if ok.shape != (len(g),):
                 raise ValueError(f'situation {key} has {ok.size} {h} outcomes for a grid of {len(g)}')
             c = np.full((len(g), 4), np.nan)

@@ -19,7 +19,7 @@ import numpy as np
 from mtmb_ros.experiment import results as res
 from mtmb_ros.procs import die_with_parent
 from mtmb_ros.reflex import data
-from mtmb_ros.reflex.data import TrainingSet
+from mtmb_ros.reflex.data import GridRecord, TrainingSet
 from . import evaluation, store
 from .evaluation import Family
 
@@ -70,7 +70,7 @@ def training_set(args: argparse.Namespace, family: Family, pool: Pool) -> Tuple[
 
 
 def grid_records(args: argparse.Namespace, family: Family, pool: Pool, seed: Optional[int] = None,
-                 n: Optional[int] = None, label: str = 'held-out') -> List[Dict[str, Any]]:
+                 n: Optional[int] = None, label: str = 'held-out') -> List[GridRecord]:
     """Return the grid outcomes of ``n`` situations of ``seed`` (the held-out ones by default; cached).
 
     With ``--store``, situations held there are read instead of simulated, and each one simulated is added.

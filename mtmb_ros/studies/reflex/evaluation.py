@@ -24,6 +24,7 @@ from mtmb_ros.config import key_sections
 from mtmb_ros.experiment import results as res
 from mtmb_ros.reflex import candidates as cand
 from mtmb_ros.reflex import features as feat
+from mtmb_ros.reflex.data import GridRecord, outcomes
 
 FEATURES_FILE = 'features.json'
 
@@ -172,7 +173,7 @@ def read_features(folder: str) -> Tuple[int, List[str], Dict[int, np.ndarray]]:
                                                                 for k, v in d['features'].items()}
 
 
-def test_grid(job: Tuple[Family, int, int, int, int, str]) -> Dict[str, Any]:
+def test_grid(job: Tuple[Family, int, int, int, int, str]) -> GridRecord:
     """Evaluate the dense grids on one held-out situation; cached in ``path`` (JSON), which a rerun reads.
 
     ``job``: (family, situation seed, situation, right grid size G, both grid size B, path). Returns
@@ -182,17 +183,16 @@ def test_grid(job: Tuple[Family, int, int, int, int, str]) -> Dict[str, Any]:
     if os.path.exists(path):
         d = res.read_json(path)
         if d.get('grid') == g and d.get('both_grid') == b:
-            return dict(d)
+            return d
     t0 = time.perf_counter()
     s, x = family.situation(seed, i)
     sc = family.cfg.scenario
-    out: Dict[str, Any] = {'seed': seed, 'situation': i, 'grid': g, 'both_grid': b,
-                           'features': [float(v) for v in x],
-                           'describe': None if family.name == 'analytic' else s.describe()}
-    for hands, n in (('right', g), ('both', b)):
-        out[hands] = [family.saves(s, hands, c) for c in cand.grid(hands, sc, n)]
-    out['episodes'] = g * g + b ** 4
-    out['seconds'] = time.perf_counter() - t0
+    out: GridRecord = {'seed': seed, 'situation': i, 'grid': g, 'both_grid': b,
+                       'features': [float(v) for v in x],
+                       'describe': None if family.name == 'analytic' else s.describe(),
+                       'right': [family.saves(s, 'right', c) for c in cand.grid('right', sc, g)],
+                       'both': [family.saves(s, 'both', c) for c in cand.grid('both', sc, b)],
+                       'episodes': g * g + b ** 4, 'seconds': time.perf_counter() - t0}
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     tmp = path + '.tmp'
     with open(tmp, 'w') as f:
@@ -201,7 +201,7 @@ def test_grid(job: Tuple[Family, int, int, int, int, str]) -> Dict[str, Any]:
     return out
 
 
-def extra_outcomes(job: Tuple[Family, Dict[str, Any], List[Tuple[str, Tuple[float, ...]]]]) -> List[bool]:
+def extra_outcomes(job: Tuple[Family, GridRecord, List[Tuple[str, Tuple[float, ...]]]]) -> List[bool]:
     """Run the given (hands, command) episodes on one held-out situation (a :func:`test_grid` record)."""
     family, rec, commands = job
     s, _ = family.situation(rec['seed'], rec['situation'], rec.get('describe'))
@@ -212,7 +212,7 @@ class Outcomes:
     """Whether a contact saves a held-out situation: the grid's answer, else an extra episode (cached)."""
 
     def __init__(self, path: str, grids: Dict[str, np.ndarray], family: Family,
-                 recs: Sequence[Dict[str, Any]]) -> None:
+                 recs: Sequence[GridRecord]) -> None:
         """Answer from ``recs`` (:func:`test_grid` records on ``grids``), and from the episode cache ``path``."""
         self.grids, self.family, self.recs, self.path = grids, family, recs, path
         self.known: Dict[Tuple[int, str, Tuple[float, ...]], bool] = {}
@@ -254,5 +254,5 @@ class Outcomes:
         """Return whether ``command`` of ``hands`` saves held-out situation ``i`` (grid or simulated)."""
         k = self._grid_index(hands, command)
         if k is not None:
-            return bool(self.recs[i][hands][k])
+            return bool(outcomes(self.recs[i], hands)[k])
         return self.known[(i, hands, tuple(round(float(c), 9) for c in command))]

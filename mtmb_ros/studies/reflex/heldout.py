@@ -24,6 +24,7 @@ import numpy as np
 
 from mtmb_ros.reflex import candidates
 from mtmb_ros.reflex.candidates import robustly_avoidable
+from mtmb_ros.reflex.data import GridRecord
 from . import store
 
 MEASURES = ('dreflex', 'wider', 'both')
@@ -53,7 +54,7 @@ class HeldOut:
             raise ValueError(f'the right-hand grid has {len(self.right_grid)} contacts, not {self.n_right}^2')
 
     @classmethod
-    def from_records(cls, records: Sequence[Mapping[str, Any]], right_grid: np.ndarray, both_grid: np.ndarray,
+    def from_records(cls, records: Sequence[GridRecord], right_grid: np.ndarray, both_grid: np.ndarray,
                      n_right: int) -> 'HeldOut':
         """Build it from outcome-store records ('features', 'right', 'both')."""
         return cls(np.array([r['features'] for r in records], dtype=float),
@@ -73,7 +74,7 @@ def from_store(root: str, key: str, order: Sequence[Sequence[int]], scenario: An
 
     ``scenario`` gives the grids' command ranges; ``ValueError`` names the situations the store lacks.
     """
-    recs: Dict[Tuple[int, int], Mapping[str, Any]] = {}
+    recs: Dict[Tuple[int, int], GridRecord] = {}
     for seed in sorted({int(s) for s, _ in order}):
         recs.update({(seed, i): r for i, r in store.read(root, key, seed, n_right, n_both).items()})
     missing = [list(k) for k in order if (int(k[0]), int(k[1])) not in recs]

@@ -15,7 +15,7 @@ import numpy as np
 
 from mtmb_ros.reflex import candidates as cand
 from mtmb_ros.reflex import data, training
-from mtmb_ros.reflex.data import TrainingSet
+from mtmb_ros.reflex.data import GridRecord, TrainingSet
 from mtmb_ros.reflex.grid_validation import GridValidation
 from mtmb_ros.reflex.model import ReflexModel, Selection
 from . import curves, evaluation
@@ -34,8 +34,8 @@ class PolicyRun:
     family: Family
     ts: TrainingSet
     train_episodes: int
-    recs: List[Dict[str, Any]]          # the held-out situations' grid records
-    dense: List[Dict[str, Any]]         # the grid records of the dense training sets
+    recs: List[GridRecord]              # the held-out situations' grid records
+    dense: List[GridRecord]             # the grid records of the dense training sets
     gv: Optional[GridValidation]
     groups: List[int]                   # the training situations, in curve order
     points: List[Dict[str, Any]]        # the learning curve's points
@@ -61,7 +61,7 @@ def grids_of(args: argparse.Namespace, family: Family) -> Dict[str, np.ndarray]:
 
 
 def with_dense(args: argparse.Namespace, family: Family, pool: Pool, grids: Dict[str, np.ndarray],
-               ts: Optional[TrainingSet], train_episodes: int) -> Tuple[TrainingSet, int, List[Dict[str, Any]]]:
+               ts: Optional[TrainingSet], train_episodes: int) -> Tuple[TrainingSet, int, List[GridRecord]]:
     """Add the dense training grids' rows: return the training set, its simulated episodes and those grids."""
     dense = [r for seed, n in args.train_grids for r in grid_records(args, family, pool, seed, n, 'grid training')]
     if dense:       # every grid contact of these situations is a row, and its episode a training cost

@@ -13,7 +13,7 @@ import numpy as np
 
 from mtmb_ros.reflex import candidates as cand
 from mtmb_ros.reflex import data, model, training
-from mtmb_ros.reflex.data import TrainingSet
+from mtmb_ros.reflex.data import GridRecord, outcomes, TrainingSet
 from .evaluation import Family
 from .policy_report import pct
 
@@ -32,10 +32,10 @@ def recipes(args: argparse.Namespace) -> List[Recipe]:
             (f'{args.ensemble} seeds, smoothed', args.ensemble, smooth)]
 
 
-def frequent_grid_contacts(recs: Sequence[Mapping[str, Any]]) -> Tuple[Dict[str, int], str]:
+def frequent_grid_contacts(recs: Sequence[GridRecord]) -> Tuple[Dict[str, int], str]:
     """Return {hands: grid index} of the contact saving the most of ``recs``, and the hand set saving more."""
-    best = {h: int(np.argmax(np.sum([r[h] for r in recs], axis=0))) for h in data.HANDS}
-    saves = {h: sum(r[h][best[h]] for r in recs) for h in data.HANDS}
+    best = {h: int(np.argmax(np.sum([outcomes(r, h) for r in recs], axis=0))) for h in data.HANDS}
+    saves = {h: sum(outcomes(r, h)[best[h]] for r in recs) for h in data.HANDS}
     return best, max(data.HANDS, key=lambda h: (saves[h], h == 'right'))
 
 
@@ -43,7 +43,7 @@ class CrossValidation:
     """The saves of every recipe and learning-curve share, each grid seed held out in turn (:meth:`hold_out`)."""
 
     def __init__(self, args: argparse.Namespace, family: Family, grids: Dict[str, np.ndarray],
-                 archives: List[TrainingSet], sets: Dict[int, List[Dict[str, Any]]]) -> None:
+                 archives: List[TrainingSet], sets: Dict[int, List[GridRecord]]) -> None:
         self.args, self.family, self.grids, self.archives, self.sets = args, family, grids, archives, sets
         self.dense = {seed: data.from_grid_records(recs, grids, family.feature_names(), family.name)
                       for seed, recs in sets.items()}
@@ -57,7 +57,7 @@ class CrossValidation:
         # The full-size recipes' saves on each held-out seed: folds a later check can read alone.
         self.per_seed: Dict[int, Dict[str, Any]] = {}
         # Per held-out situation: each hand set's P and outcome.
-        self.picks: Dict[str, List[Dict[str, Any]]] = {name: [] for name, _, _ in self.recipes}
+        self.picks: Dict[str, List[Dict[str, object]]] = {name: [] for name, _, _ in self.recipes}
 
     def hold_out(self, held: int) -> None:
         """Train on every seed but ``held``, and count what each recipe saves on ``held``'s avoidable situations."""
@@ -90,27 +90,28 @@ class CrossValidation:
             f"{n} {self.counts[1.0, n]['best_of']}" for n, _, _ in self.recipes) + ' (best of, running totals)',
             flush=True)
 
-    def _count_frequent(self, held: int, flagged: Sequence[Tuple[Dict[str, Any], bool, bool]]) -> None:
+    def _count_frequent(self, held: int, flagged: Sequence[Tuple[GridRecord, bool, bool]]) -> None:
         """Count the saves of the other seeds' most saving grid contact."""
         best, hands = frequent_grid_contacts([r for s, recs in self.sets.items() if s != held for r in recs])
         for r, rob, pat in flagged:
             for which, h in (('right', 'right'), ('both', 'both'), ('best_of', hands)):
-                hit = bool(r[h][best[h]])
+                hit = bool(outcomes(r, h)[best[h]])
                 self.frequent[which] += hit
                 if which != 'both':
                     self.frequent[f'dreflex_{which}'] += rob and hit
                     self.frequent[f'patch_{which}'] += pat and hit
 
     def _count_picks(self, held: int, f: float, name: str, m: model.ReflexModel,
-                     flagged: Sequence[Tuple[Dict[str, Any], bool, bool]]) -> None:
+                     flagged: Sequence[Tuple[GridRecord, bool, bool]]) -> None:
         """Count the saves of the picks of model ``m`` (recipe ``name``, curve share ``f``)."""
         counts = self.counts[f, name]
         for r, rob, pat in flagged:
             sel = m.select(r['features'])
-            pick = {'seed': held, 'situation': r['situation'], 'dreflex_avoidable': rob, 'patch_avoidable': pat}
+            pick: Dict[str, object] = {'seed': held, 'situation': r['situation'], 'dreflex_avoidable': rob,
+                                       'patch_avoidable': pat}
             for which, c in (('right', sel.right), ('both', sel.both), ('best_of', sel.best)):
                 at = np.abs(self.grids[c.hands] - np.asarray(c.command)).max(axis=1) < 1e-9
-                ok = bool(r[c.hands][int(np.flatnonzero(at)[0])])
+                ok = bool(outcomes(r, c.hands)[int(np.flatnonzero(at)[0])])
                 counts[which] += ok
                 counts['dreflex_right'] += ok and rob and which == 'right'
                 counts['dreflex_best_of'] += ok and rob and which == 'best_of'

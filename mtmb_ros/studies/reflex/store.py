@@ -18,7 +18,9 @@ import gzip
 import json
 import os
 import shutil
-from typing import Any, Dict, Iterable, Sequence
+from typing import Dict, Iterable, Sequence
+
+from mtmb_ros.reflex.data import GridRecord, outcomes
 
 BITS = ('right', 'both')
 
@@ -28,15 +30,15 @@ def path(root: str, key: str, seed: int, grid: int, both_grid: int) -> str:
     return os.path.join(root, f'c{key}', f's{int(seed)}-g{int(grid)}-b{int(both_grid)}.jsonl.gz')
 
 
-def encode(rec: Dict[str, Any]) -> str:
+def encode(rec: GridRecord) -> str:
     """Return one record as a JSON line (its saved lists as '0'/'1' strings)."""
-    out = dict(rec)
+    out: Dict[str, object] = dict(rec)
     for h in BITS:
-        out[h] = ''.join('1' if v else '0' for v in rec[h])
+        out[h] = ''.join('1' if v else '0' for v in outcomes(rec, h))
     return json.dumps(out, sort_keys=True)
 
 
-def decode(line: str) -> Dict[str, Any]:
+def decode(line: str) -> GridRecord:
     """Return the record of one JSON line of a store file (its saved lists as booleans)."""
     rec = json.loads(line)
     for h in BITS:
@@ -46,7 +48,7 @@ def decode(line: str) -> Dict[str, Any]:
     return rec
 
 
-def read(root: str, key: str, seed: int, grid: int, both_grid: int) -> Dict[int, Dict[str, Any]]:
+def read(root: str, key: str, seed: int, grid: int, both_grid: int) -> Dict[int, GridRecord]:
     """Return the stored records of seed ``seed`` by situation (none when the file does not exist)."""
     p = path(root, key, seed, grid, both_grid)
     if not os.path.exists(p):
@@ -61,9 +63,9 @@ def read(root: str, key: str, seed: int, grid: int, both_grid: int) -> Dict[int,
     return {int(r['situation']): r for r in recs}
 
 
-def write(root: str, key: str, recs: Iterable[Dict[str, Any]]) -> int:
+def write(root: str, key: str, recs: Iterable[GridRecord]) -> int:
     """Add ``recs`` (test_grid records, any seeds) to the store, merged with what it holds; return the files written."""
-    by_file: Dict[str, Dict[int, Dict[str, Any]]] = {}
+    by_file: Dict[str, Dict[int, GridRecord]] = {}
     for r in recs:
         p = path(root, key, r['seed'], r['grid'], r['both_grid'])
         if p not in by_file:
