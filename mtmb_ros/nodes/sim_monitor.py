@@ -100,7 +100,7 @@ class SimMonitor:
             self.begin()
 
     def end_episode(self) -> None:
-        """The episode ended: its last frame, if the viewer follows it, is this step."""
+        """End the episode: its last frame, if the viewer follows it, is this step."""
         if self.view_next != NEVER:
             if self.view_last != self.side.k:
                 self.frame()

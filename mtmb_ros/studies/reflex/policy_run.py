@@ -151,7 +151,7 @@ class Saved:
         return [self.run.outcomes.saves(i, hands, fr[0]) for i in self.avoidable]
 
     def policy_row(self, args: argparse.Namespace, n: int) -> Dict[str, Any]:
-        """The shares the model trained on ``n`` situations saves (a learning-curve point, or the full figures)."""
+        """Return the shares the model trained on ``n`` situations saves (a curve point, or the full figures)."""
         run, dense_seeds = self.run, {seed for seed, _ in args.train_grids}
         return {'train_situations': n, 'train_rows': int(run.models[n].meta['rows']),
                 'grid_situations': sum(run.ts.groups[g][0] in dense_seeds for g in run.groups[:n]),
@@ -160,7 +160,7 @@ class Saved:
 
 def dreflex_shares(args: argparse.Namespace, saved: Saved,
                    learned: Sequence[bool]) -> Tuple[Dict[str, Any], List[int], List[int], List[bool]]:
-    """The shares over D-Reflex's avoidable situations: its 3 x 3 neighbourhood rule, and a block of its size.
+    """Return the shares over D-Reflex's avoidable situations: its 3 x 3 neighbourhood rule, and its size's block.
 
     Returns them, the two sets (indices into the avoidable situations) and which of the avoidable situations the
     full-size model's right-hand contact saves.
@@ -182,7 +182,7 @@ def dreflex_shares(args: argparse.Namespace, saved: Saved,
 
 
 def baselines(saved: Saved) -> Dict[str, Any]:
-    """The uniform random contact's shares (their exact expectations over the grids) and the frequent contacts'."""
+    """Return the uniform random contact's shares (exact expectations over the grids) and the frequent ones'."""
     run, avoidable, n_av = saved.run, saved.avoidable, len(saved.avoidable)
     random_right = np.mean([np.mean(run.recs[i]['right']) for i in avoidable]) if n_av else 0.0
     random_both = np.mean([np.mean(run.recs[i]['both']) for i in avoidable]) if n_av else 0.0
@@ -201,7 +201,7 @@ def baselines(saved: Saved) -> Dict[str, Any]:
 
 
 def _recipe(args: argparse.Namespace, run: PolicyRun) -> Dict[str, Any]:
-    """The training's recipe and cost: the grid training sets, the recipe, the validation grids."""
+    """Return the training's recipe and cost: the grid training sets, the recipe, the validation grids."""
     gv, dense = run.gv, run.dense
     return {'grid_training': {'sets': [list(v) for v in args.train_grids], 'situations': len(dense),
                               'episodes': sum(len(r['right']) + len(r['both']) for r in dense)} if dense else None,
