@@ -25,7 +25,7 @@ import numpy as np
 import yaml
 
 from mtmb_ros.config import merge, NEUTRAL, raw_config
-from mtmb_ros.experiment.bench_episodes import seeded_episodes
+from mtmb_ros.studies.speed.episodes import seeded_episodes
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)

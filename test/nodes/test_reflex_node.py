@@ -12,7 +12,8 @@ from mtmb_interfaces.msg import ContactTargets
 from mtmb_interfaces.srv import SelectContact
 
 from mtmb_ros.reflex import candidates as cand
-from mtmb_ros.reflex import data, evaluation, features as feat, model, published
+from mtmb_ros.reflex import data, features as feat, model, published, training
+from mtmb_ros.studies.reflex import evaluation
 
 pytestmark = pytest.mark.ros
 NS = '/reflex'
@@ -29,7 +30,7 @@ def model_file(tmp_path_factory):
     ts = data.from_log_rows(res.read_log(str(root / 'train' / res.LOG)), lambda k: feats.get(k[1]), seed, names,
                             fam.f_max, 'analytic')
     sc = fam.cfg.scenario
-    m = model.train(ts, {'right': cand.grid('right', sc, 11), 'both': cand.grid('both', sc, 4)}, estimator='hgb')
+    m = training.train(ts, {'right': cand.grid('right', sc, 11), 'both': cand.grid('both', sc, 4)}, estimator='hgb')
     path = str(root / 'reflex.joblib')
     m.save(path)
     return path, ts.features[0]
@@ -143,7 +144,7 @@ def test_a_node_without_a_usable_model_answers_why(model_file, ros_client):
 
 @pytest.mark.skipif(not published.model_path(), reason='no published reflex model in this tree yet')
 def test_a_node_given_no_model_serves_the_published_one_on_a_held_out_situation(ros_client):
-    from mtmb_ros.reflex import store
+    from mtmb_ros.studies.reflex import store
     path = published.model_path()
     m = model.load_model(path)
     key = evaluation.Family('talos', os.path.join(published.FOLDER, '..', '..', '..', 'config', 'reflex.yaml')).key()
