@@ -1,9 +1,9 @@
-"""No module of ``mtmb_ros`` over 400 lines: one concept per module, small enough to read whole."""
+"""No module of ``mtmb_ros`` over 350 lines: one concept per module, small enough to read whole."""
 
 import os
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-MAX_LINES = 400
+MAX_LINES = 350
 #: Modules still over the limit, each to be split (a module listed here that fits fails the test: drop it).
 OVER_THE_LIMIT: set = set()
 
