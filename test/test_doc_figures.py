@@ -95,8 +95,10 @@ FIGURES = [
     ('README.md', r'solutions per solved task \(p = ([\d.]+) against random\s+search\), not on tasks solved '
      r'\(p = ([\d.]+)\)', CMP, (test_p('random', SOLS), test_p('random', SOLVED))),
     ('README.md', r'about ([\d,]+) h on 2 cores at the\s+([\d.]+) core-s an episode of '
-     r'`results/published/speed/episode_cost.json`', COST,
+     r'`results/published/speed/episode_cost-hard-e769673.json`', f'{PUB}/speed/episode_cost-hard-e769673.json',
      (lambda d: 2.5e6 * core_s(d) / 2 / 3600, core_s)),
+    ('README.md', r'`comparison/provenance.json`\),\s+([\d.]+) h on 128 cores',
+     f'{PUB}/speed/episode_cost-hard-e769673.json', (lambda d: 2.5e6 * core_s(d) / 128 / 3600,)),
     ('README.md', r"40-task campaign's ([\d,]+) took ([\d.]+) h on 2 processes, `comparison/provenance.json`",
      f'{PUB}/comparison/provenance.json', ('runs.-1.estimate_at_start.planned_episodes', hours)),
     ('README.md', r'([\d.]+)-([\d.]+)% of a sample of ([\d,]+) solutions per algorithm fall between\s+10 s and 15 s '

@@ -46,3 +46,20 @@ def test_the_ask_ahead_comparison_has_five_seeds_or_more_a_side_and_its_tests():
         assert test['method'] == 'exact permutation'
         for side in ('1', str(out['workers'][1])):
             assert out['statistics'][side][metric]['median'] == statistics.median(out['values'][side][metric])
+
+
+def test_the_idle_machine_throughput_recounts_and_feeds_32_workers_at_430_per_second_or_more():
+    with open(os.path.join(FOLDER, 'throughput-e769673.json')) as f:
+        bench = json.load(f)
+    by_workers = {}
+    for r in bench['runs']:
+        assert r['evaluations'] == r['budget'] and r['workers'] == r['workers_used']
+        by_workers.setdefault(str(r['workers']), []).append(r)
+    assert set(by_workers) == set(bench['medians']) and '32' in by_workers and '64' in by_workers
+    for n, runs in by_workers.items():
+        assert len(runs) >= 3
+        median = bench['medians'][n]
+        assert median['evaluations_per_second'] == statistics.median(r['evaluations_per_second'] for r in runs)
+        assert median['optimizer_cpu_ms_per_evaluation'] == statistics.median(
+            r['optimizer_cpu_ms_per_evaluation'] for r in runs)
+    assert bench['medians']['32']['evaluations_per_second'] >= 430
