@@ -8,9 +8,12 @@ response and, per hand set, the ``mtmb render`` command of the episode that chec
 """
 
 import argparse
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple, TYPE_CHECKING
 
 from mtmb_ros.cli.ros_tools import CliError, emit, notice
+
+if TYPE_CHECKING:
+    from mtmb_ros.scenario.situation import SituationMeta
 
 SERVICE = '/select_contact'
 SRV_TYPE = 'mtmb_interfaces/srv/SelectContact'
@@ -29,7 +32,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument('--timeout', type=float, default=10.0, help='with --send: seconds to wait for the reply')
 
 
-def situation_request(config: Optional[str], seed: int, index: int) -> Tuple[Dict[str, Any], Dict[str, Any]]:
+def situation_request(config: Optional[str], seed: int, index: int) -> Tuple[Dict[str, object], 'SituationMeta']:
     """Return (the request fields, the situation's description) of situation ``index`` of ``seed``."""
     from mtmb_ros.cli.render import _evaluator
     from mtmb_ros.experiment.situations import sample_situation

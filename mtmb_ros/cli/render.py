@@ -17,6 +17,7 @@ from typing import Any, Dict, Mapping, Optional, Sequence, TextIO, Tuple, TYPE_C
 from mtmb_ros.cli.ros_tools import CliError
 
 if TYPE_CHECKING:
+    from mtmb_ros.experiment.log_row import LogJson
     from mtmb_ros.scenario.episode import Evaluator
     from mtmb_ros.scenario.situation import Situation
 
@@ -125,7 +126,7 @@ def _evaluator(config: Optional[str]) -> 'Evaluator':
         raise CliError(f'config: {e}') from None
 
 
-def _logged(args: argparse.Namespace) -> Tuple['Evaluator', 'Situation', str, Tuple[float, ...], Dict[str, Any]]:
+def _logged(args: argparse.Namespace) -> Tuple['Evaluator', 'Situation', str, Tuple[float, ...], 'LogJson']:
     """Return the evaluator, situation, hands, command and log line of evaluation N of a results folder."""
     from mtmb_ros.experiment.results import LOG, read_json, read_log
     from mtmb_ros.scenario.result import INVALID_COMMAND, WORKER_TIMEOUT

@@ -19,6 +19,7 @@ from mtmb_ros.robot.model import RIGHT_LEG_JOINTS
 from mtmb_ros.scenario.result import STATUSES
 from . import results as res
 from .log_row import LogRow
+from .situations import FolderSituation
 
 if TYPE_CHECKING:
     from mtmb_ros.config import Config
@@ -56,7 +57,7 @@ def export(folders: Sequence[str], path: str, posture: bool = True, config: Opti
     """Write the dataset of the results ``folders`` to ``path`` (.npz) and its schema; return the row count."""
     rows: List[Tuple[int, LogRow, bool]] = []
     meta_exp: List[Dict[str, Any]] = []
-    sits: Dict[Tuple[Any, int], Dict[str, Any]] = {}
+    sits: Dict[Tuple[Any, int], FolderSituation] = {}
     f_max = None
     for k, folder in enumerate(folders):
         summary = res.read_json(os.path.join(folder, 'summary.json'))
@@ -93,7 +94,7 @@ def export(folders: Sequence[str], path: str, posture: bool = True, config: Opti
             out['right_hand_offset'][i] = s['right_offset']
             out['left_hand_offset'][i] = s['left_offset']
             out['wall'][i] = (s['wall']['distance'], s['wall']['angle'])
-        kinds = {j: kind for j, kind in s.get('faults', ())}
+        kinds = {j: kind for j, kind in s['faults']} if 'faults' in s else {}
         out['fault'][i] = [FAULT_CODES[kinds.get(j)] for j in RIGHT_LEG_JOINTS]
         if (seed, r.situation) in postures:
             out['posture_q'][i], out['posture_base'][i] = postures[(seed, r.situation)]
@@ -122,7 +123,7 @@ def _joint_names() -> List[str]:
     return list(load_description().joint_names)
 
 
-def _postures(sits: Dict[Tuple[Any, int], Dict[str, Any]],
+def _postures(sits: Dict[Tuple[Any, int], FolderSituation],
               cfg: 'Config') -> Dict[Tuple[Any, int], Tuple[np.ndarray, np.ndarray]]:
     """Joint positions and base pose at the fault time of each situation (recomputed: deterministic)."""
     from mtmb_ros.scenario.episode import Evaluator

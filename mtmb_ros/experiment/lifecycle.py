@@ -8,7 +8,7 @@ a clean end removes it, a killed or crashed node leaves it, and the restarted no
 
 import enum
 import os
-from typing import Any, Callable, Dict, List, Mapping, Optional, Tuple, TYPE_CHECKING
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, TYPE_CHECKING
 
 from mtmb_ros.experiment import results as res
 from mtmb_ros.experiment import situations as sits
@@ -39,7 +39,7 @@ class Cancelled(Exception):
 
 
 def prepare_situations(plan: 'StartPlan', progress: Callable[[int, int], None]
-                       ) -> Tuple[Optional[List['Situation']], List[Dict[str, Any]]]:
+                       ) -> Tuple[Optional[List['Situation']], Sequence[sits.FolderSituation]]:
     """Return (situations, meta) of a planned start (:func:`mtmb_ros.experiment.request.plan_start`).
 
     ``situations`` are the Talos situations (core objects, read back from the cache under the results root or

@@ -8,7 +8,7 @@ published log (tested): a folder resumes on the same bytes.
 
 from dataclasses import dataclass
 import json
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Dict, List, NotRequired, Optional, Tuple, TypedDict
 
 from mtmb_ros.qd.base import Outcome, Parent, ParentJson
 from mtmb_ros.scenario.result import EpisodeResult, Points
@@ -16,6 +16,31 @@ from mtmb_ros.scenario.result import EpisodeResult, Points
 #: The fields a line must have (``parents`` may be missing).
 REQUIRED = ('n', 'ask', 'asked', 'task', 'situation', 'hands', 'origin', 'genome', 'command', 'fitness', 'status',
             'cells', 'reached', 'events', 'worker', 'episode', 'wall_time', 'time', 'insert')
+
+
+class LogJson(TypedDict):
+    """A log line as JSON (:func:`mtmb_ros.experiment.results.read_log`): :class:`LogRow`'s fields, in lists."""
+
+    n: int
+    ask: int
+    asked: int
+    task: int
+    situation: int
+    hands: str
+    origin: str
+    parents: NotRequired[List[ParentJson]]
+    genome: List[float]
+    command: List[float]
+    fitness: float
+    status: str
+    cells: Optional[List[int]]
+    reached: Dict[str, List[float]]
+    events: List[str]
+    worker: str
+    episode: int
+    wall_time: float
+    time: float
+    insert: str
 
 
 @dataclass
@@ -54,8 +79,8 @@ class LogRow:
 
     def to_json(self) -> str:
         """Return the log line (compact JSON, no newline)."""
-        d: Dict[str, Any] = {'n': self.n, 'ask': self.ask, 'asked': self.asked, 'task': self.task,
-                             'situation': self.situation, 'hands': self.hands, 'origin': self.origin}
+        d: Dict[str, object] = {'n': self.n, 'ask': self.ask, 'asked': self.asked, 'task': self.task,
+                                'situation': self.situation, 'hands': self.hands, 'origin': self.origin}
         if self.parents is not None:
             d['parents'] = [p.to_dict() for p in self.parents]
         d.update(genome=list(self.genome), command=list(self.command), fitness=self.fitness, status=self.status,

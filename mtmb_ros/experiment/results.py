@@ -15,11 +15,11 @@ drops (that evaluation is run again on resume).
 import fcntl
 import json
 import os
-from typing import Any, Callable, Dict, List, Mapping, Optional, TypeVar
+from typing import Any, Callable, List, Mapping, Optional, TypeVar
 
 import yaml
 
-from .log_row import LogRow
+from .log_row import LogJson, LogRow
 
 LOG = 'evaluations.jsonl'
 IDENTITY = 'identity.json'
@@ -51,7 +51,7 @@ def write_yaml(path: str, obj: Any) -> None:
     os.replace(tmp, path)
 
 
-def read_log(path: str) -> List[Dict[str, Any]]:
+def read_log(path: str) -> List[LogJson]:
     """Return the complete lines of an evaluation log as JSON objects (for reports); cut a torn last line off."""
     return _complete(path, json.loads)
 

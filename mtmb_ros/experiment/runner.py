@@ -16,7 +16,7 @@ counted once, and nothing else was.
 import collections
 import os
 import time
-from typing import Any, Callable, cast, Counter, Deque, Dict, List, Mapping, Optional, Sequence, Tuple, \
+from typing import Any, Callable, cast, Counter, Deque, Dict, List, Optional, Sequence, Tuple, \
     TYPE_CHECKING
 
 import numpy as np
@@ -31,6 +31,7 @@ from .evaluators import analytic_evaluator, analytic_family, Evaluate  # noqa: F
 from .folder import (check_identity, episode_key, EpisodeKey, experiment_identity, folder_files,  # noqa: F401
                      new_folder, sibling_episodes)
 from .log_row import LogRow
+from .situations import FolderSituation
 from .summary import Progress, Summary, TaskArchive
 
 if TYPE_CHECKING:
@@ -43,7 +44,7 @@ STATE_RUNNING, STATE_DONE, STATE_STOPPED = 'running', 'done', 'stopped'
 class Experiment:
     """An experiment in ``folder`` (created, or resumed when it already has a log)."""
 
-    def __init__(self, folder: str, cfg: 'Config', situations_meta: Sequence[Mapping[str, Any]] = (),
+    def __init__(self, folder: str, cfg: 'Config', situations_meta: Sequence[FolderSituation] = (),
                  clock: Callable[[], float] = time.time) -> None:
         self.folder, self.cfg, self.clock = folder, cfg, clock
         e = self.spec = cfg.experiment
@@ -75,7 +76,7 @@ class Experiment:
         self.since_checkpoint, self.last_checkpoint = 0, 0.0
 
     # -- folder ------------------------------------------------------------------------------------------
-    def _check_or_write_config(self, situations_meta: Sequence[Mapping[str, Any]]) -> None:
+    def _check_or_write_config(self, situations_meta: Sequence[FolderSituation]) -> None:
         """Check the identity of an existing folder, or write config.yaml and identity.json into a new one."""
         if os.path.exists(os.path.join(self.folder, res.IDENTITY)):
             check_identity(self.folder, self.cfg)

@@ -15,17 +15,32 @@ experiment with up to k of them, and is extended when more are needed.
 import hashlib
 import json
 import os
-from typing import Any, Callable, Dict, List, Optional, TYPE_CHECKING
+from typing import Any, Callable, Dict, final, List, Optional, TYPE_CHECKING, TypedDict, Union
 
 import numpy as np
 
 from mtmb_ros.config import key_sections
-from mtmb_ros.scenario.situation import draw_situation, Situation, situation_from_dict
+from mtmb_ros.scenario.situation import draw_situation, Situation, situation_from_dict, SituationMeta
 from . import results as res
 
 if TYPE_CHECKING:
     from mtmb_ros.config import Config
     from mtmb_ros.scenario.episode import Evaluator
+
+
+@final
+class AnalyticMeta(TypedDict):
+    """A situations.json row of the analytic family (qd/analytic.py): its disc's radius and centres."""
+
+    id: int
+    seed: int
+    family: str                         # 'analytic'
+    radius: float
+    centre: Dict[str, List[float]]      # hand -> (X, Z) on the wall
+
+
+#: A row of a folder's situations.json: a Talos situation's parameters or an analytic one's.
+FolderSituation = Union[SituationMeta, AnalyticMeta]
 
 
 def cache_key(cfg: 'Config') -> str:
@@ -80,11 +95,11 @@ def talos_situations(cfg: 'Config', evaluator: Optional['Evaluator'] = None, cac
     return out
 
 
-def analytic_meta(cfg: 'Config') -> List[Dict[str, Any]]:
+def analytic_meta(cfg: 'Config') -> List[AnalyticMeta]:
     """situations.json rows of the analytic family."""
     from mtmb_ros.experiment.runner import analytic_family
     fam = analytic_family(cfg)
-    rows = []
+    rows: List[AnalyticMeta] = []
     for i in range(cfg.experiment.situations):
         p = fam.situation(i)
         rows.append({'id': i, 'seed': cfg.experiment.situation_seed, 'family': 'analytic',

@@ -53,7 +53,7 @@ class FaultSet:
             raise ValueError(f'nothing can be damaged below the amputated {amp[0].joint}')
 
     @classmethod
-    def from_pairs(cls, pairs: Iterable[Tuple[str, str]]) -> 'FaultSet':
+    def from_pairs(cls, pairs: Iterable[Sequence[str]]) -> 'FaultSet':
         """Build from ``[(joint, kind), ...]``."""
         return cls(tuple(Fault(str(j), str(k)) for j, k in pairs))
 

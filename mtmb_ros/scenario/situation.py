@@ -8,7 +8,7 @@ draw is rejected before the fault) is :mod:`mtmb_ros.experiment.situations`.
 
 from dataclasses import dataclass, field
 import math
-from typing import Any, Dict, Mapping, Optional, Tuple
+from typing import Any, Dict, final, List, Mapping, Optional, Tuple, TypedDict
 
 import numpy as np
 
@@ -78,6 +78,26 @@ class ScenarioConfig:
         return np.array(lo * k), np.array(hi * k)
 
 
+class WallMeta(TypedDict):
+    """Where the wall stands: its distance (m) and angle (rad) to the robot."""
+
+    distance: float
+    angle: float
+
+
+@final
+class SituationMeta(TypedDict):
+    """A situation's parameters as JSON (:meth:`Situation.describe`): what a folder and a cache key store."""
+
+    id: int
+    seed: int
+    right_offset: List[float]
+    left_offset: List[float]
+    wall: WallMeta
+    faults: List[List[str]]         # [joint, kind] pairs (robot/faults.py)
+    fault_time: float
+
+
 @dataclass
 class Snapshot:
     """Simulator and controller state at the fault time."""
@@ -102,7 +122,7 @@ class Situation:
     # rule set -> the pre-fault event it would reject
     prefault: Optional[Dict[str, str]] = field(default=None, repr=False)
 
-    def describe(self) -> Dict[str, Any]:
+    def describe(self) -> SituationMeta:
         """Plain dict (JSON-able) of the parameters; the snapshot is recomputed from them, never stored."""
         return {
             'id': self.id, 'seed': self.seed, 'right_offset': self.right_offset.tolist(),
@@ -122,7 +142,7 @@ def draw_situation(rng: np.random.Generator, cfg: ScenarioConfig, sid: int = 0, 
     return Situation(sid, seed, right, left, wall, faults, cfg.fault_time)
 
 
-def situation_from_dict(d: Mapping[str, Any], cfg: Optional[ScenarioConfig] = None) -> Situation:
+def situation_from_dict(d: SituationMeta, cfg: Optional[ScenarioConfig] = None) -> Situation:
     """Rebuild a :class:`Situation` from :meth:`Situation.describe` (without its snapshot); validates."""
     cfg = cfg or ScenarioConfig()
     try:

@@ -29,6 +29,7 @@ import numpy as np
 from mtmb_ros.config import COMPARE_VARIANTS as VARIANTS, config_from_dict, merge, NEUTRAL, raw_config, read_mapping
 from mtmb_ros.experiment import results as res
 from mtmb_ros.scenario.result import EpisodeResult
+from mtmb_ros.scenario.situation import SituationMeta
 
 #: Algorithms whose commands do not depend on the results: one simulation serves every rule set.
 SHARED = ('random', 'grid')
@@ -224,7 +225,7 @@ def _evaluator(raw: Dict[str, Any], rule: Optional[str]) -> Any:
     return _EVALUATORS[key]
 
 
-def draw_situation(args: Tuple[Dict[str, Any], int]) -> Dict[str, Any]:
+def draw_situation(args: Tuple[Dict[str, Any], int]) -> SituationMeta:
     """Situation ``i`` of the campaign's seed: the first draw no rule set of the campaign rejects before the fault."""
     from mtmb_ros.scenario.situation import draw_situation as draw
     raw, i = args
@@ -259,7 +260,7 @@ def run_job(args: Tuple[str, Dict[str, Any], Job]) -> Dict[str, Any]:
             'simulated': simulated, 'minutes': (time.perf_counter() - t0) / 60}
 
 
-def episode_function(raw: Dict[str, Any], meta: List[Dict[str, Any]], rules: Sequence[str]) -> Any:
+def episode_function(raw: Dict[str, Any], meta: List[SituationMeta], rules: Sequence[str]) -> Any:
     """Return ``evaluate(task, command, genome) -> {rule set: EpisodeResult}`` for the rule sets of a job.
 
     Talos: one rule set's episode, or (several) the all-rules episode's outcome per rule set, on this process's

@@ -52,8 +52,9 @@ def solution_cells(folder: str, tasks: int, f_max: float) -> Dict[int, set]:
     """Per task, the distinct solution cells the log of ``folder`` reached (:func:`comparison.recount`'s)."""
     cells: Dict[int, set] = {t: set() for t in range(tasks)}
     for r in res.read_log(os.path.join(folder, res.LOG)):
-        if r.get('cells') is not None and r['fitness'] >= f_max - 1e-9:
-            cells[int(r['task'])].add(tuple(r['cells']))
+        c = r['cells']
+        if c is not None and r['fitness'] >= f_max - 1e-9:
+            cells[int(r['task'])].add(tuple(c))
     return cells
 
 

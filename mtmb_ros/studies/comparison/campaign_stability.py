@@ -13,6 +13,7 @@ import os
 from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 from mtmb_ros.experiment import results as res
+from mtmb_ros.scenario.situation import SituationMeta
 from . import campaign
 from .reproduction import choose_solutions
 
@@ -52,7 +53,7 @@ def _read(out: str, rule: str) -> Dict[Key, Dict[str, Any]]:
     return {(d['situation'], d['hands'], tuple(d['command'])): d for d in rows}
 
 
-def rerun(args: Tuple[Dict[str, Any], List[Dict[str, Any]], str, Key, float]) -> Dict[str, Any]:
+def rerun(args: Tuple[Dict[str, Any], List[SituationMeta], str, Key, float]) -> Dict[str, Any]:
     """Re-run one solution under ``rule`` with a ``t_long`` timeout (a pool job); return its record."""
     from mtmb_ros.scenario.situation import situation_from_dict
     raw, meta, rule, key, t_long = args

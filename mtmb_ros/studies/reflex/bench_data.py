@@ -12,11 +12,12 @@ import argparse
 import multiprocessing
 from multiprocessing.pool import Pool
 import os
-from typing import Any, Callable, Dict, List, Mapping, Optional, Tuple
+from typing import Callable, List, Mapping, Optional, Tuple
 
 import numpy as np
 
 from mtmb_ros.experiment import results as res
+from mtmb_ros.experiment.log_row import LogJson
 from mtmb_ros.procs import die_with_parent
 from mtmb_ros.reflex import data
 from mtmb_ros.reflex.data import GridRecord, TrainingSet
@@ -32,7 +33,7 @@ def worker_pool(jobs: int) -> Pool:
     return multiprocessing.get_context('spawn').Pool(max(1, jobs), initializer=die_with_parent)
 
 
-def read_log(folder: str) -> List[Dict[str, Any]]:
+def read_log(folder: str) -> List[LogJson]:
     """Return the evaluation log of results folder ``folder``, row by row."""
     return res.read_log(os.path.join(folder, res.LOG))
 

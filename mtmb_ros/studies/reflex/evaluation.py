@@ -26,6 +26,7 @@ from mtmb_ros.reflex import candidates as cand
 from mtmb_ros.reflex import features as feat
 from mtmb_ros.reflex.data import GridRecord, outcomes
 from mtmb_ros.scenario.result import EpisodeResult
+from mtmb_ros.scenario.situation import SituationMeta
 
 FEATURES_FILE = 'features.json'
 
@@ -83,7 +84,7 @@ class Family:
         from mtmb_ros.qd.analytic import AnalyticFamily
         return AnalyticFamily(1, seed, self.cfg.analytic, self.cfg.behavior)
 
-    def situation(self, seed: int, i: int, described: Optional[Dict[str, Any]] = None) -> Tuple[Any, np.ndarray]:
+    def situation(self, seed: int, i: int, described: Optional[SituationMeta] = None) -> Tuple[Any, np.ndarray]:
         """Return (situation, features) of situation ``i`` of ``seed``; Talos ones are prepared (snapshot set).
 
         ``described`` (a Talos ``Situation.describe()``) skips the draws of sampling.
@@ -133,7 +134,7 @@ def train_chunk(job: Tuple[Family, str, int, int, int, str]) -> Dict[str, Any]:
     t0 = time.perf_counter()
     cfg = family.experiment_config(seed, n, budget)
     if family.name == 'analytic':
-        meta = sits.analytic_meta(cfg)
+        meta: Sequence[sits.FolderSituation] = sits.analytic_meta(cfg)
         evaluate = runner.analytic_evaluator(runner.analytic_family(cfg))
         fam = family.analytic(seed)
         feats = {i: feat.analytic_features(fam, i) for i in range(n)}
