@@ -12,7 +12,7 @@ set of limits (size, nesting depth) and one error format with the line and colum
 import copy
 from dataclasses import dataclass, field
 import os
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Mapping, NotRequired, Optional, Sequence, Tuple, TypedDict
 
 import yaml
 
@@ -105,13 +105,26 @@ def _mapping(data: Any, source: str) -> Dict[str, Any]:
     return data
 
 
+class LaunchEntry(TypedDict):
+    """An entry of ``launch.nodes``: a node executable to start, where, and how (mtmb_ros/cli/launch_plan.py)."""
+
+    executable: str
+    namespace: NotRequired[str]
+    name: NotRequired[str]
+    nodes: NotRequired[List[str]]               # node names the process creates
+    ros_args: NotRequired[List[str]]
+    parameters: NotRequired[Dict[str, Any]]     # ROS parameters of the node: any of their types
+    cmd: NotRequired[List[str]]                 # a command instead of the registered executable
+    per_worker: NotRequired[bool]               # one per worker namespace
+
+
 @dataclass
 class LaunchConfig:
     """The ``launch`` section (``mtmb up``): see mtmb_ros/cli/launch_plan.py."""
 
     workers: int = 1
     timeout: float = 30.0
-    nodes: Optional[List[Dict[str, Any]]] = None   # None: every registered node (see launch_plan.default_entries)
+    nodes: Optional[List[LaunchEntry]] = None   # None: every registered node (see launch_plan.default_entries)
     restarts: int = 5             # a node that dies is restarted at most this many times, then given up
     restart_delay: float = 1.0    # s before the first restart; doubled at each one, at most 30 s
     discovery_window: float = 3.0  # s to look for the plan's nodes already on the domain before starting any

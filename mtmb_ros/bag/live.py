@@ -11,11 +11,14 @@ subscriber would get it. The server binds to 127.0.0.1 by default; Foxglove conn
 """
 
 import threading
-from typing import Any, Dict, Mapping, Optional, Sequence, Set, Tuple
+from typing import Any, Dict, Optional, Sequence, Set, Tuple, TYPE_CHECKING
 
 from foxglove.websocket import ServerListener
 
-from mtmb_ros.bag.mcap_bag import BagError, message_definition, split_type
+from mtmb_ros.bag.mcap_bag import BagError, message_definition, Qos, split_type
+
+if TYPE_CHECKING:
+    from foxglove import Channel
 
 
 class _Subscriptions(ServerListener):
@@ -51,13 +54,13 @@ class FoxgloveSink:
         except Exception as e:      # the SDK raises its own error type for a port in use
             raise BagError(f'cannot serve on {host}:{port}: {e}') from None
         self.port = int(self.server.port)
-        self._channels: Dict[str, Any] = {}
+        self._channels: Dict[str, 'Channel'] = {}
         self._running = True
         self._latched: Dict[str, Optional[Tuple[bytes, Optional[int]]]] = {}    # topic -> its last message
         self.counts: Dict[str, int] = {}
         self.types: Dict[str, str] = {}
 
-    def add_topic(self, topic: str, type_name: str, qos_profiles: Sequence[Mapping[str, Any]] = ()) -> None:
+    def add_topic(self, topic: str, type_name: str, qos_profiles: Sequence[Qos] = ()) -> None:
         """Advertise ``topic`` of ``type_name`` (pkg/msg/Name) as a CDR channel; idempotent."""
         if topic in self._channels:
             return

@@ -17,7 +17,7 @@ from its ``.json`` type description); zstd-compressed chunks with indexes and st
 import os
 import re
 import time
-from typing import Any, BinaryIO, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, BinaryIO, cast, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Tuple, TypedDict
 
 import yaml
 
@@ -97,6 +97,45 @@ def _field_types(text: str, pkg: str) -> List[str]:
     return out
 
 
+class Qos(TypedDict, total=False):
+    """An offered QoS profile, policies by name (rosbag2's ``offered_qos_profiles`` rows); any may be missing."""
+
+    history: str
+    depth: int
+    reliability: str
+    durability: str
+    liveliness: str
+    deadline: Dict[str, int]                    # sec, nsec
+    lifespan: Dict[str, int]
+    liveliness_lease_duration: Dict[str, int]
+    avoid_ros_namespace_conventions: bool
+
+
+class TopicInfo(TypedDict):
+    """A topic of :func:`info`: its type, message count, serialization and offered QoS profiles."""
+
+    topic: str
+    type: str
+    count: int
+    serialization_format: str
+    offered_qos_profiles: List[Qos]
+
+
+class BagInfo(TypedDict):
+    """What :func:`info` says of a bag."""
+
+    path: str
+    size: int
+    profile: str
+    library: str
+    storage: str
+    messages: int
+    start_ns: int
+    end_ns: int
+    duration: float                             # s
+    topics: List[TopicInfo]
+
+
 def message_definition(type_name: str) -> str:
     """rosbag2's ``ros2msg`` schema text of ``type_name``: its definition, then each type it uses once."""
     pkg, name = split_type(type_name)
@@ -117,9 +156,9 @@ def message_definition(type_name: str) -> str:
     return '\n'.join(parts) + '\n'
 
 
-def qos_yaml(profiles: Iterable[Mapping[str, Any]]) -> str:
+def qos_yaml(profiles: Iterable[Qos]) -> str:
     """rosbag2's ``offered_qos_profiles`` text of a list of dicts (history, depth, reliability, durability)."""
-    rows = []
+    rows: List[Qos] = []
     for p in profiles:
         rows.append({'history': p.get('history', 'keep_last'), 'depth': int(p.get('depth', 10)),
                      'reliability': p.get('reliability', 'reliable'),
@@ -130,7 +169,7 @@ def qos_yaml(profiles: Iterable[Mapping[str, Any]]) -> str:
     return yaml.safe_dump(rows, sort_keys=False) if rows else ''
 
 
-def parse_qos(text: Optional[str]) -> List[Dict[str, Any]]:
+def parse_qos(text: Optional[str]) -> List[Qos]:
     """Return the list of dicts of an ``offered_qos_profiles`` text (strings or rosbag2's older integer codes)."""
     try:
         rows = yaml.safe_load(text or '') or []
@@ -138,14 +177,14 @@ def parse_qos(text: Optional[str]) -> List[Dict[str, Any]]:
         return []
     codes = {'reliability': {1: 'reliable', 2: 'best_effort'}, 'durability': {1: 'transient_local', 2: 'volatile'},
              'history': {1: 'keep_last', 2: 'keep_all'}}
-    out = []
+    out: List[Qos] = []
     for r in rows if isinstance(rows, list) else []:
         if not isinstance(r, dict):
             continue
         for k, table in codes.items():
             if isinstance(r.get(k), int):
                 r[k] = table.get(r[k], 'system_default')
-        out.append(r)
+        out.append(cast(Qos, r))      # rosbag2's rows: the policies by name (unknown keys kept as read)
     return out
 
 
@@ -163,11 +202,11 @@ class BagWriter:
         self.counts: Dict[str, int] = {}
         self.types: Dict[str, str] = {}
         self.hashes: Dict[str, str] = {}
-        self.qos: Dict[str, List[Mapping[str, Any]]] = {}
+        self.qos: Dict[str, List[Qos]] = {}
         self.start_ns: Optional[int] = None
         self.end_ns: Optional[int] = None
 
-    def add_topic(self, topic: str, type_name: str, qos_profiles: Sequence[Mapping[str, Any]] = ()) -> int:
+    def add_topic(self, topic: str, type_name: str, qos_profiles: Sequence[Qos] = ()) -> int:
         """Register ``topic`` of ``type_name`` (pkg/msg/Name) with the QoS its publishers offer; idempotent."""
         if topic in self._channels:
             return self._channels[topic]
@@ -182,7 +221,7 @@ class BagWriter:
         self.counts[topic] = 0
         self.types[topic] = full
         self.hashes[topic] = digest
-        self.qos[topic] = [dict(p) for p in qos_profiles]
+        self.qos[topic] = [p.copy() for p in qos_profiles]
         return cid
 
     def write(self, topic: str, data: Any, log_time: Optional[int] = None, publish_time: Optional[int] = None) -> None:
@@ -218,7 +257,7 @@ def _reader(f: BinaryIO) -> Any:
     return make_reader(f)
 
 
-def info(path: str) -> Dict[str, Any]:
+def info(path: str) -> BagInfo:
     """Summary of a bag: size, start / end / duration (s), message count, and per topic its type and count."""
     from mcap.exceptions import McapError
     try:
@@ -232,7 +271,7 @@ def info(path: str) -> Dict[str, Any]:
         raise BagError(f'{path}: not a readable MCAP file: {e}') from None
     st = summary.statistics
     schemas = summary.schemas
-    topics = []
+    topics: List[TopicInfo] = []
     for cid, ch in sorted(summary.channels.items(), key=lambda kv: kv[1].topic):
         sch = schemas.get(ch.schema_id)
         topics.append({'topic': ch.topic, 'type': sch.name if sch else '', 'count':
@@ -247,7 +286,7 @@ def info(path: str) -> Dict[str, Any]:
 
 
 def read_raw(path: str, topics: Optional[Sequence[str]] = None
-             ) -> Iterator[Tuple[str, str, int, int, bytes, List[Dict[str, Any]]]]:
+             ) -> Iterator[Tuple[str, str, int, int, bytes, List[Qos]]]:
     """Yield (topic, type, log_time ns, publish_time ns, CDR bytes, offered QoS dicts), in log-time order."""
     with open(path, 'rb') as f:
         r = _reader(f)
@@ -266,7 +305,7 @@ def read_decoded(path: str, topics: Optional[Sequence[str]] = None) -> Iterator[
             yield channel.topic, message.log_time, decoded
 
 
-def format_info(i: Mapping[str, Any]) -> str:
+def format_info(i: BagInfo) -> str:
     """``ros2 bag info``-like text of :func:`info`."""
     def stamp(ns: int) -> str:
         sec, frac = divmod(ns, 1000000000)

@@ -10,10 +10,12 @@ with the bag's time just before each message (``ros2 bag play --clock``), so tha
 """
 
 import time
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence
+from typing import Any, Callable, Dict, List, Optional, Sequence
 
 from rclpy.duration import Duration
+from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 
 from mtmb_ros.bag import mcap_bag
 from mtmb_ros.msg_yaml import get_interface
@@ -23,14 +25,14 @@ def _name(policy: Any) -> str:
     return policy.name.lower() if hasattr(policy, 'name') else str(policy)
 
 
-def offered(info: Any) -> Dict[str, Any]:
+def offered(info: Any) -> mcap_bag.Qos:
     """Return the QoS dict of a publisher's ``TopicEndpointInfo`` (as :func:`mcap_bag.qos_yaml` stores it)."""
     q = info.qos_profile
     return {'history': _name(q.history), 'depth': int(q.depth), 'reliability': _name(q.reliability),
             'durability': _name(q.durability), 'liveliness': _name(q.liveliness)}
 
 
-def recording_qos(profiles: Sequence[Mapping[str, Any]], depth: int = 1000) -> QoSProfile:
+def recording_qos(profiles: Sequence[mcap_bag.Qos], depth: int = 1000) -> QoSProfile:
     """Return the subscription QoS that every offered profile matches."""
     reliable = bool(profiles) and all(p['reliability'] == 'reliable' for p in profiles)
     latched = bool(profiles) and all(p['durability'] == 'transient_local' for p in profiles)
@@ -39,14 +41,14 @@ def recording_qos(profiles: Sequence[Mapping[str, Any]], depth: int = 1000) -> Q
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
-def playing_qos(profiles: Sequence[Mapping[str, Any]], depth: int = 1000) -> QoSProfile:
+def playing_qos(profiles: Sequence[mcap_bag.Qos], depth: int = 1000) -> QoSProfile:
     """Return the publisher QoS of a recorded topic: its first publisher's reliability and durability.
 
     A volatile topic gets a deep history (``depth``), so that a burst played faster than a subscriber reads is
     not overwritten before it is delivered; a transient local one keeps its recorded depth (what a late
     subscriber receives).
     """
-    p = profiles[0] if profiles else {}
+    p: mcap_bag.Qos = profiles[0] if profiles else {}
     rel = ReliabilityPolicy.BEST_EFFORT if p.get('reliability') == 'best_effort' else ReliabilityPolicy.RELIABLE
     recorded = max(int(p.get('depth', 1) or 1), 1)
     if p.get('durability') == 'transient_local':
@@ -71,7 +73,7 @@ class Recorder:
         self.exclude = set(exclude)     # with all_topics: topics whose last name is one of these are left out
         self.wanted = [t if t.startswith('/') else '/' + t for t in topics]
         self.all, self.hidden = all_topics, include_hidden
-        self.subs: Dict[str, Any] = {}
+        self.subs: Dict[str, Optional[Subscription]] = {}
         self.log: Callable[[str], None] = log or (lambda text: None)
         self.counts: Dict[str, int] = {}
 
@@ -145,7 +147,7 @@ class Player:
         self.topics = [t for t in self.info['topics'] if wanted is None or t['topic'] in wanted]
         if wanted and not self.topics:
             raise ValueError(f'none of {sorted(wanted)} is in {path}')
-        self.pubs: Dict[str, Any] = {}
+        self.pubs: Dict[str, Publisher] = {}
         for t in self.topics:
             cls = get_interface(t['type'])
             self.pubs[t['topic']] = node.create_publisher(cls, t['topic'], playing_qos(t['offered_qos_profiles']))

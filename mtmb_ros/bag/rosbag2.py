@@ -13,14 +13,14 @@ from typing import Any, Dict, List, Mapping, Optional
 
 import yaml
 
-from mtmb_ros.bag.mcap_bag import _INFINITE, BagError, BagWriter
+from mtmb_ros.bag.mcap_bag import _INFINITE, BagError, BagWriter, Qos
 
 VERSION = 9
 DISTRO = 'jazzy'
 METADATA = 'metadata.yaml'
 
 
-def _qos_rows(profiles: List[Mapping[str, Any]]) -> List[Dict[str, Any]]:
+def _qos_rows(profiles: List[Qos]) -> List[Qos]:
     """Return version 9's offered QoS profiles (a list of dicts, policies by name) of :func:`mcap_bag.qos_yaml`'s."""
     return [{'history': p.get('history', 'keep_last'), 'depth': int(p.get('depth', 10)),
              'reliability': p.get('reliability', 'reliable'), 'durability': p.get('durability', 'volatile'),

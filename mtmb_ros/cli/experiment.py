@@ -96,7 +96,7 @@ def follow(s: Session, args: Any, results_dir: str) -> int:
     """Show the progress of the running experiment until it ends; print its summary; return the exit code."""
     from mtmb_interfaces.msg import ExperimentProgress
     from tqdm import tqdm
-    last: Dict[str, Any] = {}
+    last: Dict[str, ExperimentProgress] = {}
     s.node.create_subscription(ExperimentProgress, _srv(args, 'experiment_progress'),
                                lambda m: last.update(msg=m), 10)
     stream = args.out or sys.stdout

@@ -30,6 +30,7 @@ import yaml
 
 from mtmb_ros.cli import nodes as node_registry
 from mtmb_ros.cli.ros_tools import CliError, full_name
+from mtmb_ros.config import LaunchEntry
 
 #: Nodes started once per worker namespace (/worker_<i>) by the default plan.
 WORKER_NODES = ('worker', 'sim_node', 'wbc_node')
@@ -111,19 +112,19 @@ def load_config(path: Optional[str] = None) -> Dict[str, Any]:
     return raw
 
 
-def default_entries(registry: Mapping[str, str], separate: bool = False) -> List[Dict[str, Any]]:
+def default_entries(registry: Mapping[str, str], separate: bool = False) -> List[LaunchEntry]:
     """Return the launch entries used when the config has no launch.nodes.
 
     Per worker namespace: the composed ``worker`` (it creates sim_node and wbc_node), or, with ``separate``,
     sim_node and wbc_node as two processes.
     """
-    entries: List[Dict[str, Any]] = []
+    entries: List[LaunchEntry] = []
     composed = 'worker' in registry and not separate
     for name in registry:
         if (name in COMPOSED_IN_WORKER and composed) or (name == 'worker' and not composed) \
                 or name in NOT_BY_DEFAULT:
             continue
-        entry = {'executable': name, 'per_worker': name in WORKER_NODES}
+        entry: LaunchEntry = {'executable': name, 'per_worker': name in WORKER_NODES}
         if name == 'worker':
             entry['nodes'] = list(COMPOSED_IN_WORKER)
         entries.append(entry)

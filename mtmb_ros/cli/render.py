@@ -12,14 +12,17 @@ import argparse
 import json
 import os
 import time
-from typing import Any, Dict, Mapping, Optional, Sequence, TextIO, Tuple, TYPE_CHECKING
+from typing import Any, Optional, Sequence, TextIO, Tuple, TYPE_CHECKING
 
 from mtmb_ros.cli.ros_tools import CliError
 
 if TYPE_CHECKING:
     from mtmb_ros.experiment.log_row import LogJson
+    from mtmb_ros.experiment.summary import TaskArchive
+    from mtmb_ros.qd.archive import EliteJson
     from mtmb_ros.scenario.episode import Evaluator
     from mtmb_ros.scenario.situation import Situation
+    from mtmb_ros.viz.render import RenderSummary
 
 
 def add_parser(sub: Any) -> None:
@@ -105,7 +108,7 @@ def cmd_render(args: argparse.Namespace) -> int:
 
 def render_episode(ev: 'Evaluator', situation: 'Situation', hands: str, command: Sequence[float], out: str,
                    fps: float = 25.0, size: Tuple[int, int] = (640, 480), max_time: Optional[float] = None,
-                   video: bool = True, backend: Optional[str] = None) -> Dict[str, Any]:
+                   video: bool = True, backend: Optional[str] = None) -> 'RenderSummary':
     """Record and render one episode into ``out``; return the render summary (see render.json)."""
     from mtmb_ros.viz.record import record_episode
     from mtmb_ros.viz.render import render_recording
@@ -149,13 +152,13 @@ def _logged(args: argparse.Namespace) -> Tuple['Evaluator', 'Situation', str, Tu
     return ev, situation, row['hands'], tuple(row['command']), row
 
 
-def _report(out: Optional[TextIO], s: Mapping[str, Any], folder: str, seconds: float,
-            logged: Optional[Mapping[str, Any]]) -> None:
+def _report(out: Optional[TextIO], s: 'RenderSummary', folder: str, seconds: float,
+            logged: Optional['LogJson']) -> None:
     print(f'{s["status"]} at {s["fitness"]:.3f} s ({s["hands"]} hand{"s" if s["hands"] == "both" else ""}, '
           f'command {", ".join(f"{c:.3f}" for c in s["command"])})', file=out)
     if logged is not None:
-        same = logged.get('status') == s['status'] and abs(float(logged.get('fitness', -1)) - s['fitness']) < 1e-6
-        print(f'logged: {logged.get("status")} at {float(logged.get("fitness", 0)):.3f} s'
+        same = logged['status'] == s['status'] and abs(float(logged['fitness']) - s['fitness']) < 1e-6
+        print(f'logged: {logged["status"]} at {float(logged["fitness"]):.3f} s'
               + ('' if same else '  (differs: the code or configuration changed since it was logged)'), file=out)
     for snap in s['snapshots']:
         print(f'{os.path.join(folder, snap["file"])}  ({snap["what"]})', file=out)
@@ -194,12 +197,12 @@ def cmd_archive_figure(args: argparse.Namespace) -> int:
 COMMANDS = {'render': cmd_render, 'archive-figure': cmd_archive_figure}
 
 
-def best_elite(archives: Sequence[Mapping[str, Any]]) -> Optional[Tuple[Mapping[str, Any], Mapping[str, Any]]]:
+def best_elite(archives: Sequence['TaskArchive']) -> Optional[Tuple['TaskArchive', 'EliteJson']]:
     """Return (task, elite) of the highest fitness among ``archives`` (archives.json rows), or None."""
-    best: Optional[Tuple[Tuple[float, int], Mapping[str, Any], Mapping[str, Any]]] = None
+    best: Optional[Tuple[Tuple[float, int], 'TaskArchive', 'EliteJson']] = None
     for t in archives:
         for e in t['elites']:
-            key = (e['fitness'], -int(e.get('evaluation', 0)))
+            key = (e['fitness'], -int(e['evaluation']))
             if best is None or key > best[0]:
                 best = (key, t, e)
     return None if best is None else (best[1], best[2])

@@ -27,7 +27,7 @@ Every public method works on plain numpy arrays; nothing here imports ROS.
 """
 
 from time import perf_counter
-from typing import Any, Callable, Dict, List, Mapping, Optional, Tuple
+from typing import Any, Callable, List, Optional, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -38,6 +38,7 @@ from .constraints import Dynamics, JointLimits
 from .layout import Block, QPArrays
 from .problem import FEET, HANDS, qp_blocks, sparsity
 from .qp import BACKENDS, make_solver
+from .state import ControllerState
 from .tasks import ComTask, FootContact, Hand, MomentumTask, PostureTask, rotation_xyz, TorsoTask
 
 MIRROR_Y = np.diag([1.0, -1.0, 1.0])      # the left side's image of a right-side orientation: M R M
@@ -134,7 +135,7 @@ class WholeBodyController:
         self.posture.ref = self.q[7:].copy()
         self.solver.reset() if hasattr(self, 'solver') else None
 
-    def get_state(self) -> Dict[str, Any]:
+    def get_state(self) -> ControllerState:
         """Everything that determines the future of the controller (copies), for fault-time snapshots."""
         hs = self.hands
         return {
@@ -148,7 +149,7 @@ class WholeBodyController:
             'hand_rot_ref': [(h.rot_ref.copy(), h.contact_rot_ref.copy()) for h in hs],
         }
 
-    def set_state(self, s: Mapping[str, Any]) -> None:
+    def set_state(self, s: ControllerState) -> None:
         """Restore a :meth:`get_state` snapshot; the QP solver starts cold (reproducible episodes)."""
         pin = self._pin
         self.q, self.v = s['q'].copy(), s['v'].copy()

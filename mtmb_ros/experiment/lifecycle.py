@@ -8,13 +8,14 @@ a clean end removes it, a killed or crashed node leaves it, and the restarted no
 
 import enum
 import os
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, TYPE_CHECKING
+from typing import Callable, Dict, List, Optional, Sequence, Tuple, TYPE_CHECKING
 
 from mtmb_ros.experiment import results as res
 from mtmb_ros.experiment import situations as sits
 
 if TYPE_CHECKING:
     from mtmb_ros.experiment.request import StartPlan
+    from mtmb_ros.experiment.summary import Summary
     from mtmb_ros.scenario.situation import Situation
 
 
@@ -61,7 +62,7 @@ def running_text(workers: int, resumed: int = 0) -> str:
     return f'running on {workers} worker(s){after}' if workers else f'waiting for a worker{after}'
 
 
-def finished_text(summary: Mapping[str, Any]) -> str:
+def finished_text(summary: 'Summary') -> str:
     """Return the status message of an experiment whose results are written (``summary.json``'s content)."""
     return (f"{summary['state']}: {summary['evaluations']} evaluations, "
             f"{summary['tasks_solved_pct']:.1f}% tasks solved, "

@@ -4,7 +4,7 @@ matplotlib with the Agg backend (no display needed).
 """
 
 import os
-from typing import Any, Dict, List, Mapping, Sequence
+from typing import Any, Dict, List, Literal, Mapping, Sequence, Tuple
 
 import matplotlib
 matplotlib.use('Agg')
@@ -14,11 +14,16 @@ from matplotlib.ticker import NullFormatter  # noqa: E402
 import numpy as np  # noqa: E402
 
 from mtmb_ros.qd.behavior import BehaviorSpace  # noqa: E402
+from mtmb_ros.qd.metrics import CurvePoint  # noqa: E402
+from .summary import Summary, TaskArchive  # noqa: E402
 
-METRICS = (('tasks_solved_pct', '% of tasks solved'), ('solutions_per_solved_task', 'solutions per solved task'))
+Metric = Literal['tasks_solved_pct', 'solutions_per_solved_task']
+
+METRICS: Tuple[Tuple[Metric, str], ...] = (('tasks_solved_pct', '% of tasks solved'),
+                                           ('solutions_per_solved_task', 'solutions per solved task'))
 
 
-def _on_grid(curve: Sequence[Mapping[str, Any]], grid: np.ndarray, key: str) -> np.ndarray:
+def _on_grid(curve: Sequence[CurvePoint], grid: np.ndarray, key: Metric) -> np.ndarray:
     ev = np.array([p['evaluations'] for p in curve], dtype=float)
     val = np.array([p[key] for p in curve], dtype=float)
     if ev.size == 0:
@@ -28,7 +33,7 @@ def _on_grid(curve: Sequence[Mapping[str, Any]], grid: np.ndarray, key: str) -> 
     return np.where(idx >= 0, val[np.clip(idx, 0, None)], 0.0)
 
 
-def plot_progress(curves: Mapping[str, Sequence[Sequence[Mapping[str, Any]]]], path: str, title: str = '') -> None:
+def plot_progress(curves: Mapping[str, Sequence[Sequence[CurvePoint]]], path: str, title: str = '') -> None:
     """``curves``: algorithm -> list (replications) of curves (lists of progress rows). Median, 25-75, 5-95."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for k, (name, reps) in enumerate(sorted(curves.items())):
@@ -58,7 +63,7 @@ def plot_progress(curves: Mapping[str, Sequence[Sequence[Mapping[str, Any]]]], p
 HAND_COLORS = ('tab:blue', 'tab:orange')
 
 
-def draw_archive(ax: Any, task: Mapping[str, Any], x_range: Sequence[float], z_range: Sequence[float],
+def draw_archive(ax: Any, task: TaskArchive, x_range: Sequence[float], z_range: Sequence[float],
                  cell_size: float, f_max: float, marked: Any = (), fontsize: float = 9) -> int:
     """Draw one task's archive on ``ax`` as boxes on the wall (X, Z); return its number of solutions.
 
@@ -70,13 +75,15 @@ def draw_archive(ax: Any, task: Mapping[str, Any], x_range: Sequence[float], z_r
         solution = e['fitness'] >= f_max - 1e-9
         sols += solution
         cells = e['cell']
+        if cells is None:        # an archive's elites all have a cell; the JSON type allows none
+            continue
         for h, color in enumerate(HAND_COLORS):
             if 2 * h + 1 >= len(cells):
                 continue
             x, z = cells[2 * h] * cell_size, cells[2 * h + 1] * cell_size
             ax.add_patch(Rectangle((x, z), cell_size, cell_size, facecolor=color if solution else 'none',
                                    edgecolor=color, alpha=0.6 if solution else 0.55, lw=1))
-            if e.get('evaluation') in marked:
+            if e['evaluation'] in marked:
                 ax.plot(x + cell_size / 2, z + cell_size / 2, marker='*', color='k', ms=7)
         if len(cells) == 4 and solution:
             ax.plot([(cells[0] + 0.5) * cell_size, (cells[2] + 0.5) * cell_size],
@@ -95,7 +102,7 @@ def draw_archive(ax: Any, task: Mapping[str, Any], x_range: Sequence[float], z_r
     return sols
 
 
-def plot_situation_archive(tasks: Sequence[Mapping[str, Any]], path: str, x_range: Sequence[float],
+def plot_situation_archive(tasks: Sequence[TaskArchive], path: str, x_range: Sequence[float],
                            z_range: Sequence[float], cell_size: float, f_max: float, title: str = '') -> None:
     """One figure per situation: its right-hand and both-hands archives as boxes on the wall (X, Z)."""
     fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 4.4), squeeze=False)
@@ -108,14 +115,14 @@ def plot_situation_archive(tasks: Sequence[Mapping[str, Any]], path: str, x_rang
     plt.close(fig)
 
 
-def write_experiment_plots(folder: str, summary: Mapping[str, Any], archives: Sequence[Mapping[str, Any]],
+def write_experiment_plots(folder: str, summary: Summary, archives: Sequence[TaskArchive],
                            behavior: BehaviorSpace, max_situations: int = 50) -> str:
     """progress.png and archive_situation_<i>.png (first ``max_situations`` situations) in folder/plots."""
     out = os.path.join(folder, 'plots')
     os.makedirs(out, exist_ok=True)
     plot_progress({summary['algorithm']: [summary['curve']]}, os.path.join(out, 'progress.png'),
                   f'{summary["algorithm"]}, seed {summary["seed"]}: {summary["evaluations"]} evaluations')
-    by_sit: Dict[int, List[Mapping[str, Any]]] = {}
+    by_sit: Dict[int, List[TaskArchive]] = {}
     for t in archives:
         by_sit.setdefault(t['situation'], []).append(t)
     for s in sorted(by_sit)[:max_situations]:

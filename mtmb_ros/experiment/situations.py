@@ -97,7 +97,7 @@ def talos_situations(cfg: 'Config', evaluator: Optional['Evaluator'] = None, cac
 
 def analytic_meta(cfg: 'Config') -> List[AnalyticMeta]:
     """situations.json rows of the analytic family."""
-    from mtmb_ros.experiment.runner import analytic_family
+    from mtmb_ros.experiment.evaluators import analytic_family
     fam = analytic_family(cfg)
     rows: List[AnalyticMeta] = []
     for i in range(cfg.experiment.situations):

@@ -20,7 +20,7 @@ Both-hands tasks need both hands in their discs, so they are rarer, as in the pa
 
 from dataclasses import dataclass
 import math
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -32,6 +32,15 @@ from .archive import Cell, Reached
 from .base import Algorithm, Ask, Outcome
 from .behavior import BehaviorSpace
 from .space import Task
+
+
+class Disc(TypedDict):
+    """One analytic situation: the disc of saving commands of each hand and what the features observe of it."""
+
+    centre: Dict[str, np.ndarray]       # hand -> the disc's centre (unit genome coordinates)
+    radius: float                       # 0: a hopeless situation
+    offset: Dict[str, np.ndarray]       # hand -> where its genome lands, shifted (observable)
+    margin: np.ndarray                  # genome margin outside which a hand misses the wall (observable)
 
 
 @dataclass
@@ -73,15 +82,15 @@ class AnalyticFamily:
         self.behavior = behavior or BehaviorSpace()
         self.space = self.behavior.commands()
         self.n = int(n)
-        self._situations: Dict[int, Dict[str, Any]] = {}
+        self._situations: Dict[int, Disc] = {}
 
-    def situation(self, i: int) -> Dict[str, Any]:
+    def situation(self, i: int) -> Disc:
         """Return the parameters of situation ``i`` (drawn from its own stream: independent of ``n``)."""
         if i not in self._situations:
             self._situations[i] = self._draw(i)
         return self._situations[i]
 
-    def _draw(self, i: int) -> Dict[str, Any]:
+    def _draw(self, i: int) -> Disc:
         c = self.cfg
         rng = np.random.default_rng(np.random.SeedSequence([self.seed, int(i), 0x616e61]))
         centre = np.array(c.center) + rng.normal(0.0, c.center_spread, 2)

@@ -16,7 +16,7 @@ Grid and task-wise searches are sequential per task; as in the paper, the tasks 
 
 from dataclasses import dataclass
 import itertools
-from typing import Any, Dict, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -79,8 +79,8 @@ class GridSearch(Algorithm):
         """``algorithms.grid``."""
 
         mode: str = param('balanced', lambda v: v in ('balanced', 'paper'), "'balanced' or 'paper'")
-        counts: Dict[str, Any] = param({}, _grid_counts,
-                                       'a mapping {right: [2 integers >= 1], both: [4 integers >= 1]}')
+        counts: Dict[str, List[int]] = param({}, _grid_counts,
+                                             'a mapping {right: [2 integers >= 1], both: [4 integers >= 1]}')
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)

@@ -11,7 +11,7 @@ re-exported here.
 """
 
 from dataclasses import dataclass, field, replace
-from typing import Any, Dict, List, Mapping, Optional, Protocol, Sequence, Tuple
+from typing import Any, Dict, List, Mapping, NotRequired, Optional, Protocol, Sequence, Tuple, TypedDict
 
 import numpy as np
 
@@ -40,6 +40,31 @@ class RuleOutcome:
     event: str
 
 
+class RuleOutcomeJson(TypedDict):
+    """A :class:`RuleOutcome` as JSON."""
+
+    fitness: float
+    status: str
+    reached: Dict[str, List[float]]
+    cells: Optional[List[int]]
+    event: str
+
+
+class EpisodeJson(TypedDict):
+    """An :class:`EpisodeResult` as JSON (:meth:`EpisodeResult.to_dict`)."""
+
+    situation_id: int
+    hands: str
+    command: List[float]
+    fitness: float
+    status: str
+    reached: Dict[str, List[float]]
+    cells: Optional[List[int]]
+    events: List[str]
+    wall_time: float
+    outcomes: NotRequired[Dict[str, RuleOutcomeJson]]
+
+
 @dataclass
 class EpisodeResult:
     """What one evaluation returns."""
@@ -66,9 +91,9 @@ class EpisodeResult:
         return replace(self, fitness=o.fitness, status=o.status, reached=dict(o.reached), cells=o.cells,
                        events=[o.event], outcomes=None)
 
-    def to_dict(self) -> Dict[str, Any]:
+    def to_dict(self) -> EpisodeJson:
         """Return the result as a plain (JSON-able) dict."""
-        d: Dict[str, Any] = {
+        d: EpisodeJson = {
             'situation_id': self.situation_id, 'hands': self.hands, 'command': list(self.command),
             'fitness': self.fitness, 'status': self.status,
             'reached': {h: list(p) for h, p in self.reached.items()},

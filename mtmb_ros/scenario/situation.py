@@ -12,6 +12,7 @@ from typing import Any, Dict, final, List, Mapping, Optional, Tuple, TypedDict
 
 import numpy as np
 
+from mtmb_ros.control.state import ControllerState
 from mtmb_ros.params import from_mapping
 from mtmb_ros.robot.faults import FaultSet, sample_faults
 from mtmb_ros.sim.scene import Wall
@@ -103,7 +104,7 @@ class Snapshot:
     """Simulator and controller state at the fault time."""
 
     robot: Any                   # sim.simulator.RobotState of the undamaged robot
-    controller: Dict[str, Any]   # WholeBodyController.get_state()
+    controller: ControllerState
 
 
 @dataclass

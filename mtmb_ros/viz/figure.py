@@ -9,7 +9,7 @@ re-simulated from the folder's configuration and situations (the episodes are de
 """
 
 import os
-from typing import Any, Dict, Iterable, List, Mapping, Optional, Tuple, TYPE_CHECKING
+from typing import Dict, Iterable, List, Optional, Tuple, TYPE_CHECKING, TypedDict
 
 import matplotlib
 matplotlib.use('Agg')
@@ -17,24 +17,51 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from mtmb_ros.experiment.plots import draw_archive  # noqa: E402
+from mtmb_ros.experiment.summary import TaskArchive  # noqa: E402
+from mtmb_ros.qd.archive import EliteJson  # noqa: E402
 from mtmb_ros.scenario.result import EpisodeResult, TIMEOUT  # noqa: E402
 
 if TYPE_CHECKING:
     from mtmb_ros.scenario.episode import Evaluator
     from mtmb_ros.scenario.situation import Situation
 
-#: A task of an archives file and one of its elites (JSON objects).
-TaskElite = Tuple[Dict[str, Any], Dict[str, Any]]
+#: A task of an archives file and one of its elites.
+TaskElite = Tuple[TaskArchive, EliteJson]
 
 
-def pick_diverse(tasks: Iterable[Dict[str, Any]], k: int, f_max: float) -> List[TaskElite]:
+class Shown(TypedDict):
+    """A posture of the figure: the elite and how its re-simulated episode ended."""
+
+    situation: int
+    hands: str
+    evaluation: int
+    command: List[float]
+    cell: Optional[List[int]]
+    status: str
+    fitness: float
+    logged_fitness: float
+
+
+class Figure(TypedDict):
+    """What :func:`archive_figure` shows: its situations, its postures and the layout."""
+
+    situations: List[int]
+    postures: int
+    shown: List[Shown]
+    f_max: float
+    cell_size: float
+    rows: int
+    columns: int
+
+
+def pick_diverse(tasks: Iterable[TaskArchive], k: int, f_max: float) -> List[TaskElite]:
     """Up to ``k`` (task, elite) pairs: solutions first, far apart in cell space, then the best other elites."""
-    def key(task: Mapping[str, Any], e: Mapping[str, Any]) -> np.ndarray:
-        c = list(e['cell'])
+    def key(task: TaskArchive, e: EliteJson) -> np.ndarray:
+        c = list(e['cell'] or ())
         return np.array(c + c[:2] if len(c) == 2 else c, dtype=float) + (0 if task['hands'] == 'right' else 100)
 
     cands = [(t, e) for t in tasks for e in t['elites']]
-    cands.sort(key=lambda te: (-te[1]['fitness'], te[1].get('evaluation', 0)))
+    cands.sort(key=lambda te: (-te[1]['fitness'], te[1]['evaluation']))
     sols = [c for c in cands if c[1]['fitness'] >= f_max - 1e-9]
     rest = [c for c in cands if c[1]['fitness'] < f_max - 1e-9]
     chosen: List[TaskElite] = []
@@ -49,7 +76,7 @@ def pick_diverse(tasks: Iterable[Dict[str, Any]], k: int, f_max: float) -> List[
     return chosen
 
 
-def _posture(ev: 'Evaluator', situation: 'Situation', task: Mapping[str, Any], elite: Mapping[str, Any],
+def _posture(ev: 'Evaluator', situation: 'Situation', task: TaskArchive, elite: EliteJson,
              size: Tuple[int, int], backend: Optional[str]) -> Tuple[np.ndarray, EpisodeResult]:
     """Image of the final posture of ``elite`` (re-simulated) and its episode result."""
     from mtmb_ros.viz.record import record_episode
@@ -64,7 +91,7 @@ def _posture(ev: 'Evaluator', situation: 'Situation', task: Mapping[str, Any], e
 
 
 def archive_figure(results_dir: str, out: str, situations: Optional[Iterable[int]] = None, snapshots: int = 3,
-                   size: Tuple[int, int] = (320, 320), backend: Optional[str] = None) -> Dict[str, Any]:
+                   size: Tuple[int, int] = (320, 320), backend: Optional[str] = None) -> Figure:
     """Write the figure of ``results_dir`` to ``out`` (PNG); return what it shows."""
     from mtmb_ros.config import load_config
     from mtmb_ros.experiment.results import read_json
@@ -75,9 +102,9 @@ def archive_figure(results_dir: str, out: str, situations: Optional[Iterable[int
             raise ValueError(f'{results_dir} is not a results folder with archives (no {f})')
     ev = Evaluator(load_config(os.path.join(results_dir, 'config.yaml')))
     sc = ev.cfg.scenario
-    archives = read_json(os.path.join(results_dir, 'archives.json'))
+    archives: List[TaskArchive] = read_json(os.path.join(results_dir, 'archives.json'))
     sits = {s['id']: s for s in read_json(os.path.join(results_dir, 'situations.json'))}
-    by_sit: Dict[int, List[Dict[str, Any]]] = {}
+    by_sit: Dict[int, List[TaskArchive]] = {}
     for t in archives:
         by_sit.setdefault(t['situation'], []).append(t)
     ids = sorted(by_sit)[:3] if situations is None else list(situations)
@@ -91,12 +118,12 @@ def archive_figure(results_dir: str, out: str, situations: Optional[Iterable[int
     f_max, cs = sc.max_time, sc.cell_size
     ncols = 2 + snapshots
     fig, axes = plt.subplots(len(ids), ncols, figsize=(2.9 * ncols, 3.0 * len(ids)), squeeze=False)
-    shown: List[Dict[str, Any]] = []
+    shown: List[Shown] = []
     postures = 0
     for row, sid in zip(axes, ids):
         tasks = sorted(by_sit[sid], key=lambda t: t['hands'] != 'right')
         picks = pick_diverse(tasks, snapshots, f_max) if snapshots else []
-        marked = {e.get('evaluation') for _, e in picks}
+        marked = {e['evaluation'] for _, e in picks}
         for ax, hands in zip(row[:2], ('right', 'both')):
             task = next((t for t in tasks if t['hands'] == hands), None)
             if task is None:
@@ -116,11 +143,11 @@ def archive_figure(results_dir: str, out: str, situations: Optional[Iterable[int
             postures += 1
             ax.imshow(img)
             saved = res.status == TIMEOUT
-            cells = ','.join(str(c) for c in elite['cell'])
+            cells = ','.join(str(c) for c in elite['cell'] or ())
             ax.set_title(f'{task["hands"]}, cell ({cells}) *\n'
                          + (f'saved ({res.fitness:.0f} s)' if saved else f'{res.status} at {res.fitness:.2f} s'),
                          fontsize=8, color='k' if saved else 'tab:red')
-            shown.append({'situation': sid, 'hands': task['hands'], 'evaluation': elite.get('evaluation'),
+            shown.append({'situation': sid, 'hands': task['hands'], 'evaluation': elite['evaluation'],
                           'command': elite['command'], 'cell': elite['cell'], 'status': res.status,
                           'fitness': res.fitness, 'logged_fitness': elite['fitness']})
     fig.suptitle(f'{os.path.basename(os.path.normpath(results_dir))}: archives (20 cm boxes, filled: solution; '

@@ -15,11 +15,12 @@ import json
 import math
 import os
 import time
-from typing import Any, Callable, Container, Dict, List, Optional, Tuple
+from typing import Any, Callable, Container, Dict, List, Optional, Tuple, TypedDict
 
 import numpy as np
 
 from mtmb_ros.scenario.result import TIMEOUT
+from mtmb_ros.scenario.situation import SituationMeta
 from mtmb_ros.viz import gl
 from mtmb_ros.viz.record import END, expected_frames, Instant, Recording, stop_event, stop_names
 
@@ -167,6 +168,38 @@ class EpisodeScene:
         self.renderer.close()
 
 
+class SnapshotFile(TypedDict):
+    """A snapshot of ``render.json``: its file, the time it shows and what happens then."""
+
+    file: str
+    time: float
+    what: str
+
+
+class RenderSummary(TypedDict):
+    """``render.json``: the episode rendered, how it ended, the files written and the seconds each part took."""
+
+    situation: SituationMeta
+    hands: str
+    command: List[float]
+    status: str
+    fitness: float
+    reached: Dict[str, List[float]]
+    cells: Optional[List[int]]
+    events: List[str]
+    stop_event: Optional[str]
+    highlighted_bodies: List[str]
+    fps: float
+    duration: float
+    frames: int
+    expected_frames: int
+    video: Optional[str]
+    snapshots: List[SnapshotFile]
+    size: List[int]
+    backend: str
+    seconds: Dict[str, float]           # setup, snapshots, video (and simulation, by cli/render.py)
+
+
 def snapshot_name(instant: Instant, taken: Container[str]) -> str:
     name = f'snapshot_{instant.time:.3f}.png'
     if name in taken:
@@ -175,7 +208,7 @@ def snapshot_name(instant: Instant, taken: Container[str]) -> str:
 
 
 def render_recording(rec: Recording, out_dir: str, size: Tuple[int, int] = (640, 480), video: bool = True,
-                     backend: Optional[str] = None) -> Dict[str, Any]:
+                     backend: Optional[str] = None) -> RenderSummary:
     """Write the snapshots, ``episode.mp4`` (if ``video``) and ``render.json`` into ``out_dir``; return the summary."""
     import imageio.v2 as imageio
     os.makedirs(out_dir, exist_ok=True)
@@ -183,7 +216,7 @@ def render_recording(rec: Recording, out_dir: str, size: Tuple[int, int] = (640,
     scene = EpisodeScene(rec, *size, backend=backend)
     setup = time.perf_counter() - t0
     try:
-        snaps: List[Dict[str, Any]] = []
+        snaps: List[SnapshotFile] = []
         for inst in rec.snapshots:
             name = snapshot_name(inst, {s['file'] for s in snaps})
             imageio.imwrite(os.path.join(out_dir, name), scene.image(inst))
@@ -203,7 +236,7 @@ def render_recording(rec: Recording, out_dir: str, size: Tuple[int, int] = (640,
     finally:
         scene.close()
     r = rec.result
-    summary = {
+    summary: RenderSummary = {
         'situation': rec.situation.describe(), 'hands': r.hands, 'command': list(r.command),
         'status': r.status, 'fitness': r.fitness, 'reached': {h: list(p) for h, p in r.reached.items()},
         'cells': None if r.cells is None else list(r.cells), 'events': [str(e) for e in r.events],
