@@ -12,8 +12,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGE = os.path.join(ROOT, 'mtmb_ros')
 #: Packages and modules that must work without ROS (the functional core; the nodes and the CLI are the shell).
 CORE = ('mtmb_ros.robot', 'mtmb_ros.sim', 'mtmb_ros.control', 'mtmb_ros.scenario', 'mtmb_ros.qd',
-        'mtmb_ros.experiment', 'mtmb_ros.viz', 'mtmb_ros.reflex', 'mtmb_ros.config', 'mtmb_ros.params',
-        'mtmb_ros.ros_env', 'mtmb_ros.studies.comparison', 'mtmb_ros.studies.reflex')
+        'mtmb_ros.experiment', 'mtmb_ros.viz', 'mtmb_ros.reflex', 'mtmb_ros.config', 'mtmb_ros.launch_config',
+        'mtmb_ros.params', 'mtmb_ros.ros_env', 'mtmb_ros.studies.comparison', 'mtmb_ros.studies.reflex')
 #: The layers of the package, from the bottom up: a module imports from its own layer or the ones below, never
 #: from a layer above (a package stands for all its modules). Every module of the package is in one of them.
 LAYERS = (
@@ -22,7 +22,7 @@ LAYERS = (
     ('mtmb_ros.control', 'mtmb_ros.sim'),
     ('mtmb_ros.scenario',),
     ('mtmb_ros.qd',),
-    ('mtmb_ros.config', 'mtmb_ros.experiment_config'),
+    ('mtmb_ros.config', 'mtmb_ros.experiment_config', 'mtmb_ros.launch_config'),
     ('mtmb_ros.experiment',),
     ('mtmb_ros.reflex', 'mtmb_ros.viz'),
     ('mtmb_ros.bag', 'mtmb_ros.nodes'),

@@ -30,7 +30,7 @@ import yaml
 
 from mtmb_ros.cli import nodes as node_registry
 from mtmb_ros.cli.ros_tools import CliError, full_name
-from mtmb_ros.config import LaunchEntry
+from mtmb_ros.launch_config import LaunchEntry
 
 #: Nodes started once per worker namespace (/worker_<i>) by the default plan.
 WORKER_NODES = ('worker', 'sim_node', 'wbc_node')
