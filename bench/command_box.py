@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from mtmb_ros.config import merge, raw_config
+from mtmb_ros.config import config_from_dict, merge, raw_config
 from mtmb_ros.studies.comparison import campaign
 
 HAND_SETS = ('right', 'both')
@@ -41,9 +41,9 @@ def commands(situation, hands, n, box, seed):
 
 
 def _episode(job):
-    raw, meta, rules, situation, hands, command = job
+    cfg, meta, rules, situation, hands, command = job
     from mtmb_ros.scenario.situation import situation_from_dict
-    ev = campaign._evaluator(raw, None)
+    ev = campaign._evaluator(cfg, None)
     s = ev.prepared(situation_from_dict(meta[situation], ev.cfg.scenario))
     r = ev.evaluate(s, hands, command, all_rules=True)
     outcomes = r.to_dict()['outcomes']
@@ -150,6 +150,7 @@ def main(argv=None):
     raw = merge(base, {'experiment': {'situations': args.situations, 'situation_seed': args.situation_seed},
                        'scenario': {'command_x': list(args.probe_x), 'command_z': list(args.probe_z)},
                        'compare': {'rule_sets': list(args.rules)}})
+    cfg = config_from_dict(raw)
     os.makedirs(args.out, exist_ok=True)
     log = os.path.join(args.out, 'episodes.jsonl')
     rows = [json.loads(line) for line in open(log)] if os.path.exists(log) else []
@@ -160,10 +161,10 @@ def main(argv=None):
         if os.path.exists(meta_path):
             meta = json.load(open(meta_path))
         else:
-            meta = list(pool.imap(campaign.draw_situation, [(raw, i) for i in range(args.situations)]))
+            meta = list(pool.imap(campaign.draw_situation, [(cfg, i) for i in range(args.situations)]))
             json.dump(meta, open(meta_path, 'w'), indent=1)
         box = (tuple(args.probe_x), tuple(args.probe_z))
-        jobs = [(raw, meta, args.rules, i, h, c) for i in range(args.situations) for h in HAND_SETS
+        jobs = [(cfg, meta, args.rules, i, h, c) for i in range(args.situations) for h in HAND_SETS
                 for c in commands(i, h, args.per_task, box, args.seed) if (i, h, c) not in done]
         print(f'command_box: {len(jobs)} episodes to run ({len(done)} done)', flush=True)
         with open(log, 'a') as f:

@@ -68,7 +68,7 @@ def main():
     if not args.report_only:
         t0 = time.time()
         stop_at = t0 + 3600 * args.hours if args.hours else None
-        size = campaign.estimate(out, camp['config'], args.jobs)
+        size = campaign.estimate(out, campaign.settings(camp), args.jobs)
         print(f"comparison: {size['planned_episodes']} episodes planned, {size['episodes_left']} left"
               + ('' if size['mean_episode_s'] is None else f", {size['mean_episode_s']:.2f} s each so far: about "
                  f"{size['hours_left']:.1f} h on {args.jobs} processes"), flush=True)
@@ -76,13 +76,13 @@ def main():
         ctx = multiprocessing.get_context('spawn')      # fresh processes: no inherited MuJoCo or numba state
         with ctx.Pool(args.jobs, initializer=_initializer, initargs=(stop_at,)) as pool:
             camp = campaign.ensure_situations(out, camp, pool.imap)
-            todo = [j for j in campaign.plan(camp['config'])
+            todo = [j for j in campaign.plan(campaign.settings(camp))
                     if not all(campaign.is_done(f) for f in j.folders(out))]
             print(f'comparison: {len(todo)} experiment(s) to run or resume in {out}', flush=True)
             for r in pool.imap_unordered(campaign.run_job, [(out, camp, j) for j in todo]):
                 print(f"{r['job']}: {r['state']}, {r['simulated']} episodes in {r['minutes']:.1f} min", flush=True)
                 campaign.record_elapsed(out, prov, time.time() - t0)
-            finished = all(campaign.is_done(f) for j in campaign.plan(camp['config']) for f in j.folders(out))
+            finished = all(campaign.is_done(f) for j in campaign.plan(campaign.settings(camp)) for f in j.folders(out))
             if args.stability or finished:
                 from mtmb_ros.studies.comparison import campaign_report, campaign_stability
                 done = campaign_report.finished(out, camp)

@@ -9,13 +9,17 @@ often such children are solutions, against random search's solution density on t
 """
 
 import os
-from typing import Any, Dict, List, Mapping, Optional, Sequence
+from typing import Dict, List, Literal, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
 from mtmb_ros.experiment import results as res
 from . import stats as comparison
+from .documents import BootstrapRatio, Decision, Transfer, TransferKind
 
+#: How a child's parents relate to its situation: all from other situations, one of them, none.
+Kind = Literal['both_other', 'one_other', 'same']
+KINDS: Tuple[Kind, Kind, Kind] = ('both_other', 'one_other', 'same')
 HAND_SETS = 2           # tasks 2s and 2s + 1 are situation s's right-hand and both-hands tasks (make_tasks)
 ALPHA = 0.05
 RATIO_GOAL = 1.5        # "about twice": at least 1.5x
@@ -37,7 +41,7 @@ def s_ratio(a: np.ndarray, b: np.ndarray) -> Optional[float]:
 
 
 def bootstrap_ratio(a: np.ndarray, b: np.ndarray, resamples: int = 10_000, seed: int = 0,
-                    level: float = 0.95) -> Dict[str, Any]:
+                    level: float = 0.95) -> BootstrapRatio:
     """Return the S ratio of ``a`` to ``b`` (runs x tasks) and its percentile interval over resampled situations."""
     situations = a.shape[1] // HAND_SETS
     rng = np.random.default_rng(seed)
@@ -60,8 +64,8 @@ def bootstrap_ratio(a: np.ndarray, b: np.ndarray, resamples: int = 10_000, seed:
             'level': level, 'resamples': resamples, 'defined': int(ratios.size), 'seed': seed}
 
 
-def decide(cmp: Mapping[str, Any], counts: Mapping[str, np.ndarray], ref: str = 'mtmb',
-           base: str = 'random') -> Optional[Dict[str, Any]]:
+def decide(cmp: comparison.Comparison, counts: Mapping[str, np.ndarray], ref: str = 'mtmb',
+           base: str = 'random') -> Optional[Decision]:
     """Apply the decision rule to a rule set's comparison (``counts``: algorithm -> runs x tasks cells)."""
     if ref not in counts or base not in counts:
         return None
@@ -72,7 +76,7 @@ def decide(cmp: Mapping[str, Any], counts: Mapping[str, np.ndarray], ref: str = 
     c = comparison.mann_whitney(c_ref, c_base)
     boot = bootstrap_ratio(counts[ref], counts[base])
 
-    def higher(test: Mapping[str, Any], x: Sequence[Any], y: Sequence[Any]) -> bool:
+    def higher(test: comparison.MannWhitney, x: Sequence[Optional[float]], y: Sequence[Optional[float]]) -> bool:
         xs, ys = [v for v in x if v is not None], [v for v in y if v is not None]
         return bool(test['p'] is not None and test['p'] < ALPHA and xs and ys and np.mean(xs) > np.mean(ys))
 
@@ -101,7 +105,7 @@ def decide(cmp: Mapping[str, Any], counts: Mapping[str, np.ndarray], ref: str = 
             'solution_cells': {'values': {ref: c_ref, base: c_base}, 'test': c}, 's_ratio': boot}
 
 
-def _p(test: Mapping[str, Any]) -> str:
+def _p(test: comparison.MannWhitney) -> str:
     return '-' if test['p'] is None else f'{test["p"]:.3g}'
 
 
@@ -109,15 +113,14 @@ def _f(x: Optional[float]) -> str:
     return '-' if x is None else f'{x:.2f}'
 
 
-def transfer(folders: Sequence[str], density: Sequence[Optional[float]], f_max: float) -> Dict[str, Any]:
+def transfer(folders: Sequence[str], density: Sequence[Optional[float]], f_max: float) -> Transfer:
     """From MTMB-MAP-Elites' logs: children whose parents come from other situations, and their solution rate.
 
     A child's expected rate is random search's solution density on the child's task; the observed rate of the
     cross-situation children is compared with the mean of their expected rates. Rows without logged parents
     (logs written before parents were logged) are left out and counted.
     """
-    kinds: Dict[str, Dict[str, float]] = {k: {'children': 0, 'solutions': 0, 'expected': 0.0}
-                                          for k in ('both_other', 'one_other', 'same')}
+    kinds: Dict[Kind, Dict[str, float]] = {k: {'children': 0, 'solutions': 0, 'expected': 0.0} for k in KINDS}
     unlogged = 0
     for f in folders:
         rows = res.read_log(os.path.join(f, res.LOG))
@@ -130,16 +133,17 @@ def transfer(folders: Sequence[str], density: Sequence[Optional[float]], f_max: 
                 continue
             own = int(r['situation'])
             other = sum(task_situation.get(int(p['task']), int(p['task']) // HAND_SETS) != own for p in r['parents'])
-            k = 'both_other' if other == len(r['parents']) else 'one_other' if other else 'same'
+            k: Kind = 'both_other' if other == len(r['parents']) else 'one_other' if other else 'same'
             d = density[int(r['task'])]
             kinds[k]['children'] += 1
             kinds[k]['solutions'] += int(r.get('cells') is not None and r['fitness'] >= f_max - 1e-9)
             kinds[k]['expected'] += 0.0 if d is None else d
-    total = sum(v['children'] for v in kinds.values())
-    out: Dict[str, Any] = {'children': total, 'without_parents': unlogged}
-    for k, v in kinds.items():
+    total = int(sum(v['children'] for v in kinds.values()))
+
+    def kind(v: Dict[str, float]) -> TransferKind:
         n = v['children']
-        out[k] = {'children': int(n), 'share': n / total if total else None,
-                  'solution_rate': v['solutions'] / n if n else None,
-                  'random_density': v['expected'] / n if n else None}
-    return out
+        return {'children': int(n), 'share': n / total if total else None,
+                'solution_rate': v['solutions'] / n if n else None,
+                'random_density': v['expected'] / n if n else None}
+    return {'children': total, 'without_parents': unlogged, 'both_other': kind(kinds['both_other']),
+            'one_other': kind(kinds['one_other']), 'same': kind(kinds['same'])}

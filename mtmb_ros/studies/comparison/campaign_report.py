@@ -12,25 +12,27 @@ and ``per_task``), ``comparison-<rule>.md``, ``comparison-<rule>.png``, ``densit
 import gzip
 import os
 import shutil
-from typing import Any, Dict, List, Mapping, Optional, Sequence
+from typing import Dict, List, Mapping, Optional, Sequence, Set, Tuple
 
 import numpy as np
 
 from mtmb_ros.experiment import results as res
+from mtmb_ros.experiment.summary import Summary
 from . import campaign, campaign_decision, campaign_stability
 from . import stats as comparison
+from .documents import CampaignComparison, CampaignJson, HandSet, PerTask, PerTaskCounts, RuleComparison
 
 comparison.NAMES.setdefault('grid_paper', "Grid search (the paper's grids)")
 
 
-def finished(out: str, camp: Mapping[str, Any]) -> Dict[str, Dict[str, List[str]]]:
+def finished(out: str, camp: CampaignJson) -> Dict[str, Dict[str, List[str]]]:
     """``{rule set: {label: [finished folders, by replication]}}`` (labels with none left out)."""
-    raw = camp['config']
-    compare = raw.get('compare') or {}
+    cfg = campaign.settings(camp)
+    compare = cfg.compare
     done: Dict[str, Dict[str, List[str]]] = {}
-    for rule in campaign.rule_sets_of(raw):
+    for rule in campaign.rule_sets_of(cfg):
         by = {}
-        for label in compare.get('algorithms') or ():
+        for label in compare.algorithms:
             fs = [campaign.folder(out, rule, label, k) for k in range(campaign.runs_of(compare, label))]
             fs = [f for f in fs if campaign.is_done(f)]
             if fs:
@@ -48,9 +50,9 @@ def cliffs_delta(a: Sequence[Optional[float]], b: Sequence[Optional[float]]) -> 
     return float(np.sign(x[:, None] - y[None, :]).mean())
 
 
-def solution_cells(folder: str, tasks: int, f_max: float) -> Dict[int, set]:
+def solution_cells(folder: str, tasks: int, f_max: float) -> Dict[int, Set[Tuple[int, ...]]]:
     """Per task, the distinct solution cells the log of ``folder`` reached (:func:`comparison.recount`'s)."""
-    cells: Dict[int, set] = {t: set() for t in range(tasks)}
+    cells: Dict[int, Set[Tuple[int, ...]]] = {t: set() for t in range(tasks)}
     for r in res.read_log(os.path.join(folder, res.LOG)):
         c = r['cells']
         if c is not None and r['fitness'] >= f_max - 1e-9:
@@ -75,7 +77,7 @@ def cell_counts(folders: Mapping[str, Sequence[str]], tasks: int, f_max: float) 
             for a, fs in folders.items()}
 
 
-def per_task(folders: Mapping[str, Sequence[str]], tasks: int, f_max: float) -> Dict[str, Any]:
+def per_task(folders: Mapping[str, Sequence[str]], tasks: int, f_max: float) -> PerTask:
     """Return the per-task table: random search's density, solution cells per algorithm, MTMB / random.
 
     ``cells`` is the mean over an algorithm's runs, ``solved_by`` how many of its ``runs`` solved the task:
@@ -83,30 +85,29 @@ def per_task(folders: Mapping[str, Sequence[str]], tasks: int, f_max: float) -> 
     """
     counts = cell_counts(folders, tasks, f_max)
     found = {a: c.mean(axis=0) for a, c in counts.items()}
-    out: Dict[str, Any] = {'cells': {a: [float(v) for v in x] for a, x in found.items()},
-                           'solved_by': {a: [int(v) for v in (c > 0).sum(axis=0)] for a, c in counts.items()},
-                           'runs': {a: len(fs) for a, fs in folders.items()}}
+    out: PerTaskCounts = {'cells': {a: [float(v) for v in x] for a, x in found.items()},
+                          'solved_by': {a: [int(v) for v in (c > 0).sum(axis=0)] for a, c in counts.items()},
+                          'runs': {a: len(fs) for a, fs in folders.items()}}
     if 'random' in folders:
         out['random_density'] = density(folders['random'], tasks, f_max)
     if 'random' in found and 'mtmb' in found:
         out['mtmb_over_random'] = [float(m / r) if r else None for m, r in zip(found['mtmb'], found['random'])]
-    out['by_hands'] = by_hands(counts)
-    return out
+    return {**out, 'by_hands': by_hands(counts)}
 
 
 HAND_SETS = ('right', 'both')        # task t uses the right hand for even t, both hands for odd t (make_tasks)
 
 
-def by_hands(counts: Mapping[str, np.ndarray], reference: str = 'mtmb') -> Dict[str, Any]:
+def by_hands(counts: Mapping[str, np.ndarray], reference: str = 'mtmb') -> Dict[str, HandSet]:
     """Both metrics on each hand set's tasks alone: per algorithm, described over runs, and MTMB's p.
 
     ``counts[a]`` is runs x tasks (solution cells). Per run: the % of the hand set's tasks solved, and its
     solutions per solved task (None when it solved none); ``tests``: two-sided Mann-Whitney of ``reference``
     against each other algorithm.
     """
-    out: Dict[str, Any] = {}
+    out: Dict[str, HandSet] = {}
     for k, hands in enumerate(HAND_SETS):
-        values: Dict[str, Dict[str, List[Optional[float]]]] = {}
+        values: Dict[str, comparison.ReplicationValues] = {}
         for a, c in counts.items():
             sub = c[:, k::len(HAND_SETS)]
             solved = sub > 0
@@ -121,7 +122,7 @@ def by_hands(counts: Mapping[str, np.ndarray], reference: str = 'mtmb') -> Dict[
     return out
 
 
-def hands_table(bh: Mapping[str, Any], reference: str = 'mtmb') -> List[str]:
+def hands_table(bh: Mapping[str, HandSet], reference: str = 'mtmb') -> List[str]:
     """Return the Markdown table of :func:`by_hands`: per hand set and algorithm, both metrics and MTMB's p."""
     lines = ['| hands | algorithm | % of its tasks solved | p | solutions per solved task | p |',
              '| --- | --- | --- | --- | --- | --- |']
@@ -135,27 +136,29 @@ def hands_table(bh: Mapping[str, Any], reference: str = 'mtmb') -> List[str]:
     return lines
 
 
-def rule_report(out: str, rule: str, folders: Mapping[str, Sequence[str]], camp: Mapping[str, Any]
-                ) -> Dict[str, Any]:
+def rule_report(out: str, rule: str, folders: Mapping[str, Sequence[str]], camp: CampaignJson
+                ) -> CampaignComparison:
     """Write the report files of one rule set; return its comparison dict."""
     from mtmb_ros.experiment import plots
-    f_max = float(camp['config']['scenario']['max_time'])
-    cmp = comparison.compare(dict(folders))
-    cmp['rule_set'] = rule
-    ref = cmp['reference']
-    cmp['effect_sizes'] = {m: {a: cliffs_delta(cmp['algorithms'][ref][m], row[m])
-                               for a, row in cmp['algorithms'].items() if a != ref}
-                           for m in comparison.METRICS} if ref in cmp['algorithms'] else {}
-    cmp['per_task'] = per_task(folders, cmp['tasks'], f_max)
-    cmp['decision'] = campaign_decision.decide(cmp, cell_counts(folders, cmp['tasks'], f_max))
-    if 'mtmb' in folders and 'random_density' in cmp['per_task']:
-        cmp['transfer'] = campaign_decision.transfer(folders['mtmb'], cmp['per_task']['random_density'], f_max)
-    sums = {a: [res.read_json(os.path.join(f, 'summary.json')) for f in fs] for a, fs in folders.items()}
-    cmp['evaluations'] = sum(s['evaluations'] for ss in sums.values() for s in ss)
-    cmp['episodes_simulated'] = sum(s['evaluations'] - s.get('reused_episodes', 0) for ss in sums.values()
-                                    for s in ss)
-    cmp['paper'] = comparison.PAPER
-    cmp['stability'] = campaign_stability.load(out, rule)
+    f_max = float(campaign.settings(camp).scenario.max_time)
+    base_cmp = comparison.compare(dict(folders))
+    ref = base_cmp['reference']
+    algs = base_cmp['algorithms']
+    effect_sizes: Dict[str, Dict[str, Optional[float]]] = {
+        m: {a: cliffs_delta(algs[ref][m], row[m]) for a, row in algs.items() if a != ref}
+        for m in comparison.METRICS} if ref in algs else {}
+    pt = per_task(folders, base_cmp['tasks'], f_max)
+    decision = campaign_decision.decide(base_cmp, cell_counts(folders, base_cmp['tasks'], f_max))
+    head: RuleComparison = {**base_cmp, 'rule_set': rule, 'effect_sizes': effect_sizes, 'per_task': pt,
+                            'decision': decision}
+    if 'mtmb' in folders and 'random_density' in pt:
+        head['transfer'] = campaign_decision.transfer(folders['mtmb'], pt['random_density'], f_max)
+    sums: Dict[str, List[Summary]] = {a: [res.read_json(os.path.join(f, 'summary.json')) for f in fs]
+                                      for a, fs in folders.items()}
+    cmp: CampaignComparison = {
+        **head, 'evaluations': sum(s['evaluations'] for ss in sums.values() for s in ss),
+        'episodes_simulated': sum(s['evaluations'] - s.get('reused_episodes', 0) for ss in sums.values() for s in ss),
+        'paper': comparison.PAPER, 'stability': campaign_stability.load(out, rule)}
     base = os.path.join(out, f'comparison-{rule}')
     res.write_json(base + '.json', cmp, indent=1)
     with open(base + '.md', 'w') as f:
@@ -168,7 +171,7 @@ def rule_report(out: str, rule: str, folders: Mapping[str, Sequence[str]], camp:
     return cmp
 
 
-def markdown(cmp: Mapping[str, Any]) -> List[str]:
+def markdown(cmp: CampaignComparison) -> List[str]:
     """Return the report of one rule set: the table, effect sizes, the conclusion and the per-task table."""
     ref = cmp['reference']
     reps = {a: len(r['folders']) for a, r in cmp['algorithms'].items()}
@@ -210,7 +213,7 @@ def markdown(cmp: Mapping[str, Any]) -> List[str]:
     return lines
 
 
-def decision_lines(cmp: Mapping[str, Any]) -> List[str]:
+def decision_lines(cmp: CampaignComparison) -> List[str]:
     """Return the Markdown lines of the decision rule (doc/reproduction.md) and the transfer between tasks."""
     d, lines = cmp.get('decision'), []
     if d:
@@ -221,10 +224,11 @@ def decision_lines(cmp: Mapping[str, Any]) -> List[str]:
                   + '.', '']
     tr = cmp.get('transfer')
     if tr and tr['children']:
+        kinds = [(k, tr[k]) for k in campaign_decision.KINDS]
         lines += [f"Transfer (MTMB-MAP-Elites' {tr['children']} children, parents from the log): " + '; '.join(
-            f"{k.replace('_', ' ')} situation(s) {100 * v['share']:.1f}%, solutions {_pct(v['solution_rate'])} "
+            f"{k.replace('_', ' ')} situation(s) {_pct(v['share'])}, solutions {_pct(v['solution_rate'])} "
             f"against random search's {_pct(v['random_density'])} on the same tasks"
-            for k, v in tr.items() if isinstance(v, dict) and v['children']) + '.', '']
+            for k, v in kinds if v['children']) + '.', '']
     return lines
 
 
@@ -232,7 +236,7 @@ def _pct(x: Optional[float]) -> str:
     return '-' if x is None else f'{100 * x:.1f}%'
 
 
-def plot_density(pt: Mapping[str, Any], path: str, rule: str) -> None:
+def plot_density(pt: PerTask, path: str, rule: str) -> None:
     """MTMB / random solution cells per task against random search's solution density."""
     import matplotlib
     matplotlib.use('Agg')
@@ -253,7 +257,7 @@ def plot_density(pt: Mapping[str, Any], path: str, rule: str) -> None:
     plt.close(fig)
 
 
-def report(out: str, camp: Mapping[str, Any], publish: Optional[str] = None) -> Dict[str, Any]:
+def report(out: str, camp: CampaignJson, publish: Optional[str] = None) -> Dict[str, CampaignComparison]:
     """Report every rule set with finished experiments; copy the outputs into ``publish``; return the dicts."""
     done = finished(out, camp)
     cmps = {rule: rule_report(out, rule, by, camp) for rule, by in done.items() if by}
@@ -264,13 +268,13 @@ def report(out: str, camp: Mapping[str, Any], publish: Optional[str] = None) -> 
     return cmps
 
 
-def started(out: str, camp: Mapping[str, Any]) -> List[str]:
+def started(out: str, camp: CampaignJson) -> List[str]:
     """Return the experiment folders of the campaign that have a log (finished or not)."""
-    return [f for j in campaign.plan(camp['config']) for f in j.folders(out)
+    return [f for j in campaign.plan(campaign.settings(camp)) for f in j.folders(out)
             if os.path.exists(os.path.join(f, res.LOG))]
 
 
-def publish_to(out: str, camp: Mapping[str, Any], target: str) -> None:
+def publish_to(out: str, camp: CampaignJson, target: str) -> None:
     """Copy the reports, stability re-runs, campaign.json, provenance.json, each started experiment's logs.
 
     Per started experiment: its summary and its gzipped log.

@@ -12,9 +12,12 @@ body in contact, the height gap, the colliding spheres).
 import os
 from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
+from mtmb_ros.config import Config
 from mtmb_ros.experiment import results as res
-from mtmb_ros.scenario.situation import SituationMeta
+from mtmb_ros.experiment.situations import FolderSituation
+from mtmb_ros.experiment.summary import TaskArchive
 from . import campaign
+from .documents import CampaignJson, LabelStability, StabilityEpisode, StabilityFile, StabilityReport, StabilitySummary
 from .reproduction import choose_solutions
 
 Key = Tuple[int, str, Tuple[float, ...]]
@@ -24,7 +27,8 @@ def solutions(folders: Sequence[str], f_max: float) -> List[Key]:
     """Return the distinct solutions, as (situation, hands, command), in the archives of ``folders``."""
     keys = set()
     for f in folders:
-        for t in res.read_json(os.path.join(f, 'archives.json')):
+        archives: List[TaskArchive] = res.read_json(os.path.join(f, 'archives.json'))
+        for t in archives:
             for e in t['elites']:
                 if e['fitness'] >= f_max - 1e-9:
                     command = tuple(round(float(c), 12) for c in e['command'])
@@ -32,12 +36,10 @@ def solutions(folders: Sequence[str], f_max: float) -> List[Key]:
     return sorted(keys)
 
 
-def plan(done: Mapping[str, Mapping[str, Sequence[str]]], raw: Mapping[str, Any]
-         ) -> Dict[str, Dict[str, List[Key]]]:
+def plan(done: Mapping[str, Mapping[str, Sequence[str]]], cfg: Config) -> Dict[str, Dict[str, List[Key]]]:
     """Return ``{rule: {label: [the solutions to re-run]}}``: a seeded sample per rule set and label."""
-    compare = raw.get('compare') or {}
-    sample = int(compare.get('stability_sample', 0) or 0)
-    f_max = float(raw['scenario']['max_time'])
+    sample = int(cfg.compare.stability_sample)
+    f_max = float(cfg.scenario.max_time)
     return {rule: {label: choose_solutions(solutions(fs, f_max), sample) for label, fs in by.items()}
             for rule, by in done.items()}
 
@@ -46,49 +48,52 @@ def _path(out: str, rule: str) -> str:
     return os.path.join(out, f'stability-{rule}.json')
 
 
-def _read(out: str, rule: str) -> Dict[Key, Dict[str, Any]]:
+def _read(out: str, rule: str) -> Dict[Key, StabilityEpisode]:
     if not os.path.exists(_path(out, rule)):
         return {}
-    rows = res.read_json(_path(out, rule))['episodes']
-    return {(d['situation'], d['hands'], tuple(d['command'])): d for d in rows}
+    stability: StabilityFile = res.read_json(_path(out, rule))
+    return {(d['situation'], d['hands'], tuple(d['command'])): d for d in stability['episodes']}
 
 
-def rerun(args: Tuple[Dict[str, Any], List[SituationMeta], str, Key, float]) -> Dict[str, Any]:
+def rerun(args: Tuple[Config, Sequence[FolderSituation], str, Key, float]) -> StabilityEpisode:
     """Re-run one solution under ``rule`` with a ``t_long`` timeout (a pool job); return its record."""
     from mtmb_ros.scenario.situation import situation_from_dict
-    raw, meta, rule, key, t_long = args
-    ev = campaign._evaluator(raw, rule)
-    s = situation_from_dict(meta[key[0]], ev.cfg.scenario)
+    cfg, meta, rule, key, t_long = args
+    ev = campaign._evaluator(cfg, rule)
+    s = situation_from_dict(campaign.talos_meta(meta[key[0]]), ev.cfg.scenario)
     r = ev.evaluate(ev.prepared(s), key[1], key[2], max_time=t_long)
     ended = [e for e in r.events if not e.startswith(('right hand on', 'left hand on', 'QP solved with'))]
     return {'situation': key[0], 'hands': key[1], 'command': list(key[2]), 'fitness': r.fitness,
             'status': r.status, 'event': ended[-1] if ended else r.status, 'wall_time': r.wall_time}
 
 
-def check(out: str, camp: Mapping[str, Any], done: Mapping[str, Mapping[str, Sequence[str]]],
-          imap: Any = map) -> Dict[str, Dict[str, Any]]:
+def check(out: str, camp: CampaignJson, done: Mapping[str, Mapping[str, Sequence[str]]],
+          imap: Any = map) -> Dict[str, StabilitySummary]:
     """Run what the check still lacks (``imap`` may be a pool's); write and return ``{rule: stability}``."""
-    raw = camp['config']
-    t_long = float((raw.get('compare') or {}).get('stability_time', 15.0))
-    f_max = float(raw['scenario']['max_time'])
-    todo = plan(done, raw)
+    cfg = campaign.settings(camp)
+    t_long = float(cfg.compare.stability_time)
+    f_max = float(cfg.scenario.max_time)
+    todo = plan(done, cfg)
     out_all = {}
     for rule, by in todo.items():
         known = _read(out, rule)
         keys = sorted({k for ks in by.values() for k in ks} - set(known))
-        for d in imap(rerun, [(raw, camp['situations'], rule, k, t_long) for k in keys]):
+        d: StabilityEpisode
+        for d in imap(rerun, [(cfg, camp['situations'], rule, k, t_long) for k in keys]):
             known[(d['situation'], d['hands'], tuple(d['command']))] = d
-            res.write_json(_path(out, rule), {'stability_time': t_long, 'episodes': list(known.values())}, indent=1)
+            running: StabilityFile = {'stability_time': t_long, 'episodes': list(known.values())}
+            res.write_json(_path(out, rule), running, indent=1)
         out_all[rule] = summary(by, known, f_max, t_long, done[rule])
-        res.write_json(_path(out, rule), {'stability_time': t_long, **out_all[rule],
-                                          'episodes': list(known.values())}, indent=1)
+        written: StabilityFile = {'stability_time': t_long, 'by_label': out_all[rule]['by_label'],
+                                  'episodes': list(known.values())}
+        res.write_json(_path(out, rule), written, indent=1)
     return out_all
 
 
-def summary(by: Mapping[str, Iterable[Key]], known: Mapping[Key, Mapping[str, Any]], f_max: float, t_long: float,
-            folders: Mapping[str, Sequence[str]]) -> Dict[str, Any]:
+def summary(by: Mapping[str, Iterable[Key]], known: Mapping[Key, StabilityEpisode], f_max: float, t_long: float,
+            folders: Mapping[str, Sequence[str]]) -> StabilitySummary:
     """Per label: distinct solutions, re-run, fell before ``t_long``, and the statuses of those falls."""
-    labels = {}
+    labels: Dict[str, LabelStability] = {}
     for label, keys in by.items():
         runs = [known[k] for k in keys if k in known]
         fell = [d for d in runs if d['fitness'] < t_long - 1e-9]
@@ -101,7 +106,7 @@ def summary(by: Mapping[str, Iterable[Key]], known: Mapping[Key, Mapping[str, An
     return {'by_label': labels}
 
 
-def describe(stability: Optional[Mapping[str, Any]]) -> List[str]:
+def describe(stability: Optional[StabilityReport]) -> List[str]:
     """Return the Markdown lines of one rule set's stability check."""
     if not stability:
         return []
@@ -115,9 +120,9 @@ def describe(stability: Optional[Mapping[str, Any]]) -> List[str]:
     return lines + ['']
 
 
-def load(out: str, rule: str) -> Optional[Dict[str, Any]]:
+def load(out: str, rule: str) -> Optional[StabilityReport]:
     """Return the written stability check of ``rule`` (without its episodes), or None."""
     if not os.path.exists(_path(out, rule)):
         return None
-    d = res.read_json(_path(out, rule))
-    return None if 'by_label' not in d else {k: v for k, v in d.items() if k != 'episodes'}
+    d: StabilityFile = res.read_json(_path(out, rule))
+    return None if 'by_label' not in d else {'stability_time': d['stability_time'], 'by_label': d['by_label']}

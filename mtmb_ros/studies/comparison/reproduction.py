@@ -12,13 +12,14 @@ import os
 import shutil
 import subprocess
 import time
-from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterable, List, Mapping, NotRequired, Optional, Sequence, Tuple, TypedDict
 
 import numpy as np
 
 from mtmb_ros.config import Config
 from mtmb_ros.experiment import dataset, plots
 from mtmb_ros.experiment import results as res
+from mtmb_ros.experiment.summary import Summary
 from . import stats as comparison
 
 #: The paper's protocol, for the extrapolated wall time.
@@ -27,6 +28,64 @@ PAPER_PROTOCOL = {'algorithms': 4, 'replications': 25, 'budget': 25000}
 PUBLISHED = ('comparison.json', 'comparison.md', 'comparison.png', 'stability.json', 'provenance.json')
 #: The source tree whose commit the provenance records.
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+class ReproductionRun(TypedDict):
+    """A run of bench/reproduce.py on the folder (``elapsed_s`` once recorded; ``note`` written by hand)."""
+
+    commit: Optional[str]
+    dirty: Optional[bool]
+    workers: int
+    started: str
+    elapsed_s: NotRequired[float]
+    note: NotRequired[str]
+
+
+class ReproductionProvenance(TypedDict):
+    """``provenance.json`` of bench/reproduce.py's folder: every run that worked on it."""
+
+    runs: List[ReproductionRun]
+
+
+class StabilityRun(TypedDict):
+    """A solution of the stability check re-run with the longer timeout."""
+
+    situation: int
+    hands: str
+    command: List[float]
+    fitness: float
+    status: str
+
+
+class Stability(TypedDict):
+    """``stability.json`` of bench/reproduce.py: the solutions re-run with a longer timeout, and the falls.
+
+    ``distinct_solutions`` is absent from older files; the report's copy leaves the episodes out.
+    """
+
+    stability_time: float
+    distinct_solutions: NotRequired[int]
+    solutions: int
+    fell_after_f_max: int
+    share_fell: float
+    statuses_of_falls: List[str]
+    episodes: NotRequired[List[StabilityRun]]
+
+
+class ReproductionComparison(comparison.Comparison):
+    """``comparison.json`` of bench/reproduce.py: the comparison, the code, the stability check and the cost."""
+
+    default_rules: str
+    commit: Optional[str]
+    commits: List[str]
+    stability: Optional[Stability]
+    episode_cost_s: float
+    minutes: float
+    evaluations: int
+    episodes_simulated: int
+    workers: Optional[int]
+    statuses: Dict[str, int]
+    paper: Dict[str, Tuple[float, float, float, float]]
 
 
 def choose_solutions(keys: Iterable[Tuple[Any, ...]], sample: int, seed: int = 0) -> List[Tuple[Any, ...]]:
@@ -59,10 +118,10 @@ def git_commit(root: str = ROOT) -> Tuple[Optional[str], Optional[bool]]:
     return sha, dirty
 
 
-def record_provenance(out: str, workers: int) -> Dict[str, Any]:
+def record_provenance(out: str, workers: int) -> ReproductionProvenance:
     """Append this run (commit, start time) to ``out/provenance.json``: a resumed comparison lists every run."""
     path = os.path.join(out, 'provenance.json')
-    prov: Dict[str, Any] = res.read_json(path) if os.path.exists(path) else {'runs': []}
+    prov: ReproductionProvenance = res.read_json(path) if os.path.exists(path) else {'runs': []}
     sha, dirty = git_commit()
     prov['runs'].append({'commit': sha, 'dirty': dirty, 'workers': workers,
                          'started': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())})
@@ -73,16 +132,17 @@ def record_provenance(out: str, workers: int) -> Dict[str, Any]:
 def record_elapsed(out: str, seconds: float) -> None:
     """Set this run's wall time so far in ``out/provenance.json`` (kept if the run is killed later)."""
     path = os.path.join(out, 'provenance.json')
-    prov = res.read_json(path)
+    prov: ReproductionProvenance = res.read_json(path)
     prov['runs'][-1]['elapsed_s'] = round(seconds, 1)
     res.write_json(path, prov, indent=1)
 
 
 def report(out: str, folders: Mapping[str, Sequence[str]], algorithms: Sequence[str], cfg: Config,
-           stability: Optional[Mapping[str, Any]], workers: Optional[int], posture: bool) -> Dict[str, Any]:
+           stability: Optional[Stability], workers: Optional[int], posture: bool) -> ReproductionComparison:
     """Write comparison.md / .json / .png and the dataset of ``folders``; return the comparison."""
-    cmp: Dict[str, Any] = comparison.compare({a: folders[a] for a in algorithms})
-    sums = {a: [res.read_json(os.path.join(f, 'summary.json')) for f in folders[a]] for a in algorithms}
+    compared = comparison.compare({a: folders[a] for a in algorithms})
+    sums: Dict[str, List[Summary]] = {a: [res.read_json(os.path.join(f, 'summary.json')) for f in folders[a]]
+                                      for a in algorithms}
     n_eval = sum(s['evaluations'] for ss in sums.values() for s in ss)
     # Episodes simulated: evaluations less those taken from a sibling's log (reuse_episodes), which cost none.
     n_run = sum(s['evaluations'] - s.get('reused_episodes', 0) for ss in sums.values() for s in ss)
@@ -90,8 +150,8 @@ def report(out: str, folders: Mapping[str, Sequence[str]], algorithms: Sequence[
                for ss in sums.values() for s in ss)
     episode = wall / n_run if n_run else 0.0
     prov_path = os.path.join(out, 'provenance.json')
-    runs = res.read_json(prov_path)['runs'] if os.path.exists(prov_path) else []
-    commits = list(dict.fromkeys(r['commit'] for r in runs if r.get('commit')))
+    runs: List[ReproductionRun] = res.read_json(prov_path)['runs'] if os.path.exists(prov_path) else []
+    commits = list(dict.fromkeys(c for c in (r.get('commit') for r in runs) if c))
     elapsed = sum(r.get('elapsed_s', 0.0) for r in runs)
     workers = workers or (runs[-1].get('workers') if runs else None)
     statuses: Dict[str, int] = {}
@@ -99,12 +159,15 @@ def report(out: str, folders: Mapping[str, Sequence[str]], algorithms: Sequence[
         for s in ss:
             for k, v in s['statuses'].items():
                 statuses[k] = statuses.get(k, 0) + v
-    cmp.update({'default_rules': cfg.scenario.stop_rules, 'commit': commits[0] if commits else None,
-                'commits': commits, 'stability': None if not stability else
-                {k: v for k, v in stability.items() if k != 'episodes'},
-                'episode_cost_s': episode, 'minutes': elapsed / 60, 'evaluations': n_eval,
-                'episodes_simulated': n_run, 'workers': workers,
-                'statuses': dict(sorted(statuses.items(), key=lambda kv: -kv[1])), 'paper': comparison.PAPER})
+    kept: Optional[Stability] = None
+    if stability:
+        kept = stability.copy()
+        kept.pop('episodes', None)
+    cmp: ReproductionComparison = {
+        **compared, 'default_rules': cfg.scenario.stop_rules, 'commit': commits[0] if commits else None,
+        'commits': commits, 'stability': kept, 'episode_cost_s': episode, 'minutes': elapsed / 60,
+        'evaluations': n_eval, 'episodes_simulated': n_run, 'workers': workers,
+        'statuses': dict(sorted(statuses.items(), key=lambda kv: -kv[1])), 'paper': comparison.PAPER}
     full = PAPER_PROTOCOL['algorithms'] * PAPER_PROTOCOL['replications'] * PAPER_PROTOCOL['budget'] * episode
     solved_any = sorted({t for r in cmp['algorithms'].values() for t in r['solved_tasks']})
     reps = cmp['replications']

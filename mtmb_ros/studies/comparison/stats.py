@@ -11,15 +11,84 @@ sizes allow, so that a reader sees what can be concluded at all.
 
 import math
 import os
-from typing import Any, Dict, Iterator, List, Mapping, MutableMapping, Optional, Sequence
+from typing import (Any, Dict, Iterator, List, Literal, Mapping, MutableMapping, Optional, Sequence, Set, Tuple,
+                    TypedDict)
 
 import numpy as np
 
 from mtmb_ros.experiment import results as res
+from mtmb_ros.experiment.log_row import LogJson
+from mtmb_ros.experiment.summary import Summary
 from mtmb_ros.qd.registry import titles
 
-METRICS = ('tasks_solved_pct', 'solutions_per_solved_task')
+#: A metric of the paper, as a summary names it.
+Metric = Literal['tasks_solved_pct', 'solutions_per_solved_task']
+METRICS: Tuple[Metric, Metric] = ('tasks_solved_pct', 'solutions_per_solved_task')
 METRIC_NAMES = {'tasks_solved_pct': '% tasks solved', 'solutions_per_solved_task': 'solutions per solved task'}
+
+
+class Described(TypedDict):
+    """A metric over runs (:func:`describe`): n, mean, std (ddof 1), median and quartiles (None without values)."""
+
+    n: int
+    mean: Optional[float]
+    std: Optional[float]
+    median: Optional[float]
+    q25: Optional[float]
+    q75: Optional[float]
+
+
+class MannWhitney(TypedDict):
+    """A two-sided Mann-Whitney U test (:func:`mann_whitney`): sample sizes, a's U, p, method, the smallest p."""
+
+    n: List[int]
+    u: Optional[float]
+    p: Optional[float]
+    method: Optional[str]
+    smallest_p: float
+
+
+class ReplicationValues(TypedDict):
+    """Both metrics, one value per run (solutions per solved task None for a run that solved no task)."""
+
+    tasks_solved_pct: List[float]
+    solutions_per_solved_task: List[Optional[float]]
+
+
+class AlgorithmRow(ReplicationValues):
+    """An algorithm's runs in a comparison: its values, folders, statistics per metric, counts per run."""
+
+    folders: List[str]
+    statistics: Dict[str, Described]                # metric -> its statistics
+    evaluations: List[int]
+    states: List[Optional[str]]
+    solved_tasks: List[int]                         # tasks solved by some run
+    mean_episode_wall_time: List[float]
+
+
+class Comparison(TypedDict):
+    """What :func:`compare` returns: the runs' shared setup, each algorithm's row and the tests."""
+
+    tasks: int
+    budget: int
+    evaluations_per_task: int
+    situation_seed: Optional[int]
+    family: Optional[str]
+    replications: int
+    reference: str
+    algorithms: Dict[str, AlgorithmRow]
+    tests: Dict[str, Dict[str, MannWhitney]]        # metric -> other algorithm -> the reference against it
+
+
+class Recount(TypedDict):
+    """Both metrics recounted from an experiment's log (:func:`recount`)."""
+
+    evaluations: int
+    tasks_solved: int
+    tasks_solved_pct: float
+    solutions: int
+    solutions_per_solved_task: float
+    solved_tasks: List[int]
 
 
 class Names(MutableMapping[str, str]):
@@ -55,14 +124,14 @@ PAPER = {'mtmb': (67.8, 3.7, 10.2, 0.8), 'random': (47.0, 2.8, 4.9, 0.4), 'grid'
 EXACT_LIMIT = 200_000
 
 
-def replication_values(summaries: Sequence[Mapping[str, Any]]) -> Dict[str, List[Optional[float]]]:
+def replication_values(summaries: Sequence[Summary]) -> ReplicationValues:
     """Both metrics, one value per replication (``None``: no task solved, so no solutions per solved task)."""
     return {'tasks_solved_pct': [float(s['tasks_solved_pct']) for s in summaries],
             'solutions_per_solved_task': [float(s['solutions_per_solved_task']) if s['tasks_solved'] else None
                                           for s in summaries]}
 
 
-def describe(values: Sequence[Optional[float]]) -> Dict[str, Any]:
+def describe(values: Sequence[Optional[float]]) -> Described:
     """n, mean, std (ddof 1), median and 25 / 75% quantiles of the defined values."""
     v = np.array([x for x in values if x is not None], dtype=float)
     if v.size == 0:
@@ -77,7 +146,7 @@ def smallest_p(n1: int, n2: int) -> float:
     return min(1.0, 2.0 / math.comb(n1 + n2, n1)) if n1 and n2 else 1.0
 
 
-def mann_whitney(a: Sequence[Optional[float]], b: Sequence[Optional[float]]) -> Dict[str, Any]:
+def mann_whitney(a: Sequence[Optional[float]], b: Sequence[Optional[float]]) -> MannWhitney:
     """Two-sided Mann-Whitney U test of ``a`` against ``b`` (undefined values dropped).
 
     ``u`` is a's U statistic (how often a value of a beats one of b, ties counting half); ``p`` is None when a
@@ -87,8 +156,8 @@ def mann_whitney(a: Sequence[Optional[float]], b: Sequence[Optional[float]]) -> 
     from scipy import stats
     x = [float(v) for v in a if v is not None]
     y = [float(v) for v in b if v is not None]
-    out: Dict[str, Any] = {'n': [len(x), len(y)], 'u': None, 'p': None, 'method': None,
-                           'smallest_p': smallest_p(len(x), len(y))}
+    out: MannWhitney = {'n': [len(x), len(y)], 'u': None, 'p': None, 'method': None,
+                        'smallest_p': smallest_p(len(x), len(y))}
     if not x or not y:
         return out
     if min(len(x), len(y)) < 2:
@@ -105,27 +174,27 @@ def mann_whitney(a: Sequence[Optional[float]], b: Sequence[Optional[float]]) -> 
     return out
 
 
-def compare(folders: Mapping[str, Sequence[str]], reference: str = 'mtmb') -> Dict[str, Any]:
+def compare(folders: Mapping[str, Sequence[str]], reference: str = 'mtmb') -> Comparison:
     """Statistics per algorithm and the tests of ``reference`` against every other algorithm.
 
     ``folders``: algorithm -> its experiment folders (one per replication). Returns ``{"algorithms": {a:
     {metric: [values], "folders", "statistics", ...}}, "tests": {metric: {other: test}}}`` plus what every
     summary shares (tasks, budget).
     """
-    algorithms: Dict[str, Any] = {}
-    first = None
+    algorithms: Dict[str, AlgorithmRow] = {}
+    first: Optional[Summary] = None
     for a, fs in folders.items():
-        sums = [res.read_json(os.path.join(f, 'summary.json')) for f in fs]
+        sums: List[Summary] = [res.read_json(os.path.join(f, 'summary.json')) for f in fs]
         first = first or sums[0]
         values = replication_values(sums)
-        algorithms[a] = dict(values, folders=[os.path.basename(f) for f in fs],
-                             statistics={m: describe(values[m]) for m in METRICS},
-                             evaluations=[int(s['evaluations']) for s in sums],
-                             states=[s.get('state') for s in sums],
-                             solved_tasks=sorted({int(t['task']) for s in sums for t in s['per_task']
-                                                  if t['solutions']}),
-                             mean_episode_wall_time=[float(s['mean_episode_wall_time']) for s in sums])
-    tests: Dict[str, Any] = {m: {} for m in METRICS}
+        algorithms[a] = {**values, 'folders': [os.path.basename(f) for f in fs],
+                         'statistics': {m: describe(values[m]) for m in METRICS},
+                         'evaluations': [int(s['evaluations']) for s in sums],
+                         'states': [s.get('state') for s in sums],
+                         'solved_tasks': sorted({int(t['task']) for s in sums for t in s['per_task']
+                                                 if t['solutions']}),
+                         'mean_episode_wall_time': [float(s['mean_episode_wall_time']) for s in sums]}
+    tests: Dict[str, Dict[str, MannWhitney]] = {m: {} for m in METRICS}
     if reference in algorithms:
         for other in algorithms:
             if other != reference:
@@ -143,7 +212,7 @@ def _fmt(x: Optional[float], digits: int) -> str:
     return '-' if x is None else f'{x:.{digits}f}'
 
 
-def cell_text(st: Mapping[str, Any], digits: int) -> str:
+def cell_text(st: Described, digits: int) -> str:
     """Return a described metric as 'mean +- std; median [25%, 75%]' ('-' with no values)."""
     if not st['n']:
         return '-'
@@ -151,14 +220,14 @@ def cell_text(st: Mapping[str, Any], digits: int) -> str:
             f'[{_fmt(st["q25"], digits)}, {_fmt(st["q75"], digits)}]')
 
 
-def p_text(test: Optional[Mapping[str, Any]]) -> str:
+def p_text(test: Optional[MannWhitney]) -> str:
     """Return a test's p-value to 3 significant digits ('-' when undefined)."""
     if not test or test['p'] is None:
         return '-'
     return f'{test["p"]:.3g}'
 
 
-def table(cmp: Mapping[str, Any]) -> List[str]:
+def table(cmp: Comparison) -> List[str]:
     """Return the Markdown table: per algorithm, both metrics as mean +- std; median [25%, 75%], the p-values."""
     ref = cmp['reference']
     lines = ['| algorithm | runs | % tasks solved | p vs ' + NAMES.get(ref, ref) + ' | solutions per solved task '
@@ -177,7 +246,7 @@ def table(cmp: Mapping[str, Any]) -> List[str]:
     return lines
 
 
-def conclusion(cmp: Mapping[str, Any], alpha: float = 0.05) -> str:
+def conclusion(cmp: Comparison, alpha: float = 0.05) -> str:
     """Say what the tests can and cannot show with these replications (computed, not written for one result)."""
     ref = cmp['reference']
     tests = [(m, o, t) for m, by in cmp['tests'].items() for o, t in by.items()]
@@ -217,17 +286,18 @@ def min_replications(alpha: float = 0.05) -> int:
     return n
 
 
-def recount(rows: Sequence[Mapping[str, Any]], tasks: int, f_max: float) -> Dict[str, Any]:
+def recount(rows: Sequence[LogJson], tasks: int, f_max: float) -> Recount:
     """Recount both metrics from an experiment's log rows alone (what a reader of a published log can check).
 
     A solution is an archive cell (a pair of cells for both hands) holding an elite of fitness ``f_max``: the
     number of distinct cells of a task that some evaluation reached with fitness ``f_max``, whatever came first
     (an elite is replaced only by a better one, and nothing beats ``f_max``).
     """
-    cells: Dict[int, set] = {t: set() for t in range(tasks)}
+    cells: Dict[int, Set[Tuple[int, ...]]] = {t: set() for t in range(tasks)}
     for r in rows:
-        if r.get('cells') is not None and r['fitness'] >= f_max - 1e-9:
-            cells[int(r['task'])].add(tuple(r['cells']))
+        c = r.get('cells')
+        if c is not None and r['fitness'] >= f_max - 1e-9:
+            cells[int(r['task'])].add(tuple(c))
     solved = [t for t, c in cells.items() if c]
     n_sol = sum(len(c) for c in cells.values())
     return {'evaluations': len(rows), 'tasks_solved': len(solved), 'tasks_solved_pct': 100.0 * len(solved) / tasks,

@@ -5,7 +5,7 @@ scenario's command box: the mix of an experiment's random initialisation, the sa
 configuration measured against each other.
 """
 
-from typing import Any, Dict, List, Sequence
+from typing import List, Sequence, TypedDict
 
 import numpy as np
 
@@ -14,13 +14,21 @@ from mtmb_ros.qd.behavior import BehaviorSpace
 BOX = BehaviorSpace()       # the scenario's default command box
 
 
+class SeededEpisode(TypedDict):
+    """An episode of the set: a situation of the sample, a hand set and a command in wall units."""
+
+    situation: int
+    hands: str
+    command: List[float]
+
+
 def seeded_episodes(n: int, situations: int, seed: int, command_x: Sequence[float] = BOX.x_range,
-                    command_z: Sequence[float] = BOX.z_range) -> List[Dict[str, Any]]:
+                    command_z: Sequence[float] = BOX.z_range) -> List[SeededEpisode]:
     """Return ``n`` episodes ``{'situation', 'hands', 'command'}`` drawn from ``seed`` (hand sets alternate)."""
     rng = np.random.default_rng(seed)
     lo = np.array([command_x[0], command_z[0]] * 2)
     hi = np.array([command_x[1], command_z[1]] * 2)
-    out = []
+    out: List[SeededEpisode] = []
     for k in range(int(n)):
         hands = 'right' if k % 2 == 0 else 'both'
         c = rng.uniform(lo, hi)[:2 if hands == 'right' else 4]

@@ -5,7 +5,7 @@ and compare the experiments' metrics with exact two-sided Mann-Whitney tests (:m
 """
 
 import os
-from typing import Any, Dict, List, Mapping, Sequence
+from typing import Dict, List, Mapping, Sequence, TypedDict
 
 from mtmb_ros.studies.comparison import stats
 
@@ -15,18 +15,25 @@ METRICS = ('tasks_solved_pct', 'solutions_per_solved_task', 'qd_score', 'elites'
 Values = Dict[str, Dict[str, List[float]]]
 
 
-def collect(runs: Mapping[str, Sequence[Mapping[str, Any]]]) -> Values:
+class OneAgainstN(TypedDict):
+    """The statistics of each worker count's metrics and the tests of one against the other."""
+
+    statistics: Dict[str, Dict[str, stats.Described]]      # worker count -> metric -> over the seeds
+    tests: Dict[str, stats.MannWhitney]                     # metric -> the test
+
+
+def collect(runs: Mapping[str, Sequence[Mapping[str, float]]]) -> Values:
     """Return the metric values of each worker count from its runs' metrics ({count: [metrics of a seed]})."""
     return {n: {m: [r[m] for r in got] for m in METRICS} for n, got in runs.items()}
 
 
-def compare(values: Values, one: str, many: str) -> Dict[str, Any]:
+def compare(values: Values, one: str, many: str) -> OneAgainstN:
     """Return the statistics of every worker count's metrics and the tests of ``one`` against ``many``."""
     return {'statistics': {n: {m: stats.describe(v[m]) for m in METRICS} for n, v in values.items()},
             'tests': {m: stats.mann_whitney(values[one][m], values[many][m]) for m in METRICS}}
 
 
-def table(compared: Mapping[str, Any], one: str, many: str) -> List[str]:
+def table(compared: OneAgainstN, one: str, many: str) -> List[str]:
     """Return the printed lines: per metric, the median and quartiles of both, and the test's p."""
     lines = []
     for m in METRICS:

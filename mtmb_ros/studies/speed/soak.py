@@ -5,12 +5,22 @@ second; only those taken while evaluating count (``running``: the final write im
 and is not the run's growth). The growth is from the first sample after the warm-up to the last one.
 """
 
-from typing import Any, Dict, List, Sequence, Tuple
+from typing import Dict, List, Sequence, Tuple, TypedDict
 
 Sample = Tuple[int, bool, Dict[str, int], Dict[str, Tuple[int, int]]]
 
 
-def summarize(samples: Sequence[Sample], warmup: int) -> Dict[str, Any]:
+class SoakSummary(TypedDict):
+    """The growth from the first running sample after the warm-up to the last one (:func:`summarize`)."""
+
+    sampled_from_to: List[int]              # the two samples' evaluations
+    rss_growth_pct: Dict[str, float]
+    rss_mb: Dict[str, List[float]]          # process -> [at the start, at the end]
+    fds: Dict[str, List[int]]               # process -> [at the start, at the end, minimum, maximum]
+    threads: Dict[str, List[int]]
+
+
+def summarize(samples: Sequence[Sample], warmup: int) -> SoakSummary:
     """Return the growth of each process from the first running sample at ``warmup`` evaluations to the last.
 
     Keys: ``sampled_from_to`` (the two samples' evaluations), ``rss_growth_pct``, ``rss_mb`` (at both), and per
@@ -33,7 +43,7 @@ def summarize(samples: Sequence[Sample], warmup: int) -> Dict[str, Any]:
                         for k, v in handles.items()}}
 
 
-def table(summary: Dict[str, Any]) -> List[str]:
+def table(summary: SoakSummary) -> List[str]:
     """Return the printed table: per process, its RSS at both samples and the growth."""
     n_start, n_end = summary['sampled_from_to']
     lines = [f'{"process":<24} {"RSS at " + str(n_start):>14} {"RSS at " + str(n_end):>12} {"growth":>8}']

@@ -6,7 +6,7 @@ import os
 import numpy as np
 import pytest
 
-from mtmb_ros.config import raw_config
+from mtmb_ros.config import config_from_dict, load_config, raw_config
 from mtmb_ros.experiment import results as res
 from mtmb_ros.studies.comparison import campaign, campaign_report, stats as comparison
 
@@ -21,7 +21,7 @@ def new_campaign(out, config=CONFIG):
 
 
 def run_all(out, camp):
-    return [campaign.run_job((str(out), camp, j)) for j in campaign.plan(camp['config'])]
+    return [campaign.run_job((str(out), camp, j)) for j in campaign.plan(campaign.settings(camp))]
 
 
 @pytest.fixture(scope='module')
@@ -36,7 +36,7 @@ def log(path):
 
 
 def test_the_plan_runs_shared_algorithms_once_for_every_rule_set():
-    jobs = campaign.plan(raw_config(None, CONFIG))
+    jobs = campaign.plan(load_config(None, CONFIG))
     names = [j.name() for j in jobs]
     assert names[:6] == ['mtmb-r0 [none]', 'random-r0 [none, arm_spheres]', 'grid-r0 [none, arm_spheres]',
                          'grid_paper-r0 [none, arm_spheres]', 'taskwise-r0 [none]', 'mtmb-r1 [none]']
@@ -68,7 +68,7 @@ def test_shared_jobs_record_one_episode_in_every_rule_set(ran):
 def test_a_stopped_campaign_resumes_to_the_same_logs(ran, tmp_path):
     whole, cut = ran[0], tmp_path / 'cut'
     camp = new_campaign(cut)
-    jobs = campaign.plan(camp['config'])
+    jobs = campaign.plan(campaign.settings(camp))
     try:
         campaign.STOP_AT = 0.0             # every experiment stops before its first episode
         assert {campaign.run_job((str(cut), camp, j))['state'] for j in jobs[:3]} == {'stopped'}
@@ -177,7 +177,7 @@ def test_the_stability_check_samples_reruns_once_and_resumes(ran, tmp_path):
     raw['compare']['stability_sample'] = 2
     camp = dict(camp, config=raw)
     done = campaign_report.finished(str(whole), camp)
-    todo = stab.plan(done, raw)
+    todo = stab.plan(done, config_from_dict(raw))
     assert all(len(keys) <= 2 for by in todo.values() for keys in by.values())
     calls = []
 
@@ -209,8 +209,8 @@ def test_the_stability_check_samples_reruns_once_and_resumes(ran, tmp_path):
 def test_a_rerun_is_the_episode_with_the_longer_timeout(tmp_path):
     from mtmb_ros.studies.comparison import campaign_stability as stab
     raw = raw_config(None, {'experiment': {'situations': 1}})
-    camp = campaign.ensure_situations(str(tmp_path), {'config': raw, 'situations': []})
-    d = stab.rerun((raw, camp['situations'], 'none', (0, 'right', (0.0, 1.0)), 10.5))
+    camp = campaign.ensure_situations(str(tmp_path), {'requested': {}, 'config': raw, 'situations': [], 'created': ''})
+    d = stab.rerun((campaign.settings(camp), camp['situations'], 'none', (0, 'right', (0.0, 1.0)), 10.5))
     assert set(d) == {'situation', 'hands', 'command', 'fitness', 'status', 'event', 'wall_time'}
     assert d['fitness'] <= 10.5 and (d['status'] == 'timeout') == (d['fitness'] == 10.5)
     assert d['status'] in d['event'] or d['status'] == 'timeout'
