@@ -2,9 +2,11 @@
 
 import json
 import os
+import shutil
 
 import numpy as np
 import pytest
+from typed_json import conform
 
 from mtmb_ros.config import config_from_dict, load_config, raw_config
 from mtmb_ros.experiment import results as res
@@ -214,3 +216,34 @@ def test_a_rerun_is_the_episode_with_the_longer_timeout(tmp_path):
     assert set(d) == {'situation', 'hands', 'command', 'fitness', 'status', 'event', 'wall_time'}
     assert d['fitness'] <= 10.5 and (d['status'] == 'timeout') == (d['fitness'] == 10.5)
     assert d['status'] in d['event'] or d['status'] == 'timeout'
+
+
+def test_the_files_are_the_documents_their_types_say(ran, tmp_path):
+    # campaign.json, provenance.json, the stability files and the reports, read back, against their TypedDicts.
+    from mtmb_ros.studies.comparison import campaign_stability as stab, documents as doc
+    whole, camp, out = ran
+    for r in out:
+        conform(r, doc.JobResult)
+    shutil.copytree(whole, tmp_path / 'c')
+    c = str(tmp_path / 'c')
+    size = campaign.estimate(c, campaign.settings(camp), 2)
+    campaign.record_elapsed(c, campaign.record_run(c, 2, size), 3.0)
+    campaign.record_elapsed(c, campaign.record_run(c, 2, None), 4.0)
+    done = campaign_report.finished(c, camp)
+
+    def fake_imap(fn, jobs):          # every other re-run falls at 12 s
+        for k, (_cfg, _meta, _rule, key, t_long) in enumerate(jobs):
+            yield {'situation': key[0], 'hands': key[1], 'command': list(key[2]), 'fitness': 12.0 if k % 2 else t_long,
+                   'status': 'fall' if k % 2 else 'timeout', 'event': 'fall at 12 s', 'wall_time': 0.5}
+    checked = stab.check(c, camp, done, fake_imap)
+    campaign_report.report(c, camp)
+    conform(size, doc.Estimate)
+    conform(res.read_json(os.path.join(c, campaign.CAMPAIGN)), doc.CampaignJson)
+    conform(res.read_json(os.path.join(c, campaign.PROVENANCE)), doc.Provenance)
+    for rule in ('none', 'arm_spheres'):
+        conform(checked[rule], doc.StabilitySummary)
+        conform(res.read_json(os.path.join(c, f'stability-{rule}.json')), doc.StabilityFile)
+        conform(stab.load(c, rule), doc.StabilityReport)
+        cmp = res.read_json(os.path.join(c, f'comparison-{rule}.json'))
+        conform(cmp, doc.CampaignComparison)
+        assert cmp['decision'] and cmp['transfer'] and cmp['stability']['by_label']     # every part was checked
