@@ -2,11 +2,13 @@
 
 import json
 import os
+import shutil
 
 import numpy as np
 import pytest
+from typed_json import conform
 
-from mtmb_ros.config import raw_config
+from mtmb_ros.config import config_from_dict, load_config, raw_config
 from mtmb_ros.experiment import results as res
 from mtmb_ros.studies.comparison import campaign, campaign_report, stats as comparison
 
@@ -21,7 +23,7 @@ def new_campaign(out, config=CONFIG):
 
 
 def run_all(out, camp):
-    return [campaign.run_job((str(out), camp, j)) for j in campaign.plan(camp['config'])]
+    return [campaign.run_job((str(out), camp, j)) for j in campaign.plan(campaign.settings(camp))]
 
 
 @pytest.fixture(scope='module')
@@ -36,7 +38,7 @@ def log(path):
 
 
 def test_the_plan_runs_shared_algorithms_once_for_every_rule_set():
-    jobs = campaign.plan(raw_config(None, CONFIG))
+    jobs = campaign.plan(load_config(None, CONFIG))
     names = [j.name() for j in jobs]
     assert names[:6] == ['mtmb-r0 [none]', 'random-r0 [none, arm_spheres]', 'grid-r0 [none, arm_spheres]',
                          'grid_paper-r0 [none, arm_spheres]', 'taskwise-r0 [none]', 'mtmb-r1 [none]']
@@ -68,7 +70,7 @@ def test_shared_jobs_record_one_episode_in_every_rule_set(ran):
 def test_a_stopped_campaign_resumes_to_the_same_logs(ran, tmp_path):
     whole, cut = ran[0], tmp_path / 'cut'
     camp = new_campaign(cut)
-    jobs = campaign.plan(camp['config'])
+    jobs = campaign.plan(campaign.settings(camp))
     try:
         campaign.STOP_AT = 0.0             # every experiment stops before its first episode
         assert {campaign.run_job((str(cut), camp, j))['state'] for j in jobs[:3]} == {'stopped'}
@@ -177,7 +179,7 @@ def test_the_stability_check_samples_reruns_once_and_resumes(ran, tmp_path):
     raw['compare']['stability_sample'] = 2
     camp = dict(camp, config=raw)
     done = campaign_report.finished(str(whole), camp)
-    todo = stab.plan(done, raw)
+    todo = stab.plan(done, config_from_dict(raw))
     assert all(len(keys) <= 2 for by in todo.values() for keys in by.values())
     calls = []
 
@@ -209,8 +211,39 @@ def test_the_stability_check_samples_reruns_once_and_resumes(ran, tmp_path):
 def test_a_rerun_is_the_episode_with_the_longer_timeout(tmp_path):
     from mtmb_ros.studies.comparison import campaign_stability as stab
     raw = raw_config(None, {'experiment': {'situations': 1}})
-    camp = campaign.ensure_situations(str(tmp_path), {'config': raw, 'situations': []})
-    d = stab.rerun((raw, camp['situations'], 'none', (0, 'right', (0.0, 1.0)), 10.5))
+    camp = campaign.ensure_situations(str(tmp_path), {'requested': {}, 'config': raw, 'situations': [], 'created': ''})
+    d = stab.rerun((campaign.settings(camp), camp['situations'], 'none', (0, 'right', (0.0, 1.0)), 10.5))
     assert set(d) == {'situation', 'hands', 'command', 'fitness', 'status', 'event', 'wall_time'}
     assert d['fitness'] <= 10.5 and (d['status'] == 'timeout') == (d['fitness'] == 10.5)
     assert d['status'] in d['event'] or d['status'] == 'timeout'
+
+
+def test_the_files_are_the_documents_their_types_say(ran, tmp_path):
+    # campaign.json, provenance.json, the stability files and the reports, read back, against their TypedDicts.
+    from mtmb_ros.studies.comparison import campaign_stability as stab, documents as doc
+    whole, camp, out = ran
+    for r in out:
+        conform(r, doc.JobResult)
+    shutil.copytree(whole, tmp_path / 'c')
+    c = str(tmp_path / 'c')
+    size = campaign.estimate(c, campaign.settings(camp), 2)
+    campaign.record_elapsed(c, campaign.record_run(c, 2, size), 3.0)
+    campaign.record_elapsed(c, campaign.record_run(c, 2, None), 4.0)
+    done = campaign_report.finished(c, camp)
+
+    def fake_imap(fn, jobs):          # every other re-run falls at 12 s
+        for k, (_cfg, _meta, _rule, key, t_long) in enumerate(jobs):
+            yield {'situation': key[0], 'hands': key[1], 'command': list(key[2]), 'fitness': 12.0 if k % 2 else t_long,
+                   'status': 'fall' if k % 2 else 'timeout', 'event': 'fall at 12 s', 'wall_time': 0.5}
+    checked = stab.check(c, camp, done, fake_imap)
+    campaign_report.report(c, camp)
+    conform(size, doc.Estimate)
+    conform(res.read_json(os.path.join(c, campaign.CAMPAIGN)), doc.CampaignJson)
+    conform(res.read_json(os.path.join(c, campaign.PROVENANCE)), doc.Provenance)
+    for rule in ('none', 'arm_spheres'):
+        conform(checked[rule], doc.StabilitySummary)
+        conform(res.read_json(os.path.join(c, f'stability-{rule}.json')), doc.StabilityFile)
+        conform(stab.load(c, rule), doc.StabilityReport)
+        cmp = res.read_json(os.path.join(c, f'comparison-{rule}.json'))
+        conform(cmp, doc.CampaignComparison)
+        assert cmp['decision'] and cmp['transfer'] and cmp['stability']['by_label']     # every part was checked
