@@ -11,7 +11,7 @@ skips it and fills NaN).
 
 import json
 import os
-from typing import Any, Dict, List, Optional, Sequence, Tuple, TYPE_CHECKING
+from typing import Dict, List, Optional, Sequence, Tuple, TYPE_CHECKING, TypedDict
 
 import numpy as np
 
@@ -20,12 +20,36 @@ from mtmb_ros.scenario.result import STATUSES
 from . import results as res
 from .log_row import LogRow
 from .situations import FolderSituation
+from .summary import Summary, TaskArchive
 
 if TYPE_CHECKING:
     from mtmb_ros.config import Config
 
 FAULT_CODES = {None: 0, 'passive': 1, 'locked': 2, 'amputated': 3}
 HANDS = {'right': 0, 'both': 1}
+#: A situation of the rows: (situation seed as the folder's summary says, situation id).
+SituationKey = Tuple[Optional[int], int]
+
+
+class ExperimentMeta(TypedDict):
+    """A results folder of the dataset (``meta.experiments[k]``: the rows whose ``experiment`` is k)."""
+
+    folder: str                     # absolute path
+    algorithm: str
+    seed: int
+    situation_seed: Optional[int]   # None: a summary written without it
+
+
+class DatasetMeta(TypedDict):
+    """The dataset's ``meta`` (in the NPZ, and in the schema file): its folders and the codes of its arrays."""
+
+    experiments: List[ExperimentMeta]
+    statuses: List[str]             # the codes of ``status``
+    fault_joints: List[str]         # the columns of ``fault``
+    joint_names: List[str]          # the columns of ``posture_q``
+    f_max: float
+    posture: bool                   # whether the postures were computed (else NaN)
+
 
 SCHEMA = {
     'format': 'mtmb_ros dataset 1 (numpy .npz, one row per evaluation)',
@@ -56,19 +80,19 @@ SCHEMA = {
 def export(folders: Sequence[str], path: str, posture: bool = True, config: Optional['Config'] = None) -> int:
     """Write the dataset of the results ``folders`` to ``path`` (.npz) and its schema; return the row count."""
     rows: List[Tuple[int, LogRow, bool]] = []
-    meta_exp: List[Dict[str, Any]] = []
-    sits: Dict[Tuple[Any, int], FolderSituation] = {}
-    f_max = None
+    meta_exp: List[ExperimentMeta] = []
+    sits: Dict[SituationKey, Optional[FolderSituation]] = {}     # None: not in the folder's situations.json
     for k, folder in enumerate(folders):
-        summary = res.read_json(os.path.join(folder, 'summary.json'))
-        archives = res.read_json(os.path.join(folder, 'archives.json'))
-        situations = {d['id']: d for d in res.read_json(os.path.join(folder, 'situations.json'))}
+        summary: Summary = res.read_json(os.path.join(folder, 'summary.json'))
+        archives: List[TaskArchive] = res.read_json(os.path.join(folder, 'archives.json'))
+        folder_situations: List[FolderSituation] = res.read_json(os.path.join(folder, 'situations.json'))
+        situations = {d['id']: d for d in folder_situations}
         elites = {e['evaluation'] for t in archives for e in t['elites']}
         meta_exp.append({'folder': os.path.abspath(folder), 'algorithm': summary['algorithm'],
                          'seed': summary['seed'], 'situation_seed': summary.get('situation_seed')})
         for r in res.read_rows(os.path.join(folder, res.LOG)):
             rows.append((k, r, r.n in elites))
-            sits.setdefault((summary.get('situation_seed'), r.situation), situations.get(r.situation, {}))
+            sits.setdefault((summary.get('situation_seed'), r.situation), situations.get(r.situation))
     n = len(rows)
     from mtmb_ros.config import load_config
     cfg = config or load_config()
@@ -90,11 +114,11 @@ def export(folders: Sequence[str], path: str, posture: bool = True, config: Opti
         s = sits[(seed, r.situation)]
         out['experiment'][i], out['evaluation'][i], out['situation'][i] = k, r.n, r.situation
         out['hands'][i] = HANDS[r.hands]
-        if 'wall' in s:       # a Talos situation (the analytic family has none of these features)
+        if s is not None and 'wall' in s:       # a Talos situation (the analytic family has none of these features)
             out['right_hand_offset'][i] = s['right_offset']
             out['left_hand_offset'][i] = s['left_offset']
             out['wall'][i] = (s['wall']['distance'], s['wall']['angle'])
-        kinds = {j: kind for j, kind in s['faults']} if 'faults' in s else {}
+        kinds = {j: kind for j, kind in s['faults']} if s is not None and 'faults' in s else {}
         out['fault'][i] = [FAULT_CODES[kinds.get(j)] for j in RIGHT_LEG_JOINTS]
         if (seed, r.situation) in postures:
             out['posture_q'][i], out['posture_base'][i] = postures[(seed, r.situation)]
@@ -108,8 +132,8 @@ def export(folders: Sequence[str], path: str, posture: bool = True, config: Opti
             out['cell'][i, :len(r.cells)] = r.cells
         out['elite'][i] = is_elite
         out['solution'][i] = is_elite and r.fitness >= f_max - 1e-9
-    meta = {'experiments': meta_exp, 'statuses': list(STATUSES), 'fault_joints': list(RIGHT_LEG_JOINTS),
-            'joint_names': jn, 'f_max': f_max, 'posture': bool(posture)}
+    meta: DatasetMeta = {'experiments': meta_exp, 'statuses': list(STATUSES), 'fault_joints': list(RIGHT_LEG_JOINTS),
+                         'joint_names': jn, 'f_max': f_max, 'posture': bool(posture)}
     # numpy's annotation lets ``**out`` fill its ``allow_pickle`` flag too, which mypy cannot rule out.
     np.savez_compressed(path, meta=np.array(json.dumps(meta)), **out)  # type: ignore[arg-type]
     schema = dict(SCHEMA, meta=meta)
@@ -123,15 +147,15 @@ def _joint_names() -> List[str]:
     return list(load_description().joint_names)
 
 
-def _postures(sits: Dict[Tuple[Any, int], FolderSituation],
-              cfg: 'Config') -> Dict[Tuple[Any, int], Tuple[np.ndarray, np.ndarray]]:
+def _postures(sits: Dict[SituationKey, Optional[FolderSituation]],
+              cfg: 'Config') -> Dict[SituationKey, Tuple[np.ndarray, np.ndarray]]:
     """Joint positions and base pose at the fault time of each situation (recomputed: deterministic)."""
     from mtmb_ros.scenario.episode import Evaluator
     from mtmb_ros.scenario.situation import situation_from_dict
     ev = Evaluator(cfg)
-    out: Dict[Tuple[Any, int], Tuple[np.ndarray, np.ndarray]] = {}
+    out: Dict[SituationKey, Tuple[np.ndarray, np.ndarray]] = {}
     for key, d in sits.items():
-        if 'wall' not in d:
+        if d is None or 'wall' not in d:
             continue
         s = situation_from_dict(d, cfg.scenario)
         why = ev.prepare(s)
@@ -141,9 +165,9 @@ def _postures(sits: Dict[Tuple[Any, int], FolderSituation],
     return out
 
 
-def load(path: str) -> Tuple[Dict[str, np.ndarray], Dict[str, Any]]:
-    """Load a dataset: (dict of arrays, meta dict)."""
+def load(path: str) -> Tuple[Dict[str, np.ndarray], DatasetMeta]:
+    """Load a dataset: (dict of arrays, its meta)."""
     with np.load(path) as z:
         arrays = {k: z[k] for k in z.files if k != 'meta'}
-        meta = json.loads(str(z['meta']))
+        meta: DatasetMeta = json.loads(str(z['meta']))
     return arrays, meta

@@ -6,9 +6,12 @@ over X x Z, and B^4 both-hands targets.
 """
 
 import itertools
-from typing import Any, Optional, Sequence, Tuple
+from typing import Optional, Sequence, Tuple, TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from mtmb_ros.scenario.situation import ScenarioConfig
 
 
 def right_grid(command_x: Sequence[float], command_z: Sequence[float], n: int) -> np.ndarray:
@@ -27,7 +30,7 @@ def _axis(bounds: Sequence[float], n: int) -> np.ndarray:
     return np.linspace(float(bounds[0]), float(bounds[1]), int(n))
 
 
-def grid(hands: str, scenario: Any, n: int) -> np.ndarray:
+def grid(hands: str, scenario: 'ScenarioConfig', n: int) -> np.ndarray:
     """Return the grid of ``hands`` ('right' or 'both') over a scenario config's command ranges."""
     make = right_grid if hands == 'right' else both_grid
     return make(scenario.command_x, scenario.command_z, n)
@@ -53,7 +56,7 @@ def robustly_avoidable(saved: Sequence[bool], n: int) -> bool:
 DREFLEX_PATCH = 0.15        # m: the width of D-Reflex's 3 x 3 window on its grid (3 X steps of 7.5 cm)
 
 
-def dreflex_patch_cells(scenario: Any, n: int) -> int:
+def dreflex_patch_cells(scenario: 'ScenarioConfig', n: int) -> int:
     """Return the side in cells of a block of ``n`` x ``n`` right-hand grid that spans D-Reflex's 15 cm patch."""
     step = (float(scenario.command_x[1]) - float(scenario.command_x[0])) / (int(n) - 1)
     return max(1, int(round(DREFLEX_PATCH / step)) + 1)

@@ -13,12 +13,19 @@ from collections import Counter
 from dataclasses import dataclass, field
 import os
 import tempfile
-from typing import Any, Callable, Dict, Iterable, List, Mapping, NotRequired, Optional, Sequence, Tuple, TypedDict
+from typing import Callable, Dict, Iterable, List, Mapping, NotRequired, Optional, Sequence, Tuple, TYPE_CHECKING, \
+    TypedDict
 
 import numpy as np
 
 from mtmb_ros.experiment import results as res
+from mtmb_ros.experiment.log_row import LogJson
+from mtmb_ros.scenario.situation import SituationMeta
 from . import features as feat
+
+if TYPE_CHECKING:
+    from mtmb_ros.config import Config
+    from mtmb_ros.experiment.dataset import DatasetMeta
 
 HANDS = ('right', 'both')
 Key = Tuple[int, int]        # (situation seed, situation id)
@@ -38,7 +45,7 @@ class GridRecord(TypedDict):
     features: List[float]
     right: List[bool]
     both: List[bool]
-    describe: NotRequired[Any]      # the situation's parameters (Situation.describe()), None on the analytic family
+    describe: NotRequired[Optional[SituationMeta]]      # the situation's parameters; None on the analytic family
     episodes: NotRequired[int]
     seconds: NotRequired[float]
 
@@ -89,14 +96,14 @@ class TrainingSet:
         return sorted(int(g) for g in np.unique(self.group))
 
 
-def from_log_rows(rows: Iterable[Mapping[str, Any]], features_of: Callable[[Key], Optional[np.ndarray]],
+def from_log_rows(rows: Iterable[LogJson], features_of: Callable[[Key], Optional[np.ndarray]],
                   situation_seed: int, feature_names: Sequence[str], f_max: float,
                   family: str = 'talos') -> TrainingSet:
     """Build a set from evaluation log rows of one situation seed; ``features_of(key)`` None drops the rows."""
     return merge([_from_rows(rows, features_of, situation_seed, feature_names, f_max, family)])
 
 
-def _from_rows(rows: Iterable[Mapping[str, Any]], features_of: Callable[[Key], Optional[np.ndarray]],
+def _from_rows(rows: Iterable[LogJson], features_of: Callable[[Key], Optional[np.ndarray]],
                seed: int, names: Sequence[str], f_max: float, family: str) -> TrainingSet:
     from .candidates import saves
     rows = list(rows)        # read twice: the rows, then the episodes
@@ -119,7 +126,8 @@ def _from_rows(rows: Iterable[Mapping[str, Any]], features_of: Callable[[Key], O
         fx.append(x)
         hands.append(HANDS.index(r['hands']))
         cmds.append(c)
-        cells = None if r.get('cells') is None else tuple(r['cells'])
+        got = r.get('cells')
+        cells = None if got is None else tuple(got)
         saved.append(saves(float(r['fitness']), cells, f_max))
     groups = sorted(set(keys))
     index = {k: i for i, k in enumerate(groups)}
@@ -130,7 +138,7 @@ def _from_rows(rows: Iterable[Mapping[str, Any]], features_of: Callable[[Key], O
                        _restricted(log_episodes(rows, seed), groups))
 
 
-def log_episodes(rows: Iterable[Mapping[str, Any]], seed: int) -> Dict[Key, int]:
+def log_episodes(rows: Iterable[LogJson], seed: int) -> Dict[Key, int]:
     """Return the simulated episodes per situation of evaluation log rows of situation seed ``seed``.
 
     Every row was an episode (a lost worker's too: it was run), except one reused from a sibling
@@ -200,7 +208,7 @@ def merge(sets: Sequence[TrainingSet]) -> TrainingSet:
                        np.concatenate(group), groups, sets[0].family, episodes)
 
 
-def from_folders(folders: Sequence[str], config: Any = None) -> TrainingSet:
+def from_folders(folders: Sequence[str], config: Optional['Config'] = None) -> TrainingSet:
     """Build a set from MTMB-MAP-Elites results folders (Talos or analytic, as their summary says).
 
     Talos postures at the fault are recomputed from each situation's parameters (a few seconds of simulation
@@ -229,7 +237,7 @@ def from_folders(folders: Sequence[str], config: Any = None) -> TrainingSet:
     return ts
 
 
-def from_dataset(arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> TrainingSet:
+def from_dataset(arrays: Mapping[str, np.ndarray], meta: 'DatasetMeta') -> TrainingSet:
     """Build a set from an exported Talos dataset (:mod:`mtmb_ros.experiment.dataset`)."""
     names = feat.talos_names(meta['joint_names'])
     x = np.hstack([arrays['posture_q'], arrays['posture_base'], arrays['wall']])
@@ -245,7 +253,7 @@ def from_dataset(arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> T
                        saved[keep], np.array([index[k] for k in keys], dtype=int), groups, 'talos')
 
 
-def _analytic_folder(folder: str, cfg: Any) -> TrainingSet:
+def _analytic_folder(folder: str, cfg: 'Config') -> TrainingSet:
     from mtmb_ros.experiment.runner import analytic_family
     summary = res.read_json(os.path.join(folder, 'summary.json'))
     seed = int(summary.get('situation_seed') or 0)
@@ -256,7 +264,7 @@ def _analytic_folder(folder: str, cfg: Any) -> TrainingSet:
                       seed, feat.ANALYTIC_NAMES, fam_cfg.analytic.f_max, 'analytic')
 
 
-def _with_experiment(cfg: Any, **experiment: Any) -> Any:
+def _with_experiment(cfg: 'Config', **experiment: int) -> 'Config':
     from mtmb_ros.config import config_from_dict
     raw = dict(cfg.raw)
     raw['experiment'] = {**dict(raw.get('experiment') or {}), **experiment}

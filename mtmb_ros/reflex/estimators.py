@@ -7,11 +7,18 @@ probabilities of the same classifier fitted with several seeds, which removes mo
 need to be lucky with one seed) at the price of fitting it several times.
 """
 
-from typing import Any, List, Sequence
+from typing import Any, List, Protocol, Sequence
 
 import numpy as np
 
 ESTIMATORS = ('hgb', 'hgb_smooth', 'mlp', 'logistic')
+
+
+class Classifier(Protocol):
+    """A fitted binary classifier: a scikit-learn estimator, a :class:`Constant` or an :class:`Ensemble`."""
+
+    def predict_proba(self, x: np.ndarray) -> np.ndarray:
+        """Return (n, 2) probabilities of the negative and the positive class of the rows of ``x``."""
 
 
 class Constant:
@@ -30,11 +37,11 @@ class Constant:
 class Ensemble:
     """The mean probability of fitted classifiers (the same estimator fitted with different seeds)."""
 
-    def __init__(self, members: Sequence[Any]) -> None:
+    def __init__(self, members: Sequence[Classifier]) -> None:
         """Average ``members`` (fitted classifiers with ``predict_proba``); at least one."""
         if not members:
             raise ValueError('an ensemble needs at least one member')
-        self.members: List[Any] = list(members)
+        self.members: List[Classifier] = list(members)
 
     def predict_proba(self, x: np.ndarray) -> np.ndarray:
         """Return (n, 2) probabilities, the mean of the members'."""
@@ -68,7 +75,7 @@ def make_estimator(name: str, seed: int = 0) -> Any:
     raise ValueError(f'unknown estimator {name!r}; known: {", ".join(ESTIMATORS)}')
 
 
-def fit(name: str, x: np.ndarray, y: np.ndarray, seed: int = 0, ensemble: int = 1) -> Any:
+def fit(name: str, x: np.ndarray, y: np.ndarray, seed: int = 0, ensemble: int = 1) -> Classifier:
     """Fit estimator ``name`` on (x, y); ``ensemble`` > 1: that many seeds from ``seed * ensemble`` on, averaged.
 
     One class only gives a :class:`Constant` (its prior). Seeds of different ``seed`` never overlap, so that

@@ -17,11 +17,12 @@ on the validation grids it sometimes did worse than either hand set alone (:func
 """
 
 from dataclasses import dataclass
-from typing import Dict, Mapping, Optional, Sequence
+from typing import Dict, Mapping, Sequence
 
 import numpy as np
 
-from .data import HANDS
+from .data import GridRecord, HANDS, outcomes
+from .meta import PolicyScore
 
 #: How the policy's best contact is chosen: the more probable of the two, or always one hand set.
 HAND_RULES = ('probability', 'right', 'both')
@@ -49,10 +50,10 @@ class GridValidation:
                                  ' (situations x grid contacts)')
 
     @classmethod
-    def from_records(cls, records: Sequence[Mapping], grids: Mapping[str, np.ndarray]) -> 'GridValidation':
+    def from_records(cls, records: Sequence[GridRecord], grids: Mapping[str, np.ndarray]) -> 'GridValidation':
         """Build it from grid records (``evaluation.test_grid``: 'features', 'right', 'both')."""
-        return cls(np.array([r['features'] for r in records], dtype=float), {h: grids[h] for h in HANDS},
-                   {h: np.array([r[h] for r in records], dtype=bool).reshape(len(records), -1) for h in HANDS})
+        saved = {h: np.array([outcomes(r, h) for r in records], dtype=bool).reshape(len(records), -1) for h in HANDS}
+        return cls(np.array([r['features'] for r in records], dtype=float), {h: grids[h] for h in HANDS}, saved)
 
     def __len__(self) -> int:
         """Return the number of validation situations."""
@@ -64,7 +65,7 @@ class GridValidation:
         return int(sum(self.saved[h].size for h in HANDS))
 
 
-def policy_score(p: np.ndarray, saved: np.ndarray) -> Dict[str, Optional[float]]:
+def policy_score(p: np.ndarray, saved: np.ndarray) -> PolicyScore:
     """Return what picking the highest ``p`` of each row does: ``saved`` of ``avoidable`` rows, the share, the AUC.
 
     ``p`` and ``saved`` are (situations, grid contacts). ``rank_auc`` is the mean, over the avoidable rows with
@@ -82,7 +83,7 @@ def policy_score(p: np.ndarray, saved: np.ndarray) -> Dict[str, Optional[float]]
             'rank_auc': float(np.mean(aucs)) if aucs else None}
 
 
-def best(scores: Mapping[str, Mapping[str, Optional[float]]]) -> str:
+def best(scores: Mapping[str, PolicyScore]) -> str:
     """Return the ``view/estimator`` key that saves the most validation situations (then rank AUC, then name)."""
     return min(scores, key=lambda k: (-(scores[k]['saved'] or 0), -(scores[k]['rank_auc'] or 0.0), k))
 

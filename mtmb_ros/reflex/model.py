@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import json
 import os
 import platform
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, cast, Dict, List, Optional, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -26,8 +26,9 @@ from numpy.typing import ArrayLike
 from . import features as feat
 from . import reach, robust, views as vw
 from .data import HANDS
-from .estimators import ESTIMATORS  # noqa: F401 (the estimators' names, as the benches read them here)
+from .estimators import Classifier, ESTIMATORS  # noqa: F401 (the estimators' names, as the benches read them here)
 from .grid_validation import HAND_RULES
+from .meta import ModelMeta
 
 FORMAT = 'mtmb_ros reflex model 3'
 
@@ -69,9 +70,9 @@ class ReflexModel:
     """A trained reflex: per hand set a classifier, its view and its candidate commands, with the training metadata."""
 
     feature_names: List[str]
-    estimators: Dict[str, Any]
+    estimators: Dict[str, Classifier]
     candidates: Dict[str, np.ndarray]
-    meta: Dict[str, Any] = field(default_factory=dict)
+    meta: ModelMeta
     views: Dict[str, str] = field(default_factory=lambda: {h: 'situation' for h in HANDS})
     hand_rule: str = 'probability'
     smoothing: Dict[str, float] = field(default_factory=lambda: {h: 0.0 for h in HANDS})
@@ -171,9 +172,11 @@ def load_model(path: str) -> ReflexModel:
     except ValueError:
         raise ModelFileError(f'model file {path!r} has smoothing {payload.get("smoothing")!r}; expected metres >= 0 '
                              'per hand set') from None
+    # The metadata is what training wrote in a file of this format (a dict of JSON values).
+    meta = cast(ModelMeta, dict(payload.get('meta') or {}))
     return ReflexModel(list(payload.get('feature_names') or ()), est,
-                       {h: np.asarray(c, dtype=float) for h, c in cand.items()},
-                       dict(payload.get('meta') or {}), {h: str(views[h]) for h in HANDS}, rule, smoothing)
+                       {h: np.asarray(c, dtype=float) for h, c in cand.items()}, meta,
+                       {h: str(views[h]) for h in HANDS}, rule, smoothing)
 
 
 def checked_smoothing(smoothing: Any) -> Dict[str, float]:

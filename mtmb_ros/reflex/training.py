@@ -8,16 +8,28 @@ ties). A hand set whose rows are all of one class gets a constant model (its pri
 :class:`.model.ReflexModel` the policy uses.
 """
 
+from dataclasses import dataclass
 import time
-from typing import Any, Callable, Dict, Optional, Sequence, Tuple
+from typing import Callable, Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
 from . import reach, robust, views as vw
 from .data import HANDS, solution_commands, TrainingSet
-from .estimators import Constant, ESTIMATORS, fit as _fit
+from .estimators import Classifier, Constant, ESTIMATORS, fit as _fit
 from .grid_validation import best as grid_best, best_rule, GridValidation, hand_rule_scores, HAND_RULES, policy_score
+from .meta import CvScore, ExtraMeta, HandMeta, ModelMeta, PolicyScore, TrainedOn, Validation
 from .model import checked_smoothing, one_thread, ReflexModel
+
+
+@dataclass(frozen=True)
+class TrainOptions:
+    """How :func:`train` fits and uses the classifiers: seeds averaged, smoothing, candidates and hand rule."""
+
+    ensemble: int                   # classifier seeds averaged (estimators.Ensemble)
+    smoothing: Dict[str, float]     # metres per hand set (robust.scores)
+    solutions: bool                 # the training solutions are candidates too (without validation grids)
+    hand_rule: Optional[str]        # forced, or None: chosen on the validation grids
 
 
 def view_inputs(ts: TrainingSet, hands: str, idx: np.ndarray, view: str) -> np.ndarray:
@@ -46,7 +58,7 @@ def top1(y: np.ndarray, p: np.ndarray, groups: np.ndarray) -> Optional[float]:
 
 
 def validate(ts: TrainingSet, hands: str, names: Sequence[str] = ESTIMATORS, folds: int = 5,
-             seed: int = 0, views: Optional[Sequence[str]] = None) -> Dict[str, Dict[str, Optional[float]]]:
+             seed: int = 0, views: Optional[Sequence[str]] = None) -> Dict[str, CvScore]:
     """Cross-validate each estimator on each view of the rows of ``hands``, in folds of whole situations.
 
     Returns ``{'view/estimator': {'top1': .., 'log_loss': .., 'auc': ..}}`` over the pooled out-of-fold
@@ -60,7 +72,7 @@ def validate(ts: TrainingSet, hands: str, names: Sequence[str] = ESTIMATORS, fol
     n_groups = len(np.unique(g))
     if n_groups < 2 or len(np.unique(y)) < 2:
         return {}
-    out: Dict[str, Dict[str, Optional[float]]] = {}
+    out: Dict[str, CvScore] = {}
     splits = list(GroupKFold(n_splits=min(folds, n_groups)).split(idx, y, g))
     for view in views or vw.available(ts.feature_names):
         x = view_inputs(ts, hands, idx, view)
@@ -74,13 +86,13 @@ def validate(ts: TrainingSet, hands: str, names: Sequence[str] = ESTIMATORS, fol
     return out
 
 
-def best(scores: Dict[str, Dict[str, Optional[float]]]) -> str:
+def best(scores: Dict[str, CvScore]) -> str:
     """Return the ``view/estimator`` key of the best validation score: the highest top1, then the lowest log loss."""
     return min(scores, key=lambda k: (-(scores[k]['top1'] or 0.0), scores[k]['log_loss'] or 0.0, k))
 
 
 def train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str] = None, folds: int = 5,
-          seed: int = 0, extra_meta: Optional[Dict[str, Any]] = None, view: Optional[str] = None,
+          seed: int = 0, extra_meta: Optional[ExtraMeta] = None, view: Optional[str] = None,
           grid_validation: Optional[GridValidation] = None, ensemble: int = 1,
           smoothing: Optional[Dict[str, float]] = None, solutions: bool = True,
           hand_rule: Optional[str] = None) -> ReflexModel:
@@ -95,12 +107,14 @@ def train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str
     the contact offered first; None chooses it on ``grid_validation``, or is 'probability' without it.
     Fitting uses one thread (:func:`one_thread`).
     """
+    sigmas: Optional[Dict[str, float]] = None
     try:
-        smoothing, ok = checked_smoothing(smoothing), ensemble >= 1
+        sigmas = checked_smoothing(smoothing)
     except ValueError:
-        ok = False
-    if not ok:
-        raise ValueError(f'ensemble must be >= 1 and smoothing metres >= 0, got {ensemble} and {smoothing}')
+        pass
+    if sigmas is None or ensemble < 1:
+        raise ValueError(f'ensemble must be >= 1 and smoothing metres >= 0, got {ensemble} and '
+                         f'{smoothing if sigmas is None else sigmas}')
     if hand_rule is not None and hand_rule not in HAND_RULES:
         raise ValueError(f'hand rule {hand_rule!r} is not one of {", ".join(HAND_RULES)}')
     if view is not None and view not in vw.available(ts.feature_names):
@@ -113,12 +127,12 @@ def train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str
         grids = grid_validation.grids
     with one_thread():
         return _train(ts, grids, estimator, folds, seed, extra_meta, view, grid_validation,
-                      {'ensemble': ensemble, 'smoothing': smoothing, 'solutions': solutions, 'hand_rule': hand_rule})
+                      TrainOptions(ensemble, sigmas, solutions, hand_rule))
 
 
 def grid_scores(ts: TrainingSet, hands: str, gv: GridValidation, names: Sequence[str] = ESTIMATORS,
                 views: Optional[Sequence[str]] = None, seed: int = 0, ensemble: int = 1,
-                sigma: float = 0.0) -> Tuple[Dict[str, Any], Dict[str, Any]]:
+                sigma: float = 0.0) -> Tuple[Dict[str, PolicyScore], Dict[str, Classifier]]:
     """Fit each estimator on each view of every row of ``hands``; score its policy on ``gv``'s grids.
 
     Returns ``({'view/estimator': policy score}, {'view/estimator': fitted classifier})``
@@ -129,8 +143,8 @@ def grid_scores(ts: TrainingSet, hands: str, gv: GridValidation, names: Sequence
     grid, n = gv.grids[hands], len(gv)
     hw = [reach.hands_on_wall(f, ts.feature_names) for f in gv.features] if any(
         v.startswith('reach') for v in views or vw.available(ts.feature_names)) else [None] * n
-    scores: Dict[str, Dict[str, Any]] = {}
-    fitted: Dict[str, Any] = {}
+    scores: Dict[str, PolicyScore] = {}
+    fitted: Dict[str, Classifier] = {}
     for view in views or vw.available(ts.feature_names):
         train_x = view_inputs(ts, hands, idx, view)
         for name in names:
@@ -142,7 +156,7 @@ def grid_scores(ts: TrainingSet, hands: str, gv: GridValidation, names: Sequence
     return scores, fitted
 
 
-def _probability(est: Any, view: str, features: np.ndarray, hands_on_wall: Optional[np.ndarray],
+def _probability(est: Classifier, view: str, features: np.ndarray, hands_on_wall: Optional[np.ndarray],
                  names: Sequence[str]) -> Callable[[np.ndarray], np.ndarray]:
     """Return P(saved) of commands in one situation, for a classifier of ``view``."""
     hw = hands_on_wall if view.startswith('reach') else None
@@ -150,34 +164,34 @@ def _probability(est: Any, view: str, features: np.ndarray, hands_on_wall: Optio
 
 
 def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[str], folds: int, seed: int,
-           extra_meta: Optional[Dict[str, Any]], view: Optional[str], gv: Optional[GridValidation],
-           opts: Dict[str, Any]) -> ReflexModel:
+           extra_meta: Optional[ExtraMeta], view: Optional[str], gv: Optional[GridValidation],
+           opts: TrainOptions) -> ReflexModel:
     t0 = time.perf_counter()
-    estimators: Dict[str, Any] = {}
+    estimators: Dict[str, Classifier] = {}
     candidates: Dict[str, np.ndarray] = {}
     views: Dict[str, str] = {}
-    per_hand: Dict[str, Any] = {}
+    per_hand: Dict[str, HandMeta] = {}
     for hands in HANDS:
         idx = ts.rows(hands)
         y = ts.saved[idx].astype(int)
-        scores: Dict[str, Dict[str, Any]] = {}
-        fitted: Dict[str, Any] = {}
+        scores: Validation = {}
+        fitted: Dict[str, Classifier] = {}
         names, only = [estimator] if estimator else ESTIMATORS, [view] if view else None
         key, how = f'{view}/{estimator}', 'forced'      # a choice over a forced name keeps that name
         if gv is not None and (estimator is None or view is None) and len(np.unique(y)) > 1:
-            scores, fitted = grid_scores(ts, hands, gv, names, only, seed, opts['ensemble'], opts['smoothing'][hands])
-            key, how = grid_best(scores), 'grid validation'
+            on_grids, fitted = grid_scores(ts, hands, gv, names, only, seed, opts.ensemble, opts.smoothing[hands])
+            scores, key, how = on_grids, grid_best(on_grids), 'grid validation'
         elif estimator is None or view is None:
-            scores = validate(ts, hands, names=names, folds=folds, seed=seed, views=only)
-            key = best(scores) if scores else f"{view or 'situation'}/{estimator or 'hgb'}"
-            how = 'grouped cross-validation'
+            crossed = validate(ts, hands, names=names, folds=folds, seed=seed, views=only)
+            key = best(crossed) if crossed else f"{view or 'situation'}/{estimator or 'hgb'}"
+            scores, how = crossed, 'grouped cross-validation'
         chosen, name = key.split('/')
         views[hands] = chosen
         estimators[hands] = fitted[key] if key in fitted else _fit(name, view_inputs(ts, hands, idx, chosen), y, seed,
-                                                                   opts['ensemble'])
+                                                                   opts.ensemble)
         sols = solution_commands(ts, hands)
         grid = np.asarray(grids[hands], dtype=float).reshape(-1, sols.shape[1])
-        candidates[hands] = np.vstack([grid, sols]) if len(sols) and gv is None and opts['solutions'] else grid
+        candidates[hands] = np.vstack([grid, sols]) if len(sols) and gv is None and opts.solutions else grid
         per_hand[hands] = {
             'estimator': 'constant' if isinstance(estimators[hands], Constant) else name, 'view': chosen,
             'rows': int(len(idx)), 'saved_rows': int(y.sum()),
@@ -185,16 +199,10 @@ def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[st
             'situations_saved': int(len(np.unique(ts.group[idx][y == 1]))),
             'validation': scores, 'selected_by': how,
             'candidates': int(len(candidates[hands])), 'grid_candidates': int(len(grid))}
-    meta = {'family': ts.family, 'rows': len(ts), 'situations': len(ts.situations()),
-            'situation_keys': [list(ts.groups[g]) for g in ts.situations()], 'hands': per_hand,
-            'trained_at': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()),
-            'train_seconds': round(time.perf_counter() - t0, 2),
-            **({'grid_validation': {'situations': len(gv), 'episodes': gv.episodes}} if gv is not None else {}),
-            **(extra_meta or {})}
-    meta['ensemble'], meta['smoothing'] = opts['ensemble'], opts['smoothing']
-    m = ReflexModel(list(ts.feature_names), estimators, candidates, meta, views, smoothing=opts['smoothing'])
-    if opts['hand_rule'] is not None:
-        m.hand_rule = opts['hand_rule']
+    meta = _meta(ts, per_hand, round(time.perf_counter() - t0, 2), gv, extra_meta or {}, opts)
+    m = ReflexModel(list(ts.feature_names), estimators, candidates, meta, views, smoothing=opts.smoothing)
+    if opts.hand_rule is not None:
+        m.hand_rule = opts.hand_rule
         meta['hand_rule'] = {'chosen': m.hand_rule, 'validation': 'forced'}
     elif gv is not None:        # which contact to offer first, chosen on the validation grids too
         p = {h: np.array([m.scores(x, h, gv.grids[h]) for x in gv.features]) for h in HANDS}
@@ -202,3 +210,15 @@ def _train(ts: TrainingSet, grids: Dict[str, np.ndarray], estimator: Optional[st
         m.hand_rule = best_rule(rules)
         meta['hand_rule'] = {'chosen': m.hand_rule, 'validation': rules}
     return m
+
+
+def _meta(ts: TrainingSet, per_hand: Dict[str, HandMeta], seconds: float, gv: Optional[GridValidation],
+          extra: ExtraMeta, opts: TrainOptions) -> ModelMeta:
+    """Return the metadata of a model trained on ``ts`` (the hand rule is added by :func:`_train`)."""
+    head: TrainedOn = {'family': ts.family, 'rows': len(ts), 'situations': len(ts.situations()),
+                       'situation_keys': [list(ts.groups[g]) for g in ts.situations()], 'hands': per_hand,
+                       'trained_at': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()), 'train_seconds': seconds}
+    if gv is None:
+        return {**head, **extra, 'ensemble': opts.ensemble, 'smoothing': opts.smoothing}
+    return {**head, 'grid_validation': {'situations': len(gv), 'episodes': gv.episodes}, **extra,
+            'ensemble': opts.ensemble, 'smoothing': opts.smoothing}
