@@ -9,7 +9,7 @@ both kinds takes its situations in turns (:func:`interleave`), so that every bud
 """
 
 import math
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import List, NotRequired, Optional, Sequence, Tuple, TypedDict
 
 import numpy as np
 
@@ -22,12 +22,32 @@ COUNTS = ("train_episodes of a point: the simulated episodes behind its training
           "train_episodes counts every evaluation of the training experiments, reused ones included")
 
 
+class TrainingPoint(TypedDict):
+    """A learning-curve point: the first ``train_situations`` situations, and their simulated episodes.
+
+    A point at an episode budget (:func:`budget_points`) has the budget, and whether the situations reach it.
+    """
+
+    train_situations: int
+    train_episodes: int
+    budget: NotRequired[int]
+    budget_reached: NotRequired[bool]
+
+
+class LogFit(TypedDict):
+    """A line of a share (percent) against log2 of a size (:func:`log_fit`), and the size where it reaches a goal."""
+
+    points_per_doubling: float
+    goal_pct: float
+    size_at_goal: Optional[int]     # None: the line does not rise
+
+
 def group_episodes(ts: TrainingSet, groups: Sequence[int]) -> List[int]:
     """Return the simulated episodes of each of the group indices ``groups`` of ``ts``, in that order."""
     return [int(ts.episodes.get(ts.groups[g], 0)) for g in groups]
 
 
-def share_points(episodes: Sequence[int], k: int) -> List[Dict[str, int]]:
+def share_points(episodes: Sequence[int], k: int) -> List[TrainingPoint]:
     """Return the points of shares 1/k .. k/k of the situations whose episodes are ``episodes`` (in order).
 
     Each is ``{'train_situations': n, 'train_episodes': e}``, by increasing ``n`` (equal sizes merged).
@@ -36,7 +56,7 @@ def share_points(episodes: Sequence[int], k: int) -> List[Dict[str, int]]:
     return [{'train_situations': n, 'train_episodes': int(sum(episodes[:n]))} for n in sizes]
 
 
-def budget_points(episodes: Sequence[int], budgets: Sequence[int]) -> Tuple[List[Dict[str, Any]], List[int]]:
+def budget_points(episodes: Sequence[int], budgets: Sequence[int]) -> Tuple[List[TrainingPoint], List[int]]:
     """Return the points at episode budgets ``budgets`` (increasing), and the budgets below one situation.
 
     A budget's point is the longest prefix of the situations whose episodes (``episodes``, in order) sum to at
@@ -44,7 +64,7 @@ def budget_points(episodes: Sequence[int], budgets: Sequence[int]) -> Tuple[List
     all. A budget smaller than the first situation's episodes has no training row and no point.
     """
     total = np.cumsum(np.asarray(episodes, dtype=np.int64))
-    points: List[Dict[str, Any]] = []
+    points: List[TrainingPoint] = []
     below: List[int] = []
     for b in sorted(set(int(v) for v in budgets)):
         n = int(np.searchsorted(total, b, side='right'))       # prefix sums never decrease
@@ -57,7 +77,7 @@ def budget_points(episodes: Sequence[int], budgets: Sequence[int]) -> Tuple[List
 
 
 def curve_points(ts: TrainingSet, groups: Sequence[int], k: int,
-                 budgets: Optional[Sequence[int]] = None) -> Tuple[List[Dict[str, Any]], List[int]]:
+                 budgets: Optional[Sequence[int]] = None) -> Tuple[List[TrainingPoint], List[int]]:
     """Return the learning-curve points of ``ts`` over ``groups`` (in order), and the budgets with no point.
 
     With ``budgets``, the points are at those episode budgets (:func:`budget_points`); else at the shares
@@ -80,7 +100,7 @@ def interleave(orders: Sequence[Sequence[int]]) -> List[int]:
     return out
 
 
-def log_fit(sizes: Sequence[float], pct: Sequence[float], goal: float) -> Optional[Dict[str, Any]]:
+def log_fit(sizes: Sequence[float], pct: Sequence[float], goal: float) -> Optional[LogFit]:
     """Return the least-squares line of ``pct`` against log2(``sizes``) and where it reaches ``goal``.
 
     ``{'points_per_doubling', 'goal_pct', 'size_at_goal'}``; None with fewer than 3 distinct sizes;

@@ -16,7 +16,7 @@ of the tooling, never a result about Talos).
 import json
 import os
 import time
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple, TYPE_CHECKING, TypedDict
 
 import numpy as np
 
@@ -28,7 +28,28 @@ from mtmb_ros.reflex.data import GridRecord, outcomes
 from mtmb_ros.scenario.result import EpisodeResult
 from mtmb_ros.scenario.situation import SituationMeta
 
+if TYPE_CHECKING:
+    from mtmb_ros.config import Config
+    from mtmb_ros.qd.analytic import AnalyticFamily
+
 FEATURES_FILE = 'features.json'
+
+
+class FeaturesJson(TypedDict):
+    """A training folder's ``features.json``: the features of each of its situations (by id, as a string)."""
+
+    situation_seed: int
+    feature_names: List[str]
+    features: Dict[str, List[float]]
+
+
+class ChunkRun(TypedDict):
+    """What :func:`train_chunk` did: its folder, the episodes of its log and of this run, its minutes."""
+
+    folder: str
+    episodes: int
+    new_episodes: int
+    minutes: float
 
 
 class Family:
@@ -70,7 +91,7 @@ class Family:
         from mtmb_ros.robot.model import load_description
         return feat.talos_names(load_description().joint_names)
 
-    def experiment_config(self, seed: int, n: int, budget: int, algorithm_seed: int = 1) -> Any:
+    def experiment_config(self, seed: int, n: int, budget: int, algorithm_seed: int = 1) -> 'Config':
         """Return the configuration of an MTMB-MAP-Elites experiment over situations ``0..n-1`` of ``seed``."""
         from mtmb_ros.config import load_config
         over = dict(self.overrides)
@@ -79,7 +100,7 @@ class Family:
                               'seed': int(algorithm_seed), 'hands': ['right', 'both']}
         return load_config(self.config, over)
 
-    def analytic(self, seed: int) -> Any:
+    def analytic(self, seed: int) -> 'AnalyticFamily':
         """Return the analytic family of situation seed ``seed`` (its situations do not depend on its size)."""
         from mtmb_ros.qd.analytic import AnalyticFamily
         return AnalyticFamily(1, seed, self.cfg.analytic, self.cfg.behavior)
@@ -123,7 +144,7 @@ def _family(name: str, config: Optional[str], overrides: str) -> Family:
     return _FAMILIES[key]
 
 
-def train_chunk(job: Tuple[Family, str, int, int, int, str]) -> Dict[str, Any]:
+def train_chunk(job: Tuple[Family, str, int, int, int, str]) -> ChunkRun:
     """Run (or resume) one training experiment; return its folder, episodes and minutes.
 
     ``job``: (family, folder, situation seed, situations, budget, situation cache folder).
@@ -160,15 +181,16 @@ def train_chunk(job: Tuple[Family, str, int, int, int, str]) -> Dict[str, Any]:
                     raise ValueError(f'training situation {s.id} of seed {seed} cannot be prepared: {why}')
             feats[s.id] = feat.situation_features(s)
     if feats:
-        res.write_json(path, {'situation_seed': seed, 'feature_names': family.feature_names(),
-                              'features': {str(i): [float(v) for v in x] for i, x in feats.items()}})
+        written: FeaturesJson = {'situation_seed': seed, 'feature_names': family.feature_names(),
+                                 'features': {str(i): [float(v) for v in x] for i, x in feats.items()}}
+        res.write_json(path, written)
     return {'folder': folder, 'episodes': exp.evaluations, 'new_episodes': exp.evaluations - ran,
             'minutes': (time.perf_counter() - t0) / 60}
 
 
 def read_features(folder: str) -> Tuple[int, List[str], Dict[int, np.ndarray]]:
     """Return (situation seed, feature names, {situation id: features}) of a training folder."""
-    d = res.read_json(os.path.join(folder, FEATURES_FILE))
+    d: FeaturesJson = res.read_json(os.path.join(folder, FEATURES_FILE))
     return int(d['situation_seed']), list(d['feature_names']), {int(k): np.asarray(v, dtype=float)
                                                                 for k, v in d['features'].items()}
 

@@ -18,16 +18,46 @@ contact of that hand set's grid achieves (for ``wider``, of the two grids pooled
 """
 
 from dataclasses import dataclass
-from typing import Any, Dict, List, Mapping, Sequence, Tuple
+from typing import Dict, List, Mapping, Optional, Sequence, Tuple, TypedDict
 
 import numpy as np
 
 from mtmb_ros.reflex import candidates
 from mtmb_ros.reflex.candidates import robustly_avoidable
 from mtmb_ros.reflex.data import GridRecord
+from mtmb_ros.reflex.model import ReflexModel
+from mtmb_ros.scenario.situation import ScenarioConfig
 from . import store
 
 MEASURES = ('dreflex', 'wider', 'both')
+
+
+class Pick(TypedDict):
+    """What the policy picks on one situation: whether its right-hand and both-hands picks save, and its rule's."""
+
+    right: bool
+    both: bool
+    hands: str          # the hand set its hand rule offers first
+    best: bool          # whether that one saves
+
+
+class Measure(TypedDict):
+    """One measure over the held-out situations (:func:`measure`): the avoidable ones saved, with a 95% interval."""
+
+    hits: int
+    avoidable: int
+    pct: Optional[float]            # None: none avoidable
+    ci95: List[float]               # [] when none is avoidable
+    random_pct: Optional[float]     # a uniformly drawn contact's mean share
+
+
+class Paired(TypedDict):
+    """Two policies' picks compared on one measure (:func:`paired`): saved by both, by one only, McNemar's p."""
+
+    both_save: int
+    a_only: int
+    b_only: int
+    p: float
 
 
 @dataclass
@@ -68,7 +98,7 @@ class HeldOut:
         return len(self.features)
 
 
-def from_store(root: str, key: str, order: Sequence[Sequence[int]], scenario: Any, n_right: int = 21,
+def from_store(root: str, key: str, order: Sequence[Sequence[int]], scenario: ScenarioConfig, n_right: int = 21,
                n_both: int = 4) -> HeldOut:
     """Return the held-out situations ``order`` ([seed, situation] pairs) from the outcome store, in that order.
 
@@ -90,12 +120,12 @@ def _index(grid: np.ndarray, command: Sequence[float]) -> int:
     return int(np.argmin(np.abs(grid - np.asarray(command, dtype=float)).max(axis=1)))
 
 
-def picks(policy: Any, held: HeldOut) -> List[Dict[str, Any]]:
-    """Ask ``policy`` (``select(features, candidates)``, a :class:`.model.ReflexModel`) for every situation.
+def picks(policy: ReflexModel, held: HeldOut) -> List[Pick]:
+    """Ask ``policy`` (its ``select(features, candidates)``) for every situation.
 
     Returns, per situation, whether each of its picks saves and which hand set its rule chose.
     """
-    out = []
+    out: List[Pick] = []
     for i, x in enumerate(held.features):
         sel = policy.select(x, {'right': held.right_grid, 'both': held.both_grid})
         r = bool(held.right[i, _index(held.right_grid, sel.right.command)])
@@ -114,7 +144,7 @@ def interval(hits: int, n: int) -> List[float]:
     return [round(100.0 * ci.low, 1), round(100.0 * ci.high, 1)]
 
 
-def measure(held: HeldOut, chosen: Sequence[Mapping[str, Any]]) -> Dict[str, Dict[str, Any]]:
+def measure(held: HeldOut, chosen: Sequence[Pick]) -> Dict[str, Measure]:
     """Return the three measures (hits, avoidable, percent, 95% interval, random share) from :func:`picks`."""
     if len(chosen) != len(held):
         raise ValueError(f'{len(chosen)} picks for {len(held)} situations')
@@ -125,7 +155,7 @@ def measure(held: HeldOut, chosen: Sequence[Mapping[str, Any]]) -> Dict[str, Dic
             if avoidable:
                 hits[name] += bool(hit)
                 shares[name].append(float(share))
-    out = {}
+    out: Dict[str, Measure] = {}
     for name in MEASURES:
         n, k = len(shares[name]), hits[name]
         out[name] = {'hits': k, 'avoidable': n, 'pct': round(100.0 * k / n, 1) if n else None,
@@ -134,7 +164,7 @@ def measure(held: HeldOut, chosen: Sequence[Mapping[str, Any]]) -> Dict[str, Dic
     return out
 
 
-def _cases(held: HeldOut, i: int, c: Mapping[str, Any]) -> Tuple[Tuple[str, bool, bool, float], ...]:
+def _cases(held: HeldOut, i: int, c: Pick) -> Tuple[Tuple[str, bool, bool, float], ...]:
     """Return, per measure, whether situation ``i`` is avoidable, whether pick ``c`` saves it, a random share."""
     right, both = held.right[i], held.both[i]
     pooled = (right.sum() + both.sum()) / (right.size + both.size)
@@ -143,7 +173,7 @@ def _cases(held: HeldOut, i: int, c: Mapping[str, Any]) -> Tuple[Tuple[str, bool
             ('both', bool(both.any()), bool(c['both']), float(both.mean())))
 
 
-def paired(held: HeldOut, a: Sequence[Mapping[str, Any]], b: Sequence[Mapping[str, Any]]) -> Dict[str, Dict[str, Any]]:
+def paired(held: HeldOut, a: Sequence[Pick], b: Sequence[Pick]) -> Dict[str, Paired]:
     """Return, per measure, two policies' picks compared on the same situations (McNemar's exact test).
 
     ``a_only`` and ``b_only`` count the avoidable situations that one pick saves and the other does not; ``p`` is
@@ -157,22 +187,23 @@ def paired(held: HeldOut, a: Sequence[Mapping[str, Any]], b: Sequence[Mapping[st
         for (name, avoidable, hit_a, _), (_, _, hit_b, _) in zip(_cases(held, i, a[i]), _cases(held, i, b[i])):
             if avoidable and (hit_a or hit_b):
                 counts[name][0 if hit_a and hit_b else 1 if hit_a else 2] += 1
-    out = {}
+    out: Dict[str, Paired] = {}
     for name, (same, k_a, k_b) in counts.items():
         p = binomtest(k_a, k_a + k_b).pvalue if k_a + k_b else 1.0
         out[name] = {'both_save': same, 'a_only': k_a, 'b_only': k_b, 'p': round(float(p), 4)}
     return out
 
 
-def encode(chosen: Sequence[Mapping[str, Any]]) -> Dict[str, str]:
+def encode(chosen: Sequence[Pick]) -> Dict[str, str]:
     """Return :func:`picks` compactly, for a published file: '0'/'1' strings and the hand sets as 'r'/'b'."""
-    bits = {k: ''.join('1' if c[k] else '0' for c in chosen) for k in ('right', 'both')}
-    return {**bits, 'hands': ''.join('r' if c['hands'] == 'right' else 'b' for c in chosen)}
+    return {'right': ''.join('1' if c['right'] else '0' for c in chosen),
+            'both': ''.join('1' if c['both'] else '0' for c in chosen),
+            'hands': ''.join('r' if c['hands'] == 'right' else 'b' for c in chosen)}
 
 
-def decode(encoded: Mapping[str, str]) -> List[Dict[str, Any]]:
+def decode(encoded: Mapping[str, str]) -> List[Pick]:
     """Return the picks of :func:`encode`'s strings (a recount's input to :func:`measure`)."""
-    out = []
+    out: List[Pick] = []
     for r, b, h in zip(encoded['right'], encoded['both'], encoded['hands']):
         hands = 'right' if h == 'r' else 'both'
         out.append({'right': r == '1', 'both': b == '1', 'hands': hands, 'best': (r if h == 'r' else b) == '1'})

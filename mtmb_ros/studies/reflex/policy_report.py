@@ -9,11 +9,12 @@ import argparse
 import json
 import os
 import shutil
-from typing import Any, Dict, List, Mapping, Optional, Sequence
+from typing import List, Optional, Sequence
 
 import numpy as np
 
 from mtmb_ros.reflex.model import ReflexModel
+from .policy_json import CurveRow, PolicyJson, SeedSpread, Spread, Uncertainty
 
 
 def pct(a: float, b: float) -> Optional[float]:
@@ -21,21 +22,21 @@ def pct(a: float, b: float) -> Optional[float]:
     return round(100.0 * a / b, 1) if b else None
 
 
-def spread(shares: Sequence[Optional[float]]) -> Dict[str, Any]:
+def spread(shares: Sequence[Optional[float]]) -> Spread:
     """Return per-seed ``shares`` (percent, None where nothing was avoidable) with their median, min and max."""
     known = [v for v in shares if v is not None]
-    return {'seeds': len(shares), 'best_of': shares, 'median': float(np.median(known)) if known else None,
+    return {'seeds': len(shares), 'best_of': list(shares), 'median': float(np.median(known)) if known else None,
             'min': min(known) if known else None, 'max': max(known) if known else None}
 
 
-def seed_spread(by_seed: Sequence[Sequence[bool]], n_av: int, seeded: Sequence[ReflexModel]) -> Dict[str, Any]:
+def seed_spread(by_seed: Sequence[Sequence[bool]], n_av: int, seeded: Sequence[ReflexModel]) -> SeedSpread:
     """Return the full-size model's best-of share per classifier seed (seed 0 is the reported one), and its spread."""
     return {**spread([pct(sum(s), n_av) for s in by_seed]),
             'choices': [{h: f"{m.meta['hands'][h]['view']}/{m.meta['hands'][h]['estimator']}" for h in m.views}
                         | {'hand_rule': m.hand_rule} for m in seeded]}
 
 
-def uncertainty(learned: Sequence[bool], frequent: Sequence[bool]) -> Dict[str, Any]:
+def uncertainty(learned: Sequence[bool], frequent: Sequence[bool]) -> Uncertainty:
     """Return the 95% intervals of the learned (best of) and most frequent shares, and their paired test.
 
     Each list holds, per avoidable held-out situation, whether that contact saved it. The comparison is paired
@@ -55,7 +56,7 @@ def uncertainty(learned: Sequence[bool], frequent: Sequence[bool]) -> Dict[str, 
             'frequent_only': only_f, 'paired_p': round(float(p), 3)}
 
 
-def report(row: Mapping[str, Any]) -> None:
+def report(row: PolicyJson) -> None:
     """Print bench/policy.py's table of ``row`` (its policy.json)."""
     def f(v: Optional[float]) -> str:
         return '-' if v is None else f'{v:.1f}'
@@ -88,7 +89,7 @@ def report(row: Mapping[str, Any]) -> None:
     print(f"95% intervals: learned (best of) {u['best_of_ci95']}, most frequent {u['frequent_ci95']}; saved by one "
           f"only: learned {u['learned_only']}, most frequent {u['frequent_only']} (paired exact p {u['paired_p']})")
 
-    def point(c: Mapping[str, Any]) -> str:
+    def point(c: CurveRow) -> str:
         over = '' if c.get('budget_reached', True) else f", budget {c['budget']} not reached"
         return f"{c['train_situations']} situations ({c.get('train_episodes', '?')} episodes{over}): {f(c['best_of'])}"
     print('\nlearning curve (best of, % of the avoidable):  ' + ', '.join(point(c) for c in row['learning_curve']))
@@ -100,7 +101,7 @@ def report(row: Mapping[str, Any]) -> None:
           f"{row['test_episodes']} held-out episodes; {row['minutes']} min")
 
 
-def publish(args: argparse.Namespace, row: Mapping[str, Any]) -> None:
+def publish(args: argparse.Namespace, row: PolicyJson) -> None:
     """Copy the small outputs into ``args.publish``, named by training size, validation and held-out seeds."""
     os.makedirs(args.publish, exist_ok=True)
     n = row['train_situations']

@@ -9,7 +9,7 @@ import argparse
 from dataclasses import dataclass
 from multiprocessing.pool import Pool
 import os
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -20,7 +20,9 @@ from mtmb_ros.reflex.grid_validation import GridValidation
 from mtmb_ros.reflex.model import ReflexModel, Selection
 from . import curves, evaluation
 from .bench_data import grid_records, training_set
+from .curves import TrainingPoint
 from .evaluation import Family
+from .policy_json import Baselines, Costs, CurveRow, DreflexShares, PerSituation, PolicyJson, PolicyShares, Shares
 from .policy_report import pct, seed_spread, uncertainty
 
 #: A hand set's most frequent training contact and the training situations it saved (``data.most_frequent``).
@@ -38,7 +40,7 @@ class PolicyRun:
     dense: List[GridRecord]             # the grid records of the dense training sets
     gv: Optional[GridValidation]
     groups: List[int]                   # the training situations, in curve order
-    points: List[Dict[str, Any]]        # the learning curve's points
+    points: List[TrainingPoint]         # the learning curve's points
     below: List[int]                    # budgets under the first training situation's episodes
     sizes: List[int]                    # the training sizes the models were trained on (the full one last)
     estimator: Optional[str]
@@ -150,16 +152,19 @@ class Saved:
             return [False] * len(self.avoidable)
         return [self.run.outcomes.saves(i, hands, fr[0]) for i in self.avoidable]
 
-    def policy_row(self, args: argparse.Namespace, n: int) -> Dict[str, Any]:
+    def policy_row(self, args: argparse.Namespace, n: int) -> PolicyShares:
         """Return the shares the model trained on ``n`` situations saves (a curve point, or the full figures)."""
         run, dense_seeds = self.run, {seed for seed, _ in args.train_grids}
+
+        def share(which: str) -> Optional[float]:
+            return pct(sum(self.by(run.picks[n], which)), len(self.avoidable))
         return {'train_situations': n, 'train_rows': int(run.models[n].meta['rows']),
                 'grid_situations': sum(run.ts.groups[g][0] in dense_seeds for g in run.groups[:n]),
-                **{k: pct(sum(self.by(run.picks[n], k)), len(self.avoidable)) for k in ('right', 'both', 'best_of')}}
+                'right': share('right'), 'both': share('both'), 'best_of': share('best_of')}
 
 
 def dreflex_shares(args: argparse.Namespace, saved: Saved,
-                   learned: Sequence[bool]) -> Tuple[Dict[str, Any], List[int], List[int], List[bool]]:
+                   learned: Sequence[bool]) -> Tuple[DreflexShares, List[int], List[int], List[bool]]:
     """Return the shares over D-Reflex's avoidable situations: its 3 x 3 neighbourhood rule, and its size's block.
 
     Returns them, the two sets (indices into the avoidable situations) and which of the avoidable situations the
@@ -174,14 +179,14 @@ def dreflex_shares(args: argparse.Namespace, saved: Saved,
     right_saved = saved.by(run.picks[run.sizes[-1]], 'right')
     frequent_right = saved.by_contact('right', run.frequent['right'])
 
-    def shares(ks: Sequence[int]) -> Dict[str, Any]:
+    def shares(ks: Sequence[int]) -> Shares:
         return {'avoidable': len(ks), 'right_pct': pct(sum(right_saved[k] for k in ks), len(ks)),
                 'best_of_pct': pct(sum(learned[k] for k in ks), len(ks)),
                 'frequent_right_pct': pct(sum(frequent_right[k] for k in ks), len(ks))}
     return {**shares(robust), 'patch': {'cells': cells, **shares(patch)}}, robust, patch, right_saved
 
 
-def baselines(saved: Saved) -> Dict[str, Any]:
+def baselines(saved: Saved) -> Baselines:
     """Return the uniform random contact's shares (exact expectations over the grids) and the frequent ones'."""
     run, avoidable, n_av = saved.run, saved.avoidable, len(saved.avoidable)
     random_right = np.mean([np.mean(run.recs[i]['right']) for i in avoidable]) if n_av else 0.0
@@ -200,7 +205,7 @@ def baselines(saved: Saved) -> Dict[str, Any]:
             'frequent_contact': {h: (list(fr[0]) if fr else None) for h, fr in run.frequent.items()}}
 
 
-def _recipe(args: argparse.Namespace, run: PolicyRun) -> Dict[str, Any]:
+def _recipe(args: argparse.Namespace, run: PolicyRun) -> Costs:
     """Return the training's recipe and cost: the grid training sets, the recipe, the validation grids."""
     gv, dense = run.gv, run.dense
     return {'grid_training': {'sets': [list(v) for v in args.train_grids], 'situations': len(dense),
@@ -213,11 +218,11 @@ def _recipe(args: argparse.Namespace, run: PolicyRun) -> Dict[str, Any]:
             'training_cost_episodes': int(run.train_episodes) + (gv.episodes if gv is not None else 0)}
 
 
-def measure(args: argparse.Namespace, run: PolicyRun, minutes: float) -> Dict[str, Any]:
+def measure(args: argparse.Namespace, run: PolicyRun, minutes: float) -> PolicyJson:
     """Return the bench's row: what the policy saves against the baselines, the curve, the spread, the recipe."""
     saved = Saved(run)
     avoidable, n_av, recs, full_model = saved.avoidable, len(saved.avoidable), run.recs, run.full()
-    curve = [{**saved.policy_row(args, p['train_situations']), **p} for p in run.points]
+    curve: List[CurveRow] = [{**saved.policy_row(args, p['train_situations']), **p} for p in run.points]
     full = saved.policy_row(args, run.sizes[-1])
     base = baselines(saved)
     test_episodes = sum(len(r['right']) + len(r['both']) for r in recs) + len(run.outcomes.known)
@@ -226,9 +231,10 @@ def measure(args: argparse.Namespace, run: PolicyRun, minutes: float) -> Dict[st
     frequented = saved.by_contact(base['frequent_hands'], run.frequent[base['frequent_hands']])
     dreflex, robust, patch, right_saved = dreflex_shares(args, saved, learned)
     # Per avoidable situation, so that held-out sets can be pooled (and their paired test recomputed).
-    per_situation = [{'situation': i, 'learned': bool(a), 'frequent': bool(b), 'right': bool(right_saved[k]),
-                      'dreflex': k in robust, 'patch': k in patch, 'learned_by_seed': [bool(s[k]) for s in by_seed]}
-                     for k, (i, a, b) in enumerate(zip(avoidable, learned, frequented))]
+    per_situation: List[PerSituation] = [
+        {'situation': i, 'learned': bool(a), 'frequent': bool(b), 'right': bool(right_saved[k]), 'dreflex': k in robust,
+         'patch': k in patch, 'learned_by_seed': [bool(s[k]) for s in by_seed]}
+        for k, (i, a, b) in enumerate(zip(avoidable, learned, frequented))]
     hands = full_model.meta['hands']
     return {'bench': 'policy', 'family': run.family.name, 'train_situations': len(run.groups),
             'train_episodes': int(run.train_episodes), 'evals_per_task': args.evals_per_task, **_recipe(args, run),

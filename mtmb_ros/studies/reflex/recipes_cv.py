@@ -7,7 +7,7 @@ is the bench's JSON row and :func:`print_table` its table.
 """
 
 import argparse
-from typing import Any, Dict, List, Mapping, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple, TypedDict
 
 import numpy as np
 
@@ -22,6 +22,72 @@ from .policy_report import pct
 #: a saving block of its physical size (``patch_*``).
 KINDS = ('right', 'both', 'best_of', 'dreflex_right', 'dreflex_best_of', 'patch_right', 'patch_best_of')
 Recipe = Tuple[str, int, Dict[str, float]]
+
+
+class HandPick(TypedDict):
+    """One hand set's pick on a held-out situation: its probability (to 1e-4) and whether it saves."""
+
+    probability: float
+    saved: bool
+
+
+class CvPick(TypedDict):
+    """A full-size recipe's picks on one avoidable held-out situation (for judging hand rules after the run)."""
+
+    seed: int
+    situation: int
+    dreflex_avoidable: bool
+    patch_avoidable: bool
+    right: HandPick
+    both: HandPick
+
+
+class Fold(TypedDict):
+    """A held-out seed: its avoidable situations and what each full-size recipe saves of them (by :data:`KINDS`)."""
+
+    avoidable: int
+    dreflex_avoidable: int
+    patch_avoidable: int
+    saved: Dict[str, Dict[str, int]]
+
+
+class RecipeRow(TypedDict):
+    """A recipe's saves at full size, in counts and in percent of their avoidable situations, and its picks."""
+
+    recipe: str
+    ensemble: int
+    smoothing: Dict[str, float]
+    saved: Dict[str, int]
+    pct_of_avoidable: Dict[str, Optional[float]]
+    picks: List[CvPick]
+
+
+class CurveShare(TypedDict):
+    """A learning-curve share: the training grid situations of each fold, and each recipe's best-of percent."""
+
+    share: float
+    grid_situations_per_fold: List[int]
+    best_of_pct: Dict[str, Optional[float]]
+
+
+class PolicyCvJson(TypedDict):
+    """``policy_cv.json``: bench/policy_cv.py's row."""
+
+    bench: str
+    family: str
+    train_situations: int
+    grids: List[List[int]]
+    view: str
+    estimator: str
+    avoidable: int
+    dreflex_avoidable: int
+    patch_avoidable: int
+    patch_cells: int
+    recipes: List[RecipeRow]
+    curve: List[CurveShare]
+    frequent_grid_pct: Dict[str, Optional[float]]
+    per_seed: Dict[str, Fold]
+    minutes: float
 
 
 def recipes(args: argparse.Namespace) -> List[Recipe]:
@@ -55,9 +121,9 @@ class CrossValidation:
         self.avoidable = self.robust = self.patched = 0
         self.cells = cand.dreflex_patch_cells(family.cfg.scenario, args.grid)  # D-Reflex's 15 cm in grid cells
         # The full-size recipes' saves on each held-out seed: folds a later check can read alone.
-        self.per_seed: Dict[int, Dict[str, Any]] = {}
+        self.per_seed: Dict[int, Fold] = {}
         # Per held-out situation: each hand set's P and outcome.
-        self.picks: Dict[str, List[Dict[str, object]]] = {name: [] for name, _, _ in self.recipes}
+        self.picks: Dict[str, List[CvPick]] = {name: [] for name, _, _ in self.recipes}
 
     def hold_out(self, held: int) -> None:
         """Train on every seed but ``held``, and count what each recipe saves on ``held``'s avoidable situations."""
@@ -107,8 +173,7 @@ class CrossValidation:
         counts = self.counts[f, name]
         for r, rob, pat in flagged:
             sel = m.select(r['features'])
-            pick: Dict[str, object] = {'seed': held, 'situation': r['situation'], 'dreflex_avoidable': rob,
-                                       'patch_avoidable': pat}
+            hand_picks: Dict[str, HandPick] = {}
             for which, c in (('right', sel.right), ('both', sel.both), ('best_of', sel.best)):
                 at = np.abs(self.grids[c.hands] - np.asarray(c.command)).max(axis=1) < 1e-9
                 ok = bool(outcomes(r, c.hands)[int(np.flatnonzero(at)[0])])
@@ -118,14 +183,16 @@ class CrossValidation:
                 counts['patch_right'] += ok and pat and which == 'right'
                 counts['patch_best_of'] += ok and pat and which == 'best_of'
                 if which != 'best_of':
-                    pick[which] = {'probability': round(float(c.probability), 4), 'saved': ok}
+                    hand_picks[which] = {'probability': round(float(c.probability), 4), 'saved': ok}
             if f == 1.0:
-                self.picks[name].append(pick)
+                self.picks[name].append({'seed': held, 'situation': r['situation'], 'dreflex_avoidable': rob,
+                                         'patch_avoidable': pat, 'right': hand_picks['right'],
+                                         'both': hand_picks['both']})
 
-    def row(self, minutes: float) -> Dict[str, Any]:
+    def row(self, minutes: float) -> PolicyCvJson:
         """Return the bench's JSON row."""
         args, avoidable, robust, patched = self.args, self.avoidable, self.robust, self.patched
-        curve = [{'share': f, 'grid_situations_per_fold': self.used[f], 'best_of_pct': {
+        curve: List[CurveShare] = [{'share': f, 'grid_situations_per_fold': self.used[f], 'best_of_pct': {
             name: pct(self.counts[f, name]['best_of'], avoidable) for name, _, _ in self.recipes}}
             for f in self.shares]
         of = {'right': avoidable, 'both': avoidable, 'best_of': avoidable, 'dreflex_right': robust,
@@ -142,17 +209,16 @@ class CrossValidation:
                 'per_seed': {str(s): v for s, v in self.per_seed.items()}, 'minutes': minutes}
 
 
-def print_table(row: Mapping[str, Any], seeds: int) -> None:
+def print_table(row: PolicyCvJson, seeds: int) -> None:
     """Print the recipes' shares of the avoidable situations over ``seeds`` held-out grid seeds, and the curve."""
     print(f"\n{row['avoidable']} avoidable situations over {seeds} grid seeds, each held out once; "
           f"{row['view']} / {row['estimator']}")
     print(f"{'recipe':28s} {'right %':>8s} {'both %':>8s} {'best of %':>9s}   right %, best of % of D-Reflex's "
           f"{row['dreflex_avoidable']} avoidable (3 x 3 window) and {row['patch_avoidable']} "
           f"({row['patch_cells']} x {row['patch_cells']} block: its 15 cm)")
-    frequent_row = {'recipe': 'the grid contact saving most', 'pct_of_avoidable': row['frequent_grid_pct']}
-    for r in [*row['recipes'], frequent_row]:
-        p = r['pct_of_avoidable']
-        print(f"{r['recipe']:28s} {p['right']:8.1f} {p['both']:8.1f} {p['best_of']:9.1f}   "
+    shown = [(r['recipe'], r['pct_of_avoidable']) for r in row['recipes']]
+    for name, p in shown + [('the grid contact saving most', row['frequent_grid_pct'])]:
+        print(f"{name:28s} {p['right']:8.1f} {p['both']:8.1f} {p['best_of']:9.1f}   "
               f"{p['dreflex_right']}, {p['dreflex_best_of']}; {p['patch_right']}, {p['patch_best_of']}")
     if len(row['curve']) > 1:
         print('learning curve (best of %; training grid situations per fold):')
