@@ -6,10 +6,14 @@ robot does not know it when it must react. The analytic test family has no postu
 robot could observe there (its reach margins and hand offsets), never the hidden safe zones.
 """
 
-from typing import Any, List, Optional, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple, TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from mtmb_ros.qd.analytic import AnalyticFamily
+    from mtmb_ros.scenario.situation import Situation
 
 BASE_NAMES = ('base_x', 'base_y', 'base_z', 'base_qw', 'base_qx', 'base_qy', 'base_qz')
 WALL_NAMES = ('wall_distance', 'wall_angle')
@@ -30,7 +34,7 @@ def talos_features(q: ArrayLike, base_pose: ArrayLike, wall_distance: float, wal
     return np.concatenate([q, base, [float(wall_distance), float(wall_angle)]])
 
 
-def situation_features(situation: Any) -> np.ndarray:
+def situation_features(situation: 'Situation') -> np.ndarray:
     """Return the features of a prepared :class:`~mtmb_ros.scenario.situation.Situation` (snapshot set)."""
     snap = situation.snapshot
     if snap is None:
@@ -39,7 +43,7 @@ def situation_features(situation: Any) -> np.ndarray:
     return talos_features(st.q, st.base_qpos, situation.wall.distance, situation.wall.angle)
 
 
-def analytic_features(family: Any, situation: int) -> np.ndarray:
+def analytic_features(family: 'AnalyticFamily', situation: int) -> np.ndarray:
     """Return the observable features of situation ``situation`` of an analytic family."""
     p = family.situation(int(situation))
     return np.concatenate([p['margin'], p['offset']['right'], p['offset']['left']]).astype(float)

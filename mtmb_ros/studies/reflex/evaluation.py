@@ -31,6 +31,7 @@ from mtmb_ros.scenario.situation import SituationMeta
 if TYPE_CHECKING:
     from mtmb_ros.config import Config
     from mtmb_ros.qd.analytic import AnalyticFamily
+    from mtmb_ros.scenario.episode import Evaluator
 
 FEATURES_FILE = 'features.json'
 
@@ -63,7 +64,7 @@ class Family:
         self.name, self.config, self.overrides = name, config, dict(overrides or {})
         self.cfg = load_config(config, self.overrides)
         self.f_max = self.cfg.analytic.f_max if name == 'analytic' else self.cfg.scenario.max_time
-        self._ev: Any = None
+        self._ev: Optional['Evaluator'] = None
 
     def key(self) -> str:
         """Return 8 hex digits naming the physics and task configuration (folders of another one never mix)."""
@@ -77,7 +78,7 @@ class Family:
         return _family, (self.name, self.config, json.dumps(self.overrides, sort_keys=True))
 
     @property
-    def evaluator(self) -> Any:
+    def evaluator(self) -> 'Evaluator':
         """Return the in-process Talos episode runner, built on first use."""
         if self._ev is None:
             from mtmb_ros.scenario.episode import Evaluator
