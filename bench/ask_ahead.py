@@ -24,7 +24,7 @@ import time
 import numpy as np
 
 from mtmb_ros.config import config_from_dict, raw_config
-from mtmb_ros.experiment import runner
+from mtmb_ros.experiment import evaluators, runner
 from mtmb_ros.studies.speed.one_against_n import collect, compare, METRICS, publish_line, table
 
 
@@ -45,7 +45,7 @@ def run(folder: str, situations: int, budget: int, seed: int, out: int) -> dict:
                              situation_seed=seed, results_root=os.path.dirname(folder))
     cfg = config_from_dict(raw)
     exp = runner.Experiment(folder, cfg)
-    evaluate = runner.analytic_evaluator(runner.analytic_family(cfg))
+    evaluate = evaluators.analytic_evaluator(evaluators.analytic_family(cfg))
     order = np.random.default_rng([seed, out])           # which running ask comes back next
     running: list = []
     while not exp.done:

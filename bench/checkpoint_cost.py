@@ -19,7 +19,7 @@ import tempfile
 import time
 
 from mtmb_ros.config import config_from_dict, raw_config
-from mtmb_ros.experiment import runner
+from mtmb_ros.experiment import evaluators, runner
 
 
 def main() -> None:
@@ -33,7 +33,7 @@ def main() -> None:
     cfg = config_from_dict(raw)
     tmp = tempfile.mkdtemp(prefix='mtmb-checkpoint-')
     exp = runner.Experiment(os.path.join(tmp, 'x'), cfg)
-    runner.run_serial(exp, runner.analytic_evaluator(runner.analytic_family(cfg)))
+    runner.run_serial(exp, evaluators.analytic_evaluator(evaluators.analytic_family(cfg)))
     path = os.path.join(tmp, 'archives.json')
     times: dict = {'archives': [], 'dump': [], 'dumps': []}
     for _ in range(args.repeats):

@@ -221,7 +221,7 @@ def main(argv=None):
     for line in lines:
         print(line)
     if rows:
-        from mtmb_ros.experiment.plots import plot_reflex_curves
+        from mtmb_ros.studies.reflex.curve_plot import plot_reflex_curves
         plot_reflex_curves(rows, os.path.join(args.out, 'curves.png'))
     if args.publish:
         publish(args, [json.loads(x)['kind'] for x in lines], time.perf_counter() - t0)

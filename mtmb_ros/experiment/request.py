@@ -67,7 +67,7 @@ def plan_start(request: Mapping[str, Any], node_raw: Dict[str, Any], root: str, 
     ``node_raw``: the node's merged configuration mapping; ``root``: the results root (a path, resolved from
     ``cwd``); ``allow_outside``: the operator's opt-in to results outside it.
     """
-    from mtmb_ros.experiment import runner
+    from mtmb_ros.experiment import folder as folder_of
     config_yaml = _field(request, 'config_yaml', str)
     results_dir = _field(request, 'results_dir', str)
     fields = {key: _field(request, name, str if name == 'algorithm' else int) for name, key in FIELDS}
@@ -100,9 +100,9 @@ def plan_start(request: Mapping[str, Any], node_raw: Dict[str, Any], root: str, 
     if os.path.lexists(exp_root) and not os.path.isdir(exp_root):
         raise ValueError(f'experiment.results_root: {exp_root} exists and is not a folder')
     if folder is None:
-        folder = runner.new_folder(exp_root, e.algorithm, e.seed, clock)
+        folder = folder_of.new_folder(exp_root, e.algorithm, e.seed, clock)
     if resume:      # a folder of another experiment is refused now, not after its preparation
-        runner.check_identity(folder, cfg)
+        folder_of.check_identity(folder, cfg)
     return StartPlan(cfg=cfg, folder=folder, resume=resume, root=exp_root)
 
 
@@ -122,9 +122,9 @@ def create(plan: StartPlan) -> None:
     """Write the folder of a new plan (config.yaml, identity.json), whole or not at all; nothing to resume."""
     if plan.resume:
         return
-    from mtmb_ros.experiment import runner
+    from mtmb_ros.experiment import folder as folder_of
     try:
-        res.create_folder(plan.folder, runner.folder_files(plan.cfg))
+        res.create_folder(plan.folder, folder_of.folder_files(plan.cfg))
     except FileExistsError:
         raise ValueError(f'results_dir: {plan.folder} appeared meanwhile; start again') from None
     except OSError as e:

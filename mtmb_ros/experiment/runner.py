@@ -27,9 +27,8 @@ from mtmb_ros.qd.metrics import CurvePoint, progress_row, summarize
 from mtmb_ros.qd.space import make_tasks, Task
 from mtmb_ros.scenario.result import EpisodeResult, WORKER_TIMEOUT
 from . import results as res
-from .evaluators import analytic_evaluator, analytic_family, Evaluate  # noqa: F401 (the runner's API)
-from .folder import (check_identity, episode_key, EpisodeKey, experiment_identity, folder_files,  # noqa: F401
-                     new_folder, sibling_episodes)
+from .evaluators import Evaluate
+from .folder import check_identity, episode_key, EpisodeKey, folder_files, sibling_episodes
 from .log_row import LogRow
 from .situations import FolderSituation
 from .summary import Progress, Summary, TaskArchive

@@ -254,7 +254,7 @@ def from_dataset(arrays: Mapping[str, np.ndarray], meta: 'DatasetMeta') -> Train
 
 
 def _analytic_folder(folder: str, cfg: 'Config') -> TrainingSet:
-    from mtmb_ros.experiment.runner import analytic_family
+    from mtmb_ros.experiment.evaluators import analytic_family
     summary = res.read_json(os.path.join(folder, 'summary.json'))
     seed = int(summary.get('situation_seed') or 0)
     sits = res.read_json(os.path.join(folder, 'situations.json'))

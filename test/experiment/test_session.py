@@ -6,7 +6,7 @@ import os
 import pytest
 
 from mtmb_ros.config import raw_config
-from mtmb_ros.experiment import runner
+from mtmb_ros.experiment import evaluators
 from mtmb_ros.experiment.lifecycle import ActiveMarker, Phase
 from mtmb_ros.experiment.pool import WorkerPool
 from mtmb_ros.experiment.session import Session
@@ -74,7 +74,7 @@ class Rig:
                 continue
             exp = self.s.exp
             self.episode += 1
-            result = runner.analytic_evaluator(runner.analytic_family(exp.cfg))(
+            result = evaluators.analytic_evaluator(evaluators.analytic_family(exp.cfg))(
                 exp.task_of(ask), exp.command_of(ask), ask.genome)
             self.s.accepted(name, ask, True, self.episode, '')
             self.s.result(name, self.episode, result)

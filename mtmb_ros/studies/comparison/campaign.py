@@ -290,8 +290,8 @@ def episode_function(cfg: Config, meta: Sequence[FolderSituation], rules: Sequen
     """
     rules = list(rules)
     if cfg.experiment.family == 'analytic':
-        from mtmb_ros.experiment import runner
-        analytic = runner.analytic_evaluator(runner.analytic_family(cfg))
+        from mtmb_ros.experiment import evaluators
+        analytic = evaluators.analytic_evaluator(evaluators.analytic_family(cfg))
 
         def evaluate_analytic(task: Task, command: Sequence[float], genome: np.ndarray) -> Dict[str, EpisodeResult]:
             r = analytic(task, command, genome)

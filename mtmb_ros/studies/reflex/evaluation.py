@@ -150,14 +150,14 @@ def train_chunk(job: Tuple[Family, str, int, int, int, str]) -> ChunkRun:
 
     ``job``: (family, folder, situation seed, situations, budget, situation cache folder).
     """
-    from mtmb_ros.experiment import runner
+    from mtmb_ros.experiment import evaluators, runner
     from mtmb_ros.experiment import situations as sits
     family, folder, seed, n, budget, cache_dir = job
     t0 = time.perf_counter()
     cfg = family.experiment_config(seed, n, budget)
     if family.name == 'analytic':
         meta: Sequence[sits.FolderSituation] = sits.analytic_meta(cfg)
-        evaluate = runner.analytic_evaluator(runner.analytic_family(cfg))
+        evaluate = evaluators.analytic_evaluator(evaluators.analytic_family(cfg))
         fam = family.analytic(seed)
         feats = {i: feat.analytic_features(fam, i) for i in range(n)}
     else:

@@ -9,7 +9,7 @@ import os
 import shutil
 
 from mtmb_ros.config import load_config
-from mtmb_ros.experiment import runner
+from mtmb_ros.experiment import evaluators, runner
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 EXPERIMENT = {'family': 'analytic', 'situations': 3, 'budget': 80, 'algorithm': 'mtmb', 'checkpoint_every': 10}
@@ -21,7 +21,7 @@ def main() -> None:
     for name in ('full', 'cut'):
         shutil.rmtree(os.path.join(HERE, name), ignore_errors=True)
         exp = runner.Experiment(os.path.join(HERE, name), cfg, clock=lambda: 1.7e9 + 0.25 * next(ticks))
-        ev = runner.analytic_evaluator(runner.analytic_family(cfg))
+        ev = evaluators.analytic_evaluator(evaluators.analytic_family(cfg))
         n = exp.alg.budget if name == 'full' else 45
         for _ in range(n):
             a = exp.next_ask()
