@@ -149,6 +149,9 @@ def rule_report(out: str, rule: str, folders: Mapping[str, Sequence[str]], camp:
         for m in comparison.METRICS} if ref in algs else {}
     pt = per_task(folders, base_cmp['tasks'], f_max)
     decision = campaign_decision.decide(base_cmp, cell_counts(folders, base_cmp['tasks'], f_max))
+    if decision is not None:        # a verdict on fewer runs than planned is provisional: say how many it read
+        compare = campaign.settings(camp).compare
+        decision['runs'] = {a: [len(folders.get(a, ())), campaign.runs_of(compare, a)] for a in ('mtmb', 'random')}
     head: RuleComparison = {**base_cmp, 'rule_set': rule, 'effect_sizes': effect_sizes, 'per_task': pt,
                             'decision': decision}
     if 'mtmb' in folders and 'random_density' in pt:
@@ -218,7 +221,11 @@ def decision_lines(cmp: CampaignComparison) -> List[str]:
     d, lines = cmp.get('decision'), []
     if d:
         cells = d['solution_cells']['values']
-        lines += [f"Decision rule (doc/reproduction.md): **{d['verdict']}**: " + '; '.join(d['reasons']) + '.',
+        runs = d.get('runs') or {}
+        short = {a: r for a, r in runs.items() if r[0] < r[1]}
+        on = ('; provisional, on ' + ' and '.join(f'{r[0]} of the {r[1]} {comparison.NAMES.get(a, a)} runs'
+                                                  for a, r in short.items())) if short else ''
+        lines += [f"Decision rule (doc/reproduction.md{on}): **{d['verdict']}**: " + '; '.join(d['reasons']) + '.',
                   '', 'Solution cells summed over the tasks, per run: ' + '; '.join(
                       f"{comparison.NAMES.get(a, a)} {', '.join(str(int(v)) for v in vs)}" for a, vs in cells.items())
                   + '.', '']

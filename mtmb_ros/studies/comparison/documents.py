@@ -152,6 +152,7 @@ class Decision(TypedDict):
     solutions_per_solved_task: MannWhitney
     solution_cells: SolutionCells
     s_ratio: BootstrapRatio
+    runs: NotRequired[Dict[str, List[int]]]     # label -> [runs read, runs planned] (campaign reports)
 
 
 class TransferKind(TypedDict):

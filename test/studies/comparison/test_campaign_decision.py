@@ -68,3 +68,13 @@ def test_transfer_counts_children_by_where_their_parents_come_from(tmp_path):
     assert tr['both_other'] == {'children': 1, 'share': 0.5, 'solution_rate': 1.0, 'random_density': 0.2}
     assert tr['one_other'] == {'children': 1, 'share': 0.5, 'solution_rate': 0.0, 'random_density': 0.5}
     assert tr['same']['children'] == 0 and tr['same']['solution_rate'] is None
+
+
+def test_a_verdict_on_fewer_runs_than_planned_says_it_is_provisional():
+    from mtmb_ros.studies.comparison import campaign_report
+    d = {'verdict': 'partial', 'reasons': ['T not different (p 0.667)'],
+         'solution_cells': {'values': {'mtmb': [252, 247], 'random': [184, 191]}}}
+    early = campaign_report.decision_lines({'decision': dict(d, runs={'mtmb': [2, 5], 'random': [2, 5]})})[0]
+    assert 'provisional, on 2 of the 5 MTMB-MAP-Elites runs and 2 of the 5 Random search runs' in early
+    done = campaign_report.decision_lines({'decision': dict(d, runs={'mtmb': [5, 5], 'random': [5, 5]})})[0]
+    assert done.startswith('Decision rule (doc/reproduction.md): **partial**') and 'provisional' not in done
