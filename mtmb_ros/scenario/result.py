@@ -50,10 +50,9 @@ class RuleOutcomeJson(TypedDict):
     event: str
 
 
-class EpisodeJson(TypedDict):
-    """An :class:`EpisodeResult` as JSON (:meth:`EpisodeResult.to_dict`)."""
+class OutcomeJson(TypedDict):
+    """How an episode of a task ended, as JSON: its command, fitness, status, reached points, cells, events."""
 
-    situation_id: int
     hands: str
     command: List[float]
     fitness: float
@@ -61,6 +60,12 @@ class EpisodeJson(TypedDict):
     reached: Dict[str, List[float]]
     cells: Optional[List[int]]
     events: List[str]
+
+
+class EpisodeJson(OutcomeJson):
+    """An :class:`EpisodeResult` as JSON (:meth:`EpisodeResult.to_dict`)."""
+
+    situation_id: int
     wall_time: float
     outcomes: NotRequired[Dict[str, RuleOutcomeJson]]
 

@@ -19,7 +19,7 @@ from typing import Any, Callable, Container, Dict, List, Optional, Tuple, TypedD
 
 import numpy as np
 
-from mtmb_ros.scenario.result import TIMEOUT
+from mtmb_ros.scenario.result import OutcomeJson, TIMEOUT
 from mtmb_ros.scenario.situation import SituationMeta
 from mtmb_ros.viz import gl
 from mtmb_ros.viz.record import END, expected_frames, Instant, Recording, stop_event, stop_names
@@ -176,17 +176,10 @@ class SnapshotFile(TypedDict):
     what: str
 
 
-class RenderSummary(TypedDict):
+class RenderSummary(OutcomeJson):
     """``render.json``: the episode rendered, how it ended, the files written and the seconds each part took."""
 
     situation: SituationMeta
-    hands: str
-    command: List[float]
-    status: str
-    fitness: float
-    reached: Dict[str, List[float]]
-    cells: Optional[List[int]]
-    events: List[str]
     stop_event: Optional[str]
     highlighted_bodies: List[str]
     fps: float
