@@ -3,10 +3,15 @@
 A composed worker runs with the viewer on; ``mtmb view`` serves its topics on a free port of 127.0.0.1. The
 client subscribes to two channels, an episode runs, and the binary messages it receives decode (rclpy's CDR)
 as a ``sensor_msgs/JointState`` of the robot's 32 joints and a ``visualization_msgs/MarkerArray`` of the scene.
+
+foxglove-sdk (0.30) sends a channel's advertisement before it records the channel for that client, so a client
+that subscribes at once may be told "Unknown channel ID: N" (a status message) and get nothing on it: the
+clients here subscribe again when told so, as a client must.
 """
 
 import asyncio
 import json
+import re
 import struct
 import subprocess
 import sys
@@ -33,10 +38,20 @@ NS = '/wview'
 WANTED = {f'{NS}/joint_states': JointState, f'{NS}/markers': MarkerArray}
 
 
+async def _subscribe(ws, channel_id, sid):
+    await ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [{'id': sid, 'channelId': channel_id}]}))
+
+
+def _refused(m):
+    """Return the channel of a status message that refused a subscription to it as unknown, else None."""
+    found = re.search(r'Unknown channel ID: (\d+)', m.get('message', '')) if m['op'] == 'status' else None
+    return int(found.group(1)) if found else None
+
+
 async def _client(port, got, ready, done, advertised):
     import websockets
     async with websockets.connect(f'ws://127.0.0.1:{port}', subprotocols=['foxglove.sdk.v1']) as ws:
-        subs = {}
+        subs, channels = {}, {}      # subscription id -> topic, channel id -> subscription id
         while True:
             msg = await asyncio.wait_for(ws.recv(), 300)
             if isinstance(msg, bytes):
@@ -48,6 +63,10 @@ async def _client(port, got, ready, done, advertised):
                     return
                 continue
             m = json.loads(msg)
+            refused = _refused(m)
+            if refused in channels:
+                await asyncio.sleep(0.1)
+                await _subscribe(ws, refused, channels[refused])
             if m['op'] == 'advertise':
                 advertised.update(ch['topic'] for ch in m['channels'])
                 for ch in m['channels']:
@@ -55,8 +74,8 @@ async def _client(port, got, ready, done, advertised):
                         assert (ch['encoding'], ch['schemaEncoding']) == ('cdr', 'ros2msg')
                         sid = len(subs) + 1
                         subs[sid] = ch['topic']
-                        await ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [{'id': sid, 'channelId':
-                                                                                        ch['id']}]}))
+                        channels[ch['id']] = sid
+                        await _subscribe(ws, ch['id'], sid)
                 if len(subs) == len(WANTED):
                     ready.set()
 
@@ -74,6 +93,8 @@ def test_a_websocket_client_decodes_a_joint_state_and_a_marker_frame(ros_client)
         port = int(line.rsplit(':', 1)[1])
         log = []
         threading.Thread(target=lambda: log.extend(iter(view.stdout.readline, '')), daemon=True).start()
+        stderr_lines = []        # read, or a full pipe would stop the server
+        threading.Thread(target=lambda: stderr_lines.extend(iter(view.stderr.readline, '')), daemon=True).start()
 
         def run():
             try:
@@ -92,7 +113,8 @@ def test_a_websocket_client_decodes_a_joint_state_and_a_marker_frame(ros_client)
         client.wait_ready(ex)
         end = time.monotonic() + 240
         while not done.is_set():        # an episode a round, until the server has forwarded both topics
-            assert time.monotonic() < end, f'not both topics received: {sorted(got)}; mtmb view said {log}'
+            assert time.monotonic() < end, (f'not both topics received: {sorted(got)}; mtmb view said {log}; '
+                                            f'on stderr {stderr_lines}')
             client.run(ex, convert.situation_to_msg(s), ContactTargets.HANDS_RIGHT, (-0.75, 0.25))
             done.wait(2)
         client_thread.join(10)
@@ -122,9 +144,13 @@ async def _late_client(port, topic):
             if isinstance(msg, bytes):
                 return msg[13:]
             m = json.loads(msg)
+            refused = _refused(m)
+            if refused is not None:
+                await asyncio.sleep(0.1)
+                await _subscribe(ws, refused, 1)
             for ch in m.get('channels', []) if m['op'] == 'advertise' else []:
                 if ch['topic'] == topic:
-                    await ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [{'id': 1, 'channelId': ch['id']}]}))
+                    await _subscribe(ws, ch['id'], 1)
 
 
 def test_bad_ports_and_a_port_in_use_are_clear_errors(capsys):
