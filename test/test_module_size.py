@@ -5,8 +5,7 @@ import os
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MAX_LINES = 350
 #: Modules still over the limit, each to be split (a module listed here that fits fails the test: drop it).
-#: nodes/sim_node.py: splitting its monitor off stopped test_view's markers reaching a WebSocket client
-OVER_THE_LIMIT: set = {'mtmb_ros/nodes/sim_node.py'}
+OVER_THE_LIMIT: set = set()
 
 
 def line_counts():

@@ -27,31 +27,23 @@ in-process (:mod:`mtmb_ros.nodes.intra_process`); they go out over DDS as well o
 (a monitor) is matched. Alone in its process, the node speaks DDS only.
 """
 
-import os
-import sys
 import time
-from typing import Any, Dict, List, Optional, Sequence, Set, TYPE_CHECKING
+from typing import Any, List, Optional, Sequence, Set, TYPE_CHECKING
 
-import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from mtmb_interfaces.msg import ControllerCommand, EpisodeResult, EpisodeStart, SimStep
 from mtmb_interfaces.srv import ResetScenario, RunEpisode
 
 from mtmb_ros.config import load_config
 from mtmb_ros.nodes import convert, guard, spinning
-from mtmb_ros.nodes.listeners import Listeners
-from mtmb_ros.nodes.viewer import Viewer
+from mtmb_ros.nodes.sim_monitor import check_param as monitor_param, DESCRIPTION_QOS, robot_description, SimMonitor
 from mtmb_ros.scenario.command import check_command, hand_targets
 from mtmb_ros.scenario.episode import Evaluator
 from mtmb_ros.scenario.lockstep import Observation, Output, SimulationSide
 from mtmb_ros.scenario.result import invalid_result, WORKER_TIMEOUT
-from mtmb_ros.viz.markers import next_frame_step
 
 if TYPE_CHECKING:
     from rcl_interfaces.msg import SetParametersResult
@@ -63,14 +55,8 @@ if TYPE_CHECKING:
     from mtmb_ros.scenario.situation import Situation
 
 LOCKSTEP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# Monitoring outruns real time by several times: a reliable reader that stalls for a moment (a loaded machine, a
-# recorder) is re-sent only what the writer still holds, so the writer holds a whole episode (10 s at
-# monitor_every 10 is 500 samples). KEEP_LAST never blocks the simulation.
-MONITOR_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 IDLE, WAITING, RUNNING = 'idle', 'waiting for the controller', 'running'
-NEVER = sys.maxsize         # the step of the next viewer frame when there is none
+__all__ = ['DESCRIPTION_QOS', 'LOCKSTEP_QOS', 'main', 'robot_description', 'SimNode']
 
 
 class SimNode(Node):
@@ -93,11 +79,6 @@ class SimNode(Node):
         self.pub_start = self.create_publisher(EpisodeStart, 'episode_start', LOCKSTEP_QOS)
         self.pub_step = self.create_publisher(SimStep, 'sim_step', LOCKSTEP_QOS)
         self.pub_result = self.create_publisher(EpisodeResult, 'episode_result', LOCKSTEP_QOS)
-        self.pub_clock = self.create_publisher(Clock, 'clock', MONITOR_QOS)
-        self.pub_joints = self.create_publisher(JointState, 'joint_states', MONITOR_QOS)
-        # The URDF for viewers (latched, as robot_state_publisher does), with its package:// mesh URIs.
-        self.pub_description = self.create_publisher(String, 'robot_description', DESCRIPTION_QOS)
-        self.pub_description.publish(String(data=robot_description()))
         self.link: Optional['Link'] = None  # an intra_process.Link when the wbc node runs in this process
         self.cmd_sub = self.create_subscription(ControllerCommand, 'controller_command',
                                                 guard.callback(self, self._on_command_dds), LOCKSTEP_QOS)
@@ -105,17 +86,13 @@ class SimNode(Node):
         self.create_service(RunEpisode, 'run_episode', guard.service(self, self.on_run_episode))
         self.create_service(ResetScenario, 'reset_scenario', guard.service(self, self.on_reset))
         self.create_timer(0.05, guard.callback(self, self.watchdog))
-        self._joints = JointState(name=list(self.ev.desc.joint_names))
-        self.listeners = Listeners()     # monitoring messages are built only when someone subscribes
-        self.monitor_every = self.get_parameter('monitor_every').value    # read per step: keep a copy
-        self.viewer = Viewer(self, self.listeners.count)
-        self.view_next, self.view_last = NEVER, -1     # steps of the next and the last viewer frame
-        self.view_targets: Dict[str, np.ndarray] = {}
         for name in ('step_timeout', 'ready_timeout', 'monitor_every', 'viewer_rate'):
             why = _check_param(name, self.get_parameter(name).value)
             if why:
                 raise ValueError(why)
-        self.viewer_rate = float(self.get_parameter('viewer_rate').value)
+        self.mon = SimMonitor(self, self.side, self.ev.desc.joint_names, self.get_parameter('monitor_every').value,
+                              float(self.get_parameter('viewer_rate').value))
+        self.listeners = self.mon.listeners     # the subscriber counts, shared with an intra-process link
         self.add_on_set_parameters_callback(self._on_params)
         self.get_logger().info('ready')
 
@@ -127,20 +104,10 @@ class SimNode(Node):
                 return SetParametersResult(successful=False, reason=why)
         for p in params:
             if p.name == 'monitor_every':
-                self.monitor_every = p.value
+                self.mon.every = p.value
             if p.name == 'viewer_rate':
-                self._set_viewer_rate(float(p.value))
+                self.mon.set_rate(float(p.value), self.state == RUNNING)
         return SetParametersResult(successful=True)
-
-    def _set_viewer_rate(self, rate: float) -> None:
-        """Take a new viewer rate: in a running episode, frames start now, stop, or follow the new rate."""
-        self.viewer_rate = rate
-        if self.state != RUNNING or rate == 0:
-            self.view_next = NEVER
-        elif self.view_next == NEVER:
-            self._view_begin()
-        else:
-            self.view_next = next_frame_step(self.view_last, rate, self.side.dt)
 
     def controller_present(self) -> bool:
         """Return True if a controller that has not gone silent publishes on controller_command (or one is linked)."""
@@ -205,11 +172,7 @@ class SimNode(Node):
             response.success, response.message = False, f'busy: episode {self.episode} is {self.state}'
             return response
         self.side.start(s, hands, (0.0, 1.0) * 2)
-        self.monitor(force=True)
-        if self.viewer_rate > 0:
-            self.view_targets = {}
-            self._view_begin()
-            self.view_next = NEVER
+        self.mon.reset()
         response.success, response.message = True, f'situation {s.id} at its fault time ({s.faults})'
         t = float(self.side.sim.data.time)
         convert.set_time(response.sim_time, t)
@@ -261,16 +224,14 @@ class SimNode(Node):
             situation, hands, cmd, max_time = self.current
             obs: Optional[Observation] = self.side.start(situation, hands, cmd, max_time)
             self.state = RUNNING
-            self.view_targets = hand_targets(situation.wall, hands, cmd, self.sc.target_offset)
-            if self.viewer_rate > 0:
-                self._view_begin()
+            self.mon.start_episode(hand_targets(situation.wall, hands, cmd, self.sc.target_offset))
         else:
             if step != self.side.k or not outs:
                 if step == ControllerCommand.STEP_READY:
                     return          # a second ready answer (to a repeated episode start)
                 self.get_logger().warn(f'ignored a command for step {step} (at step {self.side.k})')
                 return
-            obs = self.side.advance_many(outs, self.monitor)
+            obs = self.side.advance_many(outs, self.mon.step)
         if obs is None:         # the episode ended (start always gives the first observation)
             self.finish()
             return
@@ -290,10 +251,7 @@ class SimNode(Node):
         else:
             result = self.side.result()
         result.wall_time = time.perf_counter() - self.t0
-        if self.view_next != NEVER:         # the viewer follows this episode: its last frame is the end
-            if self.view_last != self.side.k:
-                self._view_frame()
-            self.view_next = NEVER
+        self.mon.end_episode()              # the viewer follows this episode: its last frame is the end
         self.state = IDLE
         self.pub_result.publish(convert.result_to_msg(result, self.episode))
 
@@ -317,66 +275,13 @@ class SimNode(Node):
                                for i in self.get_publishers_info_by_topic(self.cmd_sub.topic_name)}
             self.finish(WORKER_TIMEOUT, why)
 
-    def monitor(self, force: bool = False) -> None:
-        """Publish clock and joint states every monitor_every steps, and viewer frames, to whoever subscribes."""
-        if self.side.k >= self.view_next:
-            self._view_frame()
-        every = self.monitor_every
-        if not force and (every <= 0 or self.side.k % every):
-            return
-        d = self.side.sim.data
-        t = float(d.time)
-        clock = Clock()
-        convert.set_time(clock.clock, t)
-        if force or self.listeners.count(self.pub_clock):
-            self.pub_clock.publish(clock)
-        if force or self.listeners.count(self.pub_joints):
-            st = self.side.sim.state()
-            js = self._joints
-            js.header.stamp = clock.clock
-            js.position = np.nan_to_num(st.q, nan=0.0).tolist()
-            js.velocity = np.nan_to_num(st.v, nan=0.0).tolist()
-            js.effort = self._efforts()
-            self.pub_joints.publish(js)
-
-    def _view_begin(self) -> None:
-        """Build the markers of the simulator's scene as it is now, publish its first frame, schedule the next."""
-        self.viewer.begin(self.side.sim.model, self.side.sim.data, self.view_targets, self.viewer_rate)
-        self._view_frame()
-
-    def _view_frame(self) -> None:
-        """Publish the viewer frame of the current step (if something subscribes) and schedule the next one."""
-        k = self.side.k
-        self.viewer.frame(self.side.sim.data)
-        self.view_last = k
-        self.view_next = next_frame_step(k, self.viewer_rate, self.side.dt)
-
-    def _efforts(self) -> List[float]:
-        """Actuator forces in description order (0 for amputated joints)."""
-        sim = self.side.sim
-        e = np.zeros(len(sim.desc.joint_names))
-        e[sim.present] = sim.data.actuator_force[sim._act]
-        return e.tolist()
-
-
-def robot_description() -> str:
-    """Return the Talos URDF the robot is built from (example-robot-data's talos_reduced.urdf), as it ships."""
-    from mtmb_ros.robot.model import talos_data_dir
-    with open(os.path.join(talos_data_dir(), 'robots', 'talos_reduced.urdf')) as f:
-        return f.read()
-
 
 def _check_param(name: str, value: Any) -> Optional[str]:
     """Return why ``value`` is not valid for parameter ``name`` (None if it is, or not one of ours)."""
     if name in ('step_timeout', 'ready_timeout'):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= 3600:
             return f'{name} must be a number of seconds in (0, 3600], got {value!r}'
-    if name == 'monitor_every' and (isinstance(value, bool) or not isinstance(value, int) or value < 0):
-        return f'monitor_every must be an integer >= 0, got {value!r}'
-    if name == 'viewer_rate':
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value <= 1e4:
-            return f'viewer_rate must be a rate in Hz of simulated time in [0, 10000] (0: off), got {value!r}'
-    return None
+    return monitor_param(name, value) or None
 
 
 def main(args: Optional[List[str]] = None) -> None:
