@@ -3,7 +3,7 @@
 from typing import Dict, List, TypedDict
 
 from mtmb_ros.qd.archive import EliteJson
-from mtmb_ros.qd.metrics import CurvePoint, TaskMetrics
+from mtmb_ros.qd.metrics import ArchiveMetrics, CurvePoint, TaskMetrics
 
 
 class Progress(CurvePoint):
@@ -16,7 +16,7 @@ class Progress(CurvePoint):
     running: int
 
 
-class Summary(TypedDict):
+class Summary(ArchiveMetrics):
     """``summary.json``: the experiment, its metrics, statuses and timings, the progress curve, each task."""
 
     algorithm: str
@@ -27,13 +27,6 @@ class Summary(TypedDict):
     planned_evaluations: int
     evaluations: int
     state: str
-    tasks: int
-    tasks_solved: int
-    tasks_solved_pct: float
-    solutions: int
-    solutions_per_solved_task: float
-    elites: int
-    qd_score: float
     statuses: Dict[str, int]
     mean_episode_wall_time: float
     reused_episodes: int

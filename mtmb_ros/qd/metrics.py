@@ -33,8 +33,8 @@ class TaskMetrics(TypedDict):
     coverage: NotRequired[float]
 
 
-class Metrics(TypedDict):
-    """The metrics of a multi-task archive (``per_task``: when its tasks are given)."""
+class ArchiveMetrics(TypedDict):
+    """The metrics of a multi-task archive as a whole (an experiment's ``summary.json`` holds them too)."""
 
     tasks: int
     tasks_solved: int
@@ -43,6 +43,11 @@ class Metrics(TypedDict):
     solutions_per_solved_task: float
     elites: int
     qd_score: float
+
+
+class Metrics(ArchiveMetrics):
+    """The metrics of a multi-task archive (``per_task``: when its tasks are given)."""
+
     per_task: NotRequired[List[TaskMetrics]]
 
 
