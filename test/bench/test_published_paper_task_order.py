@@ -40,7 +40,9 @@ def _first_times():
             log = os.path.join(d, run, 'evaluations.jsonl.gz')
             if run.startswith('mtmb-') and os.path.exists(log):
                 with gzip.open(log, 'rt') as f:
-                    times[f'{rule}/{run}'] = json.loads(f.readline())['time']
+                    line = f.readline()
+                if line:            # a run just begun may have no row yet
+                    times[f'{rule}/{run}'] = json.loads(line)['time']
     return times
 
 
