@@ -18,7 +18,8 @@ import pytest
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PUB = 'results/published'
 CMP = f'{PUB}/comparison/comparison-none.json'
-CMP_ARM = f'{PUB}/comparison/comparison-arm_spheres.json'
+PT = f'{PUB}/paper_task/comparison-arm_spheres.json'           # the headline: the paper's task
+PT_STABLE = f'{PUB}/paper_task/stability-arm_spheres.json'
 COST = f'{PUB}/speed/episode_cost.json'
 CURVE = f'{PUB}/reflex/curves-both.json'
 LAST = 'points.-1.seeds.0.measures'      # the served model: the mixed set's largest budget, seed 0
@@ -50,7 +51,7 @@ def headline_row(label: str, alg: str, p: bool = True) -> Tuple[str, str, str, S
                rf'\| {num} \+- {num} \| {num} \+- {num} \|')
     solved = (stat(alg, SOLVED), stat(alg, SOLVED, 'std')) + ((test_p(alg, SOLVED),) if p else ())
     sols = (stat(alg, SOLS), stat(alg, SOLS, 'std')) + ((test_p(alg, SOLS),) if p else ())
-    return 'README.md', pattern, CMP, solved + sols + tuple(f'paper.{alg}.{i}' for i in range(4))
+    return 'README.md', pattern, PT, solved + sols + tuple(f'paper.{alg}.{i}' for i in range(4))
 
 
 def core_s(cost: Dict[str, Any]) -> float:
@@ -63,6 +64,17 @@ def hours(provenance: Dict[str, Any]) -> float:
     return sum(r['elapsed_s'] for r in provenance['runs']) / 3600.0
 
 
+def late_falls(stability: Dict[str, Any]) -> Tuple[int, int]:
+    """Return the distinct re-run solutions that fell before the stability time, and how many were re-run."""
+    runs = stability['episodes']
+    return sum(d['fitness'] < stability['stability_time'] - 1e-9 for d in runs), len(runs)
+
+
+def mean(values: Sequence[float]) -> float:
+    """Return the mean of ``values``."""
+    return sum(values) / len(values)
+
+
 def fell(stability: Dict[str, Any]) -> Tuple[float, float]:
     """Return the least and the largest share (%) of re-run solutions that fell, over the algorithms."""
     shares = [100.0 * v['share_fell'] for v in stability['by_label'].values()]
@@ -73,27 +85,33 @@ FIGURES = [
     headline_row('MTMB-MAP-Elites', 'mtmb', p=False),
     headline_row('Random search', 'random'),
     headline_row('Task-wise MAP-Elites', 'taskwise'),
-    ('README.md', r'\| Grid search \(balanced, 1 run\) \| ([\d.]+) \| - \| ([\d.]+) \|', CMP,
+    ('README.md', r'\| Grid search \(balanced, 1 run\) \| ([\d.]+) \| - \| ([\d.]+) \|', PT,
      (stat('grid', SOLVED), stat('grid', SOLS))),
-    ('README.md', r"\| Grid search \(the paper's grids, 1 run\) \| ([\d.]+) \| - \| ([\d.]+) \|", CMP,
+    ('README.md', r"\| Grid search \(the paper's grids, 1 run\) \| ([\d.]+) \| - \| ([\d.]+) \|", PT,
      (stat('grid_paper', SOLVED), stat('grid_paper', SOLS))),
-    ('README.md', r'\(([\d.]+)x random search, the paper ([\d.]+)x\)', CMP,
-     (lambda d: lookup(d, stat('mtmb', SOLS)) / lookup(d, stat('random', SOLS)),
+    ('README.md', r"finds ([\d.]+)x random search's solutions per solved task \(95% interval over situations "
+     r"\[([\d.]+),\s+([\d.]+)\]; the paper ([\d.]+)x\)", PT,
+     ('decision.s_ratio.ratio', 'decision.s_ratio.low', 'decision.s_ratio.high',
       lambda d: d['paper']['mtmb'][2] / d['paper']['random'][2])),
-    ('README.md', r'\(([\d.]+) against ([\d.]+) solutions per\s+solved task, p = ([\d.]+); on right-hand tasks '
-     r'([\d.]+) against ([\d.]+)\)', CMP,
+    ('README.md', r'more solution cells in every run \(([\d.]+) against ([\d.]+) over the (\d+) tasks, p =\s+'
+     r'([\d.]+)\), but does not solve more tasks \(p = ([\d.]+)\)', PT,
+     (lambda d: mean(d['decision']['solution_cells']['values']['mtmb']),
+      lambda d: mean(d['decision']['solution_cells']['values']['random']), 'tasks',
+      'decision.solution_cells.test.p', test_p('random', SOLVED))),
+    ('README.md', r'\(([\d.]+) against ([\d.]+) solutions per solved task, p = ([\d.]+); ([\d.]+)% against '
+     r'([\d.]+)% of\s+them solved, p = ([\d.]+)\)', PT,
      (stat('mtmb', SOLS, hands='both'), stat('random', SOLS, hands='both'), test_p('random', SOLS, 'both'),
-      stat('mtmb', SOLS, hands='right'), stat('random', SOLS, hands='right'))),
-    ('README.md', r'\(([\d.]+)%,\s+against ([\d.]+)% in the paper\)', CMP,
-     (stat('random', SOLVED), 'paper.random.0')),
-    ('README.md', r'([\d.]+)% of the tasks solved by both, ([\d.]+) against ([\d.]+)\s+solutions per solved task '
-     r'\(p = ([\d.]+)\), ([\d.]+) against ([\d.]+) on the both-hands tasks \(p = ([\d.]+)\)', CMP_ARM,
-     (stat('mtmb', SOLVED), stat('mtmb', SOLS), stat('random', SOLS), test_p('random', SOLS),
-      stat('mtmb', SOLS, hands='both'), stat('random', SOLS, hands='both'), test_p('random', SOLS, 'both'))),
+      stat('mtmb', SOLVED, hands='both'), stat('random', SOLVED, hands='both'), test_p('random', SOLVED, 'both'))),
+    ('README.md', r'\(([\d.]+)%, against ([\d.]+)% in the paper\)', PT, (stat('random', SOLVED), 'paper.random.0')),
+    ('README.md', r'the lead was smaller: ([\d.]+)x under `none`', CMP,
+     (lambda d: lookup(d, stat('mtmb', SOLS)) / lookup(d, stat('random', SOLS)),)),
     # Limits
-    ('README.md', r'The comparison has ([\d,]+) tasks', CMP, ('tasks',)),
+    ('README.md', r'The comparison has ([\d,]+) tasks', PT, ('tasks',)),
     ('README.md', r'solutions per solved task \(p = ([\d.]+) against random\s+search\), not on tasks solved '
-     r'\(p = ([\d.]+)\)', CMP, (test_p('random', SOLS), test_p('random', SOLVED))),
+     r'\(p = ([\d.]+)\)', PT, (test_p('random', SOLS), test_p('random', SOLVED))),
+    ('README.md', r'(\d+) of (\d+) solutions of the paper-task comparison \(([\d.]+)%\) fall', PT_STABLE,
+     (lambda d: late_falls(d)[0], lambda d: late_falls(d)[1],
+      lambda d: 100 * late_falls(d)[0] / late_falls(d)[1])),
     ('README.md', r'about ([\d,]+) h on 2 cores at the\s+([\d.]+) core-s an episode of '
      r'`results/published/speed/episode_cost-hard-e769673.json`', f'{PUB}/speed/episode_cost-hard-e769673.json',
      (lambda d: 2.5e6 * core_s(d) / 2 / 3600, core_s)),
@@ -101,7 +119,7 @@ FIGURES = [
      f'{PUB}/speed/episode_cost-hard-e769673.json', (lambda d: 2.5e6 * core_s(d) / 128 / 3600,)),
     ('README.md', r"40-task campaign's ([\d,]+) took ([\d.]+) h on 2 processes, `comparison/provenance.json`",
      f'{PUB}/comparison/provenance.json', ('runs.-1.estimate_at_start.planned_episodes', hours)),
-    ('README.md', r'([\d.]+)-([\d.]+)% of a sample of ([\d,]+) solutions per algorithm fall between\s+10 s and 15 s '
+    ('README.md', r'([\d.]+)-([\d.]+)% of a sample of ([\d,]+) solutions per algorithm did '
      r'\(`comparison/stability-none.json`\)', f'{PUB}/comparison/stability-none.json',
      (lambda d: fell(d)[0], lambda d: fell(d)[1], 'by_label.mtmb.rerun')),
     ('README.md', r'the 40-task comparison with the default of its creation\s+\(`([a-z_]+)` scaling',
