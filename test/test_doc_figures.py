@@ -119,6 +119,9 @@ FIGURES = [
      f'{PUB}/speed/episode_cost-hard-e769673.json', (lambda d: 2.5e6 * core_s(d) / 128 / 3600,)),
     ('README.md', r"40-task campaign's ([\d,]+) took ([\d.]+) h on 2 processes, `comparison/provenance.json`",
      f'{PUB}/comparison/provenance.json', ('runs.-1.estimate_at_start.planned_episodes', hours)),
+    ('README.md', r"fallers' hands slide a median ([\d.]+) m; with a noslip pass on top, none of (\d+) sampled",
+     f'{PUB}/stability/paper_task-late-falls.json',
+     ('summary.0.unstable.median_slide_m', 'summary.1.saved_at_f_max')),
     ('README.md', r'([\d.]+)-([\d.]+)% of a sample of ([\d,]+) solutions per algorithm did '
      r'\(`comparison/stability-none.json`\)', f'{PUB}/comparison/stability-none.json',
      (lambda d: fell(d)[0], lambda d: fell(d)[1], 'by_label.mtmb.rerun')),
