@@ -11,6 +11,7 @@ figure (thousands separators allowed); a group that is not a number must equal t
 import json
 import os
 import re
+from statistics import mean
 from typing import Any, Callable, Dict, Sequence, Tuple, Union
 
 import pytest
@@ -68,11 +69,6 @@ def late_falls(stability: Dict[str, Any]) -> Tuple[int, int]:
     """Return the distinct re-run solutions that fell before the stability time, and how many were re-run."""
     runs = stability['episodes']
     return sum(d['fitness'] < stability['stability_time'] - 1e-9 for d in runs), len(runs)
-
-
-def mean(values: Sequence[float]) -> float:
-    """Return the mean of ``values``."""
-    return sum(values) / len(values)
 
 
 def fell(stability: Dict[str, Any]) -> Tuple[float, float]:
